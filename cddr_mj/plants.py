@@ -1,0 +1,213 @@
+"""The two plants behind one interface. Each holds a cable-rate command for one sample
+period and records its state on the dense grid t_j = j * dt (dt = the physics step):
+
+- KinematicPlant: the paper's model, Pdot = J*(P) Ldot (Eq. 6), integrated with scipy's
+  adaptive RK45 (ODE45's Dormand-Prince pair) and read on the grid from its dense output.
+- PhysicsPlant: MuJoCo, four velocity servos on the cables (ctrl = Ldot), one-sided
+  forces, an effector with mass; every physics step recorded through mujoco.rollout.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .config import RunConfig
+from .kinematics import cable_lengths, jacobian, pseudo_inverse
+
+
+class PlantError(RuntimeError):
+    """The plant's state became unusable (NaN, a MuJoCo warning, a runaway)."""
+
+
+class Plant:
+    """Interface of a plant driven by the simulation loop."""
+
+    name: str = ""
+
+    def reset(self, p0: np.ndarray) -> np.ndarray:
+        """Put the effector at rest at p0; returns its position."""
+        raise NotImplementedError
+
+    def hold(self, ldot: np.ndarray) -> np.ndarray:
+        """Apply cable rates `ldot` (4,) for one sample period; returns the new position."""
+        raise NotImplementedError
+
+    def dense(self) -> dict[str, np.ndarray]:
+        """Arrays on the dense grid: position (M, 2), lengths (M, 4), rates (M, 4) and,
+        where the plant has forces, tension (M, 4)."""
+        raise NotImplementedError
+
+
+class _Grid:
+    """Shared bookkeeping of the dense grid."""
+
+    def __init__(self, cfg: RunConfig, n_samples: int):
+        self.anchors = np.asarray(cfg.robot.anchors, dtype=float)
+        self.lo = self.anchors.min(axis=0)
+        self.hi = self.anchors.max(axis=0)
+        self.dt = cfg.robot.timestep
+        self.steps = cfg.steps_per_sample
+        self.n_samples = n_samples
+        self.size = n_samples * self.steps + 1
+        self.k = 0  # samples held so far
+
+    def check(self, p: np.ndarray, t: float) -> None:
+        if not np.all(np.isfinite(p)):
+            raise PlantError(f"position became non-finite at t={t:.3f} s")
+        if np.any(p <= self.lo) or np.any(p >= self.hi):
+            raise PlantError(
+                f"runaway at t={t:.3f} s: effector at ({p[0]:.4g}, {p[1]:.4g}) m left the anchor frame"
+            )
+
+
+class KinematicPlant(Plant, _Grid):
+    name = "kinematic"
+
+    def __init__(self, cfg: RunConfig, n_samples: int):
+        _Grid.__init__(self, cfg, n_samples)
+        self.rtol = cfg.timing.rtol
+        self.atol = cfg.timing.atol
+        self._p = np.zeros((self.size, 2))
+        self._ldot = np.zeros((n_samples, 4))
+        self.rk_steps = 0
+        self._anchor_list = [tuple(map(float, a)) for a in self.anchors]
+
+    def _rhs(self, _t, p, ldot):
+        """Pdot = J*(P) Ldot with (J^T J)^-1 written out; scalar code (4 cables), which
+        is several times faster than numpy for arrays this small."""
+        x, y = float(p[0]), float(p[1])
+        a = b = c = gx = gy = 0.0
+        for (ax, ay), l in zip(self._anchor_list, ldot):
+            dx, dy = x - ax, y - ay
+            r = math.sqrt(dx * dx + dy * dy)
+            ux, uy = dx / r, dy / r
+            a += ux * ux
+            b += ux * uy
+            c += uy * uy
+            gx += ux * l
+            gy += uy * l
+        det = a * c - b * b
+        return np.array([(c * gx - b * gy) / det, (a * gy - b * gx) / det])
+
+    def reset(self, p0):
+        self.k = 0
+        self.rk_steps = 0
+        self._p[0] = p0
+        return self._p[0].copy()
+
+    def hold(self, ldot):
+        from scipy.integrate import RK45
+
+        ldot = np.array(ldot, dtype=float)
+        k, s = self.k, self.steps
+        base = k * s
+        grid = self.dt * np.arange(1, s + 1)  # local times of the grid points in this period
+        ldot_list = [float(v) for v in ldot]
+        solver = RK45(
+            lambda t, y: self._rhs(t, y, ldot_list), 0.0, self._p[base], grid[-1], rtol=self.rtol, atol=self.atol
+        )
+        done = 0
+        while done < s:
+            msg = solver.step()
+            if solver.status == "failed":
+                raise PlantError(f"RK45 failed at t={(k * s) * self.dt + solver.t:.3f} s: {msg}")
+            self.rk_steps += 1
+            upto = s if solver.status == "finished" else int(np.searchsorted(grid, solver.t, side="right"))
+            if upto > done:
+                self._p[base + 1 + done : base + 1 + upto] = solver.dense_output()(grid[done:upto]).T
+                done = upto
+        self._ldot[k] = ldot
+        self.k += 1
+        p = self._p[base + s]
+        self.check(p, (base + s) * self.dt)
+        return p.copy()
+
+    def dense(self):
+        m = self.k * self.steps + 1
+        p = self._p[:m]
+        # the rate held over (t_{j-1}, t_j] is that of sample (j-1) // steps
+        held = self._ldot[np.maximum(np.arange(m) - 1, 0) // self.steps]
+        jac = jacobian(p, self.anchors)
+        pdot = np.einsum("mij,mj->mi", pseudo_inverse(jac), held)
+        rates = np.einsum("mij,mj->mi", jac, pdot)
+        return {"position": p.copy(), "lengths": cable_lengths(p, self.anchors), "rates": rates}
+
+
+class PhysicsPlant(Plant, _Grid):
+    name = "physics"
+
+    def __init__(self, cfg: RunConfig, n_samples: int):
+        import mujoco
+        from mujoco import rollout
+
+        from .model import build_model
+
+        _Grid.__init__(self, cfg, n_samples)
+        self._mj = mujoco
+        self.model = build_model(cfg.robot)
+        self.data = mujoco.MjData(self.model)
+        self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        nstate = mujoco.mj_stateSize(self.model, self._spec)
+        self._state0 = np.zeros((1, nstate))
+        self._states = np.zeros((1, self.steps, nstate))
+        self._ctrl = np.zeros((1, self.steps, self.model.nu))
+        self._sens = np.zeros((1, self.steps, self.model.nsensordata))
+        self._rollout = rollout.Rollout(nthread=0)
+        self._out = np.zeros((self.size, self.model.nsensordata))  # pos(2) len(4) rate(4) force(4)
+
+    def _warnings(self) -> list[str]:
+        return [
+            f"{name} ({self.data.warning[int(w)].number}x)"
+            for name, w in self._mj.mjtWarning.__members__.items()
+            if name != "mjNWARNING" and self.data.warning[int(w)].number > 0
+        ]
+
+    def reset(self, p0):
+        mj = self._mj
+        mj.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = p0
+        mj.mj_forward(self.model, self.data)
+        mj.mj_getState(self.model, self.data, self._state0[0], self._spec)
+        self._out[0] = self.data.sensordata
+        self.k = 0
+        return self._out[0, :2].copy()
+
+    def hold(self, ldot):
+        k, s = self.k, self.steps
+        self._ctrl[0, :, :] = ldot
+        self._rollout.rollout(
+            [self.model], [self.data], self._state0, self._ctrl,
+            nstep=s, skip_checks=True, state=self._states, sensordata=self._sens,
+        )
+        self._state0[0] = self._states[0, -1]
+        base = k * s
+        self._out[base + 1 : base + 1 + s] = self._sens[0]
+        self.k += 1
+        t = (base + s) * self.dt
+        warn = self._warnings()
+        if warn:
+            raise PlantError(f"MuJoCo warning by t={t:.3f} s: {', '.join(warn)}")
+        if not np.all(np.isfinite(self._sens)):
+            raise PlantError(f"state became non-finite by t={t:.3f} s")
+        p = self._out[base + s, :2]
+        self.check(p, t)
+        return p.copy()
+
+    def dense(self):
+        out = self._out[: self.k * self.steps + 1]
+        return {
+            "position": out[:, 0:2].copy(),
+            "lengths": out[:, 2:6].copy(),
+            "rates": out[:, 6:10].copy(),
+            "tension": 0.0 - out[:, 10:14],  # +0.0 where slack
+        }
+
+
+def make_plant(name: str, cfg: RunConfig, n_samples: int) -> Plant:
+    if name == "kinematic":
+        return KinematicPlant(cfg, n_samples)
+    if name == "physics":
+        return PhysicsPlant(cfg, n_samples)
+    raise ValueError(f"unknown plant {name!r}")

@@ -1,0 +1,186 @@
+"""Videos of the physics runs: every controller's robot in one scene, each in its colour
+with its own four cables and trail, a translucent ghost at the kinematic-ideal run's
+position at the same instant, the reference path, and a caption with time and running
+ISE. Frames are rendered once each and streamed to ffmpeg, so memory stays flat."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from .rendering import CONTROLLER_RGBA, GHOST_ALPHA, REFERENCE_RGBA, SceneDrawer, scene_option, to3
+from .report import LABELS
+
+SLACK_TENSION = 1e-3  # N; slack cables are drawn faint
+
+
+def find_ffmpeg() -> str:
+    """The system ffmpeg if there is one, else imageio-ffmpeg's bundled binary."""
+    exe = shutil.which("ffmpeg")
+    if exe:
+        return exe
+    import imageio_ffmpeg
+
+    return imageio_ffmpeg.get_ffmpeg_exe()
+
+
+def frame_indices(t_end: float, dt: float, fps: int, speed: float) -> np.ndarray:
+    """Dense-grid index shown in each frame: frame f shows simulated time f * speed / fps."""
+    n_frames = int(np.floor(t_end * fps / speed + 1e-9)) + 1
+    t = np.arange(n_frames) * speed / fps
+    return np.minimum(np.rint(t / dt).astype(int), int(round(t_end / dt)))
+
+
+def running_ise(tr) -> np.ndarray:
+    """Cumulative ∫e² dt per axis on the dense grid, shape (M, 2)."""
+    e2 = tr.error_dense**2
+    inc = 0.5 * (e2[1:] + e2[:-1]) * np.diff(tr.t_dense)[:, None]
+    return np.vstack([np.zeros((1, 2)), np.cumsum(inc, axis=0)])
+
+
+def _font(size: int):
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except TypeError:  # Pillow without FreeType
+        return ImageFont.load_default()
+
+
+class Composer:
+    """Renders frames of a set of physics runs (and their kinematic ghosts)."""
+
+    def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0):
+        import mujoco
+
+        from .model import build_model
+        from .trajectories import make_reference
+
+        cfg = results.config
+        self.model = build_model(cfg.robot)
+        self.data = mujoco.MjData(self.model)
+        mujoco.mj_forward(self.model, self.data)
+        self.renderer = mujoco.Renderer(self.model, height=height, width=width)
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        self.opt = scene_option()
+        self.width, self.height = width, height
+        self.controllers = list(controllers)
+        phys = results.trajectories["physics"]
+        kin = results.trajectories.get("kinematic", {})
+        self.runs = [phys[c] for c in self.controllers]
+        self.ghosts = [kin.get(c) for c in self.controllers]
+        self.ise = [running_ise(tr) for tr in self.runs]
+        self.anchors = to3(np.asarray(cfg.robot.anchors, dtype=float))
+        self.dt = cfg.robot.timestep
+        self.trail = max(2, int(round(trail_seconds / self.dt)))
+        ref = make_reference(cfg.scenario)
+        self.path = to3(ref.points, 0.001)
+        self.ref_dense = results.trajectories["physics"][self.controllers[0]].reference_dense
+        self.font = _font(max(11, height // 36))
+        self.radius = 0.012
+
+    def close(self) -> None:
+        self.renderer.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _draw(self, j: int) -> None:
+        draw = SceneDrawer(self.renderer.scene)
+        ref_rgba = np.array(REFERENCE_RGBA)
+        if len(self.path) > 1:
+            draw.polyline(self.path, 2.0, ref_rgba)
+        draw.sphere(to3(self.ref_dense[j], 0.001), 0.006, ref_rgba)  # where the reference is now
+        for tr, ghost in zip(self.runs, self.ghosts):
+            rgba = np.array(CONTROLLER_RGBA[tr.controller])
+            if ghost is not None:
+                draw.sphere(to3(ghost.position_dense[j]), self.radius, np.r_[rgba[:3], GHOST_ALPHA])
+        for tr in self.runs:
+            rgba = np.array(CONTROLLER_RGBA[tr.controller])
+            p = to3(tr.position_dense[j])
+            lo = max(0, j - self.trail)
+            step = max(1, (j - lo) // 60)
+            trail = to3(tr.position_dense[lo : j + 1 : step], 0.0005)
+            if len(trail) > 1:
+                draw.polyline(np.vstack([trail, p]), 2.0, np.r_[rgba[:3], 0.8])
+            ten = tr.tension_dense[j]
+            for a, t in zip(self.anchors, ten):
+                faint = t < SLACK_TENSION
+                draw.segment(a, p, 0.0015 if faint else 0.0025, np.r_[rgba[:3], 0.35 if faint else 0.95])
+            draw.sphere(p, self.radius, rgba)
+
+    def _caption(self, frame: np.ndarray, j: int) -> np.ndarray:
+        from PIL import Image, ImageDraw
+
+        img = Image.fromarray(frame)
+        d = ImageDraw.Draw(img)
+        size = self.font.size if hasattr(self.font, "size") else 11
+        x0, y0, line = 8, 6, int(size * 1.3)
+        d.text((x0, y0), f"t = {j * self.dt:6.2f} s   (physics; ghost = kinematic)", fill=(20, 20, 20), font=self.font)
+        for i, (tr, ise) in enumerate(zip(self.runs, self.ise)):
+            col = tuple(int(255 * c) for c in CONTROLLER_RGBA[tr.controller][:3])
+            d.text(
+                (x0, y0 + line * (i + 1)),
+                f"{LABELS[tr.controller]:<9}  ISE x {ise[j, 0]:.2e}  y {ise[j, 1]:.2e}",
+                fill=col, font=self.font,
+            )
+        return np.asarray(img)
+
+    def render(self, j: int) -> np.ndarray:
+        self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)
+        self._draw(j)
+        return self._caption(self.renderer.render(), j)
+
+
+def encode(path: Path, frames, shape: tuple[int, int], fps: int, crf: int = 23, preset: str = "veryfast",
+           progress=None) -> int:
+    """Stream frames (an iterable of HxWx3 uint8) into an H.264 MP4; returns the count."""
+    import mediapy
+
+    mediapy.set_ffmpeg(find_ffmpeg())
+    n = 0
+    with mediapy.VideoWriter(
+        path, shape, fps=fps, crf=crf, ffmpeg_args=["-preset", preset, "-pix_fmt", "yuv420p"]
+    ) as w:
+        for frame in frames:
+            w.add_image(frame)
+            n += 1
+            if progress is not None:
+                progress(1)
+    return n
+
+
+def write_video(results, path: Path, controllers, quiet: bool = True) -> int:
+    import sys
+
+    vc = results.config.video
+    some = results.trajectories["physics"][controllers[0]]
+    idx = frame_indices(some.t_dense[-1], some.dt, vc.fps, vc.speed)
+    bar = None
+    if not quiet and sys.stderr.isatty():
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(idx), desc=f"render+encode {path.name}", unit="frame", leave=False)
+    try:
+        with Composer(results, controllers, vc.width, vc.height, vc.trail_seconds) as comp:
+            return encode(path, (comp.render(int(j)) for j in idx), (vc.height, vc.width), vc.fps,
+                          vc.crf, vc.preset, bar.update if bar else None)
+    finally:
+        if bar:
+            bar.close()
+
+
+def write_videos(results, out: Path, quiet: bool = True) -> list[Path]:
+    ctrls = list(results.trajectories["physics"])
+    paths = [out / "video.mp4"]
+    write_video(results, paths[0], ctrls, quiet)
+    if results.config.video.per_controller:
+        for c in ctrls:
+            paths.append(out / f"video_{c}.mp4")
+            write_video(results, paths[-1], [c], quiet)
+    return paths
