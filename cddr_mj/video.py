@@ -49,6 +49,50 @@ def _font(size: int):
         return ImageFont.load_default()
 
 
+class GlyphText:
+    """Text stamped from a cache of glyph masks: the caption changes every frame, and
+    drawing it with PIL costs more than rendering the scene's extra geoms."""
+
+    def __init__(self, size: int):
+        from PIL import Image, ImageDraw
+
+        self.font = _font(size)
+        self.height = int(size * 1.3)
+        self._glyphs: dict[str, tuple[np.ndarray, int]] = {}
+        self._image, self._draw = Image, ImageDraw
+
+    def _glyph(self, ch: str) -> tuple[np.ndarray, int]:
+        g = self._glyphs.get(ch)
+        if g is None:
+            adv = max(1, int(round(self.font.getlength(ch))))
+            img = self._image.new("L", (adv + 2, self.height), 0)
+            self._draw.Draw(img).text((0, 0), ch, fill=255, font=self.font)
+            g = (np.asarray(img, dtype=np.float32)[..., None] / 255.0, adv)
+            self._glyphs[ch] = g
+        return g
+
+    def mask(self, text: str) -> np.ndarray:
+        """Coverage (h, w, 1) of `text`, glyph masks laid side by side at their advances."""
+        parts = [self._glyph(ch) for ch in text]
+        width = sum(adv for _, adv in parts) + 2
+        out = np.zeros((self.height, width, 1), dtype=np.float32)
+        x = 0
+        for m, adv in parts:
+            np.maximum(out[:, x : x + m.shape[1]], m, out=out[:, x : x + m.shape[1]])
+            x += adv
+        return out
+
+    def draw(self, frame: np.ndarray, x: int, y: int, text: str, rgb) -> None:
+        m = self.mask(text)
+        h = min(m.shape[0], frame.shape[0] - y)
+        w = min(m.shape[1], frame.shape[1] - x)
+        if h <= 0 or w <= 0:
+            return
+        m = m[:h, :w]
+        region = frame[y : y + h, x : x + w]
+        region[:] = region + (np.asarray(rgb, dtype=np.float32) - region) * m
+
+
 class Composer:
     """Renders frames of a set of physics runs (and their kinematic ghosts)."""
 
@@ -78,7 +122,7 @@ class Composer:
         ref = make_reference(cfg.scenario)
         self.path = to3(ref.points, 0.001)
         self.ref_dense = results.trajectories["physics"][self.controllers[0]].reference_dense
-        self.font = _font(max(11, height // 36))
+        self.text = GlyphText(max(10, height // 36))
         self.radius = 0.012
 
     def close(self) -> None:
@@ -104,32 +148,25 @@ class Composer:
             rgba = np.array(CONTROLLER_RGBA[tr.controller])
             p = to3(tr.position_dense[j])
             lo = max(0, j - self.trail)
-            step = max(1, (j - lo) // 60)
+            step = max(1, (j - lo) // 20)
             trail = to3(tr.position_dense[lo : j + 1 : step], 0.0005)
             if len(trail) > 1:
                 draw.polyline(np.vstack([trail, p]), 2.0, np.r_[rgba[:3], 0.8])
-            ten = tr.tension_dense[j]
-            for a, t in zip(self.anchors, ten):
-                faint = t < SLACK_TENSION
-                draw.segment(a, p, 0.0015 if faint else 0.0025, np.r_[rgba[:3], 0.35 if faint else 0.95])
+            for a, t in zip(self.anchors, tr.tension_dense[j]):
+                slack = t < SLACK_TENSION  # slack cables thin and faint
+                draw.segment(a, p, 1.0 if slack else 2.5, np.r_[rgba[:3], 0.45 if slack else 1.0], line=True)
             draw.sphere(p, self.radius, rgba)
 
     def _caption(self, frame: np.ndarray, j: int) -> np.ndarray:
-        from PIL import Image, ImageDraw
-
-        img = Image.fromarray(frame)
-        d = ImageDraw.Draw(img)
-        size = self.font.size if hasattr(self.font, "size") else 11
-        x0, y0, line = 8, 6, int(size * 1.3)
-        d.text((x0, y0), f"t = {j * self.dt:6.2f} s   (physics; ghost = kinematic)", fill=(20, 20, 20), font=self.font)
+        """Time, and each controller's running ISE in its colour."""
+        x0, y0, line = 8, 4, self.text.height
+        self.text.draw(frame, x0, y0, f"t = {j * self.dt:6.2f} s   physics runs, ghosts: kinematic-ideal", (20, 20, 20))
         for i, (tr, ise) in enumerate(zip(self.runs, self.ise)):
             col = tuple(int(255 * c) for c in CONTROLLER_RGBA[tr.controller][:3])
-            d.text(
-                (x0, y0 + line * (i + 1)),
-                f"{LABELS[tr.controller]:<9}  ISE x {ise[j, 0]:.2e}  y {ise[j, 1]:.2e}",
-                fill=col, font=self.font,
-            )
-        return np.asarray(img)
+            y = y0 + line * (i + 1)
+            self.text.draw(frame, x0, y, LABELS[tr.controller], col)
+            self.text.draw(frame, x0 + 6 * line, y, f"ISE x {ise[j, 0]:.3e}   y {ise[j, 1]:.3e}", col)
+        return frame
 
     def render(self, j: int) -> np.ndarray:
         self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)

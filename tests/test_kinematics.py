@@ -1,0 +1,115 @@
+import mujoco
+import numpy as np
+import pytest
+
+from cddr_mj import kinematics as kin
+from cddr_mj.config import PAPER_ANCHORS, ConfigError, RobotConfig
+from cddr_mj.model import build_model
+
+A = np.array(PAPER_ANCHORS)
+
+
+def random_poses(n, seed=0, half=0.3):
+    return np.random.default_rng(seed).uniform(-half, half, size=(n, 2))
+
+
+@pytest.fixture(scope="module")
+def mj():
+    m = build_model()
+    return m, mujoco.MjData(m)
+
+
+def mujoco_lengths_and_jacobian(m, d, p):
+    d.qpos[:] = p
+    mujoco.mj_forward(m, d)
+    dense = np.zeros((m.ntendon, m.nv))
+    mujoco.mju_sparse2dense(dense, d.ten_J, m.ten_J_rownnz, m.ten_J_rowadr, m.ten_J_colind)
+    return d.ten_length.copy(), dense
+
+
+def test_lengths_and_jacobian_equal_mujoco(mj):
+    m, d = mj
+    for p in random_poses(250):
+        length, jac = mujoco_lengths_and_jacobian(m, d, p)
+        np.testing.assert_allclose(kin.cable_lengths(p), length, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(kin.jacobian(p), jac, rtol=0, atol=1e-12)
+
+
+def test_jacobian_with_moved_anchors_equals_mujoco():
+    anchors = ((-0.5, -0.3), (0.4, -0.35), (0.45, 0.3), (-0.4, 0.5))
+    m = build_model(RobotConfig(anchors=anchors))
+    d = mujoco.MjData(m)
+    for p in random_poses(50, seed=3, half=0.25):
+        length, jac = mujoco_lengths_and_jacobian(m, d, p)
+        np.testing.assert_allclose(kin.cable_lengths(p, anchors), length, atol=1e-12)
+        np.testing.assert_allclose(kin.jacobian(p, anchors), jac, atol=1e-12)
+
+
+def test_batched_equals_single():
+    P = random_poses(20, seed=1)
+    np.testing.assert_allclose(kin.cable_lengths(P), np.array([kin.cable_lengths(p) for p in P]))
+    np.testing.assert_allclose(kin.jacobian(P), np.array([kin.jacobian(p) for p in P]))
+
+
+def test_pseudo_inverse_is_left_inverse():
+    J = kin.jacobian(random_poses(300, seed=2))
+    np.testing.assert_allclose(kin.pseudo_inverse(J) @ J, np.broadcast_to(np.eye(2), (300, 2, 2)), atol=1e-12)
+
+
+def test_pseudo_inverse_matches_numpy_pinv():
+    for p in random_poses(20, seed=4):
+        J = kin.jacobian(p)
+        np.testing.assert_allclose(kin.pseudo_inverse(J), np.linalg.pinv(J), atol=1e-12)
+
+
+def test_forward_inverts_lengths():
+    P = random_poses(300, seed=5, half=0.33)
+    np.testing.assert_allclose(kin.forward_position(kin.cable_lengths(P)), P, atol=1e-12)
+    p = np.array([0.1, -0.2])
+    np.testing.assert_allclose(kin.forward_position(kin.cable_lengths(p)), p, atol=1e-12)
+
+
+def test_forward_least_squares_with_noise():
+    p = np.array([0.05, 0.12])
+    noisy = kin.cable_lengths(p) + np.array([1e-4, -1e-4, 1e-4, -1e-4])
+    q = kin.forward_position(noisy)
+    # the least-squares solution has residual orthogonal to the Jacobian's columns
+    r = kin.cable_lengths(q) - noisy
+    np.testing.assert_allclose(kin.jacobian(q).T @ r, 0.0, atol=1e-14)
+    assert np.linalg.norm(q - p) < 3e-4
+
+
+def test_cable_angles_are_quadrant_correct():
+    # at the origin every cable points from its anchor to the centre
+    np.testing.assert_allclose(kin.cable_angles([0.0, 0.0]), np.deg2rad([45, 135, -135, -45]), atol=1e-15)
+    for p in random_poses(100, seed=6):
+        th = kin.cable_angles(p)
+        L = kin.cable_lengths(p)
+        # the paper's loop closure: P = A_i + L_i (cos th_i, sin th_i)
+        np.testing.assert_allclose(A + L[:, None] * np.c_[np.cos(th), np.sin(th)], np.tile(p, (4, 1)), atol=1e-14)
+
+
+def test_rows_of_jacobian_are_cosines_of_angles():
+    p = np.array([0.12, -0.07])
+    th = kin.cable_angles(p)
+    np.testing.assert_allclose(kin.jacobian(p), np.c_[np.cos(th), np.sin(th)], atol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "point, words",
+    [
+        ((0.4, 0.0), "outside the workspace"),
+        ((0.0, -0.35), "outside the workspace"),
+        ((0.34, 0.34), "within 0.02 m of anchor_3"),
+        ((-0.345, -0.34), "within 0.02 m of anchor_1"),
+        ((float("nan"), 0.0), "not a finite"),
+    ],
+)
+def test_workspace_check_refuses(point, words):
+    with pytest.raises(ConfigError, match=words):
+        kin.check_workspace(point, PAPER_ANCHORS, 0.02, what="target")
+
+
+def test_workspace_check_accepts_inside():
+    for p in [(0.0, 0.0), (0.2, -0.2), (0.3, 0.0), (-0.32, 0.31)]:
+        assert kin.workspace_error(p) is None
