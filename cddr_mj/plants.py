@@ -155,7 +155,13 @@ class PhysicsPlant(Plant, _Grid):
         self._ctrl = np.zeros((1, self.steps, self.model.nu))
         self._sens = np.zeros((1, self.steps, self.model.nsensordata))
         self._rollout = rollout.Rollout(nthread=0)
-        self._out = np.zeros((self.size, self.model.nsensordata))  # pos(2) len(4) rate(4) force(4)
+        # rollout's states are those after each step, its sensordata is computed inside each
+        # step, before integration: positions come from the states, forces from the sensors
+        # (the force that acted over the step ending at the grid point).
+        self._qpos = mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_TIME)
+        self._qvel = self._qpos + self.model.nq
+        self._force = self.model.sensor("force_1").adr[0]
+        self._out = np.zeros((self.size, 8))  # position (2), velocity (2), force (4)
 
     def _warnings(self) -> list[str]:
         return [
@@ -170,7 +176,8 @@ class PhysicsPlant(Plant, _Grid):
         self.data.qpos[:] = p0
         mj.mj_forward(self.model, self.data)
         mj.mj_getState(self.model, self.data, self._state0[0], self._spec)
-        self._out[0] = self.data.sensordata
+        self._out[0] = 0.0
+        self._out[0, :2] = self.data.qpos
         self.k = 0
         return self._out[0, :2].copy()
 
@@ -183,13 +190,16 @@ class PhysicsPlant(Plant, _Grid):
         )
         self._state0[0] = self._states[0, -1]
         base = k * s
-        self._out[base + 1 : base + 1 + s] = self._sens[0]
+        rows = self._out[base + 1 : base + 1 + s]
+        rows[:, 0:2] = self._states[0, :, self._qpos : self._qpos + 2]
+        rows[:, 2:4] = self._states[0, :, self._qvel : self._qvel + 2]
+        rows[:, 4:8] = self._sens[0, :, self._force : self._force + 4]
         self.k += 1
         t = (base + s) * self.dt
         warn = self._warnings()
         if warn:
             raise PlantError(f"MuJoCo warning by t={t:.3f} s: {', '.join(warn)}")
-        if not np.all(np.isfinite(self._sens)):
+        if not np.all(np.isfinite(rows)):
             raise PlantError(f"state became non-finite by t={t:.3f} s")
         p = self._out[base + s, :2]
         self.check(p, t)
@@ -197,11 +207,13 @@ class PhysicsPlant(Plant, _Grid):
 
     def dense(self):
         out = self._out[: self.k * self.steps + 1]
+        p, v = out[:, 0:2], out[:, 2:4]
+        jac = jacobian(p, self.anchors)
         return {
-            "position": out[:, 0:2].copy(),
-            "lengths": out[:, 2:6].copy(),
-            "rates": out[:, 6:10].copy(),
-            "tension": 0.0 - out[:, 10:14],  # +0.0 where slack
+            "position": p.copy(),
+            "lengths": cable_lengths(p, self.anchors),
+            "rates": np.einsum("mij,mj->mi", jac, v),
+            "tension": 0.0 - out[:, 4:8],  # +0.0 where slack
         }
 
 

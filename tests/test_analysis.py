@@ -1,0 +1,62 @@
+import numpy as np
+import pytest
+
+from cddr_mj import analysis
+from cddr_mj.config import ScenarioConfig
+
+
+def test_ise_of_first_order_decay():
+    # e(t) = e0 exp(-t / tau): ISE = e0^2 tau / 2 (1 - exp(-2T / tau))
+    e0, tau, T = 0.2, 0.5, 10.0
+    t = np.linspace(0.0, T, 200_001)
+    e = e0 * np.exp(-t / tau)
+    want = e0**2 * tau / 2 * (1 - np.exp(-2 * T / tau))
+    np.testing.assert_allclose(analysis.ise(t, e[:, None]), [want], rtol=1e-8)
+
+
+def test_ise_of_linear_ramp_is_exact_enough():
+    # e(t) = 1 - t on [0, 1]: ∫ e^2 = 1/3; the trapezoid error is h^2/6
+    t = np.linspace(0, 1, 1001)
+    got = analysis.ise(t, (1 - t)[:, None])[0]
+    assert got == pytest.approx(1 / 3 + (1e-3) ** 2 / 6, rel=1e-12)
+
+
+def test_ise_sampled_by_hand():
+    # samples 0.2, 0.1, 0.05 held for Ts = 0.1: 0.1 * (0.04 + 0.01 + 0.0025) = 0.00525
+    e = np.array([[0.2, -0.2], [0.1, -0.1], [0.05, -0.05]])
+    np.testing.assert_allclose(analysis.ise_sampled(e, 0.1), [0.00525, 0.00525], rtol=1e-14)
+
+
+def test_delta_reproduces_the_papers_table_4():
+    # Table 4: PI 0.0080, SMC 0.0039, Fuzzy-SMC 0.0017 -> Δ1 = 78.57, Δ2 = 129.89
+    assert analysis.delta_pct(0.0039, 0.0017) == pytest.approx(78.57, abs=0.005)
+    assert analysis.delta_pct(0.0080, 0.0017) == pytest.approx(129.90, abs=0.01)
+
+
+def test_delta_of_the_papers_table_5_is_not_its_printed_value():
+    # Table 5 prints Δ1 = 78.57 but its ISE values give 71.43; Δ2 = 133.33 does follow
+    assert analysis.delta_pct(0.0038, 0.0018) == pytest.approx(71.43, abs=0.005)
+    assert analysis.delta_pct(0.0090, 0.0018) == pytest.approx(133.33, abs=0.005)
+
+
+def test_step_response_overshoot_and_settling():
+    t = np.linspace(0, 10, 10_001)
+    target = np.array([0.2, -0.2])
+    # under-damped response: 1 - exp(-t) cos(2t) scaled to the step
+    shape = 1 - np.exp(-t) * np.cos(2 * t)
+    p = target[None, :] * shape[:, None]
+    r = analysis.step_response(t, p, (0.0, 0.0), target)
+    over = 100 * (shape.max() - 1)
+    assert r["overshoot_pct"]["x"] == pytest.approx(over, rel=1e-9)
+    assert r["overshoot_pct"]["y"] == pytest.approx(over, rel=1e-9)
+    settle = r["settling_time_s"]["x"]
+    assert np.all(np.abs(shape[t >= settle] - 1) <= 0.02)
+    assert np.abs(shape[t < settle][-1] - 1) > 0.02
+
+
+def test_step_response_without_a_step_on_an_axis():
+    t = np.linspace(0, 1, 11)
+    p = np.zeros((11, 2))
+    r = analysis.step_response(t, p, (0.0, 0.0), (0.0, 0.1))
+    assert r["overshoot_pct"]["x"] is None
+    assert r["settling_time_s"]["y"] is None  # never reaches the band

@@ -1,0 +1,138 @@
+"""Properties of every controller on every scenario and plant."""
+
+import numpy as np
+import pytest
+
+from cddr_mj.config import CONTROLLERS, GainsConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
+from cddr_mj.experiment import run_all
+from cddr_mj.simulation import Integral, SimulationError, simulate
+
+SCENARIOS = {
+    "step": ScenarioConfig(kind="step", duration=6.0),
+    "square": ScenarioConfig(kind="square", duration=12.0),
+    "waypoints": ScenarioConfig(kind="waypoints", duration=6.0, waypoints=((0.1, 0.1), (-0.1, 0.15), (0.0, -0.2)), speed=0.1),
+}
+
+
+def cfg_for(scenario, **kw):
+    return RunConfig(scenario=scenario, video=VideoConfig(enabled=False), figures=False, **kw)
+
+
+@pytest.mark.parametrize("plant", ["kinematic", "physics"])
+@pytest.mark.parametrize("scenario", list(SCENARIOS))
+@pytest.mark.parametrize("controller", CONTROLLERS)
+def test_every_run_is_finite_and_well_shaped(controller, scenario, plant):
+    cfg = cfg_for(SCENARIOS[scenario])
+    tr = simulate(cfg, controller, plant)
+    n = int(round(cfg.scenario.duration / cfg.timing.ts))
+    m = n * cfg.steps_per_sample + 1
+    assert tr.t.shape == (n,) and tr.position.shape == (n, 2) and tr.rates_cmd.shape == (n, 4)
+    assert tr.position_dense.shape == (m, 2) and tr.lengths_dense.shape == (m, 4)
+    for name in ("position", "error", "integral", "command", "rates_cmd", "position_dense", "lengths_dense", "rates_dense"):
+        assert np.all(np.isfinite(getattr(tr, name))), name
+    # the dense record agrees with the samples at the sample times
+    np.testing.assert_array_equal(tr.position_dense[:: cfg.steps_per_sample][:n], tr.position)
+    if plant == "physics":
+        assert np.all(tr.tension_dense >= 0.0) and np.all(tr.tension_dense <= cfg.robot.force_limit + 1e-9)
+    else:
+        assert tr.tension_dense is None
+    # every controller moves the effector towards the reference
+    assert np.linalg.norm(tr.error_dense[-1]) < np.linalg.norm(tr.error_dense[0])
+
+
+@pytest.mark.parametrize("kind", ["step", "square"])
+def test_full_length_runs_are_finite_and_deterministic(kind):
+    cfg = cfg_for(ScenarioConfig(kind=kind))  # 110 s, the paper's length
+    a = run_all(cfg)
+    b = run_all(cfg)
+    assert a.metrics == b.metrics
+    for plant in cfg.plants:
+        for c in CONTROLLERS:
+            np.testing.assert_array_equal(a.trajectories[plant][c].position_dense, b.trajectories[plant][c].position_dense)
+            assert all(np.isfinite(v) for v in a.metrics[plant][c]["ise"].values())
+    assert a.metrics["physics"]["fuzzy_smc"]["fuzzy_saturated_samples"] == 0
+
+
+@pytest.mark.parametrize("kind", ["step", "square"])
+def test_stiff_servo_physics_matches_kinematic_ise(kind):
+    """With a stiff servo (kv 2000, 10 g), a 0.2 ms step and Ts = 10 ms the physics run
+    is the kinematic model: ISE within 1 % for every controller."""
+    cfg = cfg_for(
+        ScenarioConfig(kind=kind, duration=10.0),
+        robot=RobotConfig(kv=2000.0, mass=0.01, force_limit=1e4, timestep=0.0002),
+        timing=TimingConfig(ts=0.01),
+    )
+    r = run_all(cfg)
+    for c in CONTROLLERS:
+        for a in ("x", "y"):
+            k, p = r.metrics["kinematic"][c]["ise"][a], r.metrics["physics"][c]["ise"][a]
+            assert abs(p / k - 1) < 0.01, (c, a, p, k)
+        assert r.comparison[c]["max_deviation"] < 1e-3
+
+
+def test_softer_servo_lags_more():
+    """With a force limit that does not bind, the deviation from the kinematic run falls as
+    kv rises. (With the 50 N limit binding at 1 ms steps it rises again past kv ~ 200: see
+    the kv sweep of the paper report.)"""
+    base = ScenarioConfig(kind="square", duration=10.0)
+    dev = []
+    for kv in (2000.0, 100.0, 20.0):
+        r = run_all(cfg_for(base, robot=RobotConfig(kv=kv, force_limit=1e4), controllers=("smc",)))
+        dev.append(r.comparison["smc"]["rms_deviation"])
+    assert dev[0] < dev[1] < dev[2]
+
+
+def test_kinematic_plant_is_converged():
+    """The RK45 tolerance is far below what the ISE resolves (measured: ~1e-10 relative)."""
+    sc = ScenarioConfig(kind="square", duration=10.0)
+    a = simulate(cfg_for(sc, timing=TimingConfig(rtol=1e-10, atol=1e-12)), "smc", "kinematic")
+    b = simulate(cfg_for(sc, timing=TimingConfig(rtol=1e-12, atol=1e-14)), "smc", "kinematic")
+    ia = np.trapezoid(a.error_dense**2, a.t_dense, axis=0)
+    ib = np.trapezoid(b.error_dense**2, b.t_dense, axis=0)
+    np.testing.assert_allclose(ia, ib, rtol=1e-8)
+    assert np.max(np.abs(a.position_dense - b.position_dense)) < 1e-9
+
+
+def test_pi_first_sample_is_deadbeat_on_the_kinematic_plant():
+    """Kp Ts = 1 with Ki = 0: the first held command v = e0 / Ts would reach the target in
+    one period if J stayed constant; along an axis of symmetry it nearly does."""
+    cfg = cfg_for(ScenarioConfig(kind="step", duration=0.2, target=(0.1, 0.0)), gains=GainsConfig(ki=0.0))
+    tr = simulate(cfg, "pi", "kinematic")
+    np.testing.assert_allclose(tr.command[0], [1.0, 0.0])
+    assert abs(tr.position[1, 1]) < 1e-12  # symmetry keeps y at 0
+    assert abs(tr.position[1, 0] - 0.1) < 0.01
+
+
+@pytest.mark.parametrize("rule, want", [
+    ("forward", [0.0, 0.02, 0.03]),
+    ("backward", [0.02, 0.03, 0.035]),
+    ("trapezoid", [0.0, 0.015, 0.0225]),
+])
+def test_integral_rules_by_hand(rule, want):
+    integ = Integral(rule, 0.1)
+    got = []
+    for e in (0.2, 0.1, 0.05):
+        e = np.array([e, -e])
+        i = integ.value(e)
+        got.append(i[0])
+        np.testing.assert_allclose(i[1], -i[0])
+        integ.commit(e, i)
+    np.testing.assert_allclose(got, want, atol=1e-15)
+
+
+def test_sign_switch_chatters_more_than_sigmoid():
+    sc = ScenarioConfig(kind="step", duration=10.0)
+    tv = {}
+    for sw in ("sigmoid", "sign"):
+        r = run_all(cfg_for(sc, gains=GainsConfig(smc_switch=sw), controllers=("smc",), plants=("kinematic",)))
+        tv[sw] = r.metrics["kinematic"]["smc"]["rate_cmd_total_variation"]
+    assert tv["sign"] > 5 * tv["sigmoid"]
+
+
+def test_runaway_names_controller_plant_and_time():
+    # a huge gain at a long sample period overshoots out of the frame
+    cfg = cfg_for(ScenarioConfig(kind="step", duration=5.0), gains=GainsConfig(kp=40.0), controllers=("pi",))
+    with pytest.raises(SimulationError, match=r"pi on the kinematic plant stopped at t=\d+\.\d+ s: runaway"):
+        simulate(cfg, "pi", "kinematic")
+    with pytest.raises(SimulationError, match=r"pi on the physics plant stopped at t="):
+        simulate(cfg, "pi", "physics")
