@@ -20,9 +20,11 @@ DEBIAN_HINT = (
 
 _PROBE = (
     "import mujoco\n"
-    "ctx = mujoco.GLContext(16, 16)\n"
-    "ctx.make_current()\n"
-    "ctx.free()\n"
+    "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"0.1\"/></worldbody></mujoco>')\n"
+    "r = mujoco.Renderer(m, 16, 16)\n"
+    "r.update_scene(mujoco.MjData(m))\n"
+    "assert r.render().shape == (16, 16, 3)\n"
+    "r.close()\n"
 )
 
 CONTROLLER_RGBA = {
@@ -53,12 +55,8 @@ def _probe(backend: str) -> str | None:
 
 
 def _probe_here() -> str | None:
-    import mujoco
-
     try:
-        ctx = mujoco.GLContext(16, 16)
-        ctx.make_current()
-        ctx.free()
+        exec(_PROBE, {})
     except Exception as exc:  # any failure means no usable context
         return f"{type(exc).__name__}: {exc}"
     return None

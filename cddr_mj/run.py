@@ -139,6 +139,7 @@ def config_from_args(a: argparse.Namespace, kind: str | None = None) -> RunConfi
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .rendering import GLUnavailable
     from .rundir import check_writable
     from .simulation import SimulationError
 
@@ -162,14 +163,14 @@ def main(argv: list[str] | None = None) -> int:
         if cfg.video.enabled and "physics" in cfg.plants:
             from .rendering import select_backend
 
-            select_backend()
+            select_backend()  # before MuJoCo is first imported
         path, results = execute(cfg, a.out, quiet=a.quiet)
-    except (ConfigError, OSError, RuntimeError) as exc:
-        # ConfigError: bad input; OSError: unwritable output; RuntimeError: a run stopped
-        # (SimulationError) or no GL backend. The run directory, if any, is marked failed.
-        kind = "error" if not isinstance(exc, SimulationError) else "run failed"
+    except (ConfigError, OSError, GLUnavailable, SimulationError) as exc:
+        # bad input, an unwritable --out, no GL backend, or a run that stopped; any run
+        # directory already made is marked .failed
+        kind = "run failed" if isinstance(exc, SimulationError) else "error"
         print(f"{PROG}: {kind}: {exc}", file=sys.stderr)
-        return 2 if isinstance(exc, (ConfigError, OSError)) else 1
+        return 1 if isinstance(exc, SimulationError) else 2
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted; the run directory is marked .failed", file=sys.stderr)
         return 130

@@ -123,7 +123,7 @@ class Composer:
         self.path = to3(ref.points, 0.001)
         self.ref_dense = results.trajectories["physics"][self.controllers[0]].reference_dense
         self.text = GlyphText(max(10, height // 36))
-        self.radius = 0.012
+        self.radius = 0.015
 
     def close(self) -> None:
         self.renderer.close()
@@ -142,8 +142,9 @@ class Composer:
         draw.sphere(to3(self.ref_dense[j], 0.001), 0.006, ref_rgba)  # where the reference is now
         for tr, ghost in zip(self.runs, self.ghosts):
             rgba = np.array(CONTROLLER_RGBA[tr.controller])
-            if ghost is not None:
-                draw.sphere(to3(ghost.position_dense[j]), self.radius, np.r_[rgba[:3], GHOST_ALPHA])
+            if ghost is not None:  # larger and lower: a ring around the effector when they coincide
+                draw.sphere(to3(ghost.position_dense[j], -0.4 * self.radius), 1.25 * self.radius,
+                            np.r_[rgba[:3], GHOST_ALPHA])
         for tr in self.runs:
             rgba = np.array(CONTROLLER_RGBA[tr.controller])
             p = to3(tr.position_dense[j])

@@ -1,0 +1,137 @@
+"""The command line, called as main([...]) the way a user types it."""
+
+import json
+import os
+import stat
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cddr_mj.run import main
+
+FAST = ["--duration", "3", "--no-video", "--no-figures", "--quiet"]
+
+
+def run_dirs(out: Path):
+    return sorted(p for p in out.iterdir() if not p.name.startswith("."))
+
+
+def test_main_writes_a_complete_directory(tmp_path, capsys):
+    assert main(["step", "--duration", "3", "--no-video", "--no-figures", "--out", str(tmp_path)]) == 0
+    (d,) = run_dirs(tmp_path)
+    assert d.name.startswith("step-") and not d.name.endswith(".failed")
+    for f in ("config.json", "metrics.json", "report.md", "trajectories.npz"):
+        assert (d / f).stat().st_size > 0
+    m = json.loads((d / "metrics.json").read_text())
+    assert m["scenario"] == "step"
+    assert set(m["runs"]) == {"kinematic", "physics"}
+    assert set(m["runs"]["physics"]) == {"pi", "smc", "fuzzy_smc"}
+    assert set(m["runs"]["physics"]["pi"]["ise"]) == {"x", "y"}
+    cfg = json.loads((d / "config.json").read_text())
+    assert cfg["versions"]["mujoco"] == "4.0.1"
+    assert cfg["config"]["timing"]["ts"] == 0.1
+    npz = np.load(d / "trajectories.npz")
+    assert npz["physics__smc__tension_dense"].shape[1] == 4
+    assert npz["kinematic__pi__t"].shape == (30,)
+    out = capsys.readouterr().out
+    assert "| X |" in out and "Δ1 %" in out and "kinematic vs physics" in out
+    assert (d / "report.md").read_text() in out
+
+
+def test_config_json_reruns_the_same_run(tmp_path):
+    from cddr_mj.config import RunConfig
+    from cddr_mj.experiment import run_all
+
+    assert main(["square", *FAST, "--controllers", "smc", "--kv", "150", "--out", str(tmp_path)]) == 0
+    (d,) = run_dirs(tmp_path)
+    cfg = RunConfig.from_dict(json.loads((d / "config.json").read_text())["config"])
+    assert cfg.robot.kv == 150.0 and cfg.controllers == ("smc",)
+    again = run_all(cfg).metrics_json()
+    assert json.loads((d / "metrics.json").read_text()) == json.loads(json.dumps(again))
+
+
+def test_same_config_same_bytes(tmp_path):
+    for i in range(2):
+        assert main(["square", *FAST, "--out", str(tmp_path / str(i))]) == 0
+    a, b = (run_dirs(tmp_path / str(i))[0] for i in range(2))
+    assert (a / "metrics.json").read_bytes() == (b / "metrics.json").read_bytes()
+    assert (a / "report.md").read_bytes() == (b / "report.md").read_bytes()
+
+
+def test_waypoints_from_cli_and_file(tmp_path):
+    assert main(["waypoints", *FAST, "--points", "0.1,0.1;-0.1,0.1", "--path-speed", "0.2", "--out", str(tmp_path / "a")]) == 0
+    f = tmp_path / "pts.json"
+    f.write_text(json.dumps([[0.1, 0.1], [-0.1, 0.1]]))
+    assert main(["waypoints", *FAST, "--points-file", str(f), "--path-speed", "0.2", "--out", str(tmp_path / "b")]) == 0
+    a, b = (run_dirs(tmp_path / s)[0] for s in "ab")
+    assert (a / "metrics.json").read_bytes() == (b / "metrics.json").read_bytes()
+
+
+BAD = [
+    (["spiral"], "invalid choice"),
+    (["step", "--target", "0.5,0"], "outside the workspace"),
+    (["step", "--target", "0.34,0.34"], "within 0.02 m of anchor_3"),
+    (["square", "--side", "0.8"], "square corner"),
+    (["waypoints"], "needs at least one point"),
+    (["waypoints", "--points", "0.1,0.1;0.4,0.1"], "waypoint"),
+    (["step", "--ts", "0"], "ts must be > 0"),
+    (["step", "--ts", "-0.1"], "ts must be > 0"),
+    (["step", "--ts", "0.0015"], "whole multiple of the physics step"),
+    (["step", "--kp", "-1"], "kp must be >= 0"),
+    (["step", "--ki", "nan"], "--ki must be a finite number"),
+    (["step", "--k1", "inf"], "--k1 must be a finite number"),
+    (["step", "--controllers", "pi,lqr"], "unknown controller 'lqr'"),
+    (["step", "--mass", "0"], "mass must be > 0"),
+    (["step", "--size", "640by480"], "WxH"),
+    (["step", "--target", "a,b"], "expected 'X,Y'"),
+]
+
+
+@pytest.mark.parametrize("argv, words", BAD)
+def test_bad_input_is_one_line_and_leaves_nothing(tmp_path, capsys, argv, words):
+    code = main([*argv, "--no-video", "--quiet", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert words in err
+    assert len(err.strip().splitlines()) == 1, err
+    assert "Traceback" not in err
+    assert not tmp_path.exists() or run_dirs(tmp_path) == []
+
+
+def test_unwritable_out(tmp_path, capsys):
+    if os.geteuid() == 0:
+        target = Path("/proc/cddr-mj-cannot-write-here")  # root can write anywhere else
+    else:
+        target = tmp_path / "ro"
+        target.mkdir()
+        target.chmod(stat.S_IRUSR | stat.S_IXUSR)
+    code = main(["step", *FAST, "--out", str(target / "runs")])
+    err = capsys.readouterr().err
+    assert code == 2 and "cannot write runs into" in err and "--out" in err
+    assert len(err.strip().splitlines()) == 1
+
+
+def test_a_failed_run_is_marked_failed(tmp_path, capsys):
+    code = main(["step", *FAST, "--kp", "40", "--controllers", "pi", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 1 and "pi on the kinematic plant stopped at t=" in err
+    (d,) = run_dirs(tmp_path)
+    assert d.name.endswith(".failed")
+    assert "runaway" in (d / "error.txt").read_text()
+    assert not (d / "metrics.json").exists()
+
+
+def test_help_exits_zero(capsys):
+    assert main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "--controllers" in out and "--fuzzy-backend" in out and "--video-per-controller" in out
+
+
+def test_module_entry_point(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "cddr_mj.run", "step", *FAST, "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert len(run_dirs(tmp_path)) == 1
