@@ -95,6 +95,7 @@ def build_parser() -> argparse.ArgumentParser:
     o.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     o.add_argument("--dense-every", type=int, default=10, help="keep every Nth physics step in trajectories.npz")
     o.add_argument("--quiet", action="store_true", help="no progress bars or tables")
+    o.add_argument("--tune-evals", type=int, default=16, help="paper: runs allowed to each Powell search (0: no tuning)")
     return p
 
 

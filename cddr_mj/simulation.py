@@ -137,3 +137,56 @@ def simulate(
         tension_dense=dense.get("tension"),
         **rec,
     )
+
+
+def simulate_continuous(cfg: RunConfig, controller: str) -> Trajectory:
+    """The kinematic plant under continuous control (no sampling, no hold): with J taken at
+    the current pose, J* J = I and the closed loop is Pdot = v(e, ∫e, Pd_dot), d∫e/dt = e,
+    integrated with RK45 at the configured tolerances and read on the dense grid. For the
+    assumption study: what the paper's numbers would be without the 0.1 s sample."""
+    from scipy.integrate import solve_ivp
+
+    dt = cfg.robot.timestep
+    steps = cfg.steps_per_sample
+    n = n_samples(cfg)
+    t_dense = np.arange(n * steps + 1) * dt
+    ref = make_reference(cfg.scenario)
+    ctrl = make_controller(controller, cfg.gains)
+    knots = getattr(ref, "knots_t", np.array([0.0]))
+    bounds = sorted({0.0, float(t_dense[-1]), *[float(k) for k in knots if 0.0 < k < t_dense[-1]]})
+
+    def rhs(t, y):
+        pd, pd_dot = ref(t)
+        e = pd - y[:2]
+        return np.concatenate([ctrl(e, y[2:], pd_dot), e])
+
+    y = np.concatenate([np.asarray(cfg.scenario.start, dtype=float), np.zeros(2)])
+    out = np.zeros((len(t_dense), 4))
+    out[0] = y
+    # integrate piece by piece between the reference's knots, where Pd_dot jumps
+    for t0, t1 in zip(bounds[:-1], bounds[1:]):
+        sel = (t_dense > t0) & (t_dense <= t1)
+        sol = solve_ivp(rhs, (t0, t1), y, method="RK45", rtol=cfg.timing.rtol, atol=cfg.timing.atol,
+                        t_eval=t_dense[sel])
+        if sol.status != 0:
+            raise SimulationError(f"{controller} under continuous control failed at t={sol.t[-1]:.2f} s: {sol.message}")
+        out[sel] = sol.y.T
+        y = sol.y[:, -1]
+    p, integ = out[:, :2], out[:, 2:]
+    pd_dense, pd_dot_dense = ref(t_dense)
+    e = pd_dense - p
+    v = np.asarray(ctrl(e, integ, pd_dot_dense), dtype=float)
+    idx = np.arange(n) * steps
+    anchors = np.asarray(cfg.robot.anchors, dtype=float)
+    jac = jacobian(p, anchors)
+    from .kinematics import cable_lengths
+
+    return Trajectory(
+        plant="kinematic-continuous", controller=controller, ts=dt, dt=dt,
+        t=t_dense[idx], position=p[idx], reference=pd_dense[idx], reference_rate=pd_dot_dense[idx],
+        error=e[idx], integral=integ[idx], command=v[idx],
+        rates_cmd=np.einsum("mij,mj->mi", jac[idx], v[idx]),
+        t_dense=t_dense, position_dense=p, reference_dense=pd_dense,
+        lengths_dense=cable_lengths(p, anchors), rates_dense=np.einsum("mij,mj->mi", jac, v),
+        tension_dense=None,
+    )
