@@ -64,18 +64,45 @@ def _progress(total: int, desc: str, quiet: bool):
     return tqdm(total=total, desc=desc, unit="sample", leave=False)
 
 
-def run_all(cfg: RunConfig, quiet: bool = True) -> Results:
+def _simulate_pair(args) -> Trajectory:
+    cfg, ctrl, plant = args
+    return simulate(cfg, ctrl, plant)
+
+
+def _fork_context():
+    import multiprocessing as mp
+
+    return mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+
+
+def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1) -> Results:
+    """Every controller on every plant; with workers > 1 the runs go to forked processes
+    (each run is independent and deterministic, so the numbers are the same)."""
     validate(cfg)
-    trajs: dict[str, dict[str, Trajectory]] = {}
-    for plant in cfg.plants:
-        trajs[plant] = {}
-        for ctrl in cfg.controllers:
+    pairs = [(plant, ctrl) for plant in cfg.plants for ctrl in cfg.controllers]
+    ctx = _fork_context()
+    done: dict[tuple[str, str], Trajectory] = {}
+    if workers > 1 and len(pairs) > 1 and ctx is not None:
+        import concurrent.futures as cf
+
+        bar = _progress(len(pairs), "runs", quiet)
+        with cf.ProcessPoolExecutor(max_workers=min(workers, len(pairs)), mp_context=ctx) as ex:
+            futs = {ex.submit(_simulate_pair, (cfg, c, p)): (p, c) for p, c in pairs}
+            for f in cf.as_completed(futs):
+                done[futs[f]] = f.result()
+                if bar:
+                    bar.update(1)
+        if bar:
+            bar.close()
+    else:
+        for plant, ctrl in pairs:
             bar = _progress(n_samples(cfg), f"{ctrl} on {plant}", quiet)
             try:
-                trajs[plant][ctrl] = simulate(cfg, ctrl, plant, bar.update if bar else None)
+                done[(plant, ctrl)] = simulate(cfg, ctrl, plant, bar.update if bar else None)
             finally:
                 if bar:
                     bar.close()
+    trajs = {p: {c: done[(p, c)] for c in cfg.controllers} for p in cfg.plants}
     mets = {p: {c: metrics(tr, cfg.scenario) for c, tr in d.items()} for p, d in trajs.items()}
     comparison = {}
     if "kinematic" in trajs and "physics" in trajs:
@@ -105,26 +132,46 @@ def write_results(results: Results, rd: RunDir) -> None:
     rd.write_npz("trajectories.npz", trajectory_arrays(results, results.config.dense_every))
 
 
-def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = None, extra=None) -> tuple[Path, Results]:
+def _figures_child(results: Results, path: Path) -> None:
+    from .plots import write_figures
+
+    write_figures(results, path)
+
+
+def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = None,
+            workers: int | None = None) -> tuple[Path, Results]:
     """Run, analyse and write everything into a new run directory; returns its path.
-    On failure the directory is renamed `<name>.failed/` and the exception re-raised.
-    `extra(results, rundir)` may add files (the paper report does)."""
+    On failure the directory is renamed `<name>.failed/` and the exception re-raised."""
+    import os
+
     validate(cfg)
+    workers = workers if workers is not None else (os.cpu_count() or 1)
     rd = RunDir(out, name or f"{cfg.scenario.kind}-{utc_stamp()}")
     try:
         rd.write_json("config.json", {"config": cfg.to_dict(), "versions": versions()})
-        results = run_all(cfg, quiet)
+        results = run_all(cfg, quiet, workers=workers)
         write_results(results, rd)
-        if cfg.figures:
+        video = cfg.video.enabled and "physics" in results.trajectories
+        ctx = _fork_context()
+        child = None
+        if cfg.figures and video and ctx is not None and workers > 1:
+            # figures in a forked child while this process renders (no GL in the child)
+            child = ctx.Process(target=_figures_child, args=(results, rd.path))
+            child.start()
+        elif cfg.figures:
             from .plots import write_figures
 
             write_figures(results, rd.path)
-        if cfg.video.enabled and "physics" in results.trajectories:
-            from .video import write_videos
+        try:
+            if video:
+                from .video import write_videos
 
-            write_videos(results, rd.path, quiet=quiet)
-        if extra is not None:
-            extra(results, rd)
+                write_videos(results, rd.path, quiet=quiet)
+        finally:
+            if child is not None:
+                child.join()
+        if child is not None and child.exitcode != 0:
+            raise RuntimeError(f"writing the figures failed (exit code {child.exitcode}); see the messages above")
         return rd.complete(), results
     except BaseException as exc:
         rd.fail(exc)

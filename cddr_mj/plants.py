@@ -54,9 +54,10 @@ class _Grid:
         self.k = 0  # samples held so far
 
     def check(self, p: np.ndarray, t: float) -> None:
-        if not np.all(np.isfinite(p)):
+        x, y = float(p[0]), float(p[1])  # scalar tests: this runs every sample
+        if not (math.isfinite(x) and math.isfinite(y)):
             raise PlantError(f"position became non-finite at t={t:.3f} s")
-        if np.any(p <= self.lo) or np.any(p >= self.hi):
+        if not (self.lo[0] < x < self.hi[0] and self.lo[1] < y < self.hi[1]):
             raise PlantError(
                 f"runaway at t={t:.3f} s: effector at ({p[0]:.4g}, {p[1]:.4g}) m left the anchor frame"
             )
@@ -164,6 +165,8 @@ class PhysicsPlant(Plant, _Grid):
         self._out = np.zeros((self.size, 8))  # position (2), velocity (2), force (4)
 
     def _warnings(self) -> list[str]:
+        if not self.data.warning.number.any():
+            return []
         return [
             f"{name} ({self.data.warning[int(w)].number}x)"
             for name, w in self._mj.mjtWarning.__members__.items()
@@ -199,7 +202,7 @@ class PhysicsPlant(Plant, _Grid):
         warn = self._warnings()
         if warn:
             raise PlantError(f"MuJoCo warning by t={t:.3f} s: {', '.join(warn)}")
-        if not np.all(np.isfinite(rows)):
+        if not np.isfinite(rows).all():
             raise PlantError(f"state became non-finite by t={t:.3f} s")
         p = self._out[base + s, :2]
         self.check(p, t)
