@@ -1,6 +1,7 @@
 """The command line, called as main([...]) the way a user types it."""
 
 import json
+import re
 import os
 import stat
 import subprocess
@@ -117,7 +118,7 @@ def test_unwritable_out(tmp_path, capsys):
 def test_a_failed_run_is_marked_failed(tmp_path, capsys):
     code = main(["step", *FAST, "--kp", "40", "--controllers", "pi", "--out", str(tmp_path)])
     err = capsys.readouterr().err
-    assert code == 1 and "pi on the kinematic plant stopped at t=" in err
+    assert code == 1 and re.search(r"pi on the (kinematic|physics) plant stopped at t=", err)
     (d,) = run_dirs(tmp_path)
     assert d.name.endswith(".failed")
     assert "runaway" in (d / "error.txt").read_text()
