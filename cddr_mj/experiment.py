@@ -14,7 +14,7 @@ from . import __version__
 from .analysis import compare_plants, metrics
 from .config import RunConfig
 from .report import run_report
-from .rundir import RunDir, utc_stamp
+from .rundir import RunDir, utc_stamp, write_json
 from .simulation import Trajectory, n_samples, simulate
 from .trajectories import check_scenario
 
@@ -126,10 +126,11 @@ def trajectory_arrays(results: Results, every: int) -> dict[str, np.ndarray]:
     return out
 
 
-def write_results(results: Results, rd: RunDir) -> None:
-    rd.write_json("metrics.json", results.metrics_json())
-    rd.write_text("report.md", results.report())
-    rd.write_npz("trajectories.npz", trajectory_arrays(results, results.config.dense_every))
+def write_results(results: Results, out: Path) -> None:
+    """metrics.json, report.md and trajectories.npz into the directory `out`."""
+    write_json(out / "metrics.json", results.metrics_json())
+    (out / "report.md").write_text(results.report())
+    np.savez(out / "trajectories.npz", **trajectory_arrays(results, results.config.dense_every))
 
 
 def _figures_child(results: Results, path: Path) -> None:
@@ -150,7 +151,7 @@ def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = No
     try:
         rd.write_json("config.json", {"config": cfg.to_dict(), "versions": versions()})
         results = run_all(cfg, quiet, workers=workers)
-        write_results(results, rd)
+        write_results(results, rd.path)
         video = cfg.video.enabled and "physics" in results.trajectories
         ctx = _fork_context()
         child = None

@@ -4,15 +4,13 @@ gain tuning, and the kinematic-vs-physics study with a servo-gain and mass sweep
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import dataclasses
-import json
+import os
 from pathlib import Path
 
-import numpy as np
 
 from .analysis import AXES, delta_pct
-from .config import CONTROLLERS, GainsConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
+from .config import CONTROLLERS, RobotConfig, RunConfig, ScenarioConfig, VideoConfig
 from .report import LABELS, fmt
 
 # Tables 4 and 5 as printed (X and Y rows are equal in the paper).
@@ -297,16 +295,14 @@ def run_paper(a) -> int:
         runs_by_test, results = {}, {}
         for t in TESTS:
             say(f"[paper] {t}: 3 controllers on both plants")
-            res = run_all(dataclasses.replace(base_config(t, duration), figures=not a.no_figures))
+            res = run_all(base_config(t, duration), workers=os.cpu_count() or 1)
             results[t], runs_by_test[t] = res, res.metrics
             (rd.path / t).mkdir()
-            sub = RunDir.__new__(RunDir)
-            sub.path = rd.path / t
-            write_results(res, sub)
+            write_results(res, rd.path / t)
             if not a.no_figures:
                 from .plots import write_figures
 
-                write_figures(res, sub.path)
+                write_figures(res, rd.path / t)
         with default_executor() as ex:
             say("[paper] assumption study")
             jobs = [(t, lbl, c, (cfg.to_dict(), c, plant)) for t in TESTS for lbl, cfg, ctrls, plant in variants(t, duration) for c in ctrls]

@@ -12,12 +12,15 @@ import shutil
 import traceback
 from pathlib import Path
 
-import numpy as np
-
 
 def utc_stamp(now: _dt.datetime | None = None) -> str:
     now = now or _dt.datetime.now(_dt.timezone.utc)
     return now.strftime("%Y%m%dT%H%M%SZ")
+
+
+def write_json(path: Path, obj) -> None:
+    """Sorted keys and no NaN: the same results give the same bytes."""
+    Path(path).write_text(json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
 
 
 def check_writable(out: Path) -> None:
@@ -49,13 +52,10 @@ class RunDir:
         return self.path / rel
 
     def write_json(self, rel: str, obj) -> None:
-        self.file(rel).write_text(json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
+        write_json(self.file(rel), obj)
 
     def write_text(self, rel: str, text: str) -> None:
         self.file(rel).write_text(text)
-
-    def write_npz(self, rel: str, arrays: dict[str, np.ndarray]) -> None:
-        np.savez(self.file(rel), **arrays)
 
     def complete(self) -> Path:
         self.path.rename(self.final)

@@ -11,8 +11,6 @@ from __future__ import annotations
 import argparse
 import concurrent.futures as cf
 import dataclasses
-import json
-import math
 import os
 import sys
 from dataclasses import dataclass
@@ -21,7 +19,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .config import CONTROLLERS, ConfigError, GainsConfig, RunConfig, ScenarioConfig
+from .config import CONTROLLERS, ConfigError, RunConfig, ScenarioConfig
 
 TUNABLE = {"pi": ("kp", "ki"), "smc": ("lam", "k1", "delta"), "fuzzy_smc": ("lam", "k1", "delta")}
 BOUNDS = {"kp": (0.5, 19.0), "ki": (0.0, 4.0), "lam": (0.0, 4.0), "k1": (0.0, 4.0), "delta": (0.01, 1.0)}

@@ -2,7 +2,6 @@ import numpy as np
 import pytest
 
 from cddr_mj import analysis
-from cddr_mj.config import ScenarioConfig
 
 
 def test_ise_of_first_order_decay():

@@ -1,16 +1,14 @@
 """Headless video and figures: they decode, show what they should, and fail cleanly."""
 
-import json
 import os
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from cddr_mj.config import RobotConfig, RunConfig, ScenarioConfig, VideoConfig
+from cddr_mj.config import RobotConfig, RunConfig, ScenarioConfig
 from cddr_mj.experiment import run_all
 from cddr_mj.rendering import CONTROLLER_RGBA, GHOST_ALPHA, REFERENCE_RGBA, to3, world_to_pixel
 from cddr_mj.run import main
