@@ -184,6 +184,26 @@ def surface_slope() -> float:
     return float(make_fast_surface()(0.2, 0.0)) / 0.2
 
 
+def tuning_lines(tuning: dict) -> list[str]:
+    """What the reproduction search found, matched or not, against Table 3's gains."""
+    if not tuning:
+        return []
+    def gains(t):
+        return ", ".join(f"{n} {v:.3g}" for n, v in t["reproduce"]["best"].items())
+
+    hit = [c for c, t in tuning.items() if t["reproduce"]["best_value"] < 1e-3]
+    miss = [c for c in tuning if c not in hit]
+    out = []
+    if hit:
+        out.append("- Gains that give the paper's printed step ISE on our kinematic model: "
+                   + "; ".join(f"{LABELS[c]} {gains(tuning[c])} (ISE x {fmt(tuning[c]['reproduce']['ise_x'])})" for c in hit)
+                   + " — against Table 3's Kp 10, Ki 0.08, λ 0.5, k1 1, δ 0.1.")
+    if miss:
+        out.append("- Not matched within the search budget (the closest point found): "
+                   + "; ".join(f"{LABELS[c]} {gains(tuning[c])} (ISE x {fmt(tuning[c]['reproduce']['ise_x'])})" for c in miss) + ".")
+    return out
+
+
 def build_report(runs_by_test, assumptions, sweep, tuning, figures_note: str, duration: float = 110.0) -> str:
     k = {t: runs_by_test[t]["kinematic"] for t in TESTS}
     slope = surface_slope()
@@ -234,6 +254,12 @@ def build_report(runs_by_test, assumptions, sweep, tuning, figures_note: str, du
         f"- Our SMC is closest to the paper: {k['step']['smc']['ise']['x']:.6f} (step) and "
         f"{k['square']['smc']['ise']['x']:.6f} (square) against 0.0039 and 0.0038.",
         f"- Assumption rows that give the paper's ranking: {paper_rows}.",
+        "- The paper says Fuzzy-SMC overshoots less than SMC and settles faster than PI. Step, kinematic "
+        "plant, x: overshoot " + ", ".join(f"{LABELS[c]} {fmt(k['step'][c].get('overshoot_pct', {}).get('x'), '.1f')} %"
+                                          for c in CONTROLLERS)
+        + "; 2 % settling time " + ", ".join(f"{LABELS[c]} {fmt(k['step'][c].get('settling_time_s', {}).get('x'), '.2f')} s"
+                                            for c in CONTROLLERS) + ".",
+        *tuning_lines(tuning),
         "- The square is mostly its initial transient: the reference starts at the corner (0.2, −0.2) "
         "while the effector starts at the origin, so the square's ISE nearly equals the step's.",
         "",
@@ -257,7 +283,7 @@ def build_report(runs_by_test, assumptions, sweep, tuning, figures_note: str, du
             g1 = ", ".join(f"{n} {v:.4g}" for n, v in best["best"].items())
             g2 = ", ".join(f"{n} {v:.4g}" for n, v in rep["best"].items())
             ok = "" if rep["ise_x"] is None else fmt(rep["ise_x"])
-            match = "" if rep["best_value"] < 1e-3 else " (no exact match)"
+            match = "" if rep["best_value"] < 1e-3 else " (not matched within the search budget)"
             parts.append(f"| {LABELS[c]} | {g1} | {fmt(best['best_value'])} | {best['evaluations']} | {g2}{match} | "
                          f"{ok} | {PAPER_ISE['step'][c]:.4f} | {rep['evaluations']} |")
         parts += ["", "Landscapes: tune_<controller>.png (grid over the first two gains, log10 of the objective).", ""]

@@ -26,7 +26,7 @@ def _plt():
     plt.rcParams.update({
         "font.size": 8, "axes.titlesize": 8, "axes.labelsize": 8, "legend.fontsize": 7,
         "xtick.labelsize": 7, "ytick.labelsize": 7, "lines.linewidth": 1.0, "axes.grid": True,
-        "grid.alpha": 0.3, "savefig.dpi": DPI, "savefig.bbox": "tight",
+        "grid.alpha": 0.3, "savefig.dpi": DPI, "savefig.bbox": "tight", "figure.constrained_layout.use": True,
     })
     return plt
 
@@ -37,6 +37,15 @@ def _col(c):
 
 def _thin(n: int) -> slice:
     return slice(None, None, max(1, n // MAX_POINTS))
+
+
+def _envelope(y: np.ndarray, step: int) -> np.ndarray:
+    """Maximum of y over each run of `step` samples starting at y[::step]."""
+    if step <= 1:
+        return y
+    n = -(-len(y) // step) * step
+    pad = np.concatenate([y, np.full(n - len(y), -np.inf)])
+    return pad.reshape(-1, step).max(axis=1)
 
 
 def _save(fig, path: Path, plt) -> Path:
@@ -72,22 +81,26 @@ def xy_paths(results, out: Path, plt) -> Path:
 
 
 def xy_zoom(results, out: Path, plt) -> Path:
-    """Zooms on the start and on the first corner (or the target), like the paper's Fig. 9."""
+    """Zooms like the paper's Fig. 9: where the effector first meets the path (the step's
+    target, or the square's starting corner) and, for the square, its next corner."""
     sc = results.config.scenario
     plants = list(results.trajectories)
     first = next(iter(results.trajectories[plants[0]].values()))
-    corner = first.reference[0] if sc.kind != "step" else np.asarray(sc.target)
     if sc.kind == "square":
         from .trajectories import square_corners
 
-        corner = square_corners(sc)[1]
-    centres = [("start", np.asarray(sc.start)), ("corner" if sc.kind != "step" else "target", corner)]
-    fig, axes = plt.subplots(len(plants), 2, figsize=(COLUMN * 1.6, COLUMN * 0.8 * len(plants)), squeeze=False)
-    half = 0.03
+        c = square_corners(sc)
+        centres = [("first corner (start of the path)", c[0], 0.015), ("next corner", c[1], 0.004)]
+    else:
+        meet = np.asarray(sc.target if sc.kind == "step" else first.reference[0], dtype=float)
+        centres = [("start", np.asarray(sc.start, dtype=float), 0.02), ("target" if sc.kind == "step" else "first point", meet, 0.01)]
+    fig, axes = plt.subplots(len(plants), 2, figsize=(COLUMN * 1.7, COLUMN * 0.85 * len(plants)), squeeze=False)
     for r, plant in enumerate(plants):
-        for ax, (name, c0) in zip(axes[r], centres):
+        for ax, (name, c0, half) in zip(axes[r], centres):
             for c, tr in results.trajectories[plant].items():
-                ax.plot(*tr.position_dense.T, color=_col(c), label=LABELS[c])
+                p = tr.position_dense
+                near = np.all(np.abs(p - c0) < 2 * half, axis=1)
+                ax.plot(np.where(near, p[:, 0], np.nan), np.where(near, p[:, 1], np.nan), color=_col(c), label=LABELS[c])
             ax.plot(*first.reference_dense.T, "--", color=REFERENCE_RGBA[:3], label="reference")
             ax.set_xlim(c0[0] - half, c0[0] + half)
             ax.set_ylim(c0[1] - half, c0[1] + half)
@@ -99,19 +112,20 @@ def xy_zoom(results, out: Path, plt) -> Path:
     return _save(fig, out / "xy_zoom.png", plt)
 
 
-def _time_plot(results, out: Path, plt, name: str, title: str, fn, ylabels) -> Path:
+def _time_plot(results, out: Path, plt, name: str, title: str, fn, ylabels, t_max: float | None = None) -> Path:
     plants = list(results.trajectories)
     fig, axes = plt.subplots(2, len(plants), figsize=(PAGE, COLUMN * 1.1), sharex=True, squeeze=False)
     for col, plant in enumerate(plants):
         for c, tr in results.trajectories[plant].items():
-            s = _thin(len(tr.t_dense))
+            m = len(tr.t_dense) if t_max is None else int(np.searchsorted(tr.t_dense, t_max, side="right"))
+            s = slice(0, m, _thin(m).step)
             y = fn(tr)
             for row in range(2):
                 axes[row, col].plot(tr.t_dense[s], y[s, row], color=_col(c), label=LABELS[c])
-        if name == "position_time":
+        if name.startswith("position_time"):
             tr = next(iter(results.trajectories[plant].values()))
             for row in range(2):
-                axes[row, col].plot(tr.t_dense, tr.reference_dense[:, row], "--", color=REFERENCE_RGBA[:3], label="reference")
+                axes[row, col].plot(tr.t_dense[s], tr.reference_dense[s, row], "--", color=REFERENCE_RGBA[:3], label="reference")
         axes[0, col].set_title(f"{plant} plant")
         axes[1, col].set_xlabel("t [s]")
         for row in range(2):
@@ -141,21 +155,28 @@ def cables(results, out: Path, plt) -> Path:
 
 
 def tensions(results, out: Path, plt) -> Path | None:
+    """Cable tensions on the physics plant, the whole run and its first seconds; slack shaded."""
     runs = results.trajectories.get("physics")
     if not runs:
         return None
-    fig, axes = plt.subplots(len(runs), 1, figsize=(PAGE, 1.5 * len(runs) + 0.4), sharex=True, squeeze=False)
-    for ax, (c, tr) in zip(axes[:, 0], runs.items()):
-        s = _thin(len(tr.t_dense))
-        for i in range(4):
-            ax.plot(tr.t_dense[s], tr.tension_dense[s, i], lw=0.8, label=f"cable {i + 1}")
+    fig, axes = plt.subplots(len(runs), 2, figsize=(PAGE, 1.5 * len(runs) + 0.4), squeeze=False,
+                             gridspec_kw={"width_ratios": [2, 1]})
+    for row, (c, tr) in enumerate(runs.items()):
         slack = tr.tension_dense.min(axis=1) < SLACK_TENSION
-        ax.fill_between(tr.t_dense[s], 0, 1, where=slack[s], transform=ax.get_xaxis_transform(),
-                        color="0.85", step="mid", label="a cable slack")
-        ax.set_ylabel("tension [N]")
-        ax.set_title(f"{LABELS[c]}: cable tensions on the physics plant (grey: a cable slack)")
+        early = tr.t_dense <= min(2.0, tr.t_dense[-1])
+        for ax, sel, title in ((axes[row, 0], slice(None), "whole run"), (axes[row, 1], early, "first 2 s")):
+            t, ten, sl = tr.t_dense[sel], tr.tension_dense[sel], slack[sel]
+            s = _thin(len(t))
+            for i in range(4):  # the envelope of each thinning bin keeps the 1 ms spikes
+                ax.plot(t[s], _envelope(ten[:, i], s.step or 1), lw=0.8, label=f"cable {i + 1}")
+            ax.fill_between(t[s], 0, 1, where=sl[s], transform=ax.get_xaxis_transform(), color="0.88",
+                            step="mid", label="a cable slack")
+            ax.set_ylabel("tension [N]")
+            ax.set_title(f"{LABELS[c]}: {title}")
     axes[0, 0].legend(loc="upper right", ncol=5)
     axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 1].set_xlabel("t [s]")
+    fig.suptitle("cable tensions on the physics plant (grey: a cable below 1 mN)", fontsize=8)
     return _save(fig, out / "tensions.png", plt)
 
 
@@ -185,8 +206,12 @@ def write_figures(results, out: Path) -> list[Path]:
         xy_zoom(results, out, plt),
         _time_plot(results, out, plt, "position_time", "x and y against time (paper Fig. 7)",
                    lambda tr: tr.position_dense, ("x [m]", "y [m]")),
+        _time_plot(results, out, plt, "position_time_start", "x and y against time, first 10 s",
+                   lambda tr: tr.position_dense, ("x [m]", "y [m]"), t_max=10.0),
         _time_plot(results, out, plt, "error_time", "tracking error against time",
                    lambda tr: tr.error_dense, ("error x [m]", "error y [m]")),
+        _time_plot(results, out, plt, "error_time_start", "tracking error against time, first 10 s",
+                   lambda tr: tr.error_dense, ("error x [m]", "error y [m]"), t_max=10.0),
         cables(results, out, plt),
         tensions(results, out, plt),
         kin_vs_phys(results, out, plt),

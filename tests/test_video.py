@@ -15,7 +15,8 @@ from cddr_mj.run import main
 from cddr_mj.video import Composer, frame_indices
 
 FIGURES = [
-    "xy_path.png", "xy_zoom.png", "position_time.png", "error_time.png", "cables_kinematic.png",
+    "xy_path.png", "xy_zoom.png", "position_time.png", "position_time_start.png", "error_time.png",
+    "error_time_start.png", "cables_kinematic.png",
     "cables_physics.png", "tensions.png", "kinematic_vs_physics.png", "fuzzy_surface_3d.png",
     "fuzzy_surface_heatmap.png", "fuzzy_membership.png",
 ]
