@@ -6,7 +6,6 @@
 from __future__ import annotations
 
 import os
-import resource
 import sys
 import tempfile
 import time
@@ -112,25 +111,45 @@ def bench_video() -> None:
     slower = min(render_fps, encode_fps)
     print(f"video {vc.width}x{vc.height}: render {render_fps:.0f} fps, encode {encode_fps:.0f} fps, "
           f"pipeline {pipe_fps:.0f} fps = {pipe_fps / slower:.2f}x the slower raw rate (goal >= 0.8x)")
-    for seconds in (10.0, 110.0):
-        pid = os.fork()
-        if pid == 0:  # measure each length in a fresh child: ru_maxrss is a high-water mark
-            code = 0
-            try:
-                res, vc, idx, Composer, encode = _video_phases(seconds)
-                base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-                from .video import write_video
+    import subprocess
 
-                with tempfile.TemporaryDirectory() as tmp:
-                    write_video(res, Path(tmp) / "v.mp4", list(res.config.controllers))
-                peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-                print(f"  {seconds:>5.0f} s video ({len(idx)} frames): peak RSS {peak / 1024:.0f} MiB, "
-                      f"{(peak - base) / 1024:.0f} MiB above the simulation's", flush=True)
-            except BaseException as exc:  # report, never return into the parent's code
-                print(f"  {seconds:.0f} s video failed: {exc}", flush=True)
-                code = 1
-            os._exit(code)
-        os.waitpid(pid, 0)
+    for seconds in (10.0, 110.0):  # a fresh process each: ru_maxrss is a high-water mark
+        r = subprocess.run([sys.executable, "-c", f"from cddr_mj.bench import video_memory; video_memory({seconds})"],
+                           capture_output=True, text=True)
+        print(r.stdout.strip() or f"  {seconds:.0f} s video failed: {r.stderr.strip().splitlines()[-1:]}", flush=True)
+
+
+def _rss_mib() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def video_memory(seconds: float) -> None:
+    """Resident memory while writing a video of `seconds`, sampled every 20 ms, against the
+    resident memory just before (run in a child process)."""
+    import threading
+
+    from .rendering import select_backend
+    from .video import write_video
+
+    select_backend()
+    res, vc, idx, _, _ = _video_phases(seconds)
+    before = _rss_mib()
+    peak = [before]
+    stop = threading.Event()
+
+    def sample():
+        while not stop.wait(0.02):
+            peak[0] = max(peak[0], _rss_mib())
+
+    th = threading.Thread(target=sample, daemon=True)
+    th.start()
+    with tempfile.TemporaryDirectory() as tmp:
+        write_video(res, Path(tmp) / "v.mp4", list(res.config.controllers))
+    stop.set()
+    th.join()
+    print(f"  {seconds:>5.0f} s video ({len(idx)} frames): resident {before:.0f} MiB before, "
+          f"peak {peak[0]:.0f} MiB while rendering and encoding (+{peak[0] - before:.0f} MiB)")
 
 
 def bench_pipeline() -> None:

@@ -42,6 +42,14 @@ def jacobian(p, anchors=PAPER_ANCHORS) -> np.ndarray:
     return d / np.hypot(d[..., 0], d[..., 1])[..., None]
 
 
+def cable_rates(p, pdot, anchors=PAPER_ANCHORS) -> np.ndarray:
+    """Eq. 5 applied: Ldot = J(P) Pdot, shape (..., 4), without forming J (the hot path of
+    the loop and of the dense records)."""
+    d = cable_vectors(p, anchors)
+    pdot = np.asarray(pdot, dtype=float)[..., None, :]
+    return (d[..., 0] * pdot[..., 0] + d[..., 1] * pdot[..., 1]) / np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+
+
 def pseudo_inverse(j) -> np.ndarray:
     """Eq. 6: J* = (J^T J)^-1 J^T, shape (..., 2, 4)."""
     j = np.asarray(j, dtype=float)

@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from .config import RunConfig
-from .kinematics import cable_lengths, jacobian, pseudo_inverse
+from .kinematics import cable_lengths, cable_rates, jacobian, pseudo_inverse
 
 
 class PlantError(RuntimeError):
@@ -130,10 +130,9 @@ class KinematicPlant(Plant, _Grid):
         p = self._p[:m]
         # the rate held over (t_{j-1}, t_j] is that of sample (j-1) // steps
         held = self._ldot[np.maximum(np.arange(m) - 1, 0) // self.steps]
-        jac = jacobian(p, self.anchors)
-        pdot = np.einsum("mij,mj->mi", pseudo_inverse(jac), held)
-        rates = np.einsum("mij,mj->mi", jac, pdot)
-        return {"position": p.copy(), "lengths": cable_lengths(p, self.anchors), "rates": rates}
+        pdot = np.einsum("mij,mj->mi", pseudo_inverse(jacobian(p, self.anchors)), held)
+        return {"position": p.copy(), "lengths": cable_lengths(p, self.anchors),
+                "rates": cable_rates(p, pdot, self.anchors)}
 
 
 class PhysicsPlant(Plant, _Grid):
@@ -211,11 +210,10 @@ class PhysicsPlant(Plant, _Grid):
     def dense(self):
         out = self._out[: self.k * self.steps + 1]
         p, v = out[:, 0:2], out[:, 2:4]
-        jac = jacobian(p, self.anchors)
         return {
             "position": p.copy(),
             "lengths": cable_lengths(p, self.anchors),
-            "rates": np.einsum("mij,mj->mi", jac, v),
+            "rates": cable_rates(p, v, self.anchors),
             "tension": 0.0 - out[:, 4:8],  # +0.0 where slack
         }
 

@@ -11,7 +11,7 @@ import numpy as np
 
 from .config import RunConfig
 from .controllers import make_controller
-from .kinematics import jacobian
+from .kinematics import cable_lengths, cable_rates
 from .plants import PlantError, make_plant
 from .trajectories import make_reference
 
@@ -106,9 +106,9 @@ def simulate(
             e = pd_all[k] - p
             i_k = integ.value(e)
             v = np.asarray(ctrl(e, i_k, pd_dot_all[k]), dtype=float)
-            if not np.all(np.isfinite(v)):
+            if not np.isfinite(v).all():
                 raise PlantError(f"controller output is not finite at t={t[k]:.3f} s")
-            ldot = jacobian(p, anchors) @ v
+            ldot = cable_rates(p, v, anchors)  # J(P_k) v
             rec["position"][k], rec["error"][k], rec["integral"][k], rec["command"][k] = p, e, i_k, v
             rates_cmd[k] = ldot
             p = pl.hold(ldot)
@@ -178,15 +178,13 @@ def simulate_continuous(cfg: RunConfig, controller: str) -> Trajectory:
     v = np.asarray(ctrl(e, integ, pd_dot_dense), dtype=float)
     idx = np.arange(n) * steps
     anchors = np.asarray(cfg.robot.anchors, dtype=float)
-    jac = jacobian(p, anchors)
-    from .kinematics import cable_lengths
-
+    rates = cable_rates(p, v, anchors)
     return Trajectory(
         plant="kinematic-continuous", controller=controller, ts=dt, dt=dt,
         t=t_dense[idx], position=p[idx], reference=pd_dense[idx], reference_rate=pd_dot_dense[idx],
         error=e[idx], integral=integ[idx], command=v[idx],
-        rates_cmd=np.einsum("mij,mj->mi", jac[idx], v[idx]),
+        rates_cmd=rates[idx],
         t_dense=t_dense, position_dense=p, reference_dense=pd_dense,
-        lengths_dense=cable_lengths(p, anchors), rates_dense=np.einsum("mij,mj->mi", jac, v),
+        lengths_dense=cable_lengths(p, anchors), rates_dense=rates,
         tension_dense=None,
     )

@@ -51,6 +51,13 @@ def test_batched_equals_single():
     np.testing.assert_allclose(kin.jacobian(P), np.array([kin.jacobian(p) for p in P]))
 
 
+def test_cable_rates_are_jacobian_times_velocity():
+    P = random_poses(100, seed=8)
+    V = np.random.default_rng(9).normal(size=(100, 2))
+    np.testing.assert_allclose(kin.cable_rates(P, V), np.einsum("mij,mj->mi", kin.jacobian(P), V), atol=1e-15)
+    np.testing.assert_allclose(kin.cable_rates(P[0], V[0]), kin.jacobian(P[0]) @ V[0], atol=1e-15)
+
+
 def test_pseudo_inverse_is_left_inverse():
     J = kin.jacobian(random_poses(300, seed=2))
     np.testing.assert_allclose(kin.pseudo_inverse(J) @ J, np.broadcast_to(np.eye(2), (300, 2, 2)), atol=1e-12)
