@@ -39,9 +39,25 @@ class PI(Controller):
         return self.kp * e + self.ki * integral
 
 
+class SlidingMode(Controller):
+    """The SMC law of Eq. 16 plus a switching term: v = Pd_dot + lam e + u_d(sigma).
+    Subclasses give the sliding variable sigma and the switching term u_d."""
+
+    lam: float
+
+    def sigma(self, e, integral):
+        raise NotImplementedError
+
+    def switching(self, sigma):
+        raise NotImplementedError
+
+    def __call__(self, e, integral, pd_dot):
+        return pd_dot + self.lam * e + self.switching(self.sigma(e, integral))
+
+
 @dataclass(frozen=True)
-class SMC(Controller):
-    """Eq. 12, 16, 17/24: sigma = e + lam ∫e, v = Pd_dot + lam e + k1 switch(sigma)."""
+class SMC(SlidingMode):
+    """Eq. 12, 16, 17/24: sigma = e + lam ∫e, u_d = k1 sign(sigma) or k1 sigma/(|sigma| + delta)."""
 
     lam: float
     k1: float
@@ -49,20 +65,19 @@ class SMC(Controller):
     switch: str = "sigmoid"
     name: str = "smc"
 
-    def __call__(self, e, integral, pd_dot):
-        sigma = e + self.lam * integral
+    def sigma(self, e, integral):
+        return e + self.lam * integral
+
+    def switching(self, sigma):
         if self.switch == "sign":
-            u_d = self.k1 * np.sign(sigma)
-        else:
-            u_d = sigmoid_switch(sigma, self.k1, self.delta)
-        return pd_dot + self.lam * e + u_d
+            return self.k1 * np.sign(sigma)
+        return sigmoid_switch(sigma, self.k1, self.delta)
 
 
 @dataclass(frozen=True)
-class FuzzySMC(Controller):
-    """Eq. 25 in the SMC law: sigma = s_F(e, ∫e) per axis.
-    law "sigmoid": v = Pd_dot + lam e + k1 sigma / (|sigma| + delta)  (Eq. 16 + 24)
-    law "direct":  v = Pd_dot + lam e + sigma."""
+class FuzzySMC(SlidingMode):
+    """Eq. 25 in the SMC law: sigma = s_F(e, ∫e) per axis;
+    law "sigmoid": u_d = k1 sigma / (|sigma| + delta) (Eq. 24); law "direct": u_d = sigma."""
 
     surface: Callable[[np.ndarray, np.ndarray], np.ndarray]
     lam: float
@@ -71,13 +86,11 @@ class FuzzySMC(Controller):
     law: str = "sigmoid"
     name: str = "fuzzy_smc"
 
-    def __call__(self, e, integral, pd_dot):
-        sigma = self.surface(e, integral)
-        if self.law == "direct":
-            u_d = sigma
-        else:
-            u_d = sigmoid_switch(sigma, self.k1, self.delta)
-        return pd_dot + self.lam * e + u_d
+    def sigma(self, e, integral):
+        return self.surface(e, integral)
+
+    def switching(self, sigma):
+        return sigma if self.law == "direct" else sigmoid_switch(sigma, self.k1, self.delta)
 
 
 def make_controller(name: str, gains: GainsConfig) -> Controller:

@@ -136,3 +136,20 @@ def test_runaway_names_controller_plant_and_time():
         simulate(cfg, "pi", "kinematic")
     with pytest.raises(SimulationError, match=r"pi on the physics plant stopped at t="):
         simulate(cfg, "pi", "physics")
+
+
+def test_controller_laws_by_hand():
+    from cddr_mj.controllers import make_controller
+
+    g = GainsConfig()
+    e, i, pd = np.array([0.2, -0.1]), np.array([0.05, 0.0]), np.array([0.01, 0.0])
+    np.testing.assert_allclose(make_controller("pi", g)(e, i, pd), 10 * e + 0.08 * i)
+    sigma = e + 0.5 * i
+    np.testing.assert_allclose(make_controller("smc", g)(e, i, pd), pd + 0.5 * e + sigma / (np.abs(sigma) + 0.1))
+    sign = make_controller("smc", GainsConfig(smc_switch="sign"))
+    np.testing.assert_allclose(sign(e, i, pd), pd + 0.5 * e + np.sign(sigma))
+    fz = make_controller("fuzzy_smc", g)
+    s = fz.surface(e, i)
+    np.testing.assert_allclose(fz(e, i, pd), pd + 0.5 * e + s / (np.abs(s) + 0.1))
+    direct = make_controller("fuzzy_smc", GainsConfig(fuzzy_law="direct"))
+    np.testing.assert_allclose(direct(e, i, pd), pd + 0.5 * e + s)
