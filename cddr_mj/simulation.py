@@ -152,7 +152,7 @@ def simulate_continuous(cfg: RunConfig, controller: str) -> Trajectory:
     t_dense = np.arange(n * steps + 1) * dt
     ref = make_reference(cfg.scenario)
     ctrl = make_controller(controller, cfg.gains)
-    knots = getattr(ref, "knots_t", np.array([0.0]))
+    knots = ref.knots_t
     bounds = sorted({0.0, float(t_dense[-1]), *[float(k) for k in knots if 0.0 < k < t_dense[-1]]})
 
     def rhs(t, y):

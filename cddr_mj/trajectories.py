@@ -35,10 +35,6 @@ class Reference:
         vel = np.where(inside[..., None], self._vel[np.clip(idx, 0, len(self._vel) - 1)], 0.0)
         return pd, vel
 
-    def path(self) -> np.ndarray:
-        """The corner points of the path, for drawing."""
-        return self.points.copy()
-
 
 def square_corners(sc: ScenarioConfig) -> np.ndarray:
     """Corners of the square in the order visited, starting at (cx + s/2, cy - s/2)."""
@@ -65,12 +61,6 @@ def make_reference(sc: ScenarioConfig) -> Reference:
     if len(pts) == 1:
         return Reference([0.0], pts)
     return Reference(np.concatenate([[0.0], np.cumsum(seg) / sc.speed]), pts)
-
-
-def reference_points(sc: ScenarioConfig) -> np.ndarray:
-    """Every point the reference passes through, plus the start: all must be in the workspace."""
-    ref = make_reference(sc)
-    return np.vstack([np.asarray(sc.start, dtype=float)[None], ref.points])
 
 
 def check_scenario(sc: ScenarioConfig, anchors, margin: float) -> None:
