@@ -123,7 +123,7 @@ class ScenarioConfig:
             raise ConfigError(f"unknown scenario {self.kind!r}; choose one of {', '.join(SCENARIOS)}")
         _finite("duration", self.duration, positive=True)
         _finite("side", self.side, positive=True)
-        _finite("speed", self.speed, positive=True)
+        _finite("path speed", self.speed, positive=True)
         for name in ("start", "target", "center"):
             p = getattr(self, name)
             if len(p) != 2:
@@ -156,7 +156,7 @@ class VideoConfig:
     def __post_init__(self) -> None:
         if not isinstance(self.fps, int) or self.fps <= 0:
             raise ConfigError(f"fps must be a positive integer, got {self.fps!r}")
-        _finite("speed", self.speed, positive=True)
+        _finite("video speed", self.speed, positive=True)
         for name in ("width", "height"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 16 or v > 1920 or v % 2:
@@ -195,6 +195,10 @@ class RunConfig:
             raise ConfigError(
                 f"ts ({self.timing.ts:g} s) must be a whole multiple of the physics step "
                 f"({self.robot.timestep:g} s)"
+            )
+        if self.scenario.duration < self.timing.ts * (1 - 1e-9):
+            raise ConfigError(
+                f"duration ({self.scenario.duration:g} s) must be at least one sample period ts ({self.timing.ts:g} s)"
             )
         if not isinstance(self.dense_every, int) or self.dense_every < 1:
             raise ConfigError("dense_every must be a positive integer")

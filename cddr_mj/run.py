@@ -54,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="step: (0,0) to the target; square: one lap of a square; waypoints: your "
                         "points; paper: both tests, all controllers, the paper's tables side by side")
     s = p.add_argument_group("scenario")
-    s.add_argument("--duration", type=float, default=s0.duration, help="simulated time, s")
+    s.add_argument("--duration", type=float, default=s0.duration, help="simulated time, s (rounded to whole sample periods)")
     s.add_argument("--start", type=_pair, default=s0.start, metavar="X,Y", help="initial effector position, m")
     s.add_argument("--target", type=_pair, default=s0.target, metavar="X,Y", help="step target, m")
     s.add_argument("--side", type=float, default=s0.side, help="square side, m")
@@ -175,6 +175,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted; the run directory is marked .failed", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug, not bad input: one line here, the traceback in error.txt
+        print(f"{PROG}: internal error: {type(exc).__name__}: {exc} (traceback in the run's .failed/error.txt)",
+              file=sys.stderr)
+        return 1
     if not a.quiet:
         print(results.report())
         print(f"wrote {path}")

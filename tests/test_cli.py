@@ -87,6 +87,11 @@ BAD = [
     (["step", "--controllers", "pi,lqr"], "unknown controller 'lqr'"),
     (["step", "--mass", "0"], "mass must be > 0"),
     (["step", "--size", "640by480"], "WxH"),
+    (["step", "--duration", "0.04"], "at least one sample period"),
+    (["step", "--speed", "-1"], "video speed must be > 0"),
+    (["waypoints", "--points", "0.1,0.1", "--path-speed", "0"], "path speed must be > 0"),
+    (["waypoints", "--points-file", "/nonexistent/points.json"], "cannot read --points-file"),
+    (["step", "--fps", "0"], "fps must be a positive integer"),
     (["step", "--target", "a,b"], "expected 'X,Y'"),
 ]
 
