@@ -141,3 +141,18 @@ def test_module_entry_point(tmp_path):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     assert len(run_dirs(tmp_path)) == 1
+
+
+def test_an_internal_error_is_one_line_and_marked_failed(tmp_path, capsys, monkeypatch):
+    import cddr_mj.experiment as experiment
+
+    def boom(*a, **k):
+        raise ZeroDivisionError("simulated bug")
+
+    monkeypatch.setattr(experiment, "write_results", boom)
+    code = main(["step", *FAST, "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 1 and "internal error: ZeroDivisionError: simulated bug" in err
+    assert len(err.strip().splitlines()) == 1
+    (d,) = run_dirs(tmp_path)
+    assert d.name.endswith(".failed") and "Traceback" in (d / "error.txt").read_text()
