@@ -74,6 +74,9 @@ class KinematicPlant(Plant, _Grid):
         self._ldot = np.zeros((n_samples, 4))
         self.rk_steps = 0
         self._anchor_list = [tuple(map(float, a)) for a in self.anchors]
+        from scipy.integrate import RK45
+
+        self._rk45 = RK45
 
     def _rhs(self, _t, p, ldot):
         """Pdot = J*(P) Ldot with (J^T J)^-1 written out; scalar code (4 cables), which
@@ -99,8 +102,7 @@ class KinematicPlant(Plant, _Grid):
         return self._p[0].copy()
 
     def hold(self, ldot):
-        from scipy.integrate import RK45
-
+        RK45 = self._rk45
         ldot = np.array(ldot, dtype=float)
         k, s = self.k, self.steps
         base = k * s
