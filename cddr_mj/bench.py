@@ -80,20 +80,22 @@ def bench_fuzzy() -> None:
 def _video_phases(seconds: float):
     from .config import RunConfig, ScenarioConfig, VideoConfig
     from .experiment import run_all
-    from .video import Composer, encode, frame_indices
+    from .video import frame_indices
 
     cfg = RunConfig(scenario=ScenarioConfig(kind="square", duration=seconds), video=VideoConfig())
     res = run_all(cfg, workers=os.cpu_count() or 1)
     vc = cfg.video
     idx = frame_indices(seconds, cfg.robot.timestep, vc.fps, vc.speed)
-    return res, vc, idx, Composer, encode
+    return res, vc, idx
 
 
 def bench_video() -> None:
     from .rendering import select_backend
 
     select_backend()
-    res, vc, idx, Composer, encode = _video_phases(20.0)
+    from .video import Composer, encode
+
+    res, vc, idx = _video_phases(20.0)
     shape = (vc.height, vc.width)
     with Composer(res, list(res.config.controllers), vc.width, vc.height) as comp:
         n = min(len(idx), 300)
@@ -133,7 +135,7 @@ def video_memory(seconds: float) -> None:
     from .video import write_video
 
     select_backend()
-    res, vc, idx, _, _ = _video_phases(seconds)
+    res, vc, idx = _video_phases(seconds)
     before = _rss_mib()
     peak = [before]
     stop = threading.Event()
@@ -163,7 +165,7 @@ def bench_pipeline() -> None:
         t = time.perf_counter()
         subprocess.run([sys.executable, "-m", "cddr_mj.run", "square", "--quiet", "--out", tmp], check=True)
         whole = time.perf_counter() - t
-    res, vc, idx, Composer, encode = _video_phases(110.0)
+    res, vc, idx = _video_phases(110.0)
     from .video import write_video
 
     with tempfile.TemporaryDirectory() as tmp:

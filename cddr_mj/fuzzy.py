@@ -89,7 +89,6 @@ class SkfuzzySurface:
     def __init__(self, output_points: int = DEFAULT_OUTPUT_POINTS):
         from skfuzzy import control as ctrl
 
-        _quiet_skfuzzy()
         self.sim = ctrl.ControlSystemSimulation(build_system(output_points), clip_to_bounds=True)
 
     def __call__(self, e, ie):
