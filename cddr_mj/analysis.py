@@ -8,8 +8,8 @@ import math
 
 import numpy as np
 
-from .config import ScenarioConfig
-from .simulation import Trajectory
+from .record import RunRecord
+from .registry import controllers
 
 AXES = ("x", "y")
 SLACK_TENSION = 1e-3  # N: a cable pulling less than this counts as slack
@@ -61,8 +61,28 @@ def step_response(t, p, start, target) -> dict[str, dict[str, float | None]]:
     return {"overshoot_pct": over, "settling_time_s": settle}
 
 
-def metrics(tr: Trajectory, scenario: ScenarioConfig) -> dict:
-    """Every index of one run, as plain JSON-ready numbers."""
+def running_ise(t: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Cumulative ∫e² dt per column on the grid t (trapezoid), starting at 0; its last row
+    is `ise(t, e)`."""
+    e2 = np.asarray(e) ** 2
+    inc = 0.5 * (e2[1:] + e2[:-1]) * np.diff(t)[:, None]
+    return np.vstack([np.zeros((1, e2.shape[1])), np.cumsum(inc, axis=0)])
+
+
+def is_step(tr: RunRecord) -> bool:
+    """A constant reference: the run is a step response from its start."""
+    return bool(np.all(tr.reference_dense == tr.reference_dense[0]))
+
+
+def slack(tension: np.ndarray) -> np.ndarray:
+    """Per cable and time: pulling less than SLACK_TENSION."""
+    return np.asarray(tension) < SLACK_TENSION
+
+
+def metrics(tr: RunRecord) -> dict:
+    """Every index of one run, as plain JSON-ready numbers. A constant reference adds the
+    step response; a controller class may add its own indices through
+    `record_metrics(record) -> dict`."""
     t, e = tr.t_dense, tr.error_dense
     rates = tr.rates_cmd
     out: dict = {
@@ -76,24 +96,21 @@ def metrics(tr: Trajectory, scenario: ScenarioConfig) -> dict:
         "rate_cmd_total_variation": float(np.sum(np.abs(np.diff(rates, axis=0)))),
         "rate_cmd_max": float(np.max(np.abs(rates))),
     }
-    if scenario.kind == "step":
-        out.update(step_response(t, tr.position_dense, scenario.start, scenario.target))
+    if is_step(tr):
+        out.update(step_response(t, tr.position_dense, tr.position_dense[0], tr.reference_dense[0]))
     if tr.tension_dense is not None:
         ten = tr.tension_dense
         out["tension_min"] = float(ten.min())
         out["tension_max"] = float(ten.max())
-        out["slack_fraction"] = float(np.mean(ten.min(axis=1) < SLACK_TENSION))
-        out["all_slack_fraction"] = float(np.mean(ten.max(axis=1) < SLACK_TENSION))
-    if tr.controller == "fuzzy_smc":
-        from .fuzzy import saturated
-
-        sat = saturated(tr.error, tr.integral)
-        out["fuzzy_saturated_samples"] = int(np.sum(sat))
-        out["fuzzy_saturated_fraction"] = float(np.mean(sat))
+        out["slack_fraction"] = float(np.mean(slack(ten).any(axis=1)))
+        out["all_slack_fraction"] = float(np.mean(slack(ten).all(axis=1)))
+    hook = getattr(controllers.get(tr.controller), "record_metrics", None) if tr.controller in controllers else None
+    if hook is not None:
+        out.update(hook(tr))
     return out
 
 
-def compare_plants(kin: Trajectory, phys: Trajectory) -> dict[str, float]:
+def compare_plants(kin: RunRecord, phys: RunRecord) -> dict[str, float]:
     """How far the physics run strays from the kinematic-ideal one, on the dense grid."""
     if kin.t_dense.shape != phys.t_dense.shape:
         raise ValueError("trajectories are on different grids")

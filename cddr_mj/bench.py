@@ -41,10 +41,10 @@ def bench_physics() -> None:
 
     t_raw = _best(raw)
     print(f"physics: raw mj_step x{steps}: {t_raw:.3f} s")
-    for c in ("pi", "smc", "fuzzy_smc"):
+    for c in cfg.controller_names:
         t = _best(lambda: simulate(cfg, c, "physics"))
         print(f"  closed loop {c:<9} on physics: {t:.3f} s  ratio {t / t_raw:.2f}x  (goal <= 1.3x)")
-    for c in ("pi", "smc", "fuzzy_smc"):
+    for c in cfg.controller_names:
         t = _best(lambda: simulate(cfg, c, "kinematic"), repeat=2)
         print(f"  closed loop {c:<9} on kinematic (RK45): {t:.3f} s  ratio to raw physics {t / t_raw:.2f}x")
 
@@ -78,13 +78,13 @@ def bench_fuzzy() -> None:
 
 
 def _video_phases(seconds: float):
-    from .config import RunConfig, ScenarioConfig, VideoConfig
+    from .config import RunConfig, ScenarioConfig
     from .experiment import run_all
     from .video import frame_indices
 
-    cfg = RunConfig(scenario=ScenarioConfig(kind="square", duration=seconds), video=VideoConfig())
+    cfg = RunConfig(scenario=ScenarioConfig(kind="square", duration=seconds))
     res = run_all(cfg, workers=os.cpu_count() or 1)
-    vc = cfg.video
+    vc = cfg.output.video
     idx = frame_indices(seconds, cfg.robot.timestep, vc.fps, vc.speed)
     return res, vc, idx
 
@@ -97,7 +97,7 @@ def bench_video() -> None:
 
     res, vc, idx = _video_phases(20.0)
     shape = (vc.height, vc.width)
-    with Composer(res, list(res.config.controllers), vc.width, vc.height) as comp:
+    with Composer(res, list(res.config.controller_names), vc.width, vc.height) as comp:
         n = min(len(idx), 300)
         t = time.perf_counter()
         frames = [comp.render(int(j)) for j in idx[:n]]
@@ -147,7 +147,7 @@ def video_memory(seconds: float) -> None:
     th = threading.Thread(target=sample, daemon=True)
     th.start()
     with tempfile.TemporaryDirectory() as tmp:
-        write_video(res, Path(tmp) / "v.mp4", list(res.config.controllers))
+        write_video(res, Path(tmp) / "v.mp4", list(res.config.controller_names))
     stop.set()
     th.join()
     print(f"  {seconds:>5.0f} s video ({len(idx)} frames): resident {before:.0f} MiB before, "
@@ -170,7 +170,7 @@ def bench_pipeline() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
-        write_video(res, Path(tmp) / "v.mp4", list(res.config.controllers))
+        write_video(res, Path(tmp) / "v.mp4", list(res.config.controller_names))
         alone = time.perf_counter() - t
     print(f"pipeline: whole default square run {whole:.1f} s (goal <= 45 s on 2 cores); rendering+encoding "
           f"its {len(idx)} frames alone {alone:.1f} s; ratio {whole / alone:.2f}x (goal <= 1.3x)")

@@ -1,11 +1,20 @@
-"""Every configuration of a run, as frozen dataclasses. The defaults live here and only here."""
+"""Every configuration of a run, as frozen dataclasses split by component: the reference
+(scenario), the robot and its model, the timing of the controller, each controller's own
+parameters, each plant's own options, and the output. The defaults live here (and, for a
+part's own parameters, in that part's `Params`) and only there; `option(...)` names the
+command-line flag of a field, so the CLI is derived from these classes."""
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
+
+from .errors import ConfigError, check_number
+from . import registry
+
+__all__ = ["ConfigError", "RobotConfig", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
+           "RunConfig", "PAPER_ANCHORS", "option", "pair", "points"]
 
 # Table 2 of the paper: motor (anchor) positions, metres, in the order A1..A4.
 PAPER_ANCHORS: tuple[tuple[float, float], ...] = (
@@ -14,24 +23,38 @@ PAPER_ANCHORS: tuple[tuple[float, float], ...] = (
     (0.35, 0.35),
     (-0.35, 0.35),
 )
-
-CONTROLLERS: tuple[str, ...] = ("pi", "smc", "fuzzy_smc")
-PLANTS: tuple[str, ...] = ("kinematic", "physics")
-SCENARIOS: tuple[str, ...] = ("step", "square", "waypoints")
-INTEGRAL_RULES: tuple[str, ...] = ("forward", "backward", "trapezoid")
+DEFAULT_CONTROLLERS: tuple[str, ...] = ("pi", "smc", "fuzzy_smc")
+DEFAULT_PLANTS: tuple[str, ...] = ("kinematic", "physics")
+DEFAULT_SCENARIO = "square"
 
 
-class ConfigError(ValueError):
-    """A configuration value a user can fix; its message says what to change."""
+def pair(text: str) -> tuple[float, float]:
+    """'X,Y' -> (x, y)."""
+    try:
+        x, y = (float(v) for v in str(text).replace(",", " ").split())
+    except ValueError:
+        raise ValueError(f"expected 'X,Y', got {text!r}") from None
+    return (x, y)
 
 
-def _finite(name: str, value: float, *, positive: bool = False, nonnegative: bool = False) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ConfigError(f"{name} must be a finite number, got {value!r}")
-    if positive and value <= 0:
-        raise ConfigError(f"{name} must be > 0, got {value!r}")
-    if nonnegative and value < 0:
-        raise ConfigError(f"{name} must be >= 0, got {value!r}")
+def points(text: str) -> tuple[tuple[float, float], ...]:
+    """'X,Y;X,Y;...' -> ((x, y), ...)."""
+    return tuple(pair(p) for p in str(text).split(";") if p.strip())
+
+
+def option(default, flag: str | None = None, help: str = "", *, parse: Callable | None = None,
+           choices: tuple[str, ...] | None = None, negate: bool = False, metavar: str | None = None):
+    """A dataclass field with the command-line flag that sets it. `negate`: a boolean
+    field set False by the flag (e.g. --no-video)."""
+    meta = {"flag": flag, "help": help, "parse": parse, "choices": choices, "negate": negate, "metavar": metavar}
+    return field(default=default, metadata=meta)
+
+
+def _pair_field(name: str, p) -> None:
+    if not isinstance(p, (tuple, list)) or len(p) != 2:
+        raise ConfigError(f"{name} must be an (x, y) pair")
+    for v in p:
+        check_number(name, v)
 
 
 @dataclass(frozen=True)
@@ -40,10 +63,10 @@ class RobotConfig:
     physics plant writes these into the model through mujoco.MjSpec."""
 
     anchors: tuple[tuple[float, float], ...] = PAPER_ANCHORS
-    mass: float = 0.1  # kg, effector point mass
-    kv: float = 100.0  # N/(m/s), winch velocity-servo gain
-    force_limit: float = 50.0  # N, largest pull a winch can give
-    timestep: float = 0.001  # s, physics step
+    mass: float = option(0.1, "--mass", "effector mass, kg")
+    kv: float = option(100.0, "--kv", "winch velocity-servo gain, N/(m/s)")
+    force_limit: float = option(50.0, "--force-limit", "largest winch pull, N")
+    timestep: float = option(0.001, "--timestep", "physics step, s")
     anchor_margin: float = 0.02  # m, refuse points closer than this to an anchor
 
     def __post_init__(self) -> None:
@@ -51,112 +74,66 @@ class RobotConfig:
             raise ConfigError("anchors must be four (x, y) pairs")
         for i, a in enumerate(self.anchors):
             for v in a:
-                _finite(f"anchor_{i + 1} coordinate", v)
-        _finite("mass", self.mass, positive=True)
-        _finite("kv", self.kv, positive=True)
-        _finite("force_limit", self.force_limit, positive=True)
-        _finite("timestep", self.timestep, positive=True)
-        _finite("anchor_margin", self.anchor_margin, nonnegative=True)
-
-
-@dataclass(frozen=True)
-class GainsConfig:
-    """Controller gains; defaults are the paper's Table 3."""
-
-    kp: float = 10.0
-    ki: float = 0.08
-    lam: float = 0.5  # lambda of the sliding surface
-    k1: float = 1.0
-    delta: float = 0.1
-    smc_switch: str = "sigmoid"  # "sigmoid" (Eq. 24) or "sign" (Eq. 17)
-    fuzzy_law: str = "sigmoid"  # "sigmoid": k1*s/(|s|+delta) with s = s_F; "direct": s_F itself
-    fuzzy_backend: str = "fast"  # "fast" (numpy) or "skfuzzy" (reference, slow)
-    fuzzy_output_points: int = 101  # samples of the output universe
-
-    def __post_init__(self) -> None:
-        for name in ("kp", "ki", "lam", "k1", "delta"):
-            _finite(name, getattr(self, name), nonnegative=True)
-        if self.smc_switch not in ("sigmoid", "sign"):
-            raise ConfigError(f"smc_switch must be 'sigmoid' or 'sign', got {self.smc_switch!r}")
-        if self.fuzzy_law not in ("sigmoid", "direct"):
-            raise ConfigError(f"fuzzy_law must be 'sigmoid' or 'direct', got {self.fuzzy_law!r}")
-        if self.fuzzy_backend not in ("fast", "skfuzzy"):
-            raise ConfigError(f"fuzzy_backend must be 'fast' or 'skfuzzy', got {self.fuzzy_backend!r}")
-        if not isinstance(self.fuzzy_output_points, int) or self.fuzzy_output_points < 3:
-            raise ConfigError("fuzzy_output_points must be an integer >= 3")
+                check_number(f"anchor_{i + 1} coordinate", v)
+        check_number("mass", self.mass, positive=True)
+        check_number("kv", self.kv, positive=True)
+        check_number("force_limit", self.force_limit, positive=True)
+        check_number("timestep", self.timestep, positive=True)
+        check_number("anchor_margin", self.anchor_margin, nonnegative=True)
 
 
 @dataclass(frozen=True)
 class TimingConfig:
-    """How the discrete controller is sampled. The paper's Simulink setup: Ts = 0.1 s,
-    zero-order hold, forward-Euler integral of the error."""
+    """How the discrete controller is sampled: the paper's Simulink setup read as Ts = 0.1 s
+    with a zero-order hold on the command."""
 
-    ts: float = 0.1  # s, controller sample period
-    integral_rule: str = "forward"  # forward | backward | trapezoid
-    rtol: float = 1e-10  # kinematic plant's RK45 tolerances
-    atol: float = 1e-12
+    ts: float = option(0.1, "--ts", "controller sample period, s (a whole multiple of --timestep)")
 
     def __post_init__(self) -> None:
-        _finite("ts", self.ts, positive=True)
-        if self.integral_rule not in INTEGRAL_RULES:
-            raise ConfigError(f"integral_rule must be one of {', '.join(INTEGRAL_RULES)}")
-        _finite("rtol", self.rtol, positive=True)
-        _finite("atol", self.atol, positive=True)
+        check_number("ts", self.ts, positive=True)
 
 
 @dataclass(frozen=True)
 class ScenarioConfig:
-    """A reference trajectory. `kind` is step, square or waypoints."""
+    """The reference: `kind` names a registered reference, `params` is its own Params
+    (the registered default when left None)."""
 
-    kind: str = "square"
-    duration: float = 110.0  # s
-    start: tuple[float, float] = (0.0, 0.0)  # effector's initial position, m
-    target: tuple[float, float] = (0.2, -0.2)  # step target, m
-    side: float = 0.4  # square side, m, centred at `center`
-    center: tuple[float, float] = (0.0, 0.0)
-    direction: str = "ccw"  # square direction: ccw | cw
-    waypoints: tuple[tuple[float, float], ...] = ()
-    speed: float = 0.01  # m/s, waypoint path speed
+    kind: str = DEFAULT_SCENARIO
+    duration: float = option(110.0, "--duration", "simulated time, s (rounded to whole sample periods)")
+    start: tuple[float, float] = option((0.0, 0.0), "--start", "initial effector position, m", parse=pair, metavar="X,Y")
+    params: Any = None
 
     def __post_init__(self) -> None:
-        if self.kind not in SCENARIOS:
-            raise ConfigError(f"unknown scenario {self.kind!r}; choose one of {', '.join(SCENARIOS)}")
-        _finite("duration", self.duration, positive=True)
-        _finite("side", self.side, positive=True)
-        _finite("path speed", self.speed, positive=True)
-        for name in ("start", "target", "center"):
-            p = getattr(self, name)
-            if len(p) != 2:
-                raise ConfigError(f"{name} must be an (x, y) pair")
-            for v in p:
-                _finite(name, v)
-        if self.direction not in ("ccw", "cw"):
-            raise ConfigError(f"direction must be 'ccw' or 'cw', got {self.direction!r}")
-        for p in self.waypoints:
-            if len(p) != 2:
-                raise ConfigError("every waypoint must be an (x, y) pair")
-            for v in p:
-                _finite("waypoint", v)
-        if self.kind == "waypoints" and len(self.waypoints) < 1:
-            raise ConfigError("the waypoints scenario needs at least one point (--points or --points-file)")
+        check_number("duration", self.duration, positive=True)
+        _pair_field("start", self.start)
+        name = registry.references.resolve(self.kind)
+        if self.params is None:
+            object.__setattr__(self, "params", registry.references.default_params(name))
+        elif isinstance(self.params, dict):
+            object.__setattr__(self, "params", registry.references.make_params(name, self.params))
+
+    @property
+    def name(self) -> str:
+        """The registered name of the reference (what metrics.json calls the scenario)."""
+        return registry.references.resolve(self.kind)
 
 
 @dataclass(frozen=True)
 class VideoConfig:
-    enabled: bool = True
-    fps: int = 30
-    speed: float = 1.0  # playback speed-up
-    width: int = 640
+    enabled: bool = option(True, "--no-video", "skip the video", negate=True)
+    fps: int = option(30, "--fps", "video frames per second")
+    speed: float = option(1.0, "--speed", "video playback speed-up")
+    width: int = 640  # --size WxH sets width and height
     height: int = 480
-    per_controller: bool = False
+    per_controller: bool = option(False, "--video-per-controller", "also write video_<controller>.mp4")
     trail_seconds: float = 3.0
     crf: int = 23
     preset: str = "veryfast"
 
     def __post_init__(self) -> None:
-        if not isinstance(self.fps, int) or self.fps <= 0:
+        if isinstance(self.fps, bool) or not isinstance(self.fps, int) or self.fps <= 0:
             raise ConfigError(f"fps must be a positive integer, got {self.fps!r}")
-        _finite("video speed", self.speed, positive=True)
+        check_number("video speed", self.speed, positive=True)
         for name in ("width", "height"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 16 or v > 1920 or v % 2:
@@ -164,32 +141,60 @@ class VideoConfig:
 
 
 @dataclass(frozen=True)
+class OutputConfig:
+    video: VideoConfig = field(default_factory=VideoConfig)
+    figures: bool = option(True, "--no-figures", "skip the PNG figures", negate=True)
+    dense_every: int = option(10, "--dense-every", "keep every Nth physics step in trajectories.npz")
+
+    def __post_init__(self) -> None:
+        if isinstance(self.dense_every, bool) or not isinstance(self.dense_every, int) or self.dense_every < 1:
+            raise ConfigError(f"--dense-every must be a positive integer, got {self.dense_every!r}")
+
+
+def _params_map(reg: registry.Registry, names: tuple[str, ...], given) -> dict:
+    given = dict(given or {})
+    out = {}
+    for n in names:
+        p = given.pop(n, None)
+        if p is None:
+            p = reg.default_params(n)
+        elif isinstance(p, dict):
+            p = reg.make_params(n, p)
+        out[n] = p
+    if given:
+        raise ConfigError(f"parameters given for {', '.join(sorted(given))}, which is not a chosen {reg.kind}")
+    return out
+
+
+@dataclass(frozen=True)
 class RunConfig:
-    """Everything needed to rerun: written to config.json in every run directory."""
+    """Everything needed to rerun: written to config.json in every run directory.
+    `controllers` and `plants` are registered names or user classes (file.py:Class,
+    package.module:Class); `controller_params` and `plant_params` map each one's
+    registered name to its Params (registered defaults for those left out)."""
 
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
-    gains: GainsConfig = field(default_factory=GainsConfig)
     timing: TimingConfig = field(default_factory=TimingConfig)
-    video: VideoConfig = field(default_factory=VideoConfig)
-    controllers: tuple[str, ...] = CONTROLLERS
-    plants: tuple[str, ...] = PLANTS
-    figures: bool = True
-    dense_every: int = 10  # keep every Nth physics-step sample in trajectories.npz
+    output: OutputConfig = field(default_factory=OutputConfig)
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
+    plants: tuple[str, ...] = DEFAULT_PLANTS
+    controller_params: dict = field(default_factory=dict)
+    plant_params: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not self.controllers:
             raise ConfigError("choose at least one controller")
-        for c in self.controllers:
-            if c not in CONTROLLERS:
-                raise ConfigError(f"unknown controller {c!r}; choose from {','.join(CONTROLLERS)}")
-        if len(set(self.controllers)) != len(self.controllers):
-            raise ConfigError("a controller is named twice")
-        for p in self.plants:
-            if p not in PLANTS:
-                raise ConfigError(f"unknown plant {p!r}; choose kinematic, physics or both")
         if not self.plants:
             raise ConfigError("choose at least one plant")
+        cn = tuple(registry.controllers.resolve(c) for c in self.controllers)
+        pn = tuple(registry.plants.resolve(p) for p in self.plants)
+        if len(set(cn)) != len(cn):
+            raise ConfigError("a controller is named twice")
+        if len(set(pn)) != len(pn):
+            raise ConfigError("a plant is named twice")
+        object.__setattr__(self, "controller_params", _params_map(registry.controllers, cn, self.controller_params))
+        object.__setattr__(self, "plant_params", _params_map(registry.plants, pn, self.plant_params))
         steps = self.timing.ts / self.robot.timestep
         if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
             raise ConfigError(
@@ -200,32 +205,95 @@ class RunConfig:
             raise ConfigError(
                 f"duration ({self.scenario.duration:g} s) must be at least one sample period ts ({self.timing.ts:g} s)"
             )
-        if not isinstance(self.dense_every, int) or self.dense_every < 1:
-            raise ConfigError("dense_every must be a positive integer")
+
+    @property
+    def controller_names(self) -> tuple[str, ...]:
+        return tuple(self.controller_params)
+
+    @property
+    def plant_names(self) -> tuple[str, ...]:
+        return tuple(self.plant_params)
 
     @property
     def steps_per_sample(self) -> int:
         return int(round(self.timing.ts / self.robot.timestep))
+
+    @property
+    def n_samples(self) -> int:
+        return int(round(self.scenario.duration / self.timing.ts))
+
+    def params_of(self, controller: str):
+        return self.controller_params[registry.controllers.resolve(controller)]
+
+    def replace_params(self, controller: str, **changes) -> "RunConfig":
+        """A copy with some of one controller's parameters changed."""
+        name = registry.controllers.resolve(controller)
+        new = dict(self.controller_params)
+        new[name] = dataclasses.replace(new[name], **changes)
+        return dataclasses.replace(self, controller_params=new)
+
+    def with_all_params(self, **changes) -> "RunConfig":
+        """A copy with each named field changed in every controller whose Params has it."""
+        new = {}
+        for n, p in self.controller_params.items():
+            fields = {f.name for f in dataclasses.fields(p)} if p is not None else set()
+            mine = {k: v for k, v in changes.items() if k in fields}
+            new[n] = dataclasses.replace(p, **mine) if mine else p
+        return dataclasses.replace(self, controller_params=new)
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "RunConfig":
-        def tup(x):
-            return tuple(tup(v) for v in x) if isinstance(x, list) else x
+        """Inverse of to_dict; also reads round 1's layout (`gains`, top-level video)."""
+        d = _migrate(dict(d))
 
-        parts = {
-            "scenario": ScenarioConfig,
-            "robot": RobotConfig,
-            "gains": GainsConfig,
-            "timing": TimingConfig,
-            "video": VideoConfig,
-        }
-        kwargs = {}
-        for k, v in d.items():
-            if k in parts:
-                kwargs[k] = parts[k](**{kk: tup(vv) for kk, vv in v.items()})
-            else:
-                kwargs[k] = tup(v)
-        return cls(**kwargs)
+        def tup(x):
+            if isinstance(x, list):
+                return tuple(tup(v) for v in x)
+            if isinstance(x, dict):
+                return {k: tup(v) for k, v in x.items()}
+            return x
+
+        sc = tup(d.get("scenario", {}))
+        out = tup(d.get("output", {}))
+        video = VideoConfig(**out.pop("video", {}))
+        return cls(
+            scenario=ScenarioConfig(**sc),
+            robot=RobotConfig(**tup(d.get("robot", {}))),
+            timing=TimingConfig(**tup(d.get("timing", {}))),
+            output=OutputConfig(video=video, **out),
+            controllers=tup(d.get("controllers", DEFAULT_CONTROLLERS)),
+            plants=tup(d.get("plants", DEFAULT_PLANTS)),
+            controller_params=tup(d.get("controller_params", {})),
+            plant_params=tup(d.get("plant_params", {})),
+        )
+
+
+def _migrate(d: dict) -> dict:
+    """Round 1 wrote one shared `gains` block, scenario fields flat, the integral rule and
+    RK45 tolerances under timing, and video/figures/dense_every at the top level."""
+    if "gains" not in d:
+        return d
+    g = d.pop("gains")
+    timing = dict(d.get("timing", {}))
+    rule = timing.pop("integral_rule", "forward")
+    kin = {k: timing.pop(k) for k in ("rtol", "atol") if k in timing}
+    d["timing"] = timing
+    share = {"lam": g["lam"], "k1": g["k1"], "delta": g["delta"], "integral_rule": rule}
+    per = {"pi": {"kp": g["kp"], "ki": g["ki"], "integral_rule": rule},
+           "smc": {**share, "switch": g["smc_switch"]},
+           "fuzzy_smc": {**share, "law": g["fuzzy_law"], "backend": g["fuzzy_backend"], "output_points": g["fuzzy_output_points"]}}
+    d["controller_params"] = {c: per[c] for c in d.get("controllers", DEFAULT_CONTROLLERS) if c in per}
+    if kin and "kinematic" in d.get("plants", DEFAULT_PLANTS):
+        d["plant_params"] = {"kinematic": kin}
+    sc = dict(d.get("scenario", {}))
+    kind = sc.get("kind", DEFAULT_SCENARIO)
+    own = {"step": ("target",), "square": ("side", "center", "direction"), "waypoints": ("waypoints", "speed")}
+    flat = {k: sc.pop(k) for k in ("target", "side", "center", "direction", "waypoints", "speed") if k in sc}
+    rename = {"waypoints": "points", "speed": "path_speed"}
+    sc["params"] = {rename.get(k, k): v for k, v in flat.items() if k in own.get(kind, ())}
+    d["scenario"] = sc
+    d["output"] = {"video": d.pop("video", {}), "figures": d.pop("figures", True), "dense_every": d.pop("dense_every", 10)}
+    return d

@@ -16,10 +16,11 @@ def surface_grid(output_points: int, n: int = 121):
     return g, make_fast_surface(output_points)(e, ie)
 
 
-def write_fuzzy_figures(gains, out: Path, plt) -> list[Path]:
-    from .plots import COLUMN, PAGE
+def write_fuzzy_figures(params, out: Path, plt) -> list[Path]:
+    """fuzzy_surface_3d, fuzzy_surface_heatmap, fuzzy_membership (.png) and fuzzy_surface.npz."""
+    from .plots import COLUMN, PAGE, save_figure
 
-    g, s = surface_grid(gains.fuzzy_output_points)
+    g, s = surface_grid(params.output_points)
     np.savez(out / "fuzzy_surface.npz", e=g, integral=g, s=s,
              note=np.array("s[i, j] = s_F(e=e[j], integral=integral[i])"))
     files = []
@@ -31,9 +32,7 @@ def write_fuzzy_figures(gains, out: Path, plt) -> list[Path]:
     ax.set_ylabel("∫e")
     ax.set_zlabel("$s_F$")
     ax.set_title("fuzzy sliding surface $s_F(e, \\int e)$")
-    files.append(out / "fuzzy_surface_3d.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(save_figure(fig, out / "fuzzy_surface_3d.png"))
 
     fig, ax = plt.subplots(figsize=(COLUMN * 1.15, COLUMN))
     im = ax.imshow(s, origin="lower", extent=(g[0], g[-1], g[0], g[-1]), cmap="RdBu_r", vmin=-0.6, vmax=0.6)
@@ -51,11 +50,9 @@ def write_fuzzy_figures(gains, out: Path, plt) -> list[Path]:
     ax.grid(False)
     fig.colorbar(im, ax=ax, label="$s_F$", shrink=0.8)
     ax.set_title("$s_F$ with the rule grid (Table 1)")
-    files.append(out / "fuzzy_surface_heatmap.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(save_figure(fig, out / "fuzzy_surface_heatmap.png"))
 
-    e, ie, sv = build_variables(gains.fuzzy_output_points)
+    e, ie, sv = build_variables(params.output_points)
     fig, axes = plt.subplots(1, 3, figsize=(PAGE, 1.6))
     for ax, var, label in zip(axes, (e, ie, sv), ("e", "∫e", "$s_F$")):
         for t in TERMS:
@@ -65,7 +62,5 @@ def write_fuzzy_figures(gains, out: Path, plt) -> list[Path]:
         ax.set_ylim(0, 1.05)
     axes[2].legend(loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle("membership functions (paper Fig. 5)", fontsize=8)
-    files.append(out / "fuzzy_membership.png")
-    fig.savefig(files[-1])
-    plt.close(fig)
+    files.append(save_figure(fig, out / "fuzzy_membership.png"))
     return files

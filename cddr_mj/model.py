@@ -6,7 +6,18 @@ from pathlib import Path
 
 from .config import RobotConfig
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+
+def models_dir() -> Path:
+    """The MJCF files: inside the installed package (the wheel ships the repository's
+    top-level models/ as cddr_mj/models/, see pyproject.toml), or the checkout's models/."""
+    here = Path(__file__).resolve().parent
+    for d in (here / "models", here.parent / "models"):
+        if (d / "scene.xml").is_file():
+            return d
+    raise FileNotFoundError(f"models/scene.xml is neither in {here} nor in {here.parent}; reinstall cddr_mj")
+
+
+MODELS_DIR = models_dir()
 SCENE_XML = MODELS_DIR / "scene.xml"
 ROBOT_XML = MODELS_DIR / "cddr4.xml"
 

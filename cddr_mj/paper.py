@@ -8,35 +8,31 @@ import dataclasses
 import os
 from pathlib import Path
 
-
 from .analysis import AXES, delta_pct
-from .config import CONTROLLERS, RobotConfig, RunConfig, ScenarioConfig, VideoConfig
-from .report import LABELS, fmt
+from .config import OutputConfig, RobotConfig, RunConfig, ScenarioConfig, VideoConfig
+from .paperdata import PAPER_CONTROLLERS, PAPER_DELTA, PAPER_ISE, PAPER_RANKING, PAPER_TESTS
+from .report import fmt, label, markdown_table
 
-# Tables 4 and 5 as printed (X and Y rows are equal in the paper).
-PAPER_ISE = {
-    "step": {"pi": 0.0080, "smc": 0.0039, "fuzzy_smc": 0.0017},
-    "square": {"pi": 0.0090, "smc": 0.0038, "fuzzy_smc": 0.0018},
-}
-PAPER_DELTA = {"step": (78.57, 129.89), "square": (78.57, 133.33)}
-PAPER_RANKING = ("fuzzy_smc", "smc", "pi")  # lowest ISE first
-TESTS = ("step", "square")
+CONTROLLERS = PAPER_CONTROLLERS
+TESTS = PAPER_TESTS
 KV_SWEEP = (25.0, 50.0, 100.0, 200.0, 500.0, 1000.0)
 MASS_SWEEP = (0.02, 0.1, 0.5)
+MATCH = 1e-3  # a reproduction search "matches" when sum(log(ISE/paper)^2) is below this (about 2 % per axis)
 
 
 def _metrics_of(args) -> dict:
-    """One run, by config dict, controller and plant; returns its metrics (picklable)."""
+    """One run, by config dict, controller and mode ("sampled" or "continuous"); returns its
+    metrics (picklable)."""
     from .analysis import metrics
     from .simulation import SimulationError, simulate, simulate_continuous
 
-    cfg_dict, controller, plant = args
+    cfg_dict, controller, mode = args
     cfg = RunConfig.from_dict(cfg_dict)
     try:
-        tr = simulate_continuous(cfg, controller) if plant == "kinematic-continuous" else simulate(cfg, controller, plant)
+        tr = simulate_continuous(cfg, controller) if mode == "continuous" else simulate(cfg, controller, "kinematic")
     except SimulationError as exc:
         return {"failed": str(exc)}
-    return metrics(tr, cfg.scenario)
+    return metrics(tr)
 
 
 def _deviation_of(args) -> dict:
@@ -46,30 +42,30 @@ def _deviation_of(args) -> dict:
     cfg_dict, controller = args
     cfg = RunConfig.from_dict(cfg_dict)
     k, p = simulate(cfg, controller, "kinematic"), simulate(cfg, controller, "physics")
-    m = metrics(p, cfg.scenario)
-    return {"ise_physics": m["ise"], "ise_kinematic": metrics(k, cfg.scenario)["ise"],
+    m = metrics(p)
+    return {"ise_physics": m["ise"], "ise_kinematic": metrics(k)["ise"],
             "slack_fraction": m["slack_fraction"], "tension_max": m["tension_max"], **compare_plants(k, p)}
 
 
 def base_config(kind: str, duration: float | None = None) -> RunConfig:
     sc = ScenarioConfig(kind=kind) if duration is None else ScenarioConfig(kind=kind, duration=duration)
-    return RunConfig(scenario=sc, video=VideoConfig(enabled=False))
+    return RunConfig(scenario=sc, controllers=CONTROLLERS, output=OutputConfig(video=VideoConfig(enabled=False)))
 
 
 def variants(kind: str, duration: float | None) -> list[tuple[str, RunConfig, tuple[str, ...], str]]:
-    """(label, config, controllers, plant) of the assumption study, all on the kinematic plant."""
+    """(label, config, controllers, mode) of the assumption study, all on the kinematic model."""
     b = base_config(kind, duration)
-    g, t = b.gains, b.timing
-    rep = dataclasses.replace
+    fz = b.params_of("fuzzy_smc")
     return [
-        ("baseline: Ts 0.1 s, forward-Euler ∫e, sigmoid, 101 points", b, CONTROLLERS, "kinematic"),
-        ("continuous control (no sampling)", b, CONTROLLERS, "kinematic-continuous"),
-        ("∫e by backward Euler", rep(b, timing=rep(t, integral_rule="backward")), CONTROLLERS, "kinematic"),
-        ("∫e by trapezoid", rep(b, timing=rep(t, integral_rule="trapezoid")), CONTROLLERS, "kinematic"),
-        ("SMC with sign(σ) (Eq. 17)", rep(b, gains=rep(g, smc_switch="sign")), ("smc",), "kinematic"),
-        ("Fuzzy-SMC law: s_F directly", rep(b, gains=rep(g, fuzzy_law="direct")), ("fuzzy_smc",), "kinematic"),
-        ("fuzzy output universe: 21 points", rep(b, gains=rep(g, fuzzy_output_points=21)), ("fuzzy_smc",), "kinematic"),
-        ("fuzzy output universe: 1001 points", rep(b, gains=rep(g, fuzzy_output_points=1001)), ("fuzzy_smc",), "kinematic"),
+        (f"baseline: Ts {b.timing.ts:g} s, {b.params_of('pi').integral_rule}-Euler ∫e, {b.params_of('smc').switch}, "
+         f"{fz.output_points} points", b, CONTROLLERS, "sampled"),
+        ("continuous control (no sampling)", b, CONTROLLERS, "continuous"),
+        ("∫e by backward Euler", b.with_all_params(integral_rule="backward"), CONTROLLERS, "sampled"),
+        ("∫e by trapezoid", b.with_all_params(integral_rule="trapezoid"), CONTROLLERS, "sampled"),
+        ("SMC with sign(σ) (Eq. 17)", b.replace_params("smc", switch="sign"), ("smc",), "sampled"),
+        ("Fuzzy-SMC law: s_F directly", b.replace_params("fuzzy_smc", law="direct"), ("fuzzy_smc",), "sampled"),
+        ("fuzzy output universe: 21 points", b.replace_params("fuzzy_smc", output_points=21), ("fuzzy_smc",), "sampled"),
+        ("fuzzy output universe: 1001 points", b.replace_params("fuzzy_smc", output_points=1001), ("fuzzy_smc",), "sampled"),
     ]
 
 
@@ -78,28 +74,25 @@ def ranking(ise: dict[str, float]) -> tuple[str, ...]:
 
 
 def _rank_text(r) -> str:
-    return " < ".join(LABELS[c] for c in r)
+    return " < ".join(label(c) for c in r)
 
 
 def tables_side_by_side(kind: str, runs: dict) -> str:
     """Rows: the paper's printed values, Δ recomputed from them, and ours on each plant."""
     p = PAPER_ISE[kind]
     d1p, d2p = PAPER_DELTA[kind]
-    header = ["source", "axis", "PI", "SMC", "Fuzzy-SMC", "Δ1 %", "Δ2 %"]
-    rows = [["paper, as printed", "X, Y", fmt(p["pi"], ".4f"), fmt(p["smc"], ".4f"), fmt(p["fuzzy_smc"], ".4f"),
-             fmt(d1p, ".2f"), fmt(d2p, ".2f")],
+    header = ["source", "axis", *[label(c) for c in CONTROLLERS], "Δ1 %", "Δ2 %"]
+    rows = [["paper, as printed", "X, Y", *[fmt(p[c], ".4f") for c in CONTROLLERS], fmt(d1p, ".2f"), fmt(d2p, ".2f")],
             ["paper, Δ recomputed from its ISE", "X, Y", "", "", "",
              fmt(delta_pct(p["smc"], p["fuzzy_smc"]), ".2f"), fmt(delta_pct(p["pi"], p["fuzzy_smc"]), ".2f")]]
-    for plant, key, label in (("kinematic", "ise", "ours, kinematic, ∫e² dt"),
-                              ("kinematic", "ise_sampled", "ours, kinematic, Ts·Σe²"),
-                              ("physics", "ise", "ours, physics, ∫e² dt")):
+    for plant, key, lbl in (("kinematic", "ise", "ours, kinematic, ∫e² dt"),
+                            ("kinematic", "ise_sampled", "ours, kinematic, Ts·Σe²"),
+                            ("physics", "ise", "ours, physics, ∫e² dt")):
         for a in AXES:
             v = {c: runs[plant][c][key][a] for c in CONTROLLERS}
-            rows.append([label, a.upper()] + [fmt(v[c]) for c in CONTROLLERS]
+            rows.append([lbl, a.upper()] + [fmt(v[c]) for c in CONTROLLERS]
                         + [fmt(delta_pct(v["smc"], v["fuzzy_smc"]), ".2f"), fmt(delta_pct(v["pi"], v["fuzzy_smc"]), ".2f")])
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
+    return markdown_table(header, rows)
 
 
 def verdict(runs_by_test: dict) -> list[str]:
@@ -115,10 +108,9 @@ def verdict(runs_by_test: dict) -> list[str]:
 
 
 def assumption_table(results: dict) -> str:
-    header = ["variant"] + [f"{kind} {LABELS[c]}" for kind in TESTS for c in CONTROLLERS] + ["step ranking", "square ranking"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    labels = [lbl for lbl, *_ in variants("step", None)]
-    for lbl in labels:
+    header = ["variant"] + [f"{kind} {label(c)}" for kind in TESTS for c in CONTROLLERS] + ["step ranking", "square ranking"]
+    rows = []
+    for lbl in results[TESTS[0]]:
         row, ranks = [lbl], []
         for kind in TESTS:
             ise = {}
@@ -131,9 +123,9 @@ def assumption_table(results: dict) -> str:
                 else:
                     row.append(fmt(m["ise"]["x"]))
                     ise[c] = m["ise"]["x"]
-            ranks.append(_rank_text(ranking(ise)) if len(ise) == 3 else "")
-        lines.append("| " + " | ".join(row + ranks) + " |")
-    return "\n".join(lines)
+            ranks.append(_rank_text(ranking(ise)) if len(ise) == len(CONTROLLERS) else "")
+        rows.append(row + ranks)
+    return markdown_table(header, rows)
 
 
 def sampled_row(runs_by_test: dict) -> str:
@@ -145,18 +137,18 @@ def sampled_row(runs_by_test: dict) -> str:
 
 def sweep_table(sweep: dict) -> str:
     header = ["sweep", "value", "controller", "ISE x kinematic", "ISE x physics", "ratio", "max dev mm", "RMS dev mm", "slack %"]
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    rows = []
     for name, entries in sweep.items():
         for value, c, m in entries:
             k, p = m["ise_kinematic"]["x"], m["ise_physics"]["x"]
-            lines.append(f"| {name} | {value:g} | {LABELS[c]} | {fmt(k)} | {fmt(p)} | {p / k:.4f} | "
-                         f"{m['max_deviation'] * 1000:.3f} | {m['rms_deviation'] * 1000:.3f} | {100 * m['slack_fraction']:.1f} |")
-    return "\n".join(lines)
+            rows.append([name, f"{value:g}", label(c), fmt(k), fmt(p), f"{p / k:.4f}", f"{m['max_deviation'] * 1000:.3f}",
+                         f"{m['rms_deviation'] * 1000:.3f}", f"{100 * m['slack_fraction']:.1f}"])
+    return markdown_table(header, rows)
 
 
 def sweep_figure(sweep: dict, path: Path) -> Path:
-    from .plots import PAGE, _plt
-    from .rendering import CONTROLLER_RGBA
+    from .plots import PAGE, _plt, save_figure
+    from .registry import controllers
 
     plt = _plt()
     names = list(sweep)
@@ -165,16 +157,14 @@ def sweep_figure(sweep: dict, path: Path) -> Path:
         for c in CONTROLLERS:
             pts = [(v, m) for v, cc, m in sweep[name] if cc == c]
             ax.plot([v for v, _ in pts], [m["rms_deviation"] * 1000 for _, m in pts], "o-",
-                    color=CONTROLLER_RGBA[c][:3], label=LABELS[c])
+                    color=controllers.color(c)[:3], label=label(c))
         ax.set_xscale("log")
         ax.set_yscale("log")
         ax.set_xlabel(name)
         ax.set_ylabel("RMS |P_phys − P_kin| [mm]")
         ax.set_title(f"square: physics → kinematic as {name.split(' ')[0]} varies")
     axes[0, 0].legend(loc="best")
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def surface_slope() -> float:
@@ -184,43 +174,165 @@ def surface_slope() -> float:
     return float(make_fast_surface()(0.2, 0.0)) / 0.2
 
 
-def tuning_lines(tuning: dict) -> list[str]:
-    """What the reproduction search found, matched or not, against Table 3's gains."""
-    if not tuning:
-        return []
-    def gains(t):
-        return ", ".join(f"{n} {v:.3g}" for n, v in t["reproduce"]["best"].items())
+def rule_table_asymmetries() -> list[tuple[str, str, str, str, str, str]]:
+    """Cell pairs of Table 1 that break s(−e, −∫e) = −s(e, ∫e): (ie, e, out, −ie, −e, out')."""
+    from .fuzzy import RULE_TABLE, TERMS
 
-    hit = [c for c, t in tuning.items() if t["reproduce"]["best_value"] < 1e-3]
-    miss = [c for c in tuning if c not in hit]
+    neg = {t: TERMS[len(TERMS) - 1 - i] for i, t in enumerate(TERMS)}
     out = []
-    if hit:
-        out.append("- Gains that give the paper's printed step ISE on our kinematic model: "
-                   + "; ".join(f"{LABELS[c]} {gains(tuning[c])} (ISE x {fmt(tuning[c]['reproduce']['ise_x'])})" for c in hit)
-                   + " — against Table 3's Kp 10, Ki 0.08, λ 0.5, k1 1, δ 0.1.")
-    if miss:
-        out.append("- Not matched within the search budget (the closest point found): "
-                   + "; ".join(f"{LABELS[c]} {gains(tuning[c])} (ISE x {fmt(tuning[c]['reproduce']['ise_x'])})" for c in miss) + ".")
+    n = len(TERMS)
+    for r in range(n):
+        for c in range(n):
+            a, b = RULE_TABLE[r][c], RULE_TABLE[n - 1 - r][n - 1 - c]
+            if neg[a] != b and (r, c) < (n - 1 - r, n - 1 - c):
+                out.append((TERMS[r], TERMS[c], a, TERMS[n - 1 - r], TERMS[n - 1 - c], b))
     return out
 
 
-def build_report(runs_by_test, assumptions, sweep, tuning, figures_note: str, duration: float = 110.0) -> str:
+def surface_dip() -> float:
+    """Largest gap, along ∫e = 0, between s_F and the straight lines through its values at
+    the term peaks (max aggregation makes the centroid sag between peaks)."""
+    import numpy as np
+
+    from .fuzzy import INPUT_RANGE, TERMS, make_fast_surface
+
+    f = make_fast_surface()
+    peaks = np.linspace(-INPUT_RANGE, INPUT_RANGE, len(TERMS))
+    e = np.linspace(-INPUT_RANGE, INPUT_RANGE, 1201)
+    line = np.interp(e, peaks, f(peaks, np.zeros_like(peaks)))
+    return float(np.max(np.abs(f(e, np.zeros_like(e)) - line)))
+
+
+def tuning_lines(tuning: dict, prediction: dict) -> list[str]:
+    """What the reproduction search found, matched or not, and why not where it did not."""
+    if not tuning:
+        return []
+
+    def gains(g):
+        return ", ".join(f"{n} {v:.4g}" for n, v in g.items())
+
+    out = []
+    for c, t in tuning.items():
+        rep, best = t["reproduce"], t["minimise"]
+        paper = PAPER_ISE["step"][c]
+        if rep["best_value"] < MATCH:
+            out.append(f"- {label(c)}: gains {gains(rep['best'])} give the paper's step ISE on our kinematic model "
+                       f"(ISE x {fmt(rep['ise_x'])} against {paper:.4f}).")
+        else:
+            lowest = best["best_value"] / 2  # per axis: the objective is ISE x + y
+            why = (f"the lowest ISE the search found for it is {lowest:.6f} per axis (gains {gains(best['best'])}), "
+                   f"above the paper's {paper:.4f}, so within these bounds no gains reach it"
+                   if lowest > paper else
+                   f"the closest point was ISE x {fmt(rep['ise_x'])} at {gains(rep['best'])}: the search budget "
+                   f"({rep['evaluations']} runs) ran out before the objective fell below {MATCH:g}")
+            out.append(f"- {label(c)}: no gains reproduce the paper's step ISE {paper:.4f} — {why}.")
+    if prediction:
+        hits = [c for c, v in prediction.items() if v.get("ise_x") is not None
+                and abs(v["ise_x"] / PAPER_ISE["square"][c] - 1) < 0.1]
+        out.append("- Gains fitted to Table 4 (step) predict Table 5 (square) within 10 % for: "
+                   + (", ".join(label(c) for c in hits) or "none") + " (table below).")
+    return out
+
+
+def prediction_table(prediction: dict) -> str:
+    header = ["controller", "gains fitted to Table 4", "predicted square ISE x", "Table 5 printed", "predicted / printed"]
+    rows = []
+    for c, v in prediction.items():
+        g = ", ".join(f"{n} {x:.4g}" for n, x in v["gains"].items())
+        isx = v.get("ise_x")
+        rows.append([label(c), g, fmt(isx), f"{PAPER_ISE['square'][c]:.4f}",
+                     "—" if isx is None else f"{isx / PAPER_ISE['square'][c]:.3f}"])
+    return markdown_table(header, rows)
+
+
+def findings(runs_by_test, assumptions, gains) -> list[str]:
+    """Sentences that state findings, each computed from this run's numbers."""
     k = {t: runs_by_test[t]["kinematic"] for t in TESTS}
+    out = []
+    step_x = {c: k["step"][c]["ise"]["x"] for c in CONTROLLERS}
+    order = ranking(step_x)
     slope = surface_slope()
-    full_rows = []
-    for t in TESTS:
-        for lbl, row in assumptions[t].items():
-            ise = {c: m["ise"]["x"] for c, m in row.items() if "ise" in m}
-            if len(ise) == 3:
-                full_rows.append((t, lbl, ranking(ise)))
-    fuzzy_best = "; ".join(f"{t}: {lbl}" for t, lbl, r in full_rows if r[0] == "fuzzy_smc") or "none"
-    paper_rows = "; ".join(f"{t}: {lbl}" for t, lbl, r in full_rows if r == PAPER_RANKING) or "none"
+    fz_pos = order.index("fuzzy_smc") + 1
+    out.append(f"- On the step (kinematic, x) Fuzzy-SMC ranks {fz_pos} of {len(order)} ({_rank_text(order)}). Near the "
+               f"origin s_F(e, 0) ≈ {slope:.3f}·e (s_F(0.2, 0) = {slope * 0.2:.4f}) against σ = e for the SMC, so with the "
+               f"same k1, δ its switching term k1·σ/(|σ| + δ) is about {1 / slope:.1f}× weaker while the error is small.")
+    pi = gains["pi"]
+    ts = base_config("step").timing.ts
+    kpts = pi.kp * ts
+    cont = assumptions["step"].get("continuous control (no sampling)", {}).get("pi", {})
+    e0 = abs(base_config("step").scenario.params.target[0] - base_config("step").scenario.start[0])
+    sentence = (f"- PI: Kp·Ts = {kpts:.3g}" + (" — deadbeat: the first held command covers the whole step in one period"
+                                                if abs(kpts - 1) < 1e-9 else "")
+                + f"; sampled ISE x {step_x['pi']:.6f}")
+    if "ise" in cont:
+        sentence += (f"; under continuous control {cont['ise']['x']:.6f}, against the closed form e0²/(2 Kp) = "
+                     f"{e0 ** 2 / (2 * pi.kp):.6f} for Ki = 0")
+    samp = k["step"]["pi"]["ise_sampled"]["x"]
+    sentence += f". The paper's {PAPER_ISE['step']['pi']:.4f} is {PAPER_ISE['step']['pi'] / samp:.2f}× the ISE of our samples ({samp:.6f})."
+    out.append(sentence)
+    rel = {c: abs(step_x[c] / PAPER_ISE["step"][c] - 1) for c in CONTROLLERS}
+    closest = min(rel, key=rel.get)
+    out.append(f"- Closest to the paper's step ISE: {label(closest)} ({step_x[closest]:.6f} against "
+               f"{PAPER_ISE['step'][closest]:.4f}, {100 * rel[closest]:.1f} % off); the others are "
+               + ", ".join(f"{label(c)} {100 * rel[c]:.0f} %" for c in CONTROLLERS if c != closest) + " off.")
+    ratio = {c: k["square"][c]["ise"]["x"] / step_x[c] for c in CONTROLLERS}
+    out.append("- Square against step, ISE x: " + ", ".join(f"{label(c)} {ratio[c]:.3f}×" for c in CONTROLLERS)
+               + (" — the square's ISE is mostly the initial transient (the path starts at the corner "
+                  "(0.2, −0.2) while the effector starts at the origin)" if all(abs(r - 1) < 0.25 for r in ratio.values())
+                  else "") + ".")
+    full = [(t, lbl, ranking({c: m["ise"]["x"] for c, m in row.items() if "ise" in m}))
+            for t in TESTS for lbl, row in assumptions[t].items()
+            if sum("ise" in m for m in row.values()) == len(CONTROLLERS)]
+    out.append("- Assumption rows in which Fuzzy-SMC has the lowest ISE: "
+               + ("; ".join(f"{t}: {lbl}" for t, lbl, r in full if r[0] == "fuzzy_smc") or "none")
+               + ". Rows that give the paper's full ranking: "
+               + ("; ".join(f"{t}: {lbl}" for t, lbl, r in full if r == PAPER_RANKING) or "none") + ".")
+    out.append("- The paper says Fuzzy-SMC overshoots less than SMC and settles faster than PI. Step, kinematic "
+               "plant, x: overshoot " + ", ".join(f"{label(c)} {fmt(k['step'][c].get('overshoot_pct', {}).get('x'), '.1f')} %"
+                                                  for c in CONTROLLERS)
+               + "; 2 % settling time " + ", ".join(f"{label(c)} {fmt(k['step'][c].get('settling_time_s', {}).get('x'), '.2f')} s"
+                                                    for c in CONTROLLERS) + ".")
+    return out
+
+
+def fuzzy_findings() -> list[str]:
+    asym = rule_table_asymmetries()
+    cells = "; ".join(f"(∫e = {a}, e = {b}) → {o} against (∫e = {c}, e = {d}) → {o2}" for a, b, o, c, d, o2 in asym)
+    return [("Finding on the fuzzy system itself: Table 1 is antisymmetric" if not asym else
+             f"Finding on the fuzzy system itself: Table 1 breaks antisymmetry in {len(asym)} cell pair(s), {cells}, so "
+             "s_F(−e, −∫e) = −s_F(e, ∫e) fails where those cells fire")
+            + f"; with max aggregation the centroid surface departs from the lines through its peak values by up to "
+              f"{surface_dip():.4f} along ∫e = 0."]
+
+
+def sweep_findings(sweep: dict) -> list[str]:
+    out = []
+    for name, entries in sweep.items():
+        for c in CONTROLLERS:
+            pts = sorted((v, m["rms_deviation"]) for v, cc, m in entries if cc == c)
+            devs = [d for _, d in pts]
+            mono = all(b < a for a, b in zip(devs, devs[1:]))
+            best = min(pts, key=lambda p: p[1])
+            out.append(f"{label(c)}, {name}: RMS deviation {devs[0] * 1000:.3f} → {devs[-1] * 1000:.3f} mm from "
+                       f"{pts[0][0]:g} to {pts[-1][0]:g}, " + ("falling throughout" if mono else f"smallest at {best[0]:g}"))
+    slack = [m["slack_fraction"] for e in sweep.values() for _, _, m in e]
+    return ["- " + "; ".join(out) + ".",
+            f"- Slack: a cable is slack during {100 * min(slack):.1f}–{100 * max(slack):.1f} % of these physics runs "
+            "(pure velocity servos hold no pretension; the kinematic model has no tension at all)."]
+
+
+def build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, figures_note: str,
+                 duration: float = 110.0) -> str:
+    from .controllers import TABLE3
+
+    t3 = ", ".join(f"{n} {v:g}" for n, v in TABLE3.items())
+    b = base_config("step")
     parts = [
         "# Reproducing the paper: PI, SMC and Fuzzy-SMC on the planar 4-cable robot",
         "",
-        "Gains: the paper's Table 3 (Kp 10, Ki 0.08, λ 0.5, k1 1, δ 0.1). Controller sampled every "
-        f"Ts = 0.1 s with a zero-order hold, ∫e by forward Euler, {duration:g} s per test, ISE = ∫e² dt on the "
-        "1 ms grid unless a row says otherwise. Δ1 = SMC vs Fuzzy-SMC, Δ2 = PI vs Fuzzy-SMC "
+        f"Gains: the paper's Table 3 ({t3}). Controller sampled every "
+        f"Ts = {b.timing.ts:g} s with a zero-order hold, ∫e by {b.params_of('pi').integral_rule} Euler, {duration:g} s per "
+        "test, ISE = ∫e² dt on the 1 ms grid unless a row says otherwise. Δ1 = SMC vs Fuzzy-SMC, Δ2 = PI vs Fuzzy-SMC "
         "(the tables' usage; Eq. 26-27 label e1..e3 differently).",
         "",
         "## Table 4: step change reference (0, 0) → (0.2, −0.2)",
@@ -231,49 +343,21 @@ def build_report(runs_by_test, assumptions, sweep, tuning, figures_note: str, du
         "",
         tables_side_by_side("square", runs_by_test["square"]),
         "",
-        "Table 5's printed Δ1 = 78.57 does not follow from its own ISE values, which give "
-        f"{delta_pct(0.0038, 0.0018):.2f}; 78.57 is Table 4's Δ1 (0.0039 vs 0.0017), apparently copied. "
-        "Table 4's Δ1 and both Δ2 values do follow from the printed ISE values.",
-        "",
-        "## Does the paper's ranking hold with its Table 3 gains?",
-        "",
-        *verdict(runs_by_test),
-        "",
-        "## Why the numbers differ",
-        "",
-        f"- Fuzzy-SMC is the slowest of the three here because its sliding variable is small: near the "
-        f"origin s_F(e, 0) ≈ {slope:.3f}·e (s_F(0.2, 0) = {slope * 0.2:.4f}), against σ = e for the SMC, so "
-        f"k1·σ/(|σ| + δ) pulls about {1 / slope:.1f}× less while the error is small; and the centroid of "
-        "the 7-term output saturates at ±0.533, not ±0.6. Assumption rows in which Fuzzy-SMC has the "
-        f"lowest ISE of the three: {fuzzy_best}.",
-        f"- PI is deadbeat at the paper's sample time: Kp·Ts = 1, so the first held command covers the "
-        f"whole step in one period (ISE {k['step']['pi']['ise']['x']:.6f}, about e0²·Ts/3 = "
-        f"{0.04 * 0.1 / 3:.6f} per axis, plus the slow Ki tail). Under continuous control the same PI "
-        f"gives e0²/(2 Kp) = 0.002 per axis. The paper's 0.0080 is twice the ISE of our samples "
-        f"({k['step']['pi']['ise_sampled']['x']:.6f}).",
-        f"- Our SMC is closest to the paper: {k['step']['smc']['ise']['x']:.6f} (step) and "
-        f"{k['square']['smc']['ise']['x']:.6f} (square) against 0.0039 and 0.0038.",
-        f"- Assumption rows that give the paper's ranking: {paper_rows}.",
-        "- The paper says Fuzzy-SMC overshoots less than SMC and settles faster than PI. Step, kinematic "
-        "plant, x: overshoot " + ", ".join(f"{LABELS[c]} {fmt(k['step'][c].get('overshoot_pct', {}).get('x'), '.1f')} %"
-                                          for c in CONTROLLERS)
-        + "; 2 % settling time " + ", ".join(f"{LABELS[c]} {fmt(k['step'][c].get('settling_time_s', {}).get('x'), '.2f')} s"
-                                            for c in CONTROLLERS) + ".",
-        *tuning_lines(tuning),
-        "- The square is mostly its initial transient: the reference starts at the corner (0.2, −0.2) "
-        "while the effector starts at the origin, so the square's ISE nearly equals the step's.",
-        "",
-        "## Assumption study (kinematic plant, ISE of x)",
-        "",
-        assumption_table(assumptions),
-        sampled_row(runs_by_test),
-        "",
-        "Finding on the fuzzy system itself: Table 1 is antisymmetric except for one cell pair, "
-        "(∫e = NB, e = PS) → NS against (∫e = PB, e = NS) → PM, so s_F(−e, −∫e) = −s_F(e, ∫e) fails "
-        "where those cells fire; and with max aggregation the centroid surface dips by up to ~0.006 "
-        "between the term peaks (tests/test_fuzzy.py).",
-        "",
     ]
+    for kind in TESTS:
+        p = PAPER_ISE[kind]
+        d1 = delta_pct(p["smc"], p["fuzzy_smc"])
+        d2 = delta_pct(p["pi"], p["fuzzy_smc"])
+        bad = [(n, pr, rc) for n, pr, rc in (("Δ1", PAPER_DELTA[kind][0], d1), ("Δ2", PAPER_DELTA[kind][1], d2))
+               if abs(pr - rc) > 0.01]
+        parts.append(f"Table {4 if kind == 'step' else 5}: " + (
+            "its printed Δ values follow from its own ISE values." if not bad else
+            "; ".join(f"printed {n} = {pr:.2f} does not follow from its own ISE values, which give {rc:.2f}" for n, pr, rc in bad)
+            + "."))
+    parts += ["", "## Does the paper's ranking hold with its Table 3 gains?", "", *verdict(runs_by_test), "",
+              "## What the numbers show", "", *findings(runs_by_test, assumptions, gains), *tuning_lines(tuning, prediction),
+              "", "## Assumption study (kinematic plant, ISE of x)", "", assumption_table(assumptions), sampled_row(runs_by_test),
+              "", *fuzzy_findings(), ""]
     if tuning:
         parts += ["## Gain tuning (step test, kinematic plant)", "",
                   "| controller | gains that minimise ISE x + y | ISE x + y | runs | gains that reproduce the paper's ISE | ISE x reached | paper | runs |",
@@ -283,55 +367,60 @@ def build_report(runs_by_test, assumptions, sweep, tuning, figures_note: str, du
             g1 = ", ".join(f"{n} {v:.4g}" for n, v in best["best"].items())
             g2 = ", ".join(f"{n} {v:.4g}" for n, v in rep["best"].items())
             ok = "" if rep["ise_x"] is None else fmt(rep["ise_x"])
-            match = "" if rep["best_value"] < 1e-3 else " (not matched within the search budget)"
-            parts.append(f"| {LABELS[c]} | {g1} | {fmt(best['best_value'])} | {best['evaluations']} | {g2}{match} | "
+            match = "" if rep["best_value"] < MATCH else " (not matched)"
+            parts.append(f"| {label(c)} | {g1} | {fmt(best['best_value'])} | {best['evaluations']} | {g2}{match} | "
                          f"{ok} | {PAPER_ISE['step'][c]:.4f} | {rep['evaluations']} |")
-        parts += ["", "Landscapes: tune_<controller>.png (grid over the first two gains, log10 of the objective).", ""]
+        parts += ["", "Search bounds: each controller's `tunable` (controllers.py). Landscapes: tune_<controller>.png "
+                  "(grid over the first two gains, log10 of the objective).", ""]
+        if prediction:
+            parts += ["### Gains fitted to Table 4 predict Table 5", "", prediction_table(prediction), ""]
     if sweep:
         parts += ["## Kinematic vs physics", "",
-                  "Per controller at the defaults (0.1 kg, kv 100, 50 N): see each test's report.md. Sweeps on the "
-                  "square test, physics plant against the kinematic one:", "", sweep_table(sweep), "",
-                  "With a force limit that does not bind, stiffer servos bring the physics run towards the kinematic "
-                  "one, but not all the way at Ts = 0.1 s: the held cable-rate vector J(P_k)·v stops being consistent "
-                  "as the pose moves, and four one-sided servos resolve that inconsistency by which cables pull, not "
-                  "by the least squares of J* (tests/test_closed_loop.py: with Ts = 10 ms and a 0.2 ms step the "
-                  "two agree within 1 %). With the 50 N limit binding at 1 ms steps, kv beyond ~200 makes the "
-                  "deviation grow again: an implicit-integration effect of saturated velocity servos. The kinematic "
-                  "model has no tension at all; with pure velocity servos the physics plant holds no pretension, "
-                  "so at rest every cable is slack.", "", "![sweep](sweep.png)", ""]
+                  "Per controller at the defaults: see each test's report.md. Sweeps on the square test, physics plant "
+                  "against the kinematic one:", "", sweep_table(sweep), "", *sweep_findings(sweep), "", "![sweep](sweep.png)", ""]
     parts += [figures_note, ""]
     return "\n".join(parts)
 
 
 def run_paper(a) -> int:
-    """Entry from the CLI (`a`: the parsed run arguments)."""
+    """Entry from the CLI (`a`: the parsed `paper` options)."""
     import sys
 
+    from .errors import ConfigError
     from .experiment import run_all, versions, write_results
-    from .rundir import RunDir, check_writable, utc_stamp
+    from .rundir import check_writable, run_directory, utc_stamp
     from .tune import default_executor, landscape_figure, tune
 
-    duration = a.duration if a.duration != ScenarioConfig().duration else None
+    duration = a.duration
+    if duration is not None and duration <= 0:
+        raise ConfigError(f"--duration must be > 0, got {duration:g}")
+    if a.tune_evals < 0:
+        raise ConfigError(f"--tune-evals must be >= 0, got {a.tune_evals}")
+    if a.workers is not None and a.workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {a.workers}")
+    for t in TESTS:
+        base_config(t, duration)  # refuses a bad duration before a directory exists
     check_writable(a.out)
-    rd = RunDir(a.out, f"paper-{utc_stamp()}")
-    try:
-        say = (lambda *m: None) if a.quiet else (lambda *m: print(*m, file=sys.stderr))
+    workers = a.workers or os.cpu_count() or 1
+    say = (lambda *m: None) if a.quiet else (lambda *m: print(*m, file=sys.stderr))
+    with run_directory(a.out, f"paper-{utc_stamp()}") as rd:
         rd.write_json("config.json", {"config": {t: base_config(t, duration).to_dict() for t in TESTS},
-                                      "versions": versions(), "kv_sweep": KV_SWEEP, "mass_sweep": MASS_SWEEP})
-        runs_by_test, results = {}, {}
+                                      "versions": versions(), "kv_sweep": KV_SWEEP, "mass_sweep": MASS_SWEEP,
+                                      "tune_evals": a.tune_evals})
+        runs_by_test = {}
         for t in TESTS:
-            say(f"[paper] {t}: 3 controllers on both plants")
-            res = run_all(base_config(t, duration), workers=os.cpu_count() or 1)
-            results[t], runs_by_test[t] = res, res.metrics
+            say(f"[paper] {t}: {len(CONTROLLERS)} controllers on both plants")
+            res = run_all(base_config(t, duration), workers=workers)
+            runs_by_test[t] = res.metrics
             (rd.path / t).mkdir()
             write_results(res, rd.path / t)
             if not a.no_figures:
                 from .plots import write_figures
 
                 write_figures(res, rd.path / t)
-        with default_executor() as ex:
+        with default_executor(workers) as ex:
             say("[paper] assumption study")
-            jobs = [(t, lbl, c, (cfg.to_dict(), c, plant)) for t in TESTS for lbl, cfg, ctrls, plant in variants(t, duration) for c in ctrls]
+            jobs = [(t, lbl, c, (cfg.to_dict(), c, mode)) for t in TESTS for lbl, cfg, ctrls, mode in variants(t, duration) for c in ctrls]
             out = list(ex.map(_metrics_of, [j[3] for j in jobs]))
             assumptions = {t: {} for t in TESTS}
             for (t, lbl, c, _), m in zip(jobs, out):
@@ -349,32 +438,42 @@ def run_paper(a) -> int:
             sweep: dict = {}
             for (name, value, c, _), m in zip(sweep_jobs, sw_out):
                 sweep.setdefault(name, []).append((value, c, m))
-            tuning = {}
+            tuning, prediction = {}, {}
             if a.tune_evals > 0:
                 for c in CONTROLLERS:
                     say(f"[paper] tuning {c}")
-                    cfg = dataclasses.replace(base_config("step", duration), controllers=(c,), plants=("kinematic",), figures=False)
-                    names = ("kp", "ki") if c == "pi" else ("lam", "k1")
-                    best = tune(cfg, c, "kinematic", names, grid=4, max_evals=a.tune_evals, executor=ex)
+                    cfg = dataclasses.replace(base_config("step", duration), controllers=(c,), plants=("kinematic",))
+                    names = tuple(list(cfg_tunable(c))[:2])
+                    best = tune(cfg, c, "kinematic", names, grid=5, max_evals=a.tune_evals, executor=ex)
                     target = (PAPER_ISE["step"][c],) * 2
-                    rep = tune(cfg, c, "kinematic", names, grid=4, max_evals=a.tune_evals, executor=ex, target=target)
-                    landscape_figure(best, rd.file(f"tune_{c}.png"), f"{LABELS[c]}: step, kinematic, ISE x + y")
-                    rep_m = _metrics_of((dataclasses.replace(cfg, gains=dataclasses.replace(cfg.gains, **rep.best)).to_dict(), c, "kinematic"))
+                    rep = tune(cfg, c, "kinematic", names, grid=5, max_evals=a.tune_evals, executor=ex, target=target)
+                    landscape_figure(best, rd.file(f"tune_{c}.png"), f"{label(c)}: step, kinematic, ISE x + y")
+                    rep_m = _metrics_of((cfg.replace_params(c, **rep.best).to_dict(), c, "sampled"))
                     tuning[c] = {"minimise": best.to_dict(), "reproduce": {**rep.to_dict(), "ise_x": rep_m.get("ise", {}).get("x")}}
+                    sq_c = dataclasses.replace(base_config("square", duration), controllers=(c,), plants=("kinematic",))
+                    pm = _metrics_of((sq_c.replace_params(c, **rep.best).to_dict(), c, "sampled"))
+                    prediction[c] = {"gains": rep.best, "ise_x": pm.get("ise", {}).get("x")}
         sweep_figure(sweep, rd.file("sweep.png"))
         note = ("Figures of each test are in step/ and square/ (xy_path, xy_zoom, position_time, error_time, cables, "
                 "tensions, kinematic_vs_physics, fuzzy surface)." if not a.no_figures else "")
-        report = build_report(runs_by_test, assumptions, sweep, tuning, note, base_config("step", duration).scenario.duration)
+        gains = base_config("step", duration).controller_params
+        report = build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, note,
+                              base_config("step", duration).scenario.duration)
         rd.write_json("metrics.json", {"scenario": "paper", "tests": {t: {"scenario": t, "runs": runs_by_test[t]} for t in TESTS},
                                        "assumptions": assumptions,
                                        "sweep": {k: [[v, c, m] for v, c, m in e] for k, e in sweep.items()},
-                                       "tuning": tuning})
+                                       "tuning": tuning, "prediction": prediction})
         rd.write_text("report.md", report)
-        path = rd.complete()
-    except BaseException as exc:
-        rd.fail(exc)
-        raise
     if not a.quiet:
-        print(report)
-        print(f"wrote {path}")
+        try:
+            print(report)
+            print(f"wrote {rd.final}")
+        except OSError:
+            pass
     return 0
+
+
+def cfg_tunable(c: str) -> dict:
+    from .registry import controllers
+
+    return controllers.tunable(c)

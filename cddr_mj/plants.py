@@ -1,5 +1,15 @@
-"""The two plants behind one interface. Each holds a cable-rate command for one sample
-period and records its state on the dense grid t_j = j * dt (dt = the physics step):
+"""The plants and the plant contract. A plant is any class with
+    name, and a constructor cls(robot, ts, n_samples, params) (without `Params`:
+        cls(robot, ts, n_samples)); robot is a RobotConfig, ts the sample period
+    reset(p0) -> p          put the effector at rest at p0 (2,), return its position
+    hold(ldot) -> p         apply cable rates ldot (4,) for one sample period
+    dense() -> dict         the record on the dense grid t_j = j * robot.timestep:
+                            position (M, 2), lengths (M, 4), rates (M, 4) and, where the
+                            plant has forces, tension (M, 4)
+and optionally `observe() -> dict` (lengths, tensions at the current sample, passed to
+the controller), `label`, `Params`, and `ideal = True` for a plant that is the ideal
+model the others are compared with (at most one per run; the kinematic plant).
+The built-ins:
 
 - KinematicPlant: the paper's model, Pdot = J*(P) Ldot (Eq. 6), integrated with scipy's
   adaptive RK45 (ODE45's Dormand-Prince pair) and read on the grid from its dense output.
@@ -13,8 +23,13 @@ import math
 
 import numpy as np
 
-from .config import RunConfig
+from dataclasses import dataclass
+from typing import ClassVar
+
+from .config import RobotConfig
+from .errors import check_number
 from .kinematics import cable_lengths, cable_rates, jacobian, pseudo_inverse
+from .registry import plants
 
 
 class PlantError(RuntimeError):
@@ -22,9 +37,16 @@ class PlantError(RuntimeError):
 
 
 class Plant:
-    """Interface of a plant driven by the simulation loop."""
+    """Base class of the built-in plants (nothing requires it)."""
 
-    name: str = ""
+    kind: ClassVar[str] = "plant"
+    name: ClassVar[str] = ""
+    Params: ClassVar[type | None] = None
+    ideal: ClassVar[bool] = False
+    forces: ClassVar[bool] = False
+
+    def observe(self) -> dict[str, np.ndarray]:
+        return {}
 
     def reset(self, p0: np.ndarray) -> np.ndarray:
         """Put the effector at rest at p0; returns its position."""
@@ -43,12 +65,12 @@ class Plant:
 class _Grid:
     """Shared bookkeeping of the dense grid."""
 
-    def __init__(self, cfg: RunConfig, n_samples: int):
-        self.anchors = np.asarray(cfg.robot.anchors, dtype=float)
+    def __init__(self, robot: RobotConfig, ts: float, n_samples: int):
+        self.anchors = np.asarray(robot.anchors, dtype=float)
         self.lo = self.anchors.min(axis=0)
         self.hi = self.anchors.max(axis=0)
-        self.dt = cfg.robot.timestep
-        self.steps = cfg.steps_per_sample
+        self.dt = robot.timestep
+        self.steps = int(round(ts / robot.timestep))
         self.n_samples = n_samples
         self.size = n_samples * self.steps + 1
         self.k = 0  # samples held so far
@@ -63,13 +85,27 @@ class _Grid:
             )
 
 
+@dataclass(frozen=True)
+class KinematicParams:
+    rtol: float = 1e-10  # RK45 tolerances
+    atol: float = 1e-12
+
+    def __post_init__(self):
+        check_number("rtol", self.rtol, positive=True)
+        check_number("atol", self.atol, positive=True)
+
+
+@plants.register
 class KinematicPlant(Plant, _Grid):
     name = "kinematic"
+    label = "kinematic"
+    Params = KinematicParams
+    ideal = True
 
-    def __init__(self, cfg: RunConfig, n_samples: int):
-        _Grid.__init__(self, cfg, n_samples)
-        self.rtol = cfg.timing.rtol
-        self.atol = cfg.timing.atol
+    def __init__(self, robot: RobotConfig, ts: float, n_samples: int, params: KinematicParams):
+        _Grid.__init__(self, robot, ts, n_samples)
+        self.rtol = params.rtol
+        self.atol = params.atol
         self._p = np.zeros((self.size, 2))
         self._ldot = np.zeros((n_samples, 4))
         self.rk_steps = 0
@@ -127,6 +163,9 @@ class KinematicPlant(Plant, _Grid):
         self.check(p, (base + s) * self.dt)
         return p.copy()
 
+    def observe(self):
+        return {"lengths": cable_lengths(self._p[self.k * self.steps], self.anchors)}
+
     def dense(self):
         m = self.k * self.steps + 1
         p = self._p[:m]
@@ -137,18 +176,21 @@ class KinematicPlant(Plant, _Grid):
                 "rates": cable_rates(p, pdot, self.anchors)}
 
 
+@plants.register
 class PhysicsPlant(Plant, _Grid):
     name = "physics"
+    label = "physics"
+    forces = True  # records cable tensions: drawn in the video and the tension figure
 
-    def __init__(self, cfg: RunConfig, n_samples: int):
+    def __init__(self, robot: RobotConfig, ts: float, n_samples: int):
         import mujoco
         from mujoco import rollout
 
         from .model import build_model
 
-        _Grid.__init__(self, cfg, n_samples)
+        _Grid.__init__(self, robot, ts, n_samples)
         self._mj = mujoco
-        self.model = build_model(cfg.robot)
+        self.model = build_model(robot)
         self.data = mujoco.MjData(self.model)
         self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         nstate = mujoco.mj_stateSize(self.model, self._spec)
@@ -209,6 +251,10 @@ class PhysicsPlant(Plant, _Grid):
         self.check(p, t)
         return p.copy()
 
+    def observe(self):
+        row = self._out[self.k * self.steps]
+        return {"lengths": cable_lengths(row[0:2], self.anchors), "tensions": 0.0 - row[4:8]}
+
     def dense(self):
         out = self._out[: self.k * self.steps + 1]
         p, v = out[:, 0:2], out[:, 2:4]
@@ -220,9 +266,10 @@ class PhysicsPlant(Plant, _Grid):
         }
 
 
-def make_plant(name: str, cfg: RunConfig, n_samples: int) -> Plant:
-    if name == "kinematic":
-        return KinematicPlant(cfg, n_samples)
-    if name == "physics":
-        return PhysicsPlant(cfg, n_samples)
-    raise ValueError(f"unknown plant {name!r}")
+def make_plant(spec: str, robot: RobotConfig, ts: float, n_samples: int, params=None):
+    """A fresh plant for a registered name or a user class spec."""
+    name = plants.resolve(spec)
+    cls = plants.get(name)
+    if getattr(cls, "Params", None) is None:
+        return cls(robot, ts, n_samples)
+    return cls(robot, ts, n_samples, params if params is not None else plants.default_params(name))

@@ -27,11 +27,6 @@ _PROBE = (
     "r.close()\n"
 )
 
-CONTROLLER_RGBA = {
-    "pi": (0.12, 0.47, 0.71, 1.0),
-    "smc": (0.85, 0.37, 0.01, 1.0),
-    "fuzzy_smc": (0.17, 0.63, 0.17, 1.0),
-}
 REFERENCE_RGBA = (0.55, 0.0, 0.55, 1.0)
 GHOST_ALPHA = 0.35
 

@@ -1,29 +1,32 @@
-"""Markdown tables of a run's metrics, shaped like the paper's Tables 4 and 5."""
+"""Markdown tables of a run's metrics, shaped like the paper's Tables 4 and 5, and the
+one Markdown table builder. `python -m cddr_mj.report RUN_DIR` rebuilds report.md."""
 
 from __future__ import annotations
 
 from .analysis import AXES, delta_pct
+from .paperdata import DELTAS
+from .registry import controllers, plants
 
-LABELS = {"pi": "PI", "smc": "SMC", "fuzzy_smc": "Fuzzy-SMC"}
+
+def label(c: str) -> str:
+    return controllers.label(c) if c in controllers else c
 
 
 def fmt(v, spec: str = ".6f") -> str:
     return "—" if v is None else format(v, spec)
 
 
-def _table(header: list[str], rows: list[list[str]]) -> str:
+def markdown_table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(lines)
 
 
-def deltas(ise: dict[str, float]) -> tuple[float | None, float | None]:
-    """The paper's table columns: Δ1 = SMC vs Fuzzy-SMC, Δ2 = PI vs Fuzzy-SMC (Eq. 26-27);
-    positive means Fuzzy-SMC has the lower ISE."""
-    fz = ise.get("fuzzy_smc")
-    d1 = delta_pct(ise["smc"], fz) if fz is not None and "smc" in ise else None
-    d2 = delta_pct(ise["pi"], fz) if fz is not None and "pi" in ise else None
-    return d1, d2
+def deltas(ise: dict[str, float]) -> tuple[float | None, ...]:
+    """The paper's table columns (paperdata.DELTAS): Δ1 = SMC vs Fuzzy-SMC, Δ2 = PI vs
+    Fuzzy-SMC (Eq. 26-27); positive means the second has the lower ISE. None where a
+    controller of the pair did not run."""
+    return tuple(delta_pct(ise[a], ise[b]) if a in ise and b in ise else None for _, a, b in DELTAS)
 
 
 def ise_table(plant_metrics: dict[str, dict], key: str = "ise") -> str:
@@ -32,36 +35,46 @@ def ise_table(plant_metrics: dict[str, dict], key: str = "ise") -> str:
     rows = []
     for a in AXES:
         vals = {c: plant_metrics[c][key][a] for c in ctrls}
-        d1, d2 = deltas(vals)
-        rows.append([a.upper()] + [fmt(vals[c]) for c in ctrls] + [fmt(d1, ".2f"), fmt(d2, ".2f")])
-    return _table([""] + [LABELS[c] for c in ctrls] + ["Δ1 %", "Δ2 %"], rows)
+        rows.append([a.upper()] + [fmt(vals[c]) for c in ctrls] + [fmt(d, ".2f") for d in deltas(vals)])
+    return markdown_table([""] + [label(c) for c in ctrls] + [name for name, _, _ in DELTAS], rows)
 
 
-def plants_table(runs: dict[str, dict[str, dict]], comparison: dict[str, dict]) -> str:
+def plants_table(runs: dict[str, dict[str, dict]], ideal: str, other: str, comparison: dict[str, dict]) -> str:
     """Per controller: ISE on each plant, and the deviation between the two trajectories."""
     rows = []
     for c, cmp in comparison.items():
-        k, p = runs["kinematic"][c], runs["physics"][c]
-        rows.append(
-            [LABELS[c]]
-            + [fmt(k["ise"][a]) for a in AXES]
-            + [fmt(p["ise"][a]) for a in AXES]
-            + [fmt(cmp["max_deviation"] * 1000, ".3f"), fmt(cmp["rms_deviation"] * 1000, ".3f")]
-            + [fmt(p["tension_min"], ".2f") + " … " + fmt(p["tension_max"], ".2f"), fmt(100 * p["slack_fraction"], ".1f")]
-        )
-    header = [
-        "controller", "ISE x kinematic", "ISE y kinematic", "ISE x physics", "ISE y physics",
-        "max dev mm", "RMS dev mm", "tension N", "slack %",
-    ]
-    return _table(header, rows)
+        k, p = runs[ideal][c], runs[other][c]
+        row = ([label(c)] + [fmt(k["ise"][a]) for a in AXES] + [fmt(p["ise"][a]) for a in AXES]
+               + [fmt(cmp["max_deviation"] * 1000, ".3f"), fmt(cmp["rms_deviation"] * 1000, ".3f")])
+        if "tension_min" in p:
+            row += [fmt(p["tension_min"], ".2f") + " … " + fmt(p["tension_max"], ".2f"), fmt(100 * p["slack_fraction"], ".1f")]
+        else:
+            row += ["—", "—"]
+        rows.append(row)
+    header = ["controller", f"ISE x {ideal}", f"ISE y {ideal}", f"ISE x {other}", f"ISE y {other}",
+              "max dev mm", "RMS dev mm", "tension N", "slack %"]
+    return markdown_table(header, rows)
 
 
-def run_report(scenario: str, runs: dict[str, dict[str, dict]], comparison: dict[str, dict]) -> str:
+def run_report(scenario: str, runs: dict[str, dict[str, dict]], comparisons: dict[tuple[str, str], dict]) -> str:
     parts = [f"# {scenario}: ISE by plant and controller", ""]
     for plant, pm in runs.items():
         parts += [f"## {plant} plant: ISE (dense trajectory)", "", ise_table(pm), ""]
         parts += [f"{plant} plant: ISE of the samples (Ts·Σe²)", "", ise_table(pm, "ise_sampled"), ""]
-    if comparison:
-        parts += ["## kinematic vs physics", "", plants_table(runs, comparison), ""]
+    for (ideal, other), cmp in comparisons.items():
+        parts += [f"## {ideal} vs {other}", "", plants_table(runs, ideal, other, cmp), ""]
     parts += ["Δ1 = SMC vs Fuzzy-SMC, Δ2 = PI vs Fuzzy-SMC, (a − b)/((a + b)/2)·100 (Eq. 26-27)."]
     return "\n".join(parts) + "\n"
+
+
+def comparison_key(ideal: str, other: str) -> str:
+    """metrics.json's key of a plant comparison: kinematic_vs_physics by default."""
+    return f"{ideal}_vs_{other}"
+
+
+def comparison_pairs(plant_names) -> list[tuple[str, str]]:
+    """(ideal plant, other plant) for each non-ideal plant, when the run has an ideal one."""
+    ideal = [p for p in plant_names if getattr(plants.get(p), "ideal", False)]
+    if not ideal:
+        return []
+    return [(ideal[0], p) for p in plant_names if p != ideal[0]]

@@ -1,29 +1,24 @@
-"""Command line: `python -m cddr_mj.run {step,square,waypoints,paper}`."""
+"""Command line: `python -m cddr_mj.run {step,square,waypoints,timed,custom,paper,tune}`.
+
+The scenario subcommands share one set of options, derived from the configuration
+dataclasses and from the Params of every registered part (see cddr_mj.cli)."""
 
 from __future__ import annotations
 
 import argparse
-import json
-import math
+import os
 import sys
+import types
 from pathlib import Path
 
-from .config import CONTROLLERS, ConfigError, GainsConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
+from . import cli
+from .config import OutputConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
+from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS
+from .errors import ConfigError
+from .registry import controllers, plants, references
 
 PROG = "python -m cddr_mj.run"
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, no usage dump
-        raise ConfigError(f"{message} (see --help)")
-
-
-def _pair(text: str) -> tuple[float, float]:
-    try:
-        x, y = (float(v) for v in text.replace(",", " ").split())
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected 'X,Y', got {text!r}") from None
-    return (x, y)
+EXIT_CODES = "exit codes: 0 done, 1 run failed (a .failed directory says why), 2 bad input, 130 interrupted"
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -34,72 +29,162 @@ def _size(text: str) -> tuple[int, int]:
     return (w, h)
 
 
-def _points(text: str) -> tuple[tuple[float, float], ...]:
-    return tuple(_pair(p) for p in text.split(";") if p.strip())
+def _split(text: str | None) -> list[str]:
+    return [c.strip() for c in (text or "").split(",") if c.strip()]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    g0, r0, t0, s0, v0 = GainsConfig(), RobotConfig(), TimingConfig(), ScenarioConfig(), VideoConfig()
-    p = _Parser(
-        prog=PROG,
-        description=(
-            "Simulate the planar 4-cable robot under the paper's PI, SMC and Fuzzy-SMC "
-            "controllers on the kinematic-ideal and the MuJoCo physics plant, print ISE tables "
-            "shaped like the paper's Tables 4/5, and write a run directory "
-            "(config.json, metrics.json, report.md, trajectories.npz, figures, video.mp4)."
-        ),
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
-    p.add_argument("scenario", choices=["step", "square", "waypoints", "paper"],
-                   help="step: (0,0) to the target; square: one lap of a square; waypoints: your "
-                        "points; paper: both tests, all controllers, the paper's tables side by side")
-    s = p.add_argument_group("scenario")
-    s.add_argument("--duration", type=float, default=s0.duration, help="simulated time, s (rounded to whole sample periods)")
-    s.add_argument("--start", type=_pair, default=s0.start, metavar="X,Y", help="initial effector position, m")
-    s.add_argument("--target", type=_pair, default=s0.target, metavar="X,Y", help="step target, m")
-    s.add_argument("--side", type=float, default=s0.side, help="square side, m")
-    s.add_argument("--center", type=_pair, default=s0.center, metavar="X,Y", help="square centre, m")
-    s.add_argument("--direction", choices=["ccw", "cw"], default=s0.direction, help="square direction")
-    s.add_argument("--points", type=_points, default=None, metavar="'X,Y;X,Y;...'", help="waypoints, m")
+def _prescan(argv: list[str]) -> None:
+    """Load the user classes named by --controllers, --plant and --reference before the
+    parser is built, so that their own flags exist."""
+    wanted = {"--controllers": controllers, "--plant": plants, "--reference": references}
+    for i, tok in enumerate(argv):
+        name, _, val = tok.partition("=")
+        if name in wanted:
+            val = val if _ else (argv[i + 1] if i + 1 < len(argv) else "")
+            for spec in _split(val):
+                if ":" in spec:
+                    wanted[name].resolve(spec)
+
+
+def plant_specs(text: str) -> tuple[str, ...]:
+    return DEFAULT_PLANTS if text == "both" else tuple(_split(text))
+
+
+def run_options() -> argparse.ArgumentParser:
+    """The options every scenario subcommand takes."""
+    p = argparse.ArgumentParser(add_help=False)
+    done: set[str] = set()
+    s = p.add_argument_group("scenario (reference)")
+    cli.add_flags(s, [ScenarioConfig] + [references.params_class(n) for n in references.names()], done)
     s.add_argument("--points-file", type=Path, default=None, help="JSON list of [x, y] waypoints, m")
-    s.add_argument("--path-speed", type=float, default=s0.speed, help="waypoint path speed, m/s")
+    s.add_argument("--reference", default=None, metavar="SPEC",
+                   help="custom: a reference class, path/to/file.py:ClassName or package.module:ClassName")
     c = p.add_argument_group("controllers")
-    c.add_argument("--controllers", default=",".join(CONTROLLERS), help="comma-separated, from " + ",".join(CONTROLLERS))
-    c.add_argument("--kp", type=float, default=g0.kp)
-    c.add_argument("--ki", type=float, default=g0.ki)
-    c.add_argument("--lam", type=float, default=g0.lam, help="sliding-surface lambda")
-    c.add_argument("--k1", type=float, default=g0.k1, help="switching gain")
-    c.add_argument("--delta", type=float, default=g0.delta, help="sigmoid boundary width")
-    c.add_argument("--smc-switch", choices=["sigmoid", "sign"], default=g0.smc_switch, help="SMC switching term: Eq. 24 or Eq. 17")
-    c.add_argument("--fuzzy-law", choices=["sigmoid", "direct"], default=g0.fuzzy_law,
-                   help="Fuzzy-SMC switching term: k1*s/(|s|+delta) with s = s_F, or s_F itself")
-    c.add_argument("--fuzzy-backend", choices=["fast", "skfuzzy"], default=g0.fuzzy_backend,
-                   help="fast numpy evaluator, or scikit-fuzzy's compute() (slow reference)")
-    c.add_argument("--fuzzy-points", type=int, default=g0.fuzzy_output_points, help="samples of the output universe")
-    c.add_argument("--ts", type=float, default=t0.ts, help="controller sample period, s (multiple of --timestep)")
-    c.add_argument("--integral-rule", choices=["forward", "backward", "trapezoid"], default=t0.integral_rule,
-                   help="discrete integral of the error")
+    c.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS),
+                   help=f"comma-separated: {','.join(controllers.names())}, or your class as path/to/file.py:ClassName "
+                        "or package.module:ClassName")
+    cli.add_flags(c, [controllers.params_class(n) for n in controllers.names()] + [TimingConfig], done)
+    c.add_argument("--set", action="append", default=None, metavar="NAME.FIELD=VALUE",
+                   help="one parameter of one controller, plant or reference, e.g. smc.lam=0.7 (repeatable; wins over the flags)")
+    c.add_argument("--params", type=Path, default=None, metavar="FILE",
+                   help="JSON or TOML file {name: {field: value}} of controller, plant or reference parameters")
     m = p.add_argument_group("plants and model")
-    m.add_argument("--plant", choices=["kinematic", "physics", "both"], default="both")
-    m.add_argument("--mass", type=float, default=r0.mass, help="effector mass, kg")
-    m.add_argument("--kv", type=float, default=r0.kv, help="winch velocity-servo gain, N/(m/s)")
-    m.add_argument("--force-limit", type=float, default=r0.force_limit, help="largest winch pull, N")
-    m.add_argument("--timestep", type=float, default=r0.timestep, help="physics step, s")
+    m.add_argument("--plant", default="both",
+                   help=f"{', '.join(plants.names())}, both (= {','.join(DEFAULT_PLANTS)}), a comma-separated list, "
+                        "or your class as path/to/file.py:ClassName")
+    cli.add_flags(m, [RobotConfig] + [plants.params_class(n) for n in plants.names()], done)
     o = p.add_argument_group("output")
     o.add_argument("--out", type=Path, default=Path("runs"), help="where run directories go")
-    o.add_argument("--no-video", action="store_true", help="skip the video")
-    o.add_argument("--video-per-controller", action="store_true", help="also write video_<controller>.mp4")
-    o.add_argument("--fps", type=int, default=v0.fps, help="video frames per second")
-    o.add_argument("--speed", type=float, default=v0.speed, help="video playback speed-up")
-    o.add_argument("--size", type=_size, default=(v0.width, v0.height), metavar="WxH", help="video size, pixels")
-    o.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    o.add_argument("--dense-every", type=int, default=10, help="keep every Nth physics step in trajectories.npz")
+    cli.add_flags(o, [VideoConfig, OutputConfig], done)
+    v0 = VideoConfig()
+    o.add_argument("--size", type=_size, default=None, metavar="WxH", help=f"video size, pixels (default: {v0.width}x{v0.height})")
     o.add_argument("--quiet", action="store_true", help="no progress bars or tables")
-    o.add_argument("--tune-evals", type=int, default=16, help="paper: runs allowed to each Powell search (0: no tuning)")
+    o.add_argument("--workers", type=cli.integer, default=None, help="processes for the runs (default: all cores)")
     return p
 
 
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    if argv:
+        _prescan(list(argv))
+    common = run_options()
+    fmt = argparse.RawDescriptionHelpFormatter
+    p = cli.Parser(
+        prog=PROG,
+        description=(
+            "Simulate the planar 4-cable robot under the paper's PI, SMC and Fuzzy-SMC controllers (and yours) "
+            "on the kinematic-ideal and the MuJoCo physics plant, print ISE tables shaped like the paper's "
+            "Tables 4/5, and write a run directory (config.json, metrics.json, report.md, trajectories.npz, "
+            "figures, video.mp4)."
+        ),
+        epilog=EXIT_CODES + "\n\noptions of every scenario subcommand:\n"
+        + "\n".join(common.format_help().splitlines()[1:]),
+        formatter_class=fmt,
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="{" + ",".join([*references.names(), "custom", "paper", "tune"]) + "}")
+    for name in references.names():
+        cls = references.get(name)
+        sub.add_parser(name, parents=[common], help=getattr(cls, "help", name), description=getattr(cls, "help", name),
+                       epilog=EXIT_CODES, formatter_class=fmt)
+    sub.add_parser("custom", parents=[common], help="custom: your reference class, --reference path/to/file.py:ClassName",
+                   epilog=EXIT_CODES, formatter_class=fmt)
+    pp = sub.add_parser("paper", help="paper: both tests, the paper's three controllers, its tables side by side",
+                        epilog=EXIT_CODES, formatter_class=fmt)
+    pp.add_argument("--duration", type=cli.finite_float("--duration"), default=None, help="simulated time per test, s (default 110)")
+    pp.add_argument("--tune-evals", type=cli.integer, default=16, help="runs allowed to each Powell search (0: no tuning)")
+    pp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    pp.add_argument("--quiet", action="store_true", help="no progress output or tables")
+    pp.add_argument("--out", type=Path, default=Path("runs"), help="where run directories go")
+    pp.add_argument("--workers", type=cli.integer, default=None, help="processes (default: all cores)")
+    sub.add_parser("tune", help="tune: gains by lowest ISE (python -m cddr_mj.run tune --help)", add_help=False)
+    return p
+
+
+def _owner(name: str, cfg_names: dict[str, tuple]) -> tuple:
+    for kind, (reg, names) in cfg_names.items():
+        if name in names:
+            return kind, reg
+    raise ConfigError(f"--set/--params name {name!r} is none of the chosen controllers, plants or reference "
+                      f"({', '.join(n for _, names in cfg_names.values() for n in names)})")
+
+
+def config_from_args(a: argparse.Namespace) -> RunConfig:
+    """The RunConfig of parsed scenario options."""
+    if a.command == "custom":
+        if not a.reference:
+            raise ConfigError("custom needs --reference path/to/file.py:ClassName (or package.module:ClassName)")
+        kind = a.reference
+    else:
+        if a.reference:
+            raise ConfigError(f"--reference is for the custom subcommand, not {a.command}")
+        kind = a.command
+    ref_name = references.resolve(kind)
+    ctrl_specs = tuple(_split(a.controllers))
+    if not ctrl_specs:
+        raise ConfigError("choose at least one controller with --controllers")
+    ctrl_names = tuple(controllers.resolve(c) for c in ctrl_specs)
+    pl_specs = plant_specs(a.plant)
+    if not pl_specs:
+        raise ConfigError("choose at least one plant with --plant")
+    pl_names = tuple(plants.resolve(p) for p in pl_specs)
+
+    extra: dict[str, dict] = {}
+    for name, vals in cli.read_params_file(a.params).items():
+        extra.setdefault(name, {}).update(vals)
+    for name, vals in cli.parse_assignments(a.set).items():
+        extra.setdefault(name, {}).update(vals)
+    owners = {"controller": (controllers, ctrl_names), "plant": (plants, pl_names), "reference": (references, (ref_name,))}
+    for name in extra:
+        _owner(name, owners)
+
+    def params(reg, name):
+        cls = reg.params_class(name)
+        vals = cli.given(a, cls)
+        vals.update(cli.typed_values(cls, name, extra.get(name, {})))
+        return reg.make_params(name, vals)
+
+    ref_vals = cli.given(a, references.params_class(ref_name))
+    if a.points_file is not None:
+        ref_vals["points"] = _load_points(a.points_file)
+    ref_vals.update(cli.typed_values(references.params_class(ref_name), ref_name, extra.get(ref_name, {})))
+    scenario = ScenarioConfig(kind=kind, params=references.make_params(ref_name, ref_vals), **cli.given(a, ScenarioConfig))
+    video_vals = cli.given(a, VideoConfig)
+    if a.size is not None:
+        video_vals["width"], video_vals["height"] = a.size
+    return RunConfig(
+        scenario=scenario,
+        robot=RobotConfig(**cli.given(a, RobotConfig)),
+        timing=TimingConfig(**cli.given(a, TimingConfig)),
+        output=OutputConfig(video=VideoConfig(**video_vals), **cli.given(a, OutputConfig)),
+        controllers=ctrl_specs,
+        plants=pl_specs,
+        controller_params={n: params(controllers, n) for n in ctrl_names},
+        plant_params={n: params(plants, n) for n in pl_names},
+    )
+
+
 def _load_points(path: Path) -> tuple[tuple[float, float], ...]:
+    import json
+
     try:
         data = json.loads(path.read_text())
         return tuple((float(x), float(y)) for x, y in data)
@@ -109,34 +194,9 @@ def _load_points(path: Path) -> tuple[tuple[float, float], ...]:
         raise ConfigError(f"--points-file {path} must hold a JSON list of [x, y] pairs") from None
 
 
-def config_from_args(a: argparse.Namespace, kind: str | None = None) -> RunConfig:
-    for name in ("kp", "ki", "lam", "k1", "delta", "ts", "mass", "kv", "force_limit", "timestep", "duration"):
-        v = getattr(a, name)
-        if not math.isfinite(v):
-            raise ConfigError(f"--{name.replace('_', '-')} must be a finite number, got {v}")
-    points = a.points or ()
-    if a.points_file is not None:
-        points = _load_points(a.points_file)
-    scenario = ScenarioConfig(
-        kind=kind or a.scenario, duration=a.duration, start=a.start, target=a.target, side=a.side,
-        center=a.center, direction=a.direction, waypoints=points, speed=a.path_speed,
-    )
-    gains = GainsConfig(
-        kp=a.kp, ki=a.ki, lam=a.lam, k1=a.k1, delta=a.delta, smc_switch=a.smc_switch,
-        fuzzy_law=a.fuzzy_law, fuzzy_backend=a.fuzzy_backend, fuzzy_output_points=a.fuzzy_points,
-    )
-    robot = RobotConfig(mass=a.mass, kv=a.kv, force_limit=a.force_limit, timestep=a.timestep)
-    timing = TimingConfig(ts=a.ts, integral_rule=a.integral_rule)
-    video = VideoConfig(
-        enabled=not a.no_video, fps=a.fps, speed=a.speed, width=a.size[0], height=a.size[1],
-        per_controller=a.video_per_controller,
-    )
-    plants = ("kinematic", "physics") if a.plant == "both" else (a.plant,)
-    controllers = tuple(c.strip() for c in a.controllers.split(",") if c.strip())
-    return RunConfig(
-        scenario=scenario, robot=robot, gains=gains, timing=timing, video=video,
-        controllers=controllers, plants=plants, figures=not a.no_figures, dense_every=a.dense_every,
-    )
+def parse(argv: list[str]) -> argparse.Namespace:
+    parser = build_parser(argv)
+    return parser.parse_args(cli.join_negative_values(argv, parser))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -144,46 +204,65 @@ def main(argv: list[str] | None = None) -> int:
     from .rundir import check_writable
     from .simulation import SimulationError
 
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "tune":
+        from .tune import main as tune_main
+
+        return tune_main(argv[1:], prog=f"{PROG} tune")
     try:
-        a = build_parser().parse_args(argv)
+        a = parse(argv)
     except SystemExit as exc:  # --help
         return int(exc.code or 0)
     except ConfigError as exc:
-        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        cli.print_error(PROG, "error", str(exc))
         return 2
     try:
-        if a.scenario == "paper":
+        if a.command == "paper":
             from .paper import run_paper
 
             return run_paper(a)
         cfg = config_from_args(a)
-        from .experiment import execute, validate
+        from .experiment import execute, has_video_plant, validate
 
         validate(cfg)
         check_writable(a.out)
-        if cfg.video.enabled and "physics" in cfg.plants:
+        if cfg.output.video.enabled and has_video_plant(cfg):
             from .rendering import select_backend
 
             select_backend()  # before MuJoCo is first imported
-        path, results = execute(cfg, a.out, quiet=a.quiet)
+        path, results = execute(cfg, a.out, quiet=a.quiet, workers=a.workers)
     except (ConfigError, OSError, GLUnavailable, SimulationError) as exc:
         # bad input, an unwritable --out, no GL backend, or a run that stopped; any run
         # directory already made is marked .failed
         kind = "run failed" if isinstance(exc, SimulationError) else "error"
-        print(f"{PROG}: {kind}: {exc}", file=sys.stderr)
+        cli.print_error(PROG, kind, str(exc))
         return 1 if isinstance(exc, SimulationError) else 2
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted; the run directory is marked .failed", file=sys.stderr)
+        cli.print_error(PROG, "interrupted", "the run directory is marked .failed")
         return 130
     except Exception as exc:  # a bug, not bad input: one line here, the traceback in error.txt
-        print(f"{PROG}: internal error: {type(exc).__name__}: {exc} (traceback in the run's .failed/error.txt)",
-              file=sys.stderr)
+        cli.print_error(PROG, "internal error", f"{type(exc).__name__}: {exc} (traceback in the run's .failed/error.txt)")
         return 1
     if not a.quiet:
-        print(results.report())
-        print(f"wrote {path}")
+        try:
+            print(results.report())
+            print(f"wrote {path}")
+        except (BrokenPipeError, OSError):  # a closed or full stdout loses only the echo
+            pass
     return 0
 
+
+class _CallableModule(types.ModuleType):
+    """`cddr_mj.run` is this CLI module once imported; calling it runs an experiment, so
+    `cddr_mj.run(...)` means the same whichever of the two a user has."""
+
+    def __call__(self, *args, **kwargs):
+        from .api import run
+
+        return run(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -5,6 +5,7 @@ failure to `<name>.failed/` with `error.txt`. Nothing half-written looks complet
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 import os
@@ -69,3 +70,16 @@ class RunDir:
         except OSError:
             shutil.rmtree(self.path, ignore_errors=True)
         return self.failed
+
+
+@contextlib.contextmanager
+def run_directory(out: Path, name: str):
+    """`with run_directory(out, name) as rd:` work in rd.path; on leaving, the directory is
+    renamed complete, or on any exception marked failed (and the exception goes on)."""
+    rd = RunDir(out, name)
+    try:
+        yield rd
+    except BaseException as exc:
+        rd.fail(exc)
+        raise
+    rd.complete()

@@ -1,83 +1,25 @@
 """The closed loop, one for every plant and controller: a discrete controller sampled
 every Ts with a zero-order hold on the cable-rate command, J evaluated at the sampled
-pose, and the integral of the error kept by the chosen rule."""
+pose. The controller owns its state (∫e among it); the loop owns time and the record."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
 from .config import RunConfig
-from .controllers import make_controller
-from .kinematics import cable_lengths, cable_rates
+from .controllers import Observation, make_controller
+from .kinematics import cable_lengths, cable_rates, jacobian, pseudo_inverse
 from .plants import PlantError, make_plant
-from .trajectories import make_reference
+from .record import RunRecord
+from .references import make_reference
+from .registry import controllers as controller_registry
+from .registry import plants as plant_registry
 
 
 class SimulationError(RuntimeError):
     """A run stopped; the message names controller, plant and time."""
-
-
-@dataclass(frozen=True)
-class Trajectory:
-    """The record of one closed-loop run. Sample arrays have n rows (t_k = k Ts, k < n);
-    dense arrays have n * Ts / dt + 1 rows on the physics-step grid."""
-
-    plant: str
-    controller: str
-    ts: float
-    dt: float
-    t: np.ndarray  # (n,)
-    position: np.ndarray  # (n, 2) P at the samples
-    reference: np.ndarray  # (n, 2) Pd
-    reference_rate: np.ndarray  # (n, 2) Pd_dot
-    error: np.ndarray  # (n, 2)
-    integral: np.ndarray  # (n, 2) the ∫e the controller used
-    command: np.ndarray  # (n, 2) task-space v
-    rates_cmd: np.ndarray  # (n, 4) commanded cable rates Ldot = J(P_k) v
-    t_dense: np.ndarray  # (M,)
-    position_dense: np.ndarray  # (M, 2)
-    reference_dense: np.ndarray  # (M, 2)
-    lengths_dense: np.ndarray  # (M, 4)
-    rates_dense: np.ndarray  # (M, 4) actual cable rates
-    tension_dense: np.ndarray | None  # (M, 4), physics only
-
-    @property
-    def error_dense(self) -> np.ndarray:
-        return self.reference_dense - self.position_dense
-
-
-class Integral:
-    """∫e as the controller sees it at sample k, by rule:
-    forward:   I_k = Ts * sum_{j<k} e_j            (Simulink's default)
-    backward:  I_k = Ts * sum_{j<=k} e_j
-    trapezoid: I_k = Ts/2 * sum_{j<k} (e_j + e_{j+1})"""
-
-    def __init__(self, rule: str, ts: float):
-        self.rule, self.ts = rule, ts
-        self.acc = np.zeros(2)
-        self.prev: np.ndarray | None = None
-
-    def value(self, e: np.ndarray) -> np.ndarray:
-        if self.rule == "forward":
-            return self.acc.copy()
-        if self.rule == "backward":
-            return self.acc + self.ts * e
-        if self.prev is None:
-            return self.acc.copy()
-        return self.acc + 0.5 * self.ts * (self.prev + e)
-
-    def commit(self, e: np.ndarray, used: np.ndarray) -> None:
-        if self.rule == "trapezoid":
-            self.acc, self.prev = used, e.copy()
-        else:
-            self.acc = self.acc + self.ts * e
-
-
-def n_samples(cfg: RunConfig) -> int:
-    return int(round(cfg.scenario.duration / cfg.timing.ts))
 
 
 def simulate(
@@ -85,44 +27,62 @@ def simulate(
     controller: str,
     plant: str,
     progress: Callable[[int], None] | None = None,
-) -> Trajectory:
-    """Run `controller` on `plant` for the scenario of `cfg`."""
+) -> RunRecord:
+    """Run `controller` on `plant` (registered names or class specs) for the scenario of `cfg`."""
+    cname, pname = controller_registry.resolve(controller), plant_registry.resolve(plant)
     ts = cfg.timing.ts
-    n = n_samples(cfg)
+    n = cfg.n_samples
     anchors = np.asarray(cfg.robot.anchors, dtype=float)
     ref = make_reference(cfg.scenario)
-    ctrl = make_controller(controller, cfg.gains)
-    pl = make_plant(plant, cfg, n)
-    integ = Integral(cfg.timing.integral_rule, ts)
+    ctrl = make_controller(cname, cfg.controller_params[cname])
+    pl = make_plant(pname, cfg.robot, ts, n, cfg.plant_params[pname])
+    cable_out = getattr(ctrl, "output", "velocity") == "cable_rates"
+    observe = getattr(pl, "observe", None)
 
     t = np.arange(n) * ts
     pd_all, pd_dot_all = ref(t)
-    rec = {k: np.zeros((n, 2)) for k in ("position", "error", "integral", "command")}
+    pd_all, pd_dot_all = np.asarray(pd_all, dtype=float), np.asarray(pd_dot_all, dtype=float)
+    rec = {k: np.zeros((n, 2)) for k in ("position", "error", "command")}
+    rec["integral"] = np.full((n, 2), np.nan)
     rates_cmd = np.zeros((n, 4))
     p = pl.reset(np.asarray(cfg.scenario.start, dtype=float))
     k = 0
     try:
         for k in range(n):
             e = pd_all[k] - p
-            i_k = integ.value(e)
-            v = np.asarray(ctrl(e, i_k, pd_dot_all[k]), dtype=float)
-            if not np.isfinite(v).all():
+            extra = observe() if observe is not None else {}
+            obs = Observation(k=k, t=float(t[k]), ts=ts, position=p, reference=pd_all[k],
+                              reference_rate=pd_dot_all[k], error=e, anchors=anchors,
+                              lengths=extra.get("lengths"), tensions=extra.get("tensions"))
+            if k == 0:
+                ctrl.reset(obs)
+            out = np.asarray(ctrl.step(obs), dtype=float)
+            if out.shape != ((4,) if cable_out else (2,)):
+                raise PlantError(f"controller returned shape {out.shape}, expected {(4,) if cable_out else (2,)}")
+            if not np.isfinite(out).all():
                 raise PlantError(f"controller output is not finite at t={t[k]:.3f} s")
-            ldot = cable_rates(p, v, anchors)  # J(P_k) v
-            rec["position"][k], rec["error"][k], rec["integral"][k], rec["command"][k] = p, e, i_k, v
+            if cable_out:
+                ldot = out
+                v = pseudo_inverse(jacobian(p, anchors)) @ ldot
+            else:
+                v = out
+                ldot = cable_rates(p, v, anchors)  # J(P_k) v
+            rec["position"][k], rec["error"][k], rec["command"][k] = p, e, v
+            used = getattr(ctrl, "last_integral", None)
+            if used is not None:
+                rec["integral"][k] = used
             rates_cmd[k] = ldot
             p = pl.hold(ldot)
-            integ.commit(e, i_k)
             if progress is not None:
                 progress(1)
     except (PlantError, FloatingPointError) as exc:
-        raise SimulationError(f"{controller} on the {plant} plant stopped at t={t[k]:.2f} s: {exc}") from None
+        raise SimulationError(f"{cname} on the {pname} plant stopped at t={t[k]:.2f} s: {exc}") from None
 
     dense = pl.dense()
     t_dense = np.arange(len(dense["position"])) * cfg.robot.timestep
-    return Trajectory(
-        plant=plant,
-        controller=controller,
+    return RunRecord(
+        plant=pname,
+        controller=cname,
         ts=ts,
         dt=cfg.robot.timestep,
         t=t,
@@ -131,7 +91,7 @@ def simulate(
         rates_cmd=rates_cmd,
         t_dense=t_dense,
         position_dense=dense["position"],
-        reference_dense=ref(t_dense)[0],
+        reference_dense=np.asarray(ref(t_dense)[0], dtype=float),
         lengths_dense=dense["lengths"],
         rates_dense=dense["rates"],
         tension_dense=dense.get("tension"),
@@ -139,26 +99,31 @@ def simulate(
     )
 
 
-def simulate_continuous(cfg: RunConfig, controller: str) -> Trajectory:
-    """The kinematic plant under continuous control (no sampling, no hold): with J taken at
+def simulate_continuous(cfg: RunConfig, controller: str) -> RunRecord:
+    """The kinematic model under continuous control (no sampling, no hold): with J taken at
     the current pose, J* J = I and the closed loop is Pdot = v(e, ∫e, Pd_dot), d∫e/dt = e,
-    integrated with RK45 at the configured tolerances and read on the dense grid. For the
+    integrated with RK45 at the kinematic plant's tolerances and read on the dense grid.
+    Needs a controller with a `law(e, integral, pd_dot)` (the built-ins have one). For the
     assumption study: what the paper's numbers would be without the 0.1 s sample."""
     from scipy.integrate import solve_ivp
 
+    cname = controller_registry.resolve(controller)
+    ctrl = make_controller(cname, cfg.controller_params[cname])
+    if not hasattr(ctrl, "law"):
+        raise SimulationError(f"{cname} has no law(e, integral, pd_dot), so it cannot run under continuous control")
+    kin = plant_registry.default_params("kinematic")
     dt = cfg.robot.timestep
     steps = cfg.steps_per_sample
-    n = n_samples(cfg)
+    n = cfg.n_samples
     t_dense = np.arange(n * steps + 1) * dt
     ref = make_reference(cfg.scenario)
-    ctrl = make_controller(controller, cfg.gains)
-    knots = ref.knots_t
+    knots = getattr(ref, "knots_t", ())
     bounds = sorted({0.0, float(t_dense[-1]), *[float(k) for k in knots if 0.0 < k < t_dense[-1]]})
 
     def rhs(t, y):
         pd, pd_dot = ref(t)
         e = pd - y[:2]
-        return np.concatenate([ctrl(e, y[2:], pd_dot), e])
+        return np.concatenate([ctrl.law(e, y[2:], pd_dot), e])
 
     y = np.concatenate([np.asarray(cfg.scenario.start, dtype=float), np.zeros(2)])
     out = np.zeros((len(t_dense), 4))
@@ -166,21 +131,20 @@ def simulate_continuous(cfg: RunConfig, controller: str) -> Trajectory:
     # integrate piece by piece between the reference's knots, where Pd_dot jumps
     for t0, t1 in zip(bounds[:-1], bounds[1:]):
         sel = (t_dense > t0) & (t_dense <= t1)
-        sol = solve_ivp(rhs, (t0, t1), y, method="RK45", rtol=cfg.timing.rtol, atol=cfg.timing.atol,
-                        t_eval=t_dense[sel])
+        sol = solve_ivp(rhs, (t0, t1), y, method="RK45", rtol=kin.rtol, atol=kin.atol, t_eval=t_dense[sel])
         if sol.status != 0:
-            raise SimulationError(f"{controller} under continuous control failed at t={sol.t[-1]:.2f} s: {sol.message}")
+            raise SimulationError(f"{cname} under continuous control failed at t={sol.t[-1]:.2f} s: {sol.message}")
         out[sel] = sol.y.T
         y = sol.y[:, -1]
     p, integ = out[:, :2], out[:, 2:]
     pd_dense, pd_dot_dense = ref(t_dense)
     e = pd_dense - p
-    v = np.asarray(ctrl(e, integ, pd_dot_dense), dtype=float)
+    v = np.asarray(ctrl.law(e, integ, pd_dot_dense), dtype=float)
     idx = np.arange(n) * steps
     anchors = np.asarray(cfg.robot.anchors, dtype=float)
     rates = cable_rates(p, v, anchors)
-    return Trajectory(
-        plant="kinematic-continuous", controller=controller, ts=dt, dt=dt,
+    return RunRecord(
+        plant="kinematic (continuous control)", controller=cname, ts=dt, dt=dt,
         t=t_dense[idx], position=p[idx], reference=pd_dense[idx], reference_rate=pd_dot_dense[idx],
         error=e[idx], integral=integ[idx], command=v[idx],
         rates_cmd=rates[idx],

@@ -3,7 +3,11 @@ index" done properly: a coarse grid over two gains, then a bounded Powell search
 best grid point. Independent runs go through a concurrent.futures.Executor (processes by
 default, one per core), so a distributed executor can be dropped in.
 
-    python -m cddr_mj.tune step --controller pi [--plant kinematic] [--gains kp,ki]
+    python -m cddr_mj.run tune step --controller pi [--plant kinematic] [--gains kp,ki]
+    (also python -m cddr_mj.tune ...)
+
+The tunable gains and their bounds are the controller class's `tunable`; any registered
+controller or user class (path/to/file.py:ClassName) can be tuned.
 """
 
 from __future__ import annotations
@@ -19,10 +23,9 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .config import CONTROLLERS, ConfigError, RunConfig, ScenarioConfig
+from .config import ConfigError, RunConfig, ScenarioConfig
+from .registry import controllers
 
-TUNABLE = {"pi": ("kp", "ki"), "smc": ("lam", "k1", "delta"), "fuzzy_smc": ("lam", "k1", "delta")}
-BOUNDS = {"kp": (0.5, 19.0), "ki": (0.0, 4.0), "lam": (0.0, 4.0), "k1": (0.0, 4.0), "delta": (0.01, 1.0)}
 PENALTY = 1e3  # objective of a run that fails (runaway)
 
 
@@ -44,8 +47,8 @@ class Objective:
 
         cfg = RunConfig.from_dict(self.config)
         try:
-            gains = dataclasses.replace(cfg.gains, **{n: float(v) for n, v in zip(self.names, values)})
-            tr = simulate(dataclasses.replace(cfg, gains=gains), self.controller, self.plant)
+            cfg = cfg.replace_params(self.controller, **{n: float(v) for n, v in zip(self.names, values)})
+            tr = simulate(cfg, self.controller, self.plant)
         except (SimulationError, ConfigError):
             return PENALTY
         per_axis = ise(tr.t_dense, tr.error_dense)
@@ -136,19 +139,25 @@ def default_executor(workers: int | None = None) -> cf.Executor:
 def tune(cfg: RunConfig, controller: str, plant: str = "kinematic", names: Sequence[str] | None = None,
          grid: int = 5, max_evals: int = 40, executor: cf.Executor | None = None,
          target: tuple[float, float] | None = None) -> TuneResult:
-    names = tuple(names or TUNABLE[controller])
+    """Tune `names` (default: all of the controller's tunable gains) within the bounds its
+    class declares."""
+    name = controllers.resolve(controller)
+    bounds = controllers.tunable(name)
+    if not bounds:
+        raise ConfigError(f"{name} declares no tunable gains (a class attribute tunable = {{gain: (low, high)}})")
+    names = tuple(names or bounds)
     for n in names:
-        if n not in TUNABLE[controller]:
-            raise ConfigError(f"{controller} has no gain {n!r}; choose from {','.join(TUNABLE[controller])}")
-    obj = Objective(cfg.to_dict(), controller, plant, names, target)
-    fixed = [getattr(cfg.gains, n) for n in names]
-    return minimise(obj, names, [BOUNDS[n] for n in names], fixed, grid, max_evals, executor)
+        if n not in bounds:
+            raise ConfigError(f"{name} has no tunable gain {n!r}; choose from {','.join(bounds)}")
+    obj = Objective(cfg.to_dict(), name, plant, names, target)
+    fixed = [getattr(cfg.params_of(name), n) for n in names]
+    return minimise(obj, names, [bounds[n] for n in names], fixed, grid, max_evals, executor)
 
 
 def landscape_figure(result: TuneResult, path: Path, title: str) -> Path | None:
     if len(result.grid_axes) < 2:
         return None
-    from .plots import COLUMN, _plt
+    from .plots import COLUMN, _plt, save_figure
 
     plt = _plt()
     a, b = result.grid_axes
@@ -163,54 +172,71 @@ def landscape_figure(result: TuneResult, path: Path, title: str) -> Path | None:
     ax.set_title(title)
     ax.legend(loc="upper right")
     ax.grid(False)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") -> int:
+    from . import cli
     from .rundir import RunDir, utc_stamp
 
-    p = argparse.ArgumentParser(prog="python -m cddr_mj.tune", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    p = cli.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                   epilog="exit codes: 0 done, 2 bad input, 130 interrupted")
     p.add_argument("scenario", choices=["step", "square"])
-    p.add_argument("--controller", required=True, choices=CONTROLLERS)
-    p.add_argument("--plant", choices=["kinematic", "physics"], default="kinematic")
+    p.add_argument("--controller", required=True, help=f"{', '.join(controllers.names())} or path/to/file.py:ClassName")
+    p.add_argument("--plant", default="kinematic", help="kinematic, physics or your plant class")
     p.add_argument("--gains", default=None, help="comma-separated gains to search (first two are gridded)")
-    p.add_argument("--grid", type=int, default=5, help="grid points per gridded gain")
-    p.add_argument("--max-evals", type=int, default=40, help="runs allowed to the Powell search")
-    p.add_argument("--duration", type=float, default=ScenarioConfig().duration)
-    p.add_argument("--ts", type=float, default=0.1)
-    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--grid", type=cli.integer, default=5, help="grid points per gridded gain")
+    p.add_argument("--max-evals", type=cli.integer, default=40, help="runs allowed to the Powell search")
+    p.add_argument("--duration", type=cli.finite_float("--duration"), default=ScenarioConfig().duration)
+    p.add_argument("--ts", type=cli.finite_float("--ts"), default=0.1)
+    p.add_argument("--workers", type=cli.integer, default=None, help="processes (default: all cores)")
     p.add_argument("--out", type=Path, default=Path("runs"))
     try:
-        a = p.parse_args(argv)
+        a = p.parse_args(cli.join_negative_values(argv, p))
     except SystemExit as exc:
         return int(exc.code or 0)
+    except ConfigError as exc:
+        cli.print_error(prog, "error", str(exc))
+        return 2
     try:
-        from .config import TimingConfig, VideoConfig
+        from .config import OutputConfig, TimingConfig, VideoConfig
 
         if a.grid < 2 or a.max_evals < 0:
             raise ConfigError("--grid must be >= 2 and --max-evals >= 0")
+        if a.workers is not None and a.workers < 1:
+            raise ConfigError("--workers must be >= 1")
+        name = controllers.resolve(a.controller)
         cfg = RunConfig(scenario=ScenarioConfig(kind=a.scenario, duration=a.duration), timing=TimingConfig(ts=a.ts),
-                        controllers=(a.controller,), plants=(a.plant,), video=VideoConfig(enabled=False), figures=False)
+                        controllers=(a.controller,), plants=(a.plant,),
+                        output=OutputConfig(video=VideoConfig(enabled=False), figures=False))
         names = tuple(n.strip() for n in a.gains.split(",")) if a.gains else None
-        rd = RunDir(a.out, f"tune-{a.scenario}-{a.controller}-{utc_stamp()}")
+        bounds = controllers.tunable(name)
+        for n in names or ():
+            if n not in bounds:
+                raise ConfigError(f"{name} has no tunable gain {n!r}; choose from {','.join(bounds) or 'none'}")
+        if not bounds:
+            raise ConfigError(f"{name} declares no tunable gains (a class attribute tunable = {{gain: (low, high)}})")
+        from .experiment import validate
+
+        validate(cfg)
+        rd = RunDir(a.out, f"tune-{a.scenario}-{name}-{utc_stamp()}")
     except (ConfigError, OSError) as exc:
-        print(f"python -m cddr_mj.tune: error: {exc}", file=sys.stderr)
+        cli.print_error(prog, "error", str(exc))
         return 2
     try:
         with default_executor(a.workers) as ex:
             res = tune(cfg, a.controller, a.plant, names, a.grid, a.max_evals, ex)
         rd.write_json("config.json", {"config": cfg.to_dict(), "gains": list(res.names), "grid": a.grid, "max_evals": a.max_evals})
         rd.write_json("tuning.json", res.to_dict())
-        landscape_figure(res, rd.file("landscape.png"), f"{a.controller} on {a.plant}, {a.scenario}: ISE x + y")
+        landscape_figure(res, rd.file("landscape.png"), f"{name} on {a.plant}, {a.scenario}: ISE x + y")
         path = rd.complete()
+    except KeyboardInterrupt:
+        rd.fail(KeyboardInterrupt())
+        cli.print_error(prog, "interrupted", "the run directory is marked .failed")
+        return 130
     except BaseException as exc:
         rd.fail(exc)
-        if isinstance(exc, ConfigError):
-            print(f"python -m cddr_mj.tune: error: {exc}", file=sys.stderr)
-            return 2
         raise
     gains = ", ".join(f"{k} = {v:.4g}" for k, v in res.best.items())
     print(f"best gains: {gains}; ISE x + y = {res.best_value:.6g} after {res.evaluations} runs; wrote {path}")

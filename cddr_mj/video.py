@@ -10,10 +10,27 @@ from pathlib import Path
 
 import numpy as np
 
-from .rendering import CONTROLLER_RGBA, GHOST_ALPHA, REFERENCE_RGBA, SceneDrawer, scene_option, to3
-from .report import LABELS
+from .analysis import SLACK_TENSION, running_ise as _running_ise
+from .registry import controllers as controller_registry
+from .registry import plants as plant_registry
+from .rendering import GHOST_ALPHA, REFERENCE_RGBA, SceneDrawer, scene_option, to3
+from .report import label
 
-SLACK_TENSION = 1e-3  # N; slack cables are drawn faint
+
+def video_plant(results) -> str | None:
+    """The plant whose runs the video shows: the first one with forces (cable tensions)."""
+    for plant, d in results.records.items():
+        if any(r.tension_dense is not None for r in d.values()):
+            return plant
+    return None
+
+
+def ghost_plant(results) -> str | None:
+    """The ideal plant whose runs are drawn as ghosts."""
+    for plant in results.records:
+        if getattr(plant_registry.get(plant), "ideal", False):
+            return plant
+    return None
 
 
 def find_ffmpeg() -> str:
@@ -35,9 +52,7 @@ def frame_indices(t_end: float, dt: float, fps: int, speed: float) -> np.ndarray
 
 def running_ise(tr) -> np.ndarray:
     """Cumulative ∫e² dt per axis on the dense grid, shape (M, 2)."""
-    e2 = tr.error_dense**2
-    inc = 0.5 * (e2[1:] + e2[:-1]) * np.diff(tr.t_dense)[:, None]
-    return np.vstack([np.zeros((1, 2)), np.cumsum(inc, axis=0)])
+    return _running_ise(tr.t_dense, tr.error_dense)
 
 
 def _font(size: int):
@@ -100,7 +115,7 @@ class Composer:
         import mujoco
 
         from .model import build_model
-        from .trajectories import make_reference
+        from .references import make_reference, path_points
 
         cfg = results.config
         self.model = build_model(cfg.robot)
@@ -111,8 +126,10 @@ class Composer:
         self.opt = scene_option()
         self.width, self.height = width, height
         self.controllers = list(controllers)
-        phys = results.trajectories["physics"]
-        kin = results.trajectories.get("kinematic", {})
+        phys = results.records[video_plant(results)]
+        ghost = ghost_plant(results)
+        kin = results.records.get(ghost, {}) if ghost else {}
+        self.plant, self.ghost = video_plant(results), (f"{ghost}-ideal" if ghost else None)
         self.runs = [phys[c] for c in self.controllers]
         self.ghosts = [kin.get(c) for c in self.controllers]
         self.ise = [running_ise(tr) for tr in self.runs]
@@ -120,8 +137,9 @@ class Composer:
         self.dt = cfg.robot.timestep
         self.trail = max(2, int(round(trail_seconds / self.dt)))
         ref = make_reference(cfg.scenario)
-        self.path = to3(ref.points, 0.001)
-        self.ref_dense = results.trajectories["physics"][self.controllers[0]].reference_dense
+        self.path = to3(path_points(ref, cfg.scenario.duration, cfg.timing.ts), 0.001)
+        self.ref_dense = phys[self.controllers[0]].reference_dense
+        self.rgba = {c: np.array(controller_registry.color(c)) for c in self.controllers}
         self.text = GlyphText(max(10, height // 36))
         self.radius = 0.015
 
@@ -141,12 +159,12 @@ class Composer:
             draw.polyline(self.path, 2.0, ref_rgba)
         draw.sphere(to3(self.ref_dense[j], 0.001), 0.006, ref_rgba)  # where the reference is now
         for tr, ghost in zip(self.runs, self.ghosts):
-            rgba = np.array(CONTROLLER_RGBA[tr.controller])
+            rgba = self.rgba[tr.controller]
             if ghost is not None:  # larger and lower: a ring around the effector when they coincide
                 draw.sphere(to3(ghost.position_dense[j], -0.4 * self.radius), 1.25 * self.radius,
                             np.r_[rgba[:3], GHOST_ALPHA])
         for tr in self.runs:
-            rgba = np.array(CONTROLLER_RGBA[tr.controller])
+            rgba = self.rgba[tr.controller]
             p = to3(tr.position_dense[j])
             lo = max(0, j - self.trail)
             step = max(1, (j - lo) // 20)
@@ -161,11 +179,11 @@ class Composer:
     def _caption(self, frame: np.ndarray, j: int) -> np.ndarray:
         """Time, and each controller's running ISE in its colour."""
         x0, y0, line = 8, 4, self.text.height
-        self.text.draw(frame, x0, y0, f"t = {j * self.dt:6.2f} s   physics runs, ghosts: kinematic-ideal", (20, 20, 20))
+        self.text.draw(frame, x0, y0, f"t = {j * self.dt:6.2f} s   {self.plant} runs, ghosts: {self.ghost or 'none'}", (20, 20, 20))
         for i, (tr, ise) in enumerate(zip(self.runs, self.ise)):
-            col = tuple(int(255 * c) for c in CONTROLLER_RGBA[tr.controller][:3])
+            col = tuple(int(255 * c) for c in self.rgba[tr.controller][:3])
             y = y0 + line * (i + 1)
-            self.text.draw(frame, x0, y, LABELS[tr.controller], col)
+            self.text.draw(frame, x0, y, label(tr.controller), col)
             self.text.draw(frame, x0 + 6 * line, y, f"ISE x {ise[j, 0]:.3e}   y {ise[j, 1]:.3e}", col)
         return frame
 
@@ -196,8 +214,8 @@ def encode(path: Path, frames, shape: tuple[int, int], fps: int, crf: int = 23, 
 def write_video(results, path: Path, controllers, quiet: bool = True) -> int:
     import sys
 
-    vc = results.config.video
-    some = results.trajectories["physics"][controllers[0]]
+    vc = results.config.output.video
+    some = results.records[video_plant(results)][controllers[0]]
     idx = frame_indices(some.t_dense[-1], some.dt, vc.fps, vc.speed)
     bar = None
     if not quiet and sys.stderr.isatty():
@@ -214,10 +232,10 @@ def write_video(results, path: Path, controllers, quiet: bool = True) -> int:
 
 
 def write_videos(results, out: Path, quiet: bool = True) -> list[Path]:
-    ctrls = list(results.trajectories["physics"])
+    ctrls = list(results.records[video_plant(results)])
     paths = [out / "video.mp4"]
     write_video(results, paths[0], ctrls, quiet)
-    if results.config.video.per_controller:
+    if results.config.output.video.per_controller:
         for c in ctrls:
             paths.append(out / f"video_{c}.mp4")
             write_video(results, paths[-1], [c], quiet)

@@ -1,5 +1,25 @@
-"""MuJoCo reads MUJOCO_GL at its first import: choose the backend before any test imports it."""
+"""Test fixtures. MuJoCo reads MUJOCO_GL at its first import, so the GL backend is chosen
+here, before any test imports it; a machine without GL still runs every test that needs
+none, and the tests that do (the `requires_gl` fixture) fail with the reason."""
 
-from cddr_mj.rendering import select_backend
+import os
 
-GL_BACKEND = select_backend()
+import pytest
+
+from cddr_mj.rendering import GLUnavailable, select_backend
+
+try:
+    GL_BACKEND, GL_ERROR = select_backend(), None
+except GLUnavailable as exc:
+    GL_BACKEND, GL_ERROR = None, str(exc)
+
+
+@pytest.fixture
+def requires_gl():
+    """The rendering tests need a GL backend. Without one they fail, naming the packages to
+    install; CDDR_ALLOW_NO_GL=1 turns that into a skip on a machine that cannot render."""
+    if GL_ERROR is not None:
+        if os.environ.get("CDDR_ALLOW_NO_GL") == "1":
+            pytest.skip(f"no GL: {GL_ERROR}")
+        pytest.fail(f"no GL backend: {GL_ERROR}")
+    return GL_BACKEND

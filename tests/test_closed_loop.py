@@ -3,19 +3,21 @@
 import numpy as np
 import pytest
 
-from cddr_mj.config import CONTROLLERS, GainsConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
+import cddr_mj
+from cddr_mj.controllers import Integral
 from cddr_mj.experiment import run_all
-from cddr_mj.simulation import Integral, SimulationError, simulate
+from cddr_mj.simulation import SimulationError, simulate
 
+CONTROLLERS = ("pi", "smc", "fuzzy_smc")
 SCENARIOS = {
-    "step": ScenarioConfig(kind="step", duration=6.0),
-    "square": ScenarioConfig(kind="square", duration=12.0),
-    "waypoints": ScenarioConfig(kind="waypoints", duration=6.0, waypoints=((0.1, 0.1), (-0.1, 0.15), (0.0, -0.2)), speed=0.1),
+    "step": dict(scenario="step", duration=6.0),
+    "square": dict(scenario="square", duration=12.0),
+    "waypoints": dict(scenario="waypoints", duration=6.0, points=((0.1, 0.1), (-0.1, 0.15), (0.0, -0.2)), path_speed=0.1),
 }
 
 
 def cfg_for(scenario, **kw):
-    return RunConfig(scenario=scenario, video=VideoConfig(enabled=False), figures=False, **kw)
+    return cddr_mj.config(**{**scenario, **kw}, enabled=False, figures=False)
 
 
 @pytest.mark.parametrize("plant", ["kinematic", "physics"])
@@ -24,7 +26,7 @@ def cfg_for(scenario, **kw):
 def test_every_run_is_finite_and_well_shaped(controller, scenario, plant):
     cfg = cfg_for(SCENARIOS[scenario])
     tr = simulate(cfg, controller, plant)
-    n = int(round(cfg.scenario.duration / cfg.timing.ts))
+    n = cfg.n_samples
     m = n * cfg.steps_per_sample + 1
     assert tr.t.shape == (n,) and tr.position.shape == (n, 2) and tr.rates_cmd.shape == (n, 4)
     assert tr.position_dense.shape == (m, 2) and tr.lengths_dense.shape == (m, 4)
@@ -40,15 +42,16 @@ def test_every_run_is_finite_and_well_shaped(controller, scenario, plant):
     assert np.linalg.norm(tr.error_dense[-1]) < np.linalg.norm(tr.error_dense[0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["step", "square"])
 def test_full_length_runs_are_finite_and_deterministic(kind):
-    cfg = cfg_for(ScenarioConfig(kind=kind))  # 110 s, the paper's length
+    cfg = cfg_for(dict(scenario=kind))  # 110 s, the paper's length
     a = run_all(cfg)
     b = run_all(cfg)
     assert a.metrics == b.metrics
     for plant in cfg.plants:
         for c in CONTROLLERS:
-            np.testing.assert_array_equal(a.trajectories[plant][c].position_dense, b.trajectories[plant][c].position_dense)
+            np.testing.assert_array_equal(a.records[plant][c].position_dense, b.records[plant][c].position_dense)
             assert all(np.isfinite(v) for v in a.metrics[plant][c]["ise"].values())
     assert a.metrics["physics"]["fuzzy_smc"]["fuzzy_saturated_samples"] == 0
 
@@ -57,36 +60,32 @@ def test_full_length_runs_are_finite_and_deterministic(kind):
 def test_stiff_servo_physics_matches_kinematic_ise(kind):
     """With a stiff servo (kv 2000, 10 g), a 0.2 ms step and Ts = 10 ms the physics run
     is the kinematic model: ISE within 1 % for every controller."""
-    cfg = cfg_for(
-        ScenarioConfig(kind=kind, duration=10.0),
-        robot=RobotConfig(kv=2000.0, mass=0.01, force_limit=1e4, timestep=0.0002),
-        timing=TimingConfig(ts=0.01),
-    )
+    cfg = cfg_for(dict(scenario=kind, duration=10.0), kv=2000.0, mass=0.01, force_limit=1e4, timestep=0.0002, ts=0.01)
     r = run_all(cfg)
     for c in CONTROLLERS:
         for a in ("x", "y"):
             k, p = r.metrics["kinematic"][c]["ise"][a], r.metrics["physics"][c]["ise"][a]
             assert abs(p / k - 1) < 0.01, (c, a, p, k)
-        assert r.comparison[c]["max_deviation"] < 1e-3
+        assert r.comparisons[("kinematic", "physics")][c]["max_deviation"] < 1e-3
 
 
 def test_softer_servo_lags_more():
     """With a force limit that does not bind, the deviation from the kinematic run falls as
     kv rises. (With the 50 N limit binding at 1 ms steps it rises again past kv ~ 200: see
     the kv sweep of the paper report.)"""
-    base = ScenarioConfig(kind="square", duration=10.0)
+    base = dict(scenario="square", duration=10.0)
     dev = []
     for kv in (2000.0, 100.0, 20.0):
-        r = run_all(cfg_for(base, robot=RobotConfig(kv=kv, force_limit=1e4), controllers=("smc",)))
-        dev.append(r.comparison["smc"]["rms_deviation"])
+        r = run_all(cfg_for(base, kv=kv, force_limit=1e4, controllers=("smc",)))
+        dev.append(r.comparisons[("kinematic", "physics")]["smc"]["rms_deviation"])
     assert dev[0] < dev[1] < dev[2]
 
 
 def test_kinematic_plant_is_converged():
     """The RK45 tolerance is far below what the ISE resolves (measured: ~1e-10 relative)."""
-    sc = ScenarioConfig(kind="square", duration=10.0)
-    a = simulate(cfg_for(sc, timing=TimingConfig(rtol=1e-10, atol=1e-12)), "smc", "kinematic")
-    b = simulate(cfg_for(sc, timing=TimingConfig(rtol=1e-12, atol=1e-14)), "smc", "kinematic")
+    sc = dict(scenario="square", duration=10.0)
+    a = simulate(cfg_for(sc, rtol=1e-10, atol=1e-12), "smc", "kinematic")
+    b = simulate(cfg_for(sc, rtol=1e-12, atol=1e-14), "smc", "kinematic")
     ia = np.trapezoid(a.error_dense**2, a.t_dense, axis=0)
     ib = np.trapezoid(b.error_dense**2, b.t_dense, axis=0)
     np.testing.assert_allclose(ia, ib, rtol=1e-8)
@@ -96,7 +95,7 @@ def test_kinematic_plant_is_converged():
 def test_pi_first_sample_is_deadbeat_on_the_kinematic_plant():
     """Kp Ts = 1 with Ki = 0: the first held command v = e0 / Ts would reach the target in
     one period if J stayed constant; along an axis of symmetry it nearly does."""
-    cfg = cfg_for(ScenarioConfig(kind="step", duration=0.2, target=(0.1, 0.0)), gains=GainsConfig(ki=0.0))
+    cfg = cfg_for(dict(scenario="step", duration=0.2, target=(0.1, 0.0)), ki=0.0)
     tr = simulate(cfg, "pi", "kinematic")
     np.testing.assert_allclose(tr.command[0], [1.0, 0.0])
     assert abs(tr.position[1, 1]) < 1e-12  # symmetry keeps y at 0
@@ -121,17 +120,17 @@ def test_integral_rules_by_hand(rule, want):
 
 
 def test_sign_switch_chatters_more_than_sigmoid():
-    sc = ScenarioConfig(kind="step", duration=10.0)
+    sc = dict(scenario="step", duration=10.0)
     tv = {}
     for sw in ("sigmoid", "sign"):
-        r = run_all(cfg_for(sc, gains=GainsConfig(smc_switch=sw), controllers=("smc",), plants=("kinematic",)))
+        r = run_all(cfg_for(sc, switch=sw, controllers=("smc",), plants=("kinematic",)))
         tv[sw] = r.metrics["kinematic"]["smc"]["rate_cmd_total_variation"]
     assert tv["sign"] > 5 * tv["sigmoid"]
 
 
 def test_runaway_names_controller_plant_and_time():
     # a huge gain at a long sample period overshoots out of the frame
-    cfg = cfg_for(ScenarioConfig(kind="step", duration=5.0), gains=GainsConfig(kp=40.0), controllers=("pi",))
+    cfg = cfg_for(dict(scenario="step", duration=5.0), kp=40.0, controllers=("pi",))
     with pytest.raises(SimulationError, match=r"pi on the kinematic plant stopped at t=\d+\.\d+ s: runaway"):
         simulate(cfg, "pi", "kinematic")
     with pytest.raises(SimulationError, match=r"pi on the physics plant stopped at t="):
@@ -139,17 +138,18 @@ def test_runaway_names_controller_plant_and_time():
 
 
 def test_controller_laws_by_hand():
-    from cddr_mj.controllers import make_controller
+    from cddr_mj.controllers import FuzzySMCParams, PIParams, SMCParams, make_controller
 
-    g = GainsConfig()
     e, i, pd = np.array([0.2, -0.1]), np.array([0.05, 0.0]), np.array([0.01, 0.0])
-    np.testing.assert_allclose(make_controller("pi", g)(e, i, pd), 10 * e + 0.08 * i)
+    np.testing.assert_allclose(make_controller("pi").law(e, i, pd), 10 * e + 0.08 * i)
     sigma = e + 0.5 * i
-    np.testing.assert_allclose(make_controller("smc", g)(e, i, pd), pd + 0.5 * e + sigma / (np.abs(sigma) + 0.1))
-    sign = make_controller("smc", GainsConfig(smc_switch="sign"))
-    np.testing.assert_allclose(sign(e, i, pd), pd + 0.5 * e + np.sign(sigma))
-    fz = make_controller("fuzzy_smc", g)
+    np.testing.assert_allclose(make_controller("smc").law(e, i, pd), pd + 0.5 * e + sigma / (np.abs(sigma) + 0.1))
+    sign = make_controller("smc", SMCParams(switch="sign"))
+    np.testing.assert_allclose(sign.law(e, i, pd), pd + 0.5 * e + np.sign(sigma))
+    fz = make_controller("fuzzy_smc")
     s = fz.surface(e, i)
-    np.testing.assert_allclose(fz(e, i, pd), pd + 0.5 * e + s / (np.abs(s) + 0.1))
-    direct = make_controller("fuzzy_smc", GainsConfig(fuzzy_law="direct"))
-    np.testing.assert_allclose(direct(e, i, pd), pd + 0.5 * e + s)
+    np.testing.assert_allclose(fz.law(e, i, pd), pd + 0.5 * e + s / (np.abs(s) + 0.1))
+    direct = make_controller("fuzzy_smc", FuzzySMCParams(law="direct"))
+    np.testing.assert_allclose(direct.law(e, i, pd), pd + 0.5 * e + s)
+    pi = make_controller("pi", PIParams(kp=2.0, ki=3.0))
+    np.testing.assert_allclose(pi.law(e, i, pd), 2 * e + 3 * i)

@@ -4,7 +4,7 @@ import re
 import numpy as np
 import pytest
 
-from cddr_mj.config import GainsConfig, RunConfig, ScenarioConfig, VideoConfig
+import cddr_mj
 from cddr_mj.run import main
 from cddr_mj.simulation import simulate_continuous
 from cddr_mj.tune import minimise, tune
@@ -31,16 +31,14 @@ def test_tuner_respects_bounds():
 def test_continuous_pi_has_the_closed_form_ise():
     """Continuous PI with Ki = 0 on the kinematic model: e = e0 exp(-Kp t), ISE = e0^2 / (2 Kp)."""
     for kp in (2.0, 10.0):
-        cfg = RunConfig(scenario=ScenarioConfig(kind="step", duration=10.0), gains=GainsConfig(kp=kp, ki=0.0),
-                        video=VideoConfig(enabled=False))
+        cfg = cddr_mj.config("step", duration=10.0, kp=kp, ki=0.0, enabled=False)
         tr = simulate_continuous(cfg, "pi")
         ise = np.trapezoid(tr.error_dense**2, tr.t_dense, axis=0)
         np.testing.assert_allclose(ise, 0.2**2 / (2 * kp), rtol=2e-4)
 
 
 def test_tuning_a_real_run_is_deterministic():
-    cfg = RunConfig(scenario=ScenarioConfig(kind="step", duration=1.0), controllers=("pi",),
-                    plants=("kinematic",), video=VideoConfig(enabled=False), figures=False)
+    cfg = cddr_mj.config("step", duration=1.0, controllers=("pi",), plants=("kinematic",), enabled=False, figures=False)
     a = tune(cfg, "pi", "kinematic", ("kp", "ki"), grid=3, max_evals=6)
     b = tune(cfg, "pi", "kinematic", ("kp", "ki"), grid=3, max_evals=6)
     assert a == b

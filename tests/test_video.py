@@ -8,9 +8,10 @@ import sys
 import numpy as np
 import pytest
 
-from cddr_mj.config import RobotConfig, RunConfig, ScenarioConfig
+import cddr_mj
 from cddr_mj.experiment import run_all
-from cddr_mj.rendering import CONTROLLER_RGBA, GHOST_ALPHA, REFERENCE_RGBA, to3, world_to_pixel
+from cddr_mj.registry import controllers
+from cddr_mj.rendering import GHOST_ALPHA, REFERENCE_RGBA, to3, world_to_pixel
 from cddr_mj.run import main
 from cddr_mj.video import Composer, frame_indices
 
@@ -23,7 +24,7 @@ FIGURES = [
 
 
 def rgb(c):
-    return np.array(CONTROLLER_RGBA[c][:3]) * 255
+    return np.array(controllers.color(c)[:3]) * 255
 
 
 def read_video(path):
@@ -36,7 +37,15 @@ def read_video(path):
 
 
 @pytest.fixture(scope="module")
-def short_run(tmp_path_factory):
+def gl_module():
+    from conftest import GL_ERROR
+
+    if GL_ERROR:
+        pytest.fail(f"no GL backend: {GL_ERROR}")
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory, gl_module):
     out = tmp_path_factory.mktemp("runs")
     code = main(["step", "--target", "0.1,0.2", "--duration", "2", "--fps", "10", "--size", "320x240",
                  "--video-per-controller", "--quiet", "--out", str(out)])
@@ -95,18 +104,17 @@ def test_every_figure_is_a_valid_png(short_run):
     assert s["s"].shape == (len(s["integral"]), len(s["e"]))
 
 
-def test_frame_shows_effector_ghost_and_path():
+def test_frame_shows_effector_ghost_and_path(requires_gl):
     # a heavy effector lags its kinematic ghost; the square's path runs along x = 0.2
-    cfg = RunConfig(scenario=ScenarioConfig(kind="step", duration=1.0, target=(0.2, 0.05)),
-                    robot=RobotConfig(mass=5.0), controllers=("pi",), figures=False)
+    cfg = cddr_mj.config("step", duration=1.0, target=(0.2, 0.05), mass=5.0, controllers=("pi",), figures=False)
     r = run_all(cfg)
     with Composer(r, ["pi"], 320, 240) as comp:
         j = 50  # t = 0.05 s: the ghost is half way, clear of the target marker
         frame = comp.render(j).astype(float)
         px = lambda p: tuple(int(round(x)) for x in world_to_pixel(comp.model, comp.data, "top", 320, 240, to3(p)))
         bg = frame[230, 300]  # a corner of the floor
-        eff = r.trajectories["physics"]["pi"].position_dense[j]
-        ghost = r.trajectories["kinematic"]["pi"].position_dense[j]
+        eff = r.records["physics"]["pi"].position_dense[j]
+        ghost = r.records["kinematic"]["pi"].position_dense[j]
         assert np.linalg.norm(ghost - eff) > 0.05
         u, w = px(eff)
         assert np.linalg.norm(frame[w, u] - rgb("pi")) < 30
@@ -118,7 +126,7 @@ def test_frame_shows_effector_ghost_and_path():
         assert a == pytest.approx(1 - (1 - GHOST_ALPHA) ** 2, abs=0.1)
         assert np.linalg.norm(frame[w, u] - (bg + a * d)) < 10
 
-    sq = RunConfig(scenario=ScenarioConfig(kind="square", duration=4.0), controllers=("smc",), figures=False)
+    sq = cddr_mj.config("square", duration=4.0, controllers=("smc",), figures=False)
     r = run_all(sq)
     with Composer(r, ["smc"], 320, 240) as comp:
         frame = comp.render(0).astype(float)

@@ -1,0 +1,18 @@
+"""cddr_mj: a planar 4-cable direct-driven robot in MuJoCo, with the PI, SMC and
+Fuzzy-SMC position controllers of the paper on a kinematic-ideal and a physics plant,
+and seams for your own controllers, references and plants (see cddr_mj.registry).
+
+    import cddr_mj
+    res = cddr_mj.simulate(cddr_mj.config("step", duration=10), "smc", "physics")
+    results = cddr_mj.run(cddr_mj.config("square")); results.save("runs")
+"""
+
+__version__ = "0.2.0"
+
+from .api import SimulationResult, config, load_run, run, simulate  # noqa: E402
+from .controllers import Controller, Observation  # noqa: E402
+from .errors import ConfigError  # noqa: E402
+from .registry import controllers, plants, references, register  # noqa: E402
+
+__all__ = ["config", "simulate", "run", "load_run", "SimulationResult", "Controller", "Observation", "ConfigError",
+           "controllers", "references", "plants", "register", "__version__"]

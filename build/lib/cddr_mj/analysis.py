@@ -1,0 +1,118 @@
+"""Performance indices of a trajectory record: ISE (paper's index) and the others a
+control engineer asks for. Integrals are taken on the dense grid (every physics step)
+with the trapezoid rule; `ise_sampled` is Ts * sum of e_k^2 over the controller samples."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .record import RunRecord
+from .registry import controllers
+
+AXES = ("x", "y")
+SLACK_TENSION = 1e-3  # N: a cable pulling less than this counts as slack
+SETTLING_BAND = 0.02  # fraction of the step size
+
+
+def _axes(v) -> dict[str, float]:
+    return {a: float(x) for a, x in zip(AXES, np.asarray(v, dtype=float))}
+
+
+def integral(t: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Trapezoid integral of f (M, ...) over t (M,) along axis 0."""
+    return np.trapezoid(f, t, axis=0)
+
+
+def ise(t: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """∫ e^2 dt per column."""
+    return integral(t, np.asarray(e) ** 2)
+
+
+def ise_sampled(e: np.ndarray, ts: float) -> np.ndarray:
+    """Ts * sum_k e_k^2 per column: the ISE of a sampled error held over each period."""
+    return ts * np.sum(np.asarray(e) ** 2, axis=0)
+
+
+def delta_pct(a: float, b: float) -> float:
+    """Eq. 26-27: (a - b) / ((a + b) / 2) * 100; positive when b is smaller."""
+    return (a - b) / ((a + b) / 2.0) * 100.0
+
+
+def step_response(t, p, start, target) -> dict[str, dict[str, float | None]]:
+    """Overshoot (% of the step) and 2 % settling time per axis (None: no step on the
+    axis, or never settles)."""
+    over, settle = {}, {}
+    for i, a in enumerate(AXES):
+        size = float(target[i] - start[i])
+        if size == 0.0:
+            over[a] = settle[a] = None
+            continue
+        s = math.copysign(1.0, size)
+        over[a] = max(0.0, float(np.max(s * (p[:, i] - target[i])))) / abs(size) * 100.0
+        outside = np.flatnonzero(np.abs(p[:, i] - target[i]) > SETTLING_BAND * abs(size))
+        if len(outside) == 0:
+            settle[a] = 0.0
+        elif outside[-1] == len(t) - 1:
+            settle[a] = None
+        else:
+            settle[a] = float(t[outside[-1] + 1])
+    return {"overshoot_pct": over, "settling_time_s": settle}
+
+
+def running_ise(t: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """Cumulative ∫e² dt per column on the grid t (trapezoid), starting at 0; its last row
+    is `ise(t, e)`."""
+    e2 = np.asarray(e) ** 2
+    inc = 0.5 * (e2[1:] + e2[:-1]) * np.diff(t)[:, None]
+    return np.vstack([np.zeros((1, e2.shape[1])), np.cumsum(inc, axis=0)])
+
+
+def is_step(tr: RunRecord) -> bool:
+    """A constant reference: the run is a step response from its start."""
+    return bool(np.all(tr.reference_dense == tr.reference_dense[0]))
+
+
+def slack(tension: np.ndarray) -> np.ndarray:
+    """Per cable and time: pulling less than SLACK_TENSION."""
+    return np.asarray(tension) < SLACK_TENSION
+
+
+def metrics(tr: RunRecord) -> dict:
+    """Every index of one run, as plain JSON-ready numbers. A constant reference adds the
+    step response; a controller class may add its own indices through
+    `record_metrics(record) -> dict`."""
+    t, e = tr.t_dense, tr.error_dense
+    rates = tr.rates_cmd
+    out: dict = {
+        "ise": _axes(ise(t, e)),
+        "ise_sampled": _axes(ise_sampled(tr.error, tr.ts)),
+        "iae": _axes(integral(t, np.abs(e))),
+        "itae": _axes(integral(t, t[:, None] * np.abs(e))),
+        "max_abs_error": _axes(np.max(np.abs(e), axis=0)),
+        "final_error": _axes(e[-1]),
+        "rate_cmd_rms": float(np.sqrt(np.mean(rates**2))),
+        "rate_cmd_total_variation": float(np.sum(np.abs(np.diff(rates, axis=0)))),
+        "rate_cmd_max": float(np.max(np.abs(rates))),
+    }
+    if is_step(tr):
+        out.update(step_response(t, tr.position_dense, tr.position_dense[0], tr.reference_dense[0]))
+    if tr.tension_dense is not None:
+        ten = tr.tension_dense
+        out["tension_min"] = float(ten.min())
+        out["tension_max"] = float(ten.max())
+        out["slack_fraction"] = float(np.mean(slack(ten).any(axis=1)))
+        out["all_slack_fraction"] = float(np.mean(slack(ten).all(axis=1)))
+    hook = getattr(controllers.get(tr.controller), "record_metrics", None) if tr.controller in controllers else None
+    if hook is not None:
+        out.update(hook(tr))
+    return out
+
+
+def compare_plants(kin: RunRecord, phys: RunRecord) -> dict[str, float]:
+    """How far the physics run strays from the kinematic-ideal one, on the dense grid."""
+    if kin.t_dense.shape != phys.t_dense.shape:
+        raise ValueError("trajectories are on different grids")
+    dev = np.hypot(*(phys.position_dense - kin.position_dense).T)
+    return {"max_deviation": float(dev.max()), "rms_deviation": float(np.sqrt(np.mean(dev**2)))}

@@ -1,0 +1,195 @@
+"""Benchmarks: each prints a ratio against a baseline run side by side in this process.
+
+    python -m cddr_mj.bench [physics] [fuzzy] [video] [pipeline]    (default: all)
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _best(fn, repeat: int = 3) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def bench_physics() -> None:
+    import mujoco
+
+    from .config import RunConfig, ScenarioConfig
+    from .model import build_model
+    from .simulation import simulate
+
+    cfg = RunConfig(scenario=ScenarioConfig(kind="square"))
+    steps = int(round(cfg.scenario.duration / cfg.robot.timestep))
+    m = build_model(cfg.robot)
+
+    def raw():
+        d = mujoco.MjData(m)
+        d.ctrl[:] = -0.001
+        mujoco.mj_step(m, d, nstep=steps)
+
+    t_raw = _best(raw)
+    print(f"physics: raw mj_step x{steps}: {t_raw:.3f} s")
+    for c in cfg.controller_names:
+        t = _best(lambda: simulate(cfg, c, "physics"))
+        print(f"  closed loop {c:<9} on physics: {t:.3f} s  ratio {t / t_raw:.2f}x  (goal <= 1.3x)")
+    for c in cfg.controller_names:
+        t = _best(lambda: simulate(cfg, c, "kinematic"), repeat=2)
+        print(f"  closed loop {c:<9} on kinematic (RK45): {t:.3f} s  ratio to raw physics {t / t_raw:.2f}x")
+
+
+def bench_fuzzy() -> None:
+    import warnings
+
+    from . import fuzzy
+
+    fast = fuzzy.make_fast_surface()
+    ref = fuzzy.SkfuzzySurface()
+    rng = np.random.default_rng(0)
+    e, ie = rng.uniform(-2.5, 2.5, (2, 200))
+    with warnings.catch_warnings():
+        fuzzy._quiet_skfuzzy()
+        t_ref = _best(lambda: [ref(a, b) for a, b in zip(e, ie)], repeat=1) / len(e)
+    t_fast = _best(lambda: [fast(a, b) for a, b in zip(e, ie)]) / len(e)
+    pair = _best(lambda: [fast(e[i : i + 2], ie[i : i + 2]) for i in range(0, len(e), 2)]) / (len(e) / 2)
+    big_e, big_ie = rng.uniform(-3, 3, (2, 10_000))
+    from skfuzzy import control as ctrl
+
+    sim = ctrl.ControlSystemSimulation(fuzzy.build_system())
+    sim.input["e"], sim.input["ie"] = big_e, big_ie
+    with warnings.catch_warnings():
+        fuzzy._quiet_skfuzzy()
+        sim.compute()
+    delta = float(np.max(np.abs(fast(big_e, big_ie) - sim.output["s"])))
+    print(f"fuzzy: skfuzzy compute() {t_ref * 1e3:.2f} ms/call, fast {t_fast * 1e6:.0f} us/call "
+          f"(ratio {t_ref / t_fast:.0f}x, goal >= 100x); one call for both axes {pair * 1e6:.0f} us; "
+          f"max |delta| over 10,000 points {delta:.2e} (goal <= 1e-9)")
+
+
+def _video_phases(seconds: float):
+    from .config import RunConfig, ScenarioConfig
+    from .experiment import run_all
+    from .video import frame_indices
+
+    cfg = RunConfig(scenario=ScenarioConfig(kind="square", duration=seconds))
+    res = run_all(cfg, workers=os.cpu_count() or 1)
+    vc = cfg.output.video
+    idx = frame_indices(seconds, cfg.robot.timestep, vc.fps, vc.speed)
+    return res, vc, idx
+
+
+def bench_video() -> None:
+    from .rendering import select_backend
+
+    select_backend()
+    from .video import Composer, encode
+
+    res, vc, idx = _video_phases(20.0)
+    shape = (vc.height, vc.width)
+    with Composer(res, list(res.config.controller_names), vc.width, vc.height) as comp:
+        n = min(len(idx), 300)
+        t = time.perf_counter()
+        frames = [comp.render(int(j)) for j in idx[:n]]
+        render_fps = n / (time.perf_counter() - t)
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            encode(Path(tmp) / "raw.mp4", frames, shape, vc.fps, vc.crf, vc.preset)
+            encode_fps = n / (time.perf_counter() - t)
+            del frames
+            t = time.perf_counter()
+            encode(Path(tmp) / "pipe.mp4", (comp.render(int(j)) for j in idx[:n]), shape, vc.fps, vc.crf, vc.preset)
+            pipe_fps = n / (time.perf_counter() - t)
+    slower = min(render_fps, encode_fps)
+    print(f"video {vc.width}x{vc.height}: render {render_fps:.0f} fps, encode {encode_fps:.0f} fps, "
+          f"pipeline {pipe_fps:.0f} fps = {pipe_fps / slower:.2f}x the slower raw rate (goal >= 0.8x)")
+    import subprocess
+
+    for seconds in (10.0, 110.0):  # a fresh process each: ru_maxrss is a high-water mark
+        r = subprocess.run([sys.executable, "-c", f"from cddr_mj.bench import video_memory; video_memory({seconds})"],
+                           capture_output=True, text=True)
+        print(r.stdout.strip() or f"  {seconds:.0f} s video failed: {r.stderr.strip().splitlines()[-1:]}", flush=True)
+
+
+def _rss_mib() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def video_memory(seconds: float) -> None:
+    """Resident memory while writing a video of `seconds`, sampled every 20 ms, against the
+    resident memory just before (run in a child process)."""
+    import threading
+
+    from .rendering import select_backend
+    from .video import write_video
+
+    select_backend()
+    res, vc, idx = _video_phases(seconds)
+    before = _rss_mib()
+    peak = [before]
+    stop = threading.Event()
+
+    def sample():
+        while not stop.wait(0.02):
+            peak[0] = max(peak[0], _rss_mib())
+
+    th = threading.Thread(target=sample, daemon=True)
+    th.start()
+    with tempfile.TemporaryDirectory() as tmp:
+        write_video(res, Path(tmp) / "v.mp4", list(res.config.controller_names))
+    stop.set()
+    th.join()
+    print(f"  {seconds:>5.0f} s video ({len(idx)} frames): resident {before:.0f} MiB before, "
+          f"peak {peak[0]:.0f} MiB while rendering and encoding (+{peak[0] - before:.0f} MiB)")
+
+
+def bench_pipeline() -> None:
+    """The default `python -m cddr_mj.run square` against rendering and encoding its frames alone."""
+    import subprocess
+
+    from .rendering import select_backend
+
+    select_backend()
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "cddr_mj.run", "square", "--quiet", "--out", tmp], check=True)
+        whole = time.perf_counter() - t
+    res, vc, idx = _video_phases(110.0)
+    from .video import write_video
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        write_video(res, Path(tmp) / "v.mp4", list(res.config.controller_names))
+        alone = time.perf_counter() - t
+    print(f"pipeline: whole default square run {whole:.1f} s (goal <= 45 s on 2 cores); rendering+encoding "
+          f"its {len(idx)} frames alone {alone:.1f} s; ratio {whole / alone:.2f}x (goal <= 1.3x)")
+
+
+BENCHES = {"physics": bench_physics, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline}
+
+
+def main(argv: list[str] | None = None) -> int:
+    names = (argv if argv is not None else sys.argv[1:]) or list(BENCHES)
+    for n in names:
+        if n not in BENCHES:
+            print(f"python -m cddr_mj.bench: error: unknown bench {n!r}; choose from {', '.join(BENCHES)}", file=sys.stderr)
+            return 2
+    print(f"cpu count {os.cpu_count()}; timings are the best of a few repeats")
+    for n in names:
+        BENCHES[n]()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,233 @@
+"""Command-line options derived from the configuration dataclasses: every field declared
+with `config.option(default, "--flag", help)` becomes that flag, its default shown from
+the field and applied by the dataclass itself (the flag's own default is None: "not given").
+Shared by `run`, `tune` and the subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import re
+import sys
+from pathlib import Path
+from typing import Any, Iterable
+
+from .errors import ConfigError
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, no usage dump
+        raise ConfigError(f"{message} (see --help)")
+
+
+def _typed(fn, what: str):
+    """An argparse type that reports a bad value in one line naming what was expected."""
+
+    def conv(text):
+        try:
+            return fn(text)
+        except (ValueError, TypeError) as exc:
+            raise argparse.ArgumentTypeError(str(exc) or f"expected {what}, got {text!r}") from None
+
+    conv.__name__ = what
+    return conv
+
+
+def finite_float(flag: str):
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{flag} must be a finite number, got {text}")
+        return v
+
+    conv.__name__ = "number"
+    return conv
+
+
+def integer(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+
+
+def field_parser(f: dataclasses.Field, flag: str | None = None):
+    """How to read a value of field `f` from text."""
+    meta = f.metadata
+    if meta.get("parse") is not None:
+        return _typed(meta["parse"], meta.get("metavar") or f.name)
+    default = f.default
+    if isinstance(default, bool):
+        return _typed(_bool, "true or false")
+    if isinstance(default, int):
+        return integer
+    if isinstance(default, float):
+        return finite_float(flag or f.name)
+    if isinstance(default, tuple):
+        return _typed(json_tuple, "a JSON list")
+    return str
+
+
+def _bool(text: str) -> bool:
+    t = str(text).strip().lower()
+    if t in ("1", "true", "yes", "on"):
+        return True
+    if t in ("0", "false", "no", "off"):
+        return False
+    raise ValueError(f"expected true or false, got {text!r}")
+
+
+def json_tuple(text: str):
+    def tup(x):
+        return tuple(tup(v) for v in x) if isinstance(x, list) else x
+
+    return tup(json.loads(text))
+
+
+def flag_fields(classes: Iterable[type]) -> dict[str, list[tuple[type, dataclasses.Field]]]:
+    """flag -> the (class, field) pairs it sets, over the given dataclasses."""
+    out: dict[str, list] = {}
+    for cls in classes:
+        if cls is None:
+            continue
+        for f in dataclasses.fields(cls):
+            flag = f.metadata.get("flag")
+            if flag:
+                out.setdefault(flag, []).append((cls, f))
+    return out
+
+
+def add_flags(group, classes: Iterable[type], done: set[str]) -> None:
+    """Add each flag of the classes' fields once (a flag shared by several classes sets the
+    field in each: --lam sets SMC's and Fuzzy-SMC's lambda)."""
+    for flag, pairs in flag_fields(classes).items():
+        if flag in done:
+            continue
+        done.add(flag)
+        cls, f = pairs[0]
+        meta = f.metadata
+        defaults = sorted({repr(p.default) if not isinstance(p.default, tuple) else ",".join(map(str, p.default))
+                           for _, p in pairs})
+        owners = ", ".join(sorted({c.__qualname__ for c, _ in pairs}))
+        help_text = f"{meta.get('help', '')} (default: {' / '.join(defaults)}; {owners})"
+        if meta.get("negate"):
+            group.add_argument(flag, dest=_dest(flag), action="store_const", const=False, default=None, help=meta.get("help", ""))
+        elif isinstance(f.default, bool):
+            group.add_argument(flag, dest=_dest(flag), action="store_const", const=True, default=None, help=meta.get("help", ""))
+        else:
+            group.add_argument(flag, dest=_dest(flag), type=field_parser(f, flag), default=None, choices=meta.get("choices"),
+                               metavar=meta.get("metavar") or ("{" + ",".join(meta["choices"]) + "}" if meta.get("choices") else None),
+                               help=help_text.replace("%", "%%"))
+
+
+def _dest(flag: str) -> str:
+    return "opt_" + flag.lstrip("-").replace("-", "_")
+
+
+def given(args: argparse.Namespace, cls: type | None) -> dict[str, Any]:
+    """The fields of `cls` whose flags were given on the command line."""
+    if cls is None:
+        return {}
+    out = {}
+    for f in dataclasses.fields(cls):
+        flag = f.metadata.get("flag")
+        if flag:
+            v = getattr(args, _dest(flag), None)
+            if v is not None:
+                out[f.name] = v
+    return out
+
+
+_NEG = re.compile(r"^-(\d|\.\d)")
+
+
+def join_negative_values(argv: list[str], parser: argparse.ArgumentParser) -> list[str]:
+    """`--target -0.2,0.1` -> `--target=-0.2,0.1`: a value that starts with a minus sign is
+    a value, not an option, after an option that takes one."""
+    takes_value = set()
+    stack = [parser]
+    while stack:
+        p = stack.pop()
+        for a in p._actions:
+            if a.option_strings and a.nargs is None and not isinstance(a, (argparse._StoreConstAction, argparse._HelpAction)):
+                takes_value.update(a.option_strings)
+            if isinstance(a, argparse._SubParsersAction):
+                stack.extend(a.choices.values())
+    out, i = [], 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok in takes_value and i + 1 < len(argv) and _NEG.match(argv[i + 1]):
+            out.append(f"{tok}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(tok)
+        i += 1
+    return out
+
+
+def parse_assignments(items: list[str] | None) -> dict[str, dict[str, str]]:
+    """--set NAME.FIELD=VALUE ... -> {NAME: {FIELD: 'VALUE'}}."""
+    out: dict[str, dict[str, str]] = {}
+    for item in items or []:
+        m = re.match(r"^([A-Za-z_]\w*)\.([A-Za-z_]\w*)=(.*)$", item)
+        if not m:
+            raise ConfigError(f"--set expects NAME.FIELD=VALUE (e.g. smc.lam=0.7), got {item!r}")
+        out.setdefault(m.group(1), {})[m.group(2)] = m.group(3)
+    return out
+
+
+def read_params_file(path: Path | None) -> dict[str, dict[str, Any]]:
+    """--params F.json or F.toml: {NAME: {FIELD: value}}."""
+    if path is None:
+        return {}
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ConfigError(f"cannot read --params {path}: {exc.strerror}") from None
+    try:
+        if str(path).endswith(".toml"):
+            import tomllib
+
+            data = tomllib.loads(text)
+        else:
+            data = json.loads(text)
+    except ValueError as exc:
+        raise ConfigError(f"--params {path} is not valid {'TOML' if str(path).endswith('.toml') else 'JSON'}: {exc}") from None
+    if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
+        raise ConfigError(f"--params {path} must map each controller or plant name to a table of fields")
+    return data
+
+
+def typed_values(cls: type | None, owner: str, values: dict[str, Any]) -> dict[str, Any]:
+    """Values from --set (text) or a params file (JSON) converted to the field types of `cls`."""
+    if cls is None:
+        if values:
+            raise ConfigError(f"{owner} takes no parameters, got {', '.join(values)}")
+        return {}
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    out = {}
+    for k, v in values.items():
+        if k not in fields:
+            raise ConfigError(f"{owner} has no parameter {k!r}; it has {', '.join(fields) or 'none'}")
+        if isinstance(v, str) and not (isinstance(fields[k].default, str) and not fields[k].metadata.get("parse")):
+            try:
+                v = field_parser(fields[k], f"{owner}.{k}")(v)
+            except argparse.ArgumentTypeError as exc:
+                raise ConfigError(f"{owner}.{k}: {exc}") from None
+        elif isinstance(v, list):
+            v = json_tuple(json.dumps(v))
+        out[k] = v
+    return out
+
+
+def print_error(prog: str, kind: str, message: str) -> None:
+    """One line on stderr; survives a closed stderr."""
+    try:
+        print(f"{prog}: {kind}: {message}", file=sys.stderr)
+    except (OSError, ValueError):
+        pass

@@ -1,0 +1,299 @@
+"""Every configuration of a run, as frozen dataclasses split by component: the reference
+(scenario), the robot and its model, the timing of the controller, each controller's own
+parameters, each plant's own options, and the output. The defaults live here (and, for a
+part's own parameters, in that part's `Params`) and only there; `option(...)` names the
+command-line flag of a field, so the CLI is derived from these classes."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+from .errors import ConfigError, check_number
+from . import registry
+
+__all__ = ["ConfigError", "RobotConfig", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
+           "RunConfig", "PAPER_ANCHORS", "option", "pair", "points"]
+
+# Table 2 of the paper: motor (anchor) positions, metres, in the order A1..A4.
+PAPER_ANCHORS: tuple[tuple[float, float], ...] = (
+    (-0.35, -0.35),
+    (0.35, -0.35),
+    (0.35, 0.35),
+    (-0.35, 0.35),
+)
+DEFAULT_CONTROLLERS: tuple[str, ...] = ("pi", "smc", "fuzzy_smc")
+DEFAULT_PLANTS: tuple[str, ...] = ("kinematic", "physics")
+DEFAULT_SCENARIO = "square"
+
+
+def pair(text: str) -> tuple[float, float]:
+    """'X,Y' -> (x, y)."""
+    try:
+        x, y = (float(v) for v in str(text).replace(",", " ").split())
+    except ValueError:
+        raise ValueError(f"expected 'X,Y', got {text!r}") from None
+    return (x, y)
+
+
+def points(text: str) -> tuple[tuple[float, float], ...]:
+    """'X,Y;X,Y;...' -> ((x, y), ...)."""
+    return tuple(pair(p) for p in str(text).split(";") if p.strip())
+
+
+def option(default, flag: str | None = None, help: str = "", *, parse: Callable | None = None,
+           choices: tuple[str, ...] | None = None, negate: bool = False, metavar: str | None = None):
+    """A dataclass field with the command-line flag that sets it. `negate`: a boolean
+    field set False by the flag (e.g. --no-video)."""
+    meta = {"flag": flag, "help": help, "parse": parse, "choices": choices, "negate": negate, "metavar": metavar}
+    return field(default=default, metadata=meta)
+
+
+def _pair_field(name: str, p) -> None:
+    if not isinstance(p, (tuple, list)) or len(p) != 2:
+        raise ConfigError(f"{name} must be an (x, y) pair")
+    for v in p:
+        check_number(name, v)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Geometry and physics of the robot. The MJCF file holds the same defaults; the
+    physics plant writes these into the model through mujoco.MjSpec."""
+
+    anchors: tuple[tuple[float, float], ...] = PAPER_ANCHORS
+    mass: float = option(0.1, "--mass", "effector mass, kg")
+    kv: float = option(100.0, "--kv", "winch velocity-servo gain, N/(m/s)")
+    force_limit: float = option(50.0, "--force-limit", "largest winch pull, N")
+    timestep: float = option(0.001, "--timestep", "physics step, s")
+    anchor_margin: float = 0.02  # m, refuse points closer than this to an anchor
+
+    def __post_init__(self) -> None:
+        if len(self.anchors) != 4 or any(len(a) != 2 for a in self.anchors):
+            raise ConfigError("anchors must be four (x, y) pairs")
+        for i, a in enumerate(self.anchors):
+            for v in a:
+                check_number(f"anchor_{i + 1} coordinate", v)
+        check_number("mass", self.mass, positive=True)
+        check_number("kv", self.kv, positive=True)
+        check_number("force_limit", self.force_limit, positive=True)
+        check_number("timestep", self.timestep, positive=True)
+        check_number("anchor_margin", self.anchor_margin, nonnegative=True)
+
+
+@dataclass(frozen=True)
+class TimingConfig:
+    """How the discrete controller is sampled: the paper's Simulink setup read as Ts = 0.1 s
+    with a zero-order hold on the command."""
+
+    ts: float = option(0.1, "--ts", "controller sample period, s (a whole multiple of --timestep)")
+
+    def __post_init__(self) -> None:
+        check_number("ts", self.ts, positive=True)
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """The reference: `kind` names a registered reference, `params` is its own Params
+    (the registered default when left None)."""
+
+    kind: str = DEFAULT_SCENARIO
+    duration: float = option(110.0, "--duration", "simulated time, s (rounded to whole sample periods)")
+    start: tuple[float, float] = option((0.0, 0.0), "--start", "initial effector position, m", parse=pair, metavar="X,Y")
+    params: Any = None
+
+    def __post_init__(self) -> None:
+        check_number("duration", self.duration, positive=True)
+        _pair_field("start", self.start)
+        name = registry.references.resolve(self.kind)
+        if self.params is None:
+            object.__setattr__(self, "params", registry.references.default_params(name))
+        elif isinstance(self.params, dict):
+            object.__setattr__(self, "params", registry.references.make_params(name, self.params))
+
+    @property
+    def name(self) -> str:
+        """The registered name of the reference (what metrics.json calls the scenario)."""
+        return registry.references.resolve(self.kind)
+
+
+@dataclass(frozen=True)
+class VideoConfig:
+    enabled: bool = option(True, "--no-video", "skip the video", negate=True)
+    fps: int = option(30, "--fps", "video frames per second")
+    speed: float = option(1.0, "--speed", "video playback speed-up")
+    width: int = 640  # --size WxH sets width and height
+    height: int = 480
+    per_controller: bool = option(False, "--video-per-controller", "also write video_<controller>.mp4")
+    trail_seconds: float = 3.0
+    crf: int = 23
+    preset: str = "veryfast"
+
+    def __post_init__(self) -> None:
+        if isinstance(self.fps, bool) or not isinstance(self.fps, int) or self.fps <= 0:
+            raise ConfigError(f"fps must be a positive integer, got {self.fps!r}")
+        check_number("video speed", self.speed, positive=True)
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 16 or v > 1920 or v % 2:
+                raise ConfigError(f"video {name} must be an even integer in 16..1920, got {v!r}")
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    video: VideoConfig = field(default_factory=VideoConfig)
+    figures: bool = option(True, "--no-figures", "skip the PNG figures", negate=True)
+    dense_every: int = option(10, "--dense-every", "keep every Nth physics step in trajectories.npz")
+
+    def __post_init__(self) -> None:
+        if isinstance(self.dense_every, bool) or not isinstance(self.dense_every, int) or self.dense_every < 1:
+            raise ConfigError(f"--dense-every must be a positive integer, got {self.dense_every!r}")
+
+
+def _params_map(reg: registry.Registry, names: tuple[str, ...], given) -> dict:
+    given = dict(given or {})
+    out = {}
+    for n in names:
+        p = given.pop(n, None)
+        if p is None:
+            p = reg.default_params(n)
+        elif isinstance(p, dict):
+            p = reg.make_params(n, p)
+        out[n] = p
+    if given:
+        raise ConfigError(f"parameters given for {', '.join(sorted(given))}, which is not a chosen {reg.kind}")
+    return out
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything needed to rerun: written to config.json in every run directory.
+    `controllers` and `plants` are registered names or user classes (file.py:Class,
+    package.module:Class); `controller_params` and `plant_params` map each one's
+    registered name to its Params (registered defaults for those left out)."""
+
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    timing: TimingConfig = field(default_factory=TimingConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
+    plants: tuple[str, ...] = DEFAULT_PLANTS
+    controller_params: dict = field(default_factory=dict)
+    plant_params: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.controllers:
+            raise ConfigError("choose at least one controller")
+        if not self.plants:
+            raise ConfigError("choose at least one plant")
+        cn = tuple(registry.controllers.resolve(c) for c in self.controllers)
+        pn = tuple(registry.plants.resolve(p) for p in self.plants)
+        if len(set(cn)) != len(cn):
+            raise ConfigError("a controller is named twice")
+        if len(set(pn)) != len(pn):
+            raise ConfigError("a plant is named twice")
+        object.__setattr__(self, "controller_params", _params_map(registry.controllers, cn, self.controller_params))
+        object.__setattr__(self, "plant_params", _params_map(registry.plants, pn, self.plant_params))
+        steps = self.timing.ts / self.robot.timestep
+        if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
+            raise ConfigError(
+                f"ts ({self.timing.ts:g} s) must be a whole multiple of the physics step "
+                f"({self.robot.timestep:g} s)"
+            )
+        if self.scenario.duration < self.timing.ts * (1 - 1e-9):
+            raise ConfigError(
+                f"duration ({self.scenario.duration:g} s) must be at least one sample period ts ({self.timing.ts:g} s)"
+            )
+
+    @property
+    def controller_names(self) -> tuple[str, ...]:
+        return tuple(self.controller_params)
+
+    @property
+    def plant_names(self) -> tuple[str, ...]:
+        return tuple(self.plant_params)
+
+    @property
+    def steps_per_sample(self) -> int:
+        return int(round(self.timing.ts / self.robot.timestep))
+
+    @property
+    def n_samples(self) -> int:
+        return int(round(self.scenario.duration / self.timing.ts))
+
+    def params_of(self, controller: str):
+        return self.controller_params[registry.controllers.resolve(controller)]
+
+    def replace_params(self, controller: str, **changes) -> "RunConfig":
+        """A copy with some of one controller's parameters changed."""
+        name = registry.controllers.resolve(controller)
+        new = dict(self.controller_params)
+        new[name] = dataclasses.replace(new[name], **changes)
+        return dataclasses.replace(self, controller_params=new)
+
+    def with_all_params(self, **changes) -> "RunConfig":
+        """A copy with each named field changed in every controller whose Params has it."""
+        new = {}
+        for n, p in self.controller_params.items():
+            fields = {f.name for f in dataclasses.fields(p)} if p is not None else set()
+            mine = {k: v for k, v in changes.items() if k in fields}
+            new[n] = dataclasses.replace(p, **mine) if mine else p
+        return dataclasses.replace(self, controller_params=new)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "RunConfig":
+        """Inverse of to_dict; also reads round 1's layout (`gains`, top-level video)."""
+        d = _migrate(dict(d))
+
+        def tup(x):
+            if isinstance(x, list):
+                return tuple(tup(v) for v in x)
+            if isinstance(x, dict):
+                return {k: tup(v) for k, v in x.items()}
+            return x
+
+        sc = tup(d.get("scenario", {}))
+        out = tup(d.get("output", {}))
+        video = VideoConfig(**out.pop("video", {}))
+        return cls(
+            scenario=ScenarioConfig(**sc),
+            robot=RobotConfig(**tup(d.get("robot", {}))),
+            timing=TimingConfig(**tup(d.get("timing", {}))),
+            output=OutputConfig(video=video, **out),
+            controllers=tup(d.get("controllers", DEFAULT_CONTROLLERS)),
+            plants=tup(d.get("plants", DEFAULT_PLANTS)),
+            controller_params=tup(d.get("controller_params", {})),
+            plant_params=tup(d.get("plant_params", {})),
+        )
+
+
+def _migrate(d: dict) -> dict:
+    """Round 1 wrote one shared `gains` block, scenario fields flat, the integral rule and
+    RK45 tolerances under timing, and video/figures/dense_every at the top level."""
+    if "gains" not in d:
+        return d
+    g = d.pop("gains")
+    timing = dict(d.get("timing", {}))
+    rule = timing.pop("integral_rule", "forward")
+    kin = {k: timing.pop(k) for k in ("rtol", "atol") if k in timing}
+    d["timing"] = timing
+    share = {"lam": g["lam"], "k1": g["k1"], "delta": g["delta"], "integral_rule": rule}
+    per = {"pi": {"kp": g["kp"], "ki": g["ki"], "integral_rule": rule},
+           "smc": {**share, "switch": g["smc_switch"]},
+           "fuzzy_smc": {**share, "law": g["fuzzy_law"], "backend": g["fuzzy_backend"], "output_points": g["fuzzy_output_points"]}}
+    d["controller_params"] = {c: per[c] for c in d.get("controllers", DEFAULT_CONTROLLERS) if c in per}
+    if kin and "kinematic" in d.get("plants", DEFAULT_PLANTS):
+        d["plant_params"] = {"kinematic": kin}
+    sc = dict(d.get("scenario", {}))
+    kind = sc.get("kind", DEFAULT_SCENARIO)
+    own = {"step": ("target",), "square": ("side", "center", "direction"), "waypoints": ("waypoints", "speed")}
+    flat = {k: sc.pop(k) for k in ("target", "side", "center", "direction", "waypoints", "speed") if k in sc}
+    rename = {"waypoints": "points", "speed": "path_speed"}
+    sc["params"] = {rename.get(k, k): v for k, v in flat.items() if k in own.get(kind, ())}
+    d["scenario"] = sc
+    d["output"] = {"video": d.pop("video", {}), "figures": d.pop("figures", True), "dense_every": d.pop("dense_every", 10)}
+    return d

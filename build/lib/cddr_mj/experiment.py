@@ -1,0 +1,256 @@
+"""One experiment: every chosen controller on every chosen plant, then the analysis, the
+tables, the files, the figures and the video, in one complete run directory."""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .analysis import compare_plants, metrics
+from .config import RunConfig
+from .record import DENSE_FIELDS, SAMPLE_FIELDS, RunRecord
+from .references import check_reference
+from .report import comparison_key, comparison_pairs, run_report
+from .rundir import run_directory, utc_stamp, write_json
+from .simulation import simulate
+
+
+@dataclass(frozen=True)
+class Results:
+    """The records of a run, their metrics and the comparisons of each plant with the ideal one."""
+
+    config: RunConfig
+    records: dict[str, dict[str, RunRecord]]  # plant -> controller -> record
+    metrics: dict[str, dict[str, dict]]  # plant -> controller -> indices
+    comparisons: dict[tuple[str, str], dict[str, dict[str, float]]]  # (ideal, plant) -> controller -> deviation
+
+    def metrics_json(self) -> dict:
+        out = {"scenario": self.config.scenario.name, "runs": self.metrics}
+        for (ideal, other), cmp in self.comparisons.items():
+            out[comparison_key(ideal, other)] = cmp
+        return out
+
+    def report(self) -> str:
+        return run_report(self.config.scenario.name, self.metrics, self.comparisons)
+
+    def to_dataframe(self):
+        """One row per (plant, controller, sample time): the sample arrays, long format."""
+        import pandas as pd
+
+        return pd.concat([record_frame(r) for d in self.records.values() for r in d.values()], ignore_index=True)
+
+    def metrics_frame(self):
+        """One row per (plant, controller): every scalar index, per-axis ones as `<name>_x`, `<name>_y`."""
+        import pandas as pd
+
+        rows = []
+        for plant, d in self.metrics.items():
+            for c, m in d.items():
+                row = {"plant": plant, "controller": c}
+                for k, v in m.items():
+                    if isinstance(v, dict):
+                        row.update({f"{k}_{a}": x for a, x in v.items()})
+                    else:
+                        row[k] = v
+                rows.append(row)
+        return pd.DataFrame(rows)
+
+    def plot(self, kind: str = "xy"):
+        """A matplotlib Figure (not saved): 'xy', 'time', 'error' or 'tensions'."""
+        from .plots import figure
+
+        return figure(self, kind)
+
+    def save(self, out: Path | str = "runs", name: str | None = None, quiet: bool = True, workers: int | None = None) -> Path:
+        """Write a complete run directory (files, figures and video as configured) under `out`."""
+        return save_results(self, Path(out), name=name, quiet=quiet, workers=workers)
+
+
+def record_frame(r: RunRecord):
+    import pandas as pd
+
+    cols = {"plant": r.plant, "controller": r.controller, "t": r.t}
+    for name in ("position", "reference", "reference_rate", "error", "integral", "command"):
+        a = getattr(r, name)
+        cols[f"{name}_x"], cols[f"{name}_y"] = a[:, 0], a[:, 1]
+    for i in range(4):
+        cols[f"rate_cmd_{i + 1}"] = r.rates_cmd[:, i]
+    return pd.DataFrame(cols)
+
+
+def versions() -> dict[str, str]:
+    import mujoco
+    import scipy
+    import skfuzzy
+
+    return {
+        "cddr_mj": __version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "scikit-fuzzy": skfuzzy.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def validate(cfg: RunConfig) -> None:
+    """Refuse, before anything runs, a reference that leaves the workspace."""
+    check_reference(cfg.scenario, cfg.timing.ts, cfg.robot.anchors, cfg.robot.anchor_margin)
+
+
+def _progress(total: int, desc: str, quiet: bool):
+    if quiet or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="sample", leave=False)
+
+
+def _simulate_pair(args) -> RunRecord:
+    cfg, ctrl, plant = args
+    return simulate(cfg, ctrl, plant)
+
+
+def fork_context():
+    import multiprocessing as mp
+
+    return mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+
+
+def analyse(cfg: RunConfig, records: dict[str, dict[str, RunRecord]]) -> Results:
+    mets = {p: {c: metrics(tr) for c, tr in d.items()} for p, d in records.items()}
+    comparisons = {}
+    for ideal, other in comparison_pairs(list(records)):
+        comparisons[(ideal, other)] = {c: compare_plants(records[ideal][c], records[other][c]) for c in records[other]}
+    return Results(cfg, records, mets, comparisons)
+
+
+def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1) -> Results:
+    """Every controller on every plant; with workers > 1 the runs go to forked processes
+    (each run is independent and deterministic, so the numbers are the same)."""
+    validate(cfg)
+    ctrls, plants = cfg.controller_names, cfg.plant_names
+    pairs = [(plant, ctrl) for plant in plants for ctrl in ctrls]
+    ctx = fork_context()
+    done: dict[tuple[str, str], RunRecord] = {}
+    if workers > 1 and len(pairs) > 1 and ctx is not None:
+        import concurrent.futures as cf
+
+        bar = _progress(len(pairs), "runs", quiet)
+        with cf.ProcessPoolExecutor(max_workers=min(workers, len(pairs)), mp_context=ctx) as ex:
+            futs = {ex.submit(_simulate_pair, (cfg, c, p)): (p, c) for p, c in pairs}
+            for f in cf.as_completed(futs):
+                done[futs[f]] = f.result()
+                if bar:
+                    bar.update(1)
+        if bar:
+            bar.close()
+    else:
+        for plant, ctrl in pairs:
+            bar = _progress(cfg.n_samples, f"{ctrl} on {plant}", quiet)
+            try:
+                done[(plant, ctrl)] = simulate(cfg, ctrl, plant, bar.update if bar else None)
+            finally:
+                if bar:
+                    bar.close()
+    return analyse(cfg, {p: {c: done[(p, c)] for c in ctrls} for p in plants})
+
+
+def trajectory_arrays(results: Results, every: int) -> dict[str, np.ndarray]:
+    """Flat arrays for trajectories.npz: '<plant>__<controller>__<field>'. Sample arrays
+    are complete; dense arrays keep every `every`-th physics step."""
+    out = {}
+    for plant, d in results.records.items():
+        for ctrl, tr in d.items():
+            pre = f"{plant}__{ctrl}__"
+            for name in SAMPLE_FIELDS:
+                out[pre + name] = getattr(tr, name)
+            for name in DENSE_FIELDS:
+                a = getattr(tr, name)
+                if a is not None:
+                    out[pre + name] = a[::every]
+    return out
+
+
+def write_results(results: Results, out: Path) -> None:
+    """metrics.json, report.md and trajectories.npz into the directory `out`."""
+    write_json(out / "metrics.json", results.metrics_json())
+    (out / "report.md").write_text(results.report())
+    np.savez(out / "trajectories.npz", **trajectory_arrays(results, results.config.output.dense_every))
+
+
+def _figures_child(results: Results, path: Path) -> None:
+    from .plots import write_figures
+
+    write_figures(results, path)
+
+
+def has_video_plant(cfg: RunConfig) -> bool:
+    """Whether a chosen plant has forces, so that the video (which needs GL) will be made."""
+    from .registry import plants
+
+    return any(getattr(plants.get(p), "forces", False) for p in cfg.plant_names)
+
+
+def has_video(results: Results) -> bool:
+    from .video import video_plant
+
+    return results.config.output.video.enabled and video_plant(results) is not None
+
+
+def write_outputs(results: Results, path: Path, quiet: bool = True, workers: int = 1) -> None:
+    """Files, figures and video of `results` into the existing directory `path`."""
+    write_results(results, path)
+    video = has_video(results)
+    ctx = fork_context()
+    child = None
+    if results.config.output.figures and video and ctx is not None and workers > 1:
+        # figures in a forked child while this process renders (no GL in the child)
+        child = ctx.Process(target=_figures_child, args=(results, path))
+        child.start()
+    elif results.config.output.figures:
+        from .plots import write_figures
+
+        write_figures(results, path)
+    try:
+        if video:
+            from .video import write_videos
+
+            write_videos(results, path, quiet=quiet)
+    finally:
+        if child is not None:
+            child.join()
+    if child is not None and child.exitcode != 0:
+        raise RuntimeError(f"writing the figures failed (exit code {child.exitcode}); see the messages above")
+
+
+def config_record(cfg: RunConfig) -> dict:
+    return {"config": cfg.to_dict(), "versions": versions()}
+
+
+def save_results(results: Results, out: Path, name: str | None = None, quiet: bool = True,
+                 workers: int | None = None) -> Path:
+    workers = workers if workers is not None else (os.cpu_count() or 1)
+    with run_directory(out, name or f"{results.config.scenario.name}-{utc_stamp()}") as rd:
+        write_json(rd.path / "config.json", config_record(results.config))
+        write_outputs(results, rd.path, quiet, workers)
+    return rd.final
+
+
+def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = None,
+            workers: int | None = None) -> tuple[Path, Results]:
+    """Run, analyse and write everything into a new run directory; returns its path.
+    On failure the directory is renamed `<name>.failed/` and the exception re-raised."""
+    validate(cfg)
+    workers = workers if workers is not None else (os.cpu_count() or 1)
+    with run_directory(out, name or f"{cfg.scenario.name}-{utc_stamp()}") as rd:
+        write_json(rd.path / "config.json", config_record(cfg))
+        results = run_all(cfg, quiet, workers=workers)
+        write_outputs(results, rd.path, quiet, workers)
+    return rd.final, results

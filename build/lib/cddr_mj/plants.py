@@ -1,0 +1,275 @@
+"""The plants and the plant contract. A plant is any class with
+    name, and a constructor cls(robot, ts, n_samples, params) (without `Params`:
+        cls(robot, ts, n_samples)); robot is a RobotConfig, ts the sample period
+    reset(p0) -> p          put the effector at rest at p0 (2,), return its position
+    hold(ldot) -> p         apply cable rates ldot (4,) for one sample period
+    dense() -> dict         the record on the dense grid t_j = j * robot.timestep:
+                            position (M, 2), lengths (M, 4), rates (M, 4) and, where the
+                            plant has forces, tension (M, 4)
+and optionally `observe() -> dict` (lengths, tensions at the current sample, passed to
+the controller), `label`, `Params`, and `ideal = True` for a plant that is the ideal
+model the others are compared with (at most one per run; the kinematic plant).
+The built-ins:
+
+- KinematicPlant: the paper's model, Pdot = J*(P) Ldot (Eq. 6), integrated with scipy's
+  adaptive RK45 (ODE45's Dormand-Prince pair) and read on the grid from its dense output.
+- PhysicsPlant: MuJoCo, four velocity servos on the cables (ctrl = Ldot), one-sided
+  forces, an effector with mass; every physics step recorded through mujoco.rollout.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from .config import RobotConfig
+from .errors import check_number
+from .kinematics import cable_lengths, cable_rates, jacobian, pseudo_inverse
+from .registry import plants
+
+
+class PlantError(RuntimeError):
+    """The plant's state became unusable (NaN, a MuJoCo warning, a runaway)."""
+
+
+class Plant:
+    """Base class of the built-in plants (nothing requires it)."""
+
+    kind: ClassVar[str] = "plant"
+    name: ClassVar[str] = ""
+    Params: ClassVar[type | None] = None
+    ideal: ClassVar[bool] = False
+    forces: ClassVar[bool] = False
+
+    def observe(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def reset(self, p0: np.ndarray) -> np.ndarray:
+        """Put the effector at rest at p0; returns its position."""
+        raise NotImplementedError
+
+    def hold(self, ldot: np.ndarray) -> np.ndarray:
+        """Apply cable rates `ldot` (4,) for one sample period; returns the new position."""
+        raise NotImplementedError
+
+    def dense(self) -> dict[str, np.ndarray]:
+        """Arrays on the dense grid: position (M, 2), lengths (M, 4), rates (M, 4) and,
+        where the plant has forces, tension (M, 4)."""
+        raise NotImplementedError
+
+
+class _Grid:
+    """Shared bookkeeping of the dense grid."""
+
+    def __init__(self, robot: RobotConfig, ts: float, n_samples: int):
+        self.anchors = np.asarray(robot.anchors, dtype=float)
+        self.lo = self.anchors.min(axis=0)
+        self.hi = self.anchors.max(axis=0)
+        self.dt = robot.timestep
+        self.steps = int(round(ts / robot.timestep))
+        self.n_samples = n_samples
+        self.size = n_samples * self.steps + 1
+        self.k = 0  # samples held so far
+
+    def check(self, p: np.ndarray, t: float) -> None:
+        x, y = float(p[0]), float(p[1])  # scalar tests: this runs every sample
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise PlantError(f"position became non-finite at t={t:.3f} s")
+        if not (self.lo[0] < x < self.hi[0] and self.lo[1] < y < self.hi[1]):
+            raise PlantError(
+                f"runaway at t={t:.3f} s: effector at ({p[0]:.4g}, {p[1]:.4g}) m left the anchor frame"
+            )
+
+
+@dataclass(frozen=True)
+class KinematicParams:
+    rtol: float = 1e-10  # RK45 tolerances
+    atol: float = 1e-12
+
+    def __post_init__(self):
+        check_number("rtol", self.rtol, positive=True)
+        check_number("atol", self.atol, positive=True)
+
+
+@plants.register
+class KinematicPlant(Plant, _Grid):
+    name = "kinematic"
+    label = "kinematic"
+    Params = KinematicParams
+    ideal = True
+
+    def __init__(self, robot: RobotConfig, ts: float, n_samples: int, params: KinematicParams):
+        _Grid.__init__(self, robot, ts, n_samples)
+        self.rtol = params.rtol
+        self.atol = params.atol
+        self._p = np.zeros((self.size, 2))
+        self._ldot = np.zeros((n_samples, 4))
+        self.rk_steps = 0
+        self._anchor_list = [tuple(map(float, a)) for a in self.anchors]
+        from scipy.integrate import RK45
+
+        self._rk45 = RK45
+
+    def _rhs(self, _t, p, ldot):
+        """Pdot = J*(P) Ldot with (J^T J)^-1 written out; scalar code (4 cables), which
+        is several times faster than numpy for arrays this small."""
+        x, y = float(p[0]), float(p[1])
+        a = b = c = gx = gy = 0.0
+        for (ax, ay), l in zip(self._anchor_list, ldot):
+            dx, dy = x - ax, y - ay
+            r = math.sqrt(dx * dx + dy * dy)
+            ux, uy = dx / r, dy / r
+            a += ux * ux
+            b += ux * uy
+            c += uy * uy
+            gx += ux * l
+            gy += uy * l
+        det = a * c - b * b
+        return np.array([(c * gx - b * gy) / det, (a * gy - b * gx) / det])
+
+    def reset(self, p0):
+        self.k = 0
+        self.rk_steps = 0
+        self._p[0] = p0
+        return self._p[0].copy()
+
+    def hold(self, ldot):
+        RK45 = self._rk45
+        ldot = np.array(ldot, dtype=float)
+        k, s = self.k, self.steps
+        base = k * s
+        grid = self.dt * np.arange(1, s + 1)  # local times of the grid points in this period
+        ldot_list = [float(v) for v in ldot]
+        solver = RK45(
+            lambda t, y: self._rhs(t, y, ldot_list), 0.0, self._p[base], grid[-1], rtol=self.rtol, atol=self.atol
+        )
+        done = 0
+        while done < s:
+            msg = solver.step()
+            if solver.status == "failed":
+                raise PlantError(f"RK45 failed at t={(k * s) * self.dt + solver.t:.3f} s: {msg}")
+            self.rk_steps += 1
+            upto = s if solver.status == "finished" else int(np.searchsorted(grid, solver.t, side="right"))
+            if upto > done:
+                self._p[base + 1 + done : base + 1 + upto] = solver.dense_output()(grid[done:upto]).T
+                done = upto
+        self._ldot[k] = ldot
+        self.k += 1
+        p = self._p[base + s]
+        self.check(p, (base + s) * self.dt)
+        return p.copy()
+
+    def observe(self):
+        return {"lengths": cable_lengths(self._p[self.k * self.steps], self.anchors)}
+
+    def dense(self):
+        m = self.k * self.steps + 1
+        p = self._p[:m]
+        # the rate held over (t_{j-1}, t_j] is that of sample (j-1) // steps
+        held = self._ldot[np.maximum(np.arange(m) - 1, 0) // self.steps]
+        pdot = np.einsum("mij,mj->mi", pseudo_inverse(jacobian(p, self.anchors)), held)
+        return {"position": p.copy(), "lengths": cable_lengths(p, self.anchors),
+                "rates": cable_rates(p, pdot, self.anchors)}
+
+
+@plants.register
+class PhysicsPlant(Plant, _Grid):
+    name = "physics"
+    label = "physics"
+    forces = True  # records cable tensions: drawn in the video and the tension figure
+
+    def __init__(self, robot: RobotConfig, ts: float, n_samples: int):
+        import mujoco
+        from mujoco import rollout
+
+        from .model import build_model
+
+        _Grid.__init__(self, robot, ts, n_samples)
+        self._mj = mujoco
+        self.model = build_model(robot)
+        self.data = mujoco.MjData(self.model)
+        self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        nstate = mujoco.mj_stateSize(self.model, self._spec)
+        self._state0 = np.zeros((1, nstate))
+        self._states = np.zeros((1, self.steps, nstate))
+        self._ctrl = np.zeros((1, self.steps, self.model.nu))
+        self._sens = np.zeros((1, self.steps, self.model.nsensordata))
+        self._rollout = rollout.Rollout(nthread=0)
+        # rollout's states are those after each step, its sensordata is computed inside each
+        # step, before integration: positions come from the states, forces from the sensors
+        # (the force that acted over the step ending at the grid point).
+        self._qpos = mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_TIME)
+        self._qvel = self._qpos + self.model.nq
+        self._force = self.model.sensor("force_1").adr[0]
+        self._out = np.zeros((self.size, 8))  # position (2), velocity (2), force (4)
+
+    def _warnings(self) -> list[str]:
+        if not self.data.warning.number.any():
+            return []
+        return [
+            f"{name} ({self.data.warning[int(w)].number}x)"
+            for name, w in self._mj.mjtWarning.__members__.items()
+            if name != "mjNWARNING" and self.data.warning[int(w)].number > 0
+        ]
+
+    def reset(self, p0):
+        mj = self._mj
+        mj.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = p0
+        mj.mj_forward(self.model, self.data)
+        mj.mj_getState(self.model, self.data, self._state0[0], self._spec)
+        self._out[0] = 0.0
+        self._out[0, :2] = self.data.qpos
+        self.k = 0
+        return self._out[0, :2].copy()
+
+    def hold(self, ldot):
+        k, s = self.k, self.steps
+        self._ctrl[0, :, :] = ldot
+        self._rollout.rollout(
+            [self.model], [self.data], self._state0, self._ctrl,
+            nstep=s, skip_checks=True, state=self._states, sensordata=self._sens,
+        )
+        self._state0[0] = self._states[0, -1]
+        base = k * s
+        rows = self._out[base + 1 : base + 1 + s]
+        rows[:, 0:2] = self._states[0, :, self._qpos : self._qpos + 2]
+        rows[:, 2:4] = self._states[0, :, self._qvel : self._qvel + 2]
+        rows[:, 4:8] = self._sens[0, :, self._force : self._force + 4]
+        self.k += 1
+        t = (base + s) * self.dt
+        warn = self._warnings()
+        if warn:
+            raise PlantError(f"MuJoCo warning by t={t:.3f} s: {', '.join(warn)}")
+        if not np.isfinite(rows).all():
+            raise PlantError(f"state became non-finite by t={t:.3f} s")
+        p = self._out[base + s, :2]
+        self.check(p, t)
+        return p.copy()
+
+    def observe(self):
+        row = self._out[self.k * self.steps]
+        return {"lengths": cable_lengths(row[0:2], self.anchors), "tensions": 0.0 - row[4:8]}
+
+    def dense(self):
+        out = self._out[: self.k * self.steps + 1]
+        p, v = out[:, 0:2], out[:, 2:4]
+        return {
+            "position": p.copy(),
+            "lengths": cable_lengths(p, self.anchors),
+            "rates": cable_rates(p, v, self.anchors),
+            "tension": 0.0 - out[:, 4:8],  # +0.0 where slack
+        }
+
+
+def make_plant(spec: str, robot: RobotConfig, ts: float, n_samples: int, params=None):
+    """A fresh plant for a registered name or a user class spec."""
+    name = plants.resolve(spec)
+    cls = plants.get(name)
+    if getattr(cls, "Params", None) is None:
+        return cls(robot, ts, n_samples)
+    return cls(robot, ts, n_samples, params if params is not None else plants.default_params(name))

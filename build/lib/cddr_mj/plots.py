@@ -1,0 +1,259 @@
+"""Figures for a paper (matplotlib, Agg, PNG at 200 dpi, sized for a 3.5 in column or a
+7.2 in page): the paper's Figures 6-9 for each plant, plus errors, cables, tensions and
+the kinematic-vs-physics overlay."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .analysis import slack
+from .registry import controllers as controller_registry
+from .rendering import REFERENCE_RGBA
+from .report import comparison_pairs, label
+
+COLUMN, PAGE = 3.5, 7.2  # inches
+DPI = 200
+MAX_POINTS = 4000
+
+
+def _plt():
+    """pyplot on the Agg backend with the house style (call before making figures)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({
+        "font.size": 8, "axes.titlesize": 8, "axes.labelsize": 8, "legend.fontsize": 7,
+        "xtick.labelsize": 7, "ytick.labelsize": 7, "lines.linewidth": 1.0, "axes.grid": True,
+        "grid.alpha": 0.3, "savefig.dpi": DPI, "savefig.bbox": "tight", "figure.constrained_layout.use": True,
+    })
+    return plt
+
+
+def _col(c):
+    return controller_registry.color(c)[:3]
+
+
+def _thin(n: int) -> slice:
+    return slice(None, None, max(1, n // MAX_POINTS))
+
+
+def _envelope(y: np.ndarray, step: int) -> np.ndarray:
+    """Maximum of y over each run of `step` samples starting at y[::step]."""
+    if step <= 1:
+        return y
+    n = -(-len(y) // step) * step
+    pad = np.concatenate([y, np.full(n - len(y), -np.inf)])
+    return pad.reshape(-1, step).max(axis=1)
+
+
+def save_figure(fig, path: Path) -> Path:
+    """Write a figure and free it: the one place figures are saved."""
+    import matplotlib.pyplot as plt
+
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+def _finish(fig, out: Path | None, name: str):
+    """A builder's last step: with out=None return the Figure (for notebooks), else save it
+    as out/name and return the path."""
+    return fig if out is None else save_figure(fig, Path(out) / name)
+
+
+def _frame(ax, anchors):
+    a = np.vstack([anchors, anchors[:1]])
+    ax.plot(a[:, 0], a[:, 1], color="0.6", lw=0.8)
+    ax.plot(anchors[:, 0], anchors[:, 1], "s", color="0.4", ms=3)
+
+
+def xy_paths(results, out: Path, plt) -> Path:
+    plants = list(results.records)
+    anchors = np.asarray(results.config.robot.anchors)
+    fig, axes = plt.subplots(1, len(plants), figsize=(COLUMN * len(plants) * 0.9, COLUMN * 0.9), squeeze=False)
+    for ax, plant in zip(axes[0], plants):
+        runs = results.records[plant]
+        first = next(iter(runs.values()))
+        _frame(ax, anchors)
+        ax.plot(*first.reference_dense[_thin(len(first.t_dense))].T, "--", color=REFERENCE_RGBA[:3], lw=1.0, label="reference")
+        for c, tr in runs.items():
+            ax.plot(*tr.position_dense[_thin(len(tr.t_dense))].T, color=_col(c), label=label(c))
+        ax.set_aspect("equal")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_title(f"{plant} plant")
+        ax.legend(loc="upper left", frameon=True)
+    fig.suptitle("XY path (paper Fig. 6 / 8)", fontsize=8)
+    return _finish(fig, out, "xy_path.png")
+
+
+def xy_zoom(results, out: Path, plt) -> Path:
+    """Zooms like the paper's Fig. 9: where the effector first meets the path (the step's
+    target, or the square's starting corner) and, for the square, its next corner."""
+    from .references import make_reference, path_points
+
+    sc = results.config.scenario
+    plants = list(results.records)
+    first = next(iter(results.records[plants[0]].values()))
+    c = path_points(make_reference(sc), sc.duration, results.config.timing.ts)
+    if len(c) > 1:
+        centres = [("first corner (start of the path)", c[0], 0.015), ("next corner", c[1], 0.004)]
+    else:
+        centres = [("start", np.asarray(sc.start, dtype=float), 0.02), ("target", c[0], 0.01)]
+    fig, axes = plt.subplots(len(plants), 2, figsize=(COLUMN * 1.7, COLUMN * 0.85 * len(plants)), squeeze=False)
+    for r, plant in enumerate(plants):
+        for ax, (name, c0, half) in zip(axes[r], centres):
+            for c, tr in results.records[plant].items():
+                p = tr.position_dense
+                near = np.all(np.abs(p - c0) < 2 * half, axis=1)
+                ax.plot(np.where(near, p[:, 0], np.nan), np.where(near, p[:, 1], np.nan), color=_col(c), label=label(c))
+            ax.plot(*first.reference_dense.T, "--", color=REFERENCE_RGBA[:3], label="reference")
+            ax.set_xlim(c0[0] - half, c0[0] + half)
+            ax.set_ylim(c0[1] - half, c0[1] + half)
+            ax.set_aspect("equal")
+            ax.set_title(f"{plant}: near the {name}")
+            ax.set_xlabel("x [m]")
+            ax.set_ylabel("y [m]")
+    axes[0, 0].legend(loc="best")
+    return _finish(fig, out, "xy_zoom.png")
+
+
+def _time_plot(results, out: Path, plt, name: str, title: str, fn, ylabels, t_max: float | None = None) -> Path:
+    plants = list(results.records)
+    fig, axes = plt.subplots(2, len(plants), figsize=(PAGE, COLUMN * 1.1), sharex=True, squeeze=False)
+    for col, plant in enumerate(plants):
+        for c, tr in results.records[plant].items():
+            m = len(tr.t_dense) if t_max is None else int(np.searchsorted(tr.t_dense, t_max, side="right"))
+            s = slice(0, m, _thin(m).step)
+            y = fn(tr)
+            for row in range(2):
+                axes[row, col].plot(tr.t_dense[s], y[s, row], color=_col(c), label=label(c))
+        if name.startswith("position_time"):
+            tr = next(iter(results.records[plant].values()))
+            for row in range(2):
+                axes[row, col].plot(tr.t_dense[s], tr.reference_dense[s, row], "--", color=REFERENCE_RGBA[:3], label="reference")
+        axes[0, col].set_title(f"{plant} plant")
+        axes[1, col].set_xlabel("t [s]")
+        for row in range(2):
+            axes[row, col].set_ylabel(ylabels[row])
+    axes[0, 0].legend(loc="best")
+    fig.suptitle(title, fontsize=8)
+    return _finish(fig, out, f"{name}.png")
+
+
+def cables(results, out: Path, plt) -> Path:
+    """Cable lengths and rates of each run (rows: lengths, rates; columns: controllers)."""
+    files = []
+    for plant, runs in results.records.items():
+        fig, axes = plt.subplots(2, len(runs), figsize=(PAGE, COLUMN * 1.1), sharex=True, squeeze=False)
+        for col, (c, tr) in enumerate(runs.items()):
+            s = _thin(len(tr.t_dense))
+            for i in range(4):
+                axes[0, col].plot(tr.t_dense[s], tr.lengths_dense[s, i], label=f"cable {i + 1}")
+                axes[1, col].step(tr.t, tr.rates_cmd[:, i], where="post", lw=0.8, label=f"cable {i + 1}")
+            axes[0, col].set_title(f"{label(c)} ({plant})")
+            axes[0, col].set_ylabel("length [m]")
+            axes[1, col].set_ylabel("commanded rate [m/s]")
+            axes[1, col].set_xlabel("t [s]")
+        axes[0, 0].legend(loc="best", ncol=2)
+        files.append(_finish(fig, out, f"cables_{plant}.png"))
+    return files[-1]
+
+
+def tensions(results, out: Path, plt) -> Path | None:
+    """Cable tensions on the plant with forces, the whole run and its first seconds; slack shaded."""
+    from .video import video_plant
+
+    plant = video_plant(results)
+    if plant is None:
+        return None
+    runs = results.records[plant]
+    fig, axes = plt.subplots(len(runs), 2, figsize=(PAGE, 1.5 * len(runs) + 0.4), squeeze=False,
+                             gridspec_kw={"width_ratios": [2, 1]})
+    for row, (c, tr) in enumerate(runs.items()):
+        slack_any = slack(tr.tension_dense).any(axis=1)
+        early = tr.t_dense <= min(2.0, tr.t_dense[-1])
+        for ax, sel, title in ((axes[row, 0], slice(None), "whole run"), (axes[row, 1], early, "first 2 s")):
+            t, ten, sl = tr.t_dense[sel], tr.tension_dense[sel], slack_any[sel]
+            s = _thin(len(t))
+            for i in range(4):  # the envelope of each thinning bin keeps the 1 ms spikes
+                ax.plot(t[s], _envelope(ten[:, i], s.step or 1), lw=0.8, label=f"cable {i + 1}")
+            ax.fill_between(t[s], 0, 1, where=sl[s], transform=ax.get_xaxis_transform(), color="0.88",
+                            step="mid", label="a cable slack")
+            ax.set_ylabel("tension [N]")
+            ax.set_title(f"{label(c)}: {title}")
+    axes[0, 0].legend(loc="upper right", ncol=5)
+    axes[-1, 0].set_xlabel("t [s]")
+    axes[-1, 1].set_xlabel("t [s]")
+    fig.suptitle(f"cable tensions on the {plant} plant (grey: a cable below 1 mN)", fontsize=8)
+    return _finish(fig, out, "tensions.png")
+
+
+def kin_vs_phys(results, out: Path, plt) -> Path | None:
+    pairs = comparison_pairs(list(results.records))
+    if not pairs:
+        return None
+    ideal, other = pairs[0]
+    ctrls = list(results.records[other])
+    fig, axes = plt.subplots(1, len(ctrls), figsize=(PAGE, PAGE / len(ctrls) * 1.15), squeeze=False)
+    for ax, c in zip(axes[0], ctrls):
+        k, p = results.records[ideal][c], results.records[other][c]
+        s = _thin(len(k.t_dense))
+        dev = np.hypot(*(p.position_dense - k.position_dense).T)
+        ax.plot(*k.position_dense[s].T, color=_col(c), lw=1.6, alpha=0.45, label=ideal)
+        ax.plot(*p.position_dense[s].T, color="k", lw=0.7, label=other)
+        ax.set_aspect("equal")
+        ax.set_title(f"{label(c)}: max deviation {dev.max() * 1000:.2f} mm")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.legend(loc="upper left")
+    return _finish(fig, out, "kinematic_vs_physics.png")
+
+
+def write_figures(results, out: Path) -> list[Path]:
+    plt = _plt()
+    files = [
+        xy_paths(results, out, plt),
+        xy_zoom(results, out, plt),
+        _time_plot(results, out, plt, "position_time", "x and y against time (paper Fig. 7)",
+                   lambda tr: tr.position_dense, ("x [m]", "y [m]")),
+        _time_plot(results, out, plt, "position_time_start", "x and y against time, first 10 s",
+                   lambda tr: tr.position_dense, ("x [m]", "y [m]"), t_max=10.0),
+        _time_plot(results, out, plt, "error_time", "tracking error against time",
+                   lambda tr: tr.error_dense, ("error x [m]", "error y [m]")),
+        _time_plot(results, out, plt, "error_time_start", "tracking error against time, first 10 s",
+                   lambda tr: tr.error_dense, ("error x [m]", "error y [m]"), t_max=10.0),
+        cables(results, out, plt),
+        tensions(results, out, plt),
+        kin_vs_phys(results, out, plt),
+    ]
+    for c, params in results.config.controller_params.items():  # a controller's own figures
+        hook = getattr(controller_registry.get(c), "write_figures", None)
+        if hook is not None:
+            files += hook(params, out, plt)
+    return [f for f in files if f is not None]
+
+
+def figure(results, kind: str = "xy"):
+    """A matplotlib Figure of a run (not saved): 'xy', 'time', 'error' or 'tensions'."""
+    from .errors import ConfigError
+
+    plt = _plt()
+    if kind == "xy":
+        return xy_paths(results, None, plt)
+    if kind == "time":
+        return _time_plot(results, None, plt, "position_time", "x and y against time",
+                                lambda tr: tr.position_dense, ("x [m]", "y [m]"))
+    if kind == "error":
+        return _time_plot(results, None, plt, "error_time", "tracking error against time",
+                                lambda tr: tr.error_dense, ("error x [m]", "error y [m]"))
+    if kind == "tensions":
+        fig = tensions(results, None, plt)
+        if fig is None:
+            raise ConfigError("no plant of this run records tensions")
+        return fig
+    raise ConfigError(f"unknown plot {kind!r}; choose xy, time, error or tensions")

@@ -1,0 +1,146 @@
+"""Headless rendering: choosing the GL backend, drawing the robots of several runs into
+one MuJoCo scene, and projecting world points to pixels.
+
+MuJoCo reads MUJOCO_GL when it is first imported, so `select_backend` runs first: the
+user's MUJOCO_GL wins; otherwise egl, then osmesa, each probed in a child process."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+
+CANDIDATES = ("egl", "osmesa")
+DEBIAN_HINT = (
+    "install the Debian packages libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 (egl) "
+    "or libosmesa6 (osmesa), or pass --no-video"
+)
+
+_PROBE = (
+    "import mujoco\n"
+    "m = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"0.1\"/></worldbody></mujoco>')\n"
+    "r = mujoco.Renderer(m, 16, 16)\n"
+    "r.update_scene(mujoco.MjData(m))\n"
+    "assert r.render().shape == (16, 16, 3)\n"
+    "r.close()\n"
+)
+
+REFERENCE_RGBA = (0.55, 0.0, 0.55, 1.0)
+GHOST_ALPHA = 0.35
+
+
+class GLUnavailable(RuntimeError):
+    """No OpenGL backend works on this machine."""
+
+
+def _probe(backend: str) -> str | None:
+    env = dict(os.environ, MUJOCO_GL=backend)
+    if backend == "osmesa":
+        env.setdefault("PYOPENGL_PLATFORM", "osmesa")
+    try:
+        r = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return str(exc)
+    if r.returncode == 0:
+        return None
+    lines = [ln for ln in (r.stderr or r.stdout).strip().splitlines() if ln.strip()]
+    return lines[-1] if lines else f"exit code {r.returncode}"
+
+
+def _probe_here() -> str | None:
+    try:
+        exec(_PROBE, {})
+    except Exception as exc:  # any failure means no usable context
+        return f"{type(exc).__name__}: {exc}"
+    return None
+
+
+def select_backend() -> str:
+    """Pick and export a working MUJOCO_GL; raise GLUnavailable with a one-line fix."""
+    user = os.environ.get("MUJOCO_GL")
+    if "mujoco" in sys.modules:  # too late to choose: check what this process has
+        err = _probe_here()
+        if err:
+            raise GLUnavailable(f"rendering with MUJOCO_GL={user} failed ({err}); {DEBIAN_HINT}")
+        return user or ""
+    if user:
+        err = _probe(user)
+        if err:
+            raise GLUnavailable(f"MUJOCO_GL={user} does not render here ({err}); {DEBIAN_HINT}")
+        return user
+    errors = []
+    for backend in CANDIDATES:
+        err = _probe(backend)
+        if err is None:
+            os.environ["MUJOCO_GL"] = backend
+            if backend == "osmesa":
+                os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
+            return backend
+        errors.append(f"{backend}: {err}")
+    raise GLUnavailable(f"no OpenGL backend works ({'; '.join(errors)}); {DEBIAN_HINT}")
+
+
+def scene_option():
+    """Show the frame and anchors; hide the model's own effector and cables (the runs
+    are drawn as extra geoms)."""
+    import mujoco
+
+    opt = mujoco.MjvOption()
+    opt.geomgroup[1] = 0
+    opt.flags[mujoco.mjtVisFlag.mjVIS_TENDON] = False
+    return opt
+
+
+class SceneDrawer:
+    """Appends geoms to an MjvScene after `update_scene`."""
+
+    def __init__(self, scene):
+        import mujoco
+
+        self._mj = mujoco
+        self.scene = scene
+        self._eye = np.eye(3).ravel()
+
+    def _next(self):
+        s = self.scene
+        if s.ngeom >= s.maxgeom:
+            return None
+        g = s.geoms[s.ngeom]
+        s.ngeom += 1
+        return g
+
+    def sphere(self, pos, radius, rgba):
+        g = self._next()
+        if g is not None:
+            self._mj.mjv_initGeom(g, self._mj.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0, 0]),
+                                  np.asarray(pos, dtype=float), self._eye, np.asarray(rgba, dtype=np.float32))
+
+    def segment(self, a, b, width, rgba, line: bool = False):
+        """A capsule of radius `width` (m) from a to b, or a GL line `width` pixels wide."""
+        g = self._next()
+        if g is None:
+            return
+        kind = self._mj.mjtGeom.mjGEOM_LINE if line else self._mj.mjtGeom.mjGEOM_CAPSULE
+        self._mj.mjv_initGeom(g, kind, np.zeros(3), np.zeros(3), self._eye, np.asarray(rgba, dtype=np.float32))
+        self._mj.mjv_connector(g, kind, width, np.asarray(a, dtype=float), np.asarray(b, dtype=float))
+
+    def polyline(self, pts, width, rgba, line: bool = True):
+        for a, b in zip(pts[:-1], pts[1:]):
+            self.segment(a, b, width, rgba, line=line)
+
+
+def to3(p, z: float = 0.0) -> np.ndarray:
+    p = np.asarray(p, dtype=float)
+    return np.concatenate([p, np.full(p.shape[:-1] + (1,), z)], axis=-1)
+
+
+def world_to_pixel(model, data, camera: str, width: int, height: int, point) -> tuple[float, float]:
+    """Pixel (column, row) of a world point seen by a fixed perspective camera."""
+    cid = model.camera(camera).id
+    pos = data.cam_xpos[cid]
+    rot = data.cam_xmat[cid].reshape(3, 3)  # columns: camera x, y, z (looking along -z)
+    v = rot.T @ (np.asarray(point, dtype=float) - pos)
+    f = 0.5 * height / np.tan(np.deg2rad(model.cam_fovy[cid]) / 2)
+    return (width / 2 + f * v[0] / -v[2], height / 2 - f * v[1] / -v[2])

@@ -1,0 +1,268 @@
+"""Command line: `python -m cddr_mj.run {step,square,waypoints,timed,custom,paper,tune}`.
+
+The scenario subcommands share one set of options, derived from the configuration
+dataclasses and from the Params of every registered part (see cddr_mj.cli)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import types
+from pathlib import Path
+
+from . import cli
+from .config import OutputConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
+from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS
+from .errors import ConfigError
+from .registry import controllers, plants, references
+
+PROG = "python -m cddr_mj.run"
+EXIT_CODES = "exit codes: 0 done, 1 run failed (a .failed directory says why), 2 bad input, 130 interrupted"
+
+
+def _size(text: str) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected WxH such as 640x480, got {text!r}") from None
+    return (w, h)
+
+
+def _split(text: str | None) -> list[str]:
+    return [c.strip() for c in (text or "").split(",") if c.strip()]
+
+
+def _prescan(argv: list[str]) -> None:
+    """Load the user classes named by --controllers, --plant and --reference before the
+    parser is built, so that their own flags exist."""
+    wanted = {"--controllers": controllers, "--plant": plants, "--reference": references}
+    for i, tok in enumerate(argv):
+        name, _, val = tok.partition("=")
+        if name in wanted:
+            val = val if _ else (argv[i + 1] if i + 1 < len(argv) else "")
+            for spec in _split(val):
+                if ":" in spec:
+                    wanted[name].resolve(spec)
+
+
+def plant_specs(text: str) -> tuple[str, ...]:
+    return DEFAULT_PLANTS if text == "both" else tuple(_split(text))
+
+
+def run_options() -> argparse.ArgumentParser:
+    """The options every scenario subcommand takes."""
+    p = argparse.ArgumentParser(add_help=False)
+    done: set[str] = set()
+    s = p.add_argument_group("scenario (reference)")
+    cli.add_flags(s, [ScenarioConfig] + [references.params_class(n) for n in references.names()], done)
+    s.add_argument("--points-file", type=Path, default=None, help="JSON list of [x, y] waypoints, m")
+    s.add_argument("--reference", default=None, metavar="SPEC",
+                   help="custom: a reference class, path/to/file.py:ClassName or package.module:ClassName")
+    c = p.add_argument_group("controllers")
+    c.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS),
+                   help=f"comma-separated: {','.join(controllers.names())}, or your class as path/to/file.py:ClassName "
+                        "or package.module:ClassName")
+    cli.add_flags(c, [controllers.params_class(n) for n in controllers.names()] + [TimingConfig], done)
+    c.add_argument("--set", action="append", default=None, metavar="NAME.FIELD=VALUE",
+                   help="one parameter of one controller, plant or reference, e.g. smc.lam=0.7 (repeatable; wins over the flags)")
+    c.add_argument("--params", type=Path, default=None, metavar="FILE",
+                   help="JSON or TOML file {name: {field: value}} of controller, plant or reference parameters")
+    m = p.add_argument_group("plants and model")
+    m.add_argument("--plant", default="both",
+                   help=f"{', '.join(plants.names())}, both (= {','.join(DEFAULT_PLANTS)}), a comma-separated list, "
+                        "or your class as path/to/file.py:ClassName")
+    cli.add_flags(m, [RobotConfig] + [plants.params_class(n) for n in plants.names()], done)
+    o = p.add_argument_group("output")
+    o.add_argument("--out", type=Path, default=Path("runs"), help="where run directories go")
+    cli.add_flags(o, [VideoConfig, OutputConfig], done)
+    v0 = VideoConfig()
+    o.add_argument("--size", type=_size, default=None, metavar="WxH", help=f"video size, pixels (default: {v0.width}x{v0.height})")
+    o.add_argument("--quiet", action="store_true", help="no progress bars or tables")
+    o.add_argument("--workers", type=cli.integer, default=None, help="processes for the runs (default: all cores)")
+    return p
+
+
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    if argv:
+        _prescan(list(argv))
+    common = run_options()
+    fmt = argparse.RawDescriptionHelpFormatter
+    p = cli.Parser(
+        prog=PROG,
+        description=(
+            "Simulate the planar 4-cable robot under the paper's PI, SMC and Fuzzy-SMC controllers (and yours) "
+            "on the kinematic-ideal and the MuJoCo physics plant, print ISE tables shaped like the paper's "
+            "Tables 4/5, and write a run directory (config.json, metrics.json, report.md, trajectories.npz, "
+            "figures, video.mp4)."
+        ),
+        epilog=EXIT_CODES + "\n\noptions of every scenario subcommand:\n"
+        + "\n".join(common.format_help().splitlines()[1:]),
+        formatter_class=fmt,
+    )
+    sub = p.add_subparsers(dest="command", required=True, metavar="{" + ",".join([*references.names(), "custom", "paper", "tune"]) + "}")
+    for name in references.names():
+        cls = references.get(name)
+        sub.add_parser(name, parents=[common], help=getattr(cls, "help", name), description=getattr(cls, "help", name),
+                       epilog=EXIT_CODES, formatter_class=fmt)
+    sub.add_parser("custom", parents=[common], help="custom: your reference class, --reference path/to/file.py:ClassName",
+                   epilog=EXIT_CODES, formatter_class=fmt)
+    pp = sub.add_parser("paper", help="paper: both tests, the paper's three controllers, its tables side by side",
+                        epilog=EXIT_CODES, formatter_class=fmt)
+    pp.add_argument("--duration", type=cli.finite_float("--duration"), default=None, help="simulated time per test, s (default 110)")
+    pp.add_argument("--tune-evals", type=cli.integer, default=16, help="runs allowed to each Powell search (0: no tuning)")
+    pp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    pp.add_argument("--quiet", action="store_true", help="no progress output or tables")
+    pp.add_argument("--out", type=Path, default=Path("runs"), help="where run directories go")
+    pp.add_argument("--workers", type=cli.integer, default=None, help="processes (default: all cores)")
+    sub.add_parser("tune", help="tune: gains by lowest ISE (python -m cddr_mj.run tune --help)", add_help=False)
+    return p
+
+
+def _owner(name: str, cfg_names: dict[str, tuple]) -> tuple:
+    for kind, (reg, names) in cfg_names.items():
+        if name in names:
+            return kind, reg
+    raise ConfigError(f"--set/--params name {name!r} is none of the chosen controllers, plants or reference "
+                      f"({', '.join(n for _, names in cfg_names.values() for n in names)})")
+
+
+def config_from_args(a: argparse.Namespace) -> RunConfig:
+    """The RunConfig of parsed scenario options."""
+    if a.command == "custom":
+        if not a.reference:
+            raise ConfigError("custom needs --reference path/to/file.py:ClassName (or package.module:ClassName)")
+        kind = a.reference
+    else:
+        if a.reference:
+            raise ConfigError(f"--reference is for the custom subcommand, not {a.command}")
+        kind = a.command
+    ref_name = references.resolve(kind)
+    ctrl_specs = tuple(_split(a.controllers))
+    if not ctrl_specs:
+        raise ConfigError("choose at least one controller with --controllers")
+    ctrl_names = tuple(controllers.resolve(c) for c in ctrl_specs)
+    pl_specs = plant_specs(a.plant)
+    if not pl_specs:
+        raise ConfigError("choose at least one plant with --plant")
+    pl_names = tuple(plants.resolve(p) for p in pl_specs)
+
+    extra: dict[str, dict] = {}
+    for name, vals in cli.read_params_file(a.params).items():
+        extra.setdefault(name, {}).update(vals)
+    for name, vals in cli.parse_assignments(a.set).items():
+        extra.setdefault(name, {}).update(vals)
+    owners = {"controller": (controllers, ctrl_names), "plant": (plants, pl_names), "reference": (references, (ref_name,))}
+    for name in extra:
+        _owner(name, owners)
+
+    def params(reg, name):
+        cls = reg.params_class(name)
+        vals = cli.given(a, cls)
+        vals.update(cli.typed_values(cls, name, extra.get(name, {})))
+        return reg.make_params(name, vals)
+
+    ref_vals = cli.given(a, references.params_class(ref_name))
+    if a.points_file is not None:
+        ref_vals["points"] = _load_points(a.points_file)
+    ref_vals.update(cli.typed_values(references.params_class(ref_name), ref_name, extra.get(ref_name, {})))
+    scenario = ScenarioConfig(kind=kind, params=references.make_params(ref_name, ref_vals), **cli.given(a, ScenarioConfig))
+    video_vals = cli.given(a, VideoConfig)
+    if a.size is not None:
+        video_vals["width"], video_vals["height"] = a.size
+    return RunConfig(
+        scenario=scenario,
+        robot=RobotConfig(**cli.given(a, RobotConfig)),
+        timing=TimingConfig(**cli.given(a, TimingConfig)),
+        output=OutputConfig(video=VideoConfig(**video_vals), **cli.given(a, OutputConfig)),
+        controllers=ctrl_specs,
+        plants=pl_specs,
+        controller_params={n: params(controllers, n) for n in ctrl_names},
+        plant_params={n: params(plants, n) for n in pl_names},
+    )
+
+
+def _load_points(path: Path) -> tuple[tuple[float, float], ...]:
+    import json
+
+    try:
+        data = json.loads(path.read_text())
+        return tuple((float(x), float(y)) for x, y in data)
+    except OSError as exc:
+        raise ConfigError(f"cannot read --points-file {path}: {exc.strerror}") from None
+    except (ValueError, TypeError):
+        raise ConfigError(f"--points-file {path} must hold a JSON list of [x, y] pairs") from None
+
+
+def parse(argv: list[str]) -> argparse.Namespace:
+    parser = build_parser(argv)
+    return parser.parse_args(cli.join_negative_values(argv, parser))
+
+
+def main(argv: list[str] | None = None) -> int:
+    from .rendering import GLUnavailable
+    from .rundir import check_writable
+    from .simulation import SimulationError
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "tune":
+        from .tune import main as tune_main
+
+        return tune_main(argv[1:], prog=f"{PROG} tune")
+    try:
+        a = parse(argv)
+    except SystemExit as exc:  # --help
+        return int(exc.code or 0)
+    except ConfigError as exc:
+        cli.print_error(PROG, "error", str(exc))
+        return 2
+    try:
+        if a.command == "paper":
+            from .paper import run_paper
+
+            return run_paper(a)
+        cfg = config_from_args(a)
+        from .experiment import execute, has_video_plant, validate
+
+        validate(cfg)
+        check_writable(a.out)
+        if cfg.output.video.enabled and has_video_plant(cfg):
+            from .rendering import select_backend
+
+            select_backend()  # before MuJoCo is first imported
+        path, results = execute(cfg, a.out, quiet=a.quiet, workers=a.workers)
+    except (ConfigError, OSError, GLUnavailable, SimulationError) as exc:
+        # bad input, an unwritable --out, no GL backend, or a run that stopped; any run
+        # directory already made is marked .failed
+        kind = "run failed" if isinstance(exc, SimulationError) else "error"
+        cli.print_error(PROG, kind, str(exc))
+        return 1 if isinstance(exc, SimulationError) else 2
+    except KeyboardInterrupt:
+        cli.print_error(PROG, "interrupted", "the run directory is marked .failed")
+        return 130
+    except Exception as exc:  # a bug, not bad input: one line here, the traceback in error.txt
+        cli.print_error(PROG, "internal error", f"{type(exc).__name__}: {exc} (traceback in the run's .failed/error.txt)")
+        return 1
+    if not a.quiet:
+        try:
+            print(results.report())
+            print(f"wrote {path}")
+        except (BrokenPipeError, OSError):  # a closed or full stdout loses only the echo
+            pass
+    return 0
+
+
+class _CallableModule(types.ModuleType):
+    """`cddr_mj.run` is this CLI module once imported; calling it runs an experiment, so
+    `cddr_mj.run(...)` means the same whichever of the two a user has."""
+
+    def __call__(self, *args, **kwargs):
+        from .api import run
+
+        return run(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule
+
+if __name__ == "__main__":
+    sys.exit(main())

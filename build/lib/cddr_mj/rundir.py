@@ -1,0 +1,85 @@
+"""Run directories that are either complete or clearly marked failed.
+
+Work is written into `.<name>.partial/`; on success it is renamed to `<name>/`, on
+failure to `<name>.failed/` with `error.txt`. Nothing half-written looks complete."""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import json
+import os
+import shutil
+import traceback
+from pathlib import Path
+
+
+def utc_stamp(now: _dt.datetime | None = None) -> str:
+    now = now or _dt.datetime.now(_dt.timezone.utc)
+    return now.strftime("%Y%m%dT%H%M%SZ")
+
+
+def write_json(path: Path, obj) -> None:
+    """Sorted keys and no NaN: the same results give the same bytes."""
+    Path(path).write_text(json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n")
+
+
+def check_writable(out: Path) -> None:
+    """Raise OSError with a clear message if runs cannot be written under `out`."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write-test-{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise OSError(f"cannot write runs into {out}: {exc.strerror or exc}; choose another --out") from None
+
+
+class RunDir:
+    def __init__(self, out: Path, name: str):
+        out = Path(out)
+        check_writable(out)
+        base, n = name, 1
+        while any((out / f"{name}{suffix}").exists() for suffix in ("", ".failed")):
+            n += 1
+            name = f"{base}-{n}"
+        self.name = name
+        self.final = out / name
+        self.failed = out / f"{name}.failed"
+        self.path = out / f".{name}.partial"
+        self.path.mkdir()
+
+    def file(self, rel: str) -> Path:
+        return self.path / rel
+
+    def write_json(self, rel: str, obj) -> None:
+        write_json(self.file(rel), obj)
+
+    def write_text(self, rel: str, text: str) -> None:
+        self.file(rel).write_text(text)
+
+    def complete(self) -> Path:
+        self.path.rename(self.final)
+        return self.final
+
+    def fail(self, exc: BaseException) -> Path:
+        err = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+        try:
+            (self.path / "error.txt").write_text(err + "\n\n" + traceback.format_exc())
+            self.path.rename(self.failed)
+        except OSError:
+            shutil.rmtree(self.path, ignore_errors=True)
+        return self.failed
+
+
+@contextlib.contextmanager
+def run_directory(out: Path, name: str):
+    """`with run_directory(out, name) as rd:` work in rd.path; on leaving, the directory is
+    renamed complete, or on any exception marked failed (and the exception goes on)."""
+    rd = RunDir(out, name)
+    try:
+        yield rd
+    except BaseException as exc:
+        rd.fail(exc)
+        raise
+    rd.complete()

@@ -1,0 +1,154 @@
+"""The closed loop, one for every plant and controller: a discrete controller sampled
+every Ts with a zero-order hold on the cable-rate command, J evaluated at the sampled
+pose. The controller owns its state (∫e among it); the loop owns time and the record."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from .config import RunConfig
+from .controllers import Observation, make_controller
+from .kinematics import cable_lengths, cable_rates, jacobian, pseudo_inverse
+from .plants import PlantError, make_plant
+from .record import RunRecord
+from .references import make_reference
+from .registry import controllers as controller_registry
+from .registry import plants as plant_registry
+
+
+class SimulationError(RuntimeError):
+    """A run stopped; the message names controller, plant and time."""
+
+
+def simulate(
+    cfg: RunConfig,
+    controller: str,
+    plant: str,
+    progress: Callable[[int], None] | None = None,
+) -> RunRecord:
+    """Run `controller` on `plant` (registered names or class specs) for the scenario of `cfg`."""
+    cname, pname = controller_registry.resolve(controller), plant_registry.resolve(plant)
+    ts = cfg.timing.ts
+    n = cfg.n_samples
+    anchors = np.asarray(cfg.robot.anchors, dtype=float)
+    ref = make_reference(cfg.scenario)
+    ctrl = make_controller(cname, cfg.controller_params[cname])
+    pl = make_plant(pname, cfg.robot, ts, n, cfg.plant_params[pname])
+    cable_out = getattr(ctrl, "output", "velocity") == "cable_rates"
+    observe = getattr(pl, "observe", None)
+
+    t = np.arange(n) * ts
+    pd_all, pd_dot_all = ref(t)
+    pd_all, pd_dot_all = np.asarray(pd_all, dtype=float), np.asarray(pd_dot_all, dtype=float)
+    rec = {k: np.zeros((n, 2)) for k in ("position", "error", "command")}
+    rec["integral"] = np.full((n, 2), np.nan)
+    rates_cmd = np.zeros((n, 4))
+    p = pl.reset(np.asarray(cfg.scenario.start, dtype=float))
+    k = 0
+    try:
+        for k in range(n):
+            e = pd_all[k] - p
+            extra = observe() if observe is not None else {}
+            obs = Observation(k=k, t=float(t[k]), ts=ts, position=p, reference=pd_all[k],
+                              reference_rate=pd_dot_all[k], error=e, anchors=anchors,
+                              lengths=extra.get("lengths"), tensions=extra.get("tensions"))
+            if k == 0:
+                ctrl.reset(obs)
+            out = np.asarray(ctrl.step(obs), dtype=float)
+            if out.shape != ((4,) if cable_out else (2,)):
+                raise PlantError(f"controller returned shape {out.shape}, expected {(4,) if cable_out else (2,)}")
+            if not np.isfinite(out).all():
+                raise PlantError(f"controller output is not finite at t={t[k]:.3f} s")
+            if cable_out:
+                ldot = out
+                v = pseudo_inverse(jacobian(p, anchors)) @ ldot
+            else:
+                v = out
+                ldot = cable_rates(p, v, anchors)  # J(P_k) v
+            rec["position"][k], rec["error"][k], rec["command"][k] = p, e, v
+            used = getattr(ctrl, "last_integral", None)
+            if used is not None:
+                rec["integral"][k] = used
+            rates_cmd[k] = ldot
+            p = pl.hold(ldot)
+            if progress is not None:
+                progress(1)
+    except (PlantError, FloatingPointError) as exc:
+        raise SimulationError(f"{cname} on the {pname} plant stopped at t={t[k]:.2f} s: {exc}") from None
+
+    dense = pl.dense()
+    t_dense = np.arange(len(dense["position"])) * cfg.robot.timestep
+    return RunRecord(
+        plant=pname,
+        controller=cname,
+        ts=ts,
+        dt=cfg.robot.timestep,
+        t=t,
+        reference=pd_all,
+        reference_rate=pd_dot_all,
+        rates_cmd=rates_cmd,
+        t_dense=t_dense,
+        position_dense=dense["position"],
+        reference_dense=np.asarray(ref(t_dense)[0], dtype=float),
+        lengths_dense=dense["lengths"],
+        rates_dense=dense["rates"],
+        tension_dense=dense.get("tension"),
+        **rec,
+    )
+
+
+def simulate_continuous(cfg: RunConfig, controller: str) -> RunRecord:
+    """The kinematic model under continuous control (no sampling, no hold): with J taken at
+    the current pose, J* J = I and the closed loop is Pdot = v(e, ∫e, Pd_dot), d∫e/dt = e,
+    integrated with RK45 at the kinematic plant's tolerances and read on the dense grid.
+    Needs a controller with a `law(e, integral, pd_dot)` (the built-ins have one). For the
+    assumption study: what the paper's numbers would be without the 0.1 s sample."""
+    from scipy.integrate import solve_ivp
+
+    cname = controller_registry.resolve(controller)
+    ctrl = make_controller(cname, cfg.controller_params[cname])
+    if not hasattr(ctrl, "law"):
+        raise SimulationError(f"{cname} has no law(e, integral, pd_dot), so it cannot run under continuous control")
+    kin = plant_registry.default_params("kinematic")
+    dt = cfg.robot.timestep
+    steps = cfg.steps_per_sample
+    n = cfg.n_samples
+    t_dense = np.arange(n * steps + 1) * dt
+    ref = make_reference(cfg.scenario)
+    knots = getattr(ref, "knots_t", ())
+    bounds = sorted({0.0, float(t_dense[-1]), *[float(k) for k in knots if 0.0 < k < t_dense[-1]]})
+
+    def rhs(t, y):
+        pd, pd_dot = ref(t)
+        e = pd - y[:2]
+        return np.concatenate([ctrl.law(e, y[2:], pd_dot), e])
+
+    y = np.concatenate([np.asarray(cfg.scenario.start, dtype=float), np.zeros(2)])
+    out = np.zeros((len(t_dense), 4))
+    out[0] = y
+    # integrate piece by piece between the reference's knots, where Pd_dot jumps
+    for t0, t1 in zip(bounds[:-1], bounds[1:]):
+        sel = (t_dense > t0) & (t_dense <= t1)
+        sol = solve_ivp(rhs, (t0, t1), y, method="RK45", rtol=kin.rtol, atol=kin.atol, t_eval=t_dense[sel])
+        if sol.status != 0:
+            raise SimulationError(f"{cname} under continuous control failed at t={sol.t[-1]:.2f} s: {sol.message}")
+        out[sel] = sol.y.T
+        y = sol.y[:, -1]
+    p, integ = out[:, :2], out[:, 2:]
+    pd_dense, pd_dot_dense = ref(t_dense)
+    e = pd_dense - p
+    v = np.asarray(ctrl.law(e, integ, pd_dot_dense), dtype=float)
+    idx = np.arange(n) * steps
+    anchors = np.asarray(cfg.robot.anchors, dtype=float)
+    rates = cable_rates(p, v, anchors)
+    return RunRecord(
+        plant="kinematic (continuous control)", controller=cname, ts=dt, dt=dt,
+        t=t_dense[idx], position=p[idx], reference=pd_dense[idx], reference_rate=pd_dot_dense[idx],
+        error=e[idx], integral=integ[idx], command=v[idx],
+        rates_cmd=rates[idx],
+        t_dense=t_dense, position_dense=p, reference_dense=pd_dense,
+        lengths_dense=cable_lengths(p, anchors), rates_dense=rates,
+        tension_dense=None,
+    )

@@ -1,0 +1,247 @@
+"""Gain tuning by lowest ISE, the paper's "trial and error until achieving the lowest ISE
+index" done properly: a coarse grid over two gains, then a bounded Powell search from the
+best grid point. Independent runs go through a concurrent.futures.Executor (processes by
+default, one per core), so a distributed executor can be dropped in.
+
+    python -m cddr_mj.run tune step --controller pi [--plant kinematic] [--gains kp,ki]
+    (also python -m cddr_mj.tune ...)
+
+The tunable gains and their bounds are the controller class's `tunable`; any registered
+controller or user class (path/to/file.py:ClassName) can be tuned.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import dataclasses
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .config import ConfigError, RunConfig, ScenarioConfig
+from .registry import controllers
+
+PENALTY = 1e3  # objective of a run that fails (runaway)
+
+
+@dataclass(frozen=True)
+class Objective:
+    """ISE of one run as a function of some gains; picklable, so processes can run it.
+    With `target` (per-axis ISE), the objective is instead the squared log-distance to it:
+    the gains that reproduce given numbers."""
+
+    config: dict  # RunConfig.to_dict()
+    controller: str
+    plant: str
+    names: tuple[str, ...]
+    target: tuple[float, float] | None = None
+
+    def __call__(self, values: Sequence[float]) -> float:
+        from .analysis import ise
+        from .simulation import SimulationError, simulate
+
+        cfg = RunConfig.from_dict(self.config)
+        try:
+            cfg = cfg.replace_params(self.controller, **{n: float(v) for n, v in zip(self.names, values)})
+            tr = simulate(cfg, self.controller, self.plant)
+        except (SimulationError, ConfigError):
+            return PENALTY
+        per_axis = ise(tr.t_dense, tr.error_dense)
+        if self.target is None:
+            return float(per_axis.sum())
+        return float(np.sum(np.log(per_axis / np.asarray(self.target)) ** 2))
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    names: tuple[str, ...]
+    best: dict[str, float]
+    best_value: float
+    evaluations: int
+    grid_axes: tuple[tuple[float, ...], ...]
+    grid_values: tuple[tuple[float, ...], ...]  # [i][j]: names[0] = axes[0][i], names[1] = axes[1][j]
+    start: dict[str, float]
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def minimise(
+    objective: Callable[[Sequence[float]], float],
+    names: Sequence[str],
+    bounds: Sequence[tuple[float, float]],
+    fixed: Sequence[float] | None = None,
+    grid: int = 5,
+    max_evals: int = 40,
+    executor: cf.Executor | None = None,
+) -> TuneResult:
+    """Grid over the first two names (the rest held at `fixed`), then bounded Powell over
+    all names from the best grid point. Deterministic for a deterministic objective."""
+    from scipy.optimize import minimize
+
+    names = tuple(names)
+    lo = np.array([b[0] for b in bounds], dtype=float)
+    hi = np.array([b[1] for b in bounds], dtype=float)
+    base = np.array(fixed if fixed is not None else (lo + hi) / 2, dtype=float)
+    axes = [np.linspace(lo[i], hi[i], grid) for i in range(min(2, len(names)))]
+    points = []
+    for a in axes[0]:
+        for b in (axes[1] if len(axes) > 1 else [None]):
+            p = base.copy()
+            p[0] = a
+            if b is not None:
+                p[1] = b
+            points.append(p)
+    if executor is None:
+        values = [objective(p) for p in points]
+    else:
+        values = list(executor.map(objective, points))
+    k = int(np.argmin(values))
+    x0 = points[k]
+    count = [len(points)]
+    seen: dict[tuple, float] = {tuple(p): v for p, v in zip(points, values)}
+
+    def f(x):
+        x = np.clip(x, lo, hi)
+        key = tuple(x)
+        if key not in seen:
+            seen[key] = objective(x)
+            count[0] += 1
+        return seen[key]
+
+    res = minimize(f, x0, method="Powell", bounds=list(zip(lo, hi)),
+                   options={"maxfev": max(1, max_evals), "xtol": 1e-4, "ftol": 1e-6})
+    x = np.clip(res.x, lo, hi)
+    best_value = f(x)
+    if values[k] < best_value:
+        x, best_value = x0, values[k]
+    shape = (len(axes[0]), len(axes[1]) if len(axes) > 1 else 1)
+    return TuneResult(
+        names=names,
+        best={n: float(v) for n, v in zip(names, x)},
+        best_value=float(best_value),
+        evaluations=count[0],
+        grid_axes=tuple(tuple(map(float, a)) for a in axes),
+        grid_values=tuple(tuple(map(float, row)) for row in np.reshape(values, shape)),
+        start={n: float(v) for n, v in zip(names, x0)},
+    )
+
+
+def default_executor(workers: int | None = None) -> cf.Executor:
+    return cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1)
+
+
+def tune(cfg: RunConfig, controller: str, plant: str = "kinematic", names: Sequence[str] | None = None,
+         grid: int = 5, max_evals: int = 40, executor: cf.Executor | None = None,
+         target: tuple[float, float] | None = None) -> TuneResult:
+    """Tune `names` (default: all of the controller's tunable gains) within the bounds its
+    class declares."""
+    name = controllers.resolve(controller)
+    bounds = controllers.tunable(name)
+    if not bounds:
+        raise ConfigError(f"{name} declares no tunable gains (a class attribute tunable = {{gain: (low, high)}})")
+    names = tuple(names or bounds)
+    for n in names:
+        if n not in bounds:
+            raise ConfigError(f"{name} has no tunable gain {n!r}; choose from {','.join(bounds)}")
+    obj = Objective(cfg.to_dict(), name, plant, names, target)
+    fixed = [getattr(cfg.params_of(name), n) for n in names]
+    return minimise(obj, names, [bounds[n] for n in names], fixed, grid, max_evals, executor)
+
+
+def landscape_figure(result: TuneResult, path: Path, title: str) -> Path | None:
+    if len(result.grid_axes) < 2:
+        return None
+    from .plots import COLUMN, _plt, save_figure
+
+    plt = _plt()
+    a, b = result.grid_axes
+    z = np.array(result.grid_values)
+    fig, ax = plt.subplots(figsize=(COLUMN * 1.15, COLUMN))
+    im = ax.pcolormesh(b, a, np.log10(np.minimum(z, PENALTY)), shading="nearest", cmap="viridis")
+    fig.colorbar(im, ax=ax, label="log10 objective")
+    ax.plot(result.best[result.names[1]], result.best[result.names[0]], "r*", ms=10, label="best")
+    ax.plot(result.start[result.names[1]], result.start[result.names[0]], "wo", ms=4, label="grid best")
+    ax.set_xlabel(result.names[1])
+    ax.set_ylabel(result.names[0])
+    ax.set_title(title)
+    ax.legend(loc="upper right")
+    ax.grid(False)
+    return save_figure(fig, path)
+
+
+def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") -> int:
+    from . import cli
+    from .rundir import RunDir, utc_stamp
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    p = cli.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                   epilog="exit codes: 0 done, 2 bad input, 130 interrupted")
+    p.add_argument("scenario", choices=["step", "square"])
+    p.add_argument("--controller", required=True, help=f"{', '.join(controllers.names())} or path/to/file.py:ClassName")
+    p.add_argument("--plant", default="kinematic", help="kinematic, physics or your plant class")
+    p.add_argument("--gains", default=None, help="comma-separated gains to search (first two are gridded)")
+    p.add_argument("--grid", type=cli.integer, default=5, help="grid points per gridded gain")
+    p.add_argument("--max-evals", type=cli.integer, default=40, help="runs allowed to the Powell search")
+    p.add_argument("--duration", type=cli.finite_float("--duration"), default=ScenarioConfig().duration)
+    p.add_argument("--ts", type=cli.finite_float("--ts"), default=0.1)
+    p.add_argument("--workers", type=cli.integer, default=None, help="processes (default: all cores)")
+    p.add_argument("--out", type=Path, default=Path("runs"))
+    try:
+        a = p.parse_args(cli.join_negative_values(argv, p))
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    except ConfigError as exc:
+        cli.print_error(prog, "error", str(exc))
+        return 2
+    try:
+        from .config import OutputConfig, TimingConfig, VideoConfig
+
+        if a.grid < 2 or a.max_evals < 0:
+            raise ConfigError("--grid must be >= 2 and --max-evals >= 0")
+        if a.workers is not None and a.workers < 1:
+            raise ConfigError("--workers must be >= 1")
+        name = controllers.resolve(a.controller)
+        cfg = RunConfig(scenario=ScenarioConfig(kind=a.scenario, duration=a.duration), timing=TimingConfig(ts=a.ts),
+                        controllers=(a.controller,), plants=(a.plant,),
+                        output=OutputConfig(video=VideoConfig(enabled=False), figures=False))
+        names = tuple(n.strip() for n in a.gains.split(",")) if a.gains else None
+        bounds = controllers.tunable(name)
+        for n in names or ():
+            if n not in bounds:
+                raise ConfigError(f"{name} has no tunable gain {n!r}; choose from {','.join(bounds) or 'none'}")
+        if not bounds:
+            raise ConfigError(f"{name} declares no tunable gains (a class attribute tunable = {{gain: (low, high)}})")
+        from .experiment import validate
+
+        validate(cfg)
+        rd = RunDir(a.out, f"tune-{a.scenario}-{name}-{utc_stamp()}")
+    except (ConfigError, OSError) as exc:
+        cli.print_error(prog, "error", str(exc))
+        return 2
+    try:
+        with default_executor(a.workers) as ex:
+            res = tune(cfg, a.controller, a.plant, names, a.grid, a.max_evals, ex)
+        rd.write_json("config.json", {"config": cfg.to_dict(), "gains": list(res.names), "grid": a.grid, "max_evals": a.max_evals})
+        rd.write_json("tuning.json", res.to_dict())
+        landscape_figure(res, rd.file("landscape.png"), f"{name} on {a.plant}, {a.scenario}: ISE x + y")
+        path = rd.complete()
+    except KeyboardInterrupt:
+        rd.fail(KeyboardInterrupt())
+        cli.print_error(prog, "interrupted", "the run directory is marked .failed")
+        return 130
+    except BaseException as exc:
+        rd.fail(exc)
+        raise
+    gains = ", ".join(f"{k} = {v:.4g}" for k, v in res.best.items())
+    print(f"best gains: {gains}; ISE x + y = {res.best_value:.6g} after {res.evaluations} runs; wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

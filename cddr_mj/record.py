@@ -1,0 +1,39 @@
+"""The record of one closed-loop run: what the loop wrote, nothing computed from it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+SAMPLE_FIELDS = ("t", "position", "reference", "reference_rate", "error", "integral", "command", "rates_cmd")
+DENSE_FIELDS = ("t_dense", "position_dense", "reference_dense", "lengths_dense", "rates_dense", "tension_dense")
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """Sample arrays have n rows (t_k = k Ts, k < n); dense arrays have n * Ts / dt + 1 rows
+    on the physics-step grid (or every `dense_every`-th of them, when read back)."""
+
+    plant: str
+    controller: str
+    ts: float
+    dt: float
+    t: np.ndarray  # (n,)
+    position: np.ndarray  # (n, 2) P at the samples
+    reference: np.ndarray  # (n, 2) Pd
+    reference_rate: np.ndarray  # (n, 2) Pd_dot
+    error: np.ndarray  # (n, 2)
+    integral: np.ndarray  # (n, 2) the ∫e the controller used (NaN: it reports none)
+    command: np.ndarray  # (n, 2) task-space v
+    rates_cmd: np.ndarray  # (n, 4) commanded cable rates Ldot = J(P_k) v
+    t_dense: np.ndarray  # (M,)
+    position_dense: np.ndarray  # (M, 2)
+    reference_dense: np.ndarray  # (M, 2)
+    lengths_dense: np.ndarray  # (M, 4)
+    rates_dense: np.ndarray  # (M, 4) actual cable rates
+    tension_dense: np.ndarray | None  # (M, 4), plants with forces only
+
+    @property
+    def error_dense(self) -> np.ndarray:
+        return self.reference_dense - self.position_dense
