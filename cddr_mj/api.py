@@ -20,10 +20,11 @@ from typing import Any
 
 import numpy as np
 
+from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS, DEFAULT_SCENARIO
 from .config import OutputConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
 from .errors import ConfigError
 from .record import DENSE_FIELDS, SAMPLE_FIELDS, RunRecord
-from .registry import controllers, plants, references
+from .registry import controllers, ideal_plant, plants, references
 
 
 def _spec(reg, x) -> str:
@@ -37,7 +38,7 @@ def _spec(reg, x) -> str:
     raise ConfigError(f"expected a {reg.kind} name, 'file.py:Class' or a class, got {x!r}")
 
 
-def config(scenario: str | type = "square", **kw) -> RunConfig:
+def config(scenario: str | type = DEFAULT_SCENARIO, **kw) -> RunConfig:
     """A RunConfig from keyword arguments: `scenario` (a reference name, spec or class),
     `controllers`, `plants` (names, specs or classes), any field of ScenarioConfig,
     RobotConfig, TimingConfig, VideoConfig or OutputConfig by name, any reference
@@ -46,8 +47,8 @@ def config(scenario: str | type = "square", **kw) -> RunConfig:
     one controller's (or plant's) own."""
     kw = dict(kw)
     ctrl = kw.pop("controllers", None)
-    ctrl_specs = tuple(_spec(controllers, c) for c in (ctrl or ("pi", "smc", "fuzzy_smc")))
-    pl_specs = tuple(_spec(plants, p) for p in kw.pop("plants", ("kinematic", "physics")))
+    ctrl_specs = tuple(_spec(controllers, c) for c in (ctrl or DEFAULT_CONTROLLERS))
+    pl_specs = tuple(_spec(plants, p) for p in kw.pop("plants", DEFAULT_PLANTS))
     kind = _spec(references, scenario)
     own = kw.pop("params", {}) or {}
     ref_name = references.resolve(kind)
@@ -142,13 +143,16 @@ class SimulationResult:
         return figure(analyse(self.config, {self.plant: {self.controller: self.record}}), kind)
 
 
-def simulate(cfg: RunConfig | None = None, controller: Any = "pi", plant: Any = "kinematic", **kw) -> SimulationResult:
-    """One controller on one plant. `cfg` defaults to `config(**kw)`; the controller and
-    plant need not be among cfg's (their registered default parameters are then used)."""
+def simulate(cfg: RunConfig | None = None, controller: Any = None, plant: Any = None, **kw) -> SimulationResult:
+    """One controller on one plant (default: cfg's first controller, the ideal plant).
+    `cfg` defaults to `config(**kw)`; the controller and plant need not be among cfg's
+    (their registered default parameters are then used)."""
     from .experiment import validate
     from .simulation import simulate as _simulate
 
-    c, p = _spec(controllers, controller), _spec(plants, plant)
+    if controller is None:
+        controller = cfg.controllers[0] if cfg is not None else DEFAULT_CONTROLLERS[0]
+    c, p = _spec(controllers, controller), _spec(plants, plant if plant is not None else ideal_plant())
     if cfg is None:
         cfg = config(controllers=(c,), plants=(p,), **kw)
     elif kw:

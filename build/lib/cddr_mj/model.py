@@ -8,17 +8,13 @@ from .config import RobotConfig
 
 
 def models_dir() -> Path:
-    """The MJCF files: shipped inside the package as `cddr_mj.models` (the repository's
-    top-level models/, mapped by pyproject.toml), or the checkout's models/ folder."""
-    try:
-        from importlib.resources import files
-
-        d = Path(str(files("cddr_mj.models")))
+    """The MJCF files: inside the installed package (the wheel ships the repository's
+    top-level models/ as cddr_mj/models/, see pyproject.toml), or the checkout's models/."""
+    here = Path(__file__).resolve().parent
+    for d in (here / "models", here.parent / "models"):
         if (d / "scene.xml").is_file():
             return d
-    except (ModuleNotFoundError, TypeError):
-        pass
-    return Path(__file__).resolve().parent.parent / "models"
+    raise FileNotFoundError(f"models/scene.xml is neither in {here} nor in {here.parent}; reinstall cddr_mj")
 
 
 MODELS_DIR = models_dir()

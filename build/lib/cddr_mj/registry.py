@@ -164,3 +164,11 @@ def register(cls: type) -> type:
     if kind not in table:
         raise ConfigError(f"{cls.__name__} needs kind = 'controller', 'reference' or 'plant'")
     return table[kind].register(cls)
+
+
+def ideal_plant() -> str:
+    """The registered plant that is the ideal model (the kinematic one)."""
+    for n in plants.names():
+        if getattr(plants.get(n), "ideal", False):
+            return n
+    raise ConfigError("no registered plant is marked ideal")

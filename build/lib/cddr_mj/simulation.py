@@ -15,6 +15,7 @@ from .plants import PlantError, make_plant
 from .record import RunRecord
 from .references import make_reference
 from .registry import controllers as controller_registry
+from .registry import ideal_plant
 from .registry import plants as plant_registry
 
 
@@ -111,7 +112,8 @@ def simulate_continuous(cfg: RunConfig, controller: str) -> RunRecord:
     ctrl = make_controller(cname, cfg.controller_params[cname])
     if not hasattr(ctrl, "law"):
         raise SimulationError(f"{cname} has no law(e, integral, pd_dot), so it cannot run under continuous control")
-    kin = plant_registry.default_params("kinematic")
+    ideal = plant_registry.resolve(ideal_plant())
+    kin = cfg.plant_params.get(ideal) or plant_registry.default_params(ideal)
     dt = cfg.robot.timestep
     steps = cfg.steps_per_sample
     n = cfg.n_samples

@@ -24,7 +24,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .config import ConfigError, RunConfig, ScenarioConfig
-from .registry import controllers
+from .registry import controllers, ideal_plant, plants, references
 
 PENALTY = 1e3  # objective of a run that fails (runaway)
 
@@ -136,12 +136,13 @@ def default_executor(workers: int | None = None) -> cf.Executor:
     return cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1)
 
 
-def tune(cfg: RunConfig, controller: str, plant: str = "kinematic", names: Sequence[str] | None = None,
+def tune(cfg: RunConfig, controller: str, plant: str | None = None, names: Sequence[str] | None = None,
          grid: int = 5, max_evals: int = 40, executor: cf.Executor | None = None,
          target: tuple[float, float] | None = None) -> TuneResult:
     """Tune `names` (default: all of the controller's tunable gains) within the bounds its
     class declares."""
     name = controllers.resolve(controller)
+    plant = plant or ideal_plant()
     bounds = controllers.tunable(name)
     if not bounds:
         raise ConfigError(f"{name} declares no tunable gains (a class attribute tunable = {{gain: (low, high)}})")
@@ -175,6 +176,18 @@ def landscape_figure(result: TuneResult, path: Path, title: str) -> Path | None:
     return save_figure(fig, path)
 
 
+def _ready_references() -> list[str]:
+    """The registered references whose default parameters are complete (step, square)."""
+    out = []
+    for n in references.names():
+        try:
+            references.default_params(n)
+        except ConfigError:
+            continue
+        out.append(n)
+    return out
+
+
 def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") -> int:
     from . import cli
     from .rundir import RunDir, utc_stamp
@@ -182,9 +195,9 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
     argv = list(sys.argv[1:] if argv is None else argv)
     p = cli.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                    epilog="exit codes: 0 done, 2 bad input, 130 interrupted")
-    p.add_argument("scenario", choices=["step", "square"])
+    p.add_argument("scenario", choices=_ready_references(), help="a reference that runs with its default parameters")
     p.add_argument("--controller", required=True, help=f"{', '.join(controllers.names())} or path/to/file.py:ClassName")
-    p.add_argument("--plant", default="kinematic", help="kinematic, physics or your plant class")
+    p.add_argument("--plant", default=ideal_plant(), help=f"{', '.join(plants.names())} or your plant class")
     p.add_argument("--gains", default=None, help="comma-separated gains to search (first two are gridded)")
     p.add_argument("--grid", type=cli.integer, default=5, help="grid points per gridded gain")
     p.add_argument("--max-evals", type=cli.integer, default=40, help="runs allowed to the Powell search")

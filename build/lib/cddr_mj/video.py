@@ -214,7 +214,7 @@ def encode(path: Path, frames, shape: tuple[int, int], fps: int, crf: int = 23, 
 def write_video(results, path: Path, controllers, quiet: bool = True) -> int:
     import sys
 
-    vc = results.config.video
+    vc = results.config.output.video
     some = results.records[video_plant(results)][controllers[0]]
     idx = frame_indices(some.t_dense[-1], some.dt, vc.fps, vc.speed)
     bar = None
@@ -235,7 +235,7 @@ def write_videos(results, out: Path, quiet: bool = True) -> list[Path]:
     ctrls = list(results.records[video_plant(results)])
     paths = [out / "video.mp4"]
     write_video(results, paths[0], ctrls, quiet)
-    if results.config.video.per_controller:
+    if results.config.output.video.per_controller:
         for c in ctrls:
             paths.append(out / f"video_{c}.mp4")
             write_video(results, paths[-1], [c], quiet)

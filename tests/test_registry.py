@@ -1,0 +1,299 @@
+"""The open architecture: every registered part conforms, a user's class from a file runs
+through every path a built-in does, the CLI cannot drift from the dataclasses, the API
+returns what it promises, and a non-editable install runs the physics plant."""
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cddr_mj
+from cddr_mj import cli
+from cddr_mj.registry import controllers, plants, references
+from cddr_mj.run import main, parse, run_options
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples"
+ST = f"{EXAMPLES / 'super_twisting.py'}:SuperTwisting"
+FAST = ["--duration", "2", "--no-video", "--no-figures", "--quiet"]
+
+REFERENCE_ARGS = {  # what each built-in reference needs beyond its defaults
+    "waypoints": dict(points=((0.1, 0.1), (-0.1, 0.0))),
+}
+
+
+def run_dirs(out: Path):
+    return sorted(out.iterdir())
+
+
+@pytest.fixture(scope="module")
+def timed_file(tmp_path_factory):
+    f = tmp_path_factory.mktemp("ref") / "pts.csv"
+    f.write_text("t,x,y\n0,0.1,0\n1,0.1,0.1\n2,-0.05,0.1\n")
+    return str(f)
+
+
+def _ref_args(name, timed_file):
+    return {"file": timed_file} if name == "timed" else REFERENCE_ARGS.get(name, {})
+
+
+@pytest.mark.parametrize("plant", plants.names())
+@pytest.mark.parametrize("reference", references.names())
+@pytest.mark.parametrize("controller", controllers.names())
+def test_every_registered_part_conforms(controller, reference, plant, timed_file):
+    """Finite, deterministic, no warning, well-shaped record, metrics and labels."""
+    cfg = cddr_mj.config(reference, duration=1.0, controllers=(controller,), plants=(plant,),
+                         **_ref_args(reference, timed_file))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        a = cddr_mj.simulate(cfg, controller, plant)
+        b = cddr_mj.simulate(cfg, controller, plant)
+    r = a.record
+    n, m = cfg.n_samples, cfg.n_samples * cfg.steps_per_sample + 1
+    assert r.position.shape == (n, 2) and r.rates_cmd.shape == (n, 4) and r.position_dense.shape == (m, 2)
+    for f in ("position", "error", "command", "rates_cmd", "position_dense", "lengths_dense", "rates_dense"):
+        assert np.all(np.isfinite(getattr(r, f))), f
+        np.testing.assert_array_equal(getattr(r, f), getattr(b.record, f))
+    assert a.metrics() == b.metrics()
+    assert all(np.isfinite(v) for v in a.metrics()["ise"].values())
+    assert isinstance(controllers.label(controller), str) and len(controllers.color(controller)) == 4
+    assert cddr_mj.controllers.get(controller).name == controller
+
+
+def test_registries_carry_what_other_modules_need():
+    for name in controllers.names():
+        cls = controllers.get(name)
+        assert dataclasses.is_dataclass(cls.Params)
+        for gain, (lo, hi) in controllers.tunable(name).items():
+            assert lo < hi and gain in {f.name for f in dataclasses.fields(cls.Params)}
+    assert [n for n in plants.names() if getattr(plants.get(n), "ideal", False)] == ["kinematic"]
+
+
+def test_no_module_lists_part_names_outside_its_registry():
+    """Only the module that defines a part, the config defaults and the paper's own data
+    name the built-ins in code (docstrings may show them in examples)."""
+    import ast
+
+    # bench.py measures named plants and names its benches after them
+    allowed = {"controllers.py", "references.py", "plants.py", "config.py", "paperdata.py", "paper.py", "bench.py"}
+    names = {*controllers.names(), *plants.names(), *references.names()}
+    for path in (ROOT / "cddr_mj").glob("*.py"):
+        if path.name in allowed:
+            continue
+        tree = ast.parse(path.read_text())
+        docs = {id(n.value) for n in ast.walk(tree) if isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant)}
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docs:
+                assert node.value not in names, (path.name, node.lineno, node.value)
+
+
+def test_cli_flags_match_the_dataclasses():
+    """Every field with a flag parses to the field's default when absent and to the given
+    value when present; the defaults live in the dataclasses only."""
+    p = run_options()
+    dests = {a.dest for a in p._actions}
+    classes = [cddr_mj.config().__class__]
+    from cddr_mj.config import OutputConfig, RobotConfig, ScenarioConfig, TimingConfig, VideoConfig
+
+    classes = [ScenarioConfig, RobotConfig, TimingConfig, VideoConfig, OutputConfig]
+    classes += [controllers.params_class(n) for n in controllers.names()]
+    classes += [references.params_class(n) for n in references.names()]
+    for flag, pairs in cli.flag_fields(classes).items():
+        assert cli._dest(flag) in dests, flag
+        for _, f in pairs:
+            assert p.get_default(cli._dest(flag)) is None  # absent: the dataclass default applies
+    cfg = parse_cfg(["square"])
+    assert cfg == cddr_mj.config("square")
+    cfg = parse_cfg(["square", "--lam", "0.7", "--kp", "3", "--fuzzy-points", "21", "--kv", "120", "--ts", "0.05",
+                     "--center", "-0.05,0.02", "--set", "smc.k1=2", "--no-figures"])
+    assert cfg.params_of("smc").lam == 0.7 and cfg.params_of("fuzzy_smc").lam == 0.7
+    assert cfg.params_of("smc").k1 == 2.0 and cfg.params_of("fuzzy_smc").k1 == 1.0
+    assert cfg.params_of("pi").kp == 3.0 and cfg.params_of("fuzzy_smc").output_points == 21
+    assert cfg.robot.kv == 120.0 and cfg.timing.ts == 0.05 and cfg.scenario.params.center == (-0.05, 0.02)
+    assert cfg.output.figures is False
+
+
+def parse_cfg(argv):
+    from cddr_mj.run import config_from_args
+
+    return config_from_args(parse(argv))
+
+
+def test_params_file(tmp_path):
+    f = tmp_path / "p.toml"
+    f.write_text("[smc]\nlam = 0.9\n[pi]\nki = 0.0\n")
+    cfg = parse_cfg(["step", "--params", str(f)])
+    assert cfg.params_of("smc").lam == 0.9 and cfg.params_of("pi").ki == 0.0
+
+
+def test_config_json_round_trip_and_round_one_layout():
+    cfg = cddr_mj.config("waypoints", points=((0.1, 0.1),), kp=3.0, controllers=("pi", ST))
+    again = cddr_mj.config.__module__ and type(cfg).from_dict(json.loads(json.dumps(cfg.to_dict())))
+    assert again == cfg
+    old = {"scenario": {"kind": "step", "duration": 5.0, "start": [0, 0], "target": [0.1, 0.2], "side": 0.4,
+                        "center": [0, 0], "direction": "ccw", "waypoints": [], "speed": 0.01},
+           "gains": {"kp": 5.0, "ki": 0.08, "lam": 0.5, "k1": 1.0, "delta": 0.1, "smc_switch": "sign",
+                     "fuzzy_law": "sigmoid", "fuzzy_backend": "fast", "fuzzy_output_points": 101},
+           "timing": {"ts": 0.1, "integral_rule": "trapezoid", "rtol": 1e-10, "atol": 1e-12},
+           "video": {"enabled": False}, "controllers": ["pi", "smc"], "plants": ["kinematic"], "figures": False,
+           "dense_every": 10}
+    cfg = type(cfg).from_dict(old)
+    assert cfg.params_of("pi").kp == 5.0 and cfg.params_of("smc").switch == "sign"
+    assert cfg.params_of("smc").integral_rule == "trapezoid" and cfg.scenario.params.target == (0.1, 0.2)
+
+
+def test_a_controller_from_a_file_runs_everywhere(tmp_path, capsys):
+    """Its own label, colour, table column, figures, video; the built-ins' numbers unchanged."""
+    code = main(["square", "--duration", "3", "--fps", "5", "--size", "160x120", "--controllers", f"pi,{ST}",
+                 "--set", "stsmc.k2=0.2", "--out", str(tmp_path)])
+    out = capsys.readouterr().out
+    assert code == 0
+    (d,) = run_dirs(tmp_path)
+    m = json.loads((d / "metrics.json").read_text())
+    assert set(m["runs"]["physics"]) == {"pi", "stsmc"} and "stsmc" in m["kinematic_vs_physics"]
+    assert "| ST-SMC |" in out and "ST-SMC" in (d / "report.md").read_text()
+    cfg = json.loads((d / "config.json").read_text())["config"]
+    assert cfg["controller_params"]["stsmc"]["k2"] == 0.2
+    for f in ("video.mp4", "xy_path.png", "tensions.png"):
+        assert (d / f).stat().st_size > 0
+    # the PI column equals a run without the user controller
+    alone = cddr_mj.run(cddr_mj.config("square", duration=3, controllers=("pi",)))
+    assert m["runs"]["physics"]["pi"]["ise"] == alone.metrics["physics"]["pi"]["ise"]
+    # and the directory reloads, user class included
+    back = cddr_mj.load_run(d)
+    assert back.metrics == m["runs"] and back.records["physics"]["stsmc"].position.shape == (30, 2)
+
+
+def test_a_controller_from_a_module_and_a_class(tmp_path, monkeypatch):
+    monkeypatch.syspath_prepend(str(EXAMPLES))
+    assert main(["step", *FAST, "--controllers", "super_twisting:SuperTwisting", "--plant", "kinematic",
+                 "--out", str(tmp_path)]) == 0
+    sys.path.insert(0, str(EXAMPLES))
+    try:
+        from super_twisting import SuperTwisting
+    finally:
+        sys.path.remove(str(EXAMPLES))
+    res = cddr_mj.simulate(controller=SuperTwisting, plant="kinematic", scenario="step", duration=2.0)
+    assert res.controller == "stsmc" and res.metrics()["ise"]["x"] > 0
+
+
+def test_tune_a_user_controller(tmp_path, capsys):
+    from cddr_mj.run import main as run_main
+
+    assert run_main(["tune", "step", "--controller", ST, "--gains", "k1,k2", "--grid", "2", "--max-evals", "2",
+                     "--duration", "1", "--workers", "1", "--out", str(tmp_path)]) == 0
+    assert "best gains: k1 = " in capsys.readouterr().out
+
+
+def test_user_reference_and_plant(tmp_path):
+    code = main(["custom", "--reference", f"{EXAMPLES / 'circle.py'}:Circle", "--set", "circle.radius=0.15",
+                 "--plant", f"kinematic,{EXAMPLES / 'winch_lag.py'}:WinchLag", *FAST, "--out", str(tmp_path)])
+    assert code == 0
+    (d,) = run_dirs(tmp_path)
+    m = json.loads((d / "metrics.json").read_text())
+    assert m["scenario"] == "circle" and set(m["runs"]) == {"kinematic", "winch_lag"}
+    assert "kinematic_vs_winch_lag" in m
+    # the lagged winch strays from the ideal model, and more with a longer lag
+    dev = []
+    for tau in (0.01, 0.1):
+        cfg = cddr_mj.config("step", duration=2.0, controllers=("smc",), plants=("kinematic", f"{EXAMPLES / 'winch_lag.py'}:WinchLag"),
+                             params={"winch_lag": {"tau": tau}})
+        dev.append(cddr_mj.run(cfg).comparisons[("kinematic", "winch_lag")]["smc"]["rms_deviation"])
+    assert 0 < dev[0] < dev[1]
+
+
+def test_timed_points_reference_follows_its_file(timed_file):
+    res = cddr_mj.simulate(cddr_mj.config("timed", file=timed_file, duration=2.0), "pi", "kinematic")
+    np.testing.assert_allclose(res.record.reference[10], [0.1, 0.1])
+    np.testing.assert_allclose(res.record.reference_rate[10], [-0.15, 0.0])
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["step", "--controllers", "nofile.py:X"], "no file"),
+    (["step", "--controllers", "json:Nope"], "json has no 'Nope'"),
+    (["step", "--set", "smc.nope=1"], "smc has no parameter 'nope'"),
+    (["step", "--set", "lqr.k=1"], "none of the chosen"),
+    (["step", "--set", "smc.lam=abc"], "smc.lam"),
+    (["custom"], "custom needs --reference"),
+    (["step", "--target", "-0.5,0"], "outside the workspace"),
+])
+def test_bad_plugins_and_parameters_are_one_line(tmp_path, capsys, argv, words):
+    assert main([*argv, *FAST, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert words in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not tmp_path.exists() or run_dirs(tmp_path) == []
+
+
+def test_negative_values_after_an_option():
+    cfg = parse_cfg(["step", "--target", "-0.2,0.1", "--start", "-0.05,-0.05"])
+    assert cfg.scenario.params.target == (-0.2, 0.1) and cfg.scenario.start == (-0.05, -0.05)
+
+
+def test_api_results(tmp_path):
+    import matplotlib.figure
+
+    res = cddr_mj.simulate(scenario="step", duration=2.0, controller="smc", plant="physics")
+    df = res.to_dataframe()
+    assert len(df) == 20 and {"t", "position_x", "error_y", "rate_cmd_4"} <= set(df.columns)
+    assert len(res.dense_dataframe()) == 2001 and "tension_1" in res.dense_dataframe()
+    for kind in ("xy", "time", "error", "tensions"):
+        fig = res.plot(kind)
+        assert isinstance(fig, matplotlib.figure.Figure)
+    assert list(tmp_path.iterdir()) == []  # plotting saved nothing
+    results = cddr_mj.run(scenario="step", duration=2.0, controllers=("pi", "smc"), enabled=False, figures=False)
+    assert set(results.metrics_frame()["controller"]) == {"pi", "smc"}
+    path = results.save(tmp_path)
+    assert (path / "metrics.json").exists() and (path / "config.json").exists()
+    back = cddr_mj.load_run(path)
+    assert back.metrics == json.loads((path / "metrics.json").read_text())["runs"]
+    np.testing.assert_array_equal(back.records["physics"]["pi"].position, results.records["physics"]["pi"].position)
+    np.testing.assert_array_equal(back.records["physics"]["pi"].position_dense,
+                                  results.records["physics"]["pi"].position_dense[::10])
+
+
+def test_run_module_is_callable_like_the_api():
+    import cddr_mj.run as run_module
+
+    res = run_module(scenario="step", duration=1.0, controllers=("pi",), plants=("kinematic",))
+    assert cddr_mj.run is run_module or callable(cddr_mj.run)
+    assert set(res.metrics["kinematic"]) == {"pi"}
+
+
+@pytest.mark.slow
+def test_a_wheel_without_the_checkout_runs_the_physics_plant(tmp_path):
+    """pip wheel, install it elsewhere (no editable finder, no models/ beside it) and run
+    the physics plant from another directory."""
+    wheel_dir, target = tmp_path / "wheel", tmp_path / "site"
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(wheel_dir), str(ROOT)],
+                       capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr[-2000:]
+    (whl,) = wheel_dir.glob("*.whl")
+    r = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(whl)],
+                       capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr[-2000:]
+    env = dict(os.environ, PYTHONPATH=str(target))
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    r = subprocess.run([sys.executable, "-c", "import cddr_mj, cddr_mj.model as m; print(cddr_mj.__file__); print(m.SCENE_XML)"],
+                       cwd=work, env=env, capture_output=True, text=True, timeout=120)
+    where, scene = r.stdout.split()
+    assert where.startswith(str(target)) and scene.startswith(str(target)), r.stdout
+    r = subprocess.run([sys.executable, "-m", "cddr_mj.run", "step", "--plant", "physics", "--duration", "1",
+                        "--no-video", "--no-figures", "--quiet", "--out", "runs"], cwd=work, env=env,
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    (d,) = (work / "runs").iterdir()
+    assert set(json.loads((d / "metrics.json").read_text())["runs"]) == {"physics"}
+
+
+def test_examples_compare_script_runs():
+    r = subprocess.run([sys.executable, str(EXAMPLES / "compare.py"), "--duration", "2"], capture_output=True,
+                       text=True, timeout=300, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert "stsmc" in r.stdout and "lowest ISE x, square on physics:" in r.stdout
