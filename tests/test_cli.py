@@ -17,7 +17,9 @@ FAST = ["--duration", "3", "--no-video", "--no-figures", "--quiet"]
 
 
 def run_dirs(out: Path):
-    return sorted(p for p in out.iterdir() if not p.name.startswith("."))
+    """Everything under --out, hidden entries included: nothing but complete or .failed
+    run directories may be left there."""
+    return sorted(out.iterdir())
 
 
 def test_main_writes_a_complete_directory(tmp_path, capsys):
@@ -156,3 +158,27 @@ def test_an_internal_error_is_one_line_and_marked_failed(tmp_path, capsys, monke
     assert len(err.strip().splitlines()) == 1
     (d,) = run_dirs(tmp_path)
     assert d.name.endswith(".failed") and "Traceback" in (d / "error.txt").read_text()
+
+
+def test_run_directory_lifecycle(tmp_path, monkeypatch):
+    """While a run works only `.<name>.partial/` exists; after success only `<name>/`;
+    after a failure only `<name>.failed/`."""
+    import cddr_mj.experiment as experiment
+
+    seen = []
+    real = experiment.run_all
+
+    def spy(cfg, *a, **k):
+        seen.append(sorted(p.name for p in tmp_path.iterdir()))
+        return real(cfg, *a, **k)
+
+    monkeypatch.setattr(experiment, "run_all", spy)
+    assert main(["step", *FAST, "--out", str(tmp_path)]) == 0
+    (during,) = seen
+    assert len(during) == 1 and during[0].startswith(".step-") and during[0].endswith(".partial")
+    (d,) = run_dirs(tmp_path)
+    assert d.name == during[0][1:-len(".partial")]
+    assert not [p for p in d.rglob(".*")]  # nothing hidden inside either
+    assert main(["step", *FAST, "--kp", "40", "--controllers", "pi", "--out", str(tmp_path / "f")]) == 1
+    (f,) = run_dirs(tmp_path / "f")
+    assert f.name.endswith(".failed") and (f / "error.txt").read_text().strip()

@@ -1,14 +1,9 @@
-import re
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cddr_mj import fuzzy
-
-PAPER = Path(__file__).resolve().parents[2] / "shared" / "paper.md"
-
 
 @pytest.fixture(scope="module")
 def fast():
@@ -31,23 +26,24 @@ def reference_array():
     return run
 
 
-def paper_table():
-    text = PAPER.read_text() if PAPER.exists() else None
-    if text is None:
-        pytest.skip("shared/paper.md is not beside this checkout")
-    start = text.index("Table 1. Fuzzy Control Rules.")
-    rows = []
-    for line in text[start:].splitlines()[1:]:
-        cells = [c for c in re.split(r"\s+", line.strip()) if c]
-        if len(cells) == 8 and cells[0] in fuzzy.TERMS:
-            rows.append(tuple(cells[1:]))
-        if len(rows) == 7:
-            break
-    return tuple(rows)
+# Table 1 of the paper, typed cell by cell from shared/paper.md (rows ∫e, columns e,
+# both in the order NB NM NS ZE PS PM PB); the test needs no file outside tests/.
+PAPER_TABLE_1 = """
+NB NB NB NM NS NS ZE
+NB NB NM NM NS ZE PS
+NB NM NM NS ZE PS PM
+NB NM NS ZE PS PM PB
+NM NS ZE PS PM PM PB
+NS ZE PS PM PM PB PB
+ZE PS PM PM PB PB PB
+"""
 
 
 def test_rule_table_is_the_papers_table_1():
-    assert paper_table() == fuzzy.RULE_TABLE
+    want = tuple(tuple(row.split()) for row in PAPER_TABLE_1.strip().splitlines())
+    assert len(want) == 7 and all(len(r) == 7 for r in want)
+    assert fuzzy.RULE_TABLE == want  # all 49 cells
+    assert fuzzy.TERMS == ("NB", "NM", "NS", "ZE", "PS", "PM", "PB")
 
 
 def test_rule_table_literal_cells():

@@ -1,0 +1,167 @@
+"""Each layer against an oracle written here, not imported from the code under test:
+scipy's solve_ivp with numpy's pinv for the kinematic plant, a plain mj_step loop for the
+physics plant, hand-computed numbers for the metrics, the comparison and the report's Δ
+columns, and the golden values of round 1's code for the default runs."""
+
+import json
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+import cddr_mj
+from cddr_mj import analysis, report
+from cddr_mj.config import RobotConfig
+from cddr_mj.model import SCENE_XML
+from cddr_mj.plants import KinematicPlant, KinematicParams, PhysicsPlant
+from cddr_mj.record import RunRecord
+
+ANCHORS = np.array([(-0.35, -0.35), (0.35, -0.35), (0.35, 0.35), (-0.35, 0.35)])
+GOLDEN = json.loads((Path(__file__).parent / "data" / "golden.json").read_text())["runs"]
+
+
+def _j(p):
+    d = p - ANCHORS
+    return d / np.linalg.norm(d, axis=1)[:, None]
+
+
+@pytest.mark.parametrize("p0, ldot", [((0.0, 0.0), (0.1, -0.05, -0.1, 0.05)),
+                                      ((0.12, -0.2), (-0.3, 0.2, 0.25, -0.1)),
+                                      ((-0.2, 0.1), (0.0, 0.0, 0.02, -0.03))])
+def test_kinematic_hold_matches_solve_ivp_with_pinv(p0, ldot):
+    plant = KinematicPlant(RobotConfig(), 0.1, 2, KinematicParams())
+    plant.reset(np.array(p0))
+    plant.hold(np.array(ldot))
+    p1 = plant.hold(np.array(ldot) * -0.5)
+    t = np.arange(0, 201) * 0.001
+    sol1 = solve_ivp(lambda _t, p: np.linalg.pinv(_j(p)) @ np.array(ldot), (0, 0.1), p0, method="DOP853",
+                     rtol=1e-12, atol=1e-14, t_eval=t[:101])
+    sol2 = solve_ivp(lambda _t, p: np.linalg.pinv(_j(p)) @ (np.array(ldot) * -0.5), (0.1, 0.2), sol1.y[:, -1],
+                     method="DOP853", rtol=1e-12, atol=1e-14, t_eval=t[100:])
+    want = np.vstack([sol1.y.T, sol2.y.T[1:]])
+    got = plant.dense()["position"]
+    assert got.shape == (201, 2)
+    np.testing.assert_allclose(got, want, atol=1e-9)
+    np.testing.assert_allclose(p1, want[-1], atol=1e-9)
+    np.testing.assert_allclose(plant.dense()["lengths"], np.linalg.norm(want[:, None, :] - ANCHORS, axis=2), atol=1e-9)
+
+
+def test_physics_hold_matches_a_plain_mj_step_loop():
+    """Post-step positions and tensions (−actuator force) of the plant equal a loop of
+    mj_step on the MJCF file as written."""
+    rates = [np.array(r) for r in ((0.1, -0.2, -0.1, 0.05), (-0.3, 0.1, 0.2, -0.2), (0.0, -0.05, 0.0, -0.05))]
+    plant = PhysicsPlant(RobotConfig(), 0.1, len(rates))
+    plant.reset(np.array([0.05, -0.1]))
+    for r in rates:
+        plant.hold(r)
+    got = plant.dense()
+    m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    d = mujoco.MjData(m)
+    d.qpos[:] = (0.05, -0.1)
+    mujoco.mj_forward(m, d)
+    pos, ten = [d.qpos.copy()], [np.zeros(4)]
+    for r in rates:
+        d.ctrl[:] = r
+        for _ in range(100):
+            mujoco.mj_step(m, d)
+            pos.append(d.qpos.copy())
+            ten.append(-d.actuator_force.copy())
+    np.testing.assert_array_equal(got["position"], np.array(pos))
+    np.testing.assert_allclose(got["tension"], np.array(ten), atol=1e-12)
+    assert np.all(got["tension"] >= 0) and np.max(got["tension"]) > 1.0
+
+
+def _record(plant="physics", controller="pi", **kw):
+    base = dict(
+        plant=plant, controller=controller, ts=0.5, dt=0.5,
+        t=np.array([0.0, 0.5]),
+        position=np.array([[1.0, 0.0], [0.5, 0.0]]),
+        reference=np.zeros((2, 2)), reference_rate=np.zeros((2, 2)),
+        error=np.array([[-1.0, 0.0], [-0.5, 0.0]]),
+        integral=np.zeros((2, 2)), command=np.zeros((2, 2)),
+        rates_cmd=np.array([[1.0, 2.0, 3.0, 4.0], [0.0, 2.0, 3.0, 6.0]]),
+        t_dense=np.array([0.0, 0.5, 1.0]),
+        position_dense=np.array([[1.0, 0.0], [0.5, 0.0], [0.0, 0.0]]),
+        reference_dense=np.zeros((3, 2)),
+        lengths_dense=np.ones((3, 4)), rates_dense=np.zeros((3, 4)),
+        tension_dense=np.array([[1.0, 1.0, 1.0, 1.0], [1.0, 0.0, 1.0, 1.0], [0.0, 0.0, 0.0, 0.0]]),
+    )
+    base.update(kw)
+    return RunRecord(**base)
+
+
+def test_metrics_by_hand():
+    m = analysis.metrics(_record())
+    assert m["ise"] == {"x": 0.375, "y": 0.0}  # 0.5·(1 + 0.25)/2 + 0.5·(0.25 + 0)/2
+    assert m["iae"] == {"x": 0.5, "y": 0.0}  # 0.5·(1 + 0.5)/2 + 0.5·(0.5 + 0)/2
+    assert m["itae"] == {"x": 0.125, "y": 0.0}  # t|e| = 0, 0.25, 0
+    assert m["ise_sampled"] == {"x": 0.625, "y": 0.0}  # 0.5·(1 + 0.25)
+    assert m["max_abs_error"] == {"x": 1.0, "y": 0.0} and m["final_error"] == {"x": 0.0, "y": 0.0}
+    assert m["rate_cmd_rms"] == pytest.approx(np.sqrt(79 / 8), rel=1e-15)
+    assert m["rate_cmd_total_variation"] == 3.0 and m["rate_cmd_max"] == 6.0
+    assert m["tension_min"] == 0.0 and m["tension_max"] == 1.0
+    assert m["slack_fraction"] == pytest.approx(2 / 3) and m["all_slack_fraction"] == pytest.approx(1 / 3)
+    # a constant reference is a step from (1, 0) to (0, 0): no overshoot, settled at t = 1 s
+    assert m["overshoot_pct"] == {"x": 0.0, "y": None}
+    assert m["settling_time_s"] == {"x": 1.0, "y": None}
+
+
+def test_step_response_by_hand():
+    t = np.arange(6) * 1.0
+    p = np.array([[0.0], [0.12], [0.21], [0.203], [0.1995], [0.2]]) * np.array([[1.0, 0.0]])
+    r = analysis.step_response(t, p, (0.0, 0.0), (0.2, 0.0))
+    assert r["overshoot_pct"]["x"] == pytest.approx(5.0)  # 0.21 against a 0.2 step
+    assert r["settling_time_s"]["x"] == 3.0  # |p - 0.2| <= 0.004 from t = 3 s on
+    assert r["overshoot_pct"]["y"] is None
+
+
+def test_plant_comparison_by_hand():
+    a = _record(plant="kinematic", tension_dense=None)
+    b = _record(position_dense=np.array([[1.0, 0.0], [0.5, 0.3], [0.4, 0.0]]))
+    c = analysis.compare_plants(a, b)
+    assert c["max_deviation"] == pytest.approx(0.4)
+    assert c["rms_deviation"] == pytest.approx(np.sqrt((0 + 0.09 + 0.16) / 3))
+
+
+def test_report_delta_columns_by_hand():
+    runs = {c: {"ise": {"x": v, "y": v}} for c, v in (("pi", 0.0080), ("smc", 0.0039), ("fuzzy_smc", 0.0017))}
+    table = report.ise_table(runs)
+    header, _, row_x, _ = table.splitlines()
+    cols = [c.strip() for c in header.strip("|").split("|")]
+    vals = [c.strip() for c in row_x.strip("|").split("|")]
+    assert cols == ["", "PI", "SMC", "Fuzzy-SMC", "Δ1 %", "Δ2 %"]
+    assert vals == ["X", "0.008000", "0.003900", "0.001700", "78.57", "129.90"]  # Tables 4's printed Δ values
+    runs["fuzzy_smc"]["ise"] = {"x": 0.0039, "y": 0.0039}
+    assert report.ise_table(runs).splitlines()[2].endswith("| 0.00 | 68.91 |")
+
+
+def _close(got, want, path=""):
+    if isinstance(want, dict):
+        assert set(got) >= set(want), path
+        for k in want:
+            _close(got[k], want[k], f"{path}/{k}")
+    else:
+        assert got == pytest.approx(want, rel=1e-9, abs=1e-15), path
+
+
+@pytest.mark.parametrize("kind", ["step", "square"])
+def test_short_default_runs_give_the_golden_numbers(kind):
+    """5 s of the default step and square, every controller, both plants: the numbers of
+    round 1's code (tests/data/golden.json). A dependency or default that moves them fails here."""
+    r = cddr_mj.run(cddr_mj.config(kind, duration=5.0))
+    want = GOLDEN[f"{kind}_5s"]
+    for plant in ("kinematic", "physics"):
+        _close(r.metrics[plant], want[plant], plant)
+    _close(r.metrics_json()["kinematic_vs_physics"], want["kinematic_vs_physics"], "kinematic_vs_physics")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["step", "square"])
+def test_paper_length_runs_give_the_golden_numbers(kind):
+    r = cddr_mj.run(cddr_mj.config(kind), workers=2)
+    want = GOLDEN[f"{kind}_110s"]
+    for plant in ("kinematic", "physics"):
+        _close(r.metrics[plant], want[plant], plant)
+    _close(r.metrics_json()["kinematic_vs_physics"], want["kinematic_vs_physics"], "kinematic_vs_physics")
