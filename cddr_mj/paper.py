@@ -47,9 +47,10 @@ def _deviation_of(args) -> dict:
             "slack_fraction": m["slack_fraction"], "tension_max": m["tension_max"], **compare_plants(k, p)}
 
 
-def base_config(kind: str, duration: float | None = None) -> RunConfig:
+def base_config(kind: str, duration: float | None = None, controllers: tuple[str, ...] = CONTROLLERS,
+                plants: tuple[str, ...] = ("kinematic", "physics")) -> RunConfig:
     sc = ScenarioConfig(kind=kind) if duration is None else ScenarioConfig(kind=kind, duration=duration)
-    return RunConfig(scenario=sc, controllers=CONTROLLERS, output=OutputConfig(video=VideoConfig(enabled=False)))
+    return RunConfig(scenario=sc, controllers=controllers, plants=plants, output=OutputConfig(video=VideoConfig(enabled=False)))
 
 
 def variants(kind: str, duration: float | None) -> list[tuple[str, RunConfig, tuple[str, ...], str]]:
@@ -442,7 +443,7 @@ def run_paper(a) -> int:
             if a.tune_evals > 0:
                 for c in CONTROLLERS:
                     say(f"[paper] tuning {c}")
-                    cfg = dataclasses.replace(base_config("step", duration), controllers=(c,), plants=("kinematic",))
+                    cfg = base_config("step", duration, (c,), ("kinematic",))
                     names = tuple(list(cfg_tunable(c))[:2])
                     best = tune(cfg, c, "kinematic", names, grid=5, max_evals=a.tune_evals, executor=ex)
                     target = (PAPER_ISE["step"][c],) * 2
@@ -450,7 +451,7 @@ def run_paper(a) -> int:
                     landscape_figure(best, rd.file(f"tune_{c}.png"), f"{label(c)}: step, kinematic, ISE x + y")
                     rep_m = _metrics_of((cfg.replace_params(c, **rep.best).to_dict(), c, "sampled"))
                     tuning[c] = {"minimise": best.to_dict(), "reproduce": {**rep.to_dict(), "ise_x": rep_m.get("ise", {}).get("x")}}
-                    sq_c = dataclasses.replace(base_config("square", duration), controllers=(c,), plants=("kinematic",))
+                    sq_c = base_config("square", duration, (c,), ("kinematic",))
                     pm = _metrics_of((sq_c.replace_params(c, **rep.best).to_dict(), c, "sampled"))
                     prediction[c] = {"gains": rep.best, "ise_x": pm.get("ise", {}).get("x")}
         sweep_figure(sweep, rd.file("sweep.png"))
