@@ -269,8 +269,13 @@ def test_run_module_is_callable_like_the_api():
 def test_a_wheel_without_the_checkout_runs_the_physics_plant(tmp_path):
     """pip wheel, install it elsewhere (no editable finder, no models/ beside it) and run
     the physics plant from another directory."""
-    wheel_dir, target = tmp_path / "wheel", tmp_path / "site"
-    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(wheel_dir), str(ROOT)],
+    import shutil
+
+    (tmp_path / "src").mkdir()
+    src, wheel_dir, target = tmp_path / "src", tmp_path / "wheel", tmp_path / "site"
+    for name in ("pyproject.toml", "README.md", "cddr_mj", "models"):  # build outside the checkout
+        (shutil.copytree if (ROOT / name).is_dir() else shutil.copy)(ROOT / name, src / name)
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(wheel_dir), str(src)],
                        capture_output=True, text=True, timeout=240)
     assert r.returncode == 0, r.stderr[-2000:]
     (whl,) = wheel_dir.glob("*.whl")
