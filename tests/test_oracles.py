@@ -103,6 +103,9 @@ def test_metrics_by_hand():
     assert m["rate_cmd_total_variation"] == 3.0 and m["rate_cmd_max"] == 6.0
     assert m["tension_min"] == 0.0 and m["tension_max"] == 1.0
     assert m["slack_fraction"] == pytest.approx(2 / 3) and m["all_slack_fraction"] == pytest.approx(1 / 3)
+    # slack is "below 1 mN", not "above": a record with one slack cable in one of three rows
+    m = analysis.metrics(_record(tension_dense=np.array([[1.0, 1.0, 1.0, 1.0], [1.0, 1.0, 1.0, 5e-4], [2.0, 2.0, 2.0, 2.0]])))
+    assert m["slack_fraction"] == pytest.approx(1 / 3) and m["all_slack_fraction"] == 0.0
     # a constant reference is a step from (1, 0) to (0, 0): no overshoot, settled at t = 1 s
     assert m["overshoot_pct"] == {"x": 0.0, "y": None}
     assert m["settling_time_s"] == {"x": 1.0, "y": None}
