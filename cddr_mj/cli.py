@@ -8,13 +8,12 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import math
 import re
 import sys
 from pathlib import Path
 from typing import Any, Iterable
 
-from .errors import ConfigError
+from .errors import ConfigError, check_number
 
 
 class Parser(argparse.ArgumentParser):
@@ -36,13 +35,17 @@ def _typed(fn, what: str):
 
 
 def finite_float(flag: str):
+    """A float flag refused at parse time, by its flag's name, unless finite."""
+
     def conv(text: str) -> float:
         try:
             v = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-        if not math.isfinite(v):
-            raise argparse.ArgumentTypeError(f"{flag} must be a finite number, got {text}")
+        try:
+            check_number(flag, v)
+        except ConfigError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
         return v
 
     conv.__name__ = "number"

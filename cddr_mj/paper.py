@@ -360,17 +360,17 @@ def build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, fi
               "", "## Assumption study (kinematic plant, ISE of x)", "", assumption_table(assumptions), sampled_row(runs_by_test),
               "", *fuzzy_findings(), ""]
     if tuning:
-        parts += ["## Gain tuning (step test, kinematic plant)", "",
-                  "| controller | gains that minimise ISE x + y | ISE x + y | runs | gains that reproduce the paper's ISE | ISE x reached | paper | runs |",
-                  "|---|---|---|---|---|---|---|---|"]
+        rows = []
         for c, t in tuning.items():
             best, rep = t["minimise"], t["reproduce"]
             g1 = ", ".join(f"{n} {v:.4g}" for n, v in best["best"].items())
             g2 = ", ".join(f"{n} {v:.4g}" for n, v in rep["best"].items())
-            ok = "" if rep["ise_x"] is None else fmt(rep["ise_x"])
             match = "" if rep["best_value"] < MATCH else " (not matched)"
-            parts.append(f"| {label(c)} | {g1} | {fmt(best['best_value'])} | {best['evaluations']} | {g2}{match} | "
-                         f"{ok} | {PAPER_ISE['step'][c]:.4f} | {rep['evaluations']} |")
+            rows.append([label(c), g1, fmt(best["best_value"]), str(best["evaluations"]), g2 + match,
+                         "" if rep["ise_x"] is None else fmt(rep["ise_x"]), f"{PAPER_ISE['step'][c]:.4f}", str(rep["evaluations"])])
+        parts += ["## Gain tuning (step test, kinematic plant)", "",
+                  markdown_table(["controller", "gains that minimise ISE x + y", "ISE x + y", "runs",
+                                  "gains that reproduce the paper's ISE", "ISE x reached", "paper", "runs"], rows)]
         parts += ["", "Search bounds: each controller's `tunable` (controllers.py). Landscapes: tune_<controller>.png "
                   "(grid over the first two gains, log10 of the objective).", ""]
         if prediction:
