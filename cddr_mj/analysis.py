@@ -13,6 +13,7 @@ from .registry import controllers
 
 AXES = ("x", "y")
 SLACK_TENSION = 1e-3  # N: a cable pulling less than this counts as slack
+RECOVERY_BAND = 0.002  # m: back within 2 mm of the reference counts as recovered from a push
 SETTLING_BAND = 0.02  # fraction of the step size
 
 
@@ -104,9 +105,69 @@ def metrics(tr: RunRecord) -> dict:
         out["tension_max"] = float(ten.max())
         out["slack_fraction"] = float(np.mean(slack(ten).any(axis=1)))
         out["all_slack_fraction"] = float(np.mean(slack(ten).all(axis=1)))
+    if tr.tension_dense is not None and tr.t_min > 0:
+        out.update(band_metrics(tr))
+    if tr.disturbances:
+        out["pushes"] = disturbance_metrics(tr)
     hook = getattr(controllers.get(tr.controller), "record_metrics", None) if tr.controller in controllers else None
     if hook is not None:
         out.update(hook(tr))
+    return out
+
+
+def band_metrics(tr: RunRecord) -> dict:
+    """How a taut plant kept its cables within [t_min, t_max]. Rules: a cable is slack below
+    SLACK_TENSION (1 mN) and below the band under t_min − 1 mN; at t_max within 1 mN."""
+    ten, t = tr.tension_dense, tr.t_dense
+    sl = slack(ten)
+    below = ten < tr.t_min - SLACK_TENSION
+    at_max = ten > tr.t_max - SLACK_TENSION
+    after = t > 1.0
+    first = None
+    if sl.any():
+        j = int(np.argmax(sl.any(axis=1)))
+        first = {"cable": int(np.argmax(sl[j])) + 1, "t": float(t[j])}
+    last = None
+    if sl.any():
+        j = len(t) - 1 - int(np.argmax(sl.any(axis=1)[::-1]))
+        last = {"cable": int(np.argmax(sl[j])) + 1, "t": float(t[j])}
+    return {
+        "t_min": tr.t_min,
+        "t_max": tr.t_max,
+        "below_t_min_fraction": float(np.mean(below.any(axis=1))),
+        "below_t_min_after_1s_fraction": float(np.mean(below[after].any(axis=1))) if after.any() else 0.0,
+        "slack_after_1s_fraction": float(np.mean(sl[after].any(axis=1))) if after.any() else 0.0,
+        "slack_per_cable_fraction": [float(v) for v in sl.mean(axis=0)],
+        "first_slack": first,
+        "last_slack": last,
+        "time_at_t_max_s": float(np.sum(at_max.any(axis=1)) * (t[1] - t[0])) if len(t) > 1 else 0.0,
+        "infeasible_samples": int(tr.infeasible_samples),
+    }
+
+
+def disturbance_metrics(tr: RunRecord) -> list[dict]:
+    """Per push: the peak deviation from the reference from its start to the next push (or
+    the end), and the time from its end until the error stays within RECOVERY_BAND."""
+    t, dev = tr.t_dense, np.hypot(*tr.error_dense.T)
+    out = []
+    starts = sorted(d[0] for d in tr.disturbances) + [np.inf]
+    for t0, dur, fx, fy in sorted(tr.disturbances):
+        nxt = min(s for s in starts if s > t0)
+        win = (t >= t0) & (t < nxt)
+        if not win.any():
+            out.append({"t0": t0, "force": [fx, fy], "peak_deviation": None, "recovery_time_s": None})
+            continue
+        peak = float(dev[win].max())
+        after = win & (t >= t0 + dur)
+        rec = None
+        if after.any():
+            idx = np.flatnonzero(after)
+            outside = idx[dev[idx] > RECOVERY_BAND]
+            if len(outside) == 0:
+                rec = 0.0
+            elif outside[-1] < idx[-1]:
+                rec = float(t[outside[-1] + 1] - (t0 + dur))
+        out.append({"t0": t0, "duration": dur, "force": [fx, fy], "peak_deviation": peak, "recovery_time_s": rec})
     return out
 
 

@@ -118,7 +118,10 @@ def add_flags(group, classes: Iterable[type], done: set[str]) -> None:
                            for _, p in pairs})
         owners = ", ".join(sorted({c.__qualname__ for c, _ in pairs}))
         help_text = f"{meta.get('help', '')} (default: {' / '.join(defaults)}; {owners})"
-        if meta.get("negate"):
+        if meta.get("repeat"):
+            group.add_argument(flag, dest=_dest(flag), action="append", type=field_parser(f, flag), default=None,
+                               metavar=meta.get("metavar"), help=meta.get("help", "").replace("%", "%%"))
+        elif meta.get("negate"):
             group.add_argument(flag, dest=_dest(flag), action="store_const", const=False, default=None, help=meta.get("help", ""))
         elif isinstance(f.default, bool):
             group.add_argument(flag, dest=_dest(flag), action="store_const", const=True, default=None, help=meta.get("help", ""))
@@ -142,7 +145,7 @@ def given(args: argparse.Namespace, cls: type | None) -> dict[str, Any]:
         if flag:
             v = getattr(args, _dest(flag), None)
             if v is not None:
-                out[f.name] = v
+                out[f.name] = tuple(v) if isinstance(v, list) else v
     return out
 
 

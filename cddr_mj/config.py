@@ -26,6 +26,10 @@ PAPER_ANCHORS: tuple[tuple[float, float], ...] = (
 DEFAULT_CONTROLLERS: tuple[str, ...] = ("pi", "smc", "fuzzy_smc")
 DEFAULT_PLANTS: tuple[str, ...] = ("kinematic", "physics")
 DEFAULT_SCENARIO = "square"
+PLANES = ("horizontal", "vertical")
+TENSION_METHODS = ("closed_form", "improved", "qp")
+WINCHES = ("velocity", "intvelocity")
+GRAVITY = 9.81  # m/s²
 
 
 def pair(text: str) -> tuple[float, float]:
@@ -43,11 +47,25 @@ def points(text: str) -> tuple[tuple[float, float], ...]:
 
 
 def option(default, flag: str | None = None, help: str = "", *, parse: Callable | None = None,
-           choices: tuple[str, ...] | None = None, negate: bool = False, metavar: str | None = None):
+           choices: tuple[str, ...] | None = None, negate: bool = False, metavar: str | None = None,
+           repeat: bool = False):
     """A dataclass field with the command-line flag that sets it. `negate`: a boolean
-    field set False by the flag (e.g. --no-video)."""
-    meta = {"flag": flag, "help": help, "parse": parse, "choices": choices, "negate": negate, "metavar": metavar}
+    field set False by the flag (e.g. --no-video); `repeat`: the flag may be given several
+    times, each value parsed by `parse`, the field a tuple of them."""
+    meta = {"flag": flag, "help": help, "parse": parse, "choices": choices, "negate": negate, "metavar": metavar,
+            "repeat": repeat}
     return field(default=default, metadata=meta)
+
+
+def disturbance(text: str) -> tuple[float, float, float, float]:
+    """'T0,DURATION,FX,FY' -> a push of (FX, FY) N on the effector from T0 for DURATION s."""
+    try:
+        vals = tuple(float(v) for v in str(text).replace(",", " ").split())
+    except ValueError:
+        vals = ()
+    if len(vals) != 4:
+        raise ValueError(f"expected T0,DURATION,FX,FY (s, s, N, N), got {text!r}")
+    return vals
 
 
 def _pair_field(name: str, p) -> None:
@@ -68,6 +86,21 @@ class RobotConfig:
     force_limit: float = option(50.0, "--force-limit", "largest winch pull, N")
     timestep: float = option(0.001, "--timestep", "physics step, s")
     anchor_margin: float = 0.02  # m, refuse points closer than this to an anchor
+    plane: str = option("horizontal", "--plane", "horizontal, or vertical: gravity 9.81 m/s² along -y in the robot's plane",
+                        choices=PLANES)
+    # t_min: CASPR's point-mass example holds 5 kg within [5, 50] N; scaled to this 0.1 kg
+    # tabletop effector, 0.5 N (the [0.5, 50] N band of a 0.2 kg tabletop robot)
+    pretension: float = option(0.5, "--pretension", "t_min, N: the least tension the distribution keeps in every cable "
+                               "(0: pure velocity servos, round 1's plant)")
+    t_max: float = option(50.0, "--t-max", "t_max, N: the most the distribution asks of a cable (<= --force-limit)")
+    tension_method: str = option("closed_form", "--tension-method", "tension distribution", choices=TENSION_METHODS)
+    winch: str = option("velocity", "--winch", "velocity servo on the cable rate, or intvelocity: the rate integrated "
+                        "into a length setpoint held by a stiffness", choices=WINCHES)
+    winch_kp: float = option(2000.0, "--winch-kp", "intvelocity winch stiffness, N/m (when --cable-stiffness is 0)")
+    cable_stiffness: float = option(0.0, "--cable-stiffness", "EA, N: elastic cables of stiffness EA/L0 "
+                                    "(with --winch intvelocity; 0: the winch stiffness alone)")
+    winch_armature: float = option(0.0, "--winch-armature", "winch inertia as tendon armature J/r², kg")
+    winch_friction: float = option(0.0, "--winch-friction", "winch dry friction (tendon frictionloss), N")
 
     def __post_init__(self) -> None:
         if len(self.anchors) != 4 or any(len(a) != 2 for a in self.anchors):
@@ -80,6 +113,42 @@ class RobotConfig:
         check_number("force_limit", self.force_limit, positive=True)
         check_number("timestep", self.timestep, positive=True)
         check_number("anchor_margin", self.anchor_margin, nonnegative=True)
+        if self.plane not in PLANES:
+            raise ConfigError(f"--plane must be one of {', '.join(PLANES)}, got {self.plane!r}")
+        if self.tension_method not in TENSION_METHODS:
+            raise ConfigError(f"--tension-method must be one of {', '.join(TENSION_METHODS)}, got {self.tension_method!r}")
+        if self.winch not in WINCHES:
+            raise ConfigError(f"--winch must be one of {', '.join(WINCHES)}, got {self.winch!r}")
+        check_number("--pretension", self.pretension, nonnegative=True)
+        check_number("--t-max", self.t_max, positive=True)
+        for n in ("winch_kp", "cable_stiffness", "winch_armature", "winch_friction"):
+            check_number("--" + n.replace("_", "-"), getattr(self, n), nonnegative=True)
+        if self.pretension > 0 and not self.pretension < self.t_high:
+            raise ConfigError(f"--pretension ({self.pretension:g} N) must be below --t-max and --force-limit "
+                              f"({self.t_high:g} N)")
+        if self.cable_stiffness > 0 and self.winch != "intvelocity":
+            raise ConfigError("--cable-stiffness needs --winch intvelocity: the elastic cable is the spring between "
+                              "the winch's paid-out length and the cable's length")
+        if self.winch == "intvelocity" and self.winch_kp <= 0 and self.cable_stiffness <= 0:
+            raise ConfigError("--winch intvelocity needs --winch-kp > 0 or --cable-stiffness > 0")
+        if self.plane == "vertical" and self.pretension <= 0:
+            raise ConfigError("--plane vertical needs --pretension > 0: pure velocity servos cannot hold the effector "
+                              "against gravity")
+
+    @property
+    def t_high(self) -> float:
+        """The upper tension bound in force: --t-max, or the winch force limit if lower."""
+        return min(self.t_max, self.force_limit)
+
+    @property
+    def gravity(self) -> tuple[float, float]:
+        """In-plane gravity, m/s²."""
+        return (0.0, -GRAVITY) if self.plane == "vertical" else (0.0, 0.0)
+
+    @property
+    def taut(self) -> bool:
+        """Whether the physics plant adds a tension feed-forward (pretension > 0)."""
+        return self.pretension > 0
 
 
 @dataclass(frozen=True)
@@ -102,11 +171,34 @@ class ScenarioConfig:
     duration: float = option(110.0, "--duration", "simulated time, s (rounded to whole sample periods)")
     start: tuple[float, float] = option((0.0, 0.0), "--start", "initial effector position, m", parse=pair, metavar="X,Y")
     params: Any = None
+    # None: the reference's own default pushes (the disturbance scenario has one), else none
+    disturbances: tuple | None = option(None, "--disturbance", "a push on the effector, T0,DURATION,FX,FY in s, s, N, N "
+                                        "(repeatable; plants with forces)", parse=disturbance, metavar="T0,DUR,FX,FY",
+                                        repeat=True)
+    sensor_noise: float = option(0.0, "--sensor-noise", "std of the measured position, m (seeded by --seed)")
+    delay: int = option(0, "--delay", "measurement delay, whole samples")
+    seed: int = option(0, "--seed", "seed of the sensor noise")
 
     def __post_init__(self) -> None:
         check_number("duration", self.duration, positive=True)
         _pair_field("start", self.start)
+        check_number("--sensor-noise", self.sensor_noise, nonnegative=True)
+        if isinstance(self.delay, bool) or not isinstance(self.delay, int) or self.delay < 0:
+            raise ConfigError(f"--delay must be a whole number of samples >= 0, got {self.delay!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
+            raise ConfigError(f"--seed must be an integer, got {self.seed!r}")
         name = registry.references.resolve(self.kind)
+        if self.disturbances is None:
+            object.__setattr__(self, "disturbances", tuple(getattr(registry.references.get(name), "disturbances", ())))
+        pushes = tuple(tuple(float(v) for v in d) for d in self.disturbances)
+        for d in pushes:
+            if len(d) != 4:
+                raise ConfigError("every disturbance is T0,DURATION,FX,FY")
+            for v in d:
+                check_number("--disturbance value", v)
+            if d[0] < 0 or d[1] <= 0:
+                raise ConfigError(f"--disturbance {','.join(f'{v:g}' for v in d)}: T0 must be >= 0 and DURATION > 0")
+        object.__setattr__(self, "disturbances", pushes)
         if self.params is None:
             object.__setattr__(self, "params", registry.references.default_params(name))
         elif isinstance(self.params, dict):
@@ -296,4 +388,5 @@ def _migrate(d: dict) -> dict:
     sc["params"] = {rename.get(k, k): v for k, v in flat.items() if k in own.get(kind, ())}
     d["scenario"] = sc
     d["output"] = {"video": d.pop("video", {}), "figures": d.pop("figures", True), "dense_every": d.pop("dense_every", 10)}
+    d["robot"] = {"pretension": 0.0, **d.get("robot", {})}  # round 1's plant had no tension distribution
     return d

@@ -100,8 +100,25 @@ def versions() -> dict[str, str]:
 
 
 def validate(cfg: RunConfig) -> None:
-    """Refuse, before anything runs, a reference that leaves the workspace."""
+    """Refuse, before anything runs, a reference that leaves the workspace, or, on a plant
+    with forces and a tension distribution, the wrench-feasible workspace."""
     check_reference(cfg.scenario, cfg.timing.ts, cfg.robot.anchors, cfg.robot.anchor_margin)
+    if cfg.robot.taut and has_video_plant(cfg):
+        from .workspace import check_points
+
+        check_points(dense_path(cfg), cfg.robot)
+
+
+def dense_path(cfg: RunConfig, per_segment: int = 50):
+    """The reference path's vertices and points along its segments, (N, 2)."""
+    from .references import make_reference, path_points
+
+    pts = path_points(make_reference(cfg.scenario), cfg.scenario.duration, cfg.timing.ts)
+    if len(pts) < 2:
+        return np.vstack([pts, [cfg.scenario.start]])
+    s = np.linspace(0.0, 1.0, per_segment + 1)[:, None]
+    along = [p0 + s * (p1 - p0) for p0, p1 in zip(pts[:-1], pts[1:])]
+    return np.vstack([*along, [cfg.scenario.start]])
 
 
 def _progress(total: int, desc: str, quiet: bool):

@@ -30,28 +30,55 @@ def load_spec(path: Path = SCENE_XML):
     return mujoco.MjSpec.from_file(str(path))
 
 
-def apply_robot(spec, robot: RobotConfig):
-    """Write the robot's anchors, mass, servo gain, force limit and timestep into `spec`."""
+def cable_stiffness(robot: RobotConfig, lengths) -> list[float]:
+    """Per cable, the intvelocity winch's stiffness, N/m: EA/L0 for elastic cables (L0 the
+    cable's length at the start pose), else the winch stiffness."""
+    if robot.cable_stiffness > 0:
+        return [robot.cable_stiffness / float(l) for l in lengths]
+    return [robot.winch_kp] * len(lengths)
+
+
+def apply_robot(spec, robot: RobotConfig, start=(0.0, 0.0)):
+    """Write the robot's anchors, mass, servo gain, force limit, timestep, plane (gravity),
+    winch kind, armature and friction into `spec`. `start`: the pose the cables' rest
+    lengths refer to (elastic cables)."""
+    import numpy as np
+
     spec.option.timestep = robot.timestep
+    if robot.plane == "vertical":  # the plane's second axis points up: gravity along -y
+        spec.option.gravity = [0.0, robot.gravity[1], 0.0]
     anchors = robot.anchors
     for i, (x, y) in enumerate(anchors, start=1):
         spec.site(f"anchor_{i}").pos = [x, y, 0.0]
         x2, y2 = anchors[i % N_CABLES]
         spec.geom(f"frame_{i}").fromto = [x, y, 0.0, x2, y2, 0.0]
     spec.geom("effector").mass = robot.mass
+    lengths = np.hypot(*(np.asarray(start, dtype=float) - np.asarray(anchors, dtype=float)).T)
+    kp = cable_stiffness(robot, lengths)
     for i in range(1, N_CABLES + 1):
         act = spec.actuator(f"winch_{i}")
-        gain = list(act.gainprm)
-        bias = list(act.biasprm)
-        gain[0] = robot.kv
-        bias[2] = -robot.kv
-        act.gainprm = gain
-        act.biasprm = bias
+        if robot.winch == "intvelocity":
+            # ctrl (a rate) integrates into a paid-out length; force kp (act - L) - kv Ldot
+            act.set_to_intvelocity(kp=kp[i - 1], kv=robot.kv)
+            act.actlimited = True
+            act.actrange = [0.0, 4.0 * float(lengths.max()) + 1.0]
+        else:
+            gain = list(act.gainprm)
+            bias = list(act.biasprm)
+            gain[0] = robot.kv
+            bias[2] = -robot.kv
+            act.gainprm = gain
+            act.biasprm = bias
+        act.forcelimited = True
         act.forcerange = [-robot.force_limit, 0.0]
+        if robot.winch_armature or robot.winch_friction:
+            cable = spec.tendon(f"cable_{i}")
+            cable.armature = robot.winch_armature
+            cable.frictionloss = robot.winch_friction
     return spec
 
 
-def build_model(robot: RobotConfig | None = None, path: Path = SCENE_XML):
+def build_model(robot: RobotConfig | None = None, path: Path = SCENE_XML, start=(0.0, 0.0)):
     """Compile the scene with `robot`'s parameters; returns an MjModel."""
-    spec = apply_robot(load_spec(path), robot or RobotConfig())
+    spec = apply_robot(load_spec(path), robot or RobotConfig(), start)
     return spec.compile()

@@ -317,9 +317,12 @@ def sweep_findings(sweep: dict) -> list[str]:
             out.append(f"{label(c)}, {name}: RMS deviation {devs[0] * 1000:.3f} → {devs[-1] * 1000:.3f} mm from "
                        f"{pts[0][0]:g} to {pts[-1][0]:g}, " + ("falling throughout" if mono else f"smallest at {best[0]:g}"))
     slack = [m["slack_fraction"] for e in sweep.values() for _, _, m in e]
+    robot = base_config("square").robot
+    why = (f"with the tension distribution keeping t_min = {robot.pretension:g} N by {robot.tension_method}"
+           if robot.taut else "pure velocity servos hold no pretension")
     return ["- " + "; ".join(out) + ".",
-            f"- Slack: a cable is slack during {100 * min(slack):.1f}–{100 * max(slack):.1f} % of these physics runs "
-            "(pure velocity servos hold no pretension; the kinematic model has no tension at all)."]
+            f"- Slack: a cable is slack during {100 * min(slack):.2f}–{100 * max(slack):.2f} % of these physics runs "
+            f"({why}; the kinematic model has no tension at all)."]
 
 
 def build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, figures_note: str,

@@ -190,8 +190,16 @@ class PhysicsPlant(Plant, _Grid):
 
         _Grid.__init__(self, robot, ts, n_samples)
         self._mj = mujoco
+        self.robot = robot
         self.model = build_model(robot)
         self.data = mujoco.MjData(self.model)
+        self.taut = robot.taut
+        self.t_min, self.t_max = robot.pretension, robot.t_high
+        self.w_ff = robot.mass * -np.asarray(robot.gravity)  # the cables hold the effector against gravity
+        self.infeasible = 0
+        self._t_prev = np.zeros(4)
+        self._setpoints = np.zeros((n_samples, 4))
+        self._pushes: tuple = ()
         self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         nstate = mujoco.mj_stateSize(self.model, self._spec)
         self._state0 = np.zeros((1, nstate))
@@ -204,6 +212,9 @@ class PhysicsPlant(Plant, _Grid):
         # (the force that acted over the step ending at the grid point).
         self._qpos = mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_TIME)
         self._qvel = self._qpos + self.model.nq
+        self._act = self._qvel + self.model.nv  # intvelocity winches: the paid-out lengths
+        self._kp = np.array(self.model.actuator_gainprm[:, 0]) if robot.winch == "intvelocity" else None
+        self._control_spec = int(mujoco.mjtState.mjSTATE_CTRL)
         self._force = self.model.sensor("force_1").adr[0]
         self._out = np.zeros((self.size, 8))  # position (2), velocity (2), force (4)
 
@@ -216,22 +227,66 @@ class PhysicsPlant(Plant, _Grid):
             if name != "mjNWARNING" and self.data.warning[int(w)].number > 0
         ]
 
+    def set_disturbances(self, pushes) -> None:
+        """Pushes (t0, duration, fx, fy) on the effector, applied through xfrc_applied."""
+        mj = self._mj
+        self._pushes = tuple(pushes)
+        if self._pushes and self._control_spec == int(mj.mjtState.mjSTATE_CTRL):
+            self._control_spec = int(mj.mjtState.mjSTATE_CTRL) | int(mj.mjtState.mjSTATE_XFRC_APPLIED)
+            self._ctrl = np.zeros((1, self.steps, self.model.nu + 6 * self.model.nbody))
+            self._fx = self.model.nu + 6 * self.model.body("effector").id
+
+    def tension_setpoint(self, p) -> np.ndarray:
+        """t_des at pose p: the distribution of the gravity-compensating wrench within
+        [t_min, t_max]; where infeasible, the method's tensions clipped to the band (counted)."""
+        from .tension import distribute, structure_matrix
+
+        d = distribute(structure_matrix(self.anchors, p), self.w_ff, self.t_min, self.t_max, self.robot.tension_method)
+        if not bool(d.feasible):
+            self.infeasible += 1
+        return np.clip(np.nan_to_num(d.t, nan=self.t_min), self.t_min, self.t_max)
+
     def reset(self, p0):
         mj = self._mj
         mj.mj_resetData(self.model, self.data)
         self.data.qpos[:] = p0
         mj.mj_forward(self.model, self.data)
+        if self._kp is not None:  # the winches have paid out the cables' lengths, less any pretension stretch
+            t0 = self.tension_setpoint(np.asarray(p0, dtype=float)) if self.taut else np.zeros(4)
+            self.data.act[:] = self.data.ten_length - t0 / self._kp
+            self._t_prev = t0
+            mj.mj_forward(self.model, self.data)
         mj.mj_getState(self.model, self.data, self._state0[0], self._spec)
         self._out[0] = 0.0
         self._out[0, :2] = self.data.qpos
+        if self.taut:  # at rest at t = 0 each cable already holds its setpoint (force kv·0 − t_des)
+            self._out[0, 4:8] = -self.tension_setpoint(np.asarray(p0, dtype=float))
         self.k = 0
+        self.infeasible = 0
         return self._out[0, :2].copy()
 
     def hold(self, ldot):
         k, s = self.k, self.steps
-        self._ctrl[0, :, :] = ldot
+        if self.taut:
+            t_des = self.tension_setpoint(self._out[k * s, :2])
+            self._setpoints[k] = t_des
+            if self._kp is None:  # velocity servo: force kv (c - Ldot) = kv (Ldot_cmd - Ldot) - t_des
+                self._ctrl[0, :, :4] = ldot - t_des / self.robot.kv
+            else:  # intvelocity: move the length setpoints by the change of t_des
+                self._ctrl[0, :, :4] = ldot
+                self._state0[0, self._act : self._act + 4] -= (t_des - self._t_prev) / self._kp
+                self._t_prev = t_des
+        else:
+            self._ctrl[0, :, :4] = ldot
+        if self._pushes:
+            t = (k * s + np.arange(s)) * self.dt
+            f = np.zeros((s, 2))
+            for t0, dur, fx, fy in self._pushes:
+                on = (t >= t0 - 1e-12) & (t < t0 + dur - 1e-12)
+                f[on] += (fx, fy)
+            self._ctrl[0, :, self._fx : self._fx + 2] = f
         self._rollout.rollout(
-            [self.model], [self.data], self._state0, self._ctrl,
+            [self.model], [self.data], self._state0, self._ctrl, control_spec=self._control_spec,
             nstep=s, skip_checks=True, state=self._states, sensordata=self._sens,
         )
         self._state0[0] = self._states[0, -1]
@@ -263,6 +318,10 @@ class PhysicsPlant(Plant, _Grid):
             "lengths": cable_lengths(p, self.anchors),
             "rates": cable_rates(p, v, self.anchors),
             "tension": 0.0 - out[:, 4:8],  # +0.0 where slack
+            "t_min": self.t_min if self.taut else 0.0,
+            "t_max": self.t_max,
+            "infeasible_samples": self.infeasible,
+            "tension_setpoint": self._setpoints[: self.k].copy(),
         }
 
 

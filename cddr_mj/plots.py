@@ -184,12 +184,18 @@ def tensions(results, out: Path, plt) -> Path | None:
                 ax.plot(t[s], _envelope(ten[:, i], s.step or 1), lw=0.8, label=f"cable {i + 1}")
             ax.fill_between(t[s], 0, 1, where=sl[s], transform=ax.get_xaxis_transform(), color="0.88",
                             step="mid", label="a cable slack")
+            if tr.t_min > 0:  # the band the tension distribution keeps
+                ax.axhspan(tr.t_min, tr.t_max, color=(0.2, 0.6, 0.2), alpha=0.06, lw=0)
+                for v in (tr.t_min, tr.t_max):
+                    ax.axhline(v, color=(0.2, 0.5, 0.2), lw=0.6, ls="--")
             ax.set_ylabel("tension [N]")
             ax.set_title(f"{label(c)}: {title}")
     axes[0, 0].legend(loc="upper right", ncol=5)
     axes[-1, 0].set_xlabel("t [s]")
     axes[-1, 1].set_xlabel("t [s]")
-    fig.suptitle(f"cable tensions on the {plant} plant (grey: a cable below 1 mN)", fontsize=8)
+    band = next(iter(runs.values()))
+    extra = f"; green: [t_min, t_max] = [{band.t_min:g}, {band.t_max:g}] N" if band.t_min > 0 else ""
+    fig.suptitle(f"cable tensions on the {plant} plant (grey: a cable below 1 mN{extra})", fontsize=8)
     return _finish(fig, out, "tensions.png")
 
 
@@ -231,6 +237,12 @@ def write_figures(results, out: Path) -> list[Path]:
         tensions(results, out, plt),
         kin_vs_phys(results, out, plt),
     ]
+    if results.config.robot.taut and any(
+            r.tension_dense is not None for d in results.records.values() for r in d.values()):
+        from .experiment import dense_path
+        from .workspace import feasibility_map, write
+
+        files.append(write(feasibility_map(results.config.robot), out, dense_path(results.config)))
     for c, params in results.config.controller_params.items():  # a controller's own figures
         hook = getattr(controller_registry.get(c), "write_figures", None)
         if hook is not None:

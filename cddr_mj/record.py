@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 SAMPLE_FIELDS = ("t", "position", "reference", "reference_rate", "error", "integral", "command", "rates_cmd")
+OPTIONAL_SAMPLE_FIELDS = ("tension_setpoint", "measured")
 DENSE_FIELDS = ("t_dense", "position_dense", "reference_dense", "lengths_dense", "rates_dense", "tension_dense")
 
 
@@ -33,6 +34,12 @@ class RunRecord:
     lengths_dense: np.ndarray  # (M, 4)
     rates_dense: np.ndarray  # (M, 4) actual cable rates
     tension_dense: np.ndarray | None  # (M, 4), plants with forces only
+    t_min: float = 0.0  # N, the tension band the plant kept (0: no tension distribution)
+    t_max: float = 0.0
+    infeasible_samples: int = 0  # samples whose tension distribution was infeasible
+    tension_setpoint: np.ndarray | None = None  # (n, 4) t_des per sample, taut plants only
+    disturbances: tuple = ()  # pushes (t0, duration, fx, fy) applied to the effector
+    measured: np.ndarray | None = None  # (n, 2) the position the controller saw, when noise or delay
 
     @property
     def error_dense(self) -> np.ndarray:

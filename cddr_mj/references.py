@@ -163,6 +163,32 @@ class Waypoints(Reference):
 
 
 @dataclass(frozen=True)
+class DisturbanceParams:
+    target: tuple[float, float] = option((0.1, 0.0), "--hold-at", "disturbance scenario: the point held, m", parse=pair,
+                                         metavar="X,Y")
+
+    def __post_init__(self):
+        _check_pair("hold-at", self.target)
+
+
+@references.register
+class Disturbance(Reference):
+    """Go to a point, hold it, get pushed: a step to `target`, and by default (unless
+    --disturbance is given) a 10 N push along +y for 0.3 s at t = 5 s and a 10 N push along
+    -x for 0.3 s at t = 10 s. Run it for 15 s or more (--duration)."""
+
+    name = "disturbance"
+    label = "disturbance rejection"
+    Params = DisturbanceParams
+    help = "disturbance: go to a point, hold it, get pushed (10 N at 5 s and 10 s, or --disturbance)"
+    point_name = "hold point"
+    disturbances = ((5.0, 0.3, 0.0, 10.0), (10.0, 0.3, -10.0, 0.0))
+
+    def __init__(self, params: DisturbanceParams, duration: float):
+        super().__init__([0.0], [params.target])
+
+
+@dataclass(frozen=True)
 class TimedPointsParams:
     file: str = option("", "--reference-file", "CSV (t,x,y) or JSON ([[t, x, y], ...]) of timed points")
 

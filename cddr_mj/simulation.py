@@ -39,6 +39,17 @@ def simulate(
     pl = make_plant(pname, cfg.robot, ts, n, cfg.plant_params[pname])
     cable_out = getattr(ctrl, "output", "velocity") == "cable_rates"
     observe = getattr(pl, "observe", None)
+    sc = cfg.scenario
+    if sc.disturbances and hasattr(pl, "set_disturbances"):
+        pl.set_disturbances(sc.disturbances)
+    sensing = sc.sensor_noise > 0 or sc.delay > 0
+    if sensing:  # the noise of a run depends only on (seed, controller, plant): same numbers in any order
+        import zlib
+
+        rng = np.random.default_rng([sc.seed, zlib.crc32(f"{cname}/{pname}".encode())])
+        noise = rng.normal(0.0, sc.sensor_noise, (n, 2)) if sc.sensor_noise > 0 else np.zeros((n, 2))
+        measured = np.zeros((n, 2))
+        history = []
 
     t = np.arange(n) * ts
     pd_all, pd_dot_all = ref(t)
@@ -50,9 +61,16 @@ def simulate(
     k = 0
     try:
         for k in range(n):
-            e = pd_all[k] - p
+            if sensing:  # the controller sees the position of `delay` samples ago, plus noise
+                history.append(p)
+                p_seen = history[max(0, k - sc.delay)] + noise[k]
+                measured[k] = p_seen
+                e = pd_all[k] - p_seen
+            else:
+                p_seen = p
+                e = pd_all[k] - p
             extra = observe() if observe is not None else {}
-            obs = Observation(k=k, t=float(t[k]), ts=ts, position=p, reference=pd_all[k],
+            obs = Observation(k=k, t=float(t[k]), ts=ts, position=p_seen, reference=pd_all[k],
                               reference_rate=pd_dot_all[k], error=e, anchors=anchors,
                               lengths=extra.get("lengths"), tensions=extra.get("tensions"))
             if k == 0:
@@ -64,11 +82,12 @@ def simulate(
                 raise PlantError(f"controller output is not finite at t={t[k]:.3f} s")
             if cable_out:
                 ldot = out
-                v = pseudo_inverse(jacobian(p, anchors)) @ ldot
+                v = pseudo_inverse(jacobian(p_seen, anchors)) @ ldot
             else:
                 v = out
-                ldot = cable_rates(p, v, anchors)  # J(P_k) v
-            rec["position"][k], rec["error"][k], rec["command"][k] = p, e, v
+                ldot = cable_rates(p_seen, v, anchors)  # J(P_k) v, at the measured pose
+            rec["position"][k], rec["command"][k] = p, v
+            rec["error"][k] = pd_all[k] - p  # the true error (the controller's is pd - measured)
             used = getattr(ctrl, "last_integral", None)
             if used is not None:
                 rec["integral"][k] = used
@@ -96,6 +115,12 @@ def simulate(
         lengths_dense=dense["lengths"],
         rates_dense=dense["rates"],
         tension_dense=dense.get("tension"),
+        t_min=float(dense.get("t_min", 0.0)),
+        t_max=float(dense.get("t_max", 0.0)),
+        infeasible_samples=int(dense.get("infeasible_samples", 0)),
+        tension_setpoint=dense.get("tension_setpoint"),
+        disturbances=tuple(sc.disturbances) if dense.get("tension") is not None else (),
+        measured=measured if sensing else None,
         **rec,
     )
 

@@ -135,6 +135,7 @@ class Composer:
         self.ise = [running_ise(tr) for tr in self.runs]
         self.anchors = to3(np.asarray(cfg.robot.anchors, dtype=float))
         self.dt = cfg.robot.timestep
+        self.force_limit = cfg.robot.force_limit
         self.trail = max(2, int(round(trail_seconds / self.dt)))
         ref = make_reference(cfg.scenario)
         self.path = to3(path_points(ref, cfg.scenario.duration, cfg.timing.ts), 0.001)
@@ -171,9 +172,12 @@ class Composer:
             trail = to3(tr.position_dense[lo : j + 1 : step], 0.0005)
             if len(trail) > 1:
                 draw.polyline(np.vstack([trail, p]), 2.0, np.r_[rgba[:3], 0.8])
+            hi = max(tr.t_max, 1e-9) if tr.t_max > 0 else self.force_limit
             for a, t in zip(self.anchors, tr.tension_dense[j]):
-                slack = t < SLACK_TENSION  # slack cables thin and faint
-                draw.segment(a, p, 1.0 if slack else 2.5, np.r_[rgba[:3], 0.45 if slack else 1.0], line=True)
+                slack = t < SLACK_TENSION  # slack cables thin and faint; taut ones darker the more they pull
+                shade = 1.0 - 0.6 * min(1.0, float(t) / hi)
+                draw.segment(a, p, 1.0 if slack else 1.5 + 2.0 * min(1.0, float(t) / hi),
+                             np.r_[rgba[:3] * (1.0 if slack else shade), 0.45 if slack else 1.0], line=True)
             draw.sphere(p, self.radius, rgba)
 
     def _caption(self, frame: np.ndarray, j: int) -> np.ndarray:

@@ -52,7 +52,7 @@ def test_physics_hold_matches_a_plain_mj_step_loop():
     """Post-step positions and tensions (−actuator force) of the plant equal a loop of
     mj_step on the MJCF file as written."""
     rates = [np.array(r) for r in ((0.1, -0.2, -0.1, 0.05), (-0.3, 0.1, 0.2, -0.2), (0.0, -0.05, 0.0, -0.05))]
-    plant = PhysicsPlant(RobotConfig(), 0.1, len(rates))
+    plant = PhysicsPlant(RobotConfig(pretension=0.0), 0.1, len(rates))
     plant.reset(np.array([0.05, -0.1]))
     for r in rates:
         plant.hold(r)
@@ -153,7 +153,7 @@ def _close(got, want, path=""):
 def test_short_default_runs_give_the_golden_numbers(kind):
     """5 s of the default step and square, every controller, both plants: the numbers of
     round 1's code (tests/data/golden.json). A dependency or default that moves them fails here."""
-    r = cddr_mj.run(cddr_mj.config(kind, duration=5.0))
+    r = cddr_mj.run(cddr_mj.config(kind, duration=5.0, pretension=0.0))  # round 1's plant, bit for bit
     want = GOLDEN[f"{kind}_5s"]
     for plant in ("kinematic", "physics"):
         _close(r.metrics[plant], want[plant], plant)
@@ -163,8 +163,15 @@ def test_short_default_runs_give_the_golden_numbers(kind):
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["step", "square"])
 def test_paper_length_runs_give_the_golden_numbers(kind):
-    r = cddr_mj.run(cddr_mj.config(kind), workers=2)
+    r = cddr_mj.run(cddr_mj.config(kind, pretension=0.0), workers=2)
     want = GOLDEN[f"{kind}_110s"]
     for plant in ("kinematic", "physics"):
         _close(r.metrics[plant], want[plant], plant)
     _close(r.metrics_json()["kinematic_vs_physics"], want["kinematic_vs_physics"], "kinematic_vs_physics")
+
+
+@pytest.mark.parametrize("kind", ["step", "square"])
+def test_taut_default_physics_runs_give_the_golden_numbers(kind):
+    want = json.loads((Path(__file__).parent / "data" / "golden.json").read_text())["taut_physics"][f"{kind}_5s"]
+    r = cddr_mj.run(cddr_mj.config(kind, duration=5.0, plants=("physics",)))
+    _close(r.metrics["physics"], want, "physics")

@@ -1,0 +1,160 @@
+"""Tension distribution for the 4-cable planar robot (2 DOF, n + 2 cables), pure numpy,
+vectorised over poses.
+
+W = structure_matrix(anchors, p): (..., 2, 4), column i the unit vector from the effector
+toward anchor i, so the cables exert W·t on the effector. `distribute(W, w, t_min, t_max)`
+finds t with W·t = w and t_min <= t <= t_max, where w is the force the cables must exert
+(holding a mass m against gravity g: w = -m·g). Methods:
+
+- "closed_form": Pott's closed form, t = t_m + W⁺(w − W·t_m), t_m = (t_min + t_max)/2.
+- "improved": the improved closed form (Pott 2009; CASPR id_cf_icfm): while a cable
+  violates a bound, fix the worst one at that bound and solve the rest again.
+- "qp": reference, minimum ‖t‖₂ within the bounds (scipy SLSQP, one pose at a time).
+
+Sources: Pott, Bruckmann, Mikelsons, "Closed-form force distribution for parallel wire
+robots", 2009; CASPR (id_cf_cfm.m, id_cf_icfm.m); Gouttefarde et al., IEEE T-RO 2015.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+METHODS = ("closed_form", "improved", "qp")
+TOL = 1e-9  # N: a bound counts as held within this
+
+
+def structure_matrix(anchors, p) -> np.ndarray:
+    """(..., 2, 4): column i = unit vector from the effector at p toward anchor i."""
+    a = np.asarray(anchors, dtype=float)
+    p = np.asarray(p, dtype=float)
+    d = a - p[..., None, :]  # (..., 4, 2)
+    u = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    return np.swapaxes(u, -1, -2)
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """Tensions t (..., 4) and, per pose, whether they are feasible; where not, which cable
+    breaks which bound and by how much (N; the largest violation)."""
+
+    t: np.ndarray
+    feasible: np.ndarray  # (...,) bool
+    cable: np.ndarray  # (...,) int, 0-based cable of the worst violation (-1: none)
+    bound: np.ndarray  # (...,) str: "t_min", "t_max" or ""
+    violation: np.ndarray  # (...,) N, how far the worst cable is beyond its bound (0: none)
+    margin: np.ndarray  # (...,) N, min over cables of the distance to the nearer bound (< 0: violated)
+
+    def describe(self, index=()) -> str:
+        """One line for pose `index`."""
+        if bool(self.feasible[index]):
+            return f"feasible, margin {float(self.margin[index]):.3g} N"
+        return (f"cable_{int(self.cable[index]) + 1} would need {float(self.t[index][int(self.cable[index])]):.3g} N, "
+                f"beyond {self.bound[index]} by {float(self.violation[index]):.3g} N")
+
+
+def _pinv(W):
+    """W⁺ = Wᵀ (W Wᵀ)⁻¹ for W (..., 2, k)."""
+    Wt = np.swapaxes(W, -1, -2)
+    return Wt @ np.linalg.inv(W @ Wt)
+
+
+def _assess(t, t_min, t_max) -> Distribution:
+    low = t_min - t  # > 0: below t_min
+    high = t - t_max
+    worst_low, worst_high = low.max(axis=-1), high.max(axis=-1)
+    use_high = worst_high > worst_low
+    violation = np.maximum(np.where(use_high, worst_high, worst_low), 0.0)
+    cable = np.where(use_high, high.argmax(axis=-1), low.argmax(axis=-1))
+    feasible = violation <= TOL
+    bound = np.where(feasible, "", np.where(use_high, "t_max", "t_min"))
+    margin = np.minimum(t - t_min, t_max - t).min(axis=-1)
+    return Distribution(t, feasible, np.where(feasible, -1, cable), bound, violation, margin)
+
+
+def closed_form(W, w, t_min, t_max) -> np.ndarray:
+    """Pott's closed form, shape (..., 4)."""
+    W = np.asarray(W, dtype=float)
+    w = np.asarray(w, dtype=float)
+    tm = np.broadcast_to((np.asarray(t_min, dtype=float) + np.asarray(t_max, dtype=float)) / 2.0, W.shape[:-2] + (W.shape[-1],))
+    r = w - np.einsum("...ij,...j->...i", W, tm)
+    return tm + np.einsum("...ij,...j->...i", _pinv(W), r)
+
+
+def _improved_one(W, w, lo, hi) -> np.ndarray:
+    free = list(range(W.shape[1]))
+    t = np.zeros(W.shape[1])
+    rest = w.astype(float).copy()
+    while True:
+        Wf = W[:, free]
+        if len(free) < W.shape[0] or np.linalg.matrix_rank(Wf) < W.shape[0]:
+            return np.where(np.isin(np.arange(len(t)), free), np.nan, t)  # no solution left
+        tm = (lo[free] + hi[free]) / 2.0
+        tf = tm + _pinv(Wf) @ (rest - Wf @ tm)
+        below, above = lo[free] - tf, tf - hi[free]
+        worst = np.maximum(below, above)
+        k = int(np.argmax(worst))
+        if worst[k] <= TOL:
+            t[free] = tf
+            return t
+        i = free.pop(k)
+        t[i] = lo[i] if below[k] >= above[k] else hi[i]
+        rest = rest - W[:, i] * t[i]
+
+
+def improved(W, w, t_min, t_max) -> np.ndarray:
+    """The improved closed form, shape (..., 4); NaN where it runs out of cables."""
+    W = np.asarray(W, dtype=float)
+    shape = W.shape[:-2]
+    Wf = W.reshape((-1,) + W.shape[-2:])
+    wf = np.broadcast_to(np.asarray(w, dtype=float), shape + (W.shape[-2],)).reshape(-1, W.shape[-2])
+    lo = np.broadcast_to(np.asarray(t_min, dtype=float), shape + (W.shape[-1],)).reshape(-1, W.shape[-1])
+    hi = np.broadcast_to(np.asarray(t_max, dtype=float), shape + (W.shape[-1],)).reshape(-1, W.shape[-1])
+    out = np.array([_improved_one(Wf[i], wf[i], lo[i], hi[i]) for i in range(len(Wf))])
+    return out.reshape(shape + (W.shape[-1],))
+
+
+def min_norm(W, w, t_min, t_max) -> np.ndarray:
+    """Reference: minimum ‖t‖₂ subject to W·t = w and the bounds (scipy), shape (..., 4)."""
+    from scipy.optimize import minimize
+
+    W = np.asarray(W, dtype=float)
+    shape = W.shape[:-2]
+    Wf = W.reshape((-1,) + W.shape[-2:])
+    wf = np.broadcast_to(np.asarray(w, dtype=float), shape + (2,)).reshape(-1, 2)
+    lo = np.broadcast_to(np.asarray(t_min, dtype=float), shape + (4,)).reshape(-1, 4)
+    hi = np.broadcast_to(np.asarray(t_max, dtype=float), shape + (4,)).reshape(-1, 4)
+    out = np.empty((len(Wf), 4))
+    for i in range(len(Wf)):
+        x0 = np.clip(closed_form(Wf[i], wf[i], lo[i], hi[i]), lo[i], hi[i])
+        res = minimize(lambda t: t @ t, x0, jac=lambda t: 2 * t, method="SLSQP",
+                       bounds=list(zip(lo[i], hi[i])),
+                       constraints=[{"type": "eq", "fun": lambda t, i=i: Wf[i] @ t - wf[i], "jac": lambda t, i=i: Wf[i]}],
+                       options={"ftol": 1e-12, "maxiter": 200})
+        # SLSQP may stop on "positive directional derivative" at the optimum: judge the point
+        ok = (np.allclose(Wf[i] @ res.x, wf[i], atol=1e-8) and np.all(res.x >= lo[i] - 1e-8)
+              and np.all(res.x <= hi[i] + 1e-8))
+        out[i] = np.clip(res.x, lo[i], hi[i]) if ok else x0 + np.nan
+    return out.reshape(shape + (4,))
+
+
+def distribute(W, w, t_min, t_max, method: str = "closed_form") -> Distribution:
+    """Tensions for wrench w at structure matrices W (see module doc). An ordinary
+    infeasible pose is a result (feasible False, with the cable and bound), not an error."""
+    if method not in METHODS:
+        from .errors import ConfigError
+
+        raise ConfigError(f"tension method must be one of {', '.join(METHODS)}, got {method!r}")
+    fn = {"closed_form": closed_form, "improved": improved, "qp": min_norm}[method]
+    t = fn(W, w, t_min, t_max)
+    lo = np.broadcast_to(np.asarray(t_min, dtype=float), t.shape)
+    hi = np.broadcast_to(np.asarray(t_max, dtype=float), t.shape)
+    nan = np.isnan(t).any(axis=-1)
+    d = _assess(np.where(np.isnan(t), np.inf, t), lo, hi)
+    if nan.any():  # a method that found nothing: report the closed form's worst cable instead
+        cf = _assess(closed_form(W, w, t_min, t_max), lo, hi)
+        pick = lambda a, b: np.where(nan, b, a)  # noqa: E731
+        d = Distribution(np.where(nan[..., None], cf.t, t), d.feasible & ~nan, pick(d.cable, cf.cable), pick(d.bound, cf.bound),
+                         pick(d.violation, np.maximum(cf.violation, TOL * 2)), pick(d.margin, cf.margin))
+    return d

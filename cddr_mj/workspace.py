@@ -1,0 +1,135 @@
+"""The wrench-feasible workspace: where the tension distribution can hold the effector
+(its weight in the vertical plane, nothing in the horizontal one) with every cable in
+[t_min, t_max], and by how much (the tension margin).
+
+    python -m cddr_mj.workspace [--plane vertical] [--mass 0.1] [--pretension 0.5] [--t-max 50]
+                                [--tension-method closed_form] [--grid 121] [--out runs]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .config import RobotConfig
+from .errors import ConfigError
+from .tension import distribute, structure_matrix
+
+
+@dataclass(frozen=True)
+class WorkspaceMap:
+    x: np.ndarray  # (nx,)
+    y: np.ndarray  # (ny,)
+    feasible: np.ndarray  # (ny, nx) bool
+    margin: np.ndarray  # (ny, nx) N, the least distance of a cable's tension to its bound (NaN at anchors)
+    robot: RobotConfig
+
+    @property
+    def feasible_fraction(self) -> float:
+        return float(np.mean(self.feasible))
+
+
+def wrench(robot: RobotConfig) -> np.ndarray:
+    """The force the cables must exert: the weight's opposite in the vertical plane."""
+    return robot.mass * -np.asarray(robot.gravity)
+
+
+def check_points(points, robot: RobotConfig, what: str = "reference point") -> None:
+    """Refuse a point where the distribution is infeasible, naming the point and the bound."""
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    d = distribute(structure_matrix(robot.anchors, pts), wrench(robot), robot.pretension, robot.t_high,
+                   robot.tension_method)
+    bad = np.flatnonzero(~d.feasible)
+    if len(bad):
+        i = int(bad[0])
+        x, y = pts[i]
+        raise ConfigError(f"{what} ({x:.4g}, {y:.4g}) m is outside the wrench-feasible workspace: {d.describe((i,))} "
+                          f"(t in [{robot.pretension:g}, {robot.t_high:g}] N, {robot.plane} plane); "
+                          "see python -m cddr_mj.workspace")
+
+
+def feasibility_map(robot: RobotConfig, n: int = 121) -> WorkspaceMap:
+    a = np.asarray(robot.anchors, dtype=float)
+    lo, hi = a.min(0), a.max(0)
+    x = np.linspace(lo[0], hi[0], n)[1:-1]
+    y = np.linspace(lo[1], hi[1], n)[1:-1]
+    X, Y = np.meshgrid(x, y)
+    P = np.stack([X, Y], axis=-1)
+    near = np.min(np.linalg.norm(P[..., None, :] - a, axis=-1), axis=-1) <= robot.anchor_margin
+    P = np.where(near[..., None], 0.0, P)  # placeholder away from the singular anchors
+    d = distribute(structure_matrix(a, P), wrench(robot), robot.pretension, robot.t_high, robot.tension_method)
+    return WorkspaceMap(x, y, d.feasible & ~near, np.where(near, np.nan, d.margin), robot)
+
+
+def figure(ws: WorkspaceMap, path_points=None):
+    from .plots import COLUMN, _plt
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(COLUMN * 1.2, COLUMN))
+    m = np.where(ws.feasible, ws.margin, np.nan)
+    im = ax.pcolormesh(ws.x, ws.y, m, shading="nearest", cmap="viridis")
+    ax.contour(ws.x, ws.y, ws.feasible.astype(float), levels=[0.5], colors="r", linewidths=0.8)
+    fig.colorbar(im, ax=ax, label="tension margin [N]")
+    a = np.asarray(ws.robot.anchors)
+    ax.plot(*np.vstack([a, a[:1]]).T, color="0.4", lw=0.8)
+    if path_points is not None and len(path_points):
+        ax.plot(*np.asarray(path_points).T, "--", color=(0.55, 0, 0.55), lw=1.0, label="reference")
+        ax.legend(loc="upper right")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]" if ws.robot.plane == "horizontal" else "y (up) [m]")
+    r = ws.robot
+    ax.set_title(f"wrench-feasible workspace: {r.plane}, {r.mass:g} kg, t in [{r.pretension:g}, {r.t_high:g}] N, "
+                 f"{r.tension_method}; feasible {100 * ws.feasible_fraction:.1f} %", fontsize=7)
+    return fig
+
+
+def write(ws: WorkspaceMap, out: Path, path_points=None) -> Path:
+    from .plots import save_figure
+
+    np.savez(Path(out) / "workspace.npz", x=ws.x, y=ws.y, feasible=ws.feasible, margin=ws.margin)
+    return save_figure(figure(ws, path_points), Path(out) / "workspace.png")
+
+
+def main(argv: list[str] | None = None) -> int:
+    from . import cli
+    from .rundir import run_directory, utc_stamp
+
+    prog = "python -m cddr_mj.workspace"
+    argv = list(sys.argv[1:] if argv is None else argv)
+    p = cli.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                   epilog="exit codes: 0 done, 2 bad input")
+    cli.add_flags(p, [RobotConfig], set())
+    p.add_argument("--grid", type=cli.integer, default=121, help="grid points per axis")
+    p.add_argument("--out", type=Path, default=Path("runs"), help="where the map's directory goes")
+    try:
+        a = p.parse_args(cli.join_negative_values(argv, p))
+        if not 5 <= a.grid <= 2001:
+            raise ConfigError(f"--grid must be in 5..2001, got {a.grid}")
+        robot = RobotConfig(**cli.given(a, RobotConfig))
+        if robot.pretension <= 0:
+            raise ConfigError("the workspace map needs --pretension > 0 (with none, no tension is distributed)")
+        from .rundir import check_writable
+
+        check_writable(a.out)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    except (ConfigError, OSError) as exc:
+        cli.print_error(prog, "error", str(exc))
+        return 2
+    ws = feasibility_map(robot, a.grid)
+    with run_directory(a.out, f"workspace-{utc_stamp()}") as rd:
+        write(ws, rd.path)
+    finite = ws.margin[ws.feasible]
+    print(f"feasible {100 * ws.feasible_fraction:.1f} % of the anchor rectangle; margin "
+          f"{np.min(finite) if finite.size else float('nan'):.3g} … {np.max(finite) if finite.size else float('nan'):.3g} N; "
+          f"wrote {rd.final}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

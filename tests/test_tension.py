@@ -1,0 +1,231 @@
+"""Tension distribution and the taut physics plant, each against an oracle here: hand
+numbers, scipy's own constrained minimiser, a plain mj_step loop, the spring-mass
+frequency of an elastic cable."""
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+import cddr_mj
+from cddr_mj.config import RobotConfig
+from cddr_mj.model import SCENE_XML
+from cddr_mj.plants import PhysicsPlant
+from cddr_mj.run import main
+from cddr_mj.tension import METHODS, distribute, structure_matrix
+
+SQ = np.array([(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)])
+PAPER = np.array([(-0.35, -0.35), (0.35, -0.35), (0.35, 0.35), (-0.35, 0.35)])
+
+
+def test_structure_matrix_columns_point_to_the_anchors():
+    p = np.array([0.1, -0.2])
+    W = structure_matrix(PAPER, p)
+    for i in range(4):
+        d = PAPER[i] - p
+        np.testing.assert_allclose(W[:, i], d / np.hypot(*d), atol=1e-15)
+    assert structure_matrix(PAPER, np.zeros((3, 5, 2))).shape == (3, 5, 2, 4)
+
+
+def test_caspr_point_mass_by_hand():
+    """5 kg, anchors (±0.5, ±0.5), vertical, t in [5, 50] N, at the centre: W Wᵀ = 2 I, so
+    Pott's t = t_m + Wᵀw/2 with w = (0, 5·9.81): lower cables 27.5 − (√2/2)·49.05/2."""
+    W = structure_matrix(SQ, [0.0, 0.0])
+    np.testing.assert_allclose(W @ W.T, 2 * np.eye(2), atol=1e-15)
+    w = np.array([0.0, 5 * 9.81])
+    d = distribute(W, w, 5.0, 50.0)
+    low, high = 27.5 - np.sqrt(0.5) * 49.05 / 2, 27.5 + np.sqrt(0.5) * 49.05 / 2
+    np.testing.assert_allclose(d.t, [low, low, high, high], atol=1e-12)
+    assert bool(d.feasible) and d.margin == pytest.approx(low - 5.0)
+    # the minimum-norm solution puts the lower cables on t_min: 5, 5 and 5 + 49.05/√2
+    q = distribute(W, w, 5.0, 50.0, "qp")
+    np.testing.assert_allclose(q.t, [5, 5, 5 + 49.05 / np.sqrt(2), 5 + 49.05 / np.sqrt(2)], atol=1e-6)
+
+
+def _scipy_min_norm(W, w, lo, hi):
+    res = minimize(lambda t: float(t @ t), np.full(4, (lo + hi) / 2), method="trust-constr",
+                   constraints=[{"type": "eq", "fun": lambda t: W @ t - w}], bounds=[(lo, hi)] * 4,
+                   options={"gtol": 1e-12, "xtol": 1e-12, "maxiter": 5000})
+    return res.x
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_wrench_and_bounds_at_random_feasible_poses(method):
+    rng = np.random.default_rng(1)
+    P = rng.uniform(-0.3, 0.3, (60, 2))
+    w = np.array([0.0, 2.0 * 9.81])
+    d = distribute(structure_matrix(SQ, P), w, 5.0, 50.0, method)
+    ok = d.feasible
+    assert ok.sum() > 30
+    Wt = np.einsum("pij,pj->pi", structure_matrix(SQ, P[ok]), d.t[ok])
+    np.testing.assert_allclose(Wt, np.broadcast_to(w, Wt.shape), atol=1e-8 if method == "qp" else 1e-12)
+    assert np.all(d.t[ok] >= 5.0 - 1e-8) and np.all(d.t[ok] <= 50.0 + 1e-8)
+    if method == "qp":
+        for i in np.flatnonzero(ok)[:8]:
+            ref = _scipy_min_norm(structure_matrix(SQ, P[i]), w, 5.0, 50.0)
+            np.testing.assert_allclose(d.t[i], ref, atol=1e-4)
+
+
+def test_improved_closed_form_reaches_poses_the_closed_form_cannot():
+    rng = np.random.default_rng(2)
+    P = rng.uniform(-0.45, 0.45, (400, 2))
+    w = np.array([0.0, 3.0 * 9.81])
+    W = structure_matrix(SQ, P)
+    cf, icf, qp = (distribute(W, w, 5.0, 50.0, m) for m in METHODS)
+    assert np.all(cf.feasible <= icf.feasible) and np.all(icf.feasible <= qp.feasible)
+    assert icf.feasible.sum() > cf.feasible.sum()
+
+
+def test_an_infeasible_pose_is_a_result_naming_cable_and_bound():
+    W = structure_matrix(SQ, [0.0, 0.4])
+    d = distribute(W, np.array([0.0, 300.0]), 5.0, 50.0)
+    # the lower cables would have to push: the worst is cable 1 or 2, below t_min by t_min − t
+    assert not bool(d.feasible) and d.bound == "t_min" and int(d.cable) in (0, 1)
+    assert float(d.violation) == pytest.approx(5.0 - d.t[int(d.cable)]) and float(d.violation) > 100
+    assert f"cable_{int(d.cable) + 1} would need" in d.describe() and "beyond t_min by" in d.describe()
+
+
+def test_taut_hold_matches_a_plain_loop_with_the_feed_forward():
+    """The plant's command is c = Ldot − t_des/kv with t_des = Pott's closed form at the
+    sampled pose (written out here), stepped by plain mj_step on the MJCF file."""
+    robot = RobotConfig()  # t_min 0.5 N, t_max 50 N, horizontal: w = 0
+    rates = [np.array(r) for r in ((0.1, -0.2, -0.1, 0.05), (-0.3, 0.1, 0.2, -0.2))]
+    plant = PhysicsPlant(robot, 0.1, len(rates))
+    plant.reset(np.array([0.05, -0.1]))
+    for r in rates:
+        plant.hold(r)
+    got = plant.dense()
+    m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    d = mujoco.MjData(m)
+    d.qpos[:] = (0.05, -0.1)
+    mujoco.mj_forward(m, d)
+    pos = [d.qpos.copy()]
+    for r in rates:
+        u = (PAPER - d.qpos) / np.linalg.norm(PAPER - d.qpos, axis=1)[:, None]
+        W = u.T
+        tm = np.full(4, (0.5 + 50.0) / 2)
+        t_des = tm + W.T @ np.linalg.inv(W @ W.T) @ (np.zeros(2) - W @ tm)
+        d.ctrl[:] = r - t_des / 100.0
+        for _ in range(100):
+            mujoco.mj_step(m, d)
+            pos.append(d.qpos.copy())
+    np.testing.assert_allclose(got["position"], np.array(pos), atol=1e-13)
+
+
+@pytest.mark.parametrize("plane", ["horizontal", "vertical"])
+def test_at_rest_with_pretension_the_effector_stays_put(plane):
+    cfg = cddr_mj.config("step", target=(0.05, 0.1), start=(0.05, 0.1), duration=10.0, plane=plane)
+    r = cddr_mj.simulate(cfg, "pi", "physics").record
+    assert np.max(np.hypot(*(r.position_dense - (0.05, 0.1)).T)) < 1e-6
+    assert r.tension_dense.min() >= 0.5 - 1e-9
+
+
+def test_zero_pretension_in_the_vertical_plane_is_refused(tmp_path, capsys):
+    assert main(["step", "--plane", "vertical", "--pretension", "0", "--no-video", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--plane vertical needs --pretension > 0" in err and len(err.strip().splitlines()) == 1
+    assert not tmp_path.exists() or list(tmp_path.iterdir()) == []
+
+
+def test_a_reference_outside_the_feasible_workspace_is_refused_before_simulating(tmp_path, capsys):
+    code = main(["step", "--plane", "vertical", "--mass", "6", "--target", "0,0.3", "--no-video", "--quiet",
+                 "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == 2 and "outside the wrench-feasible workspace" in err and "cable_" in err and "t_" in err
+    assert len(err.strip().splitlines()) == 1
+    assert not tmp_path.exists() or list(tmp_path.iterdir()) == []
+
+
+def _ring(robot, push=(0.0, 0.001, 1.0, 0.0), t_end=0.5):
+    plant = PhysicsPlant(robot, 0.1, int(round(t_end / 0.1)))
+    plant.set_disturbances([push])
+    plant.reset(np.zeros(2))
+    for _ in range(int(round(t_end / 0.1))):
+        plant.hold(np.zeros(4))
+    x = plant.dense()["position"][:, 0]
+    t = np.arange(len(x)) * robot.timestep
+    up = np.flatnonzero((x[:-1] < 0) & (x[1:] >= 0))[1:]  # upward zero crossings after the push
+    return 1.0 / np.mean(np.diff(t[up])), x
+
+
+@pytest.mark.parametrize("armature", [0.0, 0.05])
+def test_elastic_cable_axial_mode_frequency(armature):
+    """Elastic cables (EA 1000 N, k = EA/L0) on an intvelocity winch, lightly damped, pushed
+    once: the effector rings along x at √(k_x/m_x)/2π with k_x = Σ k cos²θ = 2k and, with
+    winch armature a, m_x = m + 2a (each winch's inertia seen along its cable)."""
+    robot = RobotConfig(winch="intvelocity", cable_stiffness=1000.0, kv=0.05, pretension=5.0, timestep=0.0002,
+                        winch_armature=armature)
+    f, x = _ring(robot)
+    k = 1000.0 / np.hypot(0.35, 0.35)
+    want = np.sqrt(2 * k / (0.1 + 2 * armature)) / (2 * np.pi)
+    assert f == pytest.approx(want, rel=0.05)
+    assert np.max(np.abs(x)) > 1e-5  # the push did move it
+
+
+def test_winch_friction_resists_a_push():
+    base = RobotConfig(pretension=0.5)
+    peaks = []
+    for friction in (0.0, 3.0):
+        plant = PhysicsPlant(RobotConfig(pretension=0.5, winch_friction=friction), 0.1, 10)
+        plant.set_disturbances([(0.1, 0.3, 2.0, 0.0)])
+        plant.reset(np.zeros(2))
+        for _ in range(10):
+            plant.hold(np.zeros(4))
+        peaks.append(np.max(np.abs(plant.dense()["position"][:, 0])))
+    assert base.winch_friction == 0.0
+    assert peaks[1] < 0.75 * peaks[0] and peaks[0] > 1e-4
+
+
+def test_a_push_moves_the_physics_plant_and_is_measured():
+    cfg = cddr_mj.config("disturbance", duration=15.0, controllers=("smc",))
+    r = cddr_mj.run(cfg)
+    phys = r.metrics["physics"]["smc"]["pushes"]
+    assert [p["t0"] for p in phys] == [5.0, 10.0]
+    assert all(p["peak_deviation"] > 1e-3 for p in phys)
+    rec = r.records["physics"]["smc"]
+    j = int(round(5.3 / 0.001))
+    assert rec.position_dense[j, 1] - rec.position_dense[int(5.0 / 0.001), 1] > 5e-4  # pushed along +y
+    assert "pushes" not in r.metrics["kinematic"]["smc"]  # the kinematic model cannot be pushed
+
+
+def test_sensor_noise_is_seeded_and_zero_noise_changes_nothing():
+    base = cddr_mj.simulate(cddr_mj.config("step", duration=3.0), "smc", "kinematic").record
+    a, b, c = (cddr_mj.simulate(cddr_mj.config("step", duration=3.0, sensor_noise=1e-3, seed=s), "smc", "kinematic").record
+               for s in (1, 1, 2))
+    np.testing.assert_array_equal(a.position, b.position)
+    assert not np.array_equal(a.position, c.position)
+    assert np.std(a.measured[10:] - a.position[10:]) == pytest.approx(1e-3, rel=0.3)
+    zero = cddr_mj.simulate(cddr_mj.config("step", duration=3.0, sensor_noise=0.0, seed=5), "smc", "kinematic").record
+    np.testing.assert_array_equal(zero.position_dense, base.position_dense)
+    d = cddr_mj.simulate(cddr_mj.config("step", duration=3.0, delay=2), "smc", "kinematic").record
+    np.testing.assert_array_equal(d.measured[2:], d.position[:-2])
+
+
+def test_workspace_command(tmp_path, capsys):
+    assert main_ws(["--help"]) == 0
+    assert main_ws(["--plane", "vertical", "--mass", "2", "--grid", "41", "--out", str(tmp_path)]) == 0
+    (d,) = tmp_path.iterdir()
+    assert (d / "workspace.png").stat().st_size > 0
+    npz = np.load(d / "workspace.npz")
+    assert npz["feasible"].any() and not npz["feasible"].all()
+    assert "feasible" in capsys.readouterr().out
+
+
+def main_ws(argv):
+    from cddr_mj.workspace import main as ws
+
+    return ws(argv)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["step", "square"])
+def test_default_runs_keep_their_cables_taut(kind):
+    """The issue's target: slack <= 0.1 % of each default run and none after t = 1 s."""
+    r = cddr_mj.run(cddr_mj.config(kind, plants=("physics",)), workers=2)
+    for c, m in r.metrics["physics"].items():
+        assert m["slack_fraction"] <= 1e-3, (c, m["slack_fraction"])
+        assert m["slack_after_1s_fraction"] == 0.0 and m["below_t_min_after_1s_fraction"] == 0.0, c
+        assert m["infeasible_samples"] == 0
+    json.dumps(r.metrics_json(), allow_nan=False)
