@@ -101,6 +101,9 @@ class RobotConfig:
                                     "(with --winch intvelocity; 0: the winch stiffness alone)")
     winch_armature: float = option(0.0, "--winch-armature", "winch inertia as tendon armature J/r², kg")
     winch_friction: float = option(0.0, "--winch-friction", "winch dry friction (tendon frictionloss), N")
+    # m: where the plant's anchors really are, relative to `anchors` (which the controller
+    # uses); four (dx, dy) pairs, or () for none
+    anchor_offsets: tuple = ()
 
     def __post_init__(self) -> None:
         if len(self.anchors) != 4 or any(len(a) != 2 for a in self.anchors):
@@ -113,6 +116,11 @@ class RobotConfig:
         check_number("force_limit", self.force_limit, positive=True)
         check_number("timestep", self.timestep, positive=True)
         check_number("anchor_margin", self.anchor_margin, nonnegative=True)
+        if self.anchor_offsets and (len(self.anchor_offsets) != 4 or any(len(o) != 2 for o in self.anchor_offsets)):
+            raise ConfigError("anchor_offsets must be four (dx, dy) pairs")
+        for o in self.anchor_offsets:
+            for v in o:
+                check_number("anchor offset", v)
         if self.plane not in PLANES:
             raise ConfigError(f"--plane must be one of {', '.join(PLANES)}, got {self.plane!r}")
         if self.tension_method not in TENSION_METHODS:
@@ -134,6 +142,13 @@ class RobotConfig:
         if self.plane == "vertical" and self.pretension <= 0:
             raise ConfigError("--plane vertical needs --pretension > 0: pure velocity servos cannot hold the effector "
                               "against gravity")
+
+    @property
+    def plant_anchors(self) -> tuple[tuple[float, float], ...]:
+        """The anchors the plant has: nominal plus the offsets the controller does not know."""
+        if not self.anchor_offsets:
+            return self.anchors
+        return tuple((a[0] + o[0], a[1] + o[1]) for a, o in zip(self.anchors, self.anchor_offsets))
 
     @property
     def t_high(self) -> float:

@@ -47,7 +47,7 @@ def apply_robot(spec, robot: RobotConfig, start=(0.0, 0.0)):
     spec.option.timestep = robot.timestep
     if robot.plane == "vertical":  # the plane's second axis points up: gravity along -y
         spec.option.gravity = [0.0, robot.gravity[1], 0.0]
-    anchors = robot.anchors
+    anchors = robot.plant_anchors
     for i, (x, y) in enumerate(anchors, start=1):
         spec.site(f"anchor_{i}").pos = [x, y, 0.0]
         x2, y2 = anchors[i % N_CABLES]

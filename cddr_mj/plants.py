@@ -66,7 +66,7 @@ class _Grid:
     """Shared bookkeeping of the dense grid."""
 
     def __init__(self, robot: RobotConfig, ts: float, n_samples: int):
-        self.anchors = np.asarray(robot.anchors, dtype=float)
+        self.anchors = np.asarray(robot.plant_anchors, dtype=float)
         self.lo = self.anchors.min(axis=0)
         self.hi = self.anchors.max(axis=0)
         self.dt = robot.timestep
@@ -194,6 +194,7 @@ class PhysicsPlant(Plant, _Grid):
         self.model = build_model(robot)
         self.data = mujoco.MjData(self.model)
         self.taut = robot.taut
+        self.nominal = np.asarray(robot.anchors, dtype=float)  # what the tension feed-forward knows
         self.t_min, self.t_max = robot.pretension, robot.t_high
         self.w_ff = robot.mass * -np.asarray(robot.gravity)  # the cables hold the effector against gravity
         self.infeasible = 0
@@ -241,7 +242,7 @@ class PhysicsPlant(Plant, _Grid):
         [t_min, t_max]; where infeasible, the method's tensions clipped to the band (counted)."""
         from .tension import distribute, structure_matrix
 
-        d = distribute(structure_matrix(self.anchors, p), self.w_ff, self.t_min, self.t_max, self.robot.tension_method)
+        d = distribute(structure_matrix(self.nominal, p), self.w_ff, self.t_min, self.t_max, self.robot.tension_method)
         if not bool(d.feasible):
             self.infeasible += 1
         return np.clip(np.nan_to_num(d.t, nan=self.t_min), self.t_min, self.t_max)

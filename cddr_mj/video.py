@@ -133,7 +133,7 @@ class Composer:
         self.runs = [phys[c] for c in self.controllers]
         self.ghosts = [kin.get(c) for c in self.controllers]
         self.ise = [running_ise(tr) for tr in self.runs]
-        self.anchors = to3(np.asarray(cfg.robot.anchors, dtype=float))
+        self.anchors = to3(np.asarray(cfg.robot.plant_anchors, dtype=float))
         self.dt = cfg.robot.timestep
         self.force_limit = cfg.robot.force_limit
         self.trail = max(2, int(round(trail_seconds / self.dt)))

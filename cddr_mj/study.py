@@ -1,0 +1,605 @@
+"""Studies at scale: parameter grids and Monte Carlo uncertainty over any config field,
+run on Dask, one Parquet row per (sample, scenario, controller, plant).
+
+    python -m cddr_mj.study robustness --samples 200            (the built-in study)
+    python -m cddr_mj.study SPEC.toml|SPEC.json [--samples N] [--seed S] [--out DIR]
+    python -m cddr_mj.study --resume runs/study-robustness-...  (redo only what is missing)
+        [--workers W | --scheduler ADDRESS] [--batch B] [--grid FIELD=V1,V2,...]
+
+A spec names `scenarios`, `controllers`, `plants`, `duration`, `base` (fixed fields), `grid`
+({field: [values]}: every combination) and `uncertain` ({field: {dist, ...}}: sampled per
+sample). Fields are dotted config names: `robot.mass`, `robot.kv`, `robot.pretension`,
+`scenario.sensor_noise`, `scenario.delay` (whole samples), `controller.<name>.<param>`, and
+two derived uncertainties: `robot.anchor_error` (std or half-width of each anchor
+coordinate's error, m, unknown to the controller) and `push.force` (a push of that many N
+in a random direction at the middle of the run for 0.2 s). Distributions: uniform (low,
+high), normal (mean, std), lognormal (mean = the median, sigma of the log), each with
+optional low/high bounds that clip. A row's numbers depend only on (spec, seed, sample):
+each sample draws from its own generator seeded by (seed, sample).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .errors import ConfigError
+
+PROG = "python -m cddr_mj.study"
+DISTS = ("uniform", "normal", "lognormal")
+DERIVED = ("robot.anchor_error", "push.force")
+METRIC_COLUMNS = ("ise_x", "ise_y", "ise", "iae_x", "iae_y", "max_deviation", "final_error", "rate_cmd_rms",
+                  "tension_min", "tension_max", "slack_fraction", "push_peak_deviation", "push_recovery_time_s")
+
+# the built-in robustness study: the paper's controllers on both tests and both plants under
+# model uncertainty that the controller does not know
+ROBUSTNESS = {
+    "name": "robustness",
+    "scenarios": ["step", "square"],
+    "controllers": ["pi", "smc", "fuzzy_smc"],
+    "plants": ["kinematic", "physics"],
+    "duration": 110.0,
+    "samples": 200,
+    "seed": 0,
+    "uncertain": {
+        "robot.anchor_error": {"dist": "normal", "std": 0.005},  # 5 mm per anchor coordinate
+        "robot.mass": {"dist": "lognormal", "mean": 0.1, "sigma": 0.3, "low": 0.02, "high": 1.0},
+        "robot.kv": {"dist": "uniform", "low": 50.0, "high": 200.0},
+        "scenario.sensor_noise": {"dist": "uniform", "low": 0.0, "high": 0.001},
+        "scenario.delay": {"dist": "uniform", "low": 0.0, "high": 1.999},  # 0 or 1 sample
+        "push.force": {"dist": "uniform", "low": 0.0, "high": 5.0},
+    },
+}
+BUILTIN = {"robustness": ROBUSTNESS}
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    scenarios: tuple[str, ...]
+    controllers: tuple[str, ...]
+    plants: tuple[str, ...]
+    duration: float | None
+    samples: int
+    seed: int
+    base: dict = field(default_factory=dict)
+    grid: dict = field(default_factory=dict)
+    uncertain: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @property
+    def grid_points(self) -> list[dict]:
+        keys = list(self.grid)
+        pts = [{}]
+        for k in keys:
+            pts = [{**p, k: v} for p in pts for v in self.grid[k]]
+        return pts
+
+    @property
+    def n_samples(self) -> int:
+        """Samples: every grid point times `samples` Monte Carlo draws (1 draw without uncertainty)."""
+        return len(self.grid_points) * (self.samples if self.uncertain else 1)
+
+
+def _number(x, what):
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not np.isfinite(x):
+        raise ConfigError(f"{what} must be a finite number, got {x!r}")
+    return float(x)
+
+
+def parse_spec(d: dict) -> Spec:
+    """Validate a spec dictionary: field names, distributions, values — before anything runs."""
+    known = {"name", "scenarios", "controllers", "plants", "duration", "samples", "seed", "base", "grid", "uncertain"}
+    bad = sorted(set(d) - known)
+    if bad:
+        raise ConfigError(f"study spec has no key {bad[0]!r}; it has {', '.join(sorted(known))}")
+    spec = Spec(
+        name=str(d.get("name", "study")),
+        scenarios=tuple(d.get("scenarios", ("step",))),
+        controllers=tuple(d.get("controllers", ("pi", "smc", "fuzzy_smc"))),
+        plants=tuple(d.get("plants", ("kinematic", "physics"))),
+        duration=None if d.get("duration") is None else _number(d["duration"], "duration"),
+        samples=int(d.get("samples", 1)),
+        seed=int(d.get("seed", 0)),
+        base=dict(d.get("base", {})),
+        grid={k: list(v) for k, v in dict(d.get("grid", {})).items()},
+        uncertain={k: dict(v) for k, v in dict(d.get("uncertain", {})).items()},
+    )
+    if spec.samples < 1:
+        raise ConfigError(f"--samples must be >= 1, got {spec.samples}")
+    for k, v in spec.grid.items():
+        if not v:
+            raise ConfigError(f"grid field {k!r} has no values")
+    for k, u in spec.uncertain.items():
+        dist = u.get("dist")
+        if dist not in DISTS:
+            raise ConfigError(f"uncertain field {k!r}: dist must be one of {', '.join(DISTS)}, got {dist!r}")
+        need = {"uniform": ("low", "high"), "normal": ("std",), "lognormal": ("mean", "sigma")}[dist]
+        for n in need:
+            if n not in u:
+                raise ConfigError(f"uncertain field {k!r}: a {dist} distribution needs {', '.join(need)}")
+        for n, x in u.items():
+            if n != "dist":
+                _number(x, f"uncertain field {k!r} {n}")
+    # every field must name something real and every sample must be a valid config: build
+    # them all before anything runs (cheap: no simulation)
+    for scenario in spec.scenarios:
+        for i in range(spec.n_samples):
+            try:
+                sample_config(spec, scenario, i)
+            except ConfigError as exc:
+                raise ConfigError(f"{exc}" if str(exc).startswith(("unknown field", "sample")) else
+                                  f"sample {i} ({scenario}): {exc}") from None
+    return spec
+
+
+def draw(u: dict, rng: np.random.Generator, size=None):
+    dist = u["dist"]
+    if dist == "uniform":
+        x = rng.uniform(u["low"], u["high"], size)
+    elif dist == "normal":
+        x = rng.normal(u.get("mean", 0.0), u["std"], size)
+    else:
+        x = u["mean"] * np.exp(rng.normal(0.0, u["sigma"], size))
+    if "low" in u and dist != "uniform":
+        x = np.maximum(x, u["low"])
+    if "high" in u and dist != "uniform":
+        x = np.minimum(x, u["high"])
+    return x
+
+
+def sample_values(spec: Spec, sample: int) -> dict[str, Any]:
+    """The field values of one sample: its grid point, then its own draws."""
+    pts = spec.grid_points
+    per = spec.samples if spec.uncertain else 1
+    values = dict(pts[sample // per])
+    rng = np.random.default_rng([spec.seed, sample])
+    for k in sorted(spec.uncertain):  # sorted: the draw order is part of the spec, not of dict order
+        u = spec.uncertain[k]
+        if k == "robot.anchor_error":
+            values[k] = [float(v) for v in draw({**u, "mean": 0.0} if u["dist"] != "lognormal" else u, rng, 8)]
+        elif k == "push.force":
+            values[k] = float(draw(u, rng))
+            values["push.angle"] = float(rng.uniform(0.0, 2 * np.pi))
+        else:
+            values[k] = float(draw(u, rng))
+    return values
+
+
+def _set(cfg_dict: dict, dotted: str, value) -> None:
+    parts = dotted.split(".")
+    if parts[0] == "controller" and len(parts) == 3:
+        parts = ["controller_params", parts[1], parts[2]]
+    elif parts[0] == "plant" and len(parts) == 3:
+        parts = ["plant_params", parts[1], parts[2]]
+    d = cfg_dict
+    for p in parts[:-1]:
+        if not isinstance(d, dict) or p not in d or d[p] is None:
+            raise ConfigError(f"unknown field {dotted!r}: no {p!r} (fields are robot.*, scenario.*, timing.*, "
+                              "controller.<name>.<param>, plant.<name>.<param>)")
+        d = d[p]
+    if not isinstance(d, dict) or parts[-1] not in d:
+        raise ConfigError(f"unknown field {dotted!r}: {'.'.join(parts[:-1]) or 'config'} has no {parts[-1]!r}")
+    d[parts[-1]] = value
+
+
+def sample_config(spec: Spec, scenario: str, sample: int):
+    """The RunConfig of one (sample, scenario): every controller and plant of the spec."""
+    from . import api
+    from .config import RunConfig
+
+    kw = {"controllers": spec.controllers, "plants": spec.plants, "enabled": False, "figures": False}
+    if spec.duration is not None:
+        kw["duration"] = spec.duration
+    base = api.config(scenario, **kw).to_dict()
+    values = {**spec.base, **sample_values(spec, sample)}
+    for k, v in values.items():
+        if k == "robot.anchor_error":
+            base["robot"]["anchor_offsets"] = [[v[2 * i], v[2 * i + 1]] for i in range(4)]
+        elif k == "push.force":
+            dur = base["scenario"]["duration"]
+            a = values["push.angle"]
+            base["scenario"]["disturbances"] = [[dur / 2, 0.2, v * np.cos(a), v * np.sin(a)]]
+        elif k == "push.angle":
+            continue
+        elif k == "scenario.delay":
+            _set(base, k, int(v))
+        else:
+            _set(base, k, v)
+    try:
+        return RunConfig.from_dict(base)
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"sample {sample}: {exc}") from None
+
+
+def row_metrics(m: dict) -> dict:
+    ise = m["ise"]
+    out = {"ise_x": ise["x"], "ise_y": ise["y"], "ise": ise["x"] + ise["y"], "iae_x": m["iae"]["x"], "iae_y": m["iae"]["y"],
+           "max_deviation": float(np.hypot(m["max_abs_error"]["x"], m["max_abs_error"]["y"])),
+           "final_error": float(np.hypot(m["final_error"]["x"], m["final_error"]["y"])),
+           "rate_cmd_rms": m["rate_cmd_rms"]}
+    for k in ("tension_min", "tension_max", "slack_fraction"):
+        out[k] = m.get(k, np.nan)
+    pushes = m.get("pushes") or []
+    out["push_peak_deviation"] = pushes[0]["peak_deviation"] if pushes and pushes[0]["peak_deviation"] is not None else np.nan
+    out["push_recovery_time_s"] = (pushes[0]["recovery_time_s"] if pushes and pushes[0]["recovery_time_s"] is not None
+                                   else np.nan)
+    return out
+
+
+def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
+    """Every (scenario, controller, plant) of the given samples: the rows (runs on a worker)."""
+    from .analysis import metrics
+    from .experiment import validate
+    from .simulation import SimulationError, simulate
+
+    spec = parse_spec_light(spec_dict)
+    rows = []
+    for i in samples:
+        vals = sample_values(spec, i)
+        flat = {}
+        for k, v in vals.items():
+            if k == "robot.anchor_error":
+                flat["anchor_error_rms"] = float(np.sqrt(np.mean(np.square(v))))
+            else:
+                flat[k] = v
+        for scenario in spec.scenarios:
+            cfg = sample_config(spec, scenario, i)
+            try:
+                validate(cfg)
+                refused = None
+            except ConfigError as exc:
+                refused = str(exc)
+            for plant in cfg.plant_names:
+                for c in cfg.controller_names:
+                    row = {"sample": i, "scenario": scenario, "controller": c, "plant": plant, **flat}
+                    if refused:
+                        row.update({k: np.nan for k in METRIC_COLUMNS}, status="refused", message=refused)
+                    else:
+                        try:
+                            row.update(row_metrics(metrics(simulate(cfg, c, plant))), status="ok", message="")
+                        except SimulationError as exc:
+                            row.update({k: np.nan for k in METRIC_COLUMNS}, status="failed", message=str(exc))
+                    rows.append(row)
+    return rows
+
+
+def parse_spec_light(d: dict) -> Spec:
+    return Spec(**{**d, "scenarios": tuple(d["scenarios"]), "controllers": tuple(d["controllers"]),
+                   "plants": tuple(d["plants"])})
+
+
+def spec_hash(spec: Spec) -> str:
+    return hashlib.sha256(json.dumps(spec.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def batches(spec: Spec, size: int) -> list[list[int]]:
+    n = spec.n_samples
+    return [list(range(s, min(n, s + size))) for s in range(0, n, size)]
+
+
+def write_part(rows: list[dict], path: Path) -> None:
+    """One batch's rows as a Parquet file, written whole or not at all."""
+    import pandas as pd
+
+    tmp = path.with_name(f".{path.name}.tmp")
+    pd.DataFrame(rows).to_parquet(tmp, index=False)
+    os.replace(tmp, path)
+
+
+def read_table(study_dir: Path):
+    """The study's rows, sorted by (sample, scenario, controller, plant)."""
+    import pandas as pd
+
+    parts = sorted((Path(study_dir) / "rows").glob("part-*.parquet"))
+    if not parts:
+        return pd.DataFrame()
+    df = pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True)
+    return df.sort_values(["sample", "scenario", "controller", "plant"], kind="stable").reset_index(drop=True)
+
+
+def _client(workers: int | None, scheduler: str | None, timeout: float):
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            return Client(scheduler, timeout=timeout), None
+        except (OSError, TimeoutError) as exc:
+            raise ConfigError(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s ({type(exc).__name__}); "
+                              "check --scheduler") from None
+    cluster = LocalCluster(  # one thread per worker: the runs are single-threaded numpy/MuJoCon_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                           dashboard_address=None, silence_logs=50)
+    return Client(cluster), cluster
+
+
+def execute(spec: Spec, study_dir: Path, workers: int | None = None, scheduler: str | None = None,
+            batch: int = 4, quiet: bool = False, timeout: float = 10.0) -> Path:
+    """Run the missing batches of `spec` into study_dir/rows/ (one Parquet file per batch)."""
+    from dask.distributed import as_completed
+
+    rows_dir = study_dir / "rows"
+    rows_dir.mkdir(parents=True, exist_ok=True)
+    all_batches = batches(spec, batch)
+    todo = [(j, b) for j, b in enumerate(all_batches) if not (rows_dir / f"part-{j:05d}.parquet").exists()]
+    n_rows = len(spec.scenarios) * len(spec.controllers) * len(spec.plants)
+    bar = None
+    if not quiet:
+        from tqdm import tqdm
+
+        done_rows = (len(all_batches) - len(todo)) and sum(len(b) for j, b in enumerate(all_batches)
+                                                           if (rows_dir / f"part-{j:05d}.parquet").exists()) * n_rows
+        bar = tqdm(total=spec.n_samples * n_rows, initial=done_rows, unit="row", desc=f"study {spec.name}",
+                   file=sys.stderr, dynamic_ncols=True)
+    if not todo:
+        return study_dir
+    client, cluster = _client(workers, scheduler, timeout)
+    try:
+        spec_d = spec.to_dict()
+        futures = {client.submit(run_batch, spec_d, b, key=f"cddr-{spec_hash(spec)}-{j}", pure=False, retries=2): j
+                   for j, b in todo}
+        for fut in as_completed(futures):
+            j = futures[fut]
+            rows = fut.result()
+            write_part(rows, rows_dir / f"part-{j:05d}.parquet")
+            if bar is not None:
+                bar.update(len(rows))
+    finally:
+        if bar is not None:
+            bar.close()
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return study_dir
+
+
+# ---- the report ----
+
+def summary(df):
+    """mean / p5 / p50 / p95 of ISE, max deviation and min tension per (scenario, plant, controller)."""
+    ok = df[df["status"] == "ok"]
+    out = []
+    for (sc, pl, c), g in ok.groupby(["scenario", "plant", "controller"], sort=True):
+        row = {"scenario": sc, "plant": pl, "controller": c, "runs": len(g)}
+        for m in ("ise", "max_deviation", "tension_min"):
+            v = g[m].dropna().to_numpy()
+            for name, fn in (("mean", np.mean), ("p5", lambda a: np.percentile(a, 5)), ("p50", np.median),
+                             ("p95", lambda a: np.percentile(a, 95))):
+                row[f"{m}_{name}"] = float(fn(v)) if len(v) else np.nan
+        out.append(row)
+    import pandas as pd
+
+    return pd.DataFrame(out)
+
+
+def rank_first(df):
+    """P(each controller has the lowest ISE) per (scenario, plant), over the samples."""
+    import pandas as pd
+
+    ok = df[df["status"] == "ok"]
+    out = []
+    for (sc, pl), g in ok.groupby(["scenario", "plant"], sort=True):
+        wide = g.pivot_table(index="sample", columns="controller", values="ise")
+        wide = wide.dropna()
+        best = wide.idxmin(axis=1)
+        for c in wide.columns:
+            out.append({"scenario": sc, "plant": pl, "controller": c, "p_first": float(np.mean(best == c)), "samples": len(wide)})
+    return pd.DataFrame(out)
+
+
+def drivers(df, params: list[str]):
+    """Spearman rank correlation of each uncertain parameter with ISE per (scenario, plant, controller)."""
+    import pandas as pd
+    from scipy.stats import spearmanr
+
+    ok = df[df["status"] == "ok"]
+    out = []
+    for (sc, pl, c), g in ok.groupby(["scenario", "plant", "controller"], sort=True):
+        for p in params:
+            if p in g and g[p].nunique() > 1 and g["ise"].nunique() > 1:
+                rho = spearmanr(g[p], g["ise"]).statistic
+                out.append({"scenario": sc, "plant": pl, "controller": c, "parameter": p, "spearman_ise": float(rho)})
+    return pd.DataFrame(out)
+
+
+def report(study_dir: Path) -> str:
+    from .registry import controllers
+    from .report import markdown_table
+
+    spec = parse_spec_light(json.loads((study_dir / "spec.json").read_text())["spec"])
+    df = read_table(study_dir)
+    params = [c for c in df.columns if c.startswith(("robot.", "scenario.", "controller.", "plant.", "push.force"))
+              or c == "anchor_error_rms"]
+    s, r, dr = summary(df), rank_first(df), drivers(df, params)
+    lab = lambda c: controllers.label(c) if c in controllers else c  # noqa: E731
+    parts = [f"# Study {spec.name}: {spec.n_samples} samples × {len(spec.scenarios)} scenarios × "
+             f"{len(spec.controllers)} controllers × {len(spec.plants)} plants", "",
+             f"Rows: {len(df)} ({int((df['status'] == 'ok').sum())} ok, {int((df['status'] == 'failed').sum())} failed, "
+             f"{int((df['status'] == 'refused').sum())} refused before simulating). Seed {spec.seed}. "
+             f"Uncertain: {', '.join(spec.uncertain) or 'none'}; grid: {', '.join(spec.grid) or 'none'}.", "",
+             "## ISE (x + y), max deviation (m), min tension (N): mean / p5 / p50 / p95", ""]
+    rows = [[x.scenario, x.plant, lab(x.controller), str(x.runs)]
+            + [f"{getattr(x, f'{m}_{q}'):.4g}" for m in ("ise", "max_deviation", "tension_min") for q in ("mean", "p5", "p50", "p95")]
+            for x in s.itertuples()]
+    parts += [markdown_table(["scenario", "plant", "controller", "runs"] + [f"{m} {q}" for m in ("ISE", "max dev", "min T")
+                                                                          for q in ("mean", "p5", "p50", "p95")], rows), ""]
+    parts += ["## Probability of the lowest ISE", ""]
+    parts += [markdown_table(["scenario", "plant", "controller", "P(first)", "samples"],
+                             [[x.scenario, x.plant, lab(x.controller), f"{x.p_first:.3f}", str(x.samples)] for x in r.itertuples()]), ""]
+    findings = []
+    for (sc, pl), g in s.groupby(["scenario", "plant"]):
+        spread = (g["ise_p95"] - g["ise_p5"]) / g["ise_p50"]
+        best = g.loc[g["ise_p95"].idxmin()]
+        steady = g.loc[spread.idxmin()]
+        findings.append(f"- {sc}, {pl}: lowest p95 ISE {lab(best.controller)} ({best.ise_p95:.4g}); narrowest relative "
+                        f"spread (p95 − p5)/p50 {lab(steady.controller)} ({spread.min():.3f})"
+                        + (f"; SMC's spread {spread[g['controller'] == 'smc'].iloc[0]:.3f} against PI's "
+                           f"{spread[g['controller'] == 'pi'].iloc[0]:.3f}" if {"smc", "pi"} <= set(g["controller"]) else "") + ".")
+    parts += ["## What the numbers show", "", *findings, ""]
+    if len(dr):
+        parts += ["## Which uncertainty drives ISE (Spearman rank correlation)", ""]
+        top = dr.loc[dr.groupby(["scenario", "plant", "controller"])["spearman_ise"].apply(lambda v: v.abs().idxmax())]
+        parts += [markdown_table(["scenario", "plant", "controller", "strongest parameter", "ρ"],
+                                 [[x.scenario, x.plant, lab(x.controller), x.parameter, f"{x.spearman_ise:+.3f}"]
+                                  for x in top.itertuples()]), ""]
+        parts += ["All correlations: drivers.csv. Figures: study_ise.png (ECDF of ISE per controller).", ""]
+    s.to_csv(study_dir / "summary.csv", index=False)
+    r.to_csv(study_dir / "rank_first.csv", index=False)
+    dr.to_csv(study_dir / "drivers.csv", index=False)
+    _ecdf_figure(df, study_dir / "study_ise.png")
+    return "\n".join(parts) + "\n"
+
+
+def _ecdf_figure(df, path: Path):
+    from .plots import PAGE, _plt, save_figure
+    from .registry import controllers
+
+    plt = _plt()
+    ok = df[df["status"] == "ok"]
+    groups = sorted(ok.groupby(["scenario", "plant"]).groups)
+    if not groups:
+        return None
+    fig, axes = plt.subplots(1, len(groups), figsize=(PAGE, 2.2), squeeze=False)
+    for ax, (sc, pl) in zip(axes[0], groups):
+        g = ok[(ok.scenario == sc) & (ok.plant == pl)]
+        for c, gc in g.groupby("controller"):
+            v = np.sort(gc["ise"].to_numpy())
+            col = controllers.color(c)[:3] if c in controllers else None
+            ax.step(v, np.arange(1, len(v) + 1) / len(v), where="post", color=col,
+                    label=controllers.label(c) if c in controllers else c)
+        ax.set_xscale("log")
+        ax.set_title(f"{sc}, {pl}")
+        ax.set_xlabel("ISE x + y")
+    axes[0, 0].set_ylabel("fraction of samples")
+    axes[0, 0].legend(loc="lower right")
+    return save_figure(fig, path)
+
+
+# ---- command line ----
+
+def load_spec(arg: str) -> dict:
+    if arg in BUILTIN:
+        return json.loads(json.dumps(BUILTIN[arg]))
+    p = Path(arg)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError(f"no built-in study {arg!r} (built-ins: {', '.join(BUILTIN)}) and cannot read it as a file: "
+                          f"{exc.strerror}") from None
+    try:
+        if p.suffix == ".toml":
+            import tomllib
+
+            return tomllib.loads(text)
+        return json.loads(text)
+    except ValueError as exc:
+        raise ConfigError(f"study spec {p} is not valid {p.suffix.lstrip('.').upper() or 'JSON'}: {exc}") from None
+
+
+def _grid_arg(text: str) -> tuple[str, list]:
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected FIELD=V1,V2,..., got {text!r}")
+    k, _, v = text.partition("=")
+    vals = []
+    for x in v.split(","):
+        try:
+            vals.append(json.loads(x))
+        except ValueError:
+            vals.append(x)
+    return k.strip(), vals
+
+
+def main(argv: list[str] | None = None) -> int:
+    from . import cli
+    from .rundir import check_writable, utc_stamp
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    p = cli.Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                   epilog="exit codes: 0 done, 1 failed, 2 bad input, 130 interrupted")
+    p.add_argument("spec", nargs="?", help=f"a built-in study ({', '.join(BUILTIN)}) or a TOML/JSON spec file")
+    p.add_argument("--samples", type=cli.integer, default=None, help="Monte Carlo samples per grid point")
+    p.add_argument("--seed", type=cli.integer, default=None)
+    p.add_argument("--duration", type=cli.finite_float("--duration"), default=None, help="simulated time per run, s")
+    p.add_argument("--grid", type=_grid_arg, action="append", default=None, metavar="FIELD=V1,V2",
+                   help="a grid over a field, e.g. robot.mass=0.05,0.1,0.2 (repeatable)")
+    p.add_argument("--out", type=Path, default=Path("runs"), help="where the study directory goes")
+    p.add_argument("--resume", type=Path, default=None, metavar="DIR", help="finish a study directory")
+    p.add_argument("--workers", type=cli.integer, default=None, help="local Dask workers (default: all cores)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="use this Dask scheduler (tcp://host:8786)")
+    p.add_argument("--batch", type=cli.integer, default=4, help="samples per task")
+    p.add_argument("--timeout", type=cli.finite_float("--timeout"), default=10.0, help="seconds to reach --scheduler")
+    p.add_argument("--quiet", action="store_true")
+    try:
+        a = p.parse_args(cli.join_negative_values(argv, p))
+        if a.resume is not None:
+            try:
+                saved = json.loads((a.resume / "spec.json").read_text())
+            except (OSError, ValueError):
+                raise ConfigError(f"--resume {a.resume}: not a study directory (no readable spec.json)") from None
+            spec = parse_spec(saved["spec"])
+            a.batch = int(saved.get("batch", a.batch))  # the part files are numbered by the study's own batches
+            study_dir = a.resume
+        else:
+            if not a.spec:
+                raise ConfigError("name a study: robustness, or a spec file (see --help)")
+            d = load_spec(a.spec)
+            for k, v in (("samples", a.samples), ("seed", a.seed), ("duration", a.duration)):
+                if v is not None:
+                    d[k] = v
+            if a.grid:
+                d["grid"] = {**d.get("grid", {}), **dict(a.grid)}
+            spec = parse_spec(d)
+            if a.workers is not None and a.workers < 1:
+                raise ConfigError("--workers must be >= 1")
+            if a.batch < 1:
+                raise ConfigError("--batch must be >= 1")
+            if a.scheduler:  # reach it before writing anything
+                client, _ = _client(None, a.scheduler, a.timeout)
+                client.close()
+            check_writable(a.out)
+            study_dir = a.out / f"study-{spec.name}-{utc_stamp()}"
+            n = 2
+            while study_dir.exists():
+                study_dir = a.out / f"study-{spec.name}-{utc_stamp()}-{n}"
+                n += 1
+            study_dir.mkdir()
+            (study_dir / "spec.json").write_text(json.dumps({"spec": spec.to_dict(), "hash": spec_hash(spec), "batch": a.batch}, indent=2,
+                                                            sort_keys=True) + "\n")
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    except (ConfigError, OSError) as exc:
+        cli.print_error(PROG, "error", str(exc))
+        return 2
+    t0 = time.perf_counter()
+    try:
+        execute(spec, study_dir, a.workers, a.scheduler, a.batch, a.quiet, a.timeout)
+        text = report(study_dir)
+        (study_dir / "report.md").write_text(text)
+    except ConfigError as exc:
+        cli.print_error(PROG, "error", str(exc))
+        return 2
+    except KeyboardInterrupt:
+        cli.print_error(PROG, "interrupted", f"finished batches are kept; resume with --resume {study_dir}")
+        return 130
+    if not a.quiet:
+        try:
+            print(text)
+            print(f"wrote {study_dir} in {time.perf_counter() - t0:.1f} s")
+        except OSError:
+            pass
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,136 @@
+"""Studies: a row depends only on (spec, seed, sample) — the same table on 1 and 2 workers,
+after a resume, and after a worker is killed mid-study — and bad specs are one line."""
+
+import json
+import threading
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cddr_mj import study
+
+SPEC = {
+    "name": "t", "scenarios": ["step"], "controllers": ["pi", "smc"], "plants": ["kinematic", "physics"],
+    "duration": 2.0, "samples": 6, "seed": 3,
+    "uncertain": {"robot.mass": {"dist": "lognormal", "mean": 0.1, "sigma": 0.3, "low": 0.05, "high": 0.5},
+                  "robot.anchor_error": {"dist": "normal", "std": 0.003},
+                  "scenario.sensor_noise": {"dist": "uniform", "low": 0.0, "high": 5e-4},
+                  "push.force": {"dist": "uniform", "low": 0.0, "high": 3.0}},
+}
+
+
+def run(tmp_path, name, argv):
+    f = tmp_path / f"{name}.json"
+    f.write_text(json.dumps(SPEC))
+    out = tmp_path / name
+    assert study.main([str(f), "--quiet", "--out", str(out), "--batch", "2", *argv]) == 0
+    (d,) = out.iterdir()
+    return d
+
+
+def test_one_and_two_workers_give_identical_tables(tmp_path):
+    a = study.read_table(run(tmp_path, "one", ["--workers", "1"]))
+    b = study.read_table(run(tmp_path, "two", ["--workers", "2"]))
+    assert len(a) == 6 * 2 * 2 and (a["status"] == "ok").all()
+    pd.testing.assert_frame_equal(a, b)
+    assert a.groupby("sample")["robot.mass"].nunique().max() == 1  # one draw per sample, shared by its rows
+    assert a["robot.mass"].nunique() == 6
+
+
+def test_rows_equal_a_direct_run_of_the_sampled_config(tmp_path):
+    d = run(tmp_path, "direct", ["--workers", "1"])
+    t = study.read_table(d)
+    spec = study.parse_spec(SPEC)
+    import cddr_mj
+
+    cfg = study.sample_config(spec, "step", 4)
+    m = cddr_mj.simulate(cfg, "smc", "physics").metrics()
+    row = t[(t["sample"] == 4) & (t.controller == "smc") & (t.plant == "physics")].iloc[0]
+    assert row["ise_x"] == m["ise"]["x"] and row["ise"] == m["ise"]["x"] + m["ise"]["y"]
+    assert cfg.robot.anchor_offsets and cfg.scenario.disturbances  # the controller's anchors are nominal
+    assert cfg.robot.anchors == cddr_mj.config().robot.anchors
+
+
+def test_resume_redoes_only_what_is_missing(tmp_path):
+    d = run(tmp_path, "r", ["--workers", "1"])
+    full = study.read_table(d)
+    parts = sorted((d / "rows").glob("part-*.parquet"))
+    keep = {p.name: p.stat().st_mtime_ns for p in parts[1:]}
+    parts[0].unlink()
+    assert study.main(["--resume", str(d), "--quiet", "--workers", "1"]) == 0
+    pd.testing.assert_frame_equal(study.read_table(d), full)
+    assert {p.name: p.stat().st_mtime_ns for p in sorted((d / "rows").glob("part-*.parquet"))[1:]} == keep
+    assert (d / "report.md").read_text().startswith("# Study t")
+
+
+def test_a_killed_worker_loses_and_duplicates_no_row(tmp_path):
+    psutil = pytest.importorskip("psutil")
+    ref = study.read_table(run(tmp_path, "ref", ["--workers", "1"]))
+    spec = dict(SPEC, samples=12)
+    f = tmp_path / "k.json"
+    f.write_text(json.dumps(spec))
+    killed = []
+
+    def killer():
+        me = psutil.Process()
+        for _ in range(600):
+            time.sleep(0.05)
+            workers = [p for p in me.children(recursive=True) if "dask" in " ".join(p.cmdline()).lower()
+                       or "multiprocessing" in " ".join(p.cmdline())]
+            parts = list((tmp_path / "k").glob("*/rows/part-*.parquet"))
+            if parts and workers:
+                workers[-1].kill()
+                killed.append(workers[-1].pid)
+                return
+
+    th = threading.Thread(target=killer)
+    th.start()
+    assert study.main([str(f), "--quiet", "--out", str(tmp_path / "k"), "--batch", "1", "--workers", "2"]) == 0
+    th.join()
+    assert killed, "no worker was killed"
+    (d,) = (tmp_path / "k").iterdir()
+    t = study.read_table(d)
+    assert len(t) == 12 * 4 and not t.duplicated(["sample", "scenario", "controller", "plant"]).any()
+    pd.testing.assert_frame_equal(t[t["sample"] < 6].reset_index(drop=True), ref)
+
+
+@pytest.mark.parametrize("patch, words", [
+    ({"uncertain": {"robot.massa": {"dist": "uniform", "low": 0.1, "high": 0.2}}}, "unknown field 'robot.massa'"),
+    ({"uncertain": {"robot.mass": {"dist": "normal", "mean": 0.1, "std": 1.0}}}, "mass must be > 0"),
+    ({"uncertain": {"robot.mass": {"dist": "cauchy"}}}, "dist must be one of"),
+    ({"samples": 0}, "--samples must be >= 1"),
+    ({"colour": 1}, "study spec has no key 'colour'"),
+])
+def test_bad_specs_are_one_line_and_write_nothing(tmp_path, capsys, patch, words):
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps({**SPEC, **patch}))
+    assert study.main([str(f), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert words in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not (tmp_path / "o").exists() or list((tmp_path / "o").iterdir()) == []
+
+
+def test_unreachable_scheduler_is_one_line_within_the_timeout(tmp_path, capsys):
+    t = time.perf_counter()
+    assert study.main(["robustness", "--samples", "1", "--scheduler", "tcp://127.0.0.1:9", "--timeout", "2",
+                       "--out", str(tmp_path / "o")]) == 2
+    assert time.perf_counter() - t < 30
+    err = capsys.readouterr().err
+    assert "cannot reach the Dask scheduler" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o").exists() or list((tmp_path / "o").iterdir()) == []
+
+
+def test_draws_follow_their_distributions():
+    rng = np.random.default_rng(0)
+    x = study.draw({"dist": "lognormal", "mean": 0.1, "sigma": 0.2}, rng, 20000)
+    assert np.median(x) == pytest.approx(0.1, rel=0.02)
+    x = study.draw({"dist": "normal", "mean": 1.0, "std": 2.0, "low": 0.0}, rng, 20000)
+    assert x.min() == 0.0 and np.mean(x == 0.0) == pytest.approx(0.3085, abs=0.02)
+    x = study.draw({"dist": "uniform", "low": 2.0, "high": 3.0}, rng, 20000)
+    assert 2.0 <= x.min() and x.max() <= 3.0 and np.mean(x) == pytest.approx(2.5, abs=0.01)
+
+
+def test_study_help():
+    assert study.main(["--help"]) == 0
