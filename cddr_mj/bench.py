@@ -176,7 +176,98 @@ def bench_pipeline() -> None:
           f"its {len(idx)} frames alone {alone:.1f} s; ratio {whole / alone:.2f}x (goal <= 1.3x)")
 
 
-BENCHES = {"physics": bench_physics, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline}
+def _study_cfgs(b0: int, b1: int, seconds: float):
+    from .config import RunConfig, ScenarioConfig
+    from .config import RobotConfig
+
+    masses = np.linspace(0.05, 0.3, 64)
+    return [RunConfig(scenario=ScenarioConfig(kind="square", duration=seconds), plants=("physics",),
+                      robot=RobotConfig(mass=float(masses[b % 64]))) for b in range(b0, b1)]
+
+
+def _study_part(args):
+    from .batch import simulate_batch
+
+    b0, b1, seconds, controllers = args
+    cfgs = _study_cfgs(b0, b1, seconds)
+    t = time.perf_counter()
+    for c in controllers:
+        simulate_batch(cfgs, c)
+    return time.perf_counter() - t
+
+
+def _raw_part(args):
+    import mujoco
+
+    from .model import build_model
+
+    nsteps, = args
+    m = build_model()
+    d = mujoco.MjData(m)
+    d.ctrl[:] = -0.001
+    t = time.perf_counter()
+    mujoco.mj_step(m, d, nstep=nsteps)
+    return time.perf_counter() - t
+
+
+def _ceiling_part(args):
+    from mujoco import rollout
+
+    from .model import build_model
+
+    n_models, nsteps = args
+    models = [build_model(c.robot) for c in _study_cfgs(0, n_models, 1.0)]
+    import mujoco
+
+    d = mujoco.MjData(models[0])
+    state = np.zeros((n_models, mujoco.mj_stateSize(models[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)))
+    for i, m in enumerate(models):
+        dd = mujoco.MjData(m)
+        mujoco.mj_getState(m, dd, state[i], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    ctrl = np.full((n_models, 100, 4), -0.001)
+    out = np.zeros((n_models, 100, state.shape[1]))
+    sens = np.zeros((n_models, 100, models[0].nsensordata))
+    r = rollout.Rollout(nthread=0)
+    t = time.perf_counter()
+    for _ in range(nsteps // 100):
+        r.rollout(models, [d], state, ctrl, nstep=100, skip_checks=True, state=out, sensordata=sens)
+        state = out[:, -1].copy()
+    return time.perf_counter() - t
+
+
+def bench_study(batch: int = 64, seconds: float = 110.0) -> None:
+    """B physics runs of the square per controller in lock-step, spread over the cores, against
+    one plain mj_step loop per core over the same total steps, and rollout alone (the ceiling)."""
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    cores = os.cpu_count() or 1
+    controllers = ("pi", "smc", "fuzzy_smc")
+    steps_per_run = int(round(seconds / 0.001))
+    total = batch * len(controllers) * steps_per_run
+    cuts = np.linspace(0, batch, cores + 1).astype(int)
+    ctx = mp.get_context("fork")
+    with cf.ProcessPoolExecutor(cores, mp_context=ctx) as ex:
+        list(ex.map(_raw_part, [(1000,)] * cores))  # warm the workers
+        t = time.perf_counter()
+        list(ex.map(_study_part, [(int(a), int(b), seconds, controllers) for a, b in zip(cuts[:-1], cuts[1:])]))
+        study_wall = time.perf_counter() - t
+        t = time.perf_counter()
+        list(ex.map(_raw_part, [(total // cores,)] * cores))
+        raw_wall = time.perf_counter() - t
+        t = time.perf_counter()
+        per = batch * len(controllers) // cores
+        list(ex.map(_ceiling_part, [(min(per, 64), (total // cores) // min(per, 64))] * cores))
+        ceil_wall = time.perf_counter() - t
+    raw, ours, ceil = total / raw_wall, total / study_wall, total / ceil_wall
+    print(f"study: {batch} square runs x {len(controllers)} controllers x {seconds:g} s on the physics plant, "
+          f"{cores} processes: {ours / 1e6:.3f} M steps/s; raw mj_step {raw / 1e6:.3f} M steps/s; "
+          f"study throughput {ours / raw:.2f}x raw (goal >= 0.7x); ceiling (rollout alone, constant controls) "
+          f"{ceil / 1e6:.3f} M steps/s = {ceil / raw:.2f}x raw")
+
+
+BENCHES = {"physics": bench_physics, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
+           "study": bench_study}
 
 
 def main(argv: list[str] | None = None) -> int:

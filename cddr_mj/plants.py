@@ -266,10 +266,14 @@ class PhysicsPlant(Plant, _Grid):
         self.infeasible = 0
         return self._out[0, :2].copy()
 
-    def hold(self, ldot):
+    def prepare(self, ldot, t_des=None) -> np.ndarray:
+        """The controls (steps, ncontrol) that hold `ldot` for one sample period, with the
+        tension feed-forward (t_des: given by a batch, else computed here) and the pushes;
+        also moves intvelocity setpoints in the state."""
         k, s = self.k, self.steps
         if self.taut:
-            t_des = self.tension_setpoint(self._out[k * s, :2])
+            if t_des is None:
+                t_des = self.tension_setpoint(self._out[k * s, :2])
             self._setpoints[k] = t_des
             if self._kp is None:  # velocity servo: force kv (c - Ldot) = kv (Ldot_cmd - Ldot) - t_des
                 self._ctrl[0, :, :4] = ldot - t_des / self.robot.kv
@@ -286,16 +290,17 @@ class PhysicsPlant(Plant, _Grid):
                 on = (t >= t0 - 1e-12) & (t < t0 + dur - 1e-12)
                 f[on] += (fx, fy)
             self._ctrl[0, :, self._fx : self._fx + 2] = f
-        self._rollout.rollout(
-            [self.model], [self.data], self._state0, self._ctrl, control_spec=self._control_spec,
-            nstep=s, skip_checks=True, state=self._states, sensordata=self._sens,
-        )
-        self._state0[0] = self._states[0, -1]
+        return self._ctrl[0]
+
+    def absorb(self, states: np.ndarray, sens: np.ndarray) -> np.ndarray:
+        """Record one sample period's post-step states and sensors; returns the new position."""
+        k, s = self.k, self.steps
+        self._state0[0] = states[-1]
         base = k * s
         rows = self._out[base + 1 : base + 1 + s]
-        rows[:, 0:2] = self._states[0, :, self._qpos : self._qpos + 2]
-        rows[:, 2:4] = self._states[0, :, self._qvel : self._qvel + 2]
-        rows[:, 4:8] = self._sens[0, :, self._force : self._force + 4]
+        rows[:, 0:2] = states[:, self._qpos : self._qpos + 2]
+        rows[:, 2:4] = states[:, self._qvel : self._qvel + 2]
+        rows[:, 4:8] = sens[:, self._force : self._force + 4]
         self.k += 1
         t = (base + s) * self.dt
         warn = self._warnings()
@@ -306,6 +311,14 @@ class PhysicsPlant(Plant, _Grid):
         p = self._out[base + s, :2]
         self.check(p, t)
         return p.copy()
+
+    def hold(self, ldot):
+        self.prepare(ldot)
+        self._rollout.rollout(
+            [self.model], [self.data], self._state0, self._ctrl, control_spec=self._control_spec,
+            nstep=self.steps, skip_checks=True, state=self._states, sensordata=self._sens,
+        )
+        return self.absorb(self._states[0], self._sens[0])
 
     def observe(self):
         row = self._out[self.k * self.steps]

@@ -205,6 +205,7 @@ def sample_config(spec: Spec, scenario: str, sample: int):
         kw["duration"] = spec.duration
     base = api.config(scenario, **kw).to_dict()
     values = {**spec.base, **sample_values(spec, sample)}
+    base["scenario"]["seed"] = int(np.random.default_rng([spec.seed, sample, 1]).integers(2**31))  # noise per sample
     for k, v in values.items():
         if k == "robot.anchor_error":
             base["robot"]["anchor_offsets"] = [[v[2 * i], v[2 * i + 1]] for i in range(4)]
@@ -213,6 +214,8 @@ def sample_config(spec: Spec, scenario: str, sample: int):
             a = values["push.angle"]
             base["scenario"]["disturbances"] = [[dur / 2, 0.2, v * np.cos(a), v * np.sin(a)]]
         elif k == "push.angle":
+            continue
+        elif k == "scenario.seed":
             continue
         elif k == "scenario.delay":
             _set(base, k, int(v))
@@ -240,40 +243,49 @@ def row_metrics(m: dict) -> dict:
 
 
 def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
-    """Every (scenario, controller, plant) of the given samples: the rows (runs on a worker)."""
+    """Every (scenario, controller, plant) of the given samples: the rows (runs on a worker).
+    Physics runs of one scenario and controller go through `batch.simulate_batch` in lock-step."""
     from .analysis import metrics
+    from .batch import simulate_batch
     from .experiment import validate
     from .simulation import SimulationError, simulate
 
     spec = parse_spec_light(spec_dict)
-    rows = []
-    for i in samples:
-        vals = sample_values(spec, i)
-        flat = {}
-        for k, v in vals.items():
-            if k == "robot.anchor_error":
-                flat["anchor_error_rms"] = float(np.sqrt(np.mean(np.square(v))))
-            else:
-                flat[k] = v
-        for scenario in spec.scenarios:
-            cfg = sample_config(spec, scenario, i)
+    rows: dict[tuple, dict] = {}
+    for scenario in spec.scenarios:
+        cfgs, flats, refused = {}, {}, {}
+        for i in samples:
+            vals = sample_values(spec, i)
+            flats[i] = {("anchor_error_rms" if k == "robot.anchor_error" else k):
+                        (float(np.sqrt(np.mean(np.square(v)))) if k == "robot.anchor_error" else v) for k, v in vals.items()}
+            cfgs[i] = sample_config(spec, scenario, i)
             try:
-                validate(cfg)
-                refused = None
+                validate(cfgs[i])
             except ConfigError as exc:
-                refused = str(exc)
-            for plant in cfg.plant_names:
-                for c in cfg.controller_names:
-                    row = {"sample": i, "scenario": scenario, "controller": c, "plant": plant, **flat}
-                    if refused:
-                        row.update({k: np.nan for k in METRIC_COLUMNS}, status="refused", message=refused)
+                refused[i] = str(exc)
+        c0 = cfgs[samples[0]]
+        for plant in c0.plant_names:
+            for c in c0.controller_names:
+                ok = [i for i in samples if i not in refused]
+                done: dict[int, Any] = {}
+                if plant == "physics" and len(ok) > 1:
+                    try:
+                        for i, r in zip(ok, simulate_batch([cfgs[i] for i in ok], c)):
+                            done[i] = r
+                    except SimulationError:
+                        done = {}
+                for i in samples:
+                    row = {"sample": i, "scenario": scenario, "controller": c, "plant": plant, **flats[i]}
+                    if i in refused:
+                        row.update({k: np.nan for k in METRIC_COLUMNS}, status="refused", message=refused[i])
                     else:
                         try:
-                            row.update(row_metrics(metrics(simulate(cfg, c, plant))), status="ok", message="")
+                            r = done[i] if i in done else simulate(cfgs[i], c, plant)
+                            row.update(row_metrics(metrics(r)), status="ok", message="")
                         except SimulationError as exc:
                             row.update({k: np.nan for k in METRIC_COLUMNS}, status="failed", message=str(exc))
-                    rows.append(row)
-    return rows
+                    rows[(i, scenario, c, plant)] = row
+    return [rows[k] for k in sorted(rows)]
 
 
 def parse_spec_light(d: dict) -> Spec:
