@@ -32,6 +32,9 @@ from .kinematics import cable_lengths, cable_rates, jacobian, pseudo_inverse
 from .registry import plants
 
 
+MAX_RK_STEPS = 20000  # per hold: far beyond any well-posed hold (tens of steps), well before a hang
+
+
 class PlantError(RuntimeError):
     """The plant's state became unusable (NaN, a MuJoCo warning, a runaway)."""
 
@@ -148,11 +151,17 @@ class KinematicPlant(Plant, _Grid):
             lambda t, y: self._rhs(t, y, ldot_list), 0.0, self._p[base], grid[-1], rtol=self.rtol, atol=self.atol
         )
         done = 0
+        steps0 = self.rk_steps
         while done < s:
             msg = solver.step()
             if solver.status == "failed":
                 raise PlantError(f"RK45 failed at t={(k * s) * self.dt + solver.t:.3f} s: {msg}")
             self.rk_steps += 1
+            if not (self.lo[0] < solver.y[0] < self.hi[0] and self.lo[1] < solver.y[1] < self.hi[1]):
+                # the effector leaves the frame inside the hold: stop here, before J turns singular
+                self.check(solver.y, (k * s) * self.dt + solver.t)
+            if self.rk_steps - steps0 > MAX_RK_STEPS:
+                raise PlantError(f"RK45 needed more than {MAX_RK_STEPS} steps in one hold at t={(k * s) * self.dt:.3f} s")
             upto = s if solver.status == "finished" else int(np.searchsorted(grid, solver.t, side="right"))
             if upto > done:
                 self._p[base + 1 + done : base + 1 + upto] = solver.dense_output()(grid[done:upto]).T

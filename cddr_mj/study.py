@@ -323,7 +323,13 @@ def read_table(study_dir: Path):
 
 
 def _client(workers: int | None, scheduler: str | None, timeout: float):
+    import logging
+
     from dask.distributed import Client, LocalCluster
+
+    for name in ("distributed", "distributed.scheduler", "distributed.nanny", "distributed.core", "distributed.worker",
+                 "distributed.http.proxy"):
+        logging.getLogger(name).setLevel(logging.ERROR)  # a study's progress is its bar, not Dask's log
 
     if scheduler:
         try:

@@ -58,6 +58,39 @@ class Objective:
 
 
 @dataclass(frozen=True)
+class RobustObjective:
+    """A study statistic of ISE (x + y) over an uncertainty set, as a function of some gains:
+    every sample of `spec` (study.Spec as a dict) run with the gains set; statistic
+    "mean" or "p95". The samples are the same for every evaluation (common random numbers)."""
+
+    spec: dict
+    controller: str
+    scenario: str
+    plant: str
+    names: tuple[str, ...]
+    statistic: str = "mean"
+
+    def __call__(self, values: Sequence[float]) -> float:
+        from .analysis import metrics
+        from .study import parse_spec_light, sample_config
+        from .simulation import SimulationError, simulate
+
+        spec = parse_spec_light(self.spec)
+        base = dict(spec.base)
+        base.update({f"controller.{self.controller}.{n}": float(v) for n, v in zip(self.names, values)})
+        spec = dataclasses.replace(spec, base=base, controllers=(self.controller,), plants=(self.plant,),
+                                   scenarios=(self.scenario,))
+        ise = []
+        for i in range(spec.n_samples):
+            try:
+                m = metrics(simulate(sample_config(spec, self.scenario, i), self.controller, self.plant))
+                ise.append(m["ise"]["x"] + m["ise"]["y"])
+            except (SimulationError, ConfigError):
+                ise.append(PENALTY)
+        return float(np.mean(ise) if self.statistic == "mean" else np.percentile(ise, 95))
+
+
+@dataclass(frozen=True)
 class TuneResult:
     names: tuple[str, ...]
     best: dict[str, float]
@@ -204,6 +237,12 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
     p.add_argument("--duration", type=cli.finite_float("--duration"), default=ScenarioConfig().duration)
     p.add_argument("--ts", type=cli.finite_float("--ts"), default=0.1)
     p.add_argument("--workers", type=cli.integer, default=None, help="processes (default: all cores)")
+    p.add_argument("--robust", default=None, metavar="STUDY",
+                   help="minimise a statistic of ISE over this study's uncertainty set (robustness, or a spec file)")
+    p.add_argument("--samples", type=cli.integer, default=16, help="--robust: samples of the uncertainty set")
+    p.add_argument("--statistic", choices=["mean", "p95"], default="mean", help="--robust: what to minimise")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="--robust: evaluate on this Dask scheduler "
+                   "(default: a local Dask cluster of --workers)")
     p.add_argument("--out", type=Path, default=Path("runs"))
     try:
         a = p.parse_args(cli.join_negative_values(argv, p))
@@ -233,14 +272,38 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
         from .experiment import validate
 
         validate(cfg)
+        robust = None
+        if a.robust:
+            from . import study
+
+            if a.samples < 1:
+                raise ConfigError("--samples must be >= 1")
+            d = study.load_spec(a.robust)
+            d.update(samples=a.samples, duration=a.duration)
+            robust = study.parse_spec(d)
         rd = RunDir(a.out, f"tune-{a.scenario}-{name}-{utc_stamp()}")
     except (ConfigError, OSError) as exc:
         cli.print_error(prog, "error", str(exc))
         return 2
     try:
-        with default_executor(a.workers) as ex:
-            res = tune(cfg, a.controller, a.plant, names, a.grid, a.max_evals, ex)
-        rd.write_json("config.json", {"config": cfg.to_dict(), "gains": list(res.names), "grid": a.grid, "max_evals": a.max_evals})
+        if robust is None:
+            with default_executor(a.workers) as ex:
+                res = tune(cfg, a.controller, a.plant, names, a.grid, a.max_evals, ex)
+        else:
+            from .study import _client
+
+            names = tuple(names or bounds)
+            obj = RobustObjective(robust.to_dict(), name, a.scenario, a.plant, names, a.statistic)
+            client, cluster = _client(a.workers, a.scheduler, 10.0)
+            try:  # Dask's concurrent.futures executor: the same optimiser, the runs on the cluster
+                res = minimise(obj, names, [bounds[n] for n in names], [getattr(cfg.params_of(name), n) for n in names],
+                               a.grid, a.max_evals, client.get_executor())
+            finally:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+        rd.write_json("config.json", {"config": cfg.to_dict(), "gains": list(res.names), "grid": a.grid, "max_evals": a.max_evals,
+                                      "robust": None if robust is None else {"spec": robust.to_dict(), "statistic": a.statistic}})
         rd.write_json("tuning.json", res.to_dict())
         landscape_figure(res, rd.file("landscape.png"), f"{name} on {a.plant}, {a.scenario}: ISE x + y")
         path = rd.complete()
@@ -252,7 +315,8 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
         rd.fail(exc)
         raise
     gains = ", ".join(f"{k} = {v:.4g}" for k, v in res.best.items())
-    print(f"best gains: {gains}; ISE x + y = {res.best_value:.6g} after {res.evaluations} runs; wrote {path}")
+    what = "ISE x + y" if robust is None else f"{a.statistic} ISE x + y over {robust.n_samples} samples of {robust.name}"
+    print(f"best gains: {gains}; {what} = {res.best_value:.6g} after {res.evaluations} evaluations; wrote {path}")
     return 0
 
 
