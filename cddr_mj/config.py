@@ -233,6 +233,8 @@ class VideoConfig:
     width: int = 640  # --size WxH sets width and height
     height: int = 480
     per_controller: bool = option(False, "--video-per-controller", "also write video_<controller>.mp4")
+    layout: str = option("overlay", "--video-layout", "overlay: every controller in one scene; grid: one panel each",
+                         choices=("overlay", "grid"))
     trail_seconds: float = 3.0
     crf: int = 23
     preset: str = "veryfast"
@@ -241,6 +243,8 @@ class VideoConfig:
         if isinstance(self.fps, bool) or not isinstance(self.fps, int) or self.fps <= 0:
             raise ConfigError(f"fps must be a positive integer, got {self.fps!r}")
         check_number("video speed", self.speed, positive=True)
+        if self.layout not in ("overlay", "grid"):
+            raise ConfigError(f"--video-layout must be overlay or grid, got {self.layout!r}")
         for name in ("width", "height"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 16 or v > 1920 or v % 2:

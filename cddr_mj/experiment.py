@@ -245,6 +245,9 @@ def write_outputs(results: Results, path: Path, quiet: bool = True, workers: int
             child.join()
     if child is not None and child.exitcode != 0:
         raise RuntimeError(f"writing the figures failed (exit code {child.exitcode}); see the messages above")
+    from .html import write_index
+
+    write_index(path)
 
 
 def config_record(cfg: RunConfig) -> dict:

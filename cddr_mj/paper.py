@@ -468,6 +468,9 @@ def run_paper(a) -> int:
                                        "sweep": {k: [[v, c, m] for v, c, m in e] for k, e in sweep.items()},
                                        "tuning": tuning, "prediction": prediction})
         rd.write_text("report.md", report)
+        from .html import write_index
+
+        write_index(rd.path)
     if not a.quiet:
         try:
             print(report)

@@ -78,3 +78,51 @@ def comparison_pairs(plant_names) -> list[tuple[str, str]]:
     if not ideal:
         return []
     return [(ideal[0], p) for p in plant_names if p != ideal[0]]
+
+
+def main(argv: list[str] | None = None) -> int:
+    """python -m cddr_mj.report RUN_DIR: rebuild index.html (and a run's report.md) in place."""
+    import argparse
+    import json
+    import sys
+    from pathlib import Path
+
+    from . import cli
+    from .errors import ConfigError
+    from .html import write_index
+
+    prog = "python -m cddr_mj.report"
+    p = cli.Parser(prog=prog, description="Rebuild index.html (and, for a run, report.md from metrics.json) in a run, "
+                   "paper or study directory.", epilog="exit codes: 0 done, 2 bad input")
+    p.add_argument("run_dir", type=Path, nargs="+")
+    try:
+        a = p.parse_args(sys.argv[1:] if argv is None else argv)
+        for d in a.run_dir:
+            if not (d / "config.json").exists() and not (d / "spec.json").exists():
+                raise ConfigError(f"{d} is not a run, paper or study directory (no config.json or spec.json)")
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    except ConfigError as exc:
+        cli.print_error(prog, "error", str(exc))
+        return 2
+    for d in a.run_dir:
+        m = d / "metrics.json"
+        if m.exists() and not (d / "report.md").exists():
+            doc = json.loads(m.read_text())
+            if "runs" in doc:  # metrics.json has sorted keys: restore the config's order of plants and controllers
+                from .config import RunConfig
+
+                cfg = RunConfig.from_dict(json.loads((d / "config.json").read_text())["config"])
+                runs = {p: {c: doc["runs"][p][c] for c in cfg.controller_names if c in doc["runs"][p]}
+                        for p in cfg.plant_names if p in doc["runs"]}
+                comparisons = {tuple(k.split("_vs_")): {c: doc[k][c] for c in cfg.controller_names if c in doc[k]}
+                               for k in doc if "_vs_" in k}
+                (d / "report.md").write_text(run_report(doc["scenario"], runs, comparisons))
+        print(f"wrote {write_index(d)}")
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())

@@ -604,6 +604,9 @@ def main(argv: list[str] | None = None) -> int:
         execute(spec, study_dir, a.workers, a.scheduler, a.batch, a.quiet, a.timeout)
         text = report(study_dir)
         (study_dir / "report.md").write_text(text)
+        from .html import write_index
+
+        write_index(study_dir)
     except ConfigError as exc:
         cli.print_error(PROG, "error", str(exc))
         return 2

@@ -108,8 +108,65 @@ class GlyphText:
         region[:] = region + (np.asarray(rgb, dtype=np.float32) - region) * m
 
 
+def fill(frame: np.ndarray, x0: int, y0: int, x1: int, y1: int, rgb, alpha: float = 1.0) -> None:
+    """Blend a rectangle [x0, x1) x [y0, y1) of colour rgb (0-255) into the frame."""
+    h, w = frame.shape[:2]
+    x0, x1, y0, y1 = max(0, x0), min(w, x1), max(0, y0), min(h, y1)
+    if x1 <= x0 or y1 <= y0:
+        return
+    region = frame[y0:y1, x0:x1].astype(np.float32)
+    frame[y0:y1, x0:x1] = (region + (np.asarray(rgb, dtype=np.float32) - region) * alpha).astype(frame.dtype)
+
+
+def line(frame: np.ndarray, a, b, rgb, width: int = 2) -> None:
+    """A straight line from pixel a to pixel b (x, y), `width` pixels thick."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    n = int(max(2, np.ceil(np.hypot(*(b - a)) * 1.5)))
+    pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    r = width // 2
+    h, w = frame.shape[:2]
+    for dx in range(-r, width - r):
+        for dy in range(-r, width - r):
+            x = np.rint(pts[:, 0] + dx).astype(int)
+            y = np.rint(pts[:, 1] + dy).astype(int)
+            ok = (x >= 0) & (x < w) & (y >= 0) & (y < h)
+            frame[y[ok], x[ok]] = np.asarray(rgb, dtype=frame.dtype)
+
+
+def ring(frame: np.ndarray, c, radius: float, rgb, width: int = 1) -> None:
+    a = np.linspace(0, 2 * np.pi, max(12, int(radius * 8)))
+    pts = np.c_[c[0] + radius * np.cos(a), c[1] + radius * np.sin(a)]
+    for p0, p1 in zip(pts[:-1], pts[1:]):
+        line(frame, p0, p1, rgb, width)
+
+
+def nice(x: float) -> float:
+    """The largest of 1, 2, 5 × 10^k not above x."""
+    if not np.isfinite(x) or x <= 0:
+        return 1.0
+    k = np.floor(np.log10(x))
+    for m in (5.0, 2.0, 1.0):
+        if m * 10**k <= x:
+            return float(m * 10**k)
+    return float(10**k)
+
+
+def params_text(results) -> str:
+    """The caption's gains: each controller's numeric parameters."""
+    import dataclasses
+
+    parts = []
+    for c, p in results.config.controller_params.items():
+        if p is None:
+            continue
+        nums = [f"{f.name} {getattr(p, f.name):g}" for f in dataclasses.fields(p) if isinstance(getattr(p, f.name), float)]
+        parts.append(f"{label(c)}: {', '.join(nums)}")
+    return "; ".join(parts)
+
+
 class Composer:
-    """Renders frames of a set of physics runs (and their kinematic ghosts)."""
+    """Renders frames of a set of physics runs (and their kinematic ghosts), with the error
+    magnifier, the tension bars, a legend and a caption drawn over the scene."""
 
     def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0):
         import mujoco
@@ -142,7 +199,33 @@ class Composer:
         self.ref_dense = phys[self.controllers[0]].reference_dense
         self.rgba = {c: np.array(controller_registry.color(c)) for c in self.controllers}
         self.text = GlyphText(max(10, height // 36))
+        self.small = GlyphText(max(9, height // 44))
         self.radius = 0.015
+        r = cfg.robot
+        self.t_band = (r.pretension, r.t_high) if r.taut else None
+        self.caption = (f"{cfg.scenario.name}, {self.plant}: {r.mass:g} kg, kv {r.kv:g}, {r.plane}, {r.winch} winch, "
+                        + (f"t in [{r.pretension:g}, {r.t_high:g}] N ({r.tension_method})" if r.taut else "no pretension"))
+        self.gains = params_text(results)
+        # the magnifier: P - Pd of every run, scaled so that the runs' 95th percentile after the first
+        # second fills 40 % of the inset's half-width
+        self.inset = max(60, min(width, height) // 3)
+        mm = []
+        for tr in self.runs:
+            d = np.hypot(*(tr.position_dense - tr.reference_dense).T)
+            late = d[tr.t_dense > min(1.0, 0.5 * tr.t_dense[-1])]
+            mm.append(np.percentile(late if len(late) else d, 95))
+        self.px_per_m = self._px_per_m()
+        want = 0.4 * (self.inset / 2) / max(max(mm), 1e-6) / self.px_per_m
+        self.magnify = max(1.0, nice(want))
+        bar_m = nice(0.25 * self.inset / (self.px_per_m * self.magnify))
+        self.bar_m = bar_m
+
+    def _px_per_m(self) -> float:
+        from .rendering import world_to_pixel
+
+        a = world_to_pixel(self.model, self.data, "top", self.width, self.height, (0.0, 0.0, 0.0))
+        b = world_to_pixel(self.model, self.data, "top", self.width, self.height, (0.1, 0.0, 0.0))
+        return float(np.hypot(b[0] - a[0], b[1] - a[1]) / 0.1)
 
     def close(self) -> None:
         self.renderer.close()
@@ -191,10 +274,106 @@ class Composer:
             self.text.draw(frame, x0 + 6 * line, y, f"ISE x {ise[j, 0]:.3e}   y {ise[j, 1]:.3e}", col)
         return frame
 
+    def inset_origin(self) -> tuple[int, int]:
+        """Top-left pixel of the magnifier inset (bottom-right corner of the frame)."""
+        return self.width - self.inset - 6, self.height - self.inset - 6 - self.small.height
+
+    def inset_point(self, d) -> tuple[float, float]:
+        """Pixel in the inset of an offset d = P - Pd (m, world x right, y up)."""
+        x0, y0 = self.inset_origin()
+        c = (x0 + self.inset / 2, y0 + self.inset / 2)
+        k = self.px_per_m * self.magnify
+        return (c[0] + k * float(d[0]), c[1] - k * float(d[1]))
+
+    def _magnifier(self, frame: np.ndarray, j: int) -> None:
+        x0, y0 = self.inset_origin()
+        s = self.inset
+        fill(frame, x0, y0, x0 + s, y0 + s, (255, 255, 255), 0.85)
+        for e in ((x0, y0, x0 + s, y0 + 1), (x0, y0 + s - 1, x0 + s, y0 + s), (x0, y0, x0 + 1, y0 + s),
+                  (x0 + s - 1, y0, x0 + s, y0 + s)):
+            fill(frame, *e, (90, 90, 90))
+        c = self.inset_point((0.0, 0.0))
+        purple = np.array(REFERENCE_RGBA[:3]) * 255
+        line(frame, (c[0] - 6, c[1]), (c[0] + 6, c[1]), purple, 1)
+        line(frame, (c[0], c[1] - 6), (c[0], c[1] + 6), purple, 1)
+        for tr, ghost in zip(self.runs, self.ghosts):
+            col = self.rgba[tr.controller][:3] * 255
+            if ghost is not None:
+                ring(frame, self.inset_point(ghost.position_dense[j] - ghost.reference_dense[j]), 4, col, 1)
+            q = self.inset_point(tr.position_dense[j] - tr.reference_dense[j])
+            line(frame, c, q, col, 2)
+            fill(frame, int(q[0]) - 2, int(q[1]) - 2, int(q[0]) + 3, int(q[1]) + 3, col)
+        bar = self.bar_m * self.px_per_m * self.magnify
+        line(frame, (x0 + 6, y0 + s - 8), (x0 + 6 + bar, y0 + s - 8), (30, 30, 30), 2)
+        self.small.draw(frame, x0 + 4, y0 + 2, f"error x{self.magnify:g}", (30, 30, 30))
+        self.small.draw(frame, x0 + 8 + int(bar), y0 + s - 8 - self.small.height // 2,
+                        f"{self.bar_m * 1000:g} mm", (30, 30, 30))
+
+    def _tension_bars(self, frame: np.ndarray, j: int) -> None:
+        top = self.inset_origin()[1]
+        hb = self.inset - self.small.height
+        x = 6
+        fmax = self.force_limit
+        fill(frame, 2, top - 2, 6 + len(self.runs) * 30 + 4, top + hb + self.small.height + 2, (255, 255, 255), 0.7)
+        y_of = lambda t: top + hb - int(round(hb * min(1.0, max(0.0, t / fmax))))  # noqa: E731
+        for tr in self.runs:
+            col = self.rgba[tr.controller][:3] * 255
+            for i, t in enumerate(tr.tension_dense[j]):
+                fill(frame, x + 6 * i, y_of(float(t)), x + 6 * i + 5, top + hb, col)
+            if self.t_band:
+                for t in self.t_band:
+                    line(frame, (x - 1, y_of(t)), (x + 24, y_of(t)), (40, 140, 40), 1)
+            x += 30
+        self.small.draw(frame, 4, top + hb + 1, f"tension 0-{fmax:g} N", (30, 30, 30))
+
+    def _legend(self, frame: np.ndarray) -> None:
+        x = self.width - 170
+        purple = tuple(int(255 * c) for c in REFERENCE_RGBA[:3])
+        self.small.draw(frame, x, 4, "purple: reference path, dot: Pd(t)", purple)
+        self.small.draw(frame, x, 4 + self.small.height, "rings: kinematic-ideal ghost", (40, 40, 40))
+        self.small.draw(frame, x, 4 + 2 * self.small.height, "dark cable: high tension", (40, 40, 40))
+
     def render(self, j: int) -> np.ndarray:
         self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)
         self._draw(j)
-        return self._caption(self.renderer.render(), j)
+        frame = self._caption(self.renderer.render(), j)
+        self._magnifier(frame, j)
+        self._tension_bars(frame, j)
+        self._legend(frame)
+        y = self.height - self.small.height - 2
+        self.small.draw(frame, 4, y - self.small.height, self.caption, (30, 30, 30))
+        self.small.draw(frame, 4, y, self.gains[: 2 * self.width // max(1, self.small.height // 2)], (30, 30, 30))
+        return frame
+
+
+class GridComposer:
+    """One panel per controller side by side (the 'grid' layout), each a Composer."""
+
+    def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0):
+        """Each panel has the --size of the overlay video (so that it sees the whole frame),
+        shrunk where n panels side by side would pass 1920 pixels."""
+        n = len(controllers)
+        pw = min(width, 1920 // n) // 2 * 2
+        ph = max(16, int(round(height * pw / width / 2)) * 2)
+        self.panels = [Composer(results, [c], pw, ph, trail_seconds) for c in controllers]
+        self.width, self.height = pw * n, ph
+        mag = min(p.magnify for p in self.panels)  # one magnification, so that the panels compare
+        for p in self.panels:
+            p.magnify = mag
+            p.bar_m = nice(0.25 * p.inset / (p.px_per_m * mag))
+
+    def render(self, j: int) -> np.ndarray:
+        return np.concatenate([p.render(j) for p in self.panels], axis=1)
+
+    def close(self) -> None:
+        for p in self.panels:
+            p.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
 
 
 def encode(path: Path, frames, shape: tuple[int, int], fps: int, crf: int = 23, preset: str = "veryfast",
@@ -205,7 +384,7 @@ def encode(path: Path, frames, shape: tuple[int, int], fps: int, crf: int = 23, 
     mediapy.set_ffmpeg(find_ffmpeg())
     n = 0
     with mediapy.VideoWriter(
-        path, shape, fps=fps, crf=crf, ffmpeg_args=["-preset", preset, "-pix_fmt", "yuv420p"]
+        path, shape, fps=fps, crf=crf, ffmpeg_args=["-preset", preset, "-pix_fmt", "yuv420p", "-movflags", "+faststart"]
     ) as w:
         for frame in frames:
             w.add_image(frame)
@@ -227,8 +406,9 @@ def write_video(results, path: Path, controllers, quiet: bool = True) -> int:
 
         bar = tqdm(total=len(idx), desc=f"render+encode {path.name}", unit="frame", leave=False)
     try:
-        with Composer(results, controllers, vc.width, vc.height, vc.trail_seconds) as comp:
-            return encode(path, (comp.render(int(j)) for j in idx), (vc.height, vc.width), vc.fps,
+        kind = GridComposer if (vc.layout == "grid" and len(controllers) > 1) else Composer
+        with kind(results, controllers, vc.width, vc.height, vc.trail_seconds) as comp:
+            return encode(path, (comp.render(int(j)) for j in idx), (comp.height, comp.width), vc.fps,
                           vc.crf, vc.preset, bar.update if bar else None)
     finally:
         if bar:

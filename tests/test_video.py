@@ -153,3 +153,41 @@ def test_no_gl_backend_stops_before_simulating(tmp_path):
     assert len(lines) == 1, r.stderr
     assert "libegl1" in lines[0] and "libosmesa6" in lines[0] and "--no-video" in lines[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_magnifier_draws_each_error_vector_where_it_belongs(requires_gl):
+    from cddr_mj.video import GridComposer
+
+    cfg = cddr_mj.config("step", duration=2.0, target=(0.1, 0.05), controllers=("pi", "smc"), figures=False)
+    r = run_all(cfg)
+    with Composer(r, ["pi", "smc"], 320, 240) as comp:
+        assert comp.magnify >= 1 and comp.bar_m > 0
+        for j in (300, 1500):
+            frame = comp.render(j).astype(float)
+            for c in ("pi", "smc"):
+                tr = r.records["physics"][c]
+                u, w = (int(round(v)) for v in comp.inset_point(tr.position_dense[j] - tr.reference_dense[j]))
+                x0, y0 = comp.inset_origin()
+                assert x0 <= u < x0 + comp.inset and y0 <= w < y0 + comp.inset
+                patch = frame[w - 1 : w + 2, u - 1 : u + 2].reshape(-1, 3)
+                # the dot of this controller (the other one may sit on top when the errors coincide)
+                assert min(np.linalg.norm(patch - rgb(c), axis=1).min(), np.linalg.norm(patch - rgb({"pi": "smc", "smc": "pi"}[c]), axis=1).min()) < 40
+            # the centre of the inset is the reference: a purple cross
+            cu, cw = (int(round(v)) for v in comp.inset_point((0.0, 0.0)))
+            near = frame[cw - 6 : cw + 7, cu - 6 : cu + 7].reshape(-1, 3)
+            assert np.min(np.linalg.norm(near - np.array(REFERENCE_RGBA[:3]) * 255, axis=1)) < 40
+    with GridComposer(r, ["pi", "smc"], 320, 240) as grid:
+        frame = grid.render(1000).astype(float)
+        assert frame.shape == (240, 640, 3) and len(grid.panels) == 2
+        assert grid.panels[0].magnify == grid.panels[1].magnify
+        for k, (p, c) in enumerate(zip(grid.panels, ("pi", "smc"))):
+            u, w = (int(round(x)) for x in world_to_pixel(p.model, p.data, "top", 320, 240, to3(r.records["physics"][c].position_dense[1000])))
+            assert np.linalg.norm(frame[w, u + 320 * k] - rgb(c)) < 40  # each panel shows its own controller
+
+
+def test_grid_layout_from_the_cli(tmp_path, requires_gl):
+    assert main(["step", "--duration", "1", "--fps", "5", "--size", "320x240", "--video-layout", "grid", "--no-figures",
+                 "--quiet", "--out", str(tmp_path)]) == 0
+    (d,) = [p for p in tmp_path.iterdir()]
+    assert read_video(d / "video.mp4").shape == (6, 240, 960, 3)  # three panels side by side
+    assert (d / "index.html").exists()
