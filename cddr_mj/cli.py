@@ -52,6 +52,13 @@ def finite_float(flag: str):
     return conv
 
 
+def out_dir(text: str) -> Path:
+    """--out: a directory; an empty value is refused rather than meaning the current one."""
+    if not str(text).strip():
+        raise argparse.ArgumentTypeError("--out is empty; name a directory (default: runs)")
+    return Path(text)
+
+
 def integer(text: str) -> int:
     try:
         return int(text)

@@ -102,6 +102,9 @@ def versions() -> dict[str, str]:
 def validate(cfg: RunConfig) -> None:
     """Refuse, before anything runs, a reference that leaves the workspace, or, on a plant
     with forces and a tension distribution, the wrench-feasible workspace."""
+    from .resources import check
+
+    check(cfg)
     check_reference(cfg.scenario, cfg.timing.ts, cfg.robot.anchors, cfg.robot.anchor_margin)
     if cfg.robot.taut and has_video_plant(cfg):
         from .workspace import check_points
@@ -159,15 +162,24 @@ def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1) -> Results:
     if workers > 1 and len(pairs) > 1 and ctx is not None:
         import concurrent.futures as cf
 
+        from .signals import child_init, terminate_pool
+
         bar = _progress(len(pairs), "runs", quiet)
-        with cf.ProcessPoolExecutor(max_workers=min(workers, len(pairs)), mp_context=ctx) as ex:
+        ex = cf.ProcessPoolExecutor(max_workers=min(workers, len(pairs)), mp_context=ctx, initializer=child_init)
+        try:
             futs = {ex.submit(_simulate_pair, (cfg, c, p)): (p, c) for p, c in pairs}
             for f in cf.as_completed(futs):
                 done[futs[f]] = f.result()
                 if bar:
                     bar.update(1)
-        if bar:
-            bar.close()
+        except BaseException:
+            terminate_pool(ex)
+            raise
+        else:
+            ex.shutdown()
+        finally:
+            if bar:
+                bar.close()
     else:
         for plant, ctrl in pairs:
             bar = _progress(cfg.n_samples, f"{ctrl} on {plant}", quiet)
@@ -204,7 +216,9 @@ def write_results(results: Results, out: Path) -> None:
 
 def _figures_child(results: Results, path: Path) -> None:
     from .plots import write_figures
+    from .signals import child_init
 
+    child_init()
     write_figures(results, path)
 
 
@@ -240,6 +254,10 @@ def write_outputs(results: Results, path: Path, quiet: bool = True, workers: int
             from .video import write_videos
 
             write_videos(results, path, quiet=quiet)
+    except BaseException:
+        if child is not None:
+            child.terminate()
+        raise
     finally:
         if child is not None:
             child.join()

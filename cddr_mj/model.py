@@ -78,7 +78,11 @@ def apply_robot(spec, robot: RobotConfig, start=(0.0, 0.0)):
     return spec
 
 
-def build_model(robot: RobotConfig | None = None, path: Path = SCENE_XML, start=(0.0, 0.0)):
-    """Compile the scene with `robot`'s parameters; returns an MjModel."""
+def build_model(robot: RobotConfig | None = None, path: Path = SCENE_XML, start=(0.0, 0.0), offscreen=None):
+    """Compile the scene with `robot`'s parameters; returns an MjModel. `offscreen` (w, h):
+    an offscreen buffer at least that large (video frames)."""
     spec = apply_robot(load_spec(path), robot or RobotConfig(), start)
+    if offscreen is not None:
+        g = spec.visual.global_
+        g.offwidth, g.offheight = max(g.offwidth, int(offscreen[0])), max(g.offheight, int(offscreen[1]))
     return spec.compile()

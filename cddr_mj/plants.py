@@ -35,6 +35,10 @@ from .registry import plants
 MAX_RK_STEPS = 20000  # per hold: far beyond any well-posed hold (tens of steps), well before a hang
 
 
+def _quiet_warning(msg) -> None:
+    pass
+
+
 class PlantError(RuntimeError):
     """The plant's state became unusable (NaN, a MuJoCo warning, a runaway)."""
 
@@ -199,6 +203,9 @@ class PhysicsPlant(Plant, _Grid):
 
         _Grid.__init__(self, robot, ts, n_samples)
         self._mj = mujoco
+        # MuJoCo's own warnings would print and write MUJOCO_LOG.TXT into the working directory;
+        # the plant reads the warning counters instead and ends the run with one line
+        mujoco.set_mju_user_warning(_quiet_warning)
         self.robot = robot
         self.model = build_model(robot)
         self.data = mujoco.MjData(self.model)

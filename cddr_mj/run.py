@@ -74,7 +74,7 @@ def run_options() -> argparse.ArgumentParser:
                         "or your class as path/to/file.py:ClassName")
     cli.add_flags(m, [RobotConfig] + [plants.params_class(n) for n in plants.names()], done)
     o = p.add_argument_group("output")
-    o.add_argument("--out", type=Path, default=Path("runs"), help="where run directories go")
+    o.add_argument("--out", type=cli.out_dir, default=Path("runs"), help="where run directories go")
     cli.add_flags(o, [VideoConfig, OutputConfig], done)
     v0 = VideoConfig()
     o.add_argument("--size", type=_size, default=None, metavar="WxH", help=f"video size, pixels (default: {v0.width}x{v0.height})")
@@ -113,7 +113,7 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     pp.add_argument("--tune-evals", type=cli.integer, default=16, help="runs allowed to each Powell search (0: no tuning)")
     pp.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     pp.add_argument("--quiet", action="store_true", help="no progress output or tables")
-    pp.add_argument("--out", type=Path, default=Path("runs"), help="where run directories go")
+    pp.add_argument("--out", type=cli.out_dir, default=Path("runs"), help="where run directories go")
     pp.add_argument("--workers", type=cli.integer, default=None, help="processes (default: all cores)")
     sub.add_parser("tune", help="tune: gains by lowest ISE (python -m cddr_mj.run tune --help)", add_help=False)
     return p
@@ -199,7 +199,36 @@ def parse(argv: list[str]) -> argparse.Namespace:
     return parser.parse_args(cli.join_negative_values(argv, parser))
 
 
+def safe_print(*lines: str) -> None:
+    """Print to stdout; a closed or full stdout loses only the echo (stdout goes to /dev/null)."""
+    try:
+        for ln in lines:
+            print(ln)
+        sys.stdout.flush()
+    except (BrokenPipeError, OSError, ValueError):
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass
+
+
 def main(argv: list[str] | None = None) -> int:
+    from .signals import Interrupted, install
+
+    in_main = argv is None
+    if in_main:
+        install()  # SIGINT, SIGTERM, SIGHUP -> Interrupted: one clean failure path
+    try:
+        return _main(argv)
+    except Interrupted as exc:
+        cli.print_error(PROG, "interrupted", f"{exc}; any run directory is marked .failed")
+        return exc.code
+    except KeyboardInterrupt:
+        cli.print_error(PROG, "interrupted", "any run directory is marked .failed")
+        return 130
+
+
+def _main(argv: list[str] | None = None) -> int:
     from .rendering import GLUnavailable
     from .rundir import check_writable
     from .simulation import SimulationError
@@ -223,10 +252,18 @@ def main(argv: list[str] | None = None) -> int:
             return run_paper(a)
         cfg = config_from_args(a)
         from .experiment import execute, has_video_plant, validate
+        from .resources import check, check_ffmpeg, drop_unused_gl
 
+        video = cfg.output.video.enabled and has_video_plant(cfg)
+        if not video:
+            drop_unused_gl()
         validate(cfg)
         check_writable(a.out)
-        if cfg.output.video.enabled and has_video_plant(cfg):
+        check(cfg, a.out)
+        if a.workers is not None and a.workers < 1:
+            raise ConfigError(f"--workers must be >= 1, got {a.workers}")
+        if video:
+            check_ffmpeg()
             from .rendering import select_backend
 
             select_backend()  # before MuJoCo is first imported
@@ -237,18 +274,11 @@ def main(argv: list[str] | None = None) -> int:
         kind = "run failed" if isinstance(exc, SimulationError) else "error"
         cli.print_error(PROG, kind, str(exc))
         return 1 if isinstance(exc, SimulationError) else 2
-    except KeyboardInterrupt:
-        cli.print_error(PROG, "interrupted", "the run directory is marked .failed")
-        return 130
     except Exception as exc:  # a bug, not bad input: one line here, the traceback in error.txt
         cli.print_error(PROG, "internal error", f"{type(exc).__name__}: {exc} (traceback in the run's .failed/error.txt)")
         return 1
     if not a.quiet:
-        try:
-            print(results.report())
-            print(f"wrote {path}")
-        except (BrokenPipeError, OSError):  # a closed or full stdout loses only the echo
-            pass
+        safe_print(results.report(), f"wrote {path}")
     return 0
 
 
@@ -265,4 +295,9 @@ class _CallableModule(types.ModuleType):
 sys.modules[__name__].__class__ = _CallableModule
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        sys.stdout = open(os.devnull, "w")
+    sys.exit(code)

@@ -26,6 +26,8 @@ def write_json(path: Path, obj) -> None:
 
 def check_writable(out: Path) -> None:
     """Raise OSError with a clear message if runs cannot be written under `out`."""
+    if str(out).strip() == "":
+        raise OSError("--out is empty; name a directory (default: runs)")
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = out / f".write-test-{os.getpid()}"
@@ -40,14 +42,19 @@ class RunDir:
         out = Path(out)
         check_writable(out)
         base, n = name, 1
-        while any((out / f"{name}{suffix}").exists() for suffix in ("", ".failed")):
+        while True:  # atomic: mkdir of the .partial claims the name; a taken one gets a suffix
+            if not any((out / f"{name}{suffix}").exists() for suffix in ("", ".failed")):
+                try:
+                    (out / f".{name}.partial").mkdir()
+                    break
+                except FileExistsError:
+                    pass
             n += 1
             name = f"{base}-{n}"
         self.name = name
         self.final = out / name
         self.failed = out / f"{name}.failed"
         self.path = out / f".{name}.partial"
-        self.path.mkdir()
 
     def file(self, rel: str) -> Path:
         return self.path / rel
@@ -59,11 +66,20 @@ class RunDir:
         self.file(rel).write_text(text)
 
     def complete(self) -> Path:
-        self.path.rename(self.final)
+        try:
+            self.path.rename(self.final)
+        except OSError:  # e.g. the final name was taken meanwhile: keep the result, under the next free name
+            n = 2
+            while (self.final.parent / f"{self.name}-{n}").exists():
+                n += 1
+            self.final = self.final.parent / f"{self.name}-{n}"
+            self.path.rename(self.final)
         return self.final
 
     def fail(self, exc: BaseException) -> Path:
         err = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+        if type(exc).__name__ in ("Interrupted", "KeyboardInterrupt"):
+            err = f"interrupted: {exc or 'KeyboardInterrupt'}"
         try:
             (self.path / "error.txt").write_text(err + "\n\n" + traceback.format_exc())
             self.path.rename(self.failed)

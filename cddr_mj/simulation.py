@@ -95,8 +95,10 @@ def simulate(
             p = pl.hold(ldot)
             if progress is not None:
                 progress(1)
-    except (PlantError, FloatingPointError) as exc:
-        raise SimulationError(f"{cname} on the {pname} plant stopped at t={t[k]:.2f} s: {exc}") from None
+    except (PlantError, FloatingPointError, ZeroDivisionError, OverflowError, ValueError) as exc:
+        # ZeroDivision/Overflow/Value: numbers that left floating point (e.g. --kp 1e308)
+        raise SimulationError(f"{cname} on the {pname} plant stopped at t={t[k]:.2f} s: "
+                              f"{exc if isinstance(exc, PlantError) else type(exc).__name__ + ': ' + str(exc)}") from None
 
     dense = pl.dense()
     t_dense = np.arange(len(dense["position"])) * cfg.robot.timestep

@@ -551,7 +551,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration", type=cli.finite_float("--duration"), default=None, help="simulated time per run, s")
     p.add_argument("--grid", type=_grid_arg, action="append", default=None, metavar="FIELD=V1,V2",
                    help="a grid over a field, e.g. robot.mass=0.05,0.1,0.2 (repeatable)")
-    p.add_argument("--out", type=Path, default=Path("runs"), help="where the study directory goes")
+    p.add_argument("--out", type=cli.out_dir, default=Path("runs"), help="where the study directory goes")
     p.add_argument("--resume", type=Path, default=None, metavar="DIR", help="finish a study directory")
     p.add_argument("--workers", type=cli.integer, default=None, help="local Dask workers (default: all cores)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="use this Dask scheduler (tcp://host:8786)")
@@ -600,6 +600,10 @@ def main(argv: list[str] | None = None) -> int:
         cli.print_error(PROG, "error", str(exc))
         return 2
     t0 = time.perf_counter()
+    from .signals import Interrupted, install
+
+    if argv is None or __name__ == "__main__":
+        install()
     try:
         execute(spec, study_dir, a.workers, a.scheduler, a.batch, a.quiet, a.timeout)
         text = report(study_dir)
@@ -610,9 +614,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as exc:
         cli.print_error(PROG, "error", str(exc))
         return 2
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, Interrupted) as exc:
         cli.print_error(PROG, "interrupted", f"finished batches are kept; resume with --resume {study_dir}")
-        return 130
+        return getattr(exc, "code", 130)
     if not a.quiet:
         try:
             print(text)

@@ -166,7 +166,9 @@ def minimise(
 
 
 def default_executor(workers: int | None = None) -> cf.Executor:
-    return cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1)
+    from .signals import child_init
+
+    return cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, initializer=child_init)
 
 
 def tune(cfg: RunConfig, controller: str, plant: str | None = None, names: Sequence[str] | None = None,
@@ -224,7 +226,10 @@ def _ready_references() -> list[str]:
 def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") -> int:
     from . import cli
     from .rundir import RunDir, utc_stamp
+    from .signals import Interrupted, install
 
+    if argv is None:
+        install()
     argv = list(sys.argv[1:] if argv is None else argv)
     p = cli.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                    epilog="exit codes: 0 done, 2 bad input, 130 interrupted")
@@ -243,7 +248,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
     p.add_argument("--statistic", choices=["mean", "p95"], default="mean", help="--robust: what to minimise")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="--robust: evaluate on this Dask scheduler "
                    "(default: a local Dask cluster of --workers)")
-    p.add_argument("--out", type=Path, default=Path("runs"))
+    p.add_argument("--out", type=cli.out_dir, default=Path("runs"))
     try:
         a = p.parse_args(cli.join_negative_values(argv, p))
     except SystemExit as exc:
@@ -307,10 +312,10 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
         rd.write_json("tuning.json", res.to_dict())
         landscape_figure(res, rd.file("landscape.png"), f"{name} on {a.plant}, {a.scenario}: ISE x + y")
         path = rd.complete()
-    except KeyboardInterrupt:
-        rd.fail(KeyboardInterrupt())
+    except (KeyboardInterrupt, Interrupted) as exc:
+        rd.fail(exc)
         cli.print_error(prog, "interrupted", "the run directory is marked .failed")
-        return 130
+        return getattr(exc, "code", 130)
     except BaseException as exc:
         rd.fail(exc)
         raise

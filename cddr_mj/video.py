@@ -175,7 +175,7 @@ class Composer:
         from .references import make_reference, path_points
 
         cfg = results.config
-        self.model = build_model(cfg.robot)
+        self.model = build_model(cfg.robot, offscreen=(width, height))
         self.data = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, self.data)
         self.renderer = mujoco.Renderer(self.model, height=height, width=width)

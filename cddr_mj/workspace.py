@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
                    epilog="exit codes: 0 done, 2 bad input")
     cli.add_flags(p, [RobotConfig], set())
     p.add_argument("--grid", type=cli.integer, default=121, help="grid points per axis")
-    p.add_argument("--out", type=Path, default=Path("runs"), help="where the map's directory goes")
+    p.add_argument("--out", type=cli.out_dir, default=Path("runs"), help="where the map's directory goes")
     try:
         a = p.parse_args(cli.join_negative_values(argv, p))
         if not 5 <= a.grid <= 2001:

@@ -1,0 +1,213 @@
+"""Fault injection: bad input and faults across every subcommand, each asserting the exit
+code, one line on stderr with no traceback, and what is left under --out (nothing, a
+complete directory, or a .failed one with its reason — never a .partial)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from cddr_mj.run import main as run_main
+from cddr_mj.study import main as study_main
+from cddr_mj.workspace import main as ws_main
+
+FAST = ["--duration", "1", "--no-video", "--no-figures", "--quiet"]
+
+
+def left(out: Path) -> list[str]:
+    return sorted(p.name for p in out.iterdir()) if out.exists() else []
+
+
+def one_line(err: str) -> str:
+    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+BAD_RUN = [
+    (["step", "--duration", "1e308"], "physics steps per run"),
+    (["step", "--duration", "1e9"], "physics steps per run"),
+    (["step", "--timestep", "1e-12", "--ts", "0.1"], "physics steps per run"),
+    (["step", "--out", ""], "--out is empty"),
+    (["step", "--fuzzy-points", "2"], "--fuzzy-points must be an integer >= 3"),
+    (["step", "--dense-every", "0"], "--dense-every must be a positive integer"),
+    (["step", "--disturbance", "1,2"], "expected T0,DURATION,FX,FY"),
+    (["step", "--disturbance", "-1,1,1,1"], "T0 must be >= 0"),
+    (["step", "--plane", "vertical", "--pretension", "0"], "--plane vertical needs --pretension > 0"),
+    (["step", "--pretension", "60"], "must be below --t-max"),
+    (["step", "--winch", "foo"], "invalid choice"),
+    (["step", "--cable-stiffness", "100"], "--cable-stiffness needs --winch intvelocity"),
+    (["step", "--delay", "-1"], "--delay must be"),
+    (["step", "--sensor-noise", "-1"], "--sensor-noise must be >= 0"),
+    (["step", "--controllers", "nofile.py:X"], "no file"),
+    (["step", "--set", "smc.nope=1"], "smc has no parameter 'nope'"),
+    (["step", "--params", "/nonexistent/p.json"], "cannot read --params"),
+    (["custom"], "custom needs --reference"),
+    (["timed"], "needs --reference-file"),
+    (["timed", "--reference-file", "/nonexistent.csv"], "cannot read --reference-file"),
+    (["step", "--workers", "0"], "--workers must be >= 1"),
+    (["step", "--kp", "inf"], "--kp must be a finite number"),
+    (["step", "--video-layout", "mosaic"], "invalid choice"),
+    (["step", "--plane", "vertical", "--mass", "6", "--target", "0,0.3"], "outside the wrench-feasible workspace"),
+    (["paper", "--kp", "3"], "unrecognized arguments"),
+    (["paper", "--duration", "nan"], "--duration must be a finite number"),
+    (["paper", "--tune-evals", "-1"], "--tune-evals must be >= 0"),
+    (["paper", "--controllers", "bogus"], "unrecognized arguments"),
+    (["tune", "step", "--controller", "lqr"], "unknown controller 'lqr'"),
+    (["tune", "step", "--controller", "pi", "--gains", "kp,zz"], "no tunable gain 'zz'"),
+    (["tune", "step", "--controller", "pi", "--grid", "1"], "--grid must be >= 2"),
+    (["tune", "spiral", "--controller", "pi"], "invalid choice"),
+    (["tune", "step", "--controller", "pi", "--robust", "nosuch"], "no built-in study"),
+]
+
+
+@pytest.mark.parametrize("argv, words", BAD_RUN, ids=[" ".join(a) for a, _ in BAD_RUN])
+def test_run_paper_tune_bad_input(tmp_path, capsys, argv, words):
+    out = tmp_path / "out"
+    extra = [] if argv[0] in ("paper", "tune") else FAST
+    if "--out" not in argv:
+        argv = [*argv, "--out", str(out)]
+    code = run_main([argv[0], *extra, *argv[1:]])  # the case's own options come last and win
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert words in one_line(err)
+    assert left(out) == []
+
+
+def test_points_file_that_is_not_json(tmp_path, capsys):
+    f = tmp_path / "p.json"
+    f.write_text("[[0.1, ")
+    assert run_main(["waypoints", "--points-file", str(f), *FAST, "--out", str(tmp_path / "o")]) == 2
+    assert "must hold a JSON list" in one_line(capsys.readouterr().err)
+
+
+BAD_OTHER = [
+    (ws_main, ["--grid", "2"], "--grid must be in"),
+    (ws_main, ["--pretension", "0"], "needs --pretension > 0"),
+    (ws_main, ["--mass", "-1"], "mass must be > 0"),
+    (ws_main, ["--plane", "sideways"], "invalid choice"),
+    (study_main, ["nosuch"], "no built-in study"),
+    (study_main, ["--resume", "/nonexistent"], "not a study directory"),
+    (study_main, ["robustness", "--samples", "0"], "--samples must be >= 1"),
+    (study_main, [], "name a study"),
+    (study_main, ["robustness", "--grid", "robot.nope=1,2", "--samples", "1"], "unknown field 'robot.nope'"),
+]
+
+
+@pytest.mark.parametrize("fn, argv, words", BAD_OTHER, ids=[f"{f.__module__} {' '.join(a)}" for f, a, _ in BAD_OTHER])
+def test_workspace_and_study_bad_input(tmp_path, capsys, fn, argv, words):
+    out = tmp_path / "out"
+    assert fn([*argv, "--out", str(out)]) == 2
+    assert words in one_line(capsys.readouterr().err)
+    assert left(out) == []
+
+
+def test_unwritable_out_is_refused(tmp_path, capsys):
+    target = Path("/proc/cddr-mj-cannot-write-here") if os.geteuid() == 0 else tmp_path / "ro"
+    assert run_main(["step", *FAST, "--out", str(target / "runs")]) == 2
+    assert "cannot write runs into" in one_line(capsys.readouterr().err)
+
+
+def test_huge_kp_fails_as_a_run_naming_controller_plant_time(tmp_path, capsys):
+    assert run_main(["step", *FAST, "--kp", "1e308", "--controllers", "pi", "--out", str(tmp_path)]) == 1
+    line = one_line(capsys.readouterr().err)
+    assert "pi on the" in line and "stopped at t=" in line
+    (d,) = tmp_path.iterdir()
+    assert d.name.endswith(".failed") and (d / "error.txt").read_text()
+
+
+def test_a_video_larger_than_the_model_buffer(tmp_path, requires_gl):
+    assert run_main(["step", "--duration", "0.2", "--fps", "10", "--size", "1920x1080", "--no-figures", "--quiet",
+                     "--controllers", "pi", "--out", str(tmp_path)]) == 0
+    (d,) = tmp_path.iterdir()
+    assert (d / "video.mp4").stat().st_size > 0
+
+
+def test_a_stale_partial_with_the_same_name_is_skipped(tmp_path, monkeypatch):
+    import cddr_mj.experiment as experiment
+
+    monkeypatch.setattr(experiment, "utc_stamp", lambda: "20260101T000000Z")
+    (tmp_path / ".step-20260101T000000Z.partial").mkdir()
+    assert run_main(["step", *FAST, "--out", str(tmp_path)]) == 0
+    assert left(tmp_path) == [".step-20260101T000000Z.partial", "step-20260101T000000Z-2"]
+
+
+def _cli(*argv, **kw):
+    return [sys.executable, "-m", "cddr_mj.run", *argv]
+
+
+def test_two_concurrent_runs_into_one_out(tmp_path):
+    procs = [subprocess.Popen(_cli("step", *FAST, "--out", str(tmp_path)), stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    for p in procs:
+        _, err = p.communicate(timeout=300)
+        assert p.returncode == 0, err
+    names = left(tmp_path)
+    assert len(names) == 2 and all(n.startswith("step-") and "." not in n for n in names)
+
+
+def test_bogus_mujoco_gl_does_not_break_a_run_without_video(tmp_path):
+    env = dict(os.environ, MUJOCO_GL="bogus")
+    r = subprocess.run(_cli("step", *FAST, "--out", str(tmp_path)), env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert len(left(tmp_path)) == 1
+
+
+@pytest.mark.parametrize("sink", ["closed", "full"])
+def test_closed_or_full_stdout(tmp_path, sink):
+    argv = _cli("step", "--duration", "1", "--no-video", "--no-figures", "--out", str(tmp_path))
+    if sink == "closed":
+        p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        p.stdout.close()
+        with p.stderr:
+            err = p.stderr.read()
+        code = p.wait(timeout=300)
+    else:
+        with open("/dev/full", "w") as full:
+            r = subprocess.run(argv, stdout=full, stderr=subprocess.PIPE, text=True, timeout=300)
+        code, err = r.returncode, r.stderr
+    assert code == 0, err
+    assert "Traceback" not in err and err.strip() == ""
+    assert len(left(tmp_path)) == 1 and not left(tmp_path)[0].startswith(".")
+
+
+def _wait_for(pred, timeout=120):
+    t = time.time()
+    while time.time() - t < timeout:
+        if pred():
+            return True
+        time.sleep(0.02)
+    return False
+
+
+@pytest.mark.parametrize("sig, phase", [(signal.SIGINT, "simulation"), (signal.SIGTERM, "simulation"),
+                                        (signal.SIGTERM, "video"), (signal.SIGINT, "video"), (signal.SIGHUP, "simulation")])
+def test_signals_end_in_one_clean_failure(tmp_path, sig, phase, requires_gl):
+    psutil = pytest.importorskip("psutil")
+    argv = (["square", "--duration", "110", "--no-video", "--no-figures", "--quiet"] if phase == "simulation"
+            else ["square", "--duration", "40", "--fps", "30", "--no-figures", "--quiet"])
+    p = subprocess.Popen(_cli(*argv, "--out", str(tmp_path)), stderr=subprocess.PIPE, text=True)
+    partial = lambda: [d for d in tmp_path.glob(".*.partial")]  # noqa: E731
+    if phase == "simulation":
+        assert _wait_for(lambda: partial() and psutil.Process(p.pid).children())
+        time.sleep(0.5)
+    else:
+        assert _wait_for(lambda: partial() and (partial()[0] / "metrics.json").exists(), timeout=200)
+        time.sleep(1.0)
+    children = [c.pid for c in psutil.Process(p.pid).children(recursive=True)]
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=60)
+    code = p.returncode
+    want = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}[sig]
+    assert code == want, err
+    assert "interrupted" in one_line(err)
+    (d,) = tmp_path.iterdir()
+    assert d.name.endswith(".failed") and "interrupted" in (d / "error.txt").read_text()
+    time.sleep(1.0)
+    alive = [c for c in children if psutil.pid_exists(c) and psutil.Process(c).status() != psutil.STATUS_ZOMBIE]
+    assert alive == []  # no orphaned workers or figure child
