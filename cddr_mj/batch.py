@@ -37,7 +37,7 @@ def simulate_batch(cfgs: list[RunConfig], controller: str, nthread: int = 0) -> 
     try:
         return _lockstep(cfgs, controller, nthread)
     except PlantError:
-        return [simulate(c, controller, "physics") for c in cfgs]
+        return [simulate(c, controller, PhysicsPlant.name) for c in cfgs]
 
 
 def _lockstep(cfgs, controller, nthread):
@@ -81,7 +81,7 @@ def _lockstep(cfgs, controller, nthread):
     sensing = np.array([c.scenario.sensor_noise > 0 or c.scenario.delay > 0 for c in cfgs])
     for b, c in enumerate(cfgs):
         if c.scenario.sensor_noise > 0:
-            rng = np.random.default_rng([c.scenario.seed, zlib.crc32(f"{cname}/physics".encode())])
+            rng = np.random.default_rng([c.scenario.seed, zlib.crc32(f"{cname}/{PhysicsPlant.name}".encode())])
             noise[b] = rng.normal(0.0, c.scenario.sensor_noise, (n, 2))
     history = np.zeros((n, B, 2))
     measured = np.zeros((B, n, 2))
@@ -156,7 +156,7 @@ def _lockstep(cfgs, controller, nthread):
         dense = pl.dense()
         t_dense = np.arange(len(dense["position"])) * c.robot.timestep
         out.append(RunRecord(
-            plant="physics", controller=cname, ts=ts, dt=c.robot.timestep, t=t,
+            plant=PhysicsPlant.name, controller=cname, ts=ts, dt=c.robot.timestep, t=t,
             reference=pd_all, reference_rate=pd_dot_all, rates_cmd=rates_cmd[b], t_dense=t_dense,
             position_dense=dense["position"], reference_dense=np.asarray(ref(t_dense)[0], dtype=float),
             lengths_dense=dense["lengths"], rates_dense=dense["rates"], tension_dense=dense.get("tension"),

@@ -15,3 +15,24 @@ PAPER_DELTA = {"step": (78.57, 129.89), "square": (78.57, 133.33)}
 PAPER_RANKING = ("fuzzy_smc", "smc", "pi")  # lowest ISE first
 # The tables' Δ columns (Eq. 26-27): (column, a, b), Δ = (a − b)/((a + b)/2)·100
 DELTAS = (("Δ1 %", "smc", "fuzzy_smc"), ("Δ2 %", "pi", "fuzzy_smc"))
+
+# The built-in robustness study (cddr_mj.study): the paper's claim that the SMC is robust,
+# tested: the paper's controllers on both tests and both plants under
+# model uncertainty that the controller does not know
+ROBUSTNESS = {
+    "name": "robustness",
+    "scenarios": ["step", "square"],
+    "controllers": ["pi", "smc", "fuzzy_smc"],
+    "plants": ["kinematic", "physics"],
+    "duration": 110.0,
+    "samples": 200,
+    "seed": 0,
+    "uncertain": {
+        "robot.anchor_error": {"dist": "normal", "std": 0.005},  # 5 mm per anchor coordinate
+        "robot.mass": {"dist": "lognormal", "mean": 0.1, "sigma": 0.3, "low": 0.02, "high": 1.0},
+        "robot.kv": {"dist": "uniform", "low": 50.0, "high": 200.0},
+        "scenario.sensor_noise": {"dist": "uniform", "low": 0.0, "high": 0.001},
+        "scenario.delay": {"dist": "uniform", "low": 0.0, "high": 1.999},  # 0 or 1 sample
+        "push.force": {"dist": "uniform", "low": 0.0, "high": 5.0},
+    },
+}

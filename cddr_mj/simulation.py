@@ -59,6 +59,7 @@ def simulate(
     rates_cmd = np.zeros((n, 4))
     p = pl.reset(np.asarray(cfg.scenario.start, dtype=float))
     k = 0
+    err = np.seterr(over="raise", invalid="raise", divide="raise")  # numbers leaving floating point end the run
     try:
         for k in range(n):
             if sensing:  # the controller sees the position of `delay` samples ago, plus noise
@@ -95,10 +96,12 @@ def simulate(
             p = pl.hold(ldot)
             if progress is not None:
                 progress(1)
-    except (PlantError, FloatingPointError, ZeroDivisionError, OverflowError, ValueError) as exc:
+    except (PlantError, FloatingPointError, ZeroDivisionError, OverflowError, ValueError, RuntimeWarning) as exc:
         # ZeroDivision/Overflow/Value: numbers that left floating point (e.g. --kp 1e308)
         raise SimulationError(f"{cname} on the {pname} plant stopped at t={t[k]:.2f} s: "
                               f"{exc if isinstance(exc, PlantError) else type(exc).__name__ + ': ' + str(exc)}") from None
+    finally:
+        np.seterr(**err)
 
     dense = pl.dense()
     t_dense = np.arange(len(dense["position"])) * cfg.robot.timestep

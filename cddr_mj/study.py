@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS, DEFAULT_SCENARIO
 from .errors import ConfigError
 
 PROG = "python -m cddr_mj.study"
@@ -41,25 +42,8 @@ DERIVED = ("robot.anchor_error", "push.force")
 METRIC_COLUMNS = ("ise_x", "ise_y", "ise", "iae_x", "iae_y", "max_deviation", "final_error", "rate_cmd_rms",
                   "tension_min", "tension_max", "slack_fraction", "push_peak_deviation", "push_recovery_time_s")
 
-# the built-in robustness study: the paper's controllers on both tests and both plants under
-# model uncertainty that the controller does not know
-ROBUSTNESS = {
-    "name": "robustness",
-    "scenarios": ["step", "square"],
-    "controllers": ["pi", "smc", "fuzzy_smc"],
-    "plants": ["kinematic", "physics"],
-    "duration": 110.0,
-    "samples": 200,
-    "seed": 0,
-    "uncertain": {
-        "robot.anchor_error": {"dist": "normal", "std": 0.005},  # 5 mm per anchor coordinate
-        "robot.mass": {"dist": "lognormal", "mean": 0.1, "sigma": 0.3, "low": 0.02, "high": 1.0},
-        "robot.kv": {"dist": "uniform", "low": 50.0, "high": 200.0},
-        "scenario.sensor_noise": {"dist": "uniform", "low": 0.0, "high": 0.001},
-        "scenario.delay": {"dist": "uniform", "low": 0.0, "high": 1.999},  # 0 or 1 sample
-        "push.force": {"dist": "uniform", "low": 0.0, "high": 5.0},
-    },
-}
+from .paperdata import ROBUSTNESS  # noqa: E402  the built-in study: the paper's robustness claim
+
 BUILTIN = {"robustness": ROBUSTNESS}
 
 
@@ -107,9 +91,9 @@ def parse_spec(d: dict) -> Spec:
         raise ConfigError(f"study spec has no key {bad[0]!r}; it has {', '.join(sorted(known))}")
     spec = Spec(
         name=str(d.get("name", "study")),
-        scenarios=tuple(d.get("scenarios", ("step",))),
-        controllers=tuple(d.get("controllers", ("pi", "smc", "fuzzy_smc"))),
-        plants=tuple(d.get("plants", ("kinematic", "physics"))),
+        scenarios=tuple(d.get("scenarios", (DEFAULT_SCENARIO,))),
+        controllers=tuple(d.get("controllers", DEFAULT_CONTROLLERS)),
+        plants=tuple(d.get("plants", DEFAULT_PLANTS)),
         duration=None if d.get("duration") is None else _number(d["duration"], "duration"),
         samples=int(d.get("samples", 1)),
         seed=int(d.get("seed", 0)),
@@ -268,7 +252,7 @@ def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
             for c in c0.controller_names:
                 ok = [i for i in samples if i not in refused]
                 done: dict[int, Any] = {}
-                if plant == "physics" and len(ok) > 1:
+                if plant == batched_plant() and len(ok) > 1:
                     try:
                         for i, r in zip(ok, simulate_batch([cfgs[i] for i in ok], c)):
                             done[i] = r
@@ -286,6 +270,13 @@ def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
                             row.update({k: np.nan for k in METRIC_COLUMNS}, status="failed", message=str(exc))
                     rows[(i, scenario, c, plant)] = row
     return [rows[k] for k in sorted(rows)]
+
+
+def batched_plant() -> str:
+    """The plant whose runs step in lock-step (batch.simulate_batch)."""
+    from .plants import PhysicsPlant
+
+    return PhysicsPlant.name
 
 
 def parse_spec_light(d: dict) -> Spec:
@@ -337,8 +328,9 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
         except (OSError, TimeoutError) as exc:
             raise ConfigError(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s ({type(exc).__name__}); "
                               "check --scheduler") from None
-    cluster = LocalCluster(  # one thread per worker: the runs are single-threaded numpy/MuJoCon_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=50)
+    # one thread per worker: the runs are single-threaded numpy/MuJoCo; the dashboard on a free port
+    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                           dashboard_address=":0", scheduler_port=0, silence_logs=50)
     return Client(cluster), cluster
 
 
@@ -461,9 +453,8 @@ def report(study_dir: Path) -> str:
         best = g.loc[g["ise_p95"].idxmin()]
         steady = g.loc[spread.idxmin()]
         findings.append(f"- {sc}, {pl}: lowest p95 ISE {lab(best.controller)} ({best.ise_p95:.4g}); narrowest relative "
-                        f"spread (p95 − p5)/p50 {lab(steady.controller)} ({spread.min():.3f})"
-                        + (f"; SMC's spread {spread[g['controller'] == 'smc'].iloc[0]:.3f} against PI's "
-                           f"{spread[g['controller'] == 'pi'].iloc[0]:.3f}" if {"smc", "pi"} <= set(g["controller"]) else "") + ".")
+                        f"spread (p95 − p5)/p50 {lab(steady.controller)} ({spread.min():.3f}); spread of each: "
+                        + ", ".join(f"{lab(c)} {v:.3f}" for c, v in zip(g["controller"], spread)) + ".")
     parts += ["## What the numbers show", "", *findings, ""]
     if len(dr):
         parts += ["## Which uncertainty drives ISE (Spearman rank correlation)", ""]

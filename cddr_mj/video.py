@@ -99,6 +99,7 @@ class GlyphText:
 
     def draw(self, frame: np.ndarray, x: int, y: int, text: str, rgb) -> None:
         m = self.mask(text)
+        x, y = max(0, int(x)), max(0, int(y))
         h = min(m.shape[0], frame.shape[0] - y)
         w = min(m.shape[1], frame.shape[1] - x)
         if h <= 0 or w <= 0:
@@ -327,7 +328,7 @@ class Composer:
         self.small.draw(frame, 4, top + hb + 1, f"tension 0-{fmax:g} N", (30, 30, 30))
 
     def _legend(self, frame: np.ndarray) -> None:
-        x = self.width - 170
+        x = max(0, self.width - 170)
         purple = tuple(int(255 * c) for c in REFERENCE_RGBA[:3])
         self.small.draw(frame, x, 4, "purple: reference path, dot: Pd(t)", purple)
         self.small.draw(frame, x, 4 + self.small.height, "rings: kinematic-ideal ghost", (40, 40, 40))
