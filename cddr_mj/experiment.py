@@ -214,14 +214,6 @@ def write_results(results: Results, out: Path) -> None:
     np.savez(out / "trajectories.npz", **trajectory_arrays(results, results.config.output.dense_every))
 
 
-def _figures_child(results: Results, path: Path) -> None:
-    from .plots import write_figures
-    from .signals import child_init
-
-    child_init()
-    write_figures(results, path)
-
-
 def has_video_plant(cfg: RunConfig) -> bool:
     """Whether a chosen plant has forces, so that the video (which needs GL) will be made."""
     from .registry import plants
@@ -236,33 +228,18 @@ def has_video(results: Results) -> bool:
 
 
 def write_outputs(results: Results, path: Path, quiet: bool = True, workers: int = 1) -> None:
-    """Files, figures and video of `results` into the existing directory `path`."""
+    """Files, figures and video of `results` into the existing directory `path`. With
+    workers > 1 the video's segments are rendered and encoded by that many processes (each
+    its own GL context) and joined; the figures follow."""
     write_results(results, path)
-    video = has_video(results)
-    ctx = fork_context()
-    child = None
-    if results.config.output.figures and video and ctx is not None and workers > 1:
-        # figures in a forked child while this process renders (no GL in the child)
-        child = ctx.Process(target=_figures_child, args=(results, path))
-        child.start()
-    elif results.config.output.figures:
+    if has_video(results):
+        from .video import write_videos
+
+        write_videos(results, path, quiet=quiet, workers=workers if fork_context() is not None else 1)
+    if results.config.output.figures:
         from .plots import write_figures
 
         write_figures(results, path)
-    try:
-        if video:
-            from .video import write_videos
-
-            write_videos(results, path, quiet=quiet)
-    except BaseException:
-        if child is not None:
-            child.terminate()
-        raise
-    finally:
-        if child is not None:
-            child.join()
-    if child is not None and child.exitcode != 0:
-        raise RuntimeError(f"writing the figures failed (exit code {child.exitcode}); see the messages above")
     from .html import write_index
 
     write_index(path)

@@ -211,13 +211,21 @@ def sample_config(spec: Spec, scenario: str, sample: int):
         raise ConfigError(f"sample {sample}: {exc}") from None
 
 
-def row_metrics(m: dict) -> dict:
+TRANSIENT_S = 10.0  # s: max deviation and min tension are taken after the initial transient
+
+
+def row_metrics(m: dict, r=None) -> dict:
+    """A row's indices. max_deviation: the largest |P − Pd| after TRANSIENT_S (the initial
+    error of the step is the same for every controller); tension_min likewise (NaN: no forces)."""
     ise = m["ise"]
     out = {"ise_x": ise["x"], "ise_y": ise["y"], "ise": ise["x"] + ise["y"], "iae_x": m["iae"]["x"], "iae_y": m["iae"]["y"],
-           "max_deviation": float(np.hypot(m["max_abs_error"]["x"], m["max_abs_error"]["y"])),
            "final_error": float(np.hypot(m["final_error"]["x"], m["final_error"]["y"])),
            "rate_cmd_rms": m["rate_cmd_rms"]}
-    for k in ("tension_min", "tension_max", "slack_fraction"):
+    late = r.t_dense > min(TRANSIENT_S, 0.5 * r.t_dense[-1]) if r is not None else None
+    out["max_deviation"] = (float(np.hypot(*r.error_dense[late].T).max()) if r is not None
+                            else float(np.hypot(m["max_abs_error"]["x"], m["max_abs_error"]["y"])))
+    out["tension_min"] = (float(r.tension_dense[late].min()) if r is not None and r.tension_dense is not None else np.nan)
+    for k in ("tension_max", "slack_fraction"):
         out[k] = m.get(k, np.nan)
     pushes = m.get("pushes") or []
     out["push_peak_deviation"] = pushes[0]["peak_deviation"] if pushes and pushes[0]["peak_deviation"] is not None else np.nan
@@ -265,7 +273,7 @@ def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
                     else:
                         try:
                             r = done[i] if i in done else simulate(cfgs[i], c, plant)
-                            row.update(row_metrics(metrics(r)), status="ok", message="")
+                            row.update(row_metrics(metrics(r), r), status="ok", message="")
                         except SimulationError as exc:
                             row.update({k: np.nan for k in METRIC_COLUMNS}, status="failed", message=str(exc))
                     rows[(i, scenario, c, plant)] = row
@@ -438,7 +446,8 @@ def report(study_dir: Path) -> str:
              f"Rows: {len(df)} ({int((df['status'] == 'ok').sum())} ok, {int((df['status'] == 'failed').sum())} failed, "
              f"{int((df['status'] == 'refused').sum())} refused before simulating). Seed {spec.seed}. "
              f"Uncertain: {', '.join(spec.uncertain) or 'none'}; grid: {', '.join(spec.grid) or 'none'}.", "",
-             "## ISE (x + y), max deviation (m), min tension (N): mean / p5 / p50 / p95", ""]
+             f"## ISE (x + y), max deviation after {TRANSIENT_S:g} s (m), min tension after {TRANSIENT_S:g} s (N): "
+             "mean / p5 / p50 / p95", ""]
     rows = [[x.scenario, x.plant, lab(x.controller), str(x.runs)]
             + [f"{getattr(x, f'{m}_{q}'):.4g}" for m in ("ise", "max_deviation", "tension_min") for q in ("mean", "p5", "p50", "p95")]
             for x in s.itertuples()]

@@ -395,12 +395,71 @@ def encode(path: Path, frames, shape: tuple[int, int], fps: int, crf: int = 23, 
     return n
 
 
-def write_video(results, path: Path, controllers, quiet: bool = True) -> int:
+def _segment(results, controllers, idx, path, layout_grid) -> None:
+    """Render and encode frames idx into path (a child process: its own GL context)."""
+    from .signals import child_init
+
+    child_init()
+    vc = results.config.output.video
+    kind = GridComposer if layout_grid else Composer
+    with kind(results, controllers, vc.width, vc.height, vc.trail_seconds) as comp:
+        encode(path, (comp.render(int(j)) for j in idx), (comp.height, comp.width), vc.fps, vc.crf, vc.preset)
+
+
+def concat(parts: list[Path], path: Path) -> None:
+    """Join H.264 segments without re-encoding (ffmpeg's concat demuxer), faststart."""
+    import subprocess
+
+    listing = path.with_suffix(".segments.txt")
+    listing.write_text("".join(f"file '{p.resolve()}'\n" for p in parts))
+    r = subprocess.run([find_ffmpeg(), "-v", "error", "-y", "-f", "concat", "-safe", "0", "-i", str(listing), "-c", "copy",
+                        "-movflags", "+faststart", str(path)], capture_output=True, text=True)
+    listing.unlink()
+    for p in parts:
+        p.unlink()
+    if r.returncode != 0:
+        raise RuntimeError(f"joining the video segments failed: {r.stderr.strip().splitlines()[-1:]}")
+
+
+def write_video_parallel(results, path: Path, controllers, workers: int) -> int:
+    """Frames split into `workers` contiguous segments, each rendered and encoded by its own
+    process, then joined without re-encoding."""
+    from .experiment import fork_context
+
+    vc = results.config.output.video
+    some = results.records[video_plant(results)][controllers[0]]
+    idx = frame_indices(some.t_dense[-1], some.dt, vc.fps, vc.speed)
+    grid = vc.layout == "grid" and len(controllers) > 1
+    chunks = [c for c in np.array_split(idx, workers) if len(c)]
+    parts = [path.with_name(f".{path.stem}.part{i}.mp4") for i in range(len(chunks))]
+    ctx = fork_context()
+    procs = [ctx.Process(target=_segment, args=(results, controllers, c, p, grid)) for c, p in zip(chunks, parts)]
+    for pr in procs:
+        pr.start()
+    try:
+        for pr in procs:
+            pr.join()
+    except BaseException:
+        for pr in procs:
+            pr.terminate()
+        raise
+    bad = [pr.exitcode for pr in procs if pr.exitcode != 0]
+    if bad:
+        raise RuntimeError(f"a video segment failed (exit code {bad[0]}); see the messages above")
+    concat(parts, path)
+    return len(idx)
+
+
+def write_video(results, path: Path, controllers, quiet: bool = True, workers: int = 1) -> int:
     import sys
 
     vc = results.config.output.video
     some = results.records[video_plant(results)][controllers[0]]
     idx = frame_indices(some.t_dense[-1], some.dt, vc.fps, vc.speed)
+    from .experiment import fork_context
+
+    if workers > 1 and len(idx) >= 60 * workers and fork_context() is not None:
+        return write_video_parallel(results, path, controllers, workers)
     bar = None
     if not quiet and sys.stderr.isatty():
         from tqdm import tqdm
@@ -416,12 +475,12 @@ def write_video(results, path: Path, controllers, quiet: bool = True) -> int:
             bar.close()
 
 
-def write_videos(results, out: Path, quiet: bool = True) -> list[Path]:
+def write_videos(results, out: Path, quiet: bool = True, workers: int = 1) -> list[Path]:
     ctrls = list(results.records[video_plant(results)])
     paths = [out / "video.mp4"]
-    write_video(results, paths[0], ctrls, quiet)
+    write_video(results, paths[0], ctrls, quiet, workers)
     if results.config.output.video.per_controller:
         for c in ctrls:
             paths.append(out / f"video_{c}.mp4")
-            write_video(results, paths[-1], [c], quiet)
+            write_video(results, paths[-1], [c], quiet, workers)
     return paths
