@@ -23,7 +23,7 @@ import numpy as np
 from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS, DEFAULT_SCENARIO
 from .config import OutputConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
 from .errors import ConfigError
-from .record import DENSE_FIELDS, SAMPLE_FIELDS, RunRecord
+from .record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
 from .registry import controllers, ideal_plant, plants, references
 
 
@@ -197,7 +197,7 @@ def load_run(path: str | Path):
         for c in runs:
             pre = f"{plant}__{c}__"
             arrays = {k: npz[pre + k] for k in SAMPLE_FIELDS if pre + k in npz}
-            arrays.update({k: (npz[pre + k] if pre + k in npz else None) for k in DENSE_FIELDS})
+            arrays.update({k: (npz[pre + k] if pre + k in npz else None) for k in (*DENSE_FIELDS, *OPTIONAL_SAMPLE_FIELDS)})
             if "reference_rate" not in arrays:  # round 1 did not store it
                 arrays["reference_rate"] = np.full_like(arrays["reference"], np.nan)
             records.setdefault(plant, {})[c] = RunRecord(plant=plant, controller=c, ts=cfg.timing.ts,

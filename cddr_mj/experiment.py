@@ -14,7 +14,7 @@ import numpy as np
 from . import __version__
 from .analysis import compare_plants, metrics
 from .config import RunConfig
-from .record import DENSE_FIELDS, SAMPLE_FIELDS, RunRecord
+from .record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
 from .references import check_reference
 from .report import comparison_key, comparison_pairs, run_report
 from .rundir import run_directory, utc_stamp, write_json
@@ -200,6 +200,9 @@ def trajectory_arrays(results: Results, every: int) -> dict[str, np.ndarray]:
             pre = f"{plant}__{ctrl}__"
             for name in SAMPLE_FIELDS:
                 out[pre + name] = getattr(tr, name)
+            for name in OPTIONAL_SAMPLE_FIELDS:  # the tension setpoints, the measured positions
+                if getattr(tr, name) is not None:
+                    out[pre + name] = getattr(tr, name)
             for name in DENSE_FIELDS:
                 a = getattr(tr, name)
                 if a is not None:
