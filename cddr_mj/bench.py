@@ -172,8 +172,33 @@ def bench_pipeline() -> None:
         t = time.perf_counter()
         write_video(res, Path(tmp) / "v.mp4", list(res.config.controller_names))
         alone = time.perf_counter() - t
-    print(f"pipeline: whole default square run {whole:.1f} s (goal <= 45 s on 2 cores); rendering+encoding "
-          f"its {len(idx)} frames alone {alone:.1f} s; ratio {whole / alone:.2f}x (goal <= 1.3x)")
+        bare = _bare_render_encode(len(idx), vc, Path(tmp) / "bare.mp4")
+    print(f"pipeline: whole default square run {whole:.1f} s; its {len(idx)} frames: our single-process render+encode "
+          f"{alone:.1f} s, raw render+encode of the bare scene {bare:.1f} s; whole run {whole / bare:.2f}x raw "
+          f"(goal <= 0.8x)")
+
+
+def _bare_render_encode(n: int, vc, path: Path) -> float:
+    """The baseline: render the bare scene n times in one process and encode it, same settings."""
+    import mujoco
+
+    from .model import build_model
+    from .video import encode
+
+    m = build_model(offscreen=(vc.width, vc.height))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    t = time.perf_counter()
+    with mujoco.Renderer(m, height=vc.height, width=vc.width) as r:
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+
+        def frames():
+            for _ in range(n):
+                r.update_scene(d, camera="top")
+                yield r.render()
+
+        encode(path, frames(), (vc.height, vc.width), vc.fps, vc.crf, vc.preset)
+    return time.perf_counter() - t
 
 
 def _study_cfgs(b0: int, b1: int, seconds: float):
@@ -266,8 +291,24 @@ def bench_study(batch: int = 64, seconds: float = 110.0) -> None:
           f"{ceil / 1e6:.3f} M steps/s = {ceil / raw:.2f}x raw")
 
 
+def bench_memory() -> None:
+    """Peak resident memory of the default `python -m cddr_mj.run square` (the largest of its
+    processes: the CLI, its pool workers and video segment processes), from getrusage."""
+    import resource
+    import subprocess
+
+    with tempfile.TemporaryDirectory() as tmp:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "cddr_mj.run", "square", "--quiet", "--out", tmp], check=True)
+        wall = time.perf_counter() - t
+        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    print(f"memory: default run square peak resident {peak / 1024:.0f} MiB in its largest process "
+          f"(before: {before / 1024:.0f} MiB); {wall:.1f} s")
+
+
 BENCHES = {"physics": bench_physics, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
-           "study": bench_study}
+           "study": bench_study, "memory": bench_memory}
 
 
 def main(argv: list[str] | None = None) -> int:
