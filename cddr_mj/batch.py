@@ -62,6 +62,7 @@ def _lockstep(cfgs, controller, nthread):
     specs = {pl._control_spec for pl in plants}
     if len(specs) != 1:
         raise BatchError("mixed control specs")
+    control_spec = specs.pop()
     # controllers: one vectorised law per group of equal parameters, else one object per run
     params = [c.controller_params[cname] for c in cfgs]
     groups: dict = {}
@@ -105,6 +106,7 @@ def _lockstep(cfgs, controller, nthread):
     rec = {k: np.zeros((B, n, 2)) for k in ("position", "error", "command")}
     rec["integral"] = np.full((B, n, 2), np.nan)
     rates_cmd = np.zeros((B, n, 4))
+    err = np.seterr(over="raise", invalid="raise", divide="raise")
     try:
         for k in range(n):
             history[k] = p
@@ -143,14 +145,18 @@ def _lockstep(cfgs, controller, nthread):
             for b, pl in enumerate(plants):
                 ctrl[b] = pl.prepare(ldot[b], t_des[b])
                 state0[b] = pl._state0[0]
-            runner.rollout(models, datas, state0, ctrl, control_spec=specs.pop() if False else plants[0]._control_spec,
+            runner.rollout(models, datas, state0, ctrl, control_spec=control_spec,
                            nstep=s, skip_checks=True, state=states, sensordata=sens)
             for dat in datas:
                 if dat.warning.number.any():
                     raise PlantError("MuJoCo warning in the batch")
             p = np.array([pl.absorb(states[b], sens[b]) for b, pl in enumerate(plants)])
+    except (FloatingPointError, ZeroDivisionError, OverflowError, ValueError) as exc:
+        raise PlantError(f"{type(exc).__name__}: {exc}") from None  # the per-run fallback names the run
     finally:
-        runner.close() if hasattr(runner, "close") else None
+        np.seterr(**err)
+        if hasattr(runner, "close"):
+            runner.close()
     out = []
     for b, (pl, c) in enumerate(zip(plants, cfgs)):
         dense = pl.dense()
