@@ -74,6 +74,7 @@ class GlyphText:
         self.font = _font(size)
         self.height = int(size * 1.3)
         self._glyphs: dict[str, tuple[np.ndarray, int]] = {}
+        self._texts: dict[str, np.ndarray] = {}
         self._image, self._draw = Image, ImageDraw
 
     def _glyph(self, ch: str) -> tuple[np.ndarray, int]:
@@ -87,7 +88,17 @@ class GlyphText:
         return g
 
     def mask(self, text: str) -> np.ndarray:
-        """Coverage (h, w, 1) of `text`, glyph masks laid side by side at their advances."""
+        """Coverage (h, w, 1) of `text`, glyph masks laid side by side at their advances
+        (the masks of texts that repeat — legend, caption — are kept)."""
+        hit = self._texts.get(text)
+        if hit is not None:
+            return hit
+        out = self._compose(text)
+        if len(self._texts) < 64:
+            self._texts[text] = out
+        return out
+
+    def _compose(self, text: str) -> np.ndarray:
         parts = [self._glyph(ch) for ch in text]
         width = sum(adv for _, adv in parts) + 2
         out = np.zeros((self.height, width, 1), dtype=np.float32)
@@ -119,26 +130,27 @@ def fill(frame: np.ndarray, x0: int, y0: int, x1: int, y1: int, rgb, alpha: floa
     frame[y0:y1, x0:x1] = (region + (np.asarray(rgb, dtype=np.float32) - region) * alpha).astype(frame.dtype)
 
 
+def _stamp(frame: np.ndarray, x: np.ndarray, y: np.ndarray, rgb) -> None:
+    h, w = frame.shape[:2]
+    x, y = np.rint(x).astype(int), np.rint(y).astype(int)
+    ok = (x >= 0) & (x < w) & (y >= 0) & (y < h)
+    frame[y[ok], x[ok]] = np.asarray(rgb, dtype=frame.dtype)
+
+
 def line(frame: np.ndarray, a, b, rgb, width: int = 2) -> None:
     """A straight line from pixel a to pixel b (x, y), `width` pixels thick."""
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     n = int(max(2, np.ceil(np.hypot(*(b - a)) * 1.5)))
-    pts = a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)
+    s = np.arange(n) / (n - 1)
     r = width // 2
-    h, w = frame.shape[:2]
-    for dx in range(-r, width - r):
-        for dy in range(-r, width - r):
-            x = np.rint(pts[:, 0] + dx).astype(int)
-            y = np.rint(pts[:, 1] + dy).astype(int)
-            ok = (x >= 0) & (x < w) & (y >= 0) & (y < h)
-            frame[y[ok], x[ok]] = np.asarray(rgb, dtype=frame.dtype)
+    off = np.arange(-r, width - r, dtype=float)
+    dx, dy = (v.ravel() for v in np.meshgrid(off, off))
+    _stamp(frame, (a[0] + s * (b[0] - a[0]))[:, None] + dx, (a[1] + s * (b[1] - a[1]))[:, None] + dy, rgb)
 
 
 def ring(frame: np.ndarray, c, radius: float, rgb, width: int = 1) -> None:
-    a = np.linspace(0, 2 * np.pi, max(12, int(radius * 8)))
-    pts = np.c_[c[0] + radius * np.cos(a), c[1] + radius * np.sin(a)]
-    for p0, p1 in zip(pts[:-1], pts[1:]):
-        line(frame, p0, p1, rgb, width)
+    a = np.linspace(0, 2 * np.pi, max(24, int(radius * 12)), endpoint=False)
+    _stamp(frame, c[0] + radius * np.cos(a), c[1] + radius * np.sin(a), rgb)
 
 
 def nice(x: float) -> float:
