@@ -127,14 +127,15 @@ def add_flags(group, classes: Iterable[type], done: set[str]) -> None:
         help_text = f"{meta.get('help', '')} (default: {' / '.join(defaults)}; {owners})"
         if meta.get("repeat"):
             group.add_argument(flag, dest=_dest(flag), action="append", type=field_parser(f, flag), default=None,
-                               metavar=meta.get("metavar"), help=meta.get("help", "").replace("%", "%%"))
+                               metavar=meta.get("metavar") or f.name.upper(), help=meta.get("help", "").replace("%", "%%"))
         elif meta.get("negate"):
             group.add_argument(flag, dest=_dest(flag), action="store_const", const=False, default=None, help=meta.get("help", ""))
         elif isinstance(f.default, bool):
             group.add_argument(flag, dest=_dest(flag), action="store_const", const=True, default=None, help=meta.get("help", ""))
         else:
             group.add_argument(flag, dest=_dest(flag), type=field_parser(f, flag), default=None, choices=meta.get("choices"),
-                               metavar=meta.get("metavar") or ("{" + ",".join(meta["choices"]) + "}" if meta.get("choices") else None),
+                               metavar=meta.get("metavar") or ("{" + ",".join(meta["choices"]) + "}" if meta.get("choices")
+                                                               else f.name.upper()),
                                help=help_text.replace("%", "%%"))
 
 
