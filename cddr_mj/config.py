@@ -235,9 +235,12 @@ class VideoConfig:
     per_controller: bool = option(False, "--video-per-controller", "also write video_<controller>.mp4")
     layout: str = option("overlay", "--video-layout", "overlay: every controller in one scene; grid: one panel each",
                          choices=("overlay", "grid"))
+    renderer: str = option("raster", "--video-renderer",
+                           "raster: MuJoCo renders the static scene once, the moving parts are drawn on it "
+                           "(fast); mujoco: MuJoCo renders every frame", choices=("raster", "mujoco"))
     trail_seconds: float = 3.0
     crf: int = 23
-    preset: str = "veryfast"
+    preset: str = "superfast"
 
     def __post_init__(self) -> None:
         if isinstance(self.fps, bool) or not isinstance(self.fps, int) or self.fps <= 0:
@@ -245,6 +248,8 @@ class VideoConfig:
         check_number("video speed", self.speed, positive=True)
         if self.layout not in ("overlay", "grid"):
             raise ConfigError(f"--video-layout must be overlay or grid, got {self.layout!r}")
+        if self.renderer not in ("raster", "mujoco"):
+            raise ConfigError(f"--video-renderer must be raster or mujoco, got {self.renderer!r}")
         for name in ("width", "height"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 16 or v > 1920 or v % 2:

@@ -151,6 +151,19 @@ def analyse(cfg: RunConfig, records: dict[str, dict[str, RunRecord]]) -> Results
     return Results(cfg, records, mets, comparisons)
 
 
+def warm(cfg: RunConfig) -> None:
+    """Build each part once in this process, so that forked workers inherit its imports and
+    caches (scipy, MuJoCo, the fuzzy surface) instead of each loading them again. Nothing
+    built here is kept: the runs build their own parts."""
+    from .controllers import make_controller
+    from .plants import make_plant
+
+    for c in cfg.controller_names:
+        make_controller(c, cfg.controller_params[c])
+    for p in cfg.plant_names:
+        make_plant(p, cfg.robot, cfg.timing.ts, 1, cfg.plant_params[p])
+
+
 def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1) -> Results:
     """Every controller on every plant; with workers > 1 the runs go to forked processes
     (each run is independent and deterministic, so the numbers are the same)."""
@@ -164,6 +177,7 @@ def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1) -> Results:
 
         from .signals import child_init, terminate_pool
 
+        warm(cfg)
         bar = _progress(len(pairs), "runs", quiet)
         ex = cf.ProcessPoolExecutor(max_workers=min(workers, len(pairs)), mp_context=ctx, initializer=child_init)
         try:
@@ -230,19 +244,44 @@ def has_video(results: Results) -> bool:
     return results.config.output.video.enabled and video_plant(results) is not None
 
 
+def _figures_child(results: Results, path: Path) -> None:
+    from .plots import write_figures
+    from .signals import child_init
+
+    child_init()
+    write_figures(results, path)
+
+
 def write_outputs(results: Results, path: Path, quiet: bool = True, workers: int = 1) -> None:
     """Files, figures and video of `results` into the existing directory `path`. With
     workers > 1 the video's segments are rendered and encoded by that many processes (each
-    its own GL context) and joined; the figures follow."""
+    its own GL context) and joined, while one more process draws the figures."""
+    from .plots import write_figures
+
     write_results(results, path)
-    if has_video(results):
-        from .video import write_videos
+    ctx = fork_context()
+    video = has_video(results)
+    figures = results.config.output.figures
+    side = None
+    if video and figures and workers > 1 and ctx is not None:
+        side = ctx.Process(target=_figures_child, args=(results, path))
+        side.start()
+    try:
+        if video:
+            from .video import write_videos
 
-        write_videos(results, path, quiet=quiet, workers=workers if fork_context() is not None else 1)
-    if results.config.output.figures:
-        from .plots import write_figures
-
-        write_figures(results, path)
+            write_videos(results, path, quiet=quiet, workers=workers if ctx is not None else 1)
+        if side is not None:
+            side.join()
+            if side.exitcode != 0:
+                raise RuntimeError(f"drawing the figures failed (exit code {side.exitcode}); see the messages above")
+        elif figures:
+            write_figures(results, path)
+    except BaseException:
+        if side is not None and side.is_alive():
+            side.terminate()
+            side.join()
+        raise
     from .html import write_index
 
     write_index(path)

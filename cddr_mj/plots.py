@@ -28,7 +28,7 @@ def _plt():
     plt.rcParams.update({
         "font.size": 8, "axes.titlesize": 8, "axes.labelsize": 8, "legend.fontsize": 7,
         "xtick.labelsize": 7, "ytick.labelsize": 7, "lines.linewidth": 1.0, "axes.grid": True,
-        "grid.alpha": 0.3, "savefig.dpi": DPI, "savefig.bbox": "tight", "figure.constrained_layout.use": True,
+        "grid.alpha": 0.3, "savefig.dpi": DPI, "figure.constrained_layout.use": True,
     })
     return plt
 
@@ -213,7 +213,7 @@ def kin_vs_phys(results, out: Path, plt) -> Path | None:
         ax.plot(*k.position_dense[s].T, color=_col(c), lw=1.6, alpha=0.45, label=ideal)
         ax.plot(*p.position_dense[s].T, color="k", lw=0.7, label=other)
         ax.set_aspect("equal")
-        ax.set_title(f"{label(c)}: max deviation {dev.max() * 1000:.2f} mm")
+        ax.set_title(f"{label(c)}\nmax deviation {dev.max() * 1000:.2f} mm")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.legend(loc="upper left")

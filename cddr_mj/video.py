@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import SLACK_TENSION, running_ise as _running_ise
+from .raster import Camera, disc, fill, line, polyline, ring
 from .registry import controllers as controller_registry
 from .registry import plants as plant_registry
 from .rendering import GHOST_ALPHA, REFERENCE_RGBA, SceneDrawer, scene_option, to3
@@ -88,12 +89,18 @@ class GlyphText:
         return g
 
     def mask(self, text: str) -> np.ndarray:
-        """Coverage (h, w, 1) of `text`, glyph masks laid side by side at their advances
-        (the masks of texts that repeat — legend, caption — are kept)."""
+        """Coverage (h, w, 1) of `text`, glyph masks laid side by side at their advances."""
+        return self._stamp(text)[0]
+
+    def _stamp(self, text: str):
+        """The mask of `text` and its covered pixels (rows, columns, coverage); those of
+        texts that repeat (legend, caption) are kept."""
         hit = self._texts.get(text)
         if hit is not None:
             return hit
-        out = self._compose(text)
+        m = self._compose(text)
+        ys, xs = np.nonzero(m[..., 0])
+        out = (m, ys, xs, m[ys, xs])
         if len(self._texts) < 64:
             self._texts[text] = out
         return out
@@ -109,48 +116,22 @@ class GlyphText:
         return out
 
     def draw(self, frame: np.ndarray, x: int, y: int, text: str, rgb) -> None:
-        m = self.mask(text)
+        """Blend `text` in colour rgb (0-255) into the frame, top-left at (x, y): only the
+        pixels its glyphs cover are touched."""
+        m, ys, xs, a = self._stamp(text)
         x, y = max(0, int(x)), max(0, int(y))
-        h = min(m.shape[0], frame.shape[0] - y)
-        w = min(m.shape[1], frame.shape[1] - x)
+        h, w = frame.shape[0] - y, frame.shape[1] - x
         if h <= 0 or w <= 0:
             return
-        m = m[:h, :w]
-        region = frame[y : y + h, x : x + w]
-        region[:] = region + (np.asarray(rgb, dtype=np.float32) - region) * m
+        if m.shape[0] > h or m.shape[1] > w:
+            ok = (ys < h) & (xs < w)
+            ys, xs, a = ys[ok], xs[ok], a[ok]
+        ys, xs = ys + y, xs + x
+        px = frame[ys, xs].astype(np.float32)
+        frame[ys, xs] = px + (np.asarray(rgb, dtype=np.float32) - px) * a
 
 
-def fill(frame: np.ndarray, x0: int, y0: int, x1: int, y1: int, rgb, alpha: float = 1.0) -> None:
-    """Blend a rectangle [x0, x1) x [y0, y1) of colour rgb (0-255) into the frame."""
-    h, w = frame.shape[:2]
-    x0, x1, y0, y1 = max(0, x0), min(w, x1), max(0, y0), min(h, y1)
-    if x1 <= x0 or y1 <= y0:
-        return
-    region = frame[y0:y1, x0:x1].astype(np.float32)
-    frame[y0:y1, x0:x1] = (region + (np.asarray(rgb, dtype=np.float32) - region) * alpha).astype(frame.dtype)
-
-
-def _stamp(frame: np.ndarray, x: np.ndarray, y: np.ndarray, rgb) -> None:
-    h, w = frame.shape[:2]
-    x, y = np.rint(x).astype(int), np.rint(y).astype(int)
-    ok = (x >= 0) & (x < w) & (y >= 0) & (y < h)
-    frame[y[ok], x[ok]] = np.asarray(rgb, dtype=frame.dtype)
-
-
-def line(frame: np.ndarray, a, b, rgb, width: int = 2) -> None:
-    """A straight line from pixel a to pixel b (x, y), `width` pixels thick."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    n = int(max(2, np.ceil(np.hypot(*(b - a)) * 1.5)))
-    s = np.arange(n) / (n - 1)
-    r = width // 2
-    off = np.arange(-r, width - r, dtype=float)
-    dx, dy = (v.ravel() for v in np.meshgrid(off, off))
-    _stamp(frame, (a[0] + s * (b[0] - a[0]))[:, None] + dx, (a[1] + s * (b[1] - a[1]))[:, None] + dy, rgb)
-
-
-def ring(frame: np.ndarray, c, radius: float, rgb, width: int = 1) -> None:
-    a = np.linspace(0, 2 * np.pi, max(24, int(radius * 12)), endpoint=False)
-    _stamp(frame, c[0] + radius * np.cos(a), c[1] + radius * np.sin(a), rgb)
+RENDERERS = ("raster", "mujoco")
 
 
 def nice(x: float) -> float:
@@ -181,12 +162,16 @@ class Composer:
     """Renders frames of a set of physics runs (and their kinematic ghosts), with the error
     magnifier, the tension bars, a legend and a caption drawn over the scene."""
 
-    def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0):
+    def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0,
+                 renderer: str = "raster"):
         import mujoco
 
         from .model import build_model
         from .references import make_reference, path_points
 
+        if renderer not in RENDERERS:
+            raise ValueError(f"renderer must be one of {', '.join(RENDERERS)}, got {renderer!r}")
+        self.renderer_kind = renderer
         cfg = results.config
         self.model = build_model(cfg.robot, offscreen=(width, height))
         self.data = mujoco.MjData(self.model)
@@ -232,6 +217,8 @@ class Composer:
         self.magnify = max(1.0, nice(want))
         bar_m = nice(0.25 * self.inset / (self.px_per_m * self.magnify))
         self.bar_m = bar_m
+        self.camera = Camera(self.model, self.data, "top", width, height)
+        self.backdrop = self._backdrop() if renderer == "raster" else None
 
     def _px_per_m(self) -> float:
         from .rendering import world_to_pixel
@@ -249,11 +236,73 @@ class Composer:
     def __exit__(self, *exc):
         self.close()
 
+    def _backdrop(self) -> np.ndarray:
+        """The static scene (floor, frame, anchors, reference path) rendered once by MuJoCo."""
+        self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)
+        self._draw_path(SceneDrawer(self.renderer.scene))
+        img = self.renderer.render()
+        self.floor = np.median(np.concatenate([img[:4, :4], img[-4:, -4:]]).reshape(-1, 3), axis=0)
+        return img
+
+    def _draw_path(self, draw) -> None:
+        if len(self.path) > 1:
+            draw.polyline(self.path, 2.0, np.array(REFERENCE_RGBA))
+
+    def _trail(self, tr, j: int) -> np.ndarray:
+        """World points of the last trail_seconds of a run, about 20 of them, ending at j."""
+        lo = max(0, j - self.trail)
+        step = max(1, (j - lo) // 20)
+        return np.vstack([tr.position_dense[lo : j + 1 : step], tr.position_dense[j]])
+
+    def _cable_style(self, tr, t: float) -> tuple[float, np.ndarray, float]:
+        """Width (pixels), rgb (0-1) and opacity of a cable at tension t: slack cables thin
+        and faint, taut ones darker and wider the more they pull."""
+        hi = max(tr.t_max, 1e-9) if tr.t_max > 0 else self.force_limit
+        rgb = self.rgba[tr.controller][:3]
+        if t < SLACK_TENSION:
+            return 1.0, rgb, 0.45
+        k = min(1.0, float(t) / hi)
+        return 1.5 + 2.0 * k, rgb * (1.0 - 0.6 * k), 1.0
+
+    def _raster(self, j: int) -> np.ndarray:
+        """The backdrop with the moving parts drawn on it, in the order MuJoCo's depth
+        test gives them: ghosts (below), trails, cables, the reference point, effectors."""
+        frame = self.backdrop.copy()
+        cam, floor = self.camera, self.floor
+        ghost_alpha = 1 - (1 - GHOST_ALPHA) ** 2  # as MuJoCo shows it: a sphere's two faces blend
+        for tr, ghost in zip(self.runs, self.ghosts):
+            if ghost is not None:
+                g = to3(ghost.position_dense[j], -0.4 * self.radius)
+                disc(frame, cam.pixels(g), cam.radius(g, 1.25 * self.radius), self.rgba[tr.controller][:3] * 255,
+                     ghost_alpha)
+        for tr in self.runs:
+            rgb = self.rgba[tr.controller][:3] * 255
+            trail = cam.pixels(to3(self._trail(tr, j), 0.0005))
+            polyline(frame, trail, 0.8 * rgb + 0.2 * floor, 2.0)
+        for tr in self.runs:
+            p = cam.pixels(to3(tr.position_dense[j]))
+            for a, t in zip(cam.pixels(self.anchors), tr.tension_dense[j]):
+                width, rgb, alpha = self._cable_style(tr, float(t))
+                # MuJoCo draws a GL line of width w about w / 2 pixels wide here
+                line(frame, a, p, alpha * rgb * 255 + (1 - alpha) * floor, width / 2)
+        ref = to3(self.ref_dense[j], 0.001)
+        purple = np.array(REFERENCE_RGBA[:3]) * 255
+        disc(frame, cam.pixels(ref), cam.radius(ref, 0.006), purple)
+        for tr in self.runs:
+            p = to3(tr.position_dense[j])
+            rgb = self.rgba[tr.controller][:3] * 255
+            disc(frame, cam.pixels(p), cam.radius(p, self.radius), rgb, outline=0.6 * rgb)
+        return frame
+
+    def _mujoco(self, j: int) -> np.ndarray:
+        self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)
+        self._draw(j)
+        return self.renderer.render()
+
     def _draw(self, j: int) -> None:
         draw = SceneDrawer(self.renderer.scene)
         ref_rgba = np.array(REFERENCE_RGBA)
-        if len(self.path) > 1:
-            draw.polyline(self.path, 2.0, ref_rgba)
+        self._draw_path(draw)
         draw.sphere(to3(self.ref_dense[j], 0.001), 0.006, ref_rgba)  # where the reference is now
         for tr, ghost in zip(self.runs, self.ghosts):
             rgba = self.rgba[tr.controller]
@@ -263,17 +312,12 @@ class Composer:
         for tr in self.runs:
             rgba = self.rgba[tr.controller]
             p = to3(tr.position_dense[j])
-            lo = max(0, j - self.trail)
-            step = max(1, (j - lo) // 20)
-            trail = to3(tr.position_dense[lo : j + 1 : step], 0.0005)
+            trail = to3(self._trail(tr, j), 0.0005)
             if len(trail) > 1:
-                draw.polyline(np.vstack([trail, p]), 2.0, np.r_[rgba[:3], 0.8])
-            hi = max(tr.t_max, 1e-9) if tr.t_max > 0 else self.force_limit
+                draw.polyline(trail, 2.0, np.r_[rgba[:3], 0.8])
             for a, t in zip(self.anchors, tr.tension_dense[j]):
-                slack = t < SLACK_TENSION  # slack cables thin and faint; taut ones darker the more they pull
-                shade = 1.0 - 0.6 * min(1.0, float(t) / hi)
-                draw.segment(a, p, 1.0 if slack else 1.5 + 2.0 * min(1.0, float(t) / hi),
-                             np.r_[rgba[:3] * (1.0 if slack else shade), 0.45 if slack else 1.0], line=True)
+                width, rgb, alpha = self._cable_style(tr, float(t))
+                draw.segment(a, p, width, np.r_[rgb, alpha], line=True)
             draw.sphere(p, self.radius, rgba)
 
     def _caption(self, frame: np.ndarray, j: int) -> np.ndarray:
@@ -347,9 +391,7 @@ class Composer:
         self.small.draw(frame, x, 4 + 2 * self.small.height, "dark cable: high tension", (40, 40, 40))
 
     def render(self, j: int) -> np.ndarray:
-        self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)
-        self._draw(j)
-        frame = self._caption(self.renderer.render(), j)
+        frame = self._caption(self._raster(j) if self.backdrop is not None else self._mujoco(j), j)
         self._magnifier(frame, j)
         self._tension_bars(frame, j)
         self._legend(frame)
@@ -362,13 +404,14 @@ class Composer:
 class GridComposer:
     """One panel per controller side by side (the 'grid' layout), each a Composer."""
 
-    def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0):
+    def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0,
+                 renderer: str = "raster"):
         """Each panel has the --size of the overlay video (so that it sees the whole frame),
         shrunk where n panels side by side would pass 1920 pixels."""
         n = len(controllers)
         pw = min(width, 1920 // n) // 2 * 2
         ph = max(16, int(round(height * pw / width / 2)) * 2)
-        self.panels = [Composer(results, [c], pw, ph, trail_seconds) for c in controllers]
+        self.panels = [Composer(results, [c], pw, ph, trail_seconds, renderer) for c in controllers]
         self.width, self.height = pw * n, ph
         mag = min(p.magnify for p in self.panels)  # one magnification, so that the panels compare
         for p in self.panels:
@@ -390,32 +433,67 @@ class GridComposer:
 
 
 def encode(path: Path, frames, shape: tuple[int, int], fps: int, crf: int = 23, preset: str = "veryfast",
-           progress=None) -> int:
-    """Stream frames (an iterable of HxWx3 uint8) into an H.264 MP4; returns the count."""
-    import mediapy
+           progress=None, threads: int = 0) -> int:
+    """Stream frames (an iterable of HxWx3 uint8 RGB, H and W even) into an H.264 MP4 that
+    browsers play (yuv420p, moov atom first); returns the count. threads 0: x264 chooses.
 
-    mediapy.set_ffmpeg(find_ffmpeg())
+    OpenCV converts each frame to I420 (BT.601, limited range: what ffmpeg's own RGB
+    conversion gives) before the pipe: half the bytes of RGB, and no conversion in
+    ffmpeg (`python -m cddr_mj.bench video`)."""
+    import subprocess
+    import tempfile
+
+    from .raster import _cv2
+
+    cv2 = _cv2()
+    h, w = shape
+    cmd = [find_ffmpeg(), "-v", "error", "-y", "-f", "rawvideo", "-pix_fmt", "yuv420p", "-s", f"{w}x{h}", "-r", str(fps),
+           "-i", "-", "-an", "-c:v", "libx264", "-preset", preset, "-crf", str(crf), "-pix_fmt", "yuv420p",
+           "-color_range", "tv", "-colorspace", "smpte170m", "-color_primaries", "smpte170m", "-color_trc", "smpte170m",
+           "-movflags", "+faststart"]
+    if threads:
+        cmd += ["-threads", str(int(threads))]
     n = 0
-    with mediapy.VideoWriter(
-        path, shape, fps=fps, crf=crf, ffmpeg_args=["-preset", preset, "-pix_fmt", "yuv420p", "-movflags", "+faststart"]
-    ) as w:
-        for frame in frames:
-            w.add_image(frame)
-            n += 1
-            if progress is not None:
-                progress(1)
+    with tempfile.TemporaryFile() as err:
+        proc = subprocess.Popen([*cmd, str(path)], stdin=subprocess.PIPE, stderr=err)
+        try:
+            for frame in frames:
+                if frame.shape != (h, w, 3):
+                    raise ValueError(f"frame {n} has shape {frame.shape}, expected {(h, w, 3)}")
+                proc.stdin.write(cv2.cvtColor(np.ascontiguousarray(frame), cv2.COLOR_RGB2YUV_I420).data)
+                n += 1
+                if progress is not None:
+                    progress(1)
+        except BrokenPipeError:
+            pass  # ffmpeg stopped: its message follows
+        except BaseException:
+            proc.kill()
+            proc.wait()
+            raise
+        finally:
+            if proc.stdin and not proc.stdin.closed:
+                try:
+                    proc.stdin.close()
+                except BrokenPipeError:
+                    pass
+        code = proc.wait()
+        if code != 0:
+            err.seek(0)
+            lines = err.read().decode(errors="replace").strip().splitlines()
+            raise RuntimeError(f"ffmpeg failed writing {Path(path).name} (exit code {code}): {lines[-1] if lines else ''}")
     return n
 
 
-def _segment(results, controllers, idx, path, layout_grid) -> None:
+def _segment(results, controllers, idx, path, layout_grid, threads) -> None:
     """Render and encode frames idx into path (a child process: its own GL context)."""
     from .signals import child_init
 
     child_init()
     vc = results.config.output.video
     kind = GridComposer if layout_grid else Composer
-    with kind(results, controllers, vc.width, vc.height, vc.trail_seconds) as comp:
-        encode(path, (comp.render(int(j)) for j in idx), (comp.height, comp.width), vc.fps, vc.crf, vc.preset)
+    with kind(results, controllers, vc.width, vc.height, vc.trail_seconds, vc.renderer) as comp:
+        encode(path, (comp.render(int(j)) for j in idx), (comp.height, comp.width), vc.fps, vc.crf, vc.preset,
+               threads=threads)
 
 
 def concat(parts: list[Path], path: Path) -> None:
@@ -445,7 +523,11 @@ def write_video_parallel(results, path: Path, controllers, workers: int) -> int:
     chunks = [c for c in np.array_split(idx, workers) if len(c)]
     parts = [path.with_name(f".{path.stem}.part{i}.mp4") for i in range(len(chunks))]
     ctx = fork_context()
-    procs = [ctx.Process(target=_segment, args=(results, controllers, c, p, grid)) for c, p in zip(chunks, parts)]
+    import os
+
+    threads = max(1, (os.cpu_count() or 1) // len(chunks))  # x264's threads would only compete with the other segments
+    procs = [ctx.Process(target=_segment, args=(results, controllers, c, p, grid, threads))
+             for c, p in zip(chunks, parts)]
     for pr in procs:
         pr.start()
     try:
@@ -479,7 +561,7 @@ def write_video(results, path: Path, controllers, quiet: bool = True, workers: i
         bar = tqdm(total=len(idx), desc=f"render+encode {path.name}", unit="frame", leave=False)
     try:
         kind = GridComposer if (vc.layout == "grid" and len(controllers) > 1) else Composer
-        with kind(results, controllers, vc.width, vc.height, vc.trail_seconds) as comp:
+        with kind(results, controllers, vc.width, vc.height, vc.trail_seconds, vc.renderer) as comp:
             return encode(path, (comp.render(int(j)) for j in idx), (comp.height, comp.width), vc.fps,
                           vc.crf, vc.preset, bar.update if bar else None)
     finally:

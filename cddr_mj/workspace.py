@@ -83,7 +83,7 @@ def figure(ws: WorkspaceMap, path_points=None):
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]" if ws.robot.plane == "horizontal" else "y (up) [m]")
     r = ws.robot
-    ax.set_title(f"wrench-feasible workspace: {r.plane}, {r.mass:g} kg, t in [{r.pretension:g}, {r.t_high:g}] N, "
+    ax.set_title(f"wrench-feasible workspace: {r.plane}, {r.mass:g} kg, t in [{r.pretension:g}, {r.t_high:g}] N,\n"
                  f"{r.tension_method}; feasible {100 * ws.feasible_fraction:.1f} %", fontsize=7)
     return fig
 

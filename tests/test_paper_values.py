@@ -62,5 +62,5 @@ def test_model_values():
             assert a.gainprm[0] == 100.0 and a.biasprm[2] == -100.0
             np.testing.assert_array_equal(a.forcerange, [-50.0, 0.0])
     v = cfg.output.video
-    assert (v.fps, v.speed, v.width, v.height, v.crf, v.preset) == (30, 1.0, 640, 480, 23, "veryfast")
+    assert (v.fps, v.speed, v.width, v.height, v.crf, v.preset) == (30, 1.0, 640, 480, 23, "superfast")
     assert cfg.output.dense_every == 10
