@@ -244,44 +244,27 @@ def has_video(results: Results) -> bool:
     return results.config.output.video.enabled and video_plant(results) is not None
 
 
-def _figures_child(results: Results, path: Path) -> None:
-    from .plots import write_figures
-    from .signals import child_init
-
-    child_init()
-    write_figures(results, path)
-
-
 def write_outputs(results: Results, path: Path, quiet: bool = True, workers: int = 1) -> None:
-    """Files, figures and video of `results` into the existing directory `path`. With
-    workers > 1 the video's segments are rendered and encoded by that many processes (each
-    its own GL context) and joined, while one more process draws the figures."""
-    from .plots import write_figures
+    """Files, figures and video of `results` into the existing directory `path`. The
+    video's chunks (each rendered and encoded by a worker with its own GL context, then
+    joined without re-encoding) and the figures are jobs that `workers` processes share."""
+    from .jobs import run_jobs
+    from .plots import figure_jobs
 
     write_results(results, path)
-    ctx = fork_context()
-    video = has_video(results)
-    figures = results.config.output.figures
-    side = None
-    if video and figures and workers > 1 and ctx is not None:
-        side = ctx.Process(target=_figures_child, args=(results, path))
-        side.start()
-    try:
-        if video:
-            from .video import write_videos
+    video, plans, finish = [], [], []
+    figures = figure_jobs(results, path) if results.config.output.figures else []
+    if has_video(results):
+        from .video import close_composers, video_jobs, video_plans
 
-            write_videos(results, path, quiet=quiet, workers=workers if ctx is not None else 1)
-        if side is not None:
-            side.join()
-            if side.exitcode != 0:
-                raise RuntimeError(f"drawing the figures failed (exit code {side.exitcode}); see the messages above")
-        elif figures:
-            write_figures(results, path)
-    except BaseException:
-        if side is not None and side.is_alive():
-            side.terminate()
-            side.join()
-        raise
+        plans = video_plans(results, path, workers)
+        video = [j for p in plans for j in video_jobs(results, p, workers)]
+        finish.append(close_composers)
+    from .video import gl_jobs
+
+    run_jobs(**gl_jobs(video, figures), workers=workers, finish=finish, what="writing the video or the figures")
+    for p in plans:
+        p.finish()
     from .html import write_index
 
     write_index(path)

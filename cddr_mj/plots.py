@@ -145,10 +145,13 @@ def _time_plot(results, out: Path, plt, name: str, title: str, fn, ylabels, t_ma
     return _finish(fig, out, f"{name}.png")
 
 
-def cables(results, out: Path, plt) -> Path:
-    """Cable lengths and rates of each run (rows: lengths, rates; columns: controllers)."""
+def cables(results, out: Path, plt, plants=None) -> list[Path]:
+    """Cable lengths and rates of each run (rows: lengths, rates; columns: controllers), one
+    figure per plant (of `plants`, default all)."""
     files = []
     for plant, runs in results.records.items():
+        if plants is not None and plant not in plants:
+            continue
         fig, axes = plt.subplots(2, len(runs), figsize=(PAGE, COLUMN * 1.1), sharex=True, squeeze=False)
         for col, (c, tr) in enumerate(runs.items()):
             s = _thin(len(tr.t_dense))
@@ -161,7 +164,7 @@ def cables(results, out: Path, plt) -> Path:
             axes[1, col].set_xlabel("t [s]")
         axes[0, 0].legend(loc="best", ncol=2)
         files.append(_finish(fig, out, f"cables_{plant}.png"))
-    return files[-1]
+    return files
 
 
 def tensions(results, out: Path, plt) -> Path | None:
@@ -220,33 +223,53 @@ def kin_vs_phys(results, out: Path, plt) -> Path | None:
     return _finish(fig, out, "kinematic_vs_physics.png")
 
 
-def write_figures(results, out: Path) -> list[Path]:
-    plt = _plt()
-    files = [
-        xy_paths(results, out, plt),
-        xy_zoom(results, out, plt),
-        _time_plot(results, out, plt, "position_time", "x and y against time (paper Fig. 7)",
-                   lambda tr: tr.position_dense, ("x [m]", "y [m]")),
-        _time_plot(results, out, plt, "position_time_start", "x and y against time, first 10 s",
-                   lambda tr: tr.position_dense, ("x [m]", "y [m]"), t_max=10.0),
-        _time_plot(results, out, plt, "error_time", "tracking error against time",
-                   lambda tr: tr.error_dense, ("error x [m]", "error y [m]")),
-        _time_plot(results, out, plt, "error_time_start", "tracking error against time, first 10 s",
-                   lambda tr: tr.error_dense, ("error x [m]", "error y [m]"), t_max=10.0),
-        cables(results, out, plt),
-        tensions(results, out, plt),
-        kin_vs_phys(results, out, plt),
-    ]
-    if results.config.robot.taut and any(
-            r.tension_dense is not None for d in results.records.values() for r in d.values()):
-        from .experiment import dense_path
-        from .workspace import feasibility_map, write
-
-        files.append(write(feasibility_map(results.config.robot), out, dense_path(results.config)))
-    for c, params in results.config.controller_params.items():  # a controller's own figures
+def figure_builders(results) -> list:
+    """Every figure of a run as a builder `f(out, plt) -> path(s) or None`, the slowest
+    first (a controller's own figures, the cable plots, the zooms), so that workers that
+    take them in order finish together."""
+    cfg = results.config
+    builders = []
+    for c, params in cfg.controller_params.items():  # a controller's own figures
         hook = getattr(controller_registry.get(c), "write_figures", None)
         if hook is not None:
-            files += hook(params, out, plt)
+            builders.append(lambda out, plt, hook=hook, params=params: hook(params, out, plt))
+    builders += [
+        *[lambda out, plt, p=p: cables(results, out, plt, [p]) for p in results.records],
+        lambda out, plt: xy_zoom(results, out, plt),
+        lambda out, plt: tensions(results, out, plt),
+        lambda out, plt: _time_plot(results, out, plt, "position_time", "x and y against time (paper Fig. 7)",
+                                    lambda tr: tr.position_dense, ("x [m]", "y [m]")),
+        lambda out, plt: _time_plot(results, out, plt, "position_time_start", "x and y against time, first 10 s",
+                                    lambda tr: tr.position_dense, ("x [m]", "y [m]"), t_max=10.0),
+        lambda out, plt: _time_plot(results, out, plt, "error_time", "tracking error against time",
+                                    lambda tr: tr.error_dense, ("error x [m]", "error y [m]")),
+        lambda out, plt: _time_plot(results, out, plt, "error_time_start", "tracking error against time, first 10 s",
+                                    lambda tr: tr.error_dense, ("error x [m]", "error y [m]"), t_max=10.0),
+        lambda out, plt: kin_vs_phys(results, out, plt),
+        lambda out, plt: xy_paths(results, out, plt),
+    ]
+    if cfg.robot.taut and any(r.tension_dense is not None for d in results.records.values() for r in d.values()):
+        def workspace(out, plt):
+            from .experiment import dense_path
+            from .workspace import feasibility_map, write
+
+            return write(feasibility_map(cfg.robot), out, dense_path(cfg))
+
+        builders.append(workspace)
+    return builders
+
+
+def figure_jobs(results, out: Path) -> list:
+    """One job per builder: draw and save into `out` (for jobs.run_jobs)."""
+    return [lambda b=b: b(Path(out), _plt()) for b in figure_builders(results)]
+
+
+def write_figures(results, out: Path) -> list[Path]:
+    plt = _plt()
+    files = []
+    for b in figure_builders(results):
+        got = b(Path(out), plt)
+        files += got if isinstance(got, list) else [got]
     return [f for f in files if f is not None]
 
 

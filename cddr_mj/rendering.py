@@ -31,6 +31,31 @@ REFERENCE_RGBA = (0.55, 0.0, 0.55, 1.0)
 GHOST_ALPHA = 0.35
 
 
+_GL_USED = False
+
+
+def mark_gl_used() -> None:
+    """Called before this process makes a GL context (a forked child of it can no longer make one)."""
+    global _GL_USED
+    _GL_USED = True
+
+
+def gl_in_process() -> bool:
+    """Whether this process has made a GL context: ours (marked), or anyone's on Mesa's CPU
+    renderer (its llvmpipe threads). A process forked after that hangs in its first GL call,
+    so such a process renders itself instead of forking renderers."""
+    if _GL_USED:
+        return True
+    try:
+        for t in os.listdir("/proc/self/task"):
+            with open(f"/proc/self/task/{t}/comm") as f:
+                if f.read().startswith("llvmpipe"):
+                    return True
+    except OSError:
+        pass
+    return False
+
+
 class GLUnavailable(RuntimeError):
     """No OpenGL backend works on this machine."""
 
@@ -50,6 +75,7 @@ def _probe(backend: str) -> str | None:
 
 
 def _probe_here() -> str | None:
+    mark_gl_used()
     try:
         exec(_PROBE, {})
     except Exception as exc:  # any failure means no usable context

@@ -6,6 +6,7 @@ ISE. Frames are rendered once each and streamed to ffmpeg, so memory stays flat.
 from __future__ import annotations
 
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ from .analysis import SLACK_TENSION, running_ise as _running_ise
 from .raster import Camera, disc, fill, line, polyline, ring
 from .registry import controllers as controller_registry
 from .registry import plants as plant_registry
-from .rendering import GHOST_ALPHA, REFERENCE_RGBA, SceneDrawer, scene_option, to3
+from .rendering import GHOST_ALPHA, REFERENCE_RGBA, SceneDrawer, mark_gl_used, scene_option, to3
 from .report import label
 
 
@@ -87,6 +88,10 @@ class GlyphText:
             g = (np.asarray(img, dtype=np.float32)[..., None] / 255.0, adv)
             self._glyphs[ch] = g
         return g
+
+    def width(self, text: str) -> int:
+        """Pixels from the start of `text` to the start of what would follow it."""
+        return sum(self._glyph(ch)[1] for ch in text)
 
     def mask(self, text: str) -> np.ndarray:
         """Coverage (h, w, 1) of `text`, glyph masks laid side by side at their advances."""
@@ -176,6 +181,7 @@ class Composer:
         self.model = build_model(cfg.robot, offscreen=(width, height))
         self.data = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, self.data)
+        mark_gl_used()
         self.renderer = mujoco.Renderer(self.model, height=height, width=width)
         self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         self.opt = scene_option()
@@ -207,6 +213,8 @@ class Composer:
         # the magnifier: P - Pd of every run, scaled so that the runs' 95th percentile after the first
         # second fills 40 % of the inset's half-width
         self.inset = max(60, min(width, height) // 3)
+        self.camera = Camera(self.model, self.data, "top", width, height)
+        self._layout()
         mm = []
         for tr in self.runs:
             d = np.hypot(*(tr.position_dense - tr.reference_dense).T)
@@ -217,8 +225,7 @@ class Composer:
         self.magnify = max(1.0, nice(want))
         bar_m = nice(0.25 * self.inset / (self.px_per_m * self.magnify))
         self.bar_m = bar_m
-        self.camera = Camera(self.model, self.data, "top", width, height)
-        self.backdrop = self._backdrop() if renderer == "raster" else None
+        self.backdrop = None  # the raster renderer's, made at the first frame (after a grid sets magnify)
 
     def _px_per_m(self) -> float:
         from .rendering import world_to_pixel
@@ -236,12 +243,40 @@ class Composer:
     def __exit__(self, *exc):
         self.close()
 
+    def _layout(self) -> None:
+        """Where the panels go: the magnifier in the free margin right of the frame when
+        there is room for one at least 60 pixels wide (else over the scene, bottom right),
+        the tension bars bottom left. `static_clear` says whether every fixed part of the
+        overlay lies outside the region the moving parts can reach (the anchors' hull)."""
+        cam = self.camera
+        a = cam.pixels(self.anchors)
+        pad = cam.radius(self.anchors[0], 1.25 * self.radius) + 3
+        self.hull = (a[:, 0].min() - pad, a[:, 1].min() - pad, a[:, 0].max() + pad, a[:, 1].max() + pad)
+        free = self.width - 6 - int(np.ceil(self.hull[2]))
+        if 60 <= free < self.inset:
+            self.inset = free
+        s, h = self.inset, self.small.height
+        self.inset_xy = (self.width - s - 6, self.height - s - 8 - 2 * h)  # above the two caption lines
+        bars_w = 6 + len(self.runs) * 30 + 4
+        self.bars_box = (2, self.inset_xy[1] - 2, bars_w, self.inset_xy[1] + s + 2)
+        lines = 1 + len(self.runs)
+        boxes = [
+            (self.inset_xy[0], self.inset_xy[1], self.inset_xy[0] + s, self.inset_xy[1] + s), self.bars_box,
+            (0, 0, 8 + 6 * self.text.height + self.text.width("ISE x 0.000e+00   y 0.000e+00"), 4 + lines * self.text.height),
+            (max(0, self.width - 170), 0, self.width, 4 + 3 * h), (0, self.height - 2 * h - 2, self.width, self.height),
+        ]
+        hx0, hy0, hx1, hy1 = self.hull
+        self.static_clear = all(x1 <= hx0 or x0 >= hx1 or y1 <= hy0 or y0 >= hy1 for x0, y0, x1, y1 in boxes)
+
     def _backdrop(self) -> np.ndarray:
-        """The static scene (floor, frame, anchors, reference path) rendered once by MuJoCo."""
+        """The static scene (floor, frame, anchors, reference path) rendered once by MuJoCo,
+        with the fixed part of the overlay on it when nothing that moves can pass under it."""
         self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)
         self._draw_path(SceneDrawer(self.renderer.scene))
         img = self.renderer.render()
         self.floor = np.median(np.concatenate([img[:4, :4], img[-4:, -4:]]).reshape(-1, 3), axis=0)
+        if self.static_clear:
+            self._static_overlay(img)
         return img
 
     def _draw_path(self, draw) -> None:
@@ -320,39 +355,67 @@ class Composer:
                 draw.segment(a, p, width, np.r_[rgb, alpha], line=True)
             draw.sphere(p, self.radius, rgba)
 
-    def _caption(self, frame: np.ndarray, j: int) -> np.ndarray:
-        """Time, and each controller's running ISE in its colour."""
-        x0, y0, line = 8, 4, self.text.height
-        self.text.draw(frame, x0, y0, f"t = {j * self.dt:6.2f} s   {self.plant} runs, ghosts: {self.ghost or 'none'}", (20, 20, 20))
-        for i, (tr, ise) in enumerate(zip(self.runs, self.ise)):
+    def _static_overlay(self, frame: np.ndarray) -> None:
+        """What does not change from frame to frame: texts, the panels' backgrounds, the
+        magnifier's frame, cross and scale bar, the legend and the caption."""
+        dark = (30, 30, 30)
+        x0, y0, lh = 8, 4, self.text.height
+        t_w = self.text.width("t = ")
+        self.text.draw(frame, x0, y0, "t = ", (20, 20, 20))
+        self.text.draw(frame, x0 + t_w + self.text.width("000.00"),
+                       y0, f" s   {self.plant} runs, ghosts: {self.ghost or 'none'}", (20, 20, 20))
+        for i, tr in enumerate(self.runs):
             col = tuple(int(255 * c) for c in self.rgba[tr.controller][:3])
-            y = y0 + line * (i + 1)
+            y = y0 + lh * (i + 1)
             self.text.draw(frame, x0, y, label(tr.controller), col)
-            self.text.draw(frame, x0 + 6 * line, y, f"ISE x {ise[j, 0]:.3e}   y {ise[j, 1]:.3e}", col)
-        return frame
-
-    def inset_origin(self) -> tuple[int, int]:
-        """Top-left pixel of the magnifier inset (bottom-right corner of the frame)."""
-        return self.width - self.inset - 6, self.height - self.inset - 6 - self.small.height
-
-    def inset_point(self, d) -> tuple[float, float]:
-        """Pixel in the inset of an offset d = P - Pd (m, world x right, y up)."""
-        x0, y0 = self.inset_origin()
-        c = (x0 + self.inset / 2, y0 + self.inset / 2)
-        k = self.px_per_m * self.magnify
-        return (c[0] + k * float(d[0]), c[1] - k * float(d[1]))
-
-    def _magnifier(self, frame: np.ndarray, j: int) -> None:
-        x0, y0 = self.inset_origin()
+            self.text.draw(frame, x0 + 6 * lh, y, "ISE x", col)
+            self.text.draw(frame, self._ise_x()[1] - self.text.width("y "), y, "y", col)
+        # magnifier
+        ix, iy = self.inset_xy
         s = self.inset
-        fill(frame, x0, y0, x0 + s, y0 + s, (255, 255, 255), 0.85)
-        for e in ((x0, y0, x0 + s, y0 + 1), (x0, y0 + s - 1, x0 + s, y0 + s), (x0, y0, x0 + 1, y0 + s),
-                  (x0 + s - 1, y0, x0 + s, y0 + s)):
+        fill(frame, ix, iy, ix + s, iy + s, (255, 255, 255), 0.85)
+        for e in ((ix, iy, ix + s, iy + 1), (ix, iy + s - 1, ix + s, iy + s), (ix, iy, ix + 1, iy + s),
+                  (ix + s - 1, iy, ix + s, iy + s)):
             fill(frame, *e, (90, 90, 90))
         c = self.inset_point((0.0, 0.0))
         purple = np.array(REFERENCE_RGBA[:3]) * 255
         line(frame, (c[0] - 6, c[1]), (c[0] + 6, c[1]), purple, 1)
         line(frame, (c[0], c[1] - 6), (c[0], c[1] + 6), purple, 1)
+        bar = self.bar_m * self.px_per_m * self.magnify
+        line(frame, (ix + 6, iy + s - 8), (ix + 6 + bar, iy + s - 8), dark, 2)
+        self.small.draw(frame, ix + 4, iy + 2, f"error x{self.magnify:g}", dark)
+        self.small.draw(frame, ix + 8 + int(bar), iy + s - 8 - self.small.height // 2, f"{self.bar_m * 1000:g} mm", dark)
+        # tension panel
+        fill(frame, *self.bars_box, (255, 255, 255), 0.7)
+        self.small.draw(frame, 4, iy + s - self.small.height + 1, f"tension 0-{self.force_limit:g} N", dark)
+        # legend, caption
+        x = max(0, self.width - 170)
+        purple_t = tuple(int(255 * c) for c in REFERENCE_RGBA[:3])
+        self.small.draw(frame, x, 4, "purple: reference path, dot: Pd(t)", purple_t)
+        self.small.draw(frame, x, 4 + self.small.height, "rings: kinematic-ideal ghost", (40, 40, 40))
+        self.small.draw(frame, x, 4 + 2 * self.small.height, "dark cable: high tension", (40, 40, 40))
+        y = self.height - self.small.height - 2
+        self.small.draw(frame, 4, y - self.small.height, self.caption, dark)
+        self.small.draw(frame, 4, y, self.gains[: 2 * self.width // max(1, self.small.height // 2)], dark)
+
+    def _ise_x(self) -> tuple[int, int]:
+        """Columns of the two running-ISE numbers of a caption line."""
+        x = 8 + 6 * self.text.height + self.text.width("ISE x ")
+        return x, x + self.text.width("0.000e+00   y ")
+
+    def _dynamic_overlay(self, frame: np.ndarray, j: int) -> None:
+        """What changes: the time, each controller's running ISE, the error vectors, the
+        tension bars."""
+        x0, y0, lh = 8, 4, self.text.height
+        t = f"{j * self.dt:.2f}"  # right-aligned in its field
+        self.text.draw(frame, x0 + self.text.width("t = 000.00") - self.text.width(t), y0, t, (20, 20, 20))
+        xa, xb = self._ise_x()
+        for i, (tr, ise) in enumerate(zip(self.runs, self.ise)):
+            col = tuple(int(255 * c) for c in self.rgba[tr.controller][:3])
+            y = y0 + lh * (i + 1)
+            self.text.draw(frame, xa, y, f"{ise[j, 0]:.3e}", col)
+            self.text.draw(frame, xb, y, f"{ise[j, 1]:.3e}", col)
+        c = self.inset_point((0.0, 0.0))
         for tr, ghost in zip(self.runs, self.ghosts):
             col = self.rgba[tr.controller][:3] * 255
             if ghost is not None:
@@ -360,19 +423,11 @@ class Composer:
             q = self.inset_point(tr.position_dense[j] - tr.reference_dense[j])
             line(frame, c, q, col, 2)
             fill(frame, int(q[0]) - 2, int(q[1]) - 2, int(q[0]) + 3, int(q[1]) + 3, col)
-        bar = self.bar_m * self.px_per_m * self.magnify
-        line(frame, (x0 + 6, y0 + s - 8), (x0 + 6 + bar, y0 + s - 8), (30, 30, 30), 2)
-        self.small.draw(frame, x0 + 4, y0 + 2, f"error x{self.magnify:g}", (30, 30, 30))
-        self.small.draw(frame, x0 + 8 + int(bar), y0 + s - 8 - self.small.height // 2,
-                        f"{self.bar_m * 1000:g} mm", (30, 30, 30))
-
-    def _tension_bars(self, frame: np.ndarray, j: int) -> None:
-        top = self.inset_origin()[1]
+        top = self.inset_xy[1]
         hb = self.inset - self.small.height
-        x = 6
         fmax = self.force_limit
-        fill(frame, 2, top - 2, 6 + len(self.runs) * 30 + 4, top + hb + self.small.height + 2, (255, 255, 255), 0.7)
         y_of = lambda t: top + hb - int(round(hb * min(1.0, max(0.0, t / fmax))))  # noqa: E731
+        x = 6
         for tr in self.runs:
             col = self.rgba[tr.controller][:3] * 255
             for i, t in enumerate(tr.tension_dense[j]):
@@ -381,23 +436,30 @@ class Composer:
                 for t in self.t_band:
                     line(frame, (x - 1, y_of(t)), (x + 24, y_of(t)), (40, 140, 40), 1)
             x += 30
-        self.small.draw(frame, 4, top + hb + 1, f"tension 0-{fmax:g} N", (30, 30, 30))
 
-    def _legend(self, frame: np.ndarray) -> None:
-        x = max(0, self.width - 170)
-        purple = tuple(int(255 * c) for c in REFERENCE_RGBA[:3])
-        self.small.draw(frame, x, 4, "purple: reference path, dot: Pd(t)", purple)
-        self.small.draw(frame, x, 4 + self.small.height, "rings: kinematic-ideal ghost", (40, 40, 40))
-        self.small.draw(frame, x, 4 + 2 * self.small.height, "dark cable: high tension", (40, 40, 40))
+    def inset_origin(self) -> tuple[int, int]:
+        """Top-left pixel of the magnifier inset (bottom right: in the margin right of the
+        frame when it is wide enough)."""
+        return self.inset_xy
+
+    def inset_point(self, d) -> tuple[float, float]:
+        """Pixel in the inset of an offset d = P - Pd (m, world x right, y up)."""
+        x0, y0 = self.inset_origin()
+        c = (x0 + self.inset / 2, y0 + self.inset / 2)
+        k = self.px_per_m * self.magnify
+        return (c[0] + k * float(d[0]), c[1] - k * float(d[1]))
 
     def render(self, j: int) -> np.ndarray:
-        frame = self._caption(self._raster(j) if self.backdrop is not None else self._mujoco(j), j)
-        self._magnifier(frame, j)
-        self._tension_bars(frame, j)
-        self._legend(frame)
-        y = self.height - self.small.height - 2
-        self.small.draw(frame, 4, y - self.small.height, self.caption, (30, 30, 30))
-        self.small.draw(frame, 4, y, self.gains[: 2 * self.width // max(1, self.small.height // 2)], (30, 30, 30))
+        if self.renderer_kind == "raster":
+            if self.backdrop is None:
+                self.backdrop = self._backdrop()
+            frame = self._raster(j)
+            if not self.static_clear:
+                self._static_overlay(frame)
+        else:
+            frame = self._mujoco(j)
+            self._static_overlay(frame)
+        self._dynamic_overlay(frame, j)
         return frame
 
 
@@ -484,16 +546,74 @@ def encode(path: Path, frames, shape: tuple[int, int], fps: int, crf: int = 23, 
     return n
 
 
-def _segment(results, controllers, idx, path, layout_grid, threads) -> None:
-    """Render and encode frames idx into path (a child process: its own GL context)."""
-    from .signals import child_init
+_COMPOSERS: dict = {}  # this process's: one Composer (and GL context) per video, kept across its chunks
 
-    child_init()
+
+def _composer(results, controllers: tuple[str, ...]):
+    key = (id(results), controllers)
+    comp = _COMPOSERS.get(key)
+    if comp is None:
+        vc = results.config.output.video
+        kind = GridComposer if (vc.layout == "grid" and len(controllers) > 1) else Composer
+        comp = _COMPOSERS[key] = kind(results, list(controllers), vc.width, vc.height, vc.trail_seconds, vc.renderer)
+    return comp
+
+
+def close_composers() -> None:
+    """Release this process's renderers (after its last video chunk)."""
+    while _COMPOSERS:
+        _COMPOSERS.popitem()[1].close()
+
+
+@dataclass(frozen=True)
+class VideoPlan:
+    """One video: its frames in chunks, each chunk encoded into its own part file by a
+    job; `finish` joins the parts without re-encoding."""
+
+    path: Path
+    controllers: tuple[str, ...]
+    chunks: tuple[np.ndarray, ...]
+    parts: tuple[Path, ...]
+
+    @property
+    def frames(self) -> int:
+        return sum(len(c) for c in self.chunks)
+
+    def finish(self) -> None:
+        if len(self.parts) == 1:
+            self.parts[0].replace(self.path)
+        else:
+            concat(list(self.parts), self.path)
+
+
+def plan_video(results, path: Path, controllers, workers: int = 1) -> VideoPlan:
+    """With workers > 1, about four chunks a worker (at least 60 frames each), so that the
+    workers stay busy to the end; one chunk otherwise."""
     vc = results.config.output.video
-    kind = GridComposer if layout_grid else Composer
-    with kind(results, controllers, vc.width, vc.height, vc.trail_seconds, vc.renderer) as comp:
-        encode(path, (comp.render(int(j)) for j in idx), (comp.height, comp.width), vc.fps, vc.crf, vc.preset,
-               threads=threads)
+    some = results.records[video_plant(results)][controllers[0]]
+    idx = frame_indices(some.t_dense[-1], some.dt, vc.fps, vc.speed)
+    n = 1 if workers <= 1 else max(1, min(4 * workers, len(idx) // 60))
+    chunks = tuple(c for c in np.array_split(idx, n) if len(c))
+    parts = tuple(path.with_name(f".{path.stem}.part{i}.mp4") for i in range(len(chunks)))
+    return VideoPlan(Path(path), tuple(controllers), chunks, parts)
+
+
+def video_jobs(results, plan: VideoPlan, workers: int = 1) -> list:
+    """One job per chunk: render its frames and encode them into its part file."""
+    import os
+
+    vc = results.config.output.video
+    # x264's own threads would only compete with the other workers
+    threads = max(1, (os.cpu_count() or 1) // workers) if workers > 1 else 0
+
+    def job(idx, part):
+        def run():
+            comp = _composer(results, plan.controllers)
+            encode(part, (comp.render(int(j)) for j in idx), (comp.height, comp.width), vc.fps, vc.crf, vc.preset,
+                   threads=threads)
+        return run
+
+    return [job(c, p) for c, p in zip(plan.chunks, plan.parts)]
 
 
 def concat(parts: list[Path], path: Path) -> None:
@@ -511,70 +631,43 @@ def concat(parts: list[Path], path: Path) -> None:
         raise RuntimeError(f"joining the video segments failed: {r.stderr.strip().splitlines()[-1:]}")
 
 
-def write_video_parallel(results, path: Path, controllers, workers: int) -> int:
-    """Frames split into `workers` contiguous segments, each rendered and encoded by its own
-    process, then joined without re-encoding."""
-    from .experiment import fork_context
+def video_plans(results, out: Path, workers: int = 1) -> list[VideoPlan]:
+    """video.mp4 with every controller, and with --video-per-controller one video each."""
+    ctrls = list(results.records[video_plant(results)])
+    plans = [plan_video(results, out / "video.mp4", ctrls, workers)]
+    if results.config.output.video.per_controller:
+        plans += [plan_video(results, out / f"video_{c}.mp4", [c], workers) for c in ctrls]
+    return plans
 
-    vc = results.config.output.video
-    some = results.records[video_plant(results)][controllers[0]]
-    idx = frame_indices(some.t_dense[-1], some.dt, vc.fps, vc.speed)
-    grid = vc.layout == "grid" and len(controllers) > 1
-    chunks = [c for c in np.array_split(idx, workers) if len(c)]
-    parts = [path.with_name(f".{path.stem}.part{i}.mp4") for i in range(len(chunks))]
-    ctx = fork_context()
-    import os
 
-    threads = max(1, (os.cpu_count() or 1) // len(chunks))  # x264's threads would only compete with the other segments
-    procs = [ctx.Process(target=_segment, args=(results, controllers, c, p, grid, threads))
-             for c, p in zip(chunks, parts)]
-    for pr in procs:
-        pr.start()
-    try:
-        for pr in procs:
-            pr.join()
-    except BaseException:
-        for pr in procs:
-            pr.terminate()
-        raise
-    bad = [pr.exitcode for pr in procs if pr.exitcode != 0]
-    if bad:
-        raise RuntimeError(f"a video segment failed (exit code {bad[0]}); see the messages above")
-    concat(parts, path)
-    return len(idx)
+def gl_jobs(jobs: list, others: list = ()) -> dict:
+    """run_jobs' arguments for rendering jobs: the workers' queue, or, in a process that
+    already has a GL context (a test, a notebook), this process (forked renderers would
+    hang); `others` go to the workers either way."""
+    from .rendering import gl_in_process
+
+    if gl_in_process():
+        return {"jobs": list(others), "here": list(jobs)}
+    return {"jobs": list(jobs) + list(others), "here": []}
 
 
 def write_video(results, path: Path, controllers, quiet: bool = True, workers: int = 1) -> int:
-    import sys
+    """Render and encode one video; returns its frame count."""
+    from .jobs import run_jobs
 
-    vc = results.config.output.video
-    some = results.records[video_plant(results)][controllers[0]]
-    idx = frame_indices(some.t_dense[-1], some.dt, vc.fps, vc.speed)
-    from .experiment import fork_context
-
-    if workers > 1 and len(idx) >= 60 * workers and fork_context() is not None:
-        return write_video_parallel(results, path, controllers, workers)
-    bar = None
-    if not quiet and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(idx), desc=f"render+encode {path.name}", unit="frame", leave=False)
-    try:
-        kind = GridComposer if (vc.layout == "grid" and len(controllers) > 1) else Composer
-        with kind(results, controllers, vc.width, vc.height, vc.trail_seconds, vc.renderer) as comp:
-            return encode(path, (comp.render(int(j)) for j in idx), (comp.height, comp.width), vc.fps,
-                          vc.crf, vc.preset, bar.update if bar else None)
-    finally:
-        if bar:
-            bar.close()
+    plan = plan_video(results, path, controllers, workers)
+    run_jobs(**gl_jobs(video_jobs(results, plan, workers)), workers=workers, finish=[close_composers],
+             what="a video chunk")
+    plan.finish()
+    return plan.frames
 
 
 def write_videos(results, out: Path, quiet: bool = True, workers: int = 1) -> list[Path]:
-    ctrls = list(results.records[video_plant(results)])
-    paths = [out / "video.mp4"]
-    write_video(results, paths[0], ctrls, quiet, workers)
-    if results.config.output.video.per_controller:
-        for c in ctrls:
-            paths.append(out / f"video_{c}.mp4")
-            write_video(results, paths[-1], [c], quiet, workers)
-    return paths
+    from .jobs import run_jobs
+
+    plans = video_plans(results, out, workers)
+    run_jobs(**gl_jobs([j for p in plans for j in video_jobs(results, p, workers)]), workers=workers,
+             finish=[close_composers], what="a video chunk")
+    for p in plans:
+        p.finish()
+    return [p.path for p in plans]
