@@ -154,28 +154,32 @@ def video_memory(seconds: float) -> None:
           f"peak {peak[0]:.0f} MiB while rendering and encoding (+{peak[0] - before:.0f} MiB)")
 
 
-def bench_pipeline() -> None:
-    """The default `python -m cddr_mj.run square` against rendering and encoding its frames alone."""
+def bench_pipeline(repeat: int = 3) -> None:
+    """The default `python -m cddr_mj.run square` against a raw render + encode of the bare
+    scene with the same frame count and x264 settings, taken in turns, best of `repeat`."""
     import subprocess
 
     from .rendering import select_backend
 
     select_backend()
-    with tempfile.TemporaryDirectory() as tmp:
-        t = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "cddr_mj.run", "square", "--quiet", "--out", tmp], check=True)
-        whole = time.perf_counter() - t
     res, vc, idx = _video_phases(110.0)
     from .video import write_video
 
+    whole, alone, bare = [], [], []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "cddr_mj.run", "square", "--quiet", "--out", tmp], check=True)
+            whole.append(time.perf_counter() - t)
+            bare.append(_bare_render_encode(len(idx), vc, Path(tmp) / "bare.mp4"))
     with tempfile.TemporaryDirectory() as tmp:
         t = time.perf_counter()
         write_video(res, Path(tmp) / "v.mp4", list(res.config.controller_names))
-        alone = time.perf_counter() - t
-        bare = _bare_render_encode(len(idx), vc, Path(tmp) / "bare.mp4")
-    print(f"pipeline: whole default square run {whole:.1f} s; its {len(idx)} frames: our single-process render+encode "
-          f"{alone:.1f} s, raw render+encode of the bare scene {bare:.1f} s; whole run {whole / bare:.2f}x raw "
-          f"(goal <= 0.8x)")
+        alone.append(time.perf_counter() - t)
+    w, b = min(whole), min(bare)
+    print(f"pipeline: whole default square run {w:.1f} s (runs: {', '.join(f'{x:.1f}' for x in whole)}); "
+          f"its {len(idx)} frames: raw render+encode of the bare scene {b:.1f} s (runs: {', '.join(f'{x:.1f}' for x in bare)}); "
+          f"whole run {w / b:.2f}x raw (goal <= 0.8x); our video alone in one process {alone[0]:.1f} s")
 
 
 def _bare_render_encode(n: int, vc, path: Path) -> float:

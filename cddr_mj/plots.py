@@ -91,6 +91,21 @@ def xy_paths(results, out: Path, plt) -> Path:
     return _finish(fig, out, "xy_path.png")
 
 
+def _near(p: np.ndarray, c0, half: float) -> np.ndarray:
+    """The points of the path p (N, 2) within the box c0 ± half, each visit a piece of its
+    own (NaN rows between them): what a zoom shows, without the rest of a long run."""
+    near = np.all(np.abs(p - c0) < half, axis=1)
+    idx = np.flatnonzero(near)
+    if len(idx) == 0:
+        return np.full((1, 2), np.nan)
+    breaks = np.flatnonzero(np.diff(idx) > 1) + 1
+    pieces = np.split(idx, breaks)
+    out = []
+    for k in pieces:
+        out += [p[k], np.full((1, 2), np.nan)]
+    return np.vstack(out[:-1])
+
+
 def xy_zoom(results, out: Path, plt) -> Path:
     """Zooms like the paper's Fig. 9: where the effector first meets the path (the step's
     target, or the square's starting corner) and, for the square, its next corner."""
@@ -108,10 +123,8 @@ def xy_zoom(results, out: Path, plt) -> Path:
     for r, plant in enumerate(plants):
         for ax, (name, c0, half) in zip(axes[r], centres):
             for c, tr in results.records[plant].items():
-                p = tr.position_dense
-                near = np.all(np.abs(p - c0) < 2 * half, axis=1)
-                ax.plot(np.where(near, p[:, 0], np.nan), np.where(near, p[:, 1], np.nan), color=_col(c), label=label(c))
-            ax.plot(*first.reference_dense.T, "--", color=REFERENCE_RGBA[:3], label="reference")
+                ax.plot(*_near(tr.position_dense, c0, 2 * half).T, color=_col(c), label=label(c))
+            ax.plot(*_near(first.reference_dense, c0, 2 * half).T, "--", color=REFERENCE_RGBA[:3], label="reference")
             ax.set_xlim(c0[0] - half, c0[0] + half)
             ax.set_ylim(c0[1] - half, c0[1] + half)
             ax.set_aspect("equal")

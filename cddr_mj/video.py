@@ -226,6 +226,7 @@ class Composer:
         bar_m = nice(0.25 * self.inset / (self.px_per_m * self.magnify))
         self.bar_m = bar_m
         self.backdrop = None  # the raster renderer's, made at the first frame (after a grid sets magnify)
+        self._px_cache = None
 
     def _px_per_m(self) -> float:
         from .rendering import world_to_pixel
@@ -299,35 +300,48 @@ class Composer:
         k = min(1.0, float(t) / hi)
         return 1.5 + 2.0 * k, rgb * (1.0 - 0.6 * k), 1.0
 
-    def _raster(self, j: int) -> np.ndarray:
+    def _raster(self, j: int, out: np.ndarray | None = None) -> np.ndarray:
         """The backdrop with the moving parts drawn on it, in the order MuJoCo's depth
         test gives them: ghosts (below), trails, cables, the reference point, effectors."""
-        frame = self.backdrop.copy()
-        cam, floor = self.camera, self.floor
-        ghost_alpha = 1 - (1 - GHOST_ALPHA) ** 2  # as MuJoCo shows it: a sphere's two faces blend
+        if out is None:
+            frame = self.backdrop.copy()
+        else:
+            frame = out
+            np.copyto(frame, self.backdrop)
+        cam, floor, px = self.camera, self.floor, self._px
         for tr, ghost in zip(self.runs, self.ghosts):
             if ghost is not None:
-                g = to3(ghost.position_dense[j], -0.4 * self.radius)
-                disc(frame, cam.pixels(g), cam.radius(g, 1.25 * self.radius), self.rgba[tr.controller][:3] * 255,
-                     ghost_alpha)
+                g = cam.pixels(to3(ghost.position_dense[j], -0.4 * self.radius))
+                disc(frame, g, px["ghost"], self.rgba[tr.controller][:3] * 255, px["ghost_alpha"])
         for tr in self.runs:
             rgb = self.rgba[tr.controller][:3] * 255
             trail = cam.pixels(to3(self._trail(tr, j), 0.0005))
             polyline(frame, trail, 0.8 * rgb + 0.2 * floor, 2.0)
-        for tr in self.runs:
-            p = cam.pixels(to3(tr.position_dense[j]))
-            for a, t in zip(cam.pixels(self.anchors), tr.tension_dense[j]):
+        here = cam.pixels(to3(np.array([tr.position_dense[j] for tr in self.runs])))
+        for tr, p in zip(self.runs, here):
+            for a, t in zip(px["anchors"], tr.tension_dense[j]):
                 width, rgb, alpha = self._cable_style(tr, float(t))
                 # MuJoCo draws a GL line of width w about w / 2 pixels wide here
                 line(frame, a, p, alpha * rgb * 255 + (1 - alpha) * floor, width / 2)
-        ref = to3(self.ref_dense[j], 0.001)
-        purple = np.array(REFERENCE_RGBA[:3]) * 255
-        disc(frame, cam.pixels(ref), cam.radius(ref, 0.006), purple)
-        for tr in self.runs:
-            p = to3(tr.position_dense[j])
+        disc(frame, cam.pixels(to3(self.ref_dense[j], 0.001)), px["ref"], np.array(REFERENCE_RGBA[:3]) * 255)
+        for tr, p in zip(self.runs, here):
             rgb = self.rgba[tr.controller][:3] * 255
-            disc(frame, cam.pixels(p), cam.radius(p, self.radius), rgb, outline=0.6 * rgb)
+            disc(frame, p, px["effector"], rgb, outline=0.6 * rgb)
         return frame
+
+    @property
+    def _px(self) -> dict:
+        """Pixel sizes and positions that do not change: anchors, radii."""
+        if self._px_cache is None:
+            cam, o = self.camera, np.zeros(3)
+            self._px_cache = {
+                "anchors": cam.pixels(self.anchors),
+                "ghost": cam.radius(to3(o[:2], -0.4 * self.radius), 1.25 * self.radius),
+                "ghost_alpha": 1 - (1 - GHOST_ALPHA) ** 2,  # as MuJoCo shows it: a sphere's two faces blend
+                "ref": cam.radius(to3(o[:2], 0.001), 0.006),
+                "effector": cam.radius(o, self.radius),
+            }
+        return self._px_cache
 
     def _mujoco(self, j: int) -> np.ndarray:
         self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)
@@ -449,11 +463,13 @@ class Composer:
         k = self.px_per_m * self.magnify
         return (c[0] + k * float(d[0]), c[1] - k * float(d[1]))
 
-    def render(self, j: int) -> np.ndarray:
+    def render(self, j: int, out: np.ndarray | None = None) -> np.ndarray:
+        """Frame j (an index of the dense grid); with the raster renderer drawn into `out`
+        when given (a buffer the caller reuses from frame to frame)."""
         if self.renderer_kind == "raster":
             if self.backdrop is None:
                 self.backdrop = self._backdrop()
-            frame = self._raster(j)
+            frame = self._raster(j, out)
             if not self.static_clear:
                 self._static_overlay(frame)
         else:
@@ -480,7 +496,7 @@ class GridComposer:
             p.magnify = mag
             p.bar_m = nice(0.25 * p.inset / (p.px_per_m * mag))
 
-    def render(self, j: int) -> np.ndarray:
+    def render(self, j: int, out: np.ndarray | None = None) -> np.ndarray:
         return np.concatenate([p.render(j) for p in self.panels], axis=1)
 
     def close(self) -> None:
@@ -609,8 +625,9 @@ def video_jobs(results, plan: VideoPlan, workers: int = 1) -> list:
     def job(idx, part):
         def run():
             comp = _composer(results, plan.controllers)
-            encode(part, (comp.render(int(j)) for j in idx), (comp.height, comp.width), vc.fps, vc.crf, vc.preset,
-                   threads=threads)
+            buf = np.empty((comp.height, comp.width, 3), dtype=np.uint8)  # encode reads each frame before the next
+            encode(part, (comp.render(int(j), buf) for j in idx), (comp.height, comp.width), vc.fps, vc.crf,
+                   vc.preset, threads=threads)
         return run
 
     return [job(c, p) for c, p in zip(plan.chunks, plan.parts)]
