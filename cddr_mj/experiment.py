@@ -151,15 +151,21 @@ def analyse(cfg: RunConfig, records: dict[str, dict[str, RunRecord]]) -> Results
     return Results(cfg, records, mets, comparisons)
 
 
+def warm_controllers(cfg: RunConfig) -> None:
+    """The controllers' part of `warm` (it does not import MuJoCo)."""
+    from .controllers import make_controller
+
+    for c in cfg.controller_names:
+        make_controller(c, cfg.controller_params[c])
+
+
 def warm(cfg: RunConfig) -> None:
     """Build each part once in this process, so that forked workers inherit its imports and
     caches (scipy, MuJoCo, the fuzzy surface) instead of each loading them again. Nothing
     built here is kept: the runs build their own parts."""
-    from .controllers import make_controller
     from .plants import make_plant
 
-    for c in cfg.controller_names:
-        make_controller(c, cfg.controller_params[c])
+    warm_controllers(cfg)
     for p in cfg.plant_names:
         make_plant(p, cfg.robot, cfg.timing.ts, 1, cfg.plant_params[p])
 
@@ -169,7 +175,7 @@ def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1) -> Results:
     (each run is independent and deterministic, so the numbers are the same)."""
     validate(cfg)
     ctrls, plants = cfg.controller_names, cfg.plant_names
-    pairs = [(plant, ctrl) for plant in plants for ctrl in ctrls]
+    pairs = [(plant, ctrl) for ctrl in ctrls for plant in plants]  # a controller's runs side by side: balanced loads
     ctx = fork_context()
     done: dict[tuple[str, str], RunRecord] = {}
     if workers > 1 and len(pairs) > 1 and ctx is not None:

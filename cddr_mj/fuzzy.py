@@ -10,6 +10,7 @@ centroid of the resulting piecewise-linear curve.
 
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass
 
@@ -151,6 +152,8 @@ class FastSurface:
             }
         for k, v in pre.items():
             object.__setattr__(self, k, v)
+        for v in (*pre.values(), self.in_universe, self.e_mf, self.ie_mf, self.out_universe, self.out_mf, self.rule_masks):
+            v.setflags(write=False)
 
     @staticmethod
     def _interp(x, xp, fp, slope):
@@ -213,7 +216,10 @@ def _centroid(x, mu):
     return moment_area.sum(axis=1) / np.fmax(area.sum(axis=1), np.finfo(float).eps)
 
 
+@functools.lru_cache(maxsize=8)
 def make_fast_surface(output_points: int = DEFAULT_OUTPUT_POINTS) -> FastSurface:
+    """The surface for `output_points` samples of the output universe, built once per
+    process (its arrays are read-only, so one object serves every caller)."""
     return FastSurface.from_skfuzzy(*build_variables(output_points))
 
 

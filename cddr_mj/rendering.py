@@ -60,18 +60,44 @@ class GLUnavailable(RuntimeError):
     """No OpenGL backend works on this machine."""
 
 
-def _probe(backend: str) -> str | None:
+def _start_probe(backend: str):
     env = dict(os.environ, MUJOCO_GL=backend)
     if backend == "osmesa":
         env.setdefault("PYOPENGL_PLATFORM", "osmesa")
     try:
-        r = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=60)
-    except (OSError, subprocess.TimeoutExpired) as exc:
+        return subprocess.Popen([sys.executable, "-c", _PROBE], env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+    except OSError as exc:
         return str(exc)
-    if r.returncode == 0:
+
+
+def _finish_probe(proc) -> str | None:
+    """None if the probe rendered, else its last line of error."""
+    if isinstance(proc, str):
+        return proc
+    try:
+        out, err = proc.communicate(timeout=60)
+    except subprocess.TimeoutExpired as exc:
+        proc.kill()
+        proc.communicate()
+        return str(exc)
+    if proc.returncode == 0:
         return None
-    lines = [ln for ln in (r.stderr or r.stdout).strip().splitlines() if ln.strip()]
-    return lines[-1] if lines else f"exit code {r.returncode}"
+    lines = [ln for ln in (err or out).strip().splitlines() if ln.strip()]
+    return lines[-1] if lines else f"exit code {proc.returncode}"
+
+
+def _probe(backend: str, meanwhile=None) -> str | None:
+    proc = _start_probe(backend)
+    if meanwhile is not None:
+        try:
+            meanwhile()
+        except BaseException:
+            if not isinstance(proc, str):
+                proc.kill()
+                proc.communicate()
+            raise
+    return _finish_probe(proc)
 
 
 def _probe_here() -> str | None:
@@ -83,8 +109,9 @@ def _probe_here() -> str | None:
     return None
 
 
-def select_backend() -> str:
-    """Pick and export a working MUJOCO_GL; raise GLUnavailable with a one-line fix."""
+def select_backend(meanwhile=None) -> str:
+    """Pick and export a working MUJOCO_GL; raise GLUnavailable with a one-line fix.
+    `meanwhile` (work that does not import MuJoCo) runs while the first probe does."""
     user = os.environ.get("MUJOCO_GL")
     if "mujoco" in sys.modules:  # too late to choose: check what this process has
         err = _probe_here()
@@ -92,13 +119,14 @@ def select_backend() -> str:
             raise GLUnavailable(f"rendering with MUJOCO_GL={user} failed ({err}); {DEBIAN_HINT}")
         return user or ""
     if user:
-        err = _probe(user)
+        err = _probe(user, meanwhile)
         if err:
             raise GLUnavailable(f"MUJOCO_GL={user} does not render here ({err}); {DEBIAN_HINT}")
         return user
     errors = []
     for backend in CANDIDATES:
-        err = _probe(backend)
+        err = _probe(backend, meanwhile)
+        meanwhile = None
         if err is None:
             os.environ["MUJOCO_GL"] = backend
             if backend == "osmesa":

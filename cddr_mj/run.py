@@ -266,7 +266,9 @@ def _main(argv: list[str] | None = None) -> int:
             check_ffmpeg()
             from .rendering import select_backend
 
-            select_backend()  # before MuJoCo is first imported
+            from .experiment import warm_controllers
+
+            select_backend(meanwhile=lambda: warm_controllers(cfg))  # before MuJoCo is first imported
         path, results = execute(cfg, a.out, quiet=a.quiet, workers=a.workers)
     except (ConfigError, OSError, GLUnavailable, SimulationError) as exc:
         # bad input, an unwritable --out, no GL backend, or a run that stopped; any run
