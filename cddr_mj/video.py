@@ -68,68 +68,71 @@ def _font(size: int):
 
 class GlyphText:
     """Text stamped from a cache of glyph masks: the caption changes every frame, and
-    drawing it with PIL costs more than rendering the scene's extra geoms."""
+    drawing it with PIL costs more than rendering the scene's moving parts. Each glyph is
+    kept as the pixels it covers (rows, columns, coverage); a text is its glyphs' pixels
+    side by side at their advances, blended into the frame in one step."""
 
     def __init__(self, size: int):
         from PIL import Image, ImageDraw
 
         self.font = _font(size)
         self.height = int(size * 1.3)
-        self._glyphs: dict[str, tuple[np.ndarray, int]] = {}
-        self._texts: dict[str, np.ndarray] = {}
+        self._glyphs: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray, int]] = {}
+        self._texts: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._image, self._draw = Image, ImageDraw
 
-    def _glyph(self, ch: str) -> tuple[np.ndarray, int]:
+    def _glyph(self, ch: str):
         g = self._glyphs.get(ch)
         if g is None:
             adv = max(1, int(round(self.font.getlength(ch))))
             img = self._image.new("L", (adv + 2, self.height), 0)
             self._draw.Draw(img).text((0, 0), ch, fill=255, font=self.font)
-            g = (np.asarray(img, dtype=np.float32)[..., None] / 255.0, adv)
+            m = np.asarray(img, dtype=np.float32) / 255.0
+            ys, xs = np.nonzero(m)
+            g = (ys, xs, m[ys, xs][:, None], adv)
             self._glyphs[ch] = g
         return g
 
     def width(self, text: str) -> int:
         """Pixels from the start of `text` to the start of what would follow it."""
-        return sum(self._glyph(ch)[1] for ch in text)
-
-    def mask(self, text: str) -> np.ndarray:
-        """Coverage (h, w, 1) of `text`, glyph masks laid side by side at their advances."""
-        return self._stamp(text)[0]
+        return sum(self._glyph(ch)[3] for ch in text)
 
     def _stamp(self, text: str):
-        """The mask of `text` and its covered pixels (rows, columns, coverage); those of
-        texts that repeat (legend, caption) are kept."""
+        """The pixels `text` covers (rows, columns, coverage (n, 1)); those of texts that
+        repeat are kept. Where two glyphs' edges meet, the later one's coverage counts."""
         hit = self._texts.get(text)
         if hit is not None:
             return hit
-        m = self._compose(text)
-        ys, xs = np.nonzero(m[..., 0])
-        out = (m, ys, xs, m[ys, xs])
+        ys, xs, a, x = [], [], [], 0
+        for ch in text:
+            gy, gx, ga, adv = self._glyph(ch)
+            ys.append(gy)
+            xs.append(gx + x)
+            a.append(ga)
+            x += adv
+        out = (np.concatenate(ys), np.concatenate(xs), np.concatenate(a)) if ys else (
+            np.zeros(0, int), np.zeros(0, int), np.zeros((0, 1), np.float32))
         if len(self._texts) < 64:
             self._texts[text] = out
         return out
 
-    def _compose(self, text: str) -> np.ndarray:
-        parts = [self._glyph(ch) for ch in text]
-        width = sum(adv for _, adv in parts) + 2
-        out = np.zeros((self.height, width, 1), dtype=np.float32)
-        x = 0
-        for m, adv in parts:
-            np.maximum(out[:, x : x + m.shape[1]], m, out=out[:, x : x + m.shape[1]])
-            x += adv
-        return out
+    def mask(self, text: str) -> np.ndarray:
+        """Coverage (h, w, 1) of `text`."""
+        ys, xs, a = self._stamp(text)
+        m = np.zeros((self.height, self.width(text) + 2, 1), dtype=np.float32)
+        m[ys, xs] = a
+        return m
 
     def draw(self, frame: np.ndarray, x: int, y: int, text: str, rgb) -> None:
         """Blend `text` in colour rgb (0-255) into the frame, top-left at (x, y): only the
         pixels its glyphs cover are touched."""
-        m, ys, xs, a = self._stamp(text)
+        ys, xs, a = self._stamp(text)
         x, y = max(0, int(x)), max(0, int(y))
         h, w = frame.shape[0] - y, frame.shape[1] - x
         if h <= 0 or w <= 0:
             return
-        if m.shape[0] > h or m.shape[1] > w:
-            ok = (ys < h) & (xs < w)
+        ok = (ys < h) & (xs < w)
+        if not ok.all():
             ys, xs, a = ys[ok], xs[ok], a[ok]
         ys, xs = ys + y, xs + x
         px = frame[ys, xs].astype(np.float32)
