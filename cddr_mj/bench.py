@@ -97,11 +97,20 @@ def bench_video() -> None:
 
     res, vc, idx = _video_phases(20.0)
     shape = (vc.height, vc.width)
+    n = min(len(idx), 300)
+    with Composer(res, list(res.config.controller_names), vc.width, vc.height, renderer="mujoco") as comp:
+        comp.render(0)
+        t = time.perf_counter()
+        for j in idx[:n]:
+            comp.render(int(j))
+        mujoco_fps = n / (time.perf_counter() - t)
     with Composer(res, list(res.config.controller_names), vc.width, vc.height) as comp:
-        n = min(len(idx), 300)
+        comp.render(0)
         t = time.perf_counter()
         frames = [comp.render(int(j)) for j in idx[:n]]
         render_fps = n / (time.perf_counter() - t)
+    print(f"video frames: raster renderer {render_fps:.0f} fps, MuJoCo every frame {mujoco_fps:.0f} fps "
+          f"(raster {render_fps / mujoco_fps:.1f}x faster)")
         with tempfile.TemporaryDirectory() as tmp:
             t = time.perf_counter()
             encode(Path(tmp) / "raw.mp4", frames, shape, vc.fps, vc.crf, vc.preset)

@@ -104,11 +104,12 @@ def test_every_figure_is_a_valid_png(short_run):
     assert s["s"].shape == (len(s["integral"]), len(s["e"]))
 
 
-def test_frame_shows_effector_ghost_and_path(requires_gl):
+@pytest.mark.parametrize("renderer", ["raster", "mujoco"])
+def test_frame_shows_effector_ghost_and_path(requires_gl, renderer):
     # a heavy effector lags its kinematic ghost; the square's path runs along x = 0.2
     cfg = cddr_mj.config("step", duration=1.0, target=(0.2, 0.05), mass=5.0, controllers=("pi",), figures=False)
     r = run_all(cfg)
-    with Composer(r, ["pi"], 320, 240) as comp:
+    with Composer(r, ["pi"], 320, 240, renderer=renderer) as comp:
         j = 50  # t = 0.05 s: the ghost is half way, clear of the target marker
         frame = comp.render(j).astype(float)
         px = lambda p: tuple(int(round(x)) for x in world_to_pixel(comp.model, comp.data, "top", 320, 240, to3(p)))
@@ -128,7 +129,7 @@ def test_frame_shows_effector_ghost_and_path(requires_gl):
 
     sq = cddr_mj.config("square", duration=4.0, controllers=("smc",), figures=False)
     r = run_all(sq)
-    with Composer(r, ["smc"], 320, 240) as comp:
+    with Composer(r, ["smc"], 320, 240, renderer=renderer) as comp:
         frame = comp.render(0).astype(float)
         u, w = (int(round(x)) for x in world_to_pixel(comp.model, comp.data, "top", 320, 240, (0.2, 0.0, 0.001)))
         patch = frame[w - 1 : w + 2, u - 1 : u + 2].reshape(-1, 3)
@@ -155,12 +156,13 @@ def test_no_gl_backend_stops_before_simulating(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_magnifier_draws_each_error_vector_where_it_belongs(requires_gl):
+@pytest.mark.parametrize("renderer", ["raster", "mujoco"])
+def test_magnifier_draws_each_error_vector_where_it_belongs(requires_gl, renderer):
     from cddr_mj.video import GridComposer
 
     cfg = cddr_mj.config("step", duration=2.0, target=(0.1, 0.05), controllers=("pi", "smc"), figures=False)
     r = run_all(cfg)
-    with Composer(r, ["pi", "smc"], 320, 240) as comp:
+    with Composer(r, ["pi", "smc"], 320, 240, renderer=renderer) as comp:
         assert comp.magnify >= 1 and comp.bar_m > 0
         for j in (300, 1500):
             frame = comp.render(j).astype(float)
@@ -176,7 +178,7 @@ def test_magnifier_draws_each_error_vector_where_it_belongs(requires_gl):
             cu, cw = (int(round(v)) for v in comp.inset_point((0.0, 0.0)))
             near = frame[cw - 6 : cw + 7, cu - 6 : cu + 7].reshape(-1, 3)
             assert np.min(np.linalg.norm(near - np.array(REFERENCE_RGBA[:3]) * 255, axis=1)) < 40
-    with GridComposer(r, ["pi", "smc"], 320, 240) as grid:
+    with GridComposer(r, ["pi", "smc"], 320, 240, renderer=renderer) as grid:
         frame = grid.render(1000).astype(float)
         assert frame.shape == (240, 640, 3) and len(grid.panels) == 2
         assert grid.panels[0].magnify == grid.panels[1].magnify
@@ -191,3 +193,70 @@ def test_grid_layout_from_the_cli(tmp_path, requires_gl):
     (d,) = [p for p in tmp_path.iterdir()]
     assert read_video(d / "video.mp4").shape == (6, 240, 960, 3)  # three panels side by side
     assert (d / "index.html").exists()
+
+
+def _disc_centre(frame, colour, around, radius, half=12):
+    """Centre (column, row) of the disc of `colour` near the pixel `around`: where a disc
+    of about `radius` pixels covers the most pixels of that hue, shaded or not (MuJoCo
+    lights its spheres; thin cables of the same hue pass through, covering far fewer)."""
+    from scipy.ndimage import convolve
+
+    u0, w0 = (int(round(v)) for v in around)
+    win = frame[w0 - half : w0 + half + 1, u0 - half : u0 + half + 1].astype(float)
+    c = np.asarray(colour, dtype=float)
+    norm = np.linalg.norm(win, axis=2)
+    cos = win @ c / np.maximum(norm * np.linalg.norm(c), 1e-9)
+    match = ((cos > 0.995) & (norm > 0.55 * np.linalg.norm(c))).astype(float)
+    r = max(1, int(np.floor(radius)) - 1)
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+    score = convolve(match, (xx**2 + yy**2 <= r * r).astype(float), mode="constant")
+    w, u = np.nonzero(score >= score.max() - 0.5)
+    assert score.max() > 0.6 * np.pi * r * r, "no disc of that colour there"
+    return np.array([u.mean() + u0 - half, w.mean() + w0 - half])
+
+
+def test_raster_draws_the_moving_parts_where_mujoco_renders_them(requires_gl):
+    # the oracle: MuJoCo's own render of the same instant; effector and ghost in both
+    cfg = cddr_mj.config("step", duration=1.0, target=(0.2, 0.05), mass=5.0, controllers=("smc",), figures=False)
+    r = run_all(cfg)
+    j = 60
+    frames = {}
+    for kind in ("raster", "mujoco"):
+        with Composer(r, ["smc"], 320, 240, renderer=kind) as comp:
+            frames[kind] = comp.render(j)
+            eff = comp.camera.pixels(to3(r.records["physics"]["smc"].position_dense[j]))
+            radius = comp.camera.radius(to3(r.records["physics"]["smc"].position_dense[j]), comp.radius)
+    blobs = {kind: _disc_centre(f, rgb("smc"), eff, radius) for kind, f in frames.items()}
+    for kind, b in blobs.items():
+        assert np.linalg.norm(b - eff) < 1.0, kind  # the effector's disc sits on its pixel
+    assert np.linalg.norm(blobs["raster"] - blobs["mujoco"]) < 1.0
+    # the static scene is MuJoCo's in both: away from the moving parts the frames agree
+    a, b = frames["raster"].astype(float), frames["mujoco"].astype(float)
+    assert np.abs(a[200:230, 130:180] - b[200:230, 130:180]).max() <= 2  # floor and frame, bottom edge
+
+
+def test_overlay_is_drawn_over_the_scene_where_the_margin_is_too_narrow(requires_gl):
+    # a narrow frame leaves no margin beside the anchors: the panels cannot be baked into the backdrop
+    cfg = cddr_mj.config("step", duration=1.0, target=(0.1, 0.05), controllers=("pi",), figures=False)
+    r = run_all(cfg)
+    with Composer(r, ["pi"], 360, 480) as narrow, Composer(r, ["pi"], 640, 480) as wide:
+        assert wide.static_clear and not narrow.static_clear
+        for comp in (narrow, wide):
+            f = comp.render(500)
+            x0, y0 = comp.inset_origin()
+            # the inset's frame and background are there in every frame, whichever way they got there
+            assert np.abs(f[y0, x0 + 5 : x0 + comp.inset - 5].astype(float) - 90).max() <= 2
+            assert f[y0 + 5 : y0 + 15, x0 + 5 : x0 + 15].mean() > 200
+
+
+def test_encode_keeps_colours_and_frame_count(tmp_path):
+    from cddr_mj.video import encode
+
+    frames = [np.full((48, 64, 3), c, dtype=np.uint8) for c in ((200, 30, 30), (30, 200, 30), (30, 30, 200))]
+    assert encode(tmp_path / "c.mp4", frames, (48, 64), 10) == 3
+    v = read_video(tmp_path / "c.mp4")
+    assert v.shape == (3, 48, 64, 3)
+    for got, want in zip(v, frames):
+        assert np.abs(got.astype(float).mean(axis=(0, 1)) - want[0, 0]).max() < 4  # BT.601 both ways
+    with pytest.raises(ValueError, match="shape"):
+        encode(tmp_path / "bad.mp4", [np.zeros((48, 64, 3), np.uint8), np.zeros((40, 64, 3), np.uint8)], (48, 64), 10)
