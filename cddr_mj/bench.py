@@ -109,8 +109,8 @@ def bench_video() -> None:
         t = time.perf_counter()
         frames = [comp.render(int(j)) for j in idx[:n]]
         render_fps = n / (time.perf_counter() - t)
-    print(f"video frames: raster renderer {render_fps:.0f} fps, MuJoCo every frame {mujoco_fps:.0f} fps "
-          f"(raster {render_fps / mujoco_fps:.1f}x faster)")
+        print(f"video frames: raster renderer {render_fps:.0f} fps, MuJoCo every frame {mujoco_fps:.0f} fps "
+              f"(raster {render_fps / mujoco_fps:.1f}x faster)")
         with tempfile.TemporaryDirectory() as tmp:
             t = time.perf_counter()
             encode(Path(tmp) / "raw.mp4", frames, shape, vc.fps, vc.crf, vc.preset)

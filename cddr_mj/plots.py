@@ -54,7 +54,9 @@ def save_figure(fig, path: Path) -> Path:
     """Write a figure and free it: the one place figures are saved."""
     import matplotlib.pyplot as plt
 
-    fig.savefig(path)
+    # zlib level 1: a figure's PNG is about 9 % larger than at the default 6, and savefig
+    # (drawing included) takes about 70 % of the time (the tension figure: 0.70 -> 0.50 s)
+    fig.savefig(path, pil_kwargs={"compress_level": 1})
     plt.close(fig)
     return Path(path)
 

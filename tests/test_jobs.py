@@ -53,3 +53,12 @@ def test_renderers_stay_in_a_process_that_has_gl(monkeypatch):
         assert gl_jobs([a], [b]) == {"jobs": [a, b], "here": []}
     monkeypatch.setattr(rendering, "_GL_USED", True)
     assert gl_jobs([a], [b]) == {"jobs": [b], "here": [a]}
+
+
+def test_bench_cli_loads_and_refuses_an_unknown_bench(capsys):
+    # the benchmarks are not timed in the suite (shared machines), but they must load
+    from cddr_mj import bench
+
+    assert bench.main(["nonsense"]) == 2
+    assert "unknown bench 'nonsense'" in capsys.readouterr().err
+    assert {"physics", "fuzzy", "video", "pipeline", "study", "memory"} <= set(bench.BENCHES)
