@@ -10,21 +10,32 @@ from typing import Callable, Sequence
 Job = Callable[[], None]
 
 
-def _worker(jobs: Sequence[Job], counter, finish: Sequence[Callable[[], None]]) -> None:
+def _worker(jobs: Sequence[Job], counter, finish: Sequence[Callable[[], None]], errors) -> None:
+    """Take jobs until none is left; a failure is written to `errors/<pid>.txt` (its one
+    line, then the traceback) for the parent to report, and ends this worker."""
+    import os
+    import traceback
+
     from .signals import child_init
 
     child_init()
     try:
-        while True:
-            with counter.get_lock():
-                i = counter.value
-                counter.value += 1
-            if i >= len(jobs):
-                break
-            jobs[i]()
-    finally:
-        for f in finish:
-            f()
+        try:
+            while True:
+                with counter.get_lock():
+                    i = counter.value
+                    counter.value += 1
+                if i >= len(jobs):
+                    break
+                jobs[i]()
+        finally:
+            for f in finish:
+                f()
+    except BaseException as exc:
+        line = "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()[-1]
+        with open(os.path.join(errors, f"{os.getpid()}.txt"), "w") as f:
+            f.write(line + "\n" + traceback.format_exc())
+        os._exit(1)
 
 
 def run_jobs(jobs: Sequence[Job], workers: int, finish: Sequence[Callable[[], None]] = (), what: str = "a job",
@@ -40,23 +51,34 @@ def run_jobs(jobs: Sequence[Job], workers: int, finish: Sequence[Callable[[], No
     if workers <= 1 or not jobs or ctx is None or (len(jobs) == 1 and not here):
         _run_here([*jobs, *here], finish)
         return
+    import tempfile
+    from pathlib import Path
+
     counter = ctx.Value("i", 0)
-    procs = [ctx.Process(target=_worker, args=(jobs, counter, finish)) for _ in range(min(workers, len(jobs)))]
-    for p in procs:
-        p.start()
-    try:
-        _run_here(here, finish if here else ())
+    with tempfile.TemporaryDirectory(prefix="cddr-jobs-") as errors:
+        procs = [ctx.Process(target=_worker, args=(jobs, counter, finish, errors))
+                 for _ in range(min(workers, len(jobs)))]
         for p in procs:
-            p.join()
-    except BaseException:
-        for p in procs:
-            p.terminate()
-        for p in procs:
-            p.join()
-        raise
-    bad = [p.exitcode for p in procs if p.exitcode != 0]
-    if bad:
-        raise RuntimeError(f"{what} failed in a worker process (exit code {bad[0]}); see the messages above")
+            p.start()
+        try:
+            _run_here(here, finish if here else ())
+            for p in procs:
+                p.join()
+        except BaseException:
+            for p in procs:
+                p.terminate()
+            for p in procs:
+                p.join()
+            raise
+        bad = [p for p in procs if p.exitcode != 0]
+        if bad:
+            report = Path(errors, f"{bad[0].pid}.txt")
+            text = report.read_text() if report.exists() else f"exit code {bad[0].exitcode}\n"
+            line, _, tb = text.partition("\n")
+            exc = RuntimeError(f"{what} failed in a worker process: {line}")
+            if tb:
+                exc.add_note("in the worker:\n" + tb.rstrip())
+            raise exc
 
 
 def _run_here(jobs: Sequence[Job], finish: Sequence[Callable[[], None]]) -> None:

@@ -33,10 +33,11 @@ def test_finish_runs_in_every_process_and_a_failed_job_fails_the_whole(tmp_path)
     def boom():
         raise ValueError("broken job")
 
-    with pytest.raises(RuntimeError, match="a chunk failed in a worker process"):
+    with pytest.raises(RuntimeError, match="a chunk failed in a worker process: ValueError: broken job") as info:
         run_jobs([_writer(tmp_path, 0), boom, _writer(tmp_path, 1)], 2, what="a chunk",
                  finish=[_writer(tmp_path, "finish")])
     assert len((tmp_path / "finish").read_text().splitlines()) == 2  # each worker closed what it held
+    assert "in boom" in "".join(getattr(info.value, "__notes__", []))  # the worker's traceback travels along
     with pytest.raises(ValueError, match="broken job"):  # in this process: the job's own exception
         run_jobs([boom], 1)
 
