@@ -59,3 +59,59 @@ def test_step_response_without_a_step_on_an_axis():
     r = analysis.step_response(t, p, (0.0, 0.0), (0.0, 0.1))
     assert r["overshoot_pct"]["x"] is None
     assert r["settling_time_s"]["y"] is None  # never reaches the band
+
+
+def test_run_report_is_exactly_the_expected_markdown():
+    # written by hand: the tables' layout is what users paste into papers
+    from cddr_mj.report import run_report
+
+    def m(x, y, xs, ys, **extra):
+        return {"ise": {"x": x, "y": y}, "ise_sampled": {"x": xs, "y": ys}, **extra}
+
+    runs = {
+        "kinematic": {"pi": m(0.001, 0.002, 0.003, 0.004), "my_ctrl": m(0.5, 0.25, 1.0, 2.0)},
+        "physics": {"pi": m(0.0011, 0.0021, 0.0031, 0.0041, tension_min=0.5, tension_max=49.875, slack_fraction=0.0125),
+                    "my_ctrl": m(0.6, 0.3, 1.5, 2.5)},
+    }
+    comparisons = {("kinematic", "physics"): {"pi": {"max_deviation": 0.0123456, "rms_deviation": 0.0004},
+                                              "my_ctrl": {"max_deviation": 0.1, "rms_deviation": 0.05}}}
+    want = """# step: ISE by plant and controller
+
+## kinematic plant: ISE (dense trajectory)
+
+|  | PI | my_ctrl | Δ1 % | Δ2 % |
+|---|---|---|---|---|
+| X | 0.001000 | 0.500000 | — | — |
+| Y | 0.002000 | 0.250000 | — | — |
+
+kinematic plant: ISE of the samples (Ts·Σe²)
+
+|  | PI | my_ctrl | Δ1 % | Δ2 % |
+|---|---|---|---|---|
+| X | 0.003000 | 1.000000 | — | — |
+| Y | 0.004000 | 2.000000 | — | — |
+
+## physics plant: ISE (dense trajectory)
+
+|  | PI | my_ctrl | Δ1 % | Δ2 % |
+|---|---|---|---|---|
+| X | 0.001100 | 0.600000 | — | — |
+| Y | 0.002100 | 0.300000 | — | — |
+
+physics plant: ISE of the samples (Ts·Σe²)
+
+|  | PI | my_ctrl | Δ1 % | Δ2 % |
+|---|---|---|---|---|
+| X | 0.003100 | 1.500000 | — | — |
+| Y | 0.004100 | 2.500000 | — | — |
+
+## kinematic vs physics
+
+| controller | ISE x kinematic | ISE y kinematic | ISE x physics | ISE y physics | max dev mm | RMS dev mm | tension N | slack % |
+|---|---|---|---|---|---|---|---|---|
+| PI | 0.001000 | 0.002000 | 0.001100 | 0.002100 | 12.346 | 0.400 | 0.50 … 49.88 | 1.2 |
+| my_ctrl | 0.500000 | 0.250000 | 0.600000 | 0.300000 | 100.000 | 50.000 | — | — |
+
+Δ1 = SMC vs Fuzzy-SMC, Δ2 = PI vs Fuzzy-SMC, (a − b)/((a + b)/2)·100 (Eq. 26-27).
+"""
+    assert run_report("step", runs, comparisons) == want

@@ -120,3 +120,26 @@ def test_workspace_check_refuses(point, words):
 def test_workspace_check_accepts_inside():
     for p in [(0.0, 0.0), (0.2, -0.2), (0.3, 0.0), (-0.32, 0.31)]:
         assert kin.workspace_error(p) is None
+
+
+def test_forward_linear_start_is_exact_for_consistent_lengths():
+    # iterations=0 is the closed-form start alone: exact when the lengths come from a pose
+    P = random_poses(50, seed=11, half=0.33)
+    np.testing.assert_allclose(kin.forward_position(kin.cable_lengths(P), iterations=0), P, atol=1e-12)
+    # on other anchors too (a 1.0 x 0.6 frame, not centred)
+    a = np.array([[-0.3, -0.1], [0.7, -0.1], [0.7, 0.5], [-0.3, 0.5]])
+    p = np.array([0.25, 0.2])
+    np.testing.assert_allclose(kin.forward_position(kin.cable_lengths(p, a), a, iterations=0), p, atol=1e-12)
+
+
+def test_forward_matches_scipy_least_squares_on_inconsistent_lengths():
+    from scipy.optimize import least_squares
+
+    rng = np.random.default_rng(12)
+    for p in random_poses(20, seed=13, half=0.3):
+        noisy = kin.cable_lengths(p) + rng.normal(0.0, 2e-3, 4)
+        ref = least_squares(lambda q: np.linalg.norm(q - A, axis=1) - noisy, p, xtol=1e-15,
+                            ftol=1e-15, gtol=1e-15).x
+        np.testing.assert_allclose(kin.forward_position(noisy), ref, atol=1e-10)
+        # the linear start alone is not the least-squares point: the iterations matter
+        assert np.linalg.norm(kin.forward_position(noisy, iterations=0) - ref) > 1e-7
