@@ -66,3 +66,53 @@ def test_paper_report_numbers_equal_metrics(tmp_path):
     assert "71.43" in report  # Table 5's Δ1 recomputed from its own ISE values
     assert "the paper's ranking" in report
     assert (d / "sweep.png").stat().st_size > 0
+
+
+def test_continuous_pi_record_against_its_closed_form():
+    """Continuous PI (Ki > 0) on a step: e'' + Kp e' + Ki e = 0, e(0) = e0, e'(0) = -Kp e0;
+    every field of the record from the closed form, written here."""
+    from cddr_mj.config import PAPER_ANCHORS
+
+    kp, ki, e0 = 2.0, 0.5, np.array([0.1, -0.05])
+    cfg = cddr_mj.config("step", duration=3.0, target=tuple(e0), kp=kp, ki=ki, enabled=False)
+    tr = simulate_continuous(cfg, "pi")
+    r1, r2 = (-kp + np.sqrt(kp * kp - 4 * ki)) / 2, (-kp - np.sqrt(kp * kp - 4 * ki)) / 2
+    c1 = (-kp - r2) / (r1 - r2)  # e = e0 (c1 exp(r1 t) + c2 exp(r2 t)), c1 + c2 = 1, c1 r1 + c2 r2 = -kp
+    c2 = 1 - c1
+
+    def e(t):
+        return e0 * (c1 * np.exp(r1 * t) + c2 * np.exp(r2 * t))[:, None]
+
+    def ie(t):
+        return e0 * (c1 / r1 * (np.exp(r1 * t) - 1) + c2 / r2 * (np.exp(r2 * t) - 1))[:, None]
+
+    td = np.arange(3001) * 0.001
+    np.testing.assert_allclose(tr.t_dense, td, atol=1e-12)
+    np.testing.assert_allclose(tr.error_dense, e(td), atol=2e-6)
+    np.testing.assert_allclose(tr.position_dense, e0 - e(td), atol=2e-6)
+    np.testing.assert_allclose(tr.reference_dense, np.broadcast_to(e0, (3001, 2)))
+    ts = np.arange(30) * 0.1
+    np.testing.assert_allclose(tr.t, ts, atol=1e-12)
+    np.testing.assert_allclose(tr.error, e(ts), atol=2e-6)
+    np.testing.assert_allclose(tr.position, e0 - e(ts), atol=2e-6)
+    np.testing.assert_allclose(tr.reference, np.broadcast_to(e0, (30, 2)))
+    np.testing.assert_allclose(tr.reference_rate, 0.0)
+    np.testing.assert_allclose(tr.integral, ie(ts), atol=2e-6)
+    v = kp * e(ts) + ki * ie(ts)
+    np.testing.assert_allclose(tr.command, v, atol=1e-5)
+    a = np.array(PAPER_ANCHORS)
+    p = e0 - e(ts)
+    u = (p[:, None, :] - a) / np.linalg.norm(p[:, None, :] - a, axis=2, keepdims=True)  # anchor -> effector
+    np.testing.assert_allclose(tr.rates_cmd, np.einsum("kij,kj->ki", u, v), atol=1e-5)
+    np.testing.assert_allclose(tr.lengths_dense, np.linalg.norm((e0 - e(td))[:, None, :] - a, axis=2), atol=2e-6)
+    assert tr.tension_dense is None and tr.controller == "pi" and tr.ts == tr.dt == 0.001
+
+
+def test_continuous_square_has_no_error_jump_at_the_corners():
+    # the reference's knots bound the integration pieces: the error stays continuous there
+    cfg = cddr_mj.config("square", duration=12.0, enabled=False)
+    tr = simulate_continuous(cfg, "smc")
+    jumps = np.abs(np.diff(tr.error_dense, axis=0)).max()
+    assert jumps < 1e-3  # < 1 mm per ms: Pd_dot jumps, Pd and P do not
+    # and the run follows the square: late errors small against the 0.4 m sides
+    assert np.abs(tr.error_dense[tr.t_dense > 5]).max() < 0.05
