@@ -153,3 +153,80 @@ def test_controller_laws_by_hand():
     np.testing.assert_allclose(direct.law(e, i, pd), pd + 0.5 * e + s)
     pi = make_controller("pi", PIParams(kp=2.0, ki=3.0))
     np.testing.assert_allclose(pi.law(e, i, pd), 2 * e + 3 * i)
+
+
+USER_PARTS = '''
+import numpy as np
+
+SEEN = []
+
+
+def _j(p, anchors):
+    d = p - anchors
+    return d / np.linalg.norm(d, axis=1, keepdims=True)  # rows: unit vectors anchor -> effector
+
+
+class VelocityP:
+    name = "velocity_p"
+
+    def reset(self, obs):
+        pass
+
+    def step(self, obs):
+        SEEN.append((obs.k, obs.t, obs.position.copy(), obs.lengths, obs.tensions))
+        return 2.0 * obs.error
+
+
+class CableRateP(VelocityP):
+    """The same law, returned as cable rates L_dot = J v."""
+
+    name = "cable_rate_p"
+    output = "cable_rates"
+
+    def step(self, obs):
+        return _j(obs.position, obs.anchors) @ (2.0 * obs.error)
+'''
+
+
+@pytest.fixture
+def user_parts(tmp_path):
+    import sys
+
+    f = tmp_path / "user_parts.py"
+    f.write_text(USER_PARTS)
+    yield str(f)
+    sys.modules.pop("user_parts", None)
+
+
+@pytest.mark.parametrize("plant", ["kinematic", "physics"])
+def test_a_cable_rate_controller_equals_its_velocity_twin(user_parts, plant):
+    specs = (f"{user_parts}:VelocityP", f"{user_parts}:CableRateP")
+    cfg = cddr_mj.config("step", duration=2.0, target=(0.1, -0.05), controllers=specs, enabled=False, figures=False)
+    a, b = (simulate(cfg, s, plant) for s in specs)
+    np.testing.assert_allclose(b.position_dense, a.position_dense, atol=1e-12)
+    np.testing.assert_allclose(b.command, a.command, atol=1e-12)  # the loop recovers v = J* L_dot
+    np.testing.assert_allclose(b.rates_cmd, a.rates_cmd, atol=1e-12)
+    assert np.abs(a.position_dense[-1] - (0.1, -0.05)).max() < 3e-3  # it moved to the target (0.8^20 of 0.1 m left)
+
+
+def test_observations_carry_what_each_plant_measures(user_parts):
+    from cddr_mj.kinematics import cable_lengths
+
+    spec = f"{user_parts}:VelocityP"
+    cfg = cddr_mj.config("step", duration=0.5, target=(0.1, -0.05), controllers=(spec,), enabled=False, figures=False)
+    for plant in ("kinematic", "physics"):
+        tr = simulate(cfg, spec, plant)
+        from cddr_mj.registry import controllers as reg
+
+        seen = reg.get(reg.resolve(spec)).step.__globals__["SEEN"]
+        assert [s[0] for s in seen] == list(range(5))
+        for k, t, p, lengths, tensions in seen:
+            assert t == pytest.approx(0.1 * k)
+            np.testing.assert_allclose(p, tr.position[k], atol=0)
+            np.testing.assert_allclose(lengths, cable_lengths(p, np.array(cfg.robot.anchors)), atol=1e-12)
+            if plant == "physics":  # the tensions at that instant, as the record has them
+                np.testing.assert_allclose(tensions, tr.tension_dense[k * 100], atol=1e-12)
+                assert np.all(tensions >= 0.0)
+            else:
+                assert tensions is None
+        seen.clear()
