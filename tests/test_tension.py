@@ -201,6 +201,13 @@ def test_sensor_noise_is_seeded_and_zero_noise_changes_nothing():
     np.testing.assert_array_equal(zero.position_dense, base.position_dense)
     d = cddr_mj.simulate(cddr_mj.config("step", duration=3.0, delay=2), "smc", "kinematic").record
     np.testing.assert_array_equal(d.measured[2:], d.position[:-2])
+    assert base.measured is None and zero.measured is None  # nothing sensed: nothing recorded as measured
+    one = cddr_mj.simulate(cddr_mj.config("step", duration=3.0, delay=1), "smc", "kinematic").record
+    np.testing.assert_array_equal(one.measured[1:], one.position[:-1])  # one sample of delay counts too
+    np.testing.assert_array_equal(one.measured[0], one.position[0])
+    assert not np.array_equal(one.position, base.position)
+    small = cddr_mj.simulate(cddr_mj.config("step", duration=3.0, sensor_noise=1e-4), "smc", "kinematic").record
+    assert small.measured is not None and 0 < np.std(small.measured[10:] - small.position[10:]) < 3e-4
 
 
 def test_workspace_command(tmp_path, capsys):
