@@ -230,3 +230,51 @@ def test_observations_carry_what_each_plant_measures(user_parts):
             else:
                 assert tensions is None
         seen.clear()
+
+
+FP_PARTS = '''
+import numpy as np
+
+
+class _Bad:
+    def reset(self, obs):
+        pass
+
+    def step(self, obs):
+        if obs.k < 3:
+            return 0.1 * obs.error
+        return self.bad() * obs.error
+
+
+class Overflow(_Bad):
+    name = "fp_overflow"
+
+    def bad(self):
+        return np.float64(1e300) * np.float64(1e300)
+
+
+class Invalid(_Bad):
+    name = "fp_invalid"
+
+    def bad(self):
+        return np.float64(0.0) / np.float64(0.0)
+
+
+class Divide(_Bad):
+    name = "fp_divide"
+
+    def bad(self):
+        return np.float64(1.0) / np.float64(0.0)
+'''
+
+
+@pytest.mark.parametrize("cls, what", [("Overflow", "overflow"), ("Invalid", "invalid value"),
+                                       ("Divide", "divide by zero")])
+def test_numbers_leaving_floating_point_end_the_run_by_name(tmp_path, cls, what):
+    f = tmp_path / "fp_parts.py"
+    f.write_text(FP_PARTS)
+    spec = f"{f}:{cls}"
+    cfg = cddr_mj.config("step", duration=1.0, controllers=(spec,), enabled=False, figures=False)
+    with pytest.raises(SimulationError, match=rf"stopped at t=0\.30 s: FloatingPointError: {what}"):
+        simulate(cfg, spec, "kinematic")
+    assert np.geterr()["over"] == "warn"  # and the caller's numpy settings are back
