@@ -173,7 +173,8 @@ class VelocityP:
         pass
 
     def step(self, obs):
-        SEEN.append((obs.k, obs.t, obs.position.copy(), obs.lengths, obs.tensions))
+        SEEN.append((obs.k, obs.t, obs.position.copy(), obs.lengths, obs.tensions, obs.reference, obs.reference_rate,
+                     obs.error, obs.ts, obs.anchors))
         return 2.0 * obs.error
 
 
@@ -220,8 +221,12 @@ def test_observations_carry_what_each_plant_measures(user_parts):
 
         seen = reg.get(reg.resolve(spec)).step.__globals__["SEEN"]
         assert [s[0] for s in seen] == list(range(5))
-        for k, t, p, lengths, tensions in seen:
-            assert t == pytest.approx(0.1 * k)
+        for k, t, p, lengths, tensions, ref, ref_rate, err, ts, anchors in seen:
+            assert t == pytest.approx(0.1 * k) and ts == 0.1
+            np.testing.assert_array_equal(ref, tr.reference[k])
+            np.testing.assert_array_equal(ref_rate, tr.reference_rate[k])
+            np.testing.assert_allclose(err, tr.reference[k] - p, atol=0)
+            np.testing.assert_array_equal(anchors, np.array(cfg.robot.anchors))
             np.testing.assert_allclose(p, tr.position[k], atol=0)
             np.testing.assert_allclose(lengths, cable_lengths(p, np.array(cfg.robot.anchors)), atol=1e-12)
             if plant == "physics":  # the tensions at that instant, as the record has them
