@@ -283,3 +283,16 @@ def test_numbers_leaving_floating_point_end_the_run_by_name(tmp_path, cls, what)
     with pytest.raises(SimulationError, match=rf"stopped at t=0\.30 s: FloatingPointError: {what}"):
         simulate(cfg, spec, "kinematic")
     assert np.geterr()["over"] == "warn"  # and the caller's numpy settings are back
+
+
+def test_cable_rates_use_the_configured_anchors():
+    # a 0.9 x 0.6 m frame, not the paper's: L_dot = J(P) v with J from these anchors, formed here
+    anchors = ((-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3))
+    cfg = cddr_mj.config("step", duration=1.0, target=(0.1, 0.05), anchors=anchors, controllers=("pi",),
+                         enabled=False, figures=False)
+    tr = simulate(cfg, "pi", "kinematic")
+    a = np.array(anchors)
+    d = tr.position[:, None, :] - a
+    u = d / np.linalg.norm(d, axis=2, keepdims=True)
+    np.testing.assert_allclose(tr.rates_cmd, np.einsum("kij,kj->ki", u, tr.command), atol=1e-12)
+    np.testing.assert_allclose(tr.lengths_dense, np.linalg.norm(tr.position_dense[:, None, :] - a, axis=2), atol=1e-12)
