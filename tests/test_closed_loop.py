@@ -296,3 +296,16 @@ def test_cable_rates_use_the_configured_anchors():
     u = d / np.linalg.norm(d, axis=2, keepdims=True)
     np.testing.assert_allclose(tr.rates_cmd, np.einsum("kij,kj->ki", u, tr.command), atol=1e-12)
     np.testing.assert_allclose(tr.lengths_dense, np.linalg.norm(tr.position_dense[:, None, :] - a, axis=2), atol=1e-12)
+
+
+def test_a_taut_physics_record_carries_its_band_and_setpoints():
+    cfg = cddr_mj.config("step", duration=1.0, target=(0.1, 0.05), controllers=("smc",), enabled=False, figures=False)
+    phys = simulate(cfg, "smc", "physics")
+    kin = simulate(cfg, "smc", "kinematic")
+    r = cfg.robot
+    assert (phys.t_min, phys.t_max) == (r.pretension, r.t_high) == (0.5, 50.0)
+    assert (kin.t_min, kin.t_max) == (0.0, 0.0) and kin.tension_setpoint is None and kin.tension_dense is None
+    sp = phys.tension_setpoint
+    assert sp.shape == (cfg.n_samples, 4)
+    assert np.all(sp >= r.pretension - 1e-9) and np.all(sp <= r.t_high + 1e-9)
+    assert phys.infeasible_samples == 0
