@@ -190,13 +190,24 @@ class CableRateP(VelocityP):
 
 
 @pytest.fixture
-def user_parts(tmp_path):
-    import sys
+def clean_registry():
+    """Forget the user classes a test registers (they have no Params, which other tests
+    expect of every registered controller)."""
+    from cddr_mj.registry import controllers as reg
 
+    entries, specs = dict(reg._entries), dict(reg._specs)
+    yield
+    reg._entries.clear()
+    reg._entries.update(entries)
+    reg._specs.clear()
+    reg._specs.update(specs)
+
+
+@pytest.fixture
+def user_parts(tmp_path, clean_registry):
     f = tmp_path / "user_parts.py"
     f.write_text(USER_PARTS)
-    yield str(f)
-    sys.modules.pop("user_parts", None)
+    return str(f)
 
 
 @pytest.mark.parametrize("plant", ["kinematic", "physics"])
@@ -275,7 +286,7 @@ class Divide(_Bad):
 
 @pytest.mark.parametrize("cls, what", [("Overflow", "overflow"), ("Invalid", "invalid value"),
                                        ("Divide", "divide by zero")])
-def test_numbers_leaving_floating_point_end_the_run_by_name(tmp_path, cls, what):
+def test_numbers_leaving_floating_point_end_the_run_by_name(tmp_path, clean_registry, cls, what):
     f = tmp_path / "fp_parts.py"
     f.write_text(FP_PARTS)
     spec = f"{f}:{cls}"
