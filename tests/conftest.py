@@ -2,7 +2,9 @@
 here, before any test imports it; a machine without GL still runs every test that needs
 none, and the tests that do (the `requires_gl` fixture) fail with the reason."""
 
+import json
 import os
+from pathlib import Path
 
 import pytest
 
@@ -23,3 +25,16 @@ def requires_gl():
             pytest.skip(f"no GL: {GL_ERROR}")
         pytest.fail(f"no GL backend: {GL_ERROR}")
     return GL_BACKEND
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under mutmut (`./dev mutate`) a mutant's tests run fastest first, by the durations of
+    mutmut's own stats pass: the run stops at the first failure, so a killed mutant costs
+    its quickest killing test, not a random one. Ordinary runs keep the files' order."""
+    if "__mutmut_" not in os.environ.get("MUTANT_UNDER_TEST", ""):
+        return
+    try:
+        durations = json.loads(Path("mutmut-stats.json").read_text())["duration_by_test"]
+    except (OSError, ValueError, KeyError):
+        return
+    items.sort(key=lambda item: durations.get(item.nodeid, float("inf")))

@@ -178,6 +178,27 @@ class VelocityP:
         return 2.0 * obs.error
 
 
+class BarePlant:
+    """The least a plant needs (no observe, no Params): Euler steps of Pdot = J* L_dot."""
+
+    name = "bare"
+
+    def __init__(self, robot, ts, n_samples):
+        self.anchors, self.ts, self.p = np.asarray(robot.anchors, dtype=float), ts, []
+
+    def reset(self, p0):
+        self.p = [np.asarray(p0, dtype=float)]
+        return self.p[0].copy()
+
+    def hold(self, ldot):
+        self.p.append(self.p[-1] + self.ts * np.linalg.pinv(_j(self.p[-1], self.anchors)) @ ldot)
+        return self.p[-1].copy()
+
+    def dense(self):
+        p = np.array(self.p)
+        return {"position": p, "lengths": np.linalg.norm(p[:, None] - self.anchors, axis=2), "rates": np.zeros((len(p), 4))}
+
+
 class CableRateP(VelocityP):
     """The same law, returned as cable rates L_dot = J v."""
 
@@ -320,3 +341,27 @@ def test_a_taut_physics_record_carries_its_band_and_setpoints():
     assert sp.shape == (cfg.n_samples, 4)
     assert np.all(sp >= r.pretension - 1e-9) and np.all(sp <= r.t_high + 1e-9)
     assert phys.infeasible_samples == 0
+
+
+def test_a_plant_without_observe_gives_no_lengths_or_tensions(user_parts):
+    from cddr_mj.registry import plants as plant_reg
+
+    entries, specs = dict(plant_reg._entries), dict(plant_reg._specs)
+    try:
+        spec, plant = f"{user_parts}:VelocityP", f"{user_parts}:BarePlant"
+        cfg = cddr_mj.config("step", duration=0.5, target=(0.1, -0.05), controllers=(spec,), plants=(plant,),
+                             enabled=False, figures=False)
+        tr = simulate(cfg, spec, plant)
+        from cddr_mj.registry import controllers as reg
+
+        seen = reg.get(reg.resolve(spec)).step.__globals__["SEEN"]
+        assert [s[0] for s in seen] == list(range(5))
+        assert all(s[3] is None and s[4] is None for s in seen)  # neither lengths nor tensions
+        np.testing.assert_allclose(tr.position[1], 0.8 * 0.0 + 0.2 * np.array([0.1, -0.05]), atol=1e-12)
+        assert tr.tension_dense is None and tr.tension_setpoint is None and tr.infeasible_samples == 0
+        seen.clear()
+    finally:
+        plant_reg._entries.clear()
+        plant_reg._entries.update(entries)
+        plant_reg._specs.clear()
+        plant_reg._specs.update(specs)
