@@ -163,10 +163,14 @@ def simulate_continuous(cfg: RunConfig, controller: str) -> RunRecord:
     # integrate piece by piece between the reference's knots, where Pd_dot jumps
     for t0, t1 in zip(bounds[:-1], bounds[1:]):
         sel = (t_dense > t0) & (t_dense <= t1)
-        sol = solve_ivp(rhs, (t0, t1), y, method="RK45", rtol=kin.rtol, atol=kin.atol, t_eval=t_dense[sel])
+        # the next piece starts from the state at t1 itself, which need not be a grid point:
+        # a 1.2 s square's third corner is at 0.8999999999999999 s, the grid's 0.9 s after it
+        grid = t_dense[sel]
+        t_eval = grid if len(grid) and grid[-1] == t1 else np.append(grid, t1)
+        sol = solve_ivp(rhs, (t0, t1), y, method="RK45", rtol=kin.rtol, atol=kin.atol, t_eval=t_eval)
         if sol.status != 0:
             raise SimulationError(f"{cname} under continuous control failed at t={sol.t[-1]:.2f} s: {sol.message}")
-        out[sel] = sol.y.T
+        out[sel] = sol.y[:, : len(grid)].T
         y = sol.y[:, -1]
     p, integ = out[:, :2], out[:, 2:]
     pd_dense, pd_dot_dense = ref(t_dense)

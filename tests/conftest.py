@@ -30,7 +30,9 @@ def requires_gl():
 def pytest_collection_modifyitems(config, items):
     """Under mutmut (`./dev mutate`) a mutant's tests run fastest first, by the durations of
     mutmut's own stats pass: the run stops at the first failure, so a killed mutant costs
-    its quickest killing test, not a random one. Ordinary runs keep the files' order."""
+    its quickest killing test, not a random one; each test may take 20 times its clean
+    duration plus a minute (fixtures included) before it counts as a hang. Ordinary runs
+    are left as they are."""
     if "__mutmut_" not in os.environ.get("MUTANT_UNDER_TEST", ""):
         return
     try:
@@ -38,3 +40,6 @@ def pytest_collection_modifyitems(config, items):
     except (OSError, ValueError, KeyError):
         return
     items.sort(key=lambda item: durations.get(item.nodeid, float("inf")))
+    for item in items:  # a mutant that hangs a test is killed within a minute, not at 300 s
+        if item.nodeid in durations:
+            item.add_marker(pytest.mark.timeout(60.0 + 20.0 * durations[item.nodeid]))

@@ -116,3 +116,57 @@ def test_continuous_square_has_no_error_jump_at_the_corners():
     assert jumps < 1e-3  # < 1 mm per ms: Pd_dot jumps, Pd and P do not
     # and the run follows the square: late errors small against the 0.4 m sides
     assert np.abs(tr.error_dense[tr.t_dense > 5]).max() < 0.05
+
+
+def _pi_square_exact(kp, ki, p0, knots, corners, dt, m):
+    """Continuous PI on a piecewise-linear reference, per axis: x = (p, ∫e, pd, pd_dot) obeys
+    x' = A x between the knots (pd_dot jumps at them); stepped with expm(A dt), written here."""
+    from scipy.linalg import expm
+
+    a = np.array([[-kp, ki, kp, 0.0], [-1.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0]])
+    phi = expm(a * dt)
+    slopes = np.diff(corners, axis=0) / np.diff(knots)[:, None]
+    out = np.zeros((m, 2, 4))
+    x = np.stack([p0, np.zeros(2), corners[0], slopes[0]], axis=1)  # (2 axes, 4)
+    out[0] = x
+    for j in range(1, m):
+        x = x @ phi.T
+        piece = min(int(np.searchsorted(knots, j * dt + 1e-9, side="right")) - 1, len(slopes) - 1)
+        x[:, 3] = slopes[piece]  # the slope of the piece that starts here (pd itself is continuous)
+        out[j] = x
+    return out
+
+
+@pytest.mark.parametrize("duration", [2.0, 1.2])  # corners on the grid; one corner 1e-16 s before its grid point
+def test_continuous_pi_square_against_its_exact_solution(duration):
+    """A square from an off-reference start in a 0.9 x 0.6 m frame, loose and default solver
+    tolerances: the record against the matrix-exponential solution, every dense field."""
+    kp, ki = 2.0, 0.5
+    m, n = int(round(duration * 1000)) + 1, int(round(duration * 10))
+    anchors = ((-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3))
+    kw = dict(duration=duration, side=0.2, center=(0.02, 0.01), start=(0.05, -0.02), kp=kp, ki=ki, anchors=anchors,
+              enabled=False)
+    tr = simulate_continuous(cddr_mj.config("square", **kw), "pi")
+    corners = np.array([(0.12, -0.09), (0.12, 0.11), (-0.08, 0.11), (-0.08, -0.09), (0.12, -0.09)])
+    x = _pi_square_exact(kp, ki, np.array([0.05, -0.02]), np.linspace(0.0, duration, 5), corners, 0.001, m)
+    p, integ, pd, pd_dot = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
+    assert tr.plant == "kinematic (continuous control)" and tr.controller == "pi"
+    # 2e-12 m here; 2e-10 m if one integrated through the corners instead of up to each
+    np.testing.assert_allclose(tr.position_dense, p, atol=2e-11)
+    np.testing.assert_allclose(tr.reference_dense, pd, atol=1e-12)
+    np.testing.assert_allclose(tr.position, p[::100][:n], atol=2e-11)
+    np.testing.assert_allclose(tr.integral, integ[::100][:n], atol=2e-11)
+    np.testing.assert_allclose(tr.reference_rate, pd_dot[::100][:n], atol=1e-12)
+    v = kp * (pd - p) + ki * integ
+    np.testing.assert_allclose(tr.command, v[::100][:n], atol=1e-10)
+    a = np.array(anchors)
+    u = (p[:, None, :] - a) / np.linalg.norm(p[:, None, :] - a, axis=2, keepdims=True)  # anchor -> effector
+    np.testing.assert_allclose(tr.rates_dense, np.einsum("kij,kj->ki", u, v), atol=1e-10)
+    np.testing.assert_allclose(tr.rates_cmd, np.einsum("kij,kj->ki", u, v)[::100][:n], atol=1e-10)
+    np.testing.assert_allclose(tr.lengths_dense, np.linalg.norm(p[:, None, :] - a, axis=2), atol=2e-11)
+    # the kinematic plant's tolerances are the solver's: loose ones are visibly less exact
+    loose = simulate_continuous(cddr_mj.config("square", **kw, params={"kinematic": {"rtol": 1e-3, "atol": 1e-3}}), "pi")
+    assert np.abs(loose.position_dense - p).max() > 1e-7  # (1e-6 m; the default tolerances: 2e-12 m)
+    # a run without the kinematic plant still integrates at its default tolerances
+    alone = simulate_continuous(cddr_mj.config("square", **kw, plants=("physics",)), "pi")
+    np.testing.assert_array_equal(alone.position_dense, tr.position_dense)
