@@ -175,3 +175,33 @@ def test_taut_default_physics_runs_give_the_golden_numbers(kind):
     want = json.loads((Path(__file__).parent / "data" / "golden.json").read_text())["taut_physics"][f"{kind}_5s"]
     r = cddr_mj.run(cddr_mj.config(kind, duration=5.0, plants=("physics",)))
     _close(r.metrics["physics"], want, "physics")
+
+
+def test_disturbance_metrics_by_hand():
+    """Six pushes, given out of order: the peak deviation over each push's window (its start
+    to the next push's), the recovery time into the 2 mm band after its end; a push that never
+    recovers, one inside the band from its end on, one back in it at the last sample, two after
+    the run's end."""
+    from cddr_mj.analysis import disturbance_metrics
+
+    t = np.arange(21) * 0.5
+    dev = np.array([0, 0, 0, 0, 0.01, 0.03, 0.02, 0.001, 0.001, 0.002, 0.003, 0, 0.005, 0.01, 0.01, 0.008, 0.006,
+                    0.004, 0.003, 0.0025, 0.001])
+    a, c, b = (2.0, 1.0, 3.0, 0.0), (5.0, 0.25, 0.0, 1.0), (6.0, 0.5, 0.0, -1.0)
+    f, d, e = (8.0, 0.5, 2.0, 2.0), (12.0, 0.5, 1.0, 1.0), (15.0, 0.5, -1.0, 0.0)
+    rec = _record(t_dense=t, position_dense=np.stack([-dev, np.zeros(21)], axis=1), reference_dense=np.zeros((21, 2)),
+                  lengths_dense=np.ones((21, 4)), rates_dense=np.zeros((21, 4)), tension_dense=np.ones((21, 4)),
+                  disturbances=(b, e, f, d, a, c))
+    assert disturbance_metrics(rec) == [
+        # window [2, 5): peak 0.03; from its end (3 s) on the last sample outside the band is
+        # the one at 3 s (0.002 is inside)
+        {"t0": 2.0, "duration": 1.0, "force": [3.0, 0.0], "peak_deviation": 0.03, "recovery_time_s": 0.5},
+        # window [5, 6): its peak is at its first sample, outside the band; inside from its end on
+        {"t0": 5.0, "duration": 0.25, "force": [0.0, 1.0], "peak_deviation": 0.003, "recovery_time_s": 0.0},
+        # window [6, 8): never back inside the band
+        {"t0": 6.0, "duration": 0.5, "force": [0.0, -1.0], "peak_deviation": 0.01, "recovery_time_s": None},
+        # window [8, end]: outside the band until 9.5 s, inside at the last sample
+        {"t0": 8.0, "duration": 0.5, "force": [2.0, 2.0], "peak_deviation": 0.006, "recovery_time_s": 1.5},
+        {"t0": 12.0, "force": [1.0, 1.0], "peak_deviation": None, "recovery_time_s": None},  # after the end
+        {"t0": 15.0, "force": [-1.0, 0.0], "peak_deviation": None, "recovery_time_s": None},
+    ]
