@@ -6,6 +6,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cddr_mj.rendering import GLUnavailable, select_backend
@@ -31,8 +32,10 @@ def pytest_collection_modifyitems(config, items):
     """Under mutmut (`./dev mutate`) a mutant's tests run fastest first, by the durations of
     mutmut's own stats pass: the run stops at the first failure, so a killed mutant costs
     its quickest killing test, not a random one; each test may take 20 times its clean
-    duration plus a minute (fixtures included) before it counts as a hang. Ordinary runs
-    are left as they are."""
+    duration plus a minute (fixtures included) before it counts as a hang.
+    CDDR_MUTANT_BUDGET_S=B keeps only the fastest tests up to B seconds of clean time: a
+    mutant only a slower test would kill then counts as survived (the score is a lower
+    bound). Ordinary runs are left as they are."""
     if "__mutmut_" not in os.environ.get("MUTANT_UNDER_TEST", ""):
         return
     try:
@@ -40,6 +43,12 @@ def pytest_collection_modifyitems(config, items):
     except (OSError, ValueError, KeyError):
         return
     items.sort(key=lambda item: durations.get(item.nodeid, float("inf")))
+    budget = float(os.environ.get("CDDR_MUTANT_BUDGET_S", "inf"))
+    if budget < float("inf"):  # only the fastest tests, up to `budget` seconds of their clean run
+        spent = np.cumsum([durations.get(item.nodeid, float("inf")) for item in items])
+        kept = max(1, int(np.searchsorted(spent, budget, side="right")))
+        config.hook.pytest_deselected(items=items[kept:])
+        del items[kept:]
     for item in items:  # a mutant that hangs a test is killed within a minute, not at 300 s
         if item.nodeid in durations:
             item.add_marker(pytest.mark.timeout(60.0 + 20.0 * durations[item.nodeid]))

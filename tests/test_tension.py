@@ -236,3 +236,93 @@ def test_default_runs_keep_their_cables_taut(kind):
         assert m["slack_after_1s_fraction"] == 0.0 and m["below_t_min_after_1s_fraction"] == 0.0, c
         assert m["infeasible_samples"] == 0
     json.dumps(r.metrics_json(), allow_nan=False)
+
+
+def _exact_min_norm(W, w, lo, hi):
+    """The minimum-norm tensions by enumerating active sets (3^4: each cable free, at t_min or
+    at t_max): on each face the free cables take the least-norm solution of what is left; the
+    best feasible one is the optimum of this convex problem. None where no face is feasible."""
+    import itertools
+
+    best = None
+    for state in itertools.product((0, 1, 2), repeat=4):
+        t = np.array([lo if s == 1 else hi if s == 2 else 0.0 for s in state])
+        free = [i for i, s in enumerate(state) if s == 0]
+        rest = w - W @ t
+        if free:
+            t[free] = np.linalg.lstsq(W[:, free], rest, rcond=None)[0]
+        if np.abs(W @ t - w).max() > 1e-9 or t.min() < lo - 1e-12 or t.max() > hi + 1e-12:
+            continue
+        if best is None or t @ t < best @ best - 1e-15:
+            best = t
+    return best
+
+
+def test_min_norm_equals_the_exact_active_set_optimum():
+    """Poses with cables on t_min, poses with a cable on t_max, infeasible poses (NaN)."""
+    from cddr_mj.tension import min_norm
+
+    rng = np.random.default_rng(4)
+    P = np.concatenate([[(0.2, -0.3), (-0.3, -0.4), (0.0, 0.4)], rng.uniform((-0.3, -0.4), (0.3, 0.0), (10, 2))])
+    w, lo, hi = np.array([0.0, 4.0 * 9.81]), 2.0, 30.0
+    W = structure_matrix(SQ, P)
+    got = min_norm(W, w, lo, hi)
+    on_lo = on_hi = infeasible = 0
+    for i in range(len(P)):
+        want = _exact_min_norm(W[i], w, lo, hi)
+        if want is None:
+            assert np.isnan(got[i]).all()
+            assert not bool(distribute(W[i], w, lo, hi, "qp").feasible)
+            infeasible += 1
+            continue
+        np.testing.assert_allclose(got[i], want, rtol=0, atol=2e-11)  # SLSQP at ftol 1e-12: 7e-12 N here (5e-11 at 1e-6)
+        assert got[i].min() >= lo and got[i].max() <= hi  # exactly within the bounds
+        on_lo += np.isclose(want, lo).any()
+        on_hi += np.isclose(want, hi).any()
+    assert (on_lo, on_hi, infeasible) == (6, 3, 7)
+
+
+def test_improved_closed_form_fixes_the_worst_cable_and_redistributes():
+    """3 kg vertical, t in [1, 25] N. Where the closed form holds it is the answer; where it
+    breaks a bound the worst cable is fixed at that bound and the others take Pott's closed form
+    of what is left (np.linalg.pinv here), once or twice; where cables run out, NaN."""
+    from cddr_mj.tension import closed_form, improved
+
+    w, lo, hi = np.array([0.0, 3.0 * 9.81]), 1.0, 25.0
+
+    def redistributed(W, fixed):
+        t = np.full(4, np.nan)
+        for i, v in fixed.items():
+            t[i] = v
+        free = [i for i in range(4) if i not in fixed]
+        tm = np.full(len(free), (lo + hi) / 2)
+        rest = w - W[:, list(fixed)] @ np.array(list(fixed.values())) if fixed else w
+        t[free] = tm + np.linalg.pinv(W[:, free]) @ (rest - W[:, free] @ tm)
+        return t
+
+    W0 = structure_matrix(SQ, [0.05, -0.25])
+    np.testing.assert_array_equal(improved(W0, w, lo, hi), closed_form(W0, w, lo, hi))  # feasible already
+    np.testing.assert_allclose(improved(W0, w, lo, hi), redistributed(W0, {}), rtol=0, atol=1e-12)
+    for p, fixed in (((-0.35, -0.4), {3: hi}),  # cable 4 would need 25.7 N
+                     ((-0.25, -0.2), {3: hi, 1: lo})):  # then cable 2 drops below t_min
+        W = structure_matrix(SQ, p)
+        t = improved(W, w, lo, hi)
+        np.testing.assert_allclose(t, redistributed(W, fixed), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(W @ t, w, rtol=0, atol=1e-12)
+        assert t.min() >= lo and t.max() <= hi and bool(distribute(W, w, lo, hi, "improved").feasible)
+    W = structure_matrix(SQ, [-0.45, -0.4])  # three cables fixed, one left for two equations
+    t = improved(W, w, lo, hi)
+    np.testing.assert_array_equal(np.isnan(t), [False, False, True, False])
+    np.testing.assert_array_equal(t[[0, 1, 3]], [lo, lo, hi])
+    d = distribute(W, w, lo, hi, "improved")  # reported by the closed form's worst cable: cable 2, 4.57 N short
+    cf = closed_form(W, w, lo, hi)
+    assert not bool(d.feasible) and int(d.cable) == 1 and d.bound == "t_min"
+    assert float(d.violation) == pytest.approx(lo - cf[1]) and float(d.violation) > 4.5
+    np.testing.assert_array_equal(d.t, cf)
+    # any batch shape, one pose at a time
+    P = np.random.default_rng(5).uniform(-0.4, 0.4, (3, 5, 2))
+    Wb = structure_matrix(SQ, P)
+    tb = improved(Wb, w, lo, hi)
+    assert tb.shape == (3, 5, 4) and improved(W0, w, lo, hi).shape == (4,)
+    for idx in np.ndindex(3, 5):
+        np.testing.assert_array_equal(tb[idx], improved(Wb[idx], w, lo, hi))
