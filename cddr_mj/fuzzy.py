@@ -224,8 +224,11 @@ def make_fast_surface(output_points: int = DEFAULT_OUTPUT_POINTS) -> FastSurface
 
 
 def make_surface(backend: str = "fast", output_points: int = DEFAULT_OUTPUT_POINTS):
+    """s_F by `backend`: "fast" (FastSurface) or "skfuzzy" (its compute(), the slow reference)."""
     if backend == "skfuzzy":
         return SkfuzzySurface(output_points)
+    if backend != "fast":
+        raise ValueError(f"fuzzy backend must be 'fast' or 'skfuzzy', got {backend!r}")
     return make_fast_surface(output_points)
 
 

@@ -190,3 +190,21 @@ def test_skfuzzy_warning_is_filtered_narrowly():
     assert "another deprecation" in messages
     assert any(m.startswith("Passing more than 2") for m in messages)  # from another module: kept
     assert not any(w.filename.endswith("controlsystem.py") for w in caught)
+    # from skfuzzy itself, another message or another category is kept too
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fuzzy._quiet_skfuzzy()
+        warnings.warn_explicit("a different deprecation", DeprecationWarning, "controlsystem.py", 1,
+                               module="skfuzzy.control.controlsystem")
+        warnings.warn_explicit("Passing more than 2 positional arguments to np.maximum", UserWarning,
+                               "controlsystem.py", 1, module="skfuzzy.control.controlsystem")
+    assert [type(w.message) for w in caught] == [DeprecationWarning, UserWarning]
+
+
+def test_make_surface_picks_the_backend():
+    assert isinstance(fuzzy.make_surface(), fuzzy.FastSurface)
+    assert isinstance(fuzzy.make_surface("fast", 21), fuzzy.FastSurface)
+    assert isinstance(fuzzy.make_surface("skfuzzy", 21), fuzzy.SkfuzzySurface)
+    assert fuzzy.make_surface().rule_masks.dtype == bool and fuzzy.make_surface().rule_masks.sum() == 49
+    with pytest.raises(ValueError, match="fuzzy backend must be 'fast' or 'skfuzzy', got 'numpy'"):
+        fuzzy.make_surface("numpy")

@@ -94,6 +94,9 @@ def test_cable_angles_are_quadrant_correct():
         L = kin.cable_lengths(p)
         # the paper's loop closure: P = A_i + L_i (cos th_i, sin th_i)
         np.testing.assert_allclose(A + L[:, None] * np.c_[np.cos(th), np.sin(th)], np.tile(p, (4, 1)), atol=1e-14)
+    # another frame: the angles follow the anchors given
+    frame = np.array([(-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3)])
+    np.testing.assert_allclose(kin.cable_angles([0.0, 0.0], frame), np.arctan2(-frame[:, 1], -frame[:, 0]), atol=1e-15)
 
 
 def test_rows_of_jacobian_are_cosines_of_angles():

@@ -39,6 +39,7 @@ def test_caspr_point_mass_by_hand():
     low, high = 27.5 - np.sqrt(0.5) * 49.05 / 2, 27.5 + np.sqrt(0.5) * 49.05 / 2
     np.testing.assert_allclose(d.t, [low, low, high, high], atol=1e-12)
     assert bool(d.feasible) and d.margin == pytest.approx(low - 5.0)
+    assert d.describe() == f"feasible, margin {low - 5.0:.3g} N"
     # the minimum-norm solution puts the lower cables on t_min: 5, 5 and 5 + 49.05/√2
     q = distribute(W, w, 5.0, 50.0, "qp")
     np.testing.assert_allclose(q.t, [5, 5, 5 + 49.05 / np.sqrt(2), 5 + 49.05 / np.sqrt(2)], atol=1e-6)
