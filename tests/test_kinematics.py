@@ -146,3 +146,16 @@ def test_forward_matches_scipy_least_squares_on_inconsistent_lengths():
         np.testing.assert_allclose(kin.forward_position(noisy), ref, atol=1e-10)
         # the linear start alone is not the least-squares point: the iterations matter
         assert np.linalg.norm(kin.forward_position(noisy, iterations=0) - ref) > 1e-7
+
+
+def test_forward_least_squares_in_another_frame():
+    """The refinement uses the anchors given: an off-centre 1.0 x 0.6 m frame, 2 mm noise."""
+    from scipy.optimize import least_squares
+
+    frame = np.array([(-0.3, -0.2), (0.7, -0.2), (0.7, 0.4), (-0.3, 0.4)])
+    rng = np.random.default_rng(14)
+    for p in rng.uniform((-0.2, -0.1), (0.6, 0.3), (10, 2)):
+        noisy = np.linalg.norm(p - frame, axis=1) + rng.normal(0.0, 2e-3, 4)
+        ref = least_squares(lambda q: np.linalg.norm(q - frame, axis=1) - noisy, p, xtol=1e-15, ftol=1e-15,
+                            gtol=1e-15).x
+        np.testing.assert_allclose(kin.forward_position(noisy, frame), ref, rtol=0, atol=1e-9)
