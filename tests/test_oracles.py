@@ -205,3 +205,70 @@ def test_disturbance_metrics_by_hand():
         {"t0": 12.0, "force": [1.0, 1.0], "peak_deviation": None, "recovery_time_s": None},  # after the end
         {"t0": 15.0, "force": [-1.0, 0.0], "peak_deviation": None, "recovery_time_s": None},
     ]
+
+
+def _holds(plant, ldots):
+    counts = []
+    for ld in ldots:
+        before = plant.rk_steps
+        plant.hold(np.array(ld))
+        counts.append(plant.rk_steps - before)
+    return counts
+
+
+LDOTS = [(0.1, -0.05, -0.1, 0.05), (-0.2, 0.1, 0.15, -0.05), (0.05, 0.05, -0.05, -0.05)]
+
+
+def test_kinematic_hold_counts_its_rk45_steps_and_caps_them_per_hold(monkeypatch):
+    """rk_steps counts the RK45 steps (solve_ivp's own count over each hold, same tolerances);
+    MAX_RK_STEPS caps one hold, not the run: a hold that needs exactly the cap passes."""
+    from cddr_mj import plants
+    from cddr_mj.plants import PlantError
+
+    robot = RobotConfig()
+    plant = KinematicPlant(robot, 0.1, len(LDOTS), KinematicParams())
+    p = np.array([0.05, -0.1])
+    plant.reset(p)
+    counts = _holds(plant, LDOTS)
+    dense = plant.dense()["position"]
+    for j, ld in enumerate(LDOTS):
+        sol = solve_ivp(lambda t, q: np.linalg.pinv(_j(q)) @ np.array(ld), (0.0, 0.1), dense[100 * j], method="RK45",
+                        rtol=1e-10, atol=1e-12)
+        assert abs(counts[j] - (len(sol.t) - 1)) <= 1 and counts[j] >= 3, (counts, len(sol.t) - 1)
+    assert plant.rk_steps == sum(counts)
+    monkeypatch.setattr(plants, "MAX_RK_STEPS", max(counts))
+    again = KinematicPlant(robot, 0.1, len(LDOTS), KinematicParams())
+    again.reset(p)
+    assert _holds(again, LDOTS) == counts  # every hold within the cap, the run far beyond it
+    monkeypatch.setattr(plants, "MAX_RK_STEPS", max(counts) - 1)
+    again.reset(p)
+    k = counts.index(max(counts))
+    with pytest.raises(PlantError, match=rf"RK45 needed more than {max(counts) - 1} steps in one hold at t={0.1 * k:.3f} s"):
+        _holds(again, LDOTS)
+
+
+def test_kinematic_runaway_is_caught_inside_the_hold():
+    """Leaving a 0.9 x 0.6 m frame along x only, in the second hold: the plant stops at the
+    first RK45 step outside (after the exit time from solve_ivp's event, before the hold's end)."""
+    from cddr_mj.plants import PlantError
+
+    anchors = ((-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3))
+    robot = RobotConfig(anchors=anchors)
+    a = np.array(anchors)
+    plant = KinematicPlant(robot, 0.1, 2, KinematicParams())
+    p0 = np.array([0.3, 0.0])
+    plant.reset(p0)
+    plant.hold(np.zeros(4))
+    ld = _j_of(p0, a) @ np.array([3.0, 0.0])  # 3 m/s along +x: out at x = 0.45 after about 0.05 s
+    exit_ = solve_ivp(lambda t, q: np.linalg.pinv(_j_of(q, a)) @ ld, (0.0, 0.1), p0, method="RK45", rtol=1e-10,
+                      atol=1e-12, events=lambda t, q: q[0] - 0.45)
+    t_exit = 0.1 + exit_.t_events[0][0]
+    with pytest.raises(PlantError, match=r"runaway at t=(\d\.\d{3}) s: effector at \(0\.4[5-9]\d*, ") as err:
+        plant.hold(ld)
+    t = float(err.value.args[0].split("t=")[1].split(" s")[0])
+    assert t_exit - 5e-4 <= t < 0.2 - 1e-3, (t, t_exit)
+
+
+def _j_of(p, a):
+    d = p - a
+    return d / np.linalg.norm(d, axis=1)[:, None]
