@@ -11,7 +11,12 @@ from cddr_mj import kinematics as kin
 ANCHORS = np.array([(-0.35, -0.35), (0.35, -0.35), (0.35, 0.35), (-0.35, 0.35)])
 inside = st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)).map(np.array)
 velocity = st.tuples(st.floats(-1, 1), st.floats(-1, 1)).map(np.array)
-SURFACE = fuzzy.make_fast_surface()
+
+
+def surface(e, ie):
+    """The fast surface, built at the first call (not at import: a mutation run forks each
+    mutant from a process that has imported the tests, and must not inherit a built one)."""
+    return fuzzy.make_fast_surface()(e, ie)
 
 
 @settings(max_examples=200, deadline=None)
@@ -44,7 +49,7 @@ def test_forward_position_inverts_the_lengths(p):
 @settings(max_examples=300, deadline=None)
 @given(st.floats(-10, 10), st.floats(-10, 10))
 def test_fuzzy_surface_is_bounded_by_the_outer_centroids(e, ie):
-    s = float(SURFACE(e, ie))
+    s = float(surface(e, ie))
     assert abs(s) <= 0.5334  # the centroid of the outer output term, not the universe's 0.6
 
 
@@ -52,7 +57,7 @@ def test_fuzzy_surface_is_bounded_by_the_outer_centroids(e, ie):
 @given(st.floats(-2, 2), st.floats(-1.3, 1.3))
 def test_fuzzy_surface_is_odd_where_table_1_is_antisymmetric(e, ie):
     """Table 1 breaks antisymmetry only in rows ∫e = NB/PB, which fire for |∫e| > 4/3."""
-    assert abs(float(SURFACE(-e, -ie)) + float(SURFACE(e, ie))) < 1e-12
+    assert abs(float(surface(-e, -ie)) + float(surface(e, ie))) < 1e-12
 
 
 @settings(max_examples=200, deadline=None)
@@ -62,5 +67,5 @@ def test_fuzzy_surface_saturates_outside_its_universe(e, ie, extra):
     big = np.sign(e) * (2 + extra) if e != 0 else 0.0
     if abs(e) == 2 or e == 0:
         return
-    edge = float(SURFACE(np.sign(e) * 2.0, ie))
-    assert float(SURFACE(big, ie)) == edge
+    edge = float(surface(np.sign(e) * 2.0, ie))
+    assert float(surface(big, ie)) == edge
