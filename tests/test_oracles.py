@@ -272,3 +272,25 @@ def test_kinematic_runaway_is_caught_inside_the_hold():
 def _j_of(p, a):
     d = p - a
     return d / np.linalg.norm(d, axis=1)[:, None]
+
+
+@pytest.mark.parametrize("ts", [0.1, 0.001])  # 100 grid steps per sample, and one
+def test_kinematic_plant_record_and_observation_in_another_frame(ts):
+    """reset returns the start; observe gives the lengths to the configured anchors; on the
+    dense grid the rate over (t_j-1, t_j] is J J* of the rates held in that sample, at P_j."""
+    frame = np.array([(-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3)])
+    plant = KinematicPlant(RobotConfig(anchors=tuple(map(tuple, frame))), ts, len(LDOTS), KinematicParams())
+    p0 = np.array([0.1, -0.05])
+    np.testing.assert_array_equal(plant.reset(p0), p0)
+    np.testing.assert_allclose(plant.observe()["lengths"], np.linalg.norm(p0 - frame, axis=1), rtol=0, atol=1e-15)
+    for ld in LDOTS:
+        end = plant.hold(np.array(ld) * 0.1 / ts)
+    np.testing.assert_allclose(plant.observe()["lengths"], np.linalg.norm(end - frame, axis=1), rtol=0, atol=1e-15)
+    d = plant.dense()
+    p, s = d["position"], int(round(ts / 0.001))
+    assert len(p) == len(LDOTS) * s + 1
+    want = [_j_of(q, frame) @ np.linalg.pinv(_j_of(q, frame)) @ (np.array(LDOTS[max(j - 1, 0) // s]) * 0.1 / ts)
+            for j, q in enumerate(p)]
+    np.testing.assert_allclose(d["rates"], want, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(d["lengths"], np.linalg.norm(p[:, None] - frame, axis=2), rtol=0, atol=1e-15)
+    assert plant.reset(p0 + 0.01) == pytest.approx(p0 + 0.01) and plant.rk_steps == 0  # a second run starts afresh
