@@ -115,3 +115,16 @@ physics plant: ISE of the samples (Ts·Σe²)
 Δ1 = SMC vs Fuzzy-SMC, Δ2 = PI vs Fuzzy-SMC, (a − b)/((a + b)/2)·100 (Eq. 26-27).
 """
     assert run_report("step", runs, comparisons) == want
+
+
+def test_running_ise_by_hand():
+    """Trapezoid ∫e² dt accumulated per column on an uneven grid, from 0; its last row is ise."""
+    t = np.array([0.0, 0.5, 1.5, 2.0])
+    e = np.array([[1.0, 0.0], [3.0, -2.0], [-1.0, 1.0], [0.0, 0.5]])
+    want = np.array([[0.0, 0.0],
+                     [0.5 * (1 + 9) * 0.5, 0.5 * (0 + 4) * 0.5],
+                     [2.5 + 0.5 * (9 + 1) * 1.0, 1.0 + 0.5 * (4 + 1) * 1.0],
+                     [7.5 + 0.5 * (1 + 0) * 0.5, 3.5 + 0.5 * (1 + 0.25) * 0.5]])
+    got = analysis.running_ise(t, e)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(got[-1], analysis.ise(t, e), rtol=0, atol=1e-15)

@@ -146,6 +146,7 @@ def test_controller_laws_by_hand():
     np.testing.assert_allclose(make_controller("smc").law(e, i, pd), pd + 0.5 * e + sigma / (np.abs(sigma) + 0.1))
     sign = make_controller("smc", SMCParams(switch="sign"))
     np.testing.assert_allclose(sign.law(e, i, pd), pd + 0.5 * e + np.sign(sigma))
+    np.testing.assert_array_equal(sign.law(np.zeros(2), np.zeros(2), pd), pd)  # sign(0) = 0: no switching on the surface
     fz = make_controller("fuzzy_smc")
     s = fz.surface(e, i)
     np.testing.assert_allclose(fz.law(e, i, pd), pd + 0.5 * e + s / (np.abs(s) + 0.1))
