@@ -327,3 +327,45 @@ def test_improved_closed_form_fixes_the_worst_cable_and_redistributes():
     assert tb.shape == (3, 5, 4) and improved(W0, w, lo, hi).shape == (4,)
     for idx in np.ndindex(3, 5):
         np.testing.assert_array_equal(tb[idx], improved(Wb[idx], w, lo, hi))
+
+
+FRAME = ((-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3))
+
+
+@pytest.mark.parametrize("pretension", [0.5, 0.0])  # taut, and round 1's pure velocity servos
+def test_physics_record_and_observation_in_another_frame(pretension):
+    """A 0.9 x 0.6 m frame: lengths and rates on the dense grid from the configured anchors
+    (rates = u · v, u from anchor to effector, written here), tensions as observed at each
+    sample, the band and the infeasible count, one row per physics step."""
+    robot = RobotConfig(anchors=FRAME, pretension=pretension)
+    velocities = [np.array(v) for v in ((0.2, -0.1), (-0.3, 0.2), (0.05, 0.1))]
+    plant = PhysicsPlant(robot, 0.1, len(velocities))
+    p0 = np.array([0.05, -0.1])
+    np.testing.assert_array_equal(plant.reset(p0), p0)
+    a = np.array(FRAME)
+    seen = [plant.observe()]
+    q = p0
+    for v in velocities:  # consistent cable rates J(P_k) v: the effector follows v
+        u = (q - a) / np.linalg.norm(q - a, axis=1)[:, None]
+        q = plant.hold(u @ v)
+        seen.append(plant.observe())
+    d = plant.dense()
+    p = d["position"]
+    assert p.shape == (301, 2) and d["tension"].shape == (301, 4)
+    u = (p[:, None, :] - a) / np.linalg.norm(p[:, None, :] - a, axis=2, keepdims=True)
+    np.testing.assert_allclose(d["lengths"], np.linalg.norm(p[:, None, :] - a, axis=2), rtol=0, atol=1e-15)
+    # the rates are u · v with the effector's velocity: the positions' slope, away from the
+    # rate steps at the samples
+    rates_by_hand = np.einsum("mij,mj->mi", u, np.gradient(p, 0.001, axis=0))
+    smooth = np.abs(((np.arange(301) + 50) % 100) - 50) > 5
+    np.testing.assert_allclose(d["rates"][smooth], rates_by_hand[smooth], rtol=0, atol=5e-3)
+    for k, obs in enumerate(seen):
+        np.testing.assert_allclose(obs["lengths"], d["lengths"][100 * k], rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(obs["tensions"], d["tension"][100 * k])
+    assert d["t_min"] == pretension and d["t_max"] == 50.0 and d["infeasible_samples"] == 0
+    if pretension:
+        np.testing.assert_allclose(d["tension"][0], plant.tension_setpoint(p0), rtol=0, atol=1e-12)
+        assert d["tension"][0].min() >= 0.5
+    else:
+        np.testing.assert_array_equal(d["tension"][0], 0.0)
+        assert d["tension_setpoint"].shape == (3, 4) and not d["tension_setpoint"].any()
