@@ -369,3 +369,42 @@ def test_physics_record_and_observation_in_another_frame(pretension):
     else:
         np.testing.assert_array_equal(d["tension"][0], 0.0)
         assert d["tension_setpoint"].shape == (3, 4) and not d["tension_setpoint"].any()
+
+
+def test_physics_setpoints_follow_the_configured_method_and_clip_infeasible_poses():
+    """3 kg held vertically within [1, 25] N on the 1 x 1 m frame: at (-0.35, -0.4) the closed
+    form would ask 25.7 N of cable 4, the improved form fixes it at 25 N; at (-0.45, -0.4) no
+    method can, and the setpoint is the closed form clipped to the band, counted."""
+    from cddr_mj.tension import closed_form, improved
+
+    sq = tuple(map(tuple, SQ))
+    w = np.array([0.0, 3.0 * 9.81])
+    for method, fn in (("closed_form", closed_form), ("improved", improved)):
+        robot = RobotConfig(anchors=sq, plane="vertical", mass=3.0, pretension=1.0, t_max=25.0, tension_method=method)
+        plant = PhysicsPlant(robot, 0.1, 1)
+        W = structure_matrix(SQ, [-0.35, -0.4])
+        want = fn(W, w, 1.0, 25.0)
+        got = plant.tension_setpoint(np.array([-0.35, -0.4]))
+        np.testing.assert_allclose(got, np.clip(want, 1.0, 25.0), rtol=0, atol=1e-9)
+        assert plant.infeasible == (method == "closed_form")
+        bad = plant.tension_setpoint(np.array([-0.45, -0.4]))
+        np.testing.assert_allclose(bad, np.clip(closed_form(structure_matrix(SQ, [-0.45, -0.4]), w, 1.0, 25.0), 1.0, 25.0),
+                                   rtol=0, atol=1e-9)
+        assert bad.min() == 1.0 and bad.max() == 25.0 and plant.infeasible == 1 + (method == "closed_form")
+
+
+@pytest.mark.parametrize("pretension", [0.5, 0.0])
+def test_an_intvelocity_winch_at_rest_holds_its_start(pretension):
+    """The winches start having paid out each cable's length less its pretension stretch
+    (t_des / kp): at rest the effector stays put, each cable at its setpoint (none if slack)."""
+    robot = RobotConfig(winch="intvelocity", pretension=pretension)
+    plant = PhysicsPlant(robot, 0.1, 3)
+    p0 = np.array([0.05, -0.1])
+    plant.reset(p0)
+    t0 = plant.tension_setpoint(p0) if pretension else np.zeros(4)
+    np.testing.assert_allclose(plant.data.act, np.linalg.norm(p0 - PAPER, axis=1) - t0 / 2000.0, rtol=0, atol=1e-12)
+    for _ in range(3):
+        plant.hold(np.zeros(4))
+    d = plant.dense()
+    assert np.abs(d["position"] - p0).max() < 1e-6
+    np.testing.assert_allclose(d["tension"][-1], t0, rtol=0, atol=1e-6)
