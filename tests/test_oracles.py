@@ -294,3 +294,44 @@ def test_kinematic_plant_record_and_observation_in_another_frame(ts):
     np.testing.assert_allclose(d["rates"], want, rtol=0, atol=1e-12)
     np.testing.assert_allclose(d["lengths"], np.linalg.norm(p[:, None] - frame, axis=2), rtol=0, atol=1e-15)
     assert plant.reset(p0 + 0.01) == pytest.approx(p0 + 0.01) and plant.rk_steps == 0  # a second run starts afresh
+
+
+def test_band_metrics_by_hand():
+    """Nine samples 0.25 s apart, band [1, 10] N: a cable below t_min but pulling, cables slack
+    (under 1 mN; exactly 1 mN is not), at t_max within 1 mN, before and after the first second."""
+    from cddr_mj.analysis import band_metrics
+
+    ten = np.array([[2, 2, 2, 2],
+                    [0.5, 2, 2, 2],  # below t_min, not slack
+                    [2, 0.0, 2, 10.0],  # cable 2 slack, cable 4 at t_max
+                    [0.001, 2, 2, 2],  # 1 mN: below the band, not slack
+                    [2, 2, 0.0005, 2],  # cable 3 slack, at t = 1 s (not after it)
+                    [2, 2, 2, 9.998],  # 2 mN under t_max: not at it
+                    [0.9995, 2, 2, 9.9995],  # within 1 mN of t_min (not below), of t_max (at it)
+                    [2, 0.0, 0.0, 2],  # cables 2 and 3 slack: the last slack sample, cable 2 first
+                    [2, 2, 2, 2]], dtype=float)
+    t = np.arange(9) * 0.25
+    rec = _record(t_dense=t, tension_dense=ten, position_dense=np.zeros((9, 2)), reference_dense=np.zeros((9, 2)),
+                  lengths_dense=np.ones((9, 4)), rates_dense=np.zeros((9, 4)), t_min=1.0, t_max=10.0,
+                  infeasible_samples=3)
+    assert band_metrics(rec) == {
+        "t_min": 1.0, "t_max": 10.0,
+        "below_t_min_fraction": 5 / 9,  # samples 1, 2, 3, 4, 7
+        "below_t_min_after_1s_fraction": 1 / 4,  # of 5..8: sample 7
+        "slack_after_1s_fraction": 1 / 4,
+        "slack_per_cable_fraction": [0.0, 2 / 9, 2 / 9, 0.0],
+        "first_slack": {"cable": 2, "t": 0.5},
+        "last_slack": {"cable": 2, "t": 1.75},
+        "time_at_t_max_s": 0.5,  # samples 2 and 6
+        "infeasible_samples": 3,
+    }
+    short = _record(t_dense=t[:3], tension_dense=np.full((3, 4), 2.0), position_dense=np.zeros((3, 2)),
+                    reference_dense=np.zeros((3, 2)), lengths_dense=np.ones((3, 4)), rates_dense=np.zeros((3, 4)),
+                    t_min=1.0, t_max=10.0)
+    m = band_metrics(short)  # nothing after the first second, nothing slack, nothing at t_max
+    assert (m["below_t_min_after_1s_fraction"], m["slack_after_1s_fraction"], m["first_slack"], m["last_slack"],
+            m["time_at_t_max_s"], m["below_t_min_fraction"]) == (0.0, 0.0, None, None, 0.0, 0.0)
+    one = _record(t=np.array([0.0]), t_dense=np.array([0.0]), tension_dense=np.full((1, 4), 20.0),
+                  position_dense=np.zeros((1, 2)), reference_dense=np.zeros((1, 2)), lengths_dense=np.ones((1, 4)),
+                  rates_dense=np.zeros((1, 4)), t_min=1.0, t_max=10.0)
+    assert band_metrics(one)["time_at_t_max_s"] == 0.0  # one sample: no duration
