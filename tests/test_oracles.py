@@ -306,8 +306,8 @@ def test_band_metrics_by_hand():
                     [2, 0.0, 2, 10.0],  # cable 2 slack, cable 4 at t_max
                     [0.001, 2, 2, 2],  # 1 mN: below the band, not slack
                     [2, 2, 0.0005, 2],  # cable 3 slack, at t = 1 s (not after it)
-                    [2, 2, 2, 9.998],  # 2 mN under t_max: not at it
-                    [0.9995, 2, 2, 9.9995],  # within 1 mN of t_min (not below), of t_max (at it)
+                    [2, 2, 2, 10.0 - 1e-3],  # exactly 1 mN under t_max: not at it
+                    [1.0 - 1e-3, 2, 2, 9.9995],  # exactly 1 mN under t_min (not below); at t_max
                     [2, 0.0, 0.0, 2],  # cables 2 and 3 slack: the last slack sample, cable 2 first
                     [2, 2, 2, 2]], dtype=float)
     t = np.arange(9) * 0.25
@@ -335,3 +335,7 @@ def test_band_metrics_by_hand():
                   position_dense=np.zeros((1, 2)), reference_dense=np.zeros((1, 2)), lengths_dense=np.ones((1, 4)),
                   rates_dense=np.zeros((1, 4)), t_min=1.0, t_max=10.0)
     assert band_metrics(one)["time_at_t_max_s"] == 0.0  # one sample: no duration
+    two = _record(t=np.array([0.0]), t_dense=np.array([0.0, 0.25]), tension_dense=np.full((2, 4), 20.0),
+                  position_dense=np.zeros((2, 2)), reference_dense=np.zeros((2, 2)), lengths_dense=np.ones((2, 4)),
+                  rates_dense=np.zeros((2, 4)), t_min=1.0, t_max=10.0)
+    assert band_metrics(two)["time_at_t_max_s"] == 0.5
