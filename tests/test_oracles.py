@@ -118,6 +118,12 @@ def test_step_response_by_hand():
     assert r["overshoot_pct"]["x"] == pytest.approx(5.0)  # 0.21 against a 0.2 step
     assert r["settling_time_s"]["x"] == 3.0  # |p - 0.2| <= 0.004 from t = 3 s on
     assert r["overshoot_pct"]["y"] is None
+    # one sample outside the band (the first): settled from the second; none outside: at 0
+    one = analysis.step_response(t, np.array([[0.0, 0.0], [0.2, 0.0], [0.2, 0.0], [0.2, 0.0], [0.2, 0.0], [0.2, 0.0]]),
+                                 (0.0, 0.0), (0.2, 0.0))
+    assert one["settling_time_s"]["x"] == 1.0 and one["overshoot_pct"]["x"] == 0.0
+    none = analysis.step_response(t, np.full((6, 2), 0.2), (0.19, 0.0), (0.2, 0.2))
+    assert none["settling_time_s"] == {"x": 0.0, "y": 0.0}
 
 
 def test_plant_comparison_by_hand():
@@ -339,3 +345,23 @@ def test_band_metrics_by_hand():
                   position_dense=np.zeros((2, 2)), reference_dense=np.zeros((2, 2)), lengths_dense=np.ones((2, 4)),
                   rates_dense=np.zeros((2, 4)), t_min=1.0, t_max=10.0)
     assert band_metrics(two)["time_at_t_max_s"] == 0.5
+
+
+def test_comparison_pairs_by_hand(tmp_path):
+    """Each other plant against the ideal one; a plant class without `ideal` is not ideal;
+    no ideal plant, no pairs."""
+    from cddr_mj.registry import plants as reg
+
+    f = tmp_path / "bare.py"
+    f.write_text("class Bare:\n    name = 'bare_plant'\n")
+    entries, specs = dict(reg._entries), dict(reg._specs)
+    try:
+        bare = reg.resolve(f"{f}:Bare")
+        assert report.comparison_pairs(["kinematic", "physics", bare]) == [("kinematic", "physics"), ("kinematic", bare)]
+        assert report.comparison_pairs(["physics", bare]) == []
+        assert report.comparison_pairs([bare, "kinematic"]) == [("kinematic", bare)]
+    finally:
+        reg._entries.clear()
+        reg._entries.update(entries)
+        reg._specs.clear()
+        reg._specs.update(specs)
