@@ -365,3 +365,20 @@ def test_comparison_pairs_by_hand(tmp_path):
         reg._entries.update(entries)
         reg._specs.clear()
         reg._specs.update(specs)
+
+
+def test_the_frame_check_by_hand():
+    """A 0.9 x 0.6 m frame: inside passes (also where a square frame's bounds would not);
+    leaving along x or y, or a non-finite coordinate, is a one-line PlantError with the pose."""
+    from cddr_mj.plants import PlantError, _Grid
+
+    g = _Grid(RobotConfig(anchors=((-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3))), 0.1, 1)
+    for p in ((0.4, 0.25), (-0.4, 0.0), (0.0, -0.29)):
+        g.check(np.array(p), 1.0)
+    for p, words in (((0.5, 0.1), "runaway at t=1.250 s: effector at (0.5, 0.1) m left the anchor frame"),
+                     ((0.1, -0.35), "runaway at t=1.250 s: effector at (0.1, -0.35) m left the anchor frame"),
+                     ((np.nan, 0.0), "position became non-finite at t=1.250 s"),
+                     ((0.0, np.inf), "position became non-finite at t=1.250 s")):
+        with pytest.raises(PlantError) as err:
+            g.check(np.array(p), 1.25)
+        assert str(err.value) == words

@@ -408,3 +408,18 @@ def test_an_intvelocity_winch_at_rest_holds_its_start(pretension):
     d = plant.dense()
     assert np.abs(d["position"] - p0).max() < 1e-6
     np.testing.assert_allclose(d["tension"][-1], t0, rtol=0, atol=1e-6)
+
+
+def test_assess_names_the_worst_cable_by_hand():
+    """Band [1, 10] N: feasible; above t_max worse than below t_min; below worse; a tie (t_min)."""
+    from cddr_mj.tension import _assess
+
+    t = np.array([[2.0, 5.0, 9.0, 3.0], [0.5, 5.0, 11.0, 3.0], [0.2, 5.0, 10.5, 3.0], [0.5, 5.0, 10.5, 3.0]])
+    d = _assess(t, np.full((4, 4), 1.0), np.full((4, 4), 10.0))
+    np.testing.assert_array_equal(d.feasible, [True, False, False, False])
+    np.testing.assert_array_equal(d.cable, [-1, 2, 0, 0])
+    np.testing.assert_array_equal(d.bound, ["", "t_max", "t_min", "t_min"])
+    np.testing.assert_allclose(d.violation, [0.0, 1.0, 0.8, 0.5], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(d.margin, [1.0, -1.0, -0.8, -0.5], rtol=0, atol=1e-15)
+    assert d.describe((1,)) == "cable_3 would need 11 N, beyond t_max by 1 N"
+    assert d.describe((0,)) == "feasible, margin 1 N"
