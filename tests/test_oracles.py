@@ -369,7 +369,8 @@ def test_comparison_pairs_by_hand(tmp_path):
 
 def test_the_frame_check_by_hand():
     """A 0.9 x 0.6 m frame: inside passes (also where a square frame's bounds would not);
-    leaving along x or y, or a non-finite coordinate, is a one-line PlantError with the pose."""
+    leaving along x or y (on the frame's edge counts as out), or a non-finite coordinate, is a
+    one-line PlantError with the pose."""
     from cddr_mj.plants import PlantError, _Grid
 
     g = _Grid(RobotConfig(anchors=((-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3))), 0.1, 1)
@@ -377,6 +378,10 @@ def test_the_frame_check_by_hand():
         g.check(np.array(p), 1.0)
     for p, words in (((0.5, 0.1), "runaway at t=1.250 s: effector at (0.5, 0.1) m left the anchor frame"),
                      ((0.1, -0.35), "runaway at t=1.250 s: effector at (0.1, -0.35) m left the anchor frame"),
+                     ((0.45, 0.0), "runaway at t=1.250 s: effector at (0.45, 0) m left the anchor frame"),
+                     ((-0.45, 0.0), "runaway at t=1.250 s: effector at (-0.45, 0) m left the anchor frame"),
+                     ((0.0, 0.3), "runaway at t=1.250 s: effector at (0, 0.3) m left the anchor frame"),
+                     ((0.0, -0.3), "runaway at t=1.250 s: effector at (0, -0.3) m left the anchor frame"),
                      ((np.nan, 0.0), "position became non-finite at t=1.250 s"),
                      ((0.0, np.inf), "position became non-finite at t=1.250 s")):
         with pytest.raises(PlantError) as err:

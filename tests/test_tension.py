@@ -423,3 +423,5 @@ def test_assess_names_the_worst_cable_by_hand():
     np.testing.assert_allclose(d.margin, [1.0, -1.0, -0.8, -0.5], rtol=0, atol=1e-15)
     assert d.describe((1,)) == "cable_3 would need 11 N, beyond t_max by 1 N"
     assert d.describe((0,)) == "feasible, margin 1 N"
+    edge = _assess(np.array([-1e-9, 1.0, 1.0, 1.0]), np.zeros(4), np.full(4, 2.0))  # 1e-9 N under: still held
+    assert bool(edge.feasible) and int(edge.cable) == -1 and edge.violation == 1e-9
