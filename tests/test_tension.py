@@ -425,3 +425,19 @@ def test_assess_names_the_worst_cable_by_hand():
     assert d.describe((0,)) == "feasible, margin 1 N"
     edge = _assess(np.array([-1e-9, 1.0, 1.0, 1.0]), np.zeros(4), np.full(4, 2.0))  # 1e-9 N under: still held
     assert bool(edge.feasible) and int(edge.cable) == -1 and edge.violation == 1e-9
+
+
+def test_a_mujoco_warning_ends_the_hold_with_one_line_and_writes_nothing(tmp_path, monkeypatch, capfd):
+    """A 1 µg effector makes MuJoCo's accelerations blow up (mjWARN_BADQACC) in the first
+    hold: a PlantError naming the warning and the time; MuJoCo itself prints nothing and
+    writes no MUJOCO_LOG.TXT into the working directory."""
+    from cddr_mj.plants import PlantError
+
+    monkeypatch.chdir(tmp_path)
+    plant = PhysicsPlant(RobotConfig(mass=1e-9), 0.1, 3)
+    plant.reset(np.array([0.05, -0.1]))
+    with pytest.raises(PlantError) as err:
+        plant.hold(np.array([1.0, -1.0, 1.0, -1.0]) * 1e3)
+    assert str(err.value) == "MuJoCo warning by t=0.100 s: mjWARN_BADQACC (1x)"
+    out, errout = capfd.readouterr()
+    assert out == "" and errout == "" and list(tmp_path.iterdir()) == []
