@@ -387,3 +387,33 @@ def test_the_frame_check_by_hand():
         with pytest.raises(PlantError) as err:
             g.check(np.array(p), 1.25)
         assert str(err.value) == words
+
+
+def test_pushes_match_a_plain_mj_step_loop_with_xfrc_applied():
+    """Two pushes on grid times, (t0, duration, fx, fy): the force acts on the physics steps
+    that start in [t0, t0 + duration), the same as setting xfrc_applied in a plain loop."""
+    rates = [np.array(r) for r in ((0.1, -0.2, -0.1, 0.05), (-0.3, 0.1, 0.2, -0.2), (0.0, -0.05, 0.0, -0.05))]
+    pushes = [(0.05, 0.02, 3.0, -1.0), (0.2, 0.1, -2.0, 2.0)]
+    plant = PhysicsPlant(RobotConfig(pretension=0.0), 0.1, len(rates))
+    plant.set_disturbances(pushes)
+    plant.reset(np.array([0.05, -0.1]))
+    for r in rates:
+        plant.hold(r)
+    got = plant.dense()
+    m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    d = mujoco.MjData(m)
+    d.qpos[:] = (0.05, -0.1)
+    mujoco.mj_forward(m, d)
+    body = m.body("effector").id
+    pos = [d.qpos.copy()]
+    for k, r in enumerate(rates):
+        d.ctrl[:] = r
+        for j in range(100):
+            step = 100 * k + j  # this step starts at t = step * 1 ms
+            d.xfrc_applied[body, :2] = 0.0
+            for t0, dur, fx, fy in pushes:
+                if round(t0 * 1000) <= step < round((t0 + dur) * 1000):
+                    d.xfrc_applied[body, :2] += (fx, fy)
+            mujoco.mj_step(m, d)
+            pos.append(d.qpos.copy())
+    np.testing.assert_allclose(got["position"], np.array(pos), rtol=0, atol=1e-13)
