@@ -119,6 +119,31 @@ def test_integral_rules_by_hand(rule, want):
     np.testing.assert_allclose(got, want, atol=1e-15)
 
 
+@pytest.mark.parametrize("rule, want", [
+    ("forward", [0.0, 0.02, 0.03]),
+    ("backward", [0.02, 0.03, 0.035]),
+    ("trapezoid", [0.0, 0.015, 0.0225]),
+])
+def test_a_law_controller_applies_its_integral_rule(rule, want):
+    """PI with Kp = 0, Ki = 1 through reset/step: its command and last_integral are ∫e by the
+    rule (the same hand values as above)."""
+    from cddr_mj.controllers import Observation, PIParams, make_controller
+
+    pi = make_controller("pi", PIParams(kp=0.0, ki=1.0, integral_rule=rule))
+    got = []
+    for k, e in enumerate((0.2, 0.1, 0.05)):
+        err = np.array([e, -e])
+        obs = Observation(k=k, t=0.1 * k, ts=0.1, position=-err, reference=np.zeros(2), reference_rate=np.zeros(2),
+                          error=err, anchors=np.zeros((4, 2)))
+        if k == 0:
+            pi.reset(obs)
+        v = pi.step(obs)
+        np.testing.assert_array_equal(v, pi.last_integral)
+        got.append(v[0])
+        assert v[1] == -v[0]
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+
+
 def test_sign_switch_chatters_more_than_sigmoid():
     sc = dict(scenario="step", duration=10.0)
     tv = {}
@@ -366,3 +391,20 @@ def test_a_plant_without_observe_gives_no_lengths_or_tensions(user_parts):
         plant_reg._entries.update(entries)
         plant_reg._specs.clear()
         plant_reg._specs.update(specs)
+
+
+def test_fuzzy_smc_params_and_saturation_metrics():
+    from types import SimpleNamespace
+
+    from cddr_mj.controllers import FuzzySMC, FuzzySMCParams
+    from cddr_mj.errors import ConfigError
+
+    assert FuzzySMCParams(backend="skfuzzy", output_points=3).backend == "skfuzzy"  # 3 is the fewest
+    for bad in (2, 5.0, True, "101"):
+        with pytest.raises(ConfigError, match="--fuzzy-points must be an integer >= 3"):
+            FuzzySMCParams(output_points=bad)
+    # surface evaluations (one per axis and sample) whose e or ∫e lies beyond the universe
+    # [-2, 2] (the edge itself is inside): 2 of 8
+    rec = SimpleNamespace(error=np.array([[0.1, 0.0], [2.5, 0.0], [0.0, 0.0], [2.0, -2.0]]),
+                          integral=np.array([[0.0, 0.0], [0.0, 0.0], [0.0, -3.0], [0.0, 0.0]]))
+    assert FuzzySMC.record_metrics(rec) == {"fuzzy_saturated_samples": 2, "fuzzy_saturated_fraction": 0.25}
