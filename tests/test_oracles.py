@@ -109,6 +109,23 @@ def test_metrics_by_hand():
     # a constant reference is a step from (1, 0) to (0, 0): no overshoot, settled at t = 1 s
     assert m["overshoot_pct"] == {"x": 0.0, "y": None}
     assert m["settling_time_s"] == {"x": 1.0, "y": None}
+    assert "below_t_min_fraction" not in m and "fuzzy_saturated_samples" not in m  # slack plant, PI
+
+
+def test_metrics_add_the_band_and_the_controllers_own_indices():
+    """The band indices come with a taut record (t_min > 0) only; a controller class's
+    record_metrics adds its own (Fuzzy-SMC's saturation); a name outside the registry adds
+    none; the step response starts where the effector starts."""
+    taut = analysis.metrics(_record(t_min=0.5, t_max=50.0))
+    assert taut["below_t_min_fraction"] == pytest.approx(2 / 3) and taut["t_min"] == 0.5
+    assert "below_t_min_fraction" not in analysis.metrics(_record(t_min=0.5, t_max=50.0, tension_dense=None))
+    fz = analysis.metrics(_record(controller="fuzzy_smc"))
+    assert fz["fuzzy_saturated_samples"] == 0 and fz["fuzzy_saturated_fraction"] == 0.0
+    assert "fuzzy_saturated_samples" not in analysis.metrics(_record(controller="not_registered"))
+    # the effector starts at (1, 0) and the reference is (0, 0): no step along y, even though
+    # the second grid point has moved along y
+    m = analysis.metrics(_record(position_dense=np.array([[1.0, 0.0], [0.5, 0.3], [0.0, 0.0]])))
+    assert m["overshoot_pct"]["y"] is None and m["settling_time_s"]["y"] is None
 
 
 def test_step_response_by_hand():
