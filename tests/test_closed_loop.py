@@ -408,3 +408,18 @@ def test_fuzzy_smc_params_and_saturation_metrics():
     rec = SimpleNamespace(error=np.array([[0.1, 0.0], [2.5, 0.0], [0.0, 0.0], [2.0, -2.0]]),
                           integral=np.array([[0.0, 0.0], [0.0, 0.0], [0.0, -3.0], [0.0, 0.0]]))
     assert FuzzySMC.record_metrics(rec) == {"fuzzy_saturated_samples": 2, "fuzzy_saturated_fraction": 0.25}
+
+
+@pytest.mark.parametrize("cls, field", [("PIParams", "kp"), ("PIParams", "ki"), ("SMCParams", "lam"),
+                                        ("SMCParams", "k1"), ("SMCParams", "delta"), ("FuzzySMCParams", "lam")])
+def test_negative_gains_are_refused_by_name(cls, field):
+    import importlib
+
+    from cddr_mj.errors import ConfigError
+
+    params = getattr(importlib.import_module("cddr_mj.controllers"), cls)
+    with pytest.raises(ConfigError, match=rf"^{field} must be >= 0, got -0\.1$"):
+        params(**{field: -0.1})
+    with pytest.raises(ConfigError, match=rf"^{field} must be a finite number, got nan$"):
+        params(**{field: float("nan")})
+    assert getattr(params(**{field: 0.0}), field) == 0.0  # zero is a gain
