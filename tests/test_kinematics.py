@@ -159,3 +159,25 @@ def test_forward_least_squares_in_another_frame():
         ref = least_squares(lambda q: np.linalg.norm(q - frame, axis=1) - noisy, p, xtol=1e-15, ftol=1e-15,
                             gtol=1e-15).x
         np.testing.assert_allclose(kin.forward_position(noisy, frame), ref, rtol=0, atol=1e-9)
+
+
+def test_workspace_in_another_frame_by_hand():
+    """A 0.9 x 0.6 m frame: strictly inside its own rectangle (the edge is out), 2 cm from its
+    own anchors; the messages name the point and the bounds."""
+    from cddr_mj.errors import ConfigError
+
+    frame = ((-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3))
+    for p in ((0.4, 0.0), (-0.4, 0.0), (0.0, 0.25), (0.0, -0.25)):
+        assert kin.workspace_error(p, frame) is None
+    for p in ((0.45, 0.0), (-0.45, 0.0), (0.0, 0.3), (0.0, -0.3)):
+        assert "is outside the workspace" in kin.workspace_error(p, frame)
+    assert kin.workspace_error((0.5, 0.0), frame) == "point (0.5, 0) is outside the workspace x in (-0.45, 0.45), y in (-0.3, 0.3) m"
+    assert kin.workspace_error((0.44, 0.29), frame) == "point (0.44, 0.29) is within 0.02 m of anchor_3; keep it farther away"
+    assert kin.workspace_error((float("nan"), 0.0), frame) == "point (nan, 0.0) is not a finite (x, y) pair"
+    # check_workspace: the paper's frame and a 2 cm margin by default, the message prefixed by `what`
+    kin.check_workspace((0.3, 0.3))
+    with pytest.raises(ConfigError, match=r"^point: point \(0\.34, 0\.34\) is within 0\.02 m of anchor_3"):
+        kin.check_workspace((0.34, 0.34))
+    with pytest.raises(ConfigError, match=r"^target: point \(0\.5, 0\) is outside the workspace x in \(-0\.45, 0\.45\)"):
+        kin.check_workspace((0.5, 0.0), frame, what="target")
+    kin.check_workspace((0.44, 0.29), frame, margin=0.01)
