@@ -441,3 +441,26 @@ def test_a_mujoco_warning_ends_the_hold_with_one_line_and_writes_nothing(tmp_pat
     assert str(err.value) == "MuJoCo warning by t=0.100 s: mjWARN_BADQACC (1x)"
     out, errout = capfd.readouterr()
     assert out == "" and errout == "" and list(tmp_path.iterdir()) == []
+
+
+def test_a_batch_mixing_solved_and_unsolved_poses_reports_each_as_alone():
+    """The improved form on three poses at once (solved by the closed form, solved after
+    fixing a cable, unsolvable): every field of each pose equals that pose's own call, and
+    the unsolvable one reports the closed form's tensions and worst cable."""
+    from cddr_mj.tension import closed_form
+
+    w, lo, hi = np.array([0.0, 3.0 * 9.81]), 1.0, 25.0
+    P = np.array([(0.05, -0.25), (-0.35, -0.4), (-0.45, -0.4)])
+    W = structure_matrix(SQ, P)
+    d = distribute(W, w, lo, hi, "improved")
+    np.testing.assert_array_equal(d.feasible, [True, True, False])
+    for i in range(3):
+        one = distribute(W[i], w, lo, hi, "improved")
+        np.testing.assert_array_equal(d.t[i], one.t)
+        for f in ("feasible", "cable", "bound", "violation", "margin"):
+            assert getattr(d, f)[i] == getattr(one, f), (i, f)
+    cf = closed_form(W[2], w, lo, hi)
+    np.testing.assert_array_equal(d.t[2], cf)
+    assert (int(d.cable[2]), str(d.bound[2])) == (1, "t_min") and d.violation[2] == pytest.approx(lo - cf[1])
+    assert d.margin[2] == pytest.approx(min(np.min(cf - lo), np.min(hi - cf)))
+    assert (int(d.cable[0]), str(d.bound[0]), float(d.violation[0])) == (-1, "", 0.0) and d.margin[1] == pytest.approx(0.0, abs=1e-9)
