@@ -325,6 +325,9 @@ def test_improved_closed_form_fixes_the_worst_cable_and_redistributes():
     Wb = structure_matrix(SQ, P)
     tb = improved(Wb, w, lo, hi)
     assert tb.shape == (3, 5, 4) and improved(W0, w, lo, hi).shape == (4,)
+    cb = closed_form(Wb, w, lo, hi)
+    assert cb.shape == (3, 5, 4)
+    np.testing.assert_array_equal(cb[2, 3], closed_form(Wb[2, 3], w, lo, hi))
     for idx in np.ndindex(3, 5):
         np.testing.assert_array_equal(tb[idx], improved(Wb[idx], w, lo, hi))
 
