@@ -423,3 +423,36 @@ def test_negative_gains_are_refused_by_name(cls, field):
     with pytest.raises(ConfigError, match=rf"^{field} must be a finite number, got nan$"):
         params(**{field: float("nan")})
     assert getattr(params(**{field: 0.0}), field) == 0.0  # zero is a gain
+
+
+def test_the_sensed_position_is_the_delayed_one_plus_seeded_noise():
+    """delay = 2 samples, noise 1 mm: the controller sees P(k - 2) (P(0) before that) plus
+    normal noise from numpy's generator seeded by (seed, crc32 of 'controller/plant')."""
+    import zlib
+
+    cfg = cddr_mj.config("step", duration=1.0, target=(0.1, -0.05), controllers=("pi",), enabled=False, figures=False,
+                         sensor_noise=1e-3, delay=2, seed=7)
+    tr = simulate(cfg, "pi", "kinematic")
+    noise = np.random.default_rng([7, zlib.crc32(b"pi/kinematic")]).normal(0.0, 1e-3, (10, 2))
+    seen = np.array([tr.position[max(0, k - 2)] for k in range(10)]) + noise
+    np.testing.assert_array_equal(tr.measured, seen)
+    np.testing.assert_allclose(tr.command[:, 0], 10.0 * (0.1 - seen[:, 0]) + 0.08 * 0.1 * np.r_[0, np.cumsum(0.1 - seen[:-1, 0])],
+                               rtol=0, atol=1e-12)  # PI on the sensed error, forward integral
+    np.testing.assert_array_equal(tr.error, tr.reference - tr.position)  # the record keeps the true error
+    assert tr.plant == "kinematic" and tr.controller == "pi" and tr.dt == 0.001 and tr.ts == 0.1
+
+
+def test_the_loop_passes_the_plant_its_params_and_the_frame_to_cable_rate_controllers(user_parts):
+    """The kinematic plant's tolerances reach it (loose ones change the record); a controller
+    returning cable rates in another frame equals its velocity twin there."""
+    base = cddr_mj.config("step", duration=1.0, target=(0.1, -0.05), controllers=("pi",), enabled=False, figures=False)
+    loose = cddr_mj.config("step", duration=1.0, target=(0.1, -0.05), controllers=("pi",), enabled=False, figures=False,
+                           params={"kinematic": {"rtol": 1e-3, "atol": 1e-3}})
+    assert np.abs(simulate(loose, "pi", "kinematic").position_dense - simulate(base, "pi", "kinematic").position_dense).max() > 1e-9
+    frame = ((-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3))
+    specs = (f"{user_parts}:VelocityP", f"{user_parts}:CableRateP")
+    cfg = cddr_mj.config("step", duration=1.0, target=(0.1, -0.05), anchors=frame, controllers=specs, enabled=False,
+                         figures=False)
+    a, b = (simulate(cfg, s, "kinematic") for s in specs)
+    np.testing.assert_allclose(b.command, a.command, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(b.position_dense, a.position_dense, rtol=0, atol=1e-12)

@@ -170,3 +170,24 @@ def test_continuous_pi_square_against_its_exact_solution(duration):
     # a run without the kinematic plant still integrates at its default tolerances
     alone = simulate_continuous(cddr_mj.config("square", **kw, plants=("physics",)), "pi")
     np.testing.assert_array_equal(alone.position_dense, tr.position_dense)
+
+
+def test_continuous_control_of_a_reference_without_knots():
+    """examples/circle.py has no knots_t: one piece, the record follows its reference."""
+    from pathlib import Path
+
+    from cddr_mj.registry import references as reg
+
+    entries, specs = dict(reg._entries), dict(reg._specs)
+    try:
+        spec = f"{Path(__file__).parent.parent / 'examples' / 'circle.py'}:Circle"
+        cfg = cddr_mj.config(spec, duration=2.0, start=(0.1, 0.0), kp=5.0, enabled=False)
+        tr = simulate_continuous(cfg, "pi")
+    finally:
+        reg._entries.clear()
+        reg._entries.update(entries)
+        reg._specs.clear()
+        reg._specs.update(specs)
+    pd = np.c_[0.1 * np.cos(2 * np.pi * tr.t_dense / 20.0), 0.1 * np.sin(2 * np.pi * tr.t_dense / 20.0)]
+    np.testing.assert_allclose(tr.reference_dense, pd, rtol=0, atol=1e-15)
+    assert np.abs(tr.error_dense).max() < 0.01 and tr.error_dense[0].tolist() == [0.0, 0.0]
