@@ -456,3 +456,18 @@ def test_the_loop_passes_the_plant_its_params_and_the_frame_to_cable_rate_contro
     a, b = (simulate(cfg, s, "kinematic") for s in specs)
     np.testing.assert_allclose(b.command, a.command, rtol=0, atol=1e-12)
     np.testing.assert_allclose(b.position_dense, a.position_dense, rtol=0, atol=1e-12)
+
+
+def test_the_record_carries_the_infeasible_count_and_the_pushes_of_a_physics_run():
+    """3 kg held vertically within [1, 25] N at (-0.35, -0.4) of a 1 x 1 m frame: the closed
+    form cannot hold it (cable 4 would need 25.7 N), at each of the 5 samples; pushes are in
+    the physics record, not in the kinematic one (which cannot be pushed)."""
+    sq = ((-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5))
+    cfg = cddr_mj.config("step", duration=0.5, anchors=sq, plane="vertical", mass=3.0, pretension=1.0, t_max=25.0,
+                         force_limit=25.0, start=(-0.35, -0.4), target=(-0.35, -0.4), controllers=("pi",), enabled=False,
+                         figures=False)
+    assert simulate(cfg, "pi", "physics").infeasible_samples == 5
+    push = (0.1, 0.05, 1.0, 0.0)
+    cfg = cddr_mj.config("step", duration=0.5, controllers=("pi",), enabled=False, figures=False, disturbances=(push,))
+    assert simulate(cfg, "pi", "physics").disturbances == (push,)
+    assert simulate(cfg, "pi", "kinematic").disturbances == ()
