@@ -407,10 +407,10 @@ def test_the_frame_check_by_hand():
 
 
 def test_pushes_match_a_plain_mj_step_loop_with_xfrc_applied():
-    """Two pushes on grid times, (t0, duration, fx, fy): the force acts on the physics steps
+    """Three pushes on grid times, (t0, duration, fx, fy): the force acts on the physics steps
     that start in [t0, t0 + duration), the same as setting xfrc_applied in a plain loop."""
     rates = [np.array(r) for r in ((0.1, -0.2, -0.1, 0.05), (-0.3, 0.1, 0.2, -0.2), (0.0, -0.05, 0.0, -0.05))]
-    pushes = [(0.05, 0.02, 3.0, -1.0), (0.2, 0.1, -2.0, 2.0)]
+    pushes = [(0.05, 0.02, 3.0, -1.0), (0.2, 0.1, -2.0, 2.0), (0.25, 0.1, 1.0, 0.5)]  # the last two overlap: forces add
     plant = PhysicsPlant(RobotConfig(pretension=0.0), 0.1, len(rates))
     plant.set_disturbances(pushes)
     plant.reset(np.array([0.05, -0.1]))
@@ -434,3 +434,17 @@ def test_pushes_match_a_plain_mj_step_loop_with_xfrc_applied():
             mujoco.mj_step(m, d)
             pos.append(d.qpos.copy())
     np.testing.assert_allclose(got["position"], np.array(pos), rtol=0, atol=1e-13)
+
+
+def test_kinematic_params_and_make_plant_defaults():
+    from cddr_mj.errors import ConfigError
+    from cddr_mj.plants import make_plant
+
+    for field in ("rtol", "atol"):
+        with pytest.raises(ConfigError, match=rf"^{field} must be > 0, got 0\.0$"):
+            KinematicParams(**{field: 0.0})
+        with pytest.raises(ConfigError, match=rf"^{field} must be a finite number, got inf$"):
+            KinematicParams(**{field: float("inf")})
+    plant = make_plant("kinematic", RobotConfig(), 0.1, 3)  # no params given: the defaults
+    assert (plant.rtol, plant.atol) == (1e-10, 1e-12)
+    assert make_plant("kinematic", RobotConfig(), 0.1, 3, KinematicParams(rtol=1e-6)).rtol == 1e-6
