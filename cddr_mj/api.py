@@ -63,8 +63,14 @@ def config(scenario: str | type = DEFAULT_SCENARIO, **kw) -> RunConfig:
     sc = ScenarioConfig(kind=kind, params=references.make_params(ref_name, ref_vals), **take(ScenarioConfig))
     robot = RobotConfig(**take(RobotConfig))
     timing = TimingConfig(**take(TimingConfig))
-    video = VideoConfig(**take(VideoConfig))
-    output = OutputConfig(video=video, **{k: v for k, v in take(OutputConfig).items() if k != "video"})
+    vid = take(VideoConfig)
+    out = take(OutputConfig)
+    if "video" in out:  # video=False: no video (OutputConfig's `video` is the VideoConfig itself)
+        flag = out.pop("video")
+        if not isinstance(flag, bool):
+            raise ConfigError(f"video must be True or False, got {flag!r}")
+        vid.setdefault("enabled", flag)
+    output = OutputConfig(video=VideoConfig(**vid), **out)
     cnames = [controllers.resolve(c) for c in ctrl_specs]
     pnames = [plants.resolve(p) for p in pl_specs]
     shared = dict(kw)

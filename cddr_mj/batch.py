@@ -34,10 +34,19 @@ def simulate_batch(cfgs: list[RunConfig], controller: str, nthread: int = 0) -> 
     """`simulate(cfg, controller, "physics")` for every cfg, stepped together."""
     from .simulation import simulate
 
-    try:
-        return _lockstep(cfgs, controller, nthread)
-    except PlantError:
-        return [simulate(c, controller, PhysicsPlant.name) for c in cfgs]
+    groups: dict[int, list[int]] = {}  # runs with equal physics substeps step together
+    for i, c in enumerate(cfgs):
+        groups.setdefault(c.robot.physics_substeps, []).append(i)
+    out: list = [None] * len(cfgs)
+    for idx in groups.values():
+        part = [cfgs[i] for i in idx]
+        try:
+            recs = _lockstep(part, controller, nthread)
+        except PlantError:
+            recs = [simulate(c, controller, PhysicsPlant.name) for c in part]
+        for i, r in zip(idx, recs):
+            out[i] = r
+    return out
 
 
 def _lockstep(cfgs, controller, nthread):
@@ -50,7 +59,7 @@ def _lockstep(cfgs, controller, nthread):
     _same(cfgs, "winch kind", lambda c: c.robot.winch)
     cname = controller_registry.resolve(controller)
     c0 = cfgs[0]
-    B, n, s, ts = len(cfgs), c0.n_samples, c0.steps_per_sample, c0.timing.ts
+    B, n, ts = len(cfgs), c0.n_samples, c0.timing.ts
     ref = make_reference(c0.scenario)
     t = np.arange(n) * ts
     pd_all, pd_dot_all = (np.asarray(a, dtype=float) for a in ref(t))
@@ -99,6 +108,7 @@ def _lockstep(cfgs, controller, nthread):
     datas = [plants[i].data for i in range(max(1, min(nthread or 1, B)))]
     runner = rollout.Rollout(nthread=nthread)
     nstate = plants[0]._state0.shape[1]
+    s = plants[0].nstep  # physics steps per sample (equal in the batch: simulate_batch groups by substeps)
     state0 = np.zeros((B, nstate))
     ctrl = np.zeros((B, s, plants[0]._ctrl.shape[2]))
     states = np.zeros((B, s, nstate))

@@ -1,6 +1,7 @@
 """Benchmarks: each prints a ratio against a baseline run side by side in this process.
 
-    python -m cddr_mj.bench [physics] [fuzzy] [video] [pipeline]    (default: all)
+    python -m cddr_mj.bench [physics] [convergence] [fuzzy] [video] [pipeline] [study] [memory]
+                                                                     (default: all)
 """
 
 from __future__ import annotations
@@ -47,6 +48,68 @@ def bench_physics() -> None:
     for c in cfg.controller_names:
         t = _best(lambda: simulate(cfg, c, "kinematic"), repeat=2)
         print(f"  closed loop {c:<9} on kinematic (RK45): {t:.3f} s  ratio to raw physics {t / t_raw:.2f}x")
+
+
+CONVERGENCE_STEPS = (1e-3, 5e-4, 2.5e-4, 1e-4)  # s
+CONVERGENCE_REFERENCE = ("RK4", 5e-5)
+CONVERGENCE_TOL = 0.005  # |ΔISE| / ISE
+
+
+def convergence_table(duration: float = 20.0, integrators=("implicitfast", "implicit", "RK4"),
+                      steps=CONVERGENCE_STEPS, controllers=None, cases=None, out=print) -> list[dict]:
+    """ISE x and y of each controller on the physics plant at each (integrator, step) against
+    RK4 at 0.05 ms, for the horizontal and the vertical plane, step and square. Returns one
+    row per (case, controller, integrator, step) with the worst relative error of x and y."""
+    from . import api
+    from .analysis import ise
+    from .config import DEFAULT_CONTROLLERS
+    from .simulation import simulate
+
+    controllers = tuple(controllers or DEFAULT_CONTROLLERS)
+    cases = tuple(cases or [(k, p) for p in ("horizontal", "vertical") for k in ("step", "square")])
+
+    def one(kind, plane, c, integrator, dt):
+        cfg = api.config(kind, duration=duration, plants=("physics",), controllers=(c,), plane=plane,
+                         integrator=integrator, timestep=dt, video=False, figures=False)
+        t = time.perf_counter()
+        r = simulate(cfg, c, "physics")
+        return ise(r.t_dense, r.reference_dense - r.position_dense), time.perf_counter() - t
+
+    rows = []
+    for kind, plane in cases:
+        for c in controllers:
+            ref, t_ref = one(kind, plane, c, *CONVERGENCE_REFERENCE)
+            out(f"{kind:6s} {plane:10s} {c:9s} reference RK4 0.05 ms: ISE x {ref[0]:.8g} y {ref[1]:.8g} ({t_ref:.2f} s)")
+            for integrator in integrators:
+                for dt in steps:
+                    v, el = one(kind, plane, c, integrator, dt)
+                    rel = (v - ref) / ref
+                    worst = float(rel[np.argmax(np.abs(rel))])
+                    rows.append({"scenario": kind, "plane": plane, "controller": c, "integrator": integrator,
+                                 "timestep": dt, "ise_x": float(v[0]), "ise_y": float(v[1]), "rel_error": worst,
+                                 "seconds": el})
+                    out(f"    {integrator:12s} {dt * 1e3:5.2f} ms  ISE x {v[0]:.8g} y {v[1]:.8g}  "
+                        f"ΔISE {100 * worst:+7.3f} %  {el:6.2f} s")
+    return rows
+
+
+def bench_convergence() -> None:
+    """The time-step convergence of the physics ISE (the honest-numbers issue): prints every
+    row, then per (integrator, step) the worst |ΔISE| over every case and controller with the
+    mean time a run, and the cheapest that keeps |ΔISE| <= 0.5 %."""
+    rows = convergence_table()
+    print("\n| integrator | step (ms) | worst |ΔISE| | mean time a 20 s run (s) |\n|---|---|---|---|")
+    best = None
+    for integrator in ("implicitfast", "implicit", "RK4"):
+        for dt in CONVERGENCE_STEPS:
+            sel = [r for r in rows if r["integrator"] == integrator and r["timestep"] == dt]
+            worst = max(abs(r["rel_error"]) for r in sel)
+            secs = sum(r["seconds"] for r in sel) / len(sel)
+            print(f"| {integrator} | {dt * 1e3:g} | {100 * worst:.3f} % | {secs:.3f} |")
+            if worst <= CONVERGENCE_TOL and (best is None or secs < best[2]):
+                best = (integrator, dt, secs)
+    if best:
+        print(f"cheapest within {100 * CONVERGENCE_TOL:g} %: {best[0]} at {best[1] * 1e3:g} ms ({best[2]:.3f} s a run)")
 
 
 def bench_fuzzy() -> None:
@@ -320,7 +383,7 @@ def bench_memory() -> None:
           f"(before: {before / 1024:.0f} MiB); {wall:.1f} s")
 
 
-BENCHES = {"physics": bench_physics, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
+BENCHES = {"physics": bench_physics, "convergence": bench_convergence, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
            "study": bench_study, "memory": bench_memory}
 
 

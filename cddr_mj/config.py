@@ -29,6 +29,17 @@ DEFAULT_SCENARIO = "square"
 PLANES = ("horizontal", "vertical")
 TENSION_METHODS = ("closed_form", "improved", "qp")
 WINCHES = ("velocity", "intvelocity")
+INTEGRATORS = ("RK4", "implicit", "implicitfast")
+# The physics step that resolves the winch servos, as a fraction of their time constant
+# m/kv (python -m cddr_mj.bench convergence, README "Converged physics"): the servo damping
+# kv·JᵀJ/m has its fastest rate at most n·kv/m (JᵀJ's trace is n for unit rows), RK4 is
+# stable on the real axis to h·rate = 2.785, and at h = m/kv it measured +1.9 % at kv 130 and
+# +14 % at kv 200 (20 s step, PI): RK4 steps at most 2/n of m/kv (0.5 m/kv for four cables,
+# 72 % of its stability bound; ΔISE <= 0.002 % at the default). The implicit integrators are
+# stable at any step but their error grows with h: implicit −0.34 % at m/kv / 4 and
+# implicitfast (which drops the servo damping's cross terms on the two slide joints)
+# +0.76 % at m/kv / 10, so these take m/kv / 4 and m/kv / 16.
+SERVO_RESOLUTION = {"RK4": 2.0, "implicit": 0.25, "implicitfast": 1.0 / 16.0}  # RK4: times 1/n
 GRAVITY = 9.81  # m/s²
 
 
@@ -85,6 +96,9 @@ class RobotConfig:
     kv: float = option(100.0, "--kv", "winch velocity-servo gain, N/(m/s)")
     force_limit: float = option(50.0, "--force-limit", "largest winch pull, N")
     timestep: float = option(0.001, "--timestep", "physics step, s")
+    integrator: str = option("RK4", "--integrator", "MuJoCo's integrator of the physics plant (it steps "
+                             "--timestep / physics_substeps, chosen to resolve the servos' time constant m/kv)",
+                             choices=INTEGRATORS)
     anchor_margin: float = 0.02  # m, refuse points closer than this to an anchor
     plane: str = option("horizontal", "--plane", "horizontal, or vertical: gravity 9.81 m/s² along -y in the robot's plane",
                         choices=PLANES)
@@ -125,6 +139,8 @@ class RobotConfig:
             raise ConfigError(f"--plane must be one of {', '.join(PLANES)}, got {self.plane!r}")
         if self.tension_method not in TENSION_METHODS:
             raise ConfigError(f"--tension-method must be one of {', '.join(TENSION_METHODS)}, got {self.tension_method!r}")
+        if self.integrator not in INTEGRATORS:
+            raise ConfigError(f"--integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
         if self.winch not in WINCHES:
             raise ConfigError(f"--winch must be one of {', '.join(WINCHES)}, got {self.winch!r}")
         check_number("--pretension", self.pretension, nonnegative=True)
@@ -149,6 +165,32 @@ class RobotConfig:
         if not self.anchor_offsets:
             return self.anchors
         return tuple((a[0] + o[0], a[1] + o[1]) for a, o in zip(self.anchors, self.anchor_offsets))
+
+    @property
+    def servo_time_constant(self) -> float:
+        """m/kv, s: the winch servos' time constant on the effector."""
+        return self.mass / self.kv
+
+    @property
+    def physics_substeps(self) -> int:
+        """Physics steps per record step (--timestep): the fewest that resolve the servos
+        for the integrator (SERVO_RESOLUTION) and, with intvelocity winches, their stiffness
+        (20 steps a period of sqrt(m/k))."""
+        import math
+
+        n = len(self.anchors)
+        h = SERVO_RESOLUTION[self.integrator] * self.servo_time_constant
+        if self.integrator == "RK4":
+            h /= n
+        if self.winch == "intvelocity":
+            k = max(self.winch_kp, self.cable_stiffness / 0.05)  # EA/L0 with L0 >= 5 cm
+            h = min(h, 2 * math.pi * math.sqrt(self.mass / k) / 20)
+        return max(1, math.ceil(self.timestep / h * (1 - 1e-12)))
+
+    @property
+    def physics_step(self) -> float:
+        """The physics plant's step, s: --timestep / physics_substeps."""
+        return self.timestep / self.physics_substeps
 
     @property
     def t_high(self) -> float:

@@ -44,7 +44,10 @@ def apply_robot(spec, robot: RobotConfig, start=(0.0, 0.0)):
     lengths refer to (elastic cables)."""
     import numpy as np
 
-    spec.option.timestep = robot.timestep
+    import mujoco
+
+    spec.option.timestep = robot.physics_step
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{robot.integrator.upper()}")
     if robot.plane == "vertical":  # the plane's second axis points up: gravity along -y
         spec.option.gravity = [0.0, robot.gravity[1], 0.0]
     anchors = robot.plant_anchors

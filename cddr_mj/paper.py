@@ -44,7 +44,8 @@ def _deviation_of(args) -> dict:
     k, p = simulate(cfg, controller, "kinematic"), simulate(cfg, controller, "physics")
     m = metrics(p)
     return {"ise_physics": m["ise"], "ise_kinematic": metrics(k)["ise"],
-            "slack_fraction": m["slack_fraction"], "tension_max": m["tension_max"], **compare_plants(k, p)}
+            "slack_fraction": m["slack_fraction"], "tension_max": m["tension_max"],
+            "physics_step": cfg.robot.physics_step, **compare_plants(k, p)}
 
 
 def base_config(kind: str, duration: float | None = None, controllers: tuple[str, ...] = CONTROLLERS,
@@ -137,13 +138,16 @@ def sampled_row(runs_by_test: dict) -> str:
 
 
 def sweep_table(sweep: dict) -> str:
-    header = ["sweep", "value", "controller", "ISE x kinematic", "ISE x physics", "ratio", "max dev mm", "RMS dev mm", "slack %"]
+    header = ["sweep", "value", "controller", "physics step ms", "ISE x kinematic", "ISE x physics", "ratio",
+              "max dev mm", "RMS dev mm", "slack %"]
     rows = []
     for name, entries in sweep.items():
         for value, c, m in entries:
             k, p = m["ise_kinematic"]["x"], m["ise_physics"]["x"]
-            rows.append([name, f"{value:g}", label(c), fmt(k), fmt(p), f"{p / k:.4f}", f"{m['max_deviation'] * 1000:.3f}",
-                         f"{m['rms_deviation'] * 1000:.3f}", f"{100 * m['slack_fraction']:.1f}"])
+            step = f"{m['physics_step'] * 1e3:.3g}" if "physics_step" in m else "—"
+            rows.append([name, f"{value:g}", label(c), step, fmt(k), fmt(p), f"{p / k:.4f}",
+                         f"{m['max_deviation'] * 1000:.3f}", f"{m['rms_deviation'] * 1000:.3f}",
+                         f"{100 * m['slack_fraction']:.1f}"])
     return markdown_table(header, rows)
 
 

@@ -220,9 +220,13 @@ class PhysicsPlant(Plant, _Grid):
         self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         nstate = mujoco.mj_stateSize(self.model, self._spec)
         self._state0 = np.zeros((1, nstate))
-        self._states = np.zeros((1, self.steps, nstate))
-        self._ctrl = np.zeros((1, self.steps, self.model.nu))
-        self._sens = np.zeros((1, self.steps, self.model.nsensordata))
+        # the model steps `sub` times per grid step (robot.physics_substeps); the record keeps
+        # the grid's points
+        self.sub = robot.physics_substeps
+        self.nstep = self.steps * self.sub
+        self._states = np.zeros((1, self.nstep, nstate))
+        self._ctrl = np.zeros((1, self.nstep, self.model.nu))
+        self._sens = np.zeros((1, self.nstep, self.model.nsensordata))
         self._rollout = rollout.Rollout(nthread=0)
         # rollout's states are those after each step, its sensordata is computed inside each
         # step, before integration: positions come from the states, forces from the sensors
@@ -250,7 +254,7 @@ class PhysicsPlant(Plant, _Grid):
         self._pushes = tuple(pushes)
         if self._pushes and self._control_spec == int(mj.mjtState.mjSTATE_CTRL):
             self._control_spec = int(mj.mjtState.mjSTATE_CTRL) | int(mj.mjtState.mjSTATE_XFRC_APPLIED)
-            self._ctrl = np.zeros((1, self.steps, self.model.nu + 6 * self.model.nbody))
+            self._ctrl = np.zeros((1, self.nstep, self.model.nu + 6 * self.model.nbody))
             self._fx = self.model.nu + 6 * self.model.body("effector").id
 
     def tension_setpoint(self, p) -> np.ndarray:
@@ -300,8 +304,8 @@ class PhysicsPlant(Plant, _Grid):
         else:
             self._ctrl[0, :, :4] = ldot
         if self._pushes:
-            t = (k * s + np.arange(s)) * self.dt
-            f = np.zeros((s, 2))
+            t = (k * self.nstep + np.arange(self.nstep)) * (self.dt / self.sub)
+            f = np.zeros((self.nstep, 2))
             for t0, dur, fx, fy in self._pushes:
                 on = (t >= t0 - 1e-12) & (t < t0 + dur - 1e-12)
                 f[on] += (fx, fy)
@@ -309,9 +313,12 @@ class PhysicsPlant(Plant, _Grid):
         return self._ctrl[0]
 
     def absorb(self, states: np.ndarray, sens: np.ndarray) -> np.ndarray:
-        """Record one sample period's post-step states and sensors; returns the new position."""
+        """Record one sample period's post-step states and sensors (every physics step);
+        returns the new position."""
         k, s = self.k, self.steps
         self._state0[0] = states[-1]
+        if self.sub > 1:  # the grid's points: the state after each sub-th step, the force over it
+            states, sens = states[self.sub - 1 :: self.sub], sens[self.sub - 1 :: self.sub]
         base = k * s
         rows = self._out[base + 1 : base + 1 + s]
         rows[:, 0:2] = states[:, self._qpos : self._qpos + 2]
@@ -324,6 +331,11 @@ class PhysicsPlant(Plant, _Grid):
             raise PlantError(f"MuJoCo warning by t={t:.3f} s: {', '.join(warn)}")
         if not np.isfinite(rows).all():
             raise PlantError(f"state became non-finite by t={t:.3f} s")
+        pos = rows[:, 0:2]
+        out = ((pos <= self.lo) | (pos >= self.hi)).any(axis=1)
+        if out.any():  # left the frame inside the hold (and may have come back by its end)
+            j = int(np.argmax(out))
+            self.check(pos[j], (base + 1 + j) * self.dt)
         p = self._out[base + s, :2]
         self.check(p, t)
         return p.copy()
@@ -332,7 +344,7 @@ class PhysicsPlant(Plant, _Grid):
         self.prepare(ldot)
         self._rollout.rollout(
             [self.model], [self.data], self._state0, self._ctrl, control_spec=self._control_spec,
-            nstep=self.steps, skip_checks=True, state=self._states, sensordata=self._sens,
+            nstep=self.nstep, skip_checks=True, state=self._states, sensordata=self._sens,
         )
         return self.absorb(self._states[0], self._sens[0])
 

@@ -31,9 +31,15 @@ def gib(n: float) -> str:
 
 def check(cfg, out: Path | None = None) -> None:
     steps = cfg.scenario.duration / cfg.robot.timestep
-    if not steps <= MAX_STEPS:
-        raise ConfigError(f"--duration {cfg.scenario.duration:g} s at --timestep {cfg.robot.timestep:g} s is {steps:.3g} "
-                          f"physics steps per run, more than the {MAX_STEPS:.0e} this tool accepts; shorten the run")
+    r = cfg.robot
+    physics = steps * r.physics_substeps
+    if not physics <= MAX_STEPS:
+        how = (f" (the physics step is --timestep / {r.physics_substeps} = {r.physics_step:.3g} s, to resolve the "
+               f"servos' time constant m/kv = {r.servo_time_constant:.3g} s with {r.integrator})"
+               if r.physics_substeps > 1 else "")
+        raise ConfigError(f"--duration {cfg.scenario.duration:g} s is {physics:.3g} physics steps per run{how}, more "
+                          f"than the {MAX_STEPS:.0e} this tool accepts; shorten the run"
+                          + (" or lower --kv / raise --mass" if r.physics_substeps > 1 else ""))
     runs = len(cfg.controller_names) * len(cfg.plant_names)
     need = steps * runs * BYTES_PER_STEP
     have = available_memory()

@@ -3,7 +3,9 @@
        Anchor positions: Table 2 of shared/paper.md. -->
   <compiler angle="radian" autolimits="true"/>
 
-  <option timestep="0.001" integrator="implicitfast"/>
+  <!-- the physics plant's default: RK4 at 0.5 ms, half the servo time constant m/kv (1 ms); the
+       record grid is 1 ms (python -m cddr_mj.bench convergence) -->
+  <option timestep="0.0005" integrator="RK4"/>
 
   <default>
     <default class="cddr4">

@@ -58,9 +58,10 @@ def test_full_length_runs_are_finite_and_deterministic(kind):
 
 @pytest.mark.parametrize("kind", ["step", "square"])
 def test_stiff_servo_physics_matches_kinematic_ise(kind):
-    """With a stiff servo (kv 2000, 10 g), a 0.2 ms step and Ts = 10 ms the physics run
-    is the kinematic model: ISE within 1 % for every controller."""
-    cfg = cfg_for(dict(scenario=kind, duration=10.0), kv=2000.0, mass=0.01, force_limit=1e4, timestep=0.0002, ts=0.01)
+    """With a stiff servo (kv 500, 10 g: m/kv = 20 µs, stepped at 10 µs), a 0.2 ms grid and
+    Ts = 10 ms the physics run is the kinematic model: ISE within 1 % for every controller."""
+    cfg = cfg_for(dict(scenario=kind, duration=4.0), kv=500.0, mass=0.01, force_limit=1e4, timestep=0.0002, ts=0.01)
+    assert cfg.robot.physics_substeps == 20
     r = run_all(cfg)
     for c in CONTROLLERS:
         for a in ("x", "y"):
@@ -471,3 +472,81 @@ def test_the_record_carries_the_infeasible_count_and_the_pushes_of_a_physics_run
     cfg = cddr_mj.config("step", duration=0.5, controllers=("pi",), enabled=False, figures=False, disturbances=(push,))
     assert simulate(cfg, "pi", "physics").disturbances == (push,)
     assert simulate(cfg, "pi", "kinematic").disturbances == ()
+
+
+def _independent_rk4_pi(duration: float, h: float) -> float:
+    """The default taut physics plant under PI (20 s step to (0.2, -0.2)), written from the
+    model's equations alone: a 0.1 kg point mass pulled by four cables, each a velocity servo
+    kv·(c − L̇) clamped to [−50, 0] N, c = L̇_cmd − t_des/kv with Pott's closed-form setpoint
+    in [0.5, 50] N; PI sampled every 0.1 s with forward-Euler ∫e; classical RK4 at step h.
+    Returns ISE x by the trapezoid rule on the 1 ms grid."""
+    A = np.array([(-0.35, -0.35), (0.35, -0.35), (0.35, 0.35), (-0.35, 0.35)])
+    m, kv, fmax, lo, hi, kp, ki, ts = 0.1, 100.0, 50.0, 0.5, 50.0, 10.0, 0.08, 0.1
+    target = np.array([0.2, -0.2])
+
+    def acc(p, v, c):
+        d = p - A
+        u = d / np.sqrt((d ** 2).sum(1))[:, None]  # rows of J
+        force = np.clip(kv * (c - u @ v), -fmax, 0.0)  # actuator force; tension = -force
+        return (u.T @ force) / m  # J^T f: a negative force shortens the cable, pulling toward the anchor
+
+    p, v, integ = np.zeros(2), np.zeros(2), np.zeros(2)
+    per_sample, per_grid = int(round(ts / h)), int(round(1e-3 / h))
+    xs = [p[0]]
+    for _k in range(int(round(duration / ts))):
+        e = target - p
+        vc = kp * e + ki * integ
+        integ = integ + ts * e
+        d = p - A
+        u = d / np.sqrt((d ** 2).sum(1))[:, None]
+        W = -u.T  # columns: unit vectors effector -> anchor
+        tm = np.full(4, (lo + hi) / 2)
+        t_des = np.clip(tm + np.linalg.pinv(W) @ (0.0 - W @ tm), lo, hi)
+        c = u @ vc - t_des / kv
+        for j in range(per_sample):
+            k1p, k1v = v, acc(p, v, c)
+            k2p, k2v = v + h / 2 * k1v, acc(p + h / 2 * k1p, v + h / 2 * k1v, c)
+            k3p, k3v = v + h / 2 * k2v, acc(p + h / 2 * k2p, v + h / 2 * k2v, c)
+            k4p, k4v = v + h * k3v, acc(p + h * k3p, v + h * k3v, c)
+            p = p + h / 6 * (k1p + 2 * k2p + 2 * k3p + k4p)
+            v = v + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+            if (j + 1) % per_grid == 0:
+                xs.append(p[0])
+    ex = target[0] - np.array(xs)
+    ex[0] = target[0]
+    return float(np.trapezoid(ex ** 2, dx=1e-3))
+
+
+@pytest.mark.slow
+def test_default_physics_step_is_converged_against_an_independent_rk4_loop():
+    """The honest-numbers issue: the default physics (RK4 at 0.5 ms) gives PI's ISE within
+    0.5 % of a fine-step RK4 loop written here (0.1 ms). The loop itself agrees with the
+    issue's independent check (RK4 at 0.05 ms: 0.00148346) and the default of round 2
+    (implicitfast at 1 ms, 0.0015787) was 6.4 % above it."""
+    want = _independent_rk4_pi(20.0, 1e-4)
+    assert want == pytest.approx(0.00148346, rel=1e-5)
+    cfg = cddr_mj.config("step", duration=20.0, plants=("physics",), controllers=("pi",))
+    assert cfg.robot.integrator == "RK4" and cfg.robot.physics_step == 0.0005
+    got = simulate(cfg, "pi", "physics")
+    ise_x = float(np.trapezoid((got.reference_dense - got.position_dense)[:, 0] ** 2, got.t_dense))
+    assert abs(ise_x / want - 1) <= 0.005
+
+
+def test_physics_substeps_resolve_the_servo_time_constant():
+    """The rule of config.SERVO_RESOLUTION by hand: RK4 steps at most (2/n)·m/kv, implicit
+    m/kv / 4, implicitfast m/kv / 16, on the 1 ms grid; what resolves it is refined, and a
+    run too fine to finish is refused in one line naming the physics step."""
+    from cddr_mj import resources
+    from cddr_mj.errors import ConfigError
+
+    def sub(**kw):
+        return cddr_mj.config("step", **kw).robot.physics_substeps
+
+    assert sub() == 2 and cddr_mj.config("step").robot.physics_step == 0.0005  # τ = 1 ms, h <= 0.5 ms
+    assert sub(kv=50) == 1 and sub(kv=200) == 4 and sub(kv=1000) == 20 and sub(mass=0.02) == 10
+    assert sub(kv=150) == 3  # h <= 0.333 ms
+    assert sub(integrator="implicit") == 4 and sub(integrator="implicitfast") == 16
+    assert sub(timestep=0.0005) == 1 and sub(timestep=0.002, ts=0.1) == 4
+    assert sub(winch="intvelocity", cable_stiffness=1e5, kv=50) == 15  # 2π·sqrt(0.1 kg / 2e6 N/m)/20 = 0.0703 ms
+    with pytest.raises(ConfigError, match=r"physics steps per run \(the physics step is --timestep / 2000"):
+        resources.check(cddr_mj.config("step", kv=1e5, duration=110.0))

@@ -14,8 +14,8 @@ def model():
 def test_both_files_compile():
     mujoco.MjModel.from_xml_path(str(ROBOT_XML))
     m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
-    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    assert m.opt.timestep == 0.001
+    assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    assert m.opt.timestep == 0.0005
     assert m.vis.quality.offsamples == 0
 
 
@@ -46,8 +46,10 @@ def test_anchors_cables_winches(model):
 
 def test_mjspec_changes_parameters():
     anchors = ((-0.4, -0.3), (0.4, -0.3), (0.4, 0.3), (-0.4, 0.3))
-    m = build_model(RobotConfig(anchors=anchors, mass=0.5, kv=321.0, force_limit=12.5, timestep=0.002))
-    assert m.opt.timestep == 0.002
+    robot = RobotConfig(anchors=anchors, mass=0.5, kv=321.0, force_limit=12.5, timestep=0.002, integrator="implicit")
+    m = build_model(robot)
+    assert robot.physics_substeps == 6  # m/kv = 1.56 ms: implicit steps at most 0.389 ms, 2 ms / 6
+    assert m.opt.timestep == 0.002 / 6 and m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICIT
     assert m.body("effector").mass[0] == pytest.approx(0.5)
     np.testing.assert_array_equal(m.actuator_gainprm[:, 0], 321.0)
     np.testing.assert_array_equal(m.actuator_biasprm[:, 2], -321.0)

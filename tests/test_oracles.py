@@ -50,7 +50,7 @@ def test_kinematic_hold_matches_solve_ivp_with_pinv(p0, ldot):
 
 def test_physics_hold_matches_a_plain_mj_step_loop():
     """Post-step positions and tensions (−actuator force) of the plant equal a loop of
-    mj_step on the MJCF file as written."""
+    mj_step on the MJCF file as written (RK4 at 0.5 ms: two physics steps a 1 ms grid step)."""
     rates = [np.array(r) for r in ((0.1, -0.2, -0.1, 0.05), (-0.3, 0.1, 0.2, -0.2), (0.0, -0.05, 0.0, -0.05))]
     plant = PhysicsPlant(RobotConfig(pretension=0.0), 0.1, len(rates))
     plant.reset(np.array([0.05, -0.1]))
@@ -58,16 +58,19 @@ def test_physics_hold_matches_a_plain_mj_step_loop():
         plant.hold(r)
     got = plant.dense()
     m = mujoco.MjModel.from_xml_path(str(SCENE_XML))
+    assert m.opt.timestep == 0.0005 and m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    assert plant.sub == 2 and plant.model.opt.timestep == 0.0005
     d = mujoco.MjData(m)
     d.qpos[:] = (0.05, -0.1)
     mujoco.mj_forward(m, d)
     pos, ten = [d.qpos.copy()], [np.zeros(4)]
     for r in rates:
         d.ctrl[:] = r
-        for _ in range(100):
+        for i in range(200):
             mujoco.mj_step(m, d)
-            pos.append(d.qpos.copy())
-            ten.append(-d.actuator_force.copy())
+            if i % 2:  # the force that acted over the step ending at the grid point: RK4's first stage
+                pos.append(d.qpos.copy())
+                ten.append(-d.sensordata[m.sensor("force_1").adr[0]:][:4].copy())
     np.testing.assert_array_equal(got["position"], np.array(pos))
     np.testing.assert_allclose(got["tension"], np.array(ten), atol=1e-12)
     assert np.all(got["tension"] >= 0) and np.max(got["tension"]) > 1.0
@@ -425,14 +428,15 @@ def test_pushes_match_a_plain_mj_step_loop_with_xfrc_applied():
     pos = [d.qpos.copy()]
     for k, r in enumerate(rates):
         d.ctrl[:] = r
-        for j in range(100):
-            step = 100 * k + j  # this step starts at t = step * 1 ms
+        for j in range(200):
+            step = 200 * k + j  # this step starts at t = step * 0.5 ms
             d.xfrc_applied[body, :2] = 0.0
             for t0, dur, fx, fy in pushes:
-                if round(t0 * 1000) <= step < round((t0 + dur) * 1000):
+                if round(t0 * 2000) <= step < round((t0 + dur) * 2000):
                     d.xfrc_applied[body, :2] += (fx, fy)
             mujoco.mj_step(m, d)
-            pos.append(d.qpos.copy())
+            if j % 2:
+                pos.append(d.qpos.copy())
     np.testing.assert_allclose(got["position"], np.array(pos), rtol=0, atol=1e-13)
 
 

@@ -109,9 +109,10 @@ def test_taut_hold_matches_a_plain_loop_with_the_feed_forward():
         tm = np.full(4, (0.5 + 50.0) / 2)
         t_des = tm + W.T @ np.linalg.inv(W @ W.T) @ (np.zeros(2) - W @ tm)
         d.ctrl[:] = r - t_des / 100.0
-        for _ in range(100):
+        for i in range(200):  # RK4 at 0.5 ms: the grid keeps every second step
             mujoco.mj_step(m, d)
-            pos.append(d.qpos.copy())
+            if i % 2:
+                pos.append(d.qpos.copy())
     np.testing.assert_allclose(got["position"], np.array(pos), atol=1e-13)
 
 
@@ -437,6 +438,8 @@ def test_a_mujoco_warning_ends_the_hold_with_one_line_and_writes_nothing(tmp_pat
     from cddr_mj.plants import PlantError
 
     monkeypatch.chdir(tmp_path)
+    # stepped at 1 ms as round 2 did: the servo rule would refine a 1 µg effector's step 1e8-fold
+    monkeypatch.setattr(RobotConfig, "physics_substeps", property(lambda self: 1))
     plant = PhysicsPlant(RobotConfig(mass=1e-9), 0.1, 3)
     plant.reset(np.array([0.05, -0.1]))
     with pytest.raises(PlantError) as err:
