@@ -11,14 +11,21 @@ import numpy as np
 from .record import RunRecord
 from .registry import controllers
 
-AXES = ("x", "y")
+AXES = ("x", "y")  # the paper's robot; a record names its own (RunRecord.coords)
 SLACK_TENSION = 1e-3  # N: a cable pulling less than this counts as slack
 RECOVERY_BAND = 0.002  # m: back within 2 mm of the reference counts as recovered from a push
 SETTLING_BAND = 0.02  # fraction of the step size
 
 
-def _axes(v) -> dict[str, float]:
-    return {a: float(x) for a, x in zip(AXES, np.asarray(v, dtype=float))}
+def _axes(v, names=AXES) -> dict[str, float]:
+    return {a: float(x) for a, x in zip(names, np.asarray(v, dtype=float))}
+
+
+def position_deviation(d: np.ndarray, coords=AXES) -> np.ndarray:
+    """|d| over the position coordinates (x, y or x, y, z) of pose differences d (M, m)."""
+    if "z" not in coords:
+        return np.hypot(d[:, 0], d[:, 1])
+    return np.linalg.norm(d[:, :3], axis=1)
 
 
 def integral(t: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -41,11 +48,11 @@ def delta_pct(a: float, b: float) -> float:
     return (a - b) / ((a + b) / 2.0) * 100.0
 
 
-def step_response(t, p, start, target) -> dict[str, dict[str, float | None]]:
+def step_response(t, p, start, target, names=AXES) -> dict[str, dict[str, float | None]]:
     """Overshoot (% of the step) and 2 % settling time per axis (None: no step on the
     axis, or never settles)."""
     over, settle = {}, {}
-    for i, a in enumerate(AXES):
+    for i, a in enumerate(names):
         size = float(target[i] - start[i])
         if size == 0.0:
             over[a] = settle[a] = None
@@ -86,19 +93,20 @@ def metrics(tr: RunRecord) -> dict:
     `record_metrics(record) -> dict`."""
     t, e = tr.t_dense, tr.error_dense
     rates = tr.rates_cmd
+    names = tr.coords
     out: dict = {
-        "ise": _axes(ise(t, e)),
-        "ise_sampled": _axes(ise_sampled(tr.error, tr.ts)),
-        "iae": _axes(integral(t, np.abs(e))),
-        "itae": _axes(integral(t, t[:, None] * np.abs(e))),
-        "max_abs_error": _axes(np.max(np.abs(e), axis=0)),
-        "final_error": _axes(e[-1]),
+        "ise": _axes(ise(t, e), names),
+        "ise_sampled": _axes(ise_sampled(tr.error, tr.ts), names),
+        "iae": _axes(integral(t, np.abs(e)), names),
+        "itae": _axes(integral(t, t[:, None] * np.abs(e)), names),
+        "max_abs_error": _axes(np.max(np.abs(e), axis=0), names),
+        "final_error": _axes(e[-1], names),
         "rate_cmd_rms": float(np.sqrt(np.mean(rates**2))),
         "rate_cmd_total_variation": float(np.sum(np.abs(np.diff(rates, axis=0)))),
         "rate_cmd_max": float(np.max(np.abs(rates))),
     }
     if is_step(tr):
-        out.update(step_response(t, tr.position_dense, tr.position_dense[0], tr.reference_dense[0]))
+        out.update(step_response(t, tr.position_dense, tr.position_dense[0], tr.reference_dense[0], names))
     if tr.tension_dense is not None:
         ten = tr.tension_dense
         out["tension_min"] = float(ten.min())
@@ -148,7 +156,7 @@ def band_metrics(tr: RunRecord) -> dict:
 def disturbance_metrics(tr: RunRecord) -> list[dict]:
     """Per push: the peak deviation from the reference from its start to the next push (or
     the end), and the time from its end until the error stays within RECOVERY_BAND."""
-    t, dev = tr.t_dense, np.hypot(*tr.error_dense.T)
+    t, dev = tr.t_dense, position_deviation(tr.error_dense, tr.coords)
     out = []
     starts = sorted(d[0] for d in tr.disturbances) + [np.inf]
     for t0, dur, fx, fy in sorted(tr.disturbances):
@@ -175,5 +183,5 @@ def compare_plants(kin: RunRecord, phys: RunRecord) -> dict[str, float]:
     """How far the physics run strays from the kinematic-ideal one, on the dense grid."""
     if kin.t_dense.shape != phys.t_dense.shape:
         raise ValueError("trajectories are on different grids")
-    dev = np.hypot(*(phys.position_dense - kin.position_dense).T)
+    dev = position_deviation(phys.position_dense - kin.position_dense, kin.coords)
     return {"max_deviation": float(dev.max()), "rms_deviation": float(np.sqrt(np.mean(dev**2)))}

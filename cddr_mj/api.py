@@ -22,6 +22,8 @@ import numpy as np
 
 from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS, DEFAULT_SCENARIO
 from .config import OutputConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
+from .config import robot_reference_defaults
+from .robot import DEFAULT_ROBOT
 from .errors import ConfigError
 from .record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
 from .registry import controllers, ideal_plant, plants, references
@@ -46,6 +48,10 @@ def config(scenario: str | type = DEFAULT_SCENARIO, **kw) -> RunConfig:
     controllers' Params (kp, lam, ...) sets it in each; `params={"smc": {"lam": 0.7}}` sets
     one controller's (or plant's) own."""
     kw = dict(kw)
+    if "robot" in kw:  # config(robot="kntu" | "my_robot.toml"): RobotConfig.name
+        if "name" in kw:
+            raise ConfigError("give the robot once: robot=... (name= is the same field)")
+        kw["name"] = kw.pop("robot")
     ctrl = kw.pop("controllers", None)
     ctrl_specs = tuple(_spec(controllers, c) for c in (ctrl or DEFAULT_CONTROLLERS))
     pl_specs = tuple(_spec(plants, p) for p in kw.pop("plants", DEFAULT_PLANTS))
@@ -58,7 +64,7 @@ def config(scenario: str | type = DEFAULT_SCENARIO, **kw) -> RunConfig:
         return {k: kw.pop(k) for k in list(kw) if k in names}
 
     ref_cls = references.params_class(ref_name)
-    ref_vals = take(ref_cls)
+    ref_vals = {**robot_reference_defaults(kw.get("name", DEFAULT_ROBOT), ref_name), **take(ref_cls)}
     ref_vals.update(own.pop(ref_name, {}))
     sc = ScenarioConfig(kind=kind, params=references.make_params(ref_name, ref_vals), **take(ScenarioConfig))
     robot = RobotConfig(**take(RobotConfig))
@@ -133,8 +139,9 @@ class SimulationResult:
         cols = {"t": r.t_dense}
         for name in ("position_dense", "reference_dense"):
             a = getattr(r, name)
-            cols[f"{name[:-6]}_x"], cols[f"{name[:-6]}_y"] = a[:, 0], a[:, 1]
-        for i in range(4):
+            for j, c in enumerate(r.coords):
+                cols[f"{name[:-6]}_{c}"] = a[:, j]
+        for i in range(r.lengths_dense.shape[1]):
             cols[f"length_{i + 1}"] = r.lengths_dense[:, i]
             if r.tension_dense is not None:
                 cols[f"tension_{i + 1}"] = r.tension_dense[:, i]
@@ -206,8 +213,10 @@ def load_run(path: str | Path):
             arrays.update({k: (npz[pre + k] if pre + k in npz else None) for k in (*DENSE_FIELDS, *OPTIONAL_SAMPLE_FIELDS)})
             if "reference_rate" not in arrays:  # round 1 did not store it
                 arrays["reference_rate"] = np.full_like(arrays["reference"], np.nan)
+            geo = cfg.robot.geometry
             records.setdefault(plant, {})[c] = RunRecord(plant=plant, controller=c, ts=cfg.timing.ts,
-                                                         dt=cfg.robot.timestep * every, **arrays)
+                                                         dt=cfg.robot.timestep * every, coords=geo.coords,
+                                                         motion=geo.motion, **arrays)
     comparisons = {}
     for ideal, other in comparison_pairs(list(records)):
         key = f"{ideal}_vs_{other}"

@@ -52,9 +52,20 @@ def pair(text: str) -> tuple[float, float]:
     return (x, y)
 
 
-def points(text: str) -> tuple[tuple[float, float], ...]:
-    """'X,Y;X,Y;...' -> ((x, y), ...)."""
-    return tuple(pair(p) for p in str(text).split(";") if p.strip())
+def coords(text: str) -> tuple[float, ...]:
+    """'X,Y[,...]' -> a point in a motion's coordinates: 2, 3 or 6 numbers."""
+    try:
+        vals = tuple(float(v) for v in str(text).replace(",", " ").split())
+    except ValueError:
+        vals = ()
+    if len(vals) not in (2, 3, 6):
+        raise ValueError(f"expected 2, 3 or 6 numbers (x,y | x,y,theta | x,y,z | x,y,z,rx,ry,rz), got {text!r}")
+    return vals
+
+
+def points(text: str) -> tuple[tuple[float, ...], ...]:
+    """'X,Y;X,Y;...' -> ((x, y), ...); each point may have 3 or 6 coordinates too."""
+    return tuple(coords(p) for p in str(text).split(";") if p.strip())
 
 
 def option(default, flag: str | None = None, help: str = "", *, parse: Callable | None = None,
@@ -91,10 +102,17 @@ class RobotConfig:
     """Geometry and physics of the robot. The MJCF file holds the same defaults; the
     physics plant writes these into the model through mujoco.MjSpec."""
 
-    anchors: tuple[tuple[float, float], ...] = PAPER_ANCHORS
-    mass: float = option(0.1, "--mass", "effector mass, kg")
-    kv: float = option(100.0, "--kv", "winch velocity-servo gain, N/(m/s)")
-    force_limit: float = option(50.0, "--force-limit", "largest winch pull, N")
+    # the robot: "cddr4" (the paper's, models/cddr4.xml), another library robot or a robot
+    # file; the fields left None take the robot's own values (its file's)
+    name: str = option("cddr4", "--robot", "the robot: a library name (models/robots: cddr4, kntu, tri3, suspended4, "
+                       "ipanema1) or a robot file FILE.toml", metavar="NAME|FILE.toml")
+    anchors: tuple | None = None  # cddr4: the paper's Table 2, (x, y) pairs; other robots: their file's (x, y, z)
+    mass: float | None = option(None, "--mass", "effector (platform) mass, kg (default: the robot's; cddr4 0.1)",
+                                parse=float, metavar="MASS")
+    kv: float | None = option(None, "--kv", "winch velocity-servo gain, N/(m/s) (default: the robot's; cddr4 100)",
+                              parse=float, metavar="KV")
+    force_limit: float | None = option(None, "--force-limit", "largest winch pull, N (default: the robot's t_max; "
+                                       "cddr4 50)", parse=float, metavar="FORCE_LIMIT")
     timestep: float = option(0.001, "--timestep", "physics step, s")
     integrator: str = option("RK4", "--integrator", "MuJoCo's integrator of the physics plant (it steps "
                              "--timestep / physics_substeps, chosen to resolve the servos' time constant m/kv)",
@@ -104,9 +122,11 @@ class RobotConfig:
                         choices=PLANES)
     # t_min: CASPR's point-mass example holds 5 kg within [5, 50] N; scaled to this 0.1 kg
     # tabletop effector, 0.5 N (the [0.5, 50] N band of a 0.2 kg tabletop robot)
-    pretension: float = option(0.5, "--pretension", "t_min, N: the least tension the distribution keeps in every cable "
-                               "(0: pure velocity servos, round 1's plant)")
-    t_max: float = option(50.0, "--t-max", "t_max, N: the most the distribution asks of a cable (<= --force-limit)")
+    pretension: float | None = option(None, "--pretension", "t_min, N: the least tension the distribution keeps in "
+                                      "every cable (0: pure velocity servos, round 1's plant; default: the robot's "
+                                      "t_min, cddr4 0.5)", parse=float, metavar="T_MIN")
+    t_max: float | None = option(None, "--t-max", "t_max, N: the most the distribution asks of a cable (<= "
+                                 "--force-limit; default: the robot's, cddr4 50)", parse=float, metavar="T_MAX")
     tension_method: str = option("closed_form", "--tension-method", "tension distribution", choices=TENSION_METHODS)
     winch: str = option("velocity", "--winch", "velocity servo on the cable rate, or intvelocity: the rate integrated "
                         "into a length setpoint held by a stiffness", choices=WINCHES)
@@ -120,18 +140,35 @@ class RobotConfig:
     anchor_offsets: tuple = ()
 
     def __post_init__(self) -> None:
-        if len(self.anchors) != 4 or any(len(a) != 2 for a in self.anchors):
-            raise ConfigError("anchors must be four (x, y) pairs")
+        from .robot import DEFAULT_ROBOT, load_robot
+
+        rob = load_robot(self.name)
+        own = {"mass": rob.mass, "kv": rob.kv if rob.kv is not None else 100.0, "force_limit": rob.t_max,
+               "pretension": rob.t_min, "t_max": rob.t_max}
+        if self.anchors is None:
+            object.__setattr__(self, "anchors", PAPER_ANCHORS if self.name == DEFAULT_ROBOT else
+                               tuple(tuple(a[: 2 if rob.planar else 3]) for a in rob.anchors))
+        for k, v in own.items():
+            if getattr(self, k) is None:
+                object.__setattr__(self, k, v)
+        dim = 2 if rob.planar else 3
+        object.__setattr__(self, "anchors", tuple(tuple(a) for a in self.anchors))
+        if len(self.anchors) != rob.n or any(len(a) != dim for a in self.anchors):
+            raise ConfigError(f"anchors must be {rob.n} ({', '.join('xyz'[:dim])}) tuples for robot {rob.name}"
+                              if self.name != DEFAULT_ROBOT else "anchors must be four (x, y) pairs")
         for i, a in enumerate(self.anchors):
             for v in a:
                 check_number(f"anchor_{i + 1} coordinate", v)
+        if self.name != DEFAULT_ROBOT and self.plane != "horizontal":
+            raise ConfigError(f"--plane is the paper robot's; robot {rob.name} has its gravity in its file")
         check_number("mass", self.mass, positive=True)
         check_number("kv", self.kv, positive=True)
         check_number("force_limit", self.force_limit, positive=True)
         check_number("timestep", self.timestep, positive=True)
         check_number("anchor_margin", self.anchor_margin, nonnegative=True)
-        if self.anchor_offsets and (len(self.anchor_offsets) != 4 or any(len(o) != 2 for o in self.anchor_offsets)):
-            raise ConfigError("anchor_offsets must be four (dx, dy) pairs")
+        if self.anchor_offsets and (len(self.anchor_offsets) != rob.n or any(len(o) != dim for o in self.anchor_offsets)):
+            raise ConfigError("anchor_offsets must be four (dx, dy) pairs" if self.name == DEFAULT_ROBOT else
+                              f"anchor_offsets must be {rob.n} ({', '.join('xyz'[:dim])}) offsets for robot {rob.name}")
         for o in self.anchor_offsets:
             for v in o:
                 check_number("anchor offset", v)
@@ -160,16 +197,47 @@ class RobotConfig:
                               "against gravity")
 
     @property
-    def plant_anchors(self) -> tuple[tuple[float, float], ...]:
+    def plant_anchors(self) -> tuple[tuple[float, ...], ...]:
         """The anchors the plant has: nominal plus the offsets the controller does not know."""
         if not self.anchor_offsets:
             return self.anchors
-        return tuple((a[0] + o[0], a[1] + o[1]) for a, o in zip(self.anchors, self.anchor_offsets))
+        return tuple(tuple(x + d for x, d in zip(a, o)) for a, o in zip(self.anchors, self.anchor_offsets))
+
+    @property
+    def paper_robot(self) -> bool:
+        """Whether this is the paper's robot (models/cddr4.xml, the 2-D video path)."""
+        from .robot import DEFAULT_ROBOT
+
+        return self.name == DEFAULT_ROBOT
+
+    @property
+    def geometry(self):
+        """The robot the controller knows (robot.Robot): its file with these anchors, mass,
+        tension band and, for the paper's robot, the plane's gravity."""
+        return self._geometry(self.anchors)
+
+    @property
+    def plant_geometry(self):
+        """The robot the plant is: the nominal one with the anchor offsets applied."""
+        return self._geometry(self.plant_anchors)
+
+    def _geometry(self, anchors):
+        import dataclasses as dc
+
+        from .robot import load_robot
+
+        rob = load_robot(self.name)
+        a3 = tuple(tuple(a) + (0.0,) * (3 - len(a)) for a in anchors)
+        g = (0.0, -GRAVITY, 0.0) if self.plane == "vertical" else rob.gravity
+        return dc.replace(rob, anchors=a3, mass=self.mass, t_min=self.pretension, t_max=self.t_high, gravity=g)
 
     @property
     def servo_time_constant(self) -> float:
-        """m/kv, s: the winch servos' time constant on the effector."""
-        return self.mass / self.kv
+        """m/kv, s: the winch servos' time constant on the effector (a rigid platform: its
+        effective mass, robot.Robot.effective_mass)."""
+        if self.paper_robot:
+            return self.mass / self.kv
+        return self.geometry.effective_mass / self.kv
 
     @property
     def physics_substeps(self) -> int:
@@ -226,7 +294,9 @@ class ScenarioConfig:
 
     kind: str = DEFAULT_SCENARIO
     duration: float = option(110.0, "--duration", "simulated time, s (rounded to whole sample periods)")
-    start: tuple[float, float] = option((0.0, 0.0), "--start", "initial effector position, m", parse=pair, metavar="X,Y")
+    # None: the robot's home pose (the paper's robot: (0, 0))
+    start: tuple | None = option(None, "--start", "initial pose in the robot's coordinates, m and rad (default: the "
+                                 "robot's home; cddr4 0,0)", parse=coords, metavar="X,Y[,...]")
     params: Any = None
     # None: the reference's own default pushes (the disturbance scenario has one), else none
     disturbances: tuple | None = option(None, "--disturbance", "a push on the effector, T0,DURATION,FX,FY in s, s, N, N "
@@ -238,7 +308,12 @@ class ScenarioConfig:
 
     def __post_init__(self) -> None:
         check_number("duration", self.duration, positive=True)
-        _pair_field("start", self.start)
+        if self.start is not None:
+            if not isinstance(self.start, (tuple, list)) or len(self.start) not in (2, 3, 6):
+                raise ConfigError("start must have 2, 3 or 6 coordinates (x,y | x,y,theta | x,y,z | x,y,z,rx,ry,rz)")
+            for v in self.start:
+                check_number("start", v)
+            object.__setattr__(self, "start", tuple(float(v) for v in self.start))
         check_number("--sensor-noise", self.sensor_noise, nonnegative=True)
         if isinstance(self.delay, bool) or not isinstance(self.delay, int) or self.delay < 0:
             raise ConfigError(f"--delay must be a whole number of samples >= 0, got {self.delay!r}")
@@ -324,6 +399,16 @@ def _params_map(reg: registry.Registry, names: tuple[str, ...], given) -> dict:
     return out
 
 
+def robot_reference_defaults(robot: str, reference: str) -> dict:
+    """The reference parameters a robot file gives (its [scenarios.NAME] table), as tuples."""
+    from .robot import load_robot
+
+    def tup(x):
+        return tuple(tup(v) for v in x) if isinstance(x, list) else x
+
+    return {k: tup(v) for k, v in load_robot(robot).scenarios.get(reference, {}).items()}
+
+
 @dataclass(frozen=True)
 class RunConfig:
     """Everything needed to rerun: written to config.json in every run directory.
@@ -345,6 +430,16 @@ class RunConfig:
             raise ConfigError("choose at least one controller")
         if not self.plants:
             raise ConfigError("choose at least one plant")
+        geo = self.robot.geometry
+        start = self.scenario.start
+        if start is None:
+            object.__setattr__(self, "scenario", dataclasses.replace(self.scenario, start=tuple(geo.home)))
+        elif len(start) != geo.m:
+            if not (len(start) == 2 and geo.m > 2):
+                raise ConfigError(f"--start has {len(start)} coordinates; robot {geo.name} has {geo.m} "
+                                  f"({','.join(geo.coords)})")
+            object.__setattr__(self, "scenario", dataclasses.replace(self.scenario, start=tuple(start) +
+                                                                     tuple(geo.home[2:])))
         cn = tuple(registry.controllers.resolve(c) for c in self.controllers)
         pn = tuple(registry.plants.resolve(p) for p in self.plants)
         if len(set(cn)) != len(cn):

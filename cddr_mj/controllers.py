@@ -33,8 +33,12 @@ TABLE3 = {"kp": 10.0, "ki": 0.08, "lam": 0.5, "k1": 1.0, "delta": 0.1}
 
 @dataclass(frozen=True)
 class Observation:
-    """What a controller sees at sample k (SI units). Arrays have shape (2,) except the
-    anchors (4, 2) and, on plants that have them, `lengths` and `tensions` (4,)."""
+    """What a controller sees at sample k (SI units). Pose arrays have the robot's m
+    coordinates (`coords`; the paper's robot: x, y, shape (2,)); the anchors are (n, 2) for
+    planar robots, (n, 3) for spatial ones, and, on plants that have them, `lengths` and
+    `tensions` (n,). For rigid platforms the error's angular part is the rotation from the
+    pose to the reference (an angle; a world-frame rotation vector), and a command's
+    angular part is the angular velocity."""
 
     k: int
     t: float  # s
@@ -46,6 +50,8 @@ class Observation:
     anchors: np.ndarray  # m, the nominal anchors the controller knows
     lengths: np.ndarray | None = None  # m
     tensions: np.ndarray | None = None  # N
+    coords: tuple = ("x", "y")  # the pose's coordinates
+    n_cables: int = 4
 
 
 class Controller:
@@ -79,10 +85,12 @@ class Integral:
         if rule not in INTEGRAL_RULES:
             raise ConfigError(f"integral rule must be one of {', '.join(INTEGRAL_RULES)}, got {rule!r}")
         self.rule, self.ts = rule, ts
-        self.acc = np.zeros(2)
+        self.acc: np.ndarray | None = None  # sized by the first error (2 for the paper's robot)
         self.prev: np.ndarray | None = None
 
     def value(self, e: np.ndarray) -> np.ndarray:
+        if self.acc is None:
+            self.acc = np.zeros(np.shape(e))
         if self.rule == "forward":
             return self.acc.copy()
         if self.rule == "backward":
@@ -92,6 +100,8 @@ class Integral:
         return self.acc + 0.5 * self.ts * (self.prev + e)
 
     def commit(self, e: np.ndarray, used: np.ndarray) -> None:
+        if self.acc is None:
+            self.acc = np.zeros(np.shape(e))
         if self.rule == "trapezoid":
             self.acc, self.prev = used, e.copy()
         else:

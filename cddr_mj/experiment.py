@@ -78,8 +78,9 @@ def record_frame(r: RunRecord):
     cols = {"plant": r.plant, "controller": r.controller, "t": r.t}
     for name in ("position", "reference", "reference_rate", "error", "integral", "command"):
         a = getattr(r, name)
-        cols[f"{name}_x"], cols[f"{name}_y"] = a[:, 0], a[:, 1]
-    for i in range(4):
+        for j, c in enumerate(r.coords):
+            cols[f"{name}_{c}"] = a[:, j]
+    for i in range(r.rates_cmd.shape[1]):
         cols[f"rate_cmd_{i + 1}"] = r.rates_cmd[:, i]
     return pd.DataFrame(cols)
 
@@ -105,6 +106,11 @@ def validate(cfg: RunConfig) -> None:
     from .resources import check
 
     check(cfg)
+    if not cfg.robot.paper_robot:  # any robot: its bounds, and where its cables can hold it
+        from .workspace import check_robot_points
+
+        check_robot_points(dense_path(cfg), cfg.robot, taut=cfg.robot.taut and has_video_plant(cfg))
+        return
     check_reference(cfg.scenario, cfg.timing.ts, cfg.robot.anchors, cfg.robot.anchor_margin)
     if cfg.robot.taut and has_video_plant(cfg):
         from .workspace import check_points
@@ -113,10 +119,10 @@ def validate(cfg: RunConfig) -> None:
 
 
 def dense_path(cfg: RunConfig, per_segment: int = 50):
-    """The reference path's vertices and points along its segments, (N, 2)."""
-    from .references import make_reference, path_points
+    """The reference path's vertices and points along its segments, (N, m)."""
+    from .references import path_points, run_reference
 
-    pts = path_points(make_reference(cfg.scenario), cfg.scenario.duration, cfg.timing.ts)
+    pts = path_points(run_reference(cfg), cfg.scenario.duration, cfg.timing.ts)
     if len(pts) < 2:
         return np.vstack([pts, [cfg.scenario.start]])
     s = np.linspace(0.0, 1.0, per_segment + 1)[:, None]

@@ -1,6 +1,7 @@
-"""Kinematics of the planar 4-cable robot (paper Eq. 1-6). Pure numpy, no MuJoCo.
+"""Kinematics of the planar cable-driven point mass (paper Eq. 1-6), for the paper's four
+cables and any n >= 3. Pure numpy, no MuJoCo. Other motions: `robot.Robot`.
 
-Positions are (..., 2) arrays; anchors a (4, 2) array. Every function broadcasts over
+Positions are (..., 2) arrays; anchors an (n, 2) array (the paper's: (4, 2)). Every function broadcasts over
 leading dimensions of the position.
 """
 
@@ -12,20 +13,21 @@ from .config import PAPER_ANCHORS, ConfigError
 
 
 def as_anchors(anchors=PAPER_ANCHORS) -> np.ndarray:
+    """(n, 2) anchors, n >= 3 (the paper's robot: 4)."""
     a = np.asarray(anchors, dtype=float)
-    if a.shape != (4, 2):
-        raise ValueError(f"anchors must have shape (4, 2), got {a.shape}")
+    if a.ndim != 2 or a.shape[1] != 2 or a.shape[0] < 3:
+        raise ValueError(f"anchors must have shape (n, 2) with n >= 3, got {a.shape}")
     return a
 
 
 def cable_vectors(p, anchors=PAPER_ANCHORS) -> np.ndarray:
-    """Vectors from each anchor to the effector, shape (..., 4, 2)."""
+    """Vectors from each anchor to the effector, shape (..., n, 2)."""
     p = np.asarray(p, dtype=float)
     return p[..., None, :] - as_anchors(anchors)
 
 
 def cable_lengths(p, anchors=PAPER_ANCHORS) -> np.ndarray:
-    """Eq. 1: L_i = |P - A_i|, shape (..., 4)."""
+    """Eq. 1: L_i = |P - A_i|, shape (..., n)."""
     d = cable_vectors(p, anchors)
     return np.hypot(d[..., 0], d[..., 1])
 
@@ -37,13 +39,13 @@ def cable_angles(p, anchors=PAPER_ANCHORS) -> np.ndarray:
 
 
 def jacobian(p, anchors=PAPER_ANCHORS) -> np.ndarray:
-    """Eq. 5: J with rows (cos th_i, sin th_i), so that Ldot = J Pdot. Shape (..., 4, 2)."""
+    """Eq. 5: J with rows (cos th_i, sin th_i), so that Ldot = J Pdot. Shape (..., n, 2)."""
     d = cable_vectors(p, anchors)
     return d / np.hypot(d[..., 0], d[..., 1])[..., None]
 
 
 def cable_rates(p, pdot, anchors=PAPER_ANCHORS) -> np.ndarray:
-    """Eq. 5 applied: Ldot = J(P) Pdot, shape (..., 4), without forming J (the hot path of
+    """Eq. 5 applied: Ldot = J(P) Pdot, shape (..., n), without forming J (the hot path of
     the loop and of the dense records)."""
     d = cable_vectors(p, anchors)
     pdot = np.asarray(pdot, dtype=float)[..., None, :]
@@ -51,7 +53,7 @@ def cable_rates(p, pdot, anchors=PAPER_ANCHORS) -> np.ndarray:
 
 
 def pseudo_inverse(j) -> np.ndarray:
-    """Eq. 6: J* = (J^T J)^-1 J^T, shape (..., 2, 4)."""
+    """Eq. 6: J* = (J^T J)^-1 J^T, shape (..., 2, n)."""
     j = np.asarray(j, dtype=float)
     jt = np.swapaxes(j, -1, -2)
     return np.linalg.solve(jt @ j, jt)

@@ -28,7 +28,7 @@ from typing import ClassVar
 
 from .config import RobotConfig
 from .errors import check_number
-from .kinematics import cable_lengths, cable_rates, jacobian, pseudo_inverse
+from .kinematics import jacobian, pseudo_inverse
 from .registry import plants
 
 
@@ -70,12 +70,14 @@ class Plant:
 
 
 class _Grid:
-    """Shared bookkeeping of the dense grid."""
+    """Shared bookkeeping of the dense grid, and the robot the plant is (`geo`: the
+    nominal one with the anchor offsets applied)."""
 
     def __init__(self, robot: RobotConfig, ts: float, n_samples: int):
         self.anchors = np.asarray(robot.plant_anchors, dtype=float)
-        self.lo = self.anchors.min(axis=0)
-        self.hi = self.anchors.max(axis=0)
+        self.geo = robot.plant_geometry
+        self.m, self.n, self.npos = self.geo.m, self.geo.n, self.geo.npos
+        self.lo, self.hi = (np.asarray(b, dtype=float) for b in self.geo.bounds)
         self.dt = robot.timestep
         self.steps = int(round(ts / robot.timestep))
         self.n_samples = n_samples
@@ -83,13 +85,25 @@ class _Grid:
         self.k = 0  # samples held so far
 
     def check(self, p: np.ndarray, t: float) -> None:
-        x, y = float(p[0]), float(p[1])  # scalar tests: this runs every sample
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise PlantError(f"position became non-finite at t={t:.3f} s")
-        if not (self.lo[0] < x < self.hi[0] and self.lo[1] < y < self.hi[1]):
-            raise PlantError(
-                f"runaway at t={t:.3f} s: effector at ({p[0]:.4g}, {p[1]:.4g}) m left the anchor frame"
-            )
+        if self.npos == 2 and self.m == 2:
+            x, y = float(p[0]), float(p[1])  # scalar tests: this runs every sample
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise PlantError(f"position became non-finite at t={t:.3f} s")
+            if not (self.lo[0] < x < self.hi[0] and self.lo[1] < y < self.hi[1]):
+                raise PlantError(
+                    f"runaway at t={t:.3f} s: effector at ({p[0]:.4g}, {p[1]:.4g}) m left the anchor frame"
+                )
+            return
+        if not np.isfinite(p).all():
+            raise PlantError(f"pose became non-finite at t={t:.3f} s")
+        q = p[: self.npos]
+        if not ((self.lo < q) & (q < self.hi)).all():
+            where = ", ".join(f"{v:.4g}" for v in q)
+            raise PlantError(f"runaway at t={t:.3f} s: platform at ({where}) m left the robot's bounds")
+
+    def inside(self, p) -> bool:
+        q = p[: self.npos]
+        return bool(((self.lo < q) & (q < self.hi)).all())
 
 
 @dataclass(frozen=True)
@@ -113,17 +127,21 @@ class KinematicPlant(Plant, _Grid):
         _Grid.__init__(self, robot, ts, n_samples)
         self.rtol = params.rtol
         self.atol = params.atol
-        self._p = np.zeros((self.size, 2))
-        self._ldot = np.zeros((n_samples, 4))
+        self._p = np.zeros((self.size, self.m))
+        self._ldot = np.zeros((n_samples, self.n))
         self.rk_steps = 0
-        self._anchor_list = [tuple(map(float, a)) for a in self.anchors]
+        self._point2 = self.geo.motion == "planar_point"
+        self._anchor_list = [tuple(map(float, a[:2])) for a in self.anchors]
         from scipy.integrate import RK45
 
         self._rk45 = RK45
 
     def _rhs(self, _t, p, ldot):
-        """Pdot = J*(P) Ldot with (J^T J)^-1 written out; scalar code (4 cables), which
-        is several times faster than numpy for arrays this small."""
+        """Pdot = J*(P) Ldot with (J^T J)^-1 written out; scalar code (a planar point mass),
+        which is several times faster than numpy for arrays this small. Other motions: the
+        pose rate of the twist J⁺ L̇ (robot.Robot)."""
+        if not self._point2:
+            return self.geo.pose_rate(p, self.geo.twist_of_rates(p, np.asarray(ldot)))
         x, y = float(p[0]), float(p[1])
         a = b = c = gx = gy = 0.0
         for (ax, ay), l in zip(self._anchor_list, ldot):
@@ -161,7 +179,8 @@ class KinematicPlant(Plant, _Grid):
             if solver.status == "failed":
                 raise PlantError(f"RK45 failed at t={(k * s) * self.dt + solver.t:.3f} s: {msg}")
             self.rk_steps += 1
-            if not (self.lo[0] < solver.y[0] < self.hi[0] and self.lo[1] < solver.y[1] < self.hi[1]):
+            if not (self.lo[0] < solver.y[0] < self.hi[0] and self.lo[1] < solver.y[1] < self.hi[1]
+                    and (self.npos == 2 or self.inside(solver.y))):
                 # the effector leaves the frame inside the hold: stop here, before J turns singular
                 self.check(solver.y, (k * s) * self.dt + solver.t)
             if self.rk_steps - steps0 > MAX_RK_STEPS:
@@ -177,16 +196,18 @@ class KinematicPlant(Plant, _Grid):
         return p.copy()
 
     def observe(self):
-        return {"lengths": cable_lengths(self._p[self.k * self.steps], self.anchors)}
+        return {"lengths": self.geo.lengths(self._p[self.k * self.steps])}
 
     def dense(self):
         m = self.k * self.steps + 1
         p = self._p[:m]
         # the rate held over (t_{j-1}, t_j] is that of sample (j-1) // steps
         held = self._ldot[np.maximum(np.arange(m) - 1, 0) // self.steps]
-        pdot = np.einsum("mij,mj->mi", pseudo_inverse(jacobian(p, self.anchors)), held)
-        return {"position": p.copy(), "lengths": cable_lengths(p, self.anchors),
-                "rates": cable_rates(p, pdot, self.anchors)}
+        if self._point2:
+            pdot = np.einsum("mij,mj->mi", pseudo_inverse(jacobian(p, self.anchors)), held)
+        else:
+            pdot = self.geo.twist_of_rates(p, held)
+        return {"position": p.copy(), "lengths": self.geo.lengths(p), "rates": self.geo.cable_rates(p, pdot)}
 
 
 @plants.register
@@ -211,11 +232,15 @@ class PhysicsPlant(Plant, _Grid):
         self.data = mujoco.MjData(self.model)
         self.taut = robot.taut
         self.nominal = np.asarray(robot.anchors, dtype=float)  # what the tension feed-forward knows
+        self.known = robot.geometry  # the robot the feed-forward knows (nominal anchors)
         self.t_min, self.t_max = robot.pretension, robot.t_high
-        self.w_ff = robot.mass * -np.asarray(robot.gravity)  # the cables hold the effector against gravity
+        # the cables hold the platform against gravity
+        self.w_ff = robot.mass * -np.asarray(robot.gravity) if robot.paper_robot else self.known.gravity_wrench()
         self.infeasible = 0
-        self._t_prev = np.zeros(4)
-        self._setpoints = np.zeros((n_samples, 4))
+        n = self.n
+        self._t_prev = np.zeros(n)
+        self._setpoints = np.zeros((n_samples, n))
+        self._free = self.geo.motion == "spatial_rigid"  # a free joint: qpos (p, quaternion), local ω
         self._pushes: tuple = ()
         self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         nstate = mujoco.mj_stateSize(self.model, self._spec)
@@ -237,7 +262,7 @@ class PhysicsPlant(Plant, _Grid):
         self._kp = np.array(self.model.actuator_gainprm[:, 0]) if robot.winch == "intvelocity" else None
         self._control_spec = int(mujoco.mjtState.mjSTATE_CTRL)
         self._force = self.model.sensor("force_1").adr[0]
-        self._out = np.zeros((self.size, 8))  # position (2), velocity (2), force (4)
+        self._out = np.zeros((self.size, 2 * self.m + n))  # pose (m), twist (m), force (n)
 
     def _warnings(self) -> list[str]:
         if not self.data.warning.number.any():
@@ -255,54 +280,77 @@ class PhysicsPlant(Plant, _Grid):
         if self._pushes and self._control_spec == int(mj.mjtState.mjSTATE_CTRL):
             self._control_spec = int(mj.mjtState.mjSTATE_CTRL) | int(mj.mjtState.mjSTATE_XFRC_APPLIED)
             self._ctrl = np.zeros((1, self.nstep, self.model.nu + 6 * self.model.nbody))
-            self._fx = self.model.nu + 6 * self.model.body("effector").id
+            body = "effector" if self.robot.paper_robot else "platform"
+            self._fx = self.model.nu + 6 * self.model.body(body).id
 
     def tension_setpoint(self, p) -> np.ndarray:
         """t_des at pose p: the distribution of the gravity-compensating wrench within
         [t_min, t_max]; where infeasible, the method's tensions clipped to the band (counted)."""
-        from .tension import distribute, structure_matrix
+        from .tension import distribute
 
-        d = distribute(structure_matrix(self.nominal, p), self.w_ff, self.t_min, self.t_max, self.robot.tension_method)
+        d = distribute(self.known.structure_matrix(p), self.w_ff, self.t_min, self.t_max, self.robot.tension_method)
         if not bool(d.feasible):
             self.infeasible += 1
         return np.clip(np.nan_to_num(d.t, nan=self.t_min), self.t_min, self.t_max)
 
+    def _pose(self, qpos: np.ndarray) -> np.ndarray:
+        """Poses (..., m) of qpos rows (a free joint: position and rotation vector)."""
+        if not self._free:
+            return qpos
+        from .robot import quat_to_rotvec
+
+        return np.concatenate([qpos[..., :3], quat_to_rotvec(qpos[..., 3:7])], axis=-1)
+
+    def _twist(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        """Twists (..., m) of qvel rows (a free joint's ω is in the body frame: rotated to the world)."""
+        if not self._free:
+            return qvel
+        from .robot import quat_to_rotvec, rotvec_to_matrix
+
+        R = rotvec_to_matrix(quat_to_rotvec(qpos[..., 3:7]))
+        return np.concatenate([qvel[..., :3], np.einsum("...ij,...j->...i", R, qvel[..., 3:6])], axis=-1)
+
     def reset(self, p0):
         mj = self._mj
         mj.mj_resetData(self.model, self.data)
-        self.data.qpos[:] = p0
+        if self._free:
+            from .model import pose_to_qpos
+
+            self.data.qpos[:] = pose_to_qpos(self.geo, p0)
+        else:
+            self.data.qpos[:] = p0
         mj.mj_forward(self.model, self.data)
         if self._kp is not None:  # the winches have paid out the cables' lengths, less any pretension stretch
-            t0 = self.tension_setpoint(np.asarray(p0, dtype=float)) if self.taut else np.zeros(4)
+            t0 = self.tension_setpoint(np.asarray(p0, dtype=float)) if self.taut else np.zeros(self.n)
             self.data.act[:] = self.data.ten_length - t0 / self._kp
             self._t_prev = t0
             mj.mj_forward(self.model, self.data)
         mj.mj_getState(self.model, self.data, self._state0[0], self._spec)
         self._out[0] = 0.0
-        self._out[0, :2] = self.data.qpos
+        self._out[0, : self.m] = self._pose(np.array(self.data.qpos))
         if self.taut:  # at rest at t = 0 each cable already holds its setpoint (force kv·0 − t_des)
-            self._out[0, 4:8] = -self.tension_setpoint(np.asarray(p0, dtype=float))
+            self._out[0, 2 * self.m :] = -self.tension_setpoint(np.asarray(p0, dtype=float))
         self.k = 0
         self.infeasible = 0
-        return self._out[0, :2].copy()
+        return self._out[0, : self.m].copy()
 
     def prepare(self, ldot, t_des=None) -> np.ndarray:
         """The controls (steps, ncontrol) that hold `ldot` for one sample period, with the
         tension feed-forward (t_des: given by a batch, else computed here) and the pushes;
         also moves intvelocity setpoints in the state."""
-        k, s = self.k, self.steps
+        k, s, n = self.k, self.steps, self.n
         if self.taut:
             if t_des is None:
-                t_des = self.tension_setpoint(self._out[k * s, :2])
+                t_des = self.tension_setpoint(self._out[k * s, : self.m])
             self._setpoints[k] = t_des
             if self._kp is None:  # velocity servo: force kv (c - Ldot) = kv (Ldot_cmd - Ldot) - t_des
-                self._ctrl[0, :, :4] = ldot - t_des / self.robot.kv
+                self._ctrl[0, :, :n] = ldot - t_des / self.robot.kv
             else:  # intvelocity: move the length setpoints by the change of t_des
-                self._ctrl[0, :, :4] = ldot
-                self._state0[0, self._act : self._act + 4] -= (t_des - self._t_prev) / self._kp
+                self._ctrl[0, :, :n] = ldot
+                self._state0[0, self._act : self._act + n] -= (t_des - self._t_prev) / self._kp
                 self._t_prev = t_des
         else:
-            self._ctrl[0, :, :4] = ldot
+            self._ctrl[0, :, :n] = ldot
         if self._pushes:
             t = (k * self.nstep + np.arange(self.nstep)) * (self.dt / self.sub)
             f = np.zeros((self.nstep, 2))
@@ -320,10 +368,12 @@ class PhysicsPlant(Plant, _Grid):
         if self.sub > 1:  # the grid's points: the state after each sub-th step, the force over it
             states, sens = states[self.sub - 1 :: self.sub], sens[self.sub - 1 :: self.sub]
         base = k * s
+        m, n, nq, nv = self.m, self.n, self.model.nq, self.model.nv
         rows = self._out[base + 1 : base + 1 + s]
-        rows[:, 0:2] = states[:, self._qpos : self._qpos + 2]
-        rows[:, 2:4] = states[:, self._qvel : self._qvel + 2]
-        rows[:, 4:8] = sens[:, self._force : self._force + 4]
+        qpos, qvel = states[:, self._qpos : self._qpos + nq], states[:, self._qvel : self._qvel + nv]
+        rows[:, 0:m] = self._pose(qpos)
+        rows[:, m : 2 * m] = self._twist(qpos, qvel)
+        rows[:, 2 * m :] = sens[:, self._force : self._force + n]
         self.k += 1
         t = (base + s) * self.dt
         warn = self._warnings()
@@ -331,12 +381,12 @@ class PhysicsPlant(Plant, _Grid):
             raise PlantError(f"MuJoCo warning by t={t:.3f} s: {', '.join(warn)}")
         if not np.isfinite(rows).all():
             raise PlantError(f"state became non-finite by t={t:.3f} s")
-        pos = rows[:, 0:2]
+        pos = rows[:, 0 : self.npos]
         out = ((pos <= self.lo) | (pos >= self.hi)).any(axis=1)
         if out.any():  # left the frame inside the hold (and may have come back by its end)
             j = int(np.argmax(out))
             self.check(pos[j], (base + 1 + j) * self.dt)
-        p = self._out[base + s, :2]
+        p = self._out[base + s, :m]
         self.check(p, t)
         return p.copy()
 
@@ -350,16 +400,18 @@ class PhysicsPlant(Plant, _Grid):
 
     def observe(self):
         row = self._out[self.k * self.steps]
-        return {"lengths": cable_lengths(row[0:2], self.anchors), "tensions": 0.0 - row[4:8]}
+        m = self.m
+        return {"lengths": self.geo.lengths(row[0:m]), "tensions": 0.0 - row[2 * m :]}
 
     def dense(self):
         out = self._out[: self.k * self.steps + 1]
-        p, v = out[:, 0:2], out[:, 2:4]
+        m = self.m
+        p, v = out[:, 0:m], out[:, m : 2 * m]
         return {
             "position": p.copy(),
-            "lengths": cable_lengths(p, self.anchors),
-            "rates": cable_rates(p, v, self.anchors),
-            "tension": 0.0 - out[:, 4:8],  # +0.0 where slack
+            "lengths": self.geo.lengths(p),
+            "rates": self.geo.cable_rates(p, v),
+            "tension": 0.0 - out[:, 2 * m :],  # +0.0 where slack
             "t_min": self.t_min if self.taut else 0.0,
             "t_max": self.t_max,
             "infeasible_samples": self.infeasible,

@@ -40,7 +40,15 @@ class RunRecord:
     tension_setpoint: np.ndarray | None = None  # (n, 4) t_des per sample, taut plants only
     disturbances: tuple = ()  # pushes (t0, duration, fx, fy) applied to the effector
     measured: np.ndarray | None = None  # (n, 2) the position the controller saw, when noise or delay
+    # the robot's coordinates (the paper's robot: x, y; the arrays above then have m columns
+    # for the pose and n for the cables) and its motion (robot.MOTIONS)
+    coords: tuple = ("x", "y")
+    motion: str = "planar_point"
 
     @property
     def error_dense(self) -> np.ndarray:
-        return self.reference_dense - self.position_dense
+        if self.motion in ("planar_point", "spatial_point"):
+            return self.reference_dense - self.position_dense
+        from .robot import pose_error
+
+        return pose_error(self.motion, self.reference_dense, self.position_dense)

@@ -18,7 +18,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .config import option, pair, points
+from .config import coords, option, pair, points
 from .errors import ConfigError, check_number
 from .kinematics import check_workspace
 from .registry import references
@@ -37,11 +37,11 @@ class PiecewiseLinear:
         seg = np.diff(self.knots_t)
         if np.any(seg <= 0):
             raise ConfigError("reference knot times must increase")
-        self._vel = np.diff(self.points, axis=0) / seg[:, None] if len(seg) else np.zeros((0, 2))
+        self._vel = np.diff(self.points, axis=0) / seg[:, None] if len(seg) else np.zeros((0, self.points.shape[1]))
 
     def __call__(self, t):
         t = np.asarray(t, dtype=float)
-        pd = np.stack([np.interp(t, self.knots_t, self.points[:, i]) for i in range(2)], axis=-1)
+        pd = np.stack([np.interp(t, self.knots_t, self.points[:, i]) for i in range(self.points.shape[1])], axis=-1)
         if len(self._vel) == 0:
             return pd, np.zeros_like(pd)
         idx = np.searchsorted(self.knots_t, t, side="right") - 1
@@ -64,12 +64,21 @@ def _check_pair(name, p):
         check_number(name, v)
 
 
+def _check_coords(name, p):
+    """A point in a motion's coordinates: (x, y), (x, y, theta), (x, y, z) or all six."""
+    if len(p) not in (2, 3, 6):
+        raise ConfigError(f"{name} must have 2, 3 or 6 coordinates (x,y | x,y,theta | x,y,z | x,y,z,rx,ry,rz)")
+    for v in p:
+        check_number(name, v)
+
+
 @dataclass(frozen=True)
 class StepParams:
-    target: tuple[float, float] = option((0.2, -0.2), "--target", "step target, m", parse=pair, metavar="X,Y")
+    target: tuple[float, ...] = option((0.2, -0.2), "--target", "step target in the robot's coordinates, m and rad "
+                                       "(x and y alone: the others held at the start)", parse=coords, metavar="X,Y[,...]")
 
     def __post_init__(self):
-        _check_pair("target", self.target)
+        _check_coords("target", self.target)
 
 
 @references.register
@@ -126,17 +135,18 @@ class Square(Reference):
 
 @dataclass(frozen=True)
 class WaypointsParams:
-    points: tuple[tuple[float, float], ...] = option((), "--points", "waypoints, m (or --points-file F.json)",
-                                                     parse=points, metavar="'X,Y;X,Y;...'")
+    points: tuple[tuple[float, ...], ...] = option((), "--points", "waypoints in the robot's coordinates, m (or "
+                                                   "--points-file F.json)", parse=points, metavar="'X,Y;X,Y;...'")
     path_speed: float = option(0.01, "--path-speed", "waypoint path speed, m/s")
 
     def __post_init__(self):
         check_number("path speed", self.path_speed, positive=True)
         for p in self.points:
-            if len(p) != 2:
-                raise ConfigError("every waypoint must be an (x, y) pair")
+            _check_coords("every waypoint", p)
             for v in p:
                 check_number("waypoint", v)
+        if len({len(p) for p in self.points}) > 1:
+            raise ConfigError("every waypoint must have the same number of coordinates")
         if len(self.points) < 1:
             raise ConfigError("the waypoints scenario needs at least one point (--points or --points-file)")
 
@@ -153,7 +163,8 @@ class Waypoints(Reference):
 
     def __init__(self, params: WaypointsParams, duration: float):
         pts = np.asarray(params.points, dtype=float)
-        seg = np.hypot(*np.diff(pts, axis=0).T) if len(pts) > 1 else np.zeros(0)
+        # the path speed is along x and y (rotations and z ride along)
+        seg = np.hypot(*np.diff(pts[:, :2], axis=0).T) if len(pts) > 1 else np.zeros(0)
         keep = np.concatenate([[True], seg > 0])
         pts, seg = pts[keep], seg[seg > 0]
         if len(pts) == 1:
@@ -252,6 +263,45 @@ def make_reference(sc):
     cls = references.get(name)
     obj = cls(sc.params, sc.duration) if getattr(cls, "Params", None) is not None else cls(sc.duration)
     return obj
+
+
+class Lifted:
+    """A reference in the robot's m coordinates: a reference that gives fewer (x, y: the
+    built-ins on any robot) holds the others at the start pose's, their rate 0."""
+
+    def __init__(self, ref, start, m: int):
+        self.ref, self.start, self.m = ref, np.asarray(start, dtype=float), m
+        pts = getattr(ref, "points", None)
+        if pts is not None:
+            self.points = self._lift(np.asarray(pts, dtype=float))
+        if hasattr(ref, "knots_t"):
+            self.knots_t = ref.knots_t
+
+    def _lift(self, a: np.ndarray) -> np.ndarray:
+        k = a.shape[-1]
+        if k == self.m:
+            return a
+        if k > self.m:
+            raise ConfigError(f"the reference has {k} coordinates; this robot has {self.m}")
+        rest = np.broadcast_to(self.start[k:], a.shape[:-1] + (self.m - k,))
+        return np.concatenate([a, rest], axis=-1)
+
+    def __call__(self, t):
+        pd, pd_dot = self.ref(t)
+        pd, pd_dot = np.asarray(pd, dtype=float), np.asarray(pd_dot, dtype=float)
+        if pd.shape[-1] == self.m:
+            return pd, pd_dot
+        return self._lift(pd), np.concatenate([pd_dot, np.zeros(pd_dot.shape[:-1] + (self.m - pd_dot.shape[-1],))],
+                                              axis=-1)
+
+
+def run_reference(cfg):
+    """The reference of a run in its robot's coordinates (the paper's robot: the reference
+    itself, unchanged)."""
+    ref = make_reference(cfg.scenario)
+    if cfg.robot.paper_robot:
+        return ref
+    return Lifted(ref, cfg.scenario.start, cfg.robot.geometry.m)
 
 
 def path_points(ref, duration: float, ts: float) -> np.ndarray:

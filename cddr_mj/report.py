@@ -30,10 +30,10 @@ def deltas(ise: dict[str, float]) -> tuple[float | None, ...]:
 
 
 def ise_table(plant_metrics: dict[str, dict], key: str = "ise") -> str:
-    """Rows X and Y, a column per controller, then Δ1 % and Δ2 %."""
+    """Rows X and Y (any robot: a row per coordinate), a column per controller, then Δ1 % and Δ2 %."""
     ctrls = list(plant_metrics)
     rows = []
-    for a in AXES:
+    for a in (list(plant_metrics[ctrls[0]][key]) if ctrls else AXES):
         vals = {c: plant_metrics[c][key][a] for c in ctrls}
         rows.append([a.upper()] + [fmt(vals[c]) for c in ctrls] + [fmt(d, ".2f") for d in deltas(vals)])
     return markdown_table([""] + [label(c) for c in ctrls] + [name for name, _, _ in DELTAS], rows)
@@ -42,17 +42,19 @@ def ise_table(plant_metrics: dict[str, dict], key: str = "ise") -> str:
 def plants_table(runs: dict[str, dict[str, dict]], ideal: str, other: str, comparison: dict[str, dict]) -> str:
     """Per controller: ISE on each plant, and the deviation between the two trajectories."""
     rows = []
+    axes = AXES
     for c, cmp in comparison.items():
         k, p = runs[ideal][c], runs[other][c]
-        row = ([label(c)] + [fmt(k["ise"][a]) for a in AXES] + [fmt(p["ise"][a]) for a in AXES]
+        axes = tuple(k["ise"])
+        row = ([label(c)] + [fmt(k["ise"][a]) for a in axes] + [fmt(p["ise"][a]) for a in axes]
                + [fmt(cmp["max_deviation"] * 1000, ".3f"), fmt(cmp["rms_deviation"] * 1000, ".3f")])
         if "tension_min" in p:
             row += [fmt(p["tension_min"], ".2f") + " … " + fmt(p["tension_max"], ".2f"), fmt(100 * p["slack_fraction"], ".1f")]
         else:
             row += ["—", "—"]
         rows.append(row)
-    header = ["controller", f"ISE x {ideal}", f"ISE y {ideal}", f"ISE x {other}", f"ISE y {other}",
-              "max dev mm", "RMS dev mm", "tension N", "slack %"]
+    header = (["controller"] + [f"ISE {a} {ideal}" for a in axes] + [f"ISE {a} {other}" for a in axes]
+              + ["max dev mm", "RMS dev mm", "tension N", "slack %"])
     return markdown_table(header, rows)
 
 

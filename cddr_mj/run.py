@@ -13,9 +13,10 @@ from pathlib import Path
 
 from . import cli
 from .config import OutputConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
-from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS
+from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS, robot_reference_defaults
 from .errors import ConfigError
 from .registry import controllers, plants, references
+from .robot import DEFAULT_ROBOT
 
 PROG = "python -m cddr_mj.run"
 EXIT_CODES = "exit codes: 0 done, 1 run failed (a .failed directory says why), 2 bad input, 130 interrupted"
@@ -162,7 +163,9 @@ def config_from_args(a: argparse.Namespace) -> RunConfig:
         vals.update(cli.typed_values(cls, name, extra.get(name, {})))
         return reg.make_params(name, vals)
 
-    ref_vals = cli.given(a, references.params_class(ref_name))
+    robot_vals = cli.given(a, RobotConfig)
+    ref_vals = {**robot_reference_defaults(robot_vals.get("name", DEFAULT_ROBOT), ref_name),
+                **cli.given(a, references.params_class(ref_name))}
     if a.points_file is not None:
         ref_vals["points"] = _load_points(a.points_file)
     ref_vals.update(cli.typed_values(references.params_class(ref_name), ref_name, extra.get(ref_name, {})))
@@ -172,7 +175,7 @@ def config_from_args(a: argparse.Namespace) -> RunConfig:
         video_vals["width"], video_vals["height"] = a.size
     return RunConfig(
         scenario=scenario,
-        robot=RobotConfig(**cli.given(a, RobotConfig)),
+        robot=RobotConfig(**robot_vals),
         timing=TimingConfig(**cli.given(a, TimingConfig)),
         output=OutputConfig(video=VideoConfig(**video_vals), **cli.given(a, OutputConfig)),
         controllers=ctrl_specs,

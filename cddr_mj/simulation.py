@@ -10,10 +10,10 @@ import numpy as np
 
 from .config import RunConfig
 from .controllers import Observation, make_controller
-from .kinematics import cable_lengths, cable_rates, jacobian, pseudo_inverse
+from .kinematics import cable_lengths, cable_rates
 from .plants import PlantError, make_plant
 from .record import RunRecord
-from .references import make_reference
+from .references import make_reference, run_reference
 from .registry import controllers as controller_registry
 from .registry import ideal_plant
 from .registry import plants as plant_registry
@@ -34,7 +34,9 @@ def simulate(
     ts = cfg.timing.ts
     n = cfg.n_samples
     anchors = np.asarray(cfg.robot.anchors, dtype=float)
-    ref = make_reference(cfg.scenario)
+    geo = cfg.robot.geometry  # the robot the controller knows
+    m, nc = geo.m, geo.n
+    ref = run_reference(cfg)
     ctrl = make_controller(cname, cfg.controller_params[cname])
     pl = make_plant(pname, cfg.robot, ts, n, cfg.plant_params[pname])
     cable_out = getattr(ctrl, "output", "velocity") == "cable_rates"
@@ -47,16 +49,17 @@ def simulate(
         import zlib
 
         rng = np.random.default_rng([sc.seed, zlib.crc32(f"{cname}/{pname}".encode())])
-        noise = rng.normal(0.0, sc.sensor_noise, (n, 2)) if sc.sensor_noise > 0 else np.zeros((n, 2))
-        measured = np.zeros((n, 2))
+        noise = rng.normal(0.0, sc.sensor_noise, (n, m)) if sc.sensor_noise > 0 else np.zeros((n, m))
+        measured = np.zeros((n, m))
         history = []
 
     t = np.arange(n) * ts
     pd_all, pd_dot_all = ref(t)
     pd_all, pd_dot_all = np.asarray(pd_all, dtype=float), np.asarray(pd_dot_all, dtype=float)
-    rec = {k: np.zeros((n, 2)) for k in ("position", "error", "command")}
-    rec["integral"] = np.full((n, 2), np.nan)
-    rates_cmd = np.zeros((n, 4))
+    rec = {k: np.zeros((n, m)) for k in ("position", "error", "command")}
+    rec["integral"] = np.full((n, m), np.nan)
+    rates_cmd = np.zeros((n, nc))
+    err_of = geo.pose_error
     p = pl.reset(np.asarray(cfg.scenario.start, dtype=float))
     k = 0
     err = np.seterr(over="raise", invalid="raise", divide="raise")  # numbers leaving floating point end the run
@@ -66,29 +69,30 @@ def simulate(
                 history.append(p)
                 p_seen = history[max(0, k - sc.delay)] + noise[k]
                 measured[k] = p_seen
-                e = pd_all[k] - p_seen
+                e = err_of(pd_all[k], p_seen)
             else:
                 p_seen = p
-                e = pd_all[k] - p
+                e = err_of(pd_all[k], p)
             extra = observe() if observe is not None else {}
             obs = Observation(k=k, t=float(t[k]), ts=ts, position=p_seen, reference=pd_all[k],
                               reference_rate=pd_dot_all[k], error=e, anchors=anchors,
-                              lengths=extra.get("lengths"), tensions=extra.get("tensions"))
+                              lengths=extra.get("lengths"), tensions=extra.get("tensions"), coords=geo.coords,
+                              n_cables=nc)
             if k == 0:
                 ctrl.reset(obs)
             out = np.asarray(ctrl.step(obs), dtype=float)
-            if out.shape != ((4,) if cable_out else (2,)):
-                raise PlantError(f"controller returned shape {out.shape}, expected {(4,) if cable_out else (2,)}")
+            if out.shape != ((nc,) if cable_out else (m,)):
+                raise PlantError(f"controller returned shape {out.shape}, expected {(nc,) if cable_out else (m,)}")
             if not np.isfinite(out).all():
                 raise PlantError(f"controller output is not finite at t={t[k]:.3f} s")
             if cable_out:
                 ldot = out
-                v = pseudo_inverse(jacobian(p_seen, anchors)) @ ldot
+                v = geo.twist_of_rates(p_seen, ldot)
             else:
                 v = out
-                ldot = cable_rates(p_seen, v, anchors)  # J(P_k) v, at the measured pose
+                ldot = geo.cable_rates(p_seen, v)  # J(P_k) v, at the measured pose
             rec["position"][k], rec["command"][k] = p, v
-            rec["error"][k] = pd_all[k] - p  # the true error (the controller's is pd - measured)
+            rec["error"][k] = err_of(pd_all[k], p)  # the true error (the controller's is pd - measured)
             used = getattr(ctrl, "last_integral", None)
             if used is not None:
                 rec["integral"][k] = used
@@ -126,6 +130,8 @@ def simulate(
         tension_setpoint=dense.get("tension_setpoint"),
         disturbances=tuple(sc.disturbances) if dense.get("tension") is not None else (),
         measured=measured if sensing else None,
+        coords=geo.coords,
+        motion=geo.motion,
         **rec,
     )
 

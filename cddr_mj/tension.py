@@ -1,8 +1,8 @@
-"""Tension distribution for the 4-cable planar robot (2 DOF, n + 2 cables), pure numpy,
-vectorised over poses.
+"""Tension distribution for n cables on an m-DOF platform (n >= m + 1), pure numpy,
+vectorised over poses. The paper's robot: m = 2, n = 4.
 
 W = structure_matrix(anchors, p): (..., 2, 4), column i the unit vector from the effector
-toward anchor i, so the cables exert W·t on the effector. `distribute(W, w, t_min, t_max)`
+toward anchor i (any robot: `robot.Robot.structure_matrix`, (..., m, n)), so the cables exert W·t on the effector. `distribute(W, w, t_min, t_max)`
 finds t with W·t = w and t_min <= t <= t_max, where w is the force the cables must exert
 (holding a mass m against gravity g: w = -m·g). Methods:
 
@@ -74,7 +74,7 @@ def _assess(t, t_min, t_max) -> Distribution:
 
 
 def closed_form(W, w, t_min, t_max) -> np.ndarray:
-    """Pott's closed form, shape (..., 4)."""
+    """Pott's closed form, shape (..., n)."""
     W = np.asarray(W, dtype=float)
     w = np.asarray(w, dtype=float)
     tm = np.broadcast_to((np.asarray(t_min, dtype=float) + np.asarray(t_max, dtype=float)) / 2.0, W.shape[:-2] + (W.shape[-1],))
@@ -104,7 +104,7 @@ def _improved_one(W, w, lo, hi) -> np.ndarray:
 
 
 def improved(W, w, t_min, t_max) -> np.ndarray:
-    """The improved closed form, shape (..., 4); NaN where it runs out of cables."""
+    """The improved closed form, shape (..., n); NaN where it runs out of cables."""
     W = np.asarray(W, dtype=float)
     shape = W.shape[:-2]
     Wf = W.reshape((-1,) + W.shape[-2:])
@@ -116,16 +116,17 @@ def improved(W, w, t_min, t_max) -> np.ndarray:
 
 
 def min_norm(W, w, t_min, t_max) -> np.ndarray:
-    """Reference: minimum ‖t‖₂ subject to W·t = w and the bounds (scipy), shape (..., 4)."""
+    """Reference: minimum ‖t‖₂ subject to W·t = w and the bounds (scipy), shape (..., n)."""
     from scipy.optimize import minimize
 
     W = np.asarray(W, dtype=float)
     shape = W.shape[:-2]
     Wf = W.reshape((-1,) + W.shape[-2:])
-    wf = np.broadcast_to(np.asarray(w, dtype=float), shape + (2,)).reshape(-1, 2)
-    lo = np.broadcast_to(np.asarray(t_min, dtype=float), shape + (4,)).reshape(-1, 4)
-    hi = np.broadcast_to(np.asarray(t_max, dtype=float), shape + (4,)).reshape(-1, 4)
-    out = np.empty((len(Wf), 4))
+    m, n = W.shape[-2:]
+    wf = np.broadcast_to(np.asarray(w, dtype=float), shape + (m,)).reshape(-1, m)
+    lo = np.broadcast_to(np.asarray(t_min, dtype=float), shape + (n,)).reshape(-1, n)
+    hi = np.broadcast_to(np.asarray(t_max, dtype=float), shape + (n,)).reshape(-1, n)
+    out = np.empty((len(Wf), n))
     for i in range(len(Wf)):
         x0 = np.clip(closed_form(Wf[i], wf[i], lo[i], hi[i]), lo[i], hi[i])
         res = minimize(lambda t: t @ t, x0, jac=lambda t: 2 * t, method="SLSQP",
@@ -136,7 +137,7 @@ def min_norm(W, w, t_min, t_max) -> np.ndarray:
         ok = (np.allclose(Wf[i] @ res.x, wf[i], atol=1e-8) and np.all(res.x >= lo[i] - 1e-8)
               and np.all(res.x <= hi[i] + 1e-8))
         out[i] = np.clip(res.x, lo[i], hi[i]) if ok else x0 + np.nan
-    return out.reshape(shape + (4,))
+    return out.reshape(shape + (n,))
 
 
 def distribute(W, w, t_min, t_max, method: str = "closed_form") -> Distribution:

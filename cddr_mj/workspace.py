@@ -52,6 +52,27 @@ def check_points(points, robot: RobotConfig, what: str = "reference point") -> N
                           "see python -m cddr_mj.workspace")
 
 
+def check_robot_points(points, robot: RobotConfig, taut: bool = True, what: str = "reference pose") -> None:
+    """Any robot: refuse a pose outside its bounds or, with a tension distribution, where
+    its cables cannot hold it within [t_min, t_max]; names the pose, the cable and the bound."""
+    geo = robot.geometry
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    for p in pts:
+        msg = geo.bounds_error(p)
+        if msg:
+            raise ConfigError(f"{what}: {msg}")
+    if not taut:
+        return
+    d = distribute(geo.structure_matrix(pts), geo.gravity_wrench(), robot.pretension, robot.t_high,
+                   robot.tension_method)
+    bad = np.flatnonzero(~d.feasible)
+    if len(bad):
+        i = int(bad[0])
+        pose = ", ".join(f"{v:.4g}" for v in pts[i])
+        raise ConfigError(f"{what} ({pose}) of robot {geo.name} is outside its wrench-feasible workspace: "
+                          f"{d.describe((i,))} (t in [{robot.pretension:g}, {robot.t_high:g}] N)")
+
+
 def feasibility_map(robot: RobotConfig, n: int = 121) -> WorkspaceMap:
     a = np.asarray(robot.anchors, dtype=float)
     lo, hi = a.min(0), a.max(0)
