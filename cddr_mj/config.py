@@ -59,7 +59,7 @@ def coords(text: str) -> tuple[float, ...]:
     except ValueError:
         vals = ()
     if len(vals) not in (2, 3, 6):
-        raise ValueError(f"expected 2, 3 or 6 numbers (x,y | x,y,theta | x,y,z | x,y,z,rx,ry,rz), got {text!r}")
+        raise ValueError(f"expected 'X,Y' (or x,y,theta | x,y,z | x,y,z,rx,ry,rz), got {text!r}")
     return vals
 
 

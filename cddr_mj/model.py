@@ -120,6 +120,8 @@ def robot_spec(robot: RobotConfig, start=None):
     geo = robot.plant_geometry
     A, B = geo.A, geo.B
     lo, hi = A.min(axis=0), A.max(axis=0)
+    if not geo.planar:  # the box the platform moves in: the anchors' and the robot's bounds
+        lo, hi = np.minimum(lo, geo.bounds[0]), np.maximum(hi, geo.bounds[1])
     centre = (lo + hi) / 2
     size = float(np.max(hi[:2] - lo[:2]))
     r = 0.012 * size / 0.7  # the paper robot's sizes, scaled to the frame
@@ -135,13 +137,15 @@ def robot_spec(robot: RobotConfig, start=None):
     spec.visual.headlight.diffuse = [0.4, 0.4, 0.4]
     spec.visual.headlight.ambient = [0.3, 0.3, 0.3]
     spec.visual.headlight.specular = [0.0, 0.0, 0.0]
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[0.98, 0.98, 0.97], rgb2=[0.85, 0.87, 0.9], width=64, height=64)
     spec.stat.center = centre.tolist()
     spec.stat.extent = size
     w = spec.worldbody
     floor_z = (lo[2] - 0.05 * size) if not geo.planar else -0.03 * size / 0.7
     w.add_light(name="top", pos=[centre[0], centre[1], hi[2] + 2 * size], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
                 castshadow=False, diffuse=[0.3, 0.3, 0.3], specular=[0, 0, 0])
-    w.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[size, size, 0.1 * size],
+    w.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5 * size, 1.5 * size, 0.1 * size],
                pos=[centre[0], centre[1], floor_z], rgba=[0.94, 0.94, 0.92, 1], contype=0, conaffinity=0)
     for i, a in enumerate(A, start=1):
         w.add_site(name=f"anchor_{i}", pos=a.tolist(), size=[r, r, r], rgba=[0.75, 0.15, 0.15, 1],
@@ -154,7 +158,7 @@ def robot_spec(robot: RobotConfig, start=None):
             if np.linalg.norm(A[i] - A[j]) > 1e-9:
                 w.add_geom(name=f"frame_{k}", fromto=[*A[i], *A[j]], **frame)
     else:  # the anchors' box: its 12 edges
-        c = [np.array([x, y, z]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (min(lo[2], floor_z), hi[2])]
+        c = [np.array([x, y, z]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
         k = 0
         for i in range(8):
             for j in range(i + 1, 8):
@@ -181,7 +185,7 @@ def robot_spec(robot: RobotConfig, start=None):
         half = np.maximum(np.abs(B).max(axis=0), r)
         if geo.planar:
             half[2] = r
-        body.add_geom(name="platform", type=mujoco.mjtGeom.mjGEOM_BOX, size=half.tolist(), **vis)
+        body.add_geom(name="platform", type=mujoco.mjtGeom.mjGEOM_BOX, size=np.maximum(half, 2 * r).tolist(), **vis)
     else:
         body.add_geom(name="platform", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[1.25 * r, 0, 0], **vis)
     for i, b in enumerate(B, start=1):
@@ -214,7 +218,7 @@ def robot_spec(robot: RobotConfig, start=None):
         h = half_view / np.tan(np.radians(fovy / 2))
         w.add_camera(name="top", pos=[centre[0], centre[1], h], xyaxes=[1, 0, 0, 0, 1, 0], fovy=fovy)
     else:
-        rad = 0.5 * float(np.linalg.norm(hi - np.minimum(lo, floor_z)))
+        rad = 0.5 * float(np.linalg.norm(hi - lo))
         eye = centre + np.array([0.55, -1.0, 0.55]) / np.linalg.norm([0.55, -1.0, 0.55]) * 1.1 * rad / np.sin(
             np.radians(fovy / 2))
         w.add_camera(name="view", pos=eye.tolist(), xyaxes=_look_at(eye, centre), fovy=fovy)

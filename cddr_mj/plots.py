@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import slack
+from .analysis import position_deviation, slack
 from .registry import controllers as controller_registry
 from .rendering import REFERENCE_RGBA
 from .report import comparison_pairs, label
@@ -68,6 +68,10 @@ def _finish(fig, out: Path | None, name: str):
 
 
 def _frame(ax, anchors):
+    anchors = np.asarray(anchors, dtype=float)[:, :2]
+    if len(anchors) != 4:  # any robot: the anchors' outline in the x-y plane, by angle about their centre
+        c = anchors.mean(axis=0)
+        anchors = anchors[np.argsort(np.arctan2(*(anchors - c).T[::-1]))]
     a = np.vstack([anchors, anchors[:1]])
     ax.plot(a[:, 0], a[:, 1], color="0.6", lw=0.8)
     ax.plot(anchors[:, 0], anchors[:, 1], "s", color="0.4", ms=3)
@@ -81,9 +85,10 @@ def xy_paths(results, out: Path, plt) -> Path:
         runs = results.records[plant]
         first = next(iter(runs.values()))
         _frame(ax, anchors)
-        ax.plot(*first.reference_dense[_thin(len(first.t_dense))].T, "--", color=REFERENCE_RGBA[:3], lw=1.0, label="reference")
+        ax.plot(*first.reference_dense[_thin(len(first.t_dense)), :2].T, "--", color=REFERENCE_RGBA[:3], lw=1.0,
+                label="reference")
         for c, tr in runs.items():
-            ax.plot(*tr.position_dense[_thin(len(tr.t_dense))].T, color=_col(c), label=label(c))
+            ax.plot(*tr.position_dense[_thin(len(tr.t_dense)), :2].T, color=_col(c), label=label(c))
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
@@ -96,7 +101,8 @@ def xy_paths(results, out: Path, plt) -> Path:
 def _near(p: np.ndarray, c0, half: float) -> np.ndarray:
     """The points of the path p (N, 2) within the box c0 ± half, each visit a piece of its
     own (NaN rows between them): what a zoom shows, without the rest of a long run."""
-    near = np.all(np.abs(p - c0) < half, axis=1)
+    p = p[:, :2]
+    near = np.all(np.abs(p - np.asarray(c0)[:2]) < half, axis=1)
     idx = np.flatnonzero(near)
     if len(idx) == 0:
         return np.full((1, 2), np.nan)
@@ -111,12 +117,12 @@ def _near(p: np.ndarray, c0, half: float) -> np.ndarray:
 def xy_zoom(results, out: Path, plt) -> Path:
     """Zooms like the paper's Fig. 9: where the effector first meets the path (the step's
     target, or the square's starting corner) and, for the square, its next corner."""
-    from .references import make_reference, path_points
+    from .references import path_points, run_reference
 
     sc = results.config.scenario
     plants = list(results.records)
     first = next(iter(results.records[plants[0]].values()))
-    c = path_points(make_reference(sc), sc.duration, results.config.timing.ts)
+    c = path_points(run_reference(results.config), sc.duration, results.config.timing.ts)
     if len(c) > 1:
         centres = [("first corner (start of the path)", c[0], 0.015), ("next corner", c[1], 0.004)]
     else:
@@ -137,23 +143,33 @@ def xy_zoom(results, out: Path, plt) -> Path:
     return _finish(fig, out, "xy_zoom.png")
 
 
+def _ylabels(tr, what: str = "") -> tuple[str, ...]:
+    """Axis labels of a record's coordinates: m for positions, rad for angles."""
+    return tuple(f"{what}{c} [{'m' if c in 'xyz' else 'rad'}]" for c in tr.coords)
+
+
 def _time_plot(results, out: Path, plt, name: str, title: str, fn, ylabels, t_max: float | None = None) -> Path:
     plants = list(results.records)
-    fig, axes = plt.subplots(2, len(plants), figsize=(PAGE, COLUMN * 1.1), sharex=True, squeeze=False)
+    first = next(iter(results.records[plants[0]].values()))
+    rows = len(first.coords)
+    if rows != len(ylabels):  # any robot: one row per coordinate
+        ylabels = _ylabels(first, "error " if name.startswith("error") else "")
+    fig, axes = plt.subplots(rows, len(plants), figsize=(PAGE, COLUMN * 0.55 * max(rows, 2)), sharex=True,
+                             squeeze=False)
     for col, plant in enumerate(plants):
         for c, tr in results.records[plant].items():
             m = len(tr.t_dense) if t_max is None else int(np.searchsorted(tr.t_dense, t_max, side="right"))
             s = slice(0, m, _thin(m).step)
             y = fn(tr)
-            for row in range(2):
+            for row in range(rows):
                 axes[row, col].plot(tr.t_dense[s], y[s, row], color=_col(c), label=label(c))
         if name.startswith("position_time"):
             tr = next(iter(results.records[plant].values()))
-            for row in range(2):
+            for row in range(rows):
                 axes[row, col].plot(tr.t_dense[s], tr.reference_dense[s, row], "--", color=REFERENCE_RGBA[:3], label="reference")
         axes[0, col].set_title(f"{plant} plant")
-        axes[1, col].set_xlabel("t [s]")
-        for row in range(2):
+        axes[rows - 1, col].set_xlabel("t [s]")
+        for row in range(rows):
             axes[row, col].set_ylabel(ylabels[row])
     axes[0, 0].legend(loc="best")
     fig.suptitle(title, fontsize=8)
@@ -170,7 +186,7 @@ def cables(results, out: Path, plt, plants=None) -> list[Path]:
         fig, axes = plt.subplots(2, len(runs), figsize=(PAGE, COLUMN * 1.1), sharex=True, squeeze=False)
         for col, (c, tr) in enumerate(runs.items()):
             s = _thin(len(tr.t_dense))
-            for i in range(4):
+            for i in range(tr.lengths_dense.shape[1]):
                 axes[0, col].plot(tr.t_dense[s], tr.lengths_dense[s, i], label=f"cable {i + 1}")
                 axes[1, col].step(tr.t, tr.rates_cmd[:, i], where="post", lw=0.8, label=f"cable {i + 1}")
             axes[0, col].set_title(f"{label(c)} ({plant})")
@@ -198,7 +214,7 @@ def tensions(results, out: Path, plt) -> Path | None:
         for ax, sel, title in ((axes[row, 0], slice(None), "whole run"), (axes[row, 1], early, "first 2 s")):
             t, ten, sl = tr.t_dense[sel], tr.tension_dense[sel], slack_any[sel]
             s = _thin(len(t))
-            for i in range(4):  # the envelope of each thinning bin keeps the 1 ms spikes
+            for i in range(ten.shape[1]):  # the envelope of each thinning bin keeps the 1 ms spikes
                 ax.plot(t[s], _envelope(ten[:, i], s.step or 1), lw=0.8, label=f"cable {i + 1}")
             ax.fill_between(t[s], 0, 1, where=sl[s], transform=ax.get_xaxis_transform(), color="0.88",
                             step="mid", label="a cable slack")
@@ -227,9 +243,9 @@ def kin_vs_phys(results, out: Path, plt) -> Path | None:
     for ax, c in zip(axes[0], ctrls):
         k, p = results.records[ideal][c], results.records[other][c]
         s = _thin(len(k.t_dense))
-        dev = np.hypot(*(p.position_dense - k.position_dense).T)
-        ax.plot(*k.position_dense[s].T, color=_col(c), lw=1.6, alpha=0.45, label=ideal)
-        ax.plot(*p.position_dense[s].T, color="k", lw=0.7, label=other)
+        dev = position_deviation(p.position_dense - k.position_dense, k.coords)
+        ax.plot(*k.position_dense[s, :2].T, color=_col(c), lw=1.6, alpha=0.45, label=ideal)
+        ax.plot(*p.position_dense[s, :2].T, color="k", lw=0.7, label=other)
         ax.set_aspect("equal")
         ax.set_title(f"{label(c)}\nmax deviation {dev.max() * 1000:.2f} mm")
         ax.set_xlabel("x [m]")
@@ -263,7 +279,8 @@ def figure_builders(results) -> list:
         lambda out, plt: kin_vs_phys(results, out, plt),
         lambda out, plt: xy_paths(results, out, plt),
     ]
-    if cfg.robot.taut and any(r.tension_dense is not None for d in results.records.values() for r in d.values()):
+    if cfg.robot.taut and cfg.robot.paper_robot and any(r.tension_dense is not None for d in results.records.values()
+                                                         for r in d.values()):
         def workspace(out, plt):
             from .experiment import dense_path
             from .workspace import feasibility_map, write

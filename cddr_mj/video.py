@@ -573,7 +573,10 @@ def _composer(results, controllers: tuple[str, ...]):
     comp = _COMPOSERS.get(key)
     if comp is None:
         vc = results.config.output.video
-        kind = GridComposer if (vc.layout == "grid" and len(controllers) > 1) else Composer
+        if not results.config.robot.paper_robot:
+            kind = RobotComposer  # any robot: MuJoCo renders each frame
+        else:
+            kind = GridComposer if (vc.layout == "grid" and len(controllers) > 1) else Composer
         comp = _COMPOSERS[key] = kind(results, list(controllers), vc.width, vc.height, vc.trail_seconds, vc.renderer)
     return comp
 
@@ -691,3 +694,98 @@ def write_videos(results, out: Path, quiet: bool = True, workers: int = 1) -> li
     for p in plans:
         p.finish()
     return [p.path for p in plans]
+
+
+class RobotComposer:
+    """Frames of any robot (robot files): MuJoCo renders every frame from the robot's camera
+    ("top" for planar robots, "view" for spatial ones): each controller's platform and cables
+    in its colour, each cable shaded by its tension (faint when slack), the reference path,
+    time and running ISE per controller. Several controllers share one scene."""
+
+    def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0,
+                 renderer: str = "mujoco"):
+        import mujoco
+
+        from .model import build_model, pose_to_qpos
+        from .references import path_points, run_reference
+
+        cfg = results.config
+        self._mj = mujoco
+        self.geo = cfg.robot.plant_geometry
+        self.model = build_model(cfg.robot, offscreen=(width, height))
+        self.datas = {c: mujoco.MjData(self.model) for c in controllers}
+        mark_gl_used()
+        self.renderer = mujoco.Renderer(self.model, height=height, width=width)
+        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        self.opt = mujoco.MjvOption()  # the model's own platform and cables, drawn by MuJoCo
+        self.pert = mujoco.MjvPerturb()
+        self.camera = "top" if self.geo.planar else "view"
+        self.width, self.height = width, height
+        self.controllers = list(controllers)
+        self.plant = video_plant(results)
+        phys = results.records[self.plant]
+        self.runs = [phys[c] for c in self.controllers]
+        self.qpos = [pose_to_qpos(self.geo, tr.position_dense) for tr in self.runs]
+        self.ise = [running_ise(tr) for tr in self.runs]
+        self.rgba = {c: np.array(controller_registry.color(c)) for c in self.controllers}
+        self.t_high = cfg.robot.t_high
+        pts = np.asarray(path_points(run_reference(cfg), cfg.scenario.duration, cfg.timing.ts), dtype=float)
+        self.path = np.zeros((len(pts), 3))
+        self.path[:, : self.geo.npos] = pts[:, : self.geo.npos]
+        self.text = GlyphText(max(10, height // 36))
+        self.small = GlyphText(max(9, height // 44))
+        r = cfg.robot
+        self.caption = (f"{self.geo.name} ({self.geo.motion}, {self.geo.n} cables), {cfg.scenario.name}, {self.plant}: "
+                        f"{r.mass:g} kg, kv {r.kv:g}, t in [{r.pretension:g}, {r.t_high:g}] N")
+        self.gains = params_text(results)
+        self.size = float(np.max(np.ptp(self.geo.A[:, :2], axis=0)))
+
+    def close(self) -> None:
+        self.renderer.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def cable_rgba(self, c: str, tension: np.ndarray) -> np.ndarray:
+        """(n, 4): the controller's colour, darker with tension, faint where slack."""
+        base = self.rgba[c][:3]
+        frac = np.clip(tension / max(self.t_high, 1e-9), 0.0, 1.0)[:, None]
+        rgb = base * (1.0 - 0.6 * frac)
+        alpha = np.where(tension < SLACK_TENSION, 0.25, 1.0)[:, None]
+        return np.hstack([rgb, alpha])
+
+    def render(self, j: int, out: np.ndarray | None = None) -> np.ndarray:
+        mj, m = self._mj, self.model
+        scn = self.renderer.scene
+        first = True
+        for c, tr, q in zip(self.controllers, self.runs, self.qpos):
+            d = self.datas[c]
+            d.qpos[:] = q[j]
+            mj.mj_fwdPosition(m, d)  # bodies, cameras, lights and tendons at this pose
+            m.tendon_rgba[:] = self.cable_rgba(c, tr.tension_dense[j] if tr.tension_dense is not None else
+                                               np.full(self.geo.n, self.t_high / 2))
+            m.geom_rgba[m.geom("platform").id] = self.rgba[c]
+            if first:
+                self.renderer.update_scene(d, camera=self.camera, scene_option=self.opt)
+                first = False
+            else:
+                mj.mjv_addGeoms(m, d, self.opt, self.pert, mj.mjtCatBit.mjCAT_DYNAMIC, scn)
+        drawer = SceneDrawer(scn)
+        drawer.polyline(self.path, 2, REFERENCE_RGBA)
+        frame = self.renderer.render()
+        if out is not None:
+            out[...] = frame
+            frame = out
+        t = self.runs[0].t_dense[j]
+        y = 6
+        self.text.draw(frame, 8, y, f"t = {t:6.2f} s", (20, 20, 20))
+        for c, ise in zip(self.controllers, self.ise):
+            y += self.text.height + 2
+            rgb = tuple(int(255 * v) for v in self.rgba[c][:3])
+            self.text.draw(frame, 8, y, f"{label(c)}  ISE {float(ise[j].sum()):.3g}", rgb)
+        self.small.draw(frame, 8, self.height - 2 * (self.small.height + 2), self.caption, (40, 40, 40))
+        self.small.draw(frame, 8, self.height - (self.small.height + 2), self.gains, (40, 40, 40))
+        return frame
