@@ -112,6 +112,25 @@ def bench_convergence() -> None:
         print(f"cheapest within {100 * CONVERGENCE_TOL:g} %: {best[0]} at {best[1] * 1e3:g} ms ({best[2]:.3f} s a run)")
 
 
+def bench_tension(poses: int = 200) -> None:
+    """Time per pose of each tension distribution on the paper's robot and IPAnema 1 (8 cables,
+    6 DOF: n = m + 2, where the polygon method applies), poses near home, against the
+    closed form; with the share of poses each finds feasible."""
+    from .robot import load_robot
+    from .tension import METHODS, distribute
+
+    for name in ("cddr4", "ipanema1"):
+        g = load_robot(name)
+        P = np.asarray(g.home) + np.random.default_rng(0).uniform(-0.1, 0.1, (poses, g.m))
+        W, w = g.structure_matrix(P), g.gravity_wrench()
+        base = _best(lambda: distribute(W, w, g.t_min, g.t_max, "closed_form")) / poses
+        for meth in METHODS:
+            el = _best(lambda: distribute(W, w, g.t_min, g.t_max, meth), repeat=1 if meth == "qp" else 3) / poses
+            d = distribute(W, w, g.t_min, g.t_max, meth)
+            print(f"tension {name:8s} {meth:11s} {el * 1e6:8.1f} us/pose (ratio to closed form {el / base:6.1f}x), "
+                  f"feasible {100 * float(np.mean(d.feasible)):.0f} % of {poses} poses")
+
+
 def bench_fuzzy() -> None:
     import warnings
 
@@ -383,7 +402,7 @@ def bench_memory() -> None:
           f"(before: {before / 1024:.0f} MiB); {wall:.1f} s")
 
 
-BENCHES = {"physics": bench_physics, "convergence": bench_convergence, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
+BENCHES = {"physics": bench_physics, "convergence": bench_convergence, "tension": bench_tension, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
            "study": bench_study, "memory": bench_memory}
 
 

@@ -10,6 +10,8 @@ import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+import numpy as np
+
 from .errors import ConfigError, check_number
 from . import registry
 
@@ -27,7 +29,7 @@ DEFAULT_CONTROLLERS: tuple[str, ...] = ("pi", "smc", "fuzzy_smc")
 DEFAULT_PLANTS: tuple[str, ...] = ("kinematic", "physics")
 DEFAULT_SCENARIO = "square"
 PLANES = ("horizontal", "vertical")
-TENSION_METHODS = ("closed_form", "improved", "qp")
+TENSION_METHODS = ("closed_form", "improved", "qp", "polygon")
 WINCHES = ("velocity", "intvelocity")
 INTEGRATORS = ("RK4", "implicit", "implicitfast")
 # The physics step that resolves the winch servos, as a fraction of their time constant
@@ -224,12 +226,14 @@ class RobotConfig:
     def _geometry(self, anchors):
         import dataclasses as dc
 
-        from .robot import load_robot
+        from .robot import default_bounds, load_robot
 
         rob = load_robot(self.name)
         a3 = tuple(tuple(a) + (0.0,) * (3 - len(a)) for a in anchors)
         g = (0.0, -GRAVITY, 0.0) if self.plane == "vertical" else rob.gravity
-        return dc.replace(rob, anchors=a3, mass=self.mass, t_min=self.pretension, t_max=self.t_high, gravity=g)
+        bounds = rob.bounds if rob.bounds_given else default_bounds(a3, rob.npos)
+        return dc.replace(rob, anchors=a3, mass=self.mass, t_min=self.pretension, t_max=self.t_high, gravity=g,
+                          bounds=bounds)
 
     @property
     def servo_time_constant(self) -> float:
@@ -406,7 +410,18 @@ def robot_reference_defaults(robot: str, reference: str) -> dict:
     def tup(x):
         return tuple(tup(v) for v in x) if isinstance(x, list) else x
 
-    return {k: tup(v) for k, v in load_robot(robot).scenarios.get(reference, {}).items()}
+    rob = load_robot(robot)
+    if reference in rob.scenarios:
+        return {k: tup(v) for k, v in rob.scenarios[reference].items()}
+    if robot == "cddr4":  # the paper's robot: the references' own defaults
+        return {}
+    lo, hi = (np.asarray(b, dtype=float)[:2] for b in rob.bounds)
+    half, home = (hi - lo) / 2, np.asarray(rob.home, dtype=float)[:2]
+    if reference in ("step", "disturbance"):  # a file without its own: sized to the robot's bounds
+        return {"target": tuple(float(v) for v in home + (0.25 * half[0], -0.25 * half[1]))}
+    if reference == "square":
+        return {"side": float(0.5 * min(half)), "center": tuple(float(v) for v in home)}
+    return {}
 
 
 @dataclass(frozen=True)

@@ -79,6 +79,7 @@ class Robot:
     home: tuple = ()  # the default start pose
     bounds: tuple = ()  # ((lo...), (hi...)) of the position coordinates: leaving it ends a run
     scenarios: dict = field(default_factory=dict, compare=False, hash=False)  # {reference: {param: value}}
+    bounds_given: bool = False  # the file states its bounds (else: the anchors' box, see default_bounds)
     source: str = ""
     path: str = ""
 
@@ -388,6 +389,9 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
         anchors.append(a)
         attach.append(b)
     m = len(MOTIONS[motion])
+    if len(anchors) < m + 1:
+        raise ConfigError(f"robot file {path or name}: {motion} needs at least {m + 1} cables (n >= m + 1), "
+                          f"got {len(anchors)}")
     A = np.asarray(anchors)
     npos = 2 if planar else 3
     home = d.get("home")
@@ -399,10 +403,8 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
         if not isinstance(b, list) or len(b) != 2:
             raise ConfigError(f"robot file {path or name}: bounds is [[lo...], [hi...]] of the position coordinates")
         bounds = (_vec(f"robot {name}: bounds", b[0], npos), _vec(f"robot {name}: bounds", b[1], npos))
-    else:  # the anchors' box; a flat direction (all anchors at one height) reaches the floor z = 0
-        lo, hi = A.min(axis=0)[:npos], A.max(axis=0)[:npos]
-        lo = np.where(hi - lo < 1e-9, np.minimum(0.0, lo), lo)
-        bounds = (tuple(map(float, lo)), tuple(map(float, hi)))
+    else:
+        bounds = default_bounds(A, npos)
     if not all(a < b for a, b in zip(*bounds)):
         raise ConfigError(f"robot file {path or name}: bounds must have lo < hi in every coordinate")
     scen = d.get("scenarios", {})
@@ -410,8 +412,17 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
         raise ConfigError(f"robot file {path or name}: [scenarios.NAME] tables hold a reference's parameters")
     return Robot(name=str(d.get("name", name)), motion=motion, mass=float(mass), anchors=tuple(anchors),
                  attachments=tuple(attach), inertia=inertia, gravity=gravity, t_min=float(t_min), t_max=float(t_max),
-                 kv=None if kv is None else float(kv), home=home, bounds=bounds, scenarios=scen,
+                 kv=None if kv is None else float(kv), home=home, bounds=bounds, scenarios=scen, bounds_given="bounds" in d,
                  source=str(d.get("source", "")), path=path)
+
+
+def default_bounds(anchors, npos: int) -> tuple:
+    """The anchors' box over the position coordinates; a flat direction (all anchors at one
+    height) reaches the floor z = 0."""
+    A = np.asarray(anchors, dtype=float)
+    lo, hi = A.min(axis=0)[:npos], A.max(axis=0)[:npos]
+    lo = np.where(hi - lo < 1e-9, np.minimum(0.0, lo), lo)
+    return (tuple(map(float, lo)), tuple(map(float, hi)))
 
 
 @lru_cache(maxsize=64)

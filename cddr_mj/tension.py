@@ -10,6 +10,10 @@ finds t with W·t = w and t_min <= t <= t_max, where w is the force the cables m
 - "improved": the improved closed form (Pott 2009; CASPR id_cf_icfm): while a cable
   violates a bound, fix the worst one at that bound and solve the rest again.
 - "qp": reference, minimum ‖t‖₂ within the bounds (scipy SLSQP, one pose at a time).
+- "polygon": for n = m + 2 cables, the exact feasible set of Gouttefarde et al. (IEEE T-RO
+  2015): t = W⁺w + N·λ with N a basis of W's 2-D null space; the bounds cut the λ plane
+  into a convex polygon (empty: infeasible), and the tensions are those of its centroid,
+  the point farthest inside on average from every bound.
 
 Sources: Pott, Bruckmann, Mikelsons, "Closed-form force distribution for parallel wire
 robots", 2009; CASPR (id_cf_cfm.m, id_cf_icfm.m); Gouttefarde et al., IEEE T-RO 2015.
@@ -21,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-METHODS = ("closed_form", "improved", "qp")
+METHODS = ("closed_form", "improved", "qp", "polygon")
 TOL = 1e-9  # N: a bound counts as held within this
 
 
@@ -140,6 +144,70 @@ def min_norm(W, w, t_min, t_max) -> np.ndarray:
     return out.reshape(shape + (n,))
 
 
+def _clip(poly: list, a: np.ndarray, b: float) -> list:
+    """The part of the convex polygon (vertices in order) where a·λ <= b (Sutherland-Hodgman)."""
+    out = []
+    for i, p in enumerate(poly):
+        q = poly[(i + 1) % len(poly)]
+        fp, fq = a @ p - b, a @ q - b
+        if fp <= 0:
+            out.append(p)
+        if fp * fq < 0:
+            out.append(p + (q - p) * (fp / (fp - fq)))
+    return out
+
+
+def _centroid(poly: list) -> np.ndarray:
+    P = np.array(poly)
+    if len(P) < 3:
+        return P.mean(axis=0)
+    x, y = P[:, 0], P[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cross = x * yn - xn * y
+    area = cross.sum() / 2
+    if abs(area) < 1e-300:
+        return P.mean(axis=0)
+    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6 * area)
+
+
+def _polygon_one(W, w, lo, hi) -> np.ndarray:
+    m, n = W.shape
+    u, sv, vt = np.linalg.svd(W)
+    N = vt[m:].T  # (n, 2): W N = 0
+    tp = np.linalg.pinv(W) @ w
+    big = 10.0 * (float(np.max(np.abs(hi))) + float(np.max(np.abs(tp))) + 1.0)
+    poly = [np.array(v, dtype=float) for v in ((-big, -big), (big, -big), (big, big), (-big, big))]
+    for i in range(n):
+        poly = _clip(poly, N[i], hi[i] - tp[i])  # t_i <= t_max
+        if not poly:
+            break
+        poly = _clip(poly, -N[i], tp[i] - lo[i])  # t_i >= t_min
+        if not poly:
+            break
+    if not poly:
+        return np.full(n, np.nan)
+    return tp + N @ _centroid(poly)
+
+
+def polygon(W, w, t_min, t_max) -> np.ndarray:
+    """Gouttefarde's polygon method for n = m + 2 cables, shape (..., n); NaN where the
+    feasible polygon is empty."""
+    W = np.asarray(W, dtype=float)
+    m, n = W.shape[-2:]
+    if n != m + 2:
+        from .errors import ConfigError
+
+        raise ConfigError(f"the polygon method is for n = m + 2 cables; this robot has n = {n}, m = {m}: "
+                          "choose closed_form, improved or qp")
+    shape = W.shape[:-2]
+    Wf = W.reshape((-1, m, n))
+    wf = np.broadcast_to(np.asarray(w, dtype=float), shape + (m,)).reshape(-1, m)
+    lo = np.broadcast_to(np.asarray(t_min, dtype=float), shape + (n,)).reshape(-1, n)
+    hi = np.broadcast_to(np.asarray(t_max, dtype=float), shape + (n,)).reshape(-1, n)
+    out = np.array([_polygon_one(Wf[i], wf[i], lo[i], hi[i]) for i in range(len(Wf))])
+    return out.reshape(shape + (n,))
+
+
 def distribute(W, w, t_min, t_max, method: str = "closed_form") -> Distribution:
     """Tensions for wrench w at structure matrices W (see module doc). An ordinary
     infeasible pose is a result (feasible False, with the cable and bound), not an error."""
@@ -147,7 +215,7 @@ def distribute(W, w, t_min, t_max, method: str = "closed_form") -> Distribution:
         from .errors import ConfigError
 
         raise ConfigError(f"tension method must be one of {', '.join(METHODS)}, got {method!r}")
-    fn = {"closed_form": closed_form, "improved": improved, "qp": min_norm}[method]
+    fn = {"closed_form": closed_form, "improved": improved, "qp": min_norm, "polygon": polygon}[method]
     t = fn(W, w, t_min, t_max)
     lo = np.broadcast_to(np.asarray(t_min, dtype=float), t.shape)
     hi = np.broadcast_to(np.asarray(t_max, dtype=float), t.shape)

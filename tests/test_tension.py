@@ -470,3 +470,38 @@ def test_a_batch_mixing_solved_and_unsolved_poses_reports_each_as_alone():
     assert (int(d.cable[2]), str(d.bound[2])) == (1, "t_min") and d.violation[2] == pytest.approx(lo - cf[1])
     assert d.margin[2] == pytest.approx(min(np.min(cf - lo), np.min(hi - cf)))
     assert (int(d.cable[0]), str(d.bound[0]), float(d.violation[0])) == (-1, "", 0.0) and d.margin[1] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_polygon_method_at_the_centre_is_the_middle_of_the_band():
+    """At the frame's centre with no load, opposite cables balance: the feasible set is the
+    square t1 = t3, t2 = t4 in [t_min, t_max], whose centroid is t_m in every cable."""
+    from cddr_mj.tension import polygon
+
+    W = structure_matrix(PAPER, np.zeros(2))
+    np.testing.assert_allclose(polygon(W, np.zeros(2), 0.5, 50.0), [25.25] * 4, atol=1e-12)
+
+
+def test_polygon_method_is_feasible_exactly_where_a_linear_program_is():
+    """Gouttefarde's polygon (n = m + 2) on poses of the paper's robot and of IPAnema 1, with
+    and without load: feasible exactly where scipy's linprog finds W t = w within the bounds,
+    and then W t = w and the bounds hold; n != m + 2 is refused by name."""
+    from scipy.optimize import linprog
+
+    from cddr_mj.errors import ConfigError
+    from cddr_mj.robot import load_robot
+    from cddr_mj.tension import polygon
+
+    rng = np.random.default_rng(4)
+    for name, load in (("cddr4", (0.0, 3.0)), ("ipanema1", (1.0, 4.0))):
+        g = load_robot(name)
+        for k in range(12):
+            p = np.asarray(g.home) + rng.uniform(-0.3, 0.3, g.m) * (1 if name == "cddr4" else 0.5)
+            W = g.structure_matrix(p)
+            w = g.gravity_wrench() * load[k % 2] if name == "ipanema1" else np.array([0.0, load[k % 2] * 9.81])
+            lp = linprog(np.zeros(g.n), A_eq=W, b_eq=w, bounds=[(g.t_min, g.t_max)] * g.n, method="highs")
+            d = distribute(W, w, g.t_min, g.t_max, "polygon")
+            assert bool(d.feasible) == (lp.status == 0), (name, p, lp.status)
+            if d.feasible:
+                np.testing.assert_allclose(W @ d.t, w, atol=1e-9)
+    with pytest.raises(ConfigError, match="polygon method is for n = m \\+ 2"):
+        polygon(load_robot("kntu").structure_matrix([0, 0, 0]), np.zeros(3), 1.0, 60.0)
