@@ -57,6 +57,7 @@ class Spec:
     samples: int
     seed: int
     base: dict = field(default_factory=dict)
+    robot: str = "cddr4"  # a library robot or a robot file (robot.load_robot)
     grid: dict = field(default_factory=dict)
     uncertain: dict = field(default_factory=dict)
 
@@ -85,7 +86,8 @@ def _number(x, what):
 
 def parse_spec(d: dict) -> Spec:
     """Validate a spec dictionary: field names, distributions, values — before anything runs."""
-    known = {"name", "scenarios", "controllers", "plants", "duration", "samples", "seed", "base", "grid", "uncertain"}
+    known = {"name", "scenarios", "controllers", "plants", "duration", "samples", "seed", "base", "grid", "uncertain",
+             "robot"}
     bad = sorted(set(d) - known)
     if bad:
         raise ConfigError(f"study spec has no key {bad[0]!r}; it has {', '.join(sorted(known))}")
@@ -98,6 +100,7 @@ def parse_spec(d: dict) -> Spec:
         samples=int(d.get("samples", 1)),
         seed=int(d.get("seed", 0)),
         base=dict(d.get("base", {})),
+        robot=str(d.get("robot", "cddr4")),
         grid={k: list(v) for k, v in dict(d.get("grid", {})).items()},
         uncertain={k: dict(v) for k, v in dict(d.get("uncertain", {})).items()},
     )
@@ -152,14 +155,22 @@ def sample_values(spec: Spec, sample: int) -> dict[str, Any]:
     rng = np.random.default_rng([spec.seed, sample])
     for k in sorted(spec.uncertain):  # sorted: the draw order is part of the spec, not of dict order
         u = spec.uncertain[k]
-        if k == "robot.anchor_error":
-            values[k] = [float(v) for v in draw({**u, "mean": 0.0} if u["dist"] != "lognormal" else u, rng, 8)]
+        if k == "robot.anchor_error":  # every coordinate of every anchor (the paper's robot: 4 x 2)
+            values[k] = [float(v) for v in draw({**u, "mean": 0.0} if u["dist"] != "lognormal" else u, rng,
+                                                _anchor_coords(spec.robot))]
         elif k == "push.force":
             values[k] = float(draw(u, rng))
             values["push.angle"] = float(rng.uniform(0.0, 2 * np.pi))
         else:
             values[k] = float(draw(u, rng))
     return values
+
+
+def _anchor_coords(robot: str) -> int:
+    from .robot import load_robot
+
+    geo = load_robot(robot)
+    return geo.n * (2 if geo.planar else 3)
 
 
 def _set(cfg_dict: dict, dotted: str, value) -> None:
@@ -184,7 +195,8 @@ def sample_config(spec: Spec, scenario: str, sample: int):
     from . import api
     from .config import RunConfig
 
-    kw = {"controllers": spec.controllers, "plants": spec.plants, "enabled": False, "figures": False}
+    kw = {"controllers": spec.controllers, "plants": spec.plants, "enabled": False, "figures": False,
+          "robot": spec.robot}
     if spec.duration is not None:
         kw["duration"] = spec.duration
     base = api.config(scenario, **kw).to_dict()
@@ -192,7 +204,8 @@ def sample_config(spec: Spec, scenario: str, sample: int):
     base["scenario"]["seed"] = int(np.random.default_rng([spec.seed, sample, 1]).integers(2**31))  # noise per sample
     for k, v in values.items():
         if k == "robot.anchor_error":
-            base["robot"]["anchor_offsets"] = [[v[2 * i], v[2 * i + 1]] for i in range(4)]
+            dim = len(base["robot"]["anchors"][0])
+            base["robot"]["anchor_offsets"] = [list(v[dim * i: dim * (i + 1)]) for i in range(len(v) // dim)]
         elif k == "push.force":
             dur = base["scenario"]["duration"]
             a = values["push.angle"]
@@ -218,12 +231,20 @@ def row_metrics(m: dict, r=None) -> dict:
     """A row's indices. max_deviation: the largest |P − Pd| after TRANSIENT_S (the initial
     error of the step is the same for every controller); tension_min likewise (NaN: no forces)."""
     ise = m["ise"]
-    out = {"ise_x": ise["x"], "ise_y": ise["y"], "ise": ise["x"] + ise["y"], "iae_x": m["iae"]["x"], "iae_y": m["iae"]["y"],
-           "final_error": float(np.hypot(m["final_error"]["x"], m["final_error"]["y"])),
+    pos = [a for a in ("x", "y", "z") if a in ise]  # the position coordinates (ISE sums them, m²·s)
+    out = {"ise_x": ise["x"], "ise_y": ise["y"], "ise": sum(ise[a] for a in pos), "iae_x": m["iae"]["x"],
+           "iae_y": m["iae"]["y"],
+           "final_error": float(np.hypot(m["final_error"]["x"], m["final_error"]["y"]) if len(pos) == 2 else
+                                np.linalg.norm([m["final_error"][a] for a in pos])),
            "rate_cmd_rms": m["rate_cmd_rms"]}
+    out.update({f"ise_{a}": v for a, v in ise.items() if a not in ("x", "y")})  # other robots' further coordinates
     late = r.t_dense > min(TRANSIENT_S, 0.5 * r.t_dense[-1]) if r is not None else None
-    out["max_deviation"] = (float(np.hypot(*r.error_dense[late].T).max()) if r is not None
-                            else float(np.hypot(m["max_abs_error"]["x"], m["max_abs_error"]["y"])))
+    if r is not None:
+        from .analysis import position_deviation
+
+        out["max_deviation"] = float(position_deviation(r.error_dense[late], r.coords).max())
+    else:
+        out["max_deviation"] = float(np.linalg.norm([m["max_abs_error"][a] for a in pos]))
     out["tension_min"] = (float(r.tension_dense[late].min()) if r is not None and r.tension_dense is not None else np.nan)
     for k in ("tension_max", "slack_fraction"):
         out[k] = m.get(k, np.nan)
@@ -260,7 +281,7 @@ def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
             for c in c0.controller_names:
                 ok = [i for i in samples if i not in refused]
                 done: dict[int, Any] = {}
-                if plant == batched_plant() and len(ok) > 1:
+                if plant == batched_plant() and len(ok) > 1 and c0.robot.paper_robot:  # the batch: the paper's robot
                     try:
                         for i, r in zip(ok, simulate_batch([cfgs[i] for i in ok], c)):
                             done[i] = r

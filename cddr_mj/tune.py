@@ -236,6 +236,8 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
     p.add_argument("scenario", choices=_ready_references(), help="a reference that runs with its default parameters")
     p.add_argument("--controller", required=True, help=f"{', '.join(controllers.names())} or path/to/file.py:ClassName")
     p.add_argument("--plant", default=ideal_plant(), help=f"{', '.join(plants.names())} or your plant class")
+    p.add_argument("--robot", default="cddr4", metavar="NAME|FILE.toml",
+                   help="the robot: a library name (models/robots) or a robot file")
     p.add_argument("--gains", default=None, help="comma-separated gains to search (first two are gridded)")
     p.add_argument("--grid", type=cli.integer, default=5, help="grid points per gridded gain")
     p.add_argument("--max-evals", type=cli.integer, default=40, help="runs allowed to the Powell search")
@@ -264,9 +266,15 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
         if a.workers is not None and a.workers < 1:
             raise ConfigError("--workers must be >= 1")
         name = controllers.resolve(a.controller)
-        cfg = RunConfig(scenario=ScenarioConfig(kind=a.scenario, duration=a.duration), timing=TimingConfig(ts=a.ts),
-                        controllers=(a.controller,), plants=(a.plant,),
-                        output=OutputConfig(video=VideoConfig(enabled=False), figures=False))
+        if a.robot == "cddr4":
+            cfg = RunConfig(scenario=ScenarioConfig(kind=a.scenario, duration=a.duration), timing=TimingConfig(ts=a.ts),
+                            controllers=(a.controller,), plants=(a.plant,),
+                            output=OutputConfig(video=VideoConfig(enabled=False), figures=False))
+        else:  # any robot: its own reference defaults (api.config reads them from its file)
+            from .api import config as api_config
+
+            cfg = api_config(a.scenario, robot=a.robot, duration=a.duration, ts=a.ts, controllers=(a.controller,),
+                             plants=(a.plant,), video=False, figures=False)
         names = tuple(n.strip() for n in a.gains.split(",")) if a.gains else None
         bounds = controllers.tunable(name)
         for n in names or ():
@@ -285,6 +293,8 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
                 raise ConfigError("--samples must be >= 1")
             d = study.load_spec(a.robust)
             d.update(samples=a.samples, duration=a.duration)
+            if a.robot != "cddr4":
+                d["robot"] = a.robot
             robust = study.parse_spec(d)
         rd = RunDir(a.out, f"tune-{a.scenario}-{name}-{utc_stamp()}")
     except (ConfigError, OSError) as exc:

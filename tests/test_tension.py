@@ -74,9 +74,10 @@ def test_improved_closed_form_reaches_poses_the_closed_form_cannot():
     P = rng.uniform(-0.45, 0.45, (400, 2))
     w = np.array([0.0, 3.0 * 9.81])
     W = structure_matrix(SQ, P)
-    cf, icf, qp = (distribute(W, w, 5.0, 50.0, m) for m in METHODS)
+    cf, icf, qp, poly = (distribute(W, w, 5.0, 50.0, m) for m in METHODS)
     assert np.all(cf.feasible <= icf.feasible) and np.all(icf.feasible <= qp.feasible)
     assert icf.feasible.sum() > cf.feasible.sum()
+    assert np.all(qp.feasible <= poly.feasible)  # the polygon is the exact feasible set
 
 
 def test_an_infeasible_pose_is_a_result_naming_cable_and_bound():
