@@ -279,13 +279,14 @@ def figure_builders(results) -> list:
         lambda out, plt: kin_vs_phys(results, out, plt),
         lambda out, plt: xy_paths(results, out, plt),
     ]
-    if cfg.robot.taut and cfg.robot.paper_robot and any(r.tension_dense is not None for d in results.records.values()
-                                                         for r in d.values()):
+    if cfg.robot.taut and any(r.tension_dense is not None for d in results.records.values() for r in d.values()):
         def workspace(out, plt):
             from .experiment import dense_path
-            from .workspace import feasibility_map, write
+            from .workspace import feasibility_map, robot_map, write
 
-            return write(feasibility_map(cfg.robot), out, dense_path(cfg))
+            ws = feasibility_map(cfg.robot) if cfg.robot.paper_robot else robot_map(cfg.robot, 61, dict(
+                zip(cfg.robot.geometry.coords[2:], cfg.scenario.start[2:])))
+            return write(ws, out, dense_path(cfg))
 
         builders.append(workspace)
     return builders

@@ -27,10 +27,60 @@ class WorkspaceMap:
     feasible: np.ndarray  # (ny, nx) bool
     margin: np.ndarray  # (ny, nx) N, the least distance of a cable's tension to its bound (NaN at anchors)
     robot: RobotConfig
+    closure: np.ndarray | None = None  # (ny, nx) bool: wrench closure (when computed)
+    at: tuple = ()  # the pose of the slice's other coordinates ((name, value), ...)
 
     @property
     def feasible_fraction(self) -> float:
         return float(np.mean(self.feasible))
+
+
+def wrench_closure(W: np.ndarray) -> np.ndarray:
+    """Per pose of W (..., m, n): whether the cables can produce any wrench (W has full rank
+    and a strictly positive null vector: t >= 1 with W t = 0, a linear program; n = m + 1:
+    the null vector's components share one sign)."""
+    from scipy.optimize import linprog
+
+    W = np.asarray(W, dtype=float)
+    m, n = W.shape[-2:]
+    flat = W.reshape(-1, m, n)
+    out = np.zeros(len(flat), dtype=bool)
+    for i, w in enumerate(flat):
+        if np.linalg.matrix_rank(w) < m:
+            continue
+        if n == m + 1:
+            v = np.linalg.svd(w)[2][-1]
+            out[i] = bool(np.all(v > 1e-12) or np.all(v < -1e-12))
+        else:
+            out[i] = linprog(np.zeros(n), A_eq=w, b_eq=np.zeros(m), bounds=[(1.0, None)] * n, method="highs").status == 0
+    return out.reshape(W.shape[:-2])
+
+
+def robot_map(robot: RobotConfig, n: int = 61, at: dict | None = None, closure: bool = True) -> WorkspaceMap:
+    """Any robot: the wrench-feasible workspace (its weight held within [t_min, t_max]) and
+    the wrench-closure workspace on an x-y grid over its bounds, the other coordinates at
+    `at` (default: home) — a slice for spatial and rigid robots."""
+    geo = robot.geometry
+    pose = np.array(geo.home, dtype=float)
+    for k, v in (at or {}).items():
+        if k not in geo.coords[2:]:
+            raise ConfigError(f"--at {k}: robot {geo.name} slices x-y at its other coordinates "
+                              f"({', '.join(geo.coords[2:]) or 'none'})")
+        pose[geo.coords.index(k)] = float(v)
+    lo, hi = (np.asarray(b, dtype=float)[:2] for b in geo.bounds)
+    x = np.linspace(lo[0], hi[0], n)[1:-1]
+    y = np.linspace(lo[1], hi[1], n)[1:-1]
+    X, Y = np.meshgrid(x, y)
+    P = np.broadcast_to(pose, X.shape + (geo.m,)).copy()
+    P[..., 0], P[..., 1] = X, Y
+    L = geo.lengths(P)
+    near = L.min(axis=-1) <= robot.anchor_margin
+    P = np.where(near[..., None], pose, P)  # placeholder away from the singular anchors
+    W = geo.structure_matrix(P)
+    d = distribute(W, geo.gravity_wrench(), robot.pretension, robot.t_high, robot.tension_method)
+    wc = wrench_closure(W) & ~near if closure else None
+    return WorkspaceMap(x, y, d.feasible & ~near, np.where(near, np.nan, d.margin), robot, wc,
+                        tuple((c, float(v)) for c, v in zip(geo.coords[2:], pose[2:])))
 
 
 def wrench(robot: RobotConfig) -> np.ndarray:
@@ -95,24 +145,34 @@ def figure(ws: WorkspaceMap, path_points=None):
     im = ax.pcolormesh(ws.x, ws.y, m, shading="nearest", cmap="viridis")
     ax.contour(ws.x, ws.y, ws.feasible.astype(float), levels=[0.5], colors="r", linewidths=0.8)
     fig.colorbar(im, ax=ax, label="tension margin [N]")
-    a = np.asarray(ws.robot.anchors)
-    ax.plot(*np.vstack([a, a[:1]]).T, color="0.4", lw=0.8)
+    from .plots import _frame
+
+    _frame(ax, np.asarray(ws.robot.anchors))
+    if ws.closure is not None:
+        ax.contour(ws.x, ws.y, ws.closure.astype(float), levels=[0.5], colors="k", linewidths=0.8, linestyles=":")
     if path_points is not None and len(path_points):
-        ax.plot(*np.asarray(path_points).T, "--", color=(0.55, 0, 0.55), lw=1.0, label="reference")
+        ax.plot(*np.asarray(path_points)[:, :2].T, "--", color=(0.55, 0, 0.55), lw=1.0, label="reference")
         ax.legend(loc="upper right")
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]" if ws.robot.plane == "horizontal" else "y (up) [m]")
     r = ws.robot
-    ax.set_title(f"wrench-feasible workspace: {r.plane}, {r.mass:g} kg, t in [{r.pretension:g}, {r.t_high:g}] N,\n"
-                 f"{r.tension_method}; feasible {100 * ws.feasible_fraction:.1f} %", fontsize=7)
+    ax.set_ylabel("y [m]" if r.plane == "horizontal" else "y (up) [m]")
+    if r.paper_robot:
+        ax.set_title(f"wrench-feasible workspace: {r.plane}, {r.mass:g} kg, t in [{r.pretension:g}, {r.t_high:g}] N,\n"
+                     f"{r.tension_method}; feasible {100 * ws.feasible_fraction:.1f} %", fontsize=7)
+    else:
+        at = ", ".join(f"{k} = {v:g}" for k, v in ws.at)
+        wc = f", wrench closure (dotted) {100 * float(np.mean(ws.closure)):.1f} %" if ws.closure is not None else ""
+        ax.set_title(f"{r.geometry.name}{(' at ' + at) if at else ''}: {r.mass:g} kg, [{r.pretension:g}, {r.t_high:g}] N, "
+                     f"{r.tension_method}\nwrench-feasible (red) {100 * ws.feasible_fraction:.1f} %{wc}", fontsize=6)
     return fig
 
 
 def write(ws: WorkspaceMap, out: Path, path_points=None) -> Path:
     from .plots import save_figure
 
-    np.savez(Path(out) / "workspace.npz", x=ws.x, y=ws.y, feasible=ws.feasible, margin=ws.margin)
+    extra = {} if ws.closure is None else {"closure": ws.closure}
+    np.savez(Path(out) / "workspace.npz", x=ws.x, y=ws.y, feasible=ws.feasible, margin=ws.margin, **extra)
     return save_figure(figure(ws, path_points), Path(out) / "workspace.png")
 
 
@@ -125,10 +185,14 @@ def main(argv: list[str] | None = None) -> int:
     p = cli.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                    epilog="exit codes: 0 done, 2 bad input")
     cli.add_flags(p, [RobotConfig], set())
-    p.add_argument("--grid", type=cli.integer, default=121, help="grid points per axis")
+    p.add_argument("--grid", type=cli.integer, default=None, help="grid points per axis (default: 121; robot files: 61)")
+    p.add_argument("--at", default=None, metavar="COORD=V,...", help="robot files: the slice's other coordinates "
+                   "(e.g. z=1.2,rz=0.1; default: the robot's home)")
     p.add_argument("--out", type=cli.out_dir, default=Path("runs"), help="where the map's directory goes")
     try:
         a = p.parse_args(cli.join_negative_values(argv, p))
+        if a.grid is None:
+            a.grid = 121 if cli.given(a, RobotConfig).get("name", "cddr4") == "cddr4" else 61
         if not 5 <= a.grid <= 2001:
             raise ConfigError(f"--grid must be in 5..2001, got {a.grid}")
         robot = RobotConfig(**cli.given(a, RobotConfig))
@@ -142,11 +206,26 @@ def main(argv: list[str] | None = None) -> int:
     except (ConfigError, OSError) as exc:
         cli.print_error(prog, "error", str(exc))
         return 2
-    ws = feasibility_map(robot, a.grid)
+    if robot.paper_robot:
+        if a.at:
+            raise ConfigError("--at is for robot files (the paper's robot is planar: x, y only)")
+        ws = feasibility_map(robot, a.grid)
+    else:
+        try:
+            at = dict(kv.split("=", 1) for kv in a.at.split(",")) if a.at else {}
+            at = {k.strip(): float(v) for k, v in at.items()}
+            ws = robot_map(robot, a.grid, at)
+        except ValueError:
+            cli.print_error(prog, "error", f"--at must be COORD=V,... with numbers, got {a.at!r}")
+            return 2
+        except ConfigError as exc:
+            cli.print_error(prog, "error", str(exc))
+            return 2
     with run_directory(a.out, f"workspace-{utc_stamp()}") as rd:
         write(ws, rd.path)
     finite = ws.margin[ws.feasible]
-    print(f"feasible {100 * ws.feasible_fraction:.1f} % of the anchor rectangle; margin "
+    wc = f"; wrench closure {100 * float(np.mean(ws.closure)):.1f} %" if ws.closure is not None else ""
+    print(f"feasible {100 * ws.feasible_fraction:.1f} % of the anchor rectangle{wc}; margin "
           f"{np.min(finite) if finite.size else float('nan'):.3g} … {np.max(finite) if finite.size else float('nan'):.3g} N; "
           f"wrote {rd.final}")
     return 0

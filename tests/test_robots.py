@@ -278,3 +278,32 @@ def test_run_cli_with_a_robot_writes_metrics_per_coordinate(tmp_path, requires_g
     again = cddr_mj.load_run(run)
     assert again.records["physics"]["pi"].coords == ("x", "y", "theta")
     assert again.config.robot.name == "kntu"
+
+
+def test_workspace_maps_of_any_robot_by_their_known_shapes(tmp_path):
+    """Wrench closure: the triangle of tri3's anchors (half its bounding box), nowhere for a
+    robot hung from above (cables cannot push it down), IPAnema 1 near its centre; the
+    wrench-feasible set inside the closure set where there is no load, and the CLI's map."""
+    from cddr_mj.workspace import main, robot_map
+
+    tri = robot_map(cddr_mj.config("step", robot="tri3").robot, 81)
+    assert abs(float(np.mean(tri.closure)) - 0.5) < 0.03
+    A = load_robot("tri3").A2
+    X, Y = np.meshgrid(tri.x, tri.y)
+    inside = np.ones(X.shape, dtype=bool)
+    for i in range(3):  # the same side of each edge as the opposite vertex
+        a, b, c = A[i], A[(i + 1) % 3], A[(i + 2) % 3]
+        side = lambda px, py: (b[0] - a[0]) * (py - a[1]) - (b[1] - a[1]) * (px - a[0])  # noqa: E731
+        inside &= np.sign(side(X, Y)) == np.sign(side(*c))
+    assert np.mean(tri.closure == inside) > 0.97
+    assert np.all(tri.feasible <= tri.closure)
+    hung = robot_map(cddr_mj.config("step", robot="suspended4").robot, 21)
+    assert not hung.closure.any() and hung.feasible[10, 10]
+    ipa = robot_map(cddr_mj.config("step", robot="ipanema1").robot, 21, {"z": 1.0})
+    assert ipa.closure[10, 10] and ipa.feasible[10, 10] and ipa.at[0] == ("z", 1.0)
+    with pytest.raises(ConfigError, match="slices x-y at its other coordinates"):
+        robot_map(cddr_mj.config("step", robot="kntu").robot, 11, {"z": 1.0})
+    assert main(["--robot", "kntu", "--grid", "21", "--at", "theta=0.1", "--out", str(tmp_path)]) == 0
+    (d,) = tmp_path.iterdir()
+    z = np.load(d / "workspace.npz")
+    assert z["closure"].shape == z["feasible"].shape == (19, 19) and (d / "workspace.png").is_file()
