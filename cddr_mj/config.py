@@ -92,6 +92,18 @@ def disturbance(text: str) -> tuple[float, float, float, float]:
     return vals
 
 
+def _json_offsets(text: str) -> tuple:
+    """'[[dx, dy], ...]' -> ((dx, dy), ...)."""
+    import json
+
+    try:
+        v = json.loads(text)
+        out = tuple(tuple(float(x) for x in o) for o in v)
+    except (ValueError, TypeError):
+        raise ValueError(f"expected a JSON list of [dx, dy] (or [dx, dy, dz]) per anchor, got {text!r}") from None
+    return out
+
+
 def _pair_field(name: str, p) -> None:
     if not isinstance(p, (tuple, list)) or len(p) != 2:
         raise ConfigError(f"{name} must be an (x, y) pair")
@@ -138,8 +150,10 @@ class RobotConfig:
     winch_armature: float = option(0.0, "--winch-armature", "winch inertia as tendon armature J/r², kg")
     winch_friction: float = option(0.0, "--winch-friction", "winch dry friction (tendon frictionloss), N")
     # m: where the plant's anchors really are, relative to `anchors` (which the controller
-    # uses); four (dx, dy) pairs, or () for none
-    anchor_offsets: tuple = ()
+    # uses); four (dx, dy) pairs (any robot: n offsets of its anchors' dimension), or () for none
+    anchor_offsets: tuple = option((), "--anchor-offsets", "where the plant's anchors really are, relative to the "
+                                   "ones the controller knows: a JSON list of (dx, dy[, dz]) per anchor, m",
+                                   parse=_json_offsets, metavar="'[[DX,DY],...]'")
 
     def __post_init__(self) -> None:
         from .robot import DEFAULT_ROBOT, load_robot

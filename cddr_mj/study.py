@@ -255,6 +255,42 @@ def row_metrics(m: dict, r=None) -> dict:
     return out
 
 
+def row_id(spec: Spec, sample: int, scenario: str, controller: str, plant: str) -> int:
+    """A row's stable id: its place in (sample, scenario, controller, plant) order of the spec."""
+    ns, nc, npl = len(spec.scenarios), len(spec.controllers), len(spec.plants)
+    return ((sample * ns + spec.scenarios.index(scenario)) * nc + list(spec.controllers).index(controller)) * npl + \
+        list(spec.plants).index(plant)
+
+
+def row_of(spec: Spec, row: int) -> tuple[int, str, str, str]:
+    """(sample, scenario, controller, plant) of a row id (the inverse of row_id)."""
+    ns, nc, npl = len(spec.scenarios), len(spec.controllers), len(spec.plants)
+    total = spec.n_samples * ns * nc * npl
+    if not 0 <= row < total:
+        raise ConfigError(f"row {row} is not in this study (rows 0..{total - 1})")
+    row, p = divmod(row, npl)
+    row, c = divmod(row, nc)
+    sample, s = divmod(row, ns)
+    return sample, spec.scenarios[s], spec.controllers[c], spec.plants[p]
+
+
+def applied_values(cfg) -> dict:
+    """What a row's run applied, every value (not the draws they came from): each anchor
+    offset, the integer delay, the noise seed and std, the push's time, duration and force,
+    mass and kv."""
+    r, sc = cfg.robot, cfg.scenario
+    out = {"applied.mass": r.mass, "applied.kv": r.kv, "applied.delay": int(sc.delay), "applied.seed": int(sc.seed),
+           "applied.sensor_noise": float(sc.sensor_noise)}
+    coords = "xyz"
+    for i, off in enumerate(r.anchor_offsets or ()):
+        for c, v in zip(coords, off):
+            out[f"applied.anchor_{i + 1}_d{c}"] = float(v)
+    for k, (t0, dur, fx, fy) in enumerate(sc.disturbances or ()):
+        pre = "applied.push" if k == 0 else f"applied.push_{k + 1}"
+        out.update({f"{pre}.t0": t0, f"{pre}.duration": dur, f"{pre}.fx": fx, f"{pre}.fy": fy})
+    return out
+
+
 def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
     """Every (scenario, controller, plant) of the given samples: the rows (runs on a worker).
     Physics runs of one scenario and controller go through `batch.simulate_batch` in lock-step."""
@@ -288,7 +324,8 @@ def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
                     except SimulationError:
                         done = {}
                 for i in samples:
-                    row = {"sample": i, "scenario": scenario, "controller": c, "plant": plant, **flats[i]}
+                    row = {"row": row_id(spec, i, scenario, c, plant), "sample": i, "scenario": scenario,
+                           "controller": c, "plant": plant, **flats[i], **applied_values(cfgs[i])}
                     if i in refused:
                         row.update({k: np.nan for k in METRIC_COLUMNS}, status="refused", message=refused[i])
                     else:
@@ -437,19 +474,62 @@ def rank_first(df):
     return pd.DataFrame(out)
 
 
+PERMUTATIONS = 999
+# what a plant without forces (the kinematic one) does not use: it has no mass, servo or pushes
+FORCE_PARAMETERS = ("applied.mass", "applied.kv", "push.force", "robot.mass", "robot.kv", "robot.force_limit",
+                    "robot.pretension", "robot.t_max")
+
+
+def spearman_permutation(x, y, permutations: int = PERMUTATIONS, seed: int = 0) -> tuple[float, float]:
+    """Spearman's ρ of x and y and its two-sided permutation p-value: (1 + #{|ρ*| >= |ρ|}) /
+    (1 + permutations) over `permutations` shuffles of y's ranks (seeded: the same table
+    gives the same p)."""
+    from scipy.stats import rankdata
+
+    rx, ry = rankdata(x), rankdata(y)
+    rx, ry = rx - rx.mean(), ry - ry.mean()
+    den = float(np.sqrt((rx @ rx) * (ry @ ry)))
+    if den == 0:
+        return float("nan"), 1.0
+    rho = float(rx @ ry) / den
+    rng = np.random.default_rng(seed)
+    perm = np.array([rng.permutation(ry) for _ in range(permutations)])
+    null = perm @ rx / den
+    return rho, float((1 + np.sum(np.abs(null) >= abs(rho) - 1e-12)) / (1 + permutations))
+
+
 def drivers(df, params: list[str]):
-    """Spearman rank correlation of each uncertain parameter with ISE per (scenario, plant, controller)."""
+    """Spearman rank correlation of each parameter's applied value with ISE (x + y) per
+    (scenario, plant, controller), with its permutation p-value; a parameter the plant does
+    not use (FORCE_PARAMETERS on a plant without forces) is left out."""
     import pandas as pd
-    from scipy.stats import spearmanr
+
+    from .registry import plants
 
     ok = df[df["status"] == "ok"]
     out = []
     for (sc, pl, c), g in ok.groupby(["scenario", "plant", "controller"], sort=True):
+        forces = bool(getattr(plants.get(pl), "forces", False)) if pl in plants else True
         for p in params:
+            if not forces and p in FORCE_PARAMETERS:
+                continue
             if p in g and g[p].nunique() > 1 and g["ise"].nunique() > 1:
-                rho = spearmanr(g[p], g["ise"]).statistic
-                out.append({"scenario": sc, "plant": pl, "controller": c, "parameter": p, "spearman_ise": float(rho)})
+                rho, pv = spearman_permutation(g[p].to_numpy(dtype=float), g["ise"].to_numpy(dtype=float))
+                out.append({"scenario": sc, "plant": pl, "controller": c, "parameter": p, "spearman_ise": rho,
+                            "p_value": pv, "samples": int(len(g))})
     return pd.DataFrame(out)
+
+
+def driver_parameters(df) -> list[str]:
+    """The columns drivers are taken from: the applied values (the integer delay, not its
+    draw; the anchor offsets as their RMS) and the grid's controller and plant fields."""
+    skip = {"applied.seed"}
+    cols = [c for c in df.columns if c.startswith("applied.") and c not in skip and not c.startswith("applied.anchor_")
+            and not c.startswith("applied.push")]
+    cols += [c for c in df.columns if c in ("anchor_error_rms", "push.force") or c.startswith(("controller.", "plant."))]
+    if not any(c.startswith("applied.") for c in df.columns):  # a table written before the applied values existed
+        cols += [c for c in df.columns if c.startswith(("robot.", "scenario."))]
+    return cols
 
 
 def report(study_dir: Path) -> str:
@@ -458,8 +538,7 @@ def report(study_dir: Path) -> str:
 
     spec = parse_spec_light(json.loads((study_dir / "spec.json").read_text())["spec"])
     df = read_table(study_dir)
-    params = [c for c in df.columns if c.startswith(("robot.", "scenario.", "controller.", "plant.", "push.force"))
-              or c == "anchor_error_rms"]
+    params = driver_parameters(df)
     s, r, dr = summary(df), rank_first(df), drivers(df, params)
     lab = lambda c: controllers.label(c) if c in controllers else c  # noqa: E731
     parts = [f"# Study {spec.name}: {spec.n_samples} samples × {len(spec.scenarios)} scenarios × "
@@ -487,11 +566,15 @@ def report(study_dir: Path) -> str:
                         + ", ".join(f"{lab(c)} {v:.3f}" for c, v in zip(g["controller"], spread)) + ".")
     parts += ["## What the numbers show", "", *findings, ""]
     if len(dr):
-        parts += ["## Which uncertainty drives ISE (Spearman rank correlation)", ""]
+        parts += ["## Which uncertainty drives ISE (Spearman rank correlation of the applied values)", ""]
         top = dr.loc[dr.groupby(["scenario", "plant", "controller"])["spearman_ise"].apply(lambda v: v.abs().idxmax())]
-        parts += [markdown_table(["scenario", "plant", "controller", "strongest parameter", "ρ"],
-                                 [[x.scenario, x.plant, lab(x.controller), x.parameter, f"{x.spearman_ise:+.3f}"]
+        parts += [markdown_table(["scenario", "plant", "controller", "strongest parameter", "ρ", "p (permutation)"],
+                                 [[x.scenario, x.plant, lab(x.controller),
+                                   x.parameter if x.p_value < 0.05 else f"{x.parameter} (not significant)",
+                                   f"{x.spearman_ise:+.3f}", f"{x.p_value:.3g}"]
                                   for x in top.itertuples()]), ""]
+        parts += [f"ρ against ISE x + y, p from {PERMUTATIONS} permutations; a plant without forces is not correlated "
+                  "with the mass, the servo or the push, which it does not use.", ""]
         parts += ["All correlations: drivers.csv. Figures: study_ise.png (ECDF of ISE per controller).", ""]
     s.to_csv(study_dir / "summary.csv", index=False)
     r.to_csv(study_dir / "rank_first.csv", index=False)
@@ -559,6 +642,58 @@ def _grid_arg(text: str) -> tuple[str, list]:
     return k.strip(), vals
 
 
+def rerun_config(study_dir: Path, row: int):
+    """The RunConfig of one row of a study directory: its sample's config with only the
+    row's controller and plant (the numbers of a run depend on nothing else)."""
+    import dataclasses as dc
+
+    try:
+        saved = json.loads((Path(study_dir) / "spec.json").read_text())
+    except (OSError, ValueError):
+        raise ConfigError(f"{study_dir}: not a study directory (no readable spec.json)") from None
+    spec = parse_spec_light(saved["spec"])
+    sample, scenario, controller, plant = row_of(spec, row)
+    cfg = sample_config(spec, scenario, sample)
+    return dc.replace(cfg, controllers=(controller,), plants=(plant,),
+                      controller_params={controller: cfg.controller_params[controller]},
+                      plant_params={plant: cfg.plant_params[plant]})
+
+
+def rerun_main(argv: list[str]) -> int:
+    """python -m cddr_mj.study rerun STUDY_DIR ROW [--out DIR]: an ordinary run directory of
+    one row (its config.json holds every applied value; its ISE equals the row's)."""
+    from . import cli
+    from .experiment import execute as run_execute
+
+    prog = f"{PROG} rerun"
+    p = cli.Parser(prog=prog, description=rerun_main.__doc__)
+    p.add_argument("study_dir", type=Path)
+    p.add_argument("row", type=cli.integer, help="the row's id (the `row` column)")
+    p.add_argument("--out", type=cli.out_dir, default=Path("runs"))
+    p.add_argument("--no-video", action="store_true")
+    try:
+        a = p.parse_args(argv)
+        cfg = rerun_config(a.study_dir, a.row)
+        if a.no_video:
+            import dataclasses as dc
+
+            cfg = dc.replace(cfg, output=dc.replace(cfg.output, video=dc.replace(cfg.output.video, enabled=False)))
+        from .rundir import check_writable
+
+        check_writable(a.out)
+        path, results = run_execute(cfg, a.out, quiet=True, name=f"{Path(a.study_dir).name}-row{a.row}")
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    except (ConfigError, OSError) as exc:
+        cli.print_error(prog, "error", str(exc))
+        return 2
+    (plant, runs), = results.metrics.items()
+    (c, m), = runs.items()
+    ise = m["ise"]
+    print(f"row {a.row}: {c} on {plant}, ISE {' + '.join(f'{k} {v:.10g}' for k, v in ise.items())}; wrote {path}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     from . import cli
     from .rundir import check_writable, utc_stamp
@@ -579,6 +714,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--batch", type=cli.integer, default=4, help="samples per task")
     p.add_argument("--timeout", type=cli.finite_float("--timeout"), default=10.0, help="seconds to reach --scheduler")
     p.add_argument("--quiet", action="store_true")
+    if argv and argv[0] == "rerun":
+        return rerun_main(argv[1:])
     try:
         a = p.parse_args(cli.join_negative_values(argv, p))
         if a.resume is not None:

@@ -134,3 +134,55 @@ def test_draws_follow_their_distributions():
 
 def test_study_help():
     assert study.main(["--help"]) == 0
+
+
+def test_rerun_reproduces_rows_bitwise_and_rows_hold_what_was_applied(tmp_path, capsys):
+    """Every row has a stable id and the values its run applied (each anchor offset, the
+    integer delay, the noise seed, the push); `study rerun DIR ROW` writes an ordinary run
+    directory whose ISE equals the row's, bitwise — batched physics rows included."""
+    spec = {**SPEC, "samples": 3, "uncertain": {**SPEC["uncertain"],
+                                                 "scenario.delay": {"dist": "uniform", "low": 0.0, "high": 2.0}}}
+    f = tmp_path / "s.json"
+    f.write_text(json.dumps(spec))
+    assert study.main([str(f), "--quiet", "--out", str(tmp_path / "o"), "--batch", "3", "--workers", "1"]) == 0
+    (d,) = (tmp_path / "o").iterdir()
+    t = study.read_table(d).set_index("row")
+    parsed = study.parse_spec(spec)
+    assert sorted(t.index) == list(range(3 * 2 * 2))
+    for row, r in t.iterrows():
+        assert study.row_of(parsed, row) == (r["sample"], r["scenario"], r["controller"], r["plant"])
+        assert r["applied.delay"] == int(r["scenario.delay"]) and r["applied.delay"] in (0, 1)
+        cfg = study.sample_config(parsed, r["scenario"], r["sample"])
+        assert [r[f"applied.anchor_{i + 1}_d{c}"] for i in range(4) for c in "xy"] == [
+            v for o in cfg.robot.anchor_offsets for v in o]
+        assert r["applied.seed"] == cfg.scenario.seed and r["applied.push.fx"] == cfg.scenario.disturbances[0][2]
+    for row in (1, 3, 10):  # kinematic, physics (batched with its sample's siblings), physics
+        assert study.main(["rerun", str(d), str(row), "--no-video", "--out", str(tmp_path / "re")]) == 0
+        (run_dir,) = [p for p in (tmp_path / "re").iterdir() if p.name.endswith(f"row{row}")]
+        m = json.loads((run_dir / "metrics.json").read_text())["runs"]
+        (plant, runs), = m.items()
+        (c, got), = runs.items()
+        assert (plant, c) == (t.loc[row, "plant"], t.loc[row, "controller"])
+        assert got["ise"]["x"] == t.loc[row, "ise_x"] and got["ise"]["y"] == t.loc[row, "ise_y"]
+        assert json.loads((run_dir / "config.json").read_text())["config"]["robot"]["anchor_offsets"]
+    capsys.readouterr()
+    assert study.main(["rerun", str(d), "99", "--out", str(tmp_path / "re")]) == 2
+    assert "row 99 is not in this study (rows 0..11)" in capsys.readouterr().err
+
+
+def test_drivers_by_hand_and_only_those_a_plant_uses():
+    """Spearman's ρ of an exact monotone pair is 1 with a permutation p near 2/4! (the
+    exact value for four points); the kinematic plant is not given the mass as a driver."""
+    rho, p = study.spearman_permutation(np.array([1.0, 2.0, 3.0, 4.0]), np.array([0.1, 0.4, 0.5, 0.9]))
+    assert rho == pytest.approx(1.0) and 0.06 < p < 0.11
+    rho, p = study.spearman_permutation(np.array([4.0, 3.0, 2.0, 1.0, 0.0]), np.array([1.0, 2.0, 3.0, 4.0, 5.0]))
+    assert rho == pytest.approx(-1.0) and 0.005 < p < 0.04  # exact: 2/120
+    rows = []
+    for plant in ("kinematic", "physics"):
+        for i, (mass, delay) in enumerate(((0.1, 0), (0.2, 1), (0.3, 0), (0.4, 1), (0.5, 1), (0.6, 0))):
+            rows.append({"scenario": "step", "plant": plant, "controller": "pi", "status": "ok",
+                         "applied.mass": mass, "applied.delay": delay, "ise": mass + (1 if plant == "kinematic" else 0)})
+    dr = study.drivers(pd.DataFrame(rows), ["applied.mass", "applied.delay"])
+    assert set(dr[dr.plant == "kinematic"].parameter) == {"applied.delay"}
+    phys = dr[(dr.plant == "physics") & (dr.parameter == "applied.mass")].iloc[0]
+    assert phys.spearman_ise == pytest.approx(1.0) and phys.p_value < 0.01 and phys.samples == 6
