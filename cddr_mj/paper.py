@@ -330,7 +330,7 @@ def sweep_findings(sweep: dict) -> list[str]:
 
 
 def build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, figures_note: str,
-                 duration: float = 110.0) -> str:
+                 duration: float = 110.0, poles=()) -> str:
     from .controllers import TABLE3
 
     t3 = ", ".join(f"{n} {v:g}" for n, v in TABLE3.items())
@@ -366,6 +366,13 @@ def build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, fi
               "## What the numbers show", "", *findings(runs_by_test, assumptions, gains), *tuning_lines(tuning, prediction),
               "", "## Assumption study (kinematic plant, ISE of x)", "", assumption_table(assumptions), sampled_row(runs_by_test),
               "", *fuzzy_findings(), ""]
+    if poles:
+        from .linear import poles_findings, poles_markdown
+
+        parts += ["## Linear analysis (sampled kinematic plant, per axis)", "",
+                  "Each controller's law linearised about e = ∫e = 0 on P_{k+1} = P_k + Ts·v_k, the controller "
+                  "seeing P_{k−d} (`cddr_mj.linear`):", "", poles_markdown(poles), "",
+                  *poles_findings(poles), ""]
     if tuning:
         rows = []
         for c, t in tuning.items():
@@ -465,12 +472,18 @@ def run_paper(a) -> int:
         note = ("Figures of each test are in step/ and square/ (xy_path, xy_zoom, position_time, error_time, cables, "
                 "tensions, kinematic_vs_physics, fuzzy surface)." if not a.no_figures else "")
         gains = base_config("step", duration).controller_params
+        from .linear import poles_table
+
+        poles = poles_table(base_config("step", duration))
         report = build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, note,
-                              base_config("step", duration).scenario.duration)
+                              base_config("step", duration).scenario.duration, poles=poles)
         rd.write_json("metrics.json", {"scenario": "paper", "tests": {t: {"scenario": t, "runs": runs_by_test[t]} for t in TESTS},
                                        "assumptions": assumptions,
                                        "sweep": {k: [[v, c, m] for v, c, m in e] for k, e in sweep.items()},
-                                       "tuning": tuning, "prediction": prediction})
+                                       "tuning": tuning, "prediction": prediction,
+                                       "linear": [{"controller": p.controller, "delay": p.delay, "kp": p.kp, "ki": p.ki,
+                                                   "largest_abs_z": p.radius,
+                                                   "poles": [[z.real, z.imag] for z in p.poles]} for p in poles]})
         rd.write_text("report.md", report)
         from .html import write_index
 

@@ -25,8 +25,10 @@ def markdown_table(header: list[str], rows: list[list[str]]) -> str:
 def deltas(ise: dict[str, float]) -> tuple[float | None, ...]:
     """The paper's table columns (paperdata.DELTAS): Δ1 = SMC vs Fuzzy-SMC, Δ2 = PI vs
     Fuzzy-SMC (Eq. 26-27); positive means the second has the lower ISE. None where a
-    controller of the pair did not run."""
-    return tuple(delta_pct(ise[a], ise[b]) if a in ise and b in ise else None for _, a, b in DELTAS)
+    controller of the pair did not run, or both are exactly 0 (a coordinate no controller
+    moved: the kinematic plant's z of a planar path)."""
+    return tuple(delta_pct(ise[a], ise[b]) if a in ise and b in ise and ise[a] + ise[b] != 0 else None
+                 for _, a, b in DELTAS)
 
 
 def ise_table(plant_metrics: dict[str, dict], key: str = "ise") -> str:

@@ -576,6 +576,16 @@ def report(study_dir: Path) -> str:
         parts += [f"ρ against ISE x + y, p from {PERMUTATIONS} permutations; a plant without forces is not correlated "
                   "with the mass, the servo or the push, which it does not use.", ""]
         parts += ["All correlations: drivers.csv. Figures: study_ise.png (ECDF of ISE per controller).", ""]
+    delays = sorted({int(v) for v in df["applied.delay"].dropna()}) if "applied.delay" in df else [0]
+    try:
+        from .linear import poles_findings, poles_markdown, poles_table
+
+        poles = poles_table(sample_config(spec, spec.scenarios[0], 0), delays=tuple(delays))
+    except (ConfigError, ValueError):
+        poles = []
+    if poles:
+        parts += ["## Linear analysis at the delays the study applied (sampled kinematic plant, nominal gains)", "",
+                  poles_markdown(poles), "", *poles_findings(poles), ""]
     s.to_csv(study_dir / "summary.csv", index=False)
     r.to_csv(study_dir / "rank_first.csv", index=False)
     dr.to_csv(study_dir / "drivers.csv", index=False)

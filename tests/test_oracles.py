@@ -452,3 +452,11 @@ def test_kinematic_params_and_make_plant_defaults():
     plant = make_plant("kinematic", RobotConfig(), 0.1, 3)  # no params given: the defaults
     assert (plant.rtol, plant.atol) == (1e-10, 1e-12)
     assert make_plant("kinematic", RobotConfig(), 0.1, 3, KinematicParams(rtol=1e-6)).rtol == 1e-6
+
+
+def test_delta_columns_of_a_coordinate_no_controller_moved_are_blank():
+    """Both ISE exactly 0 (the kinematic plant's z on a planar path): Δ has no value, '—'."""
+    runs = {c: {"ise": {"x": v, "z": 0.0}} for c, v in (("pi", 0.008), ("smc", 0.0039), ("fuzzy_smc", 0.0017))}
+    rows = report.ise_table(runs).splitlines()
+    assert rows[0].startswith("|  | PI |") and rows[2].startswith("| X |") and rows[3].startswith("| Z |")
+    assert rows[3].endswith("| — | — |") and rows[2].endswith("| 78.57 | 129.90 |")
