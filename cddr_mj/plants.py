@@ -198,6 +198,14 @@ class KinematicPlant(Plant, _Grid):
     def observe(self):
         return {"lengths": self.geo.lengths(self._p[self.k * self.steps])}
 
+    def held(self) -> dict:
+        """The last sample period on the dense grid: position (steps + 1, m) from its start to
+        its end, and the velocity (twist) at its end."""
+        base = (self.k - 1) * self.steps
+        p = self._p[base : base + self.steps + 1]
+        v = self.geo.twist_of_rates(p[-1], self._ldot[self.k - 1]) if self.k else np.zeros(self.m)
+        return {"position": p.copy(), "velocity": np.asarray(v, dtype=float)}
+
     def dense(self):
         m = self.k * self.steps + 1
         p = self._p[:m]
@@ -402,6 +410,13 @@ class PhysicsPlant(Plant, _Grid):
         row = self._out[self.k * self.steps]
         m = self.m
         return {"lengths": self.geo.lengths(row[0:m]), "tensions": 0.0 - row[2 * m :]}
+
+    def held(self) -> dict:
+        """The last sample period on the dense grid: position (steps + 1, m) and tension
+        (steps + 1, n) from its start to its end, and the twist at its end."""
+        base, m = (self.k - 1) * self.steps, self.m
+        rows = self._out[base : base + self.steps + 1]
+        return {"position": rows[:, :m].copy(), "velocity": rows[-1, m : 2 * m].copy(), "tension": 0.0 - rows[:, 2 * m :]}
 
     def dense(self):
         out = self._out[: self.k * self.steps + 1]
