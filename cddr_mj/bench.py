@@ -32,7 +32,7 @@ def bench_physics() -> None:
     from .simulation import simulate
 
     cfg = RunConfig(scenario=ScenarioConfig(kind="square"))
-    steps = int(round(cfg.scenario.duration / cfg.robot.timestep))
+    steps = int(round(cfg.scenario.duration / cfg.robot.physics_step))  # the physics steps the runs take
     m = build_model(cfg.robot)
 
     def raw():
@@ -70,7 +70,7 @@ def convergence_table(duration: float = 20.0, integrators=("implicitfast", "impl
 
     def one(kind, plane, c, integrator, dt):
         cfg = api.config(kind, duration=duration, plants=("physics",), controllers=(c,), plane=plane,
-                         integrator=integrator, timestep=dt, video=False, figures=False)
+                         integrator=integrator, timestep=dt, substeps=1, video=False, figures=False)
         t = time.perf_counter()
         r = simulate(cfg, c, "physics")
         return ise(r.t_dense, r.reference_dense - r.position_dense), time.perf_counter() - t

@@ -131,6 +131,8 @@ class RobotConfig:
     integrator: str = option("RK4", "--integrator", "MuJoCo's integrator of the physics plant (it steps "
                              "--timestep / physics_substeps, chosen to resolve the servos' time constant m/kv)",
                              choices=INTEGRATORS)
+    substeps: int = option(0, "--substeps", "physics steps per --timestep (0: the fewest that resolve the servos' "
+                           "time constant m/kv; more is allowed, fewer is refused)")
     anchor_margin: float = 0.02  # m, refuse points closer than this to an anchor
     plane: str = option("horizontal", "--plane", "horizontal, or vertical: gravity 9.81 m/s² along -y in the robot's plane",
                         choices=PLANES)
@@ -182,6 +184,8 @@ class RobotConfig:
         check_number("force_limit", self.force_limit, positive=True)
         check_number("timestep", self.timestep, positive=True)
         check_number("anchor_margin", self.anchor_margin, nonnegative=True)
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 0:
+            raise ConfigError(f"--substeps must be a whole number >= 0, got {self.substeps!r}")
         if self.anchor_offsets and (len(self.anchor_offsets) != rob.n or any(len(o) != dim for o in self.anchor_offsets)):
             raise ConfigError("anchor_offsets must be four (dx, dy) pairs" if self.name == DEFAULT_ROBOT else
                               f"anchor_offsets must be {rob.n} ({', '.join('xyz'[:dim])}) offsets for robot {rob.name}")
@@ -259,9 +263,15 @@ class RobotConfig:
 
     @property
     def physics_substeps(self) -> int:
-        """Physics steps per record step (--timestep): the fewest that resolve the servos
-        for the integrator (SERVO_RESOLUTION) and, with intvelocity winches, their stiffness
-        (20 steps a period of sqrt(m/k))."""
+        """Physics steps per record step (--timestep): --substeps when given, else the
+        fewest that resolve the servos (`resolving_substeps`)."""
+        return self.substeps if self.substeps > 0 else self.resolving_substeps
+
+    @property
+    def resolving_substeps(self) -> int:
+        """The fewest physics steps per record step that resolve the servos for the
+        integrator (SERVO_RESOLUTION) and, with intvelocity winches, their stiffness (20
+        steps a period of sqrt(m/k))."""
         import math
 
         n = len(self.anchors)

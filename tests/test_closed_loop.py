@@ -550,3 +550,16 @@ def test_physics_substeps_resolve_the_servo_time_constant():
     assert sub(winch="intvelocity", cable_stiffness=1e5, kv=50) == 15  # 2π·sqrt(0.1 kg / 2e6 N/m)/20 = 0.0703 ms
     with pytest.raises(ConfigError, match=r"physics steps per run \(the physics step is --timestep / 2000"):
         resources.check(cddr_mj.config("step", kv=1e5, duration=110.0))
+
+
+def test_explicit_substeps_more_are_allowed_fewer_refused():
+    from cddr_mj import resources
+    from cddr_mj.errors import ConfigError
+
+    assert cddr_mj.config("step", substeps=5).robot.physics_step == 0.0002
+    resources.check(cddr_mj.config("step", substeps=5, duration=1.0))
+    with pytest.raises(ConfigError, match=r"--substeps 1 steps the physics at 0.001 s, which does not resolve the servos' "
+                                          r"time constant m/kv = 0.001 s with RK4: use --substeps 2 or more"):
+        resources.check(cddr_mj.config("step", substeps=1, duration=1.0))
+    with pytest.raises(ConfigError, match="--substeps must be a whole number"):
+        cddr_mj.config("step", substeps=-1)
