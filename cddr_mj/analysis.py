@@ -111,6 +111,10 @@ def metrics(tr: RunRecord) -> dict:
         ten = tr.tension_dense
         out["tension_min"] = float(ten.min())
         out["tension_max"] = float(ten.max())
+        late = tr.t_dense > 1.0  # past the start's transient (the first step and the force cap)
+        if late.any():
+            out["tension_min_after_1s"] = float(ten[late].min())
+            out["tension_max_after_1s"] = float(ten[late].max())
         out["slack_fraction"] = float(np.mean(slack(ten).any(axis=1)))
         out["all_slack_fraction"] = float(np.mean(slack(ten).all(axis=1)))
     if tr.tension_dense is not None and tr.t_min > 0:

@@ -30,6 +30,13 @@ class Results:
     metrics: dict[str, dict[str, dict]]  # plant -> controller -> indices
     comparisons: dict[tuple[str, str], dict[str, dict[str, float]]]  # (ideal, plant) -> controller -> deviation
 
+    def __repr__(self) -> str:
+        """One line: the scenario, robot, parts and each run's ISE (the records stay out of it)."""
+        cfg = self.config
+        ise = "; ".join(f"{p}/{c} {sum(m['ise'].values()):.4g}" for p, d in self.metrics.items() for c, m in d.items())
+        return (f"Results({cfg.scenario.name}, robot {cfg.robot.name}, {cfg.scenario.duration:g} s, "
+                f"{len(cfg.controller_names)} controllers x {len(cfg.plant_names)} plants; ISE {ise})")
+
     def metrics_json(self) -> dict:
         out = {"scenario": self.config.scenario.name, "runs": self.metrics}
         for (ideal, other), cmp in self.comparisons.items():

@@ -65,10 +65,17 @@ def markdown(md: str) -> str:
     return "\n".join(out)
 
 
+def final_name(name: str) -> str:
+    """A run directory's name once complete: `.name.partial` (being written) is `name`."""
+    if name.startswith(".") and name.endswith(".partial"):
+        return name[1 : -len(".partial")]
+    return name
+
+
 def write_index(d: Path) -> Path:
     """Build d/index.html from what the directory holds."""
     d = Path(d)
-    title = d.name
+    title = final_name(d.name)
     parts = [f"<h1>{html.escape(title)}</h1>"]
     if (d / "report.md").exists():
         parts.append(markdown((d / "report.md").read_text()))

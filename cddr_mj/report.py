@@ -51,12 +51,13 @@ def plants_table(runs: dict[str, dict[str, dict]], ideal: str, other: str, compa
         row = ([label(c)] + [fmt(k["ise"][a]) for a in axes] + [fmt(p["ise"][a]) for a in axes]
                + [fmt(cmp["max_deviation"] * 1000, ".3f"), fmt(cmp["rms_deviation"] * 1000, ".3f")])
         if "tension_min" in p:
-            row += [fmt(p["tension_min"], ".2f") + " … " + fmt(p["tension_max"], ".2f"), fmt(100 * p["slack_fraction"], ".1f")]
+            lo, hi = p.get("tension_min_after_1s", p["tension_min"]), p.get("tension_max_after_1s", p["tension_max"])
+            row += [fmt(lo, ".2f") + " … " + fmt(hi, ".2f"), fmt(100 * p["slack_fraction"], ".1f")]
         else:
             row += ["—", "—"]
         rows.append(row)
     header = (["controller"] + [f"ISE {a} {ideal}" for a in axes] + [f"ISE {a} {other}" for a in axes]
-              + ["max dev mm", "RMS dev mm", "tension N", "slack %"])
+              + ["max dev mm", "RMS dev mm", "tension N after 1 s", "slack %"])
     return markdown_table(header, rows)
 
 

@@ -79,7 +79,8 @@ def run_options() -> argparse.ArgumentParser:
     cli.add_flags(o, [VideoConfig, OutputConfig], done)
     v0 = VideoConfig()
     o.add_argument("--size", type=_size, default=None, metavar="WxH", help=f"video size, pixels (default: {v0.width}x{v0.height})")
-    o.add_argument("--quiet", action="store_true", help="no progress bars or tables")
+    o.add_argument("--quiet", action="store_true", help="no progress bars or tables (the line naming the run "
+                   "directory stays)")
     o.add_argument("--workers", type=cli.integer, default=None, help="processes for the runs (default: all cores)")
     return p
 
@@ -92,7 +93,8 @@ def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
     p = cli.Parser(
         prog=PROG,
         description=(
-            "Simulate the planar 4-cable robot under the paper's PI, SMC and Fuzzy-SMC controllers (and yours) "
+            "Simulate a cable robot (the paper's planar 4-cable robot, or --robot NAME|FILE.toml) under the paper's "
+            "PI, SMC and Fuzzy-SMC controllers (and yours) "
             "on the kinematic-ideal and the MuJoCo physics plant, print ISE tables shaped like the paper's "
             "Tables 4/5, and write a run directory (config.json, metrics.json, report.md, trajectories.npz, "
             "figures, video.mp4)."
@@ -282,8 +284,8 @@ def _main(argv: list[str] | None = None) -> int:
     except Exception as exc:  # a bug, not bad input: one line here, the traceback in error.txt
         cli.print_error(PROG, "internal error", f"{type(exc).__name__}: {exc} (traceback in the run's .failed/error.txt)")
         return 1
-    if not a.quiet:
-        safe_print(results.report(), f"wrote {path}")
+    # --quiet drops the tables, not where the run went
+    safe_print(*([] if a.quiet else [results.report()]), f"wrote {path}")
     return 0
 
 

@@ -107,7 +107,7 @@ physics plant: ISE of the samples (Ts·Σe²)
 
 ## kinematic vs physics
 
-| controller | ISE x kinematic | ISE y kinematic | ISE x physics | ISE y physics | max dev mm | RMS dev mm | tension N | slack % |
+| controller | ISE x kinematic | ISE y kinematic | ISE x physics | ISE y physics | max dev mm | RMS dev mm | tension N after 1 s | slack % |
 |---|---|---|---|---|---|---|---|---|
 | PI | 0.001000 | 0.002000 | 0.001100 | 0.002100 | 12.346 | 0.400 | 0.50 … 49.88 | 1.2 |
 | my_ctrl | 0.500000 | 0.250000 | 0.600000 | 0.300000 | 100.000 | 50.000 | — | — |

@@ -460,3 +460,31 @@ def test_delta_columns_of_a_coordinate_no_controller_moved_are_blank():
     rows = report.ise_table(runs).splitlines()
     assert rows[0].startswith("|  | PI |") and rows[2].startswith("| X |") and rows[3].startswith("| Z |")
     assert rows[3].endswith("| — | — |") and rows[2].endswith("| 78.57 | 129.90 |")
+
+
+def test_tension_range_after_the_first_second_and_a_short_repr():
+    """The kinematic-vs-physics table shows the tensions after the first second (the start's
+    step and force cap left out); a Results prints as one short line."""
+    t = np.array([0.0, 0.5, 1.0, 1.5, 2.0])
+    ten = np.array([[0.0, 50.0], [1.0, 2.0], [3.0, 4.0], [2.5, 6.0], [3.5, 4.5]])
+    rec = _record(t_dense=t, position_dense=np.zeros((5, 2)), reference_dense=np.zeros((5, 2)),
+                  lengths_dense=np.ones((5, 2)), rates_dense=np.zeros((5, 2)), tension_dense=ten)
+    m = analysis.metrics(rec)
+    assert (m["tension_min"], m["tension_max"]) == (0.0, 50.0)
+    assert (m["tension_min_after_1s"], m["tension_max_after_1s"]) == (2.5, 6.0)
+    r = cddr_mj.run(cddr_mj.config("step", duration=0.5, controllers=("pi",)))
+    text = repr(r)
+    assert text.startswith("Results(step, robot cddr4, 0.5 s, 1 controllers x 2 plants; ISE kinematic/pi ")
+    assert len(text) < 200 and "\n" not in text
+
+
+def test_index_title_is_the_final_name_not_the_partial_one(tmp_path):
+    from cddr_mj.html import final_name, write_index
+
+    assert final_name(".square-20261215T000000Z.partial") == "square-20261215T000000Z"
+    assert final_name("square-1") == "square-1" and final_name(".hidden") == ".hidden"
+    d = tmp_path / ".step-1.partial"
+    d.mkdir()
+    (d / "report.md").write_text("# hello\n")
+    text = write_index(d).read_text()
+    assert "<title>step-1</title>" in text and "<h1>step-1</h1>" in text and "partial" not in text
