@@ -1,4 +1,5 @@
-"""cddr_mj: a planar 4-cable direct-driven robot in MuJoCo, with the PI, SMC and
+"""cddr_mj: cable-driven parallel robots in MuJoCo — the paper's planar 4-cable robot and
+any robot file — with the PI, SMC and
 Fuzzy-SMC position controllers of the paper on a kinematic-ideal and a physics plant,
 and seams for your own controllers, references and plants (see cddr_mj.registry).
 
@@ -7,7 +8,11 @@ and seams for your own controllers, references and plants (see cddr_mj.registry)
     results = cddr_mj.run(cddr_mj.config("square")); results.save("runs")
 """
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
+
+from .rendering import default_backend as _default_backend  # noqa: E402
+
+_default_backend()  # MUJOCO_GL before MuJoCo's first import: the API renders as the CLI does
 
 from .api import SimulationResult, config, load_run, run, simulate  # noqa: E402
 from .controllers import Controller, Observation  # noqa: E402

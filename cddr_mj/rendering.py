@@ -12,11 +12,28 @@ import sys
 
 import numpy as np
 
-CANDIDATES = ("egl", "osmesa")
-DEBIAN_HINT = (
-    "install the Debian packages libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0 (egl) "
-    "or libosmesa6 (osmesa), or pass --no-video"
-)
+# MuJoCo's MUJOCO_GL values by platform, in the order tried
+PLATFORM_GL = {"linux": ("egl", "osmesa"), "darwin": ("cgl", "glfw"), "win32": ("glfw",)}
+CANDIDATES = next((v for k, v in PLATFORM_GL.items() if sys.platform.startswith(k)), ("egl", "osmesa"))
+DEFAULTED = "CDDR_MJ_GL_DEFAULT"  # set when cddr_mj chose MUJOCO_GL at import (not the user)
+_HINTS = {
+    "linux": "install Mesa's EGL or OSMesa library (Debian: libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0, or "
+             "libosmesa6; Fedora: mesa-libEGL or mesa-libOSMesa), or pass --no-video",
+    "darwin": "MuJoCo renders with CGL on macOS (MUJOCO_GL=cgl, or glfw with a display); check the mujoco install, "
+              "or pass --no-video",
+    "win32": "MuJoCo renders with GLFW on Windows (MUJOCO_GL=glfw): update the graphics driver, or pass --no-video",
+}
+DEBIAN_HINT = next((v for k, v in _HINTS.items() if sys.platform.startswith(k)), _HINTS["linux"])
+
+
+def default_backend() -> None:
+    """At `import cddr_mj`: if the user chose no MUJOCO_GL and MuJoCo is not imported yet,
+    take this platform's first candidate (no probe: cheap), marked as ours so that
+    `select_backend` may still try the others. The Python API then renders without any
+    set-up of its own (MuJoCo reads MUJOCO_GL once, at its import)."""
+    if "MUJOCO_GL" not in os.environ and "mujoco" not in sys.modules:
+        os.environ["MUJOCO_GL"] = CANDIDATES[0]
+        os.environ[DEFAULTED] = CANDIDATES[0]
 
 _PROBE = (
     "import mujoco\n"
@@ -113,6 +130,8 @@ def select_backend(meanwhile=None) -> str:
     """Pick and export a working MUJOCO_GL; raise GLUnavailable with a one-line fix.
     `meanwhile` (work that does not import MuJoCo) runs while the first probe does."""
     user = os.environ.get("MUJOCO_GL")
+    if user and os.environ.get(DEFAULTED) == user and "mujoco" not in sys.modules:
+        user = None  # our own default, not the user's: every candidate may be tried
     if "mujoco" in sys.modules:  # too late to choose: check what this process has
         err = _probe_here()
         if err:
@@ -129,6 +148,7 @@ def select_backend(meanwhile=None) -> str:
         meanwhile = None
         if err is None:
             os.environ["MUJOCO_GL"] = backend
+            os.environ.pop(DEFAULTED, None)
             if backend == "osmesa":
                 os.environ.setdefault("PYOPENGL_PLATFORM", "osmesa")
             return backend

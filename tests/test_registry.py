@@ -306,3 +306,20 @@ def test_examples_compare_script_runs():
                        text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     assert "stsmc" in r.stdout and "lowest ISE x, square on physics:" in r.stdout
+
+
+def test_the_readme_python_snippet_runs_as_written_without_mujoco_gl(tmp_path, requires_gl):
+    """The README's Python API block in a fresh interpreter whose environment has no
+    MUJOCO_GL: `import cddr_mj` chooses the backend before MuJoCo is imported, so
+    `results.save` writes its video."""
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    block = re.search(r"## Python API\n\n```python\n(.*?)```", text, re.S).group(1)
+    assert "results.save(" in block
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM", "CDDR_MJ_GL_DEFAULT")}
+    code = block + "\nimport pathlib; p = pathlib.Path(path); print(p.name, (p / 'video.mp4').stat().st_size)\n"
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=280)
+    assert r.returncode == 0, r.stderr[-3000:]
+    name, size = r.stdout.split()[-2:]
+    assert name.startswith("step-") and int(size) > 10_000
