@@ -28,9 +28,16 @@ try:
 except ImportError as exc:  # pragma: no cover - the message is the point
     raise ImportError("cddr_mj.envs needs gymnasium: pip install 'cddr_mj[rl]' (or pip install gymnasium)") from exc
 
+from .config import DEFAULT_CONTROLLERS, DEFAULT_SCENARIO
 from .errors import ConfigError
+from .registry import plants as plant_registry
 
 ENV_ID = "cddr_mj/CableRobot-v0"
+
+
+def _force_plant() -> str:
+    """The registered plant with forces (the physics plant)."""
+    return next(p for p in plant_registry.names() if getattr(plant_registry.get(p), "forces", False))
 
 
 def _config(robot, scenario, plant, duration, config):
@@ -39,7 +46,9 @@ def _config(robot, scenario, plant, duration, config):
     kw = dict(config or {})
     if duration is not None:
         kw["duration"] = duration
-    return api.config(scenario, robot=robot, plants=(plant,), controllers=("pi",), video=False, figures=False, **kw)
+    # the controllers do not run (the agent is the controller); the config needs one
+    return api.config(scenario, robot=robot, plants=(plant or _force_plant(),), controllers=DEFAULT_CONTROLLERS[:1],
+                      video=False, figures=False, **kw)
 
 
 class _Episode:
@@ -70,7 +79,7 @@ class CableRobotEnv(gym.Env):
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, robot: str = "cddr4", scenario: str = "square", plant: str = "physics",
+    def __init__(self, robot: str = "cddr4", scenario: str = DEFAULT_SCENARIO, plant: str | None = None,
                  duration: float | None = 20.0, reward_weights=(1.0, 1.0), max_rate: float = 1.0,
                  render_mode: str | None = None, width: int = 480, height: int = 360, config: dict | None = None):
         if render_mode not in (None, "rgb_array"):
@@ -194,12 +203,13 @@ class CableRobotVectorEnv(gym.vector.VectorEnv):
 
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
-    def __init__(self, num_envs: int = 2, robot: str = "cddr4", scenario: str = "square", plant: str = "physics",
-                 duration: float | None = 20.0, reward_weights=(1.0, 1.0), max_rate: float = 1.0,
-                 config: dict | None = None, render_mode=None):
+    def __init__(self, num_envs: int = 2, robot: str = "cddr4", scenario: str = DEFAULT_SCENARIO,
+                 plant: str | None = None, duration: float | None = 20.0, reward_weights=(1.0, 1.0),
+                 max_rate: float = 1.0, config: dict | None = None, render_mode=None):
         from mujoco import rollout
 
-        if plant != "physics":
+        plant = plant or _force_plant()
+        if plant != _force_plant():
             raise ConfigError("the vectorised environment steps the physics plant (mujoco.rollout); "
                               "use gymnasium.make_vec(..., vectorization_mode='sync') for others")
         self.envs = [CableRobotEnv(robot, scenario, plant, duration, reward_weights, max_rate, None, config=config)

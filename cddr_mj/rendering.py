@@ -49,6 +49,18 @@ GHOST_ALPHA = 0.35
 
 
 _GL_USED = False
+_NO_GL: str | None = None  # why this process renders without GL (the 2-D path draws everything)
+
+
+def set_no_gl(reason: str | None) -> None:
+    """Render without GL in this process and the workers it forks (None: with GL again)."""
+    global _NO_GL
+    _NO_GL = reason
+
+
+def no_gl() -> str | None:
+    """Why there is no GL here, or None when MuJoCo renders."""
+    return _NO_GL
 
 
 def mark_gl_used() -> None:

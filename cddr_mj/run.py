@@ -204,6 +204,14 @@ def parse(argv: list[str]) -> argparse.Namespace:
     return parser.parse_args(cli.join_negative_values(argv, parser))
 
 
+def safe_print_err(line: str) -> None:
+    """One line to stderr; a closed stderr loses it."""
+    try:
+        print(line, file=sys.stderr)
+    except (OSError, ValueError):
+        pass
+
+
 def safe_print(*lines: str) -> None:
     """Print to stdout; a closed or full stdout loses only the echo (stdout goes to /dev/null)."""
     try:
@@ -269,11 +277,22 @@ def _main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--workers must be >= 1, got {a.workers}")
         if video:
             check_ffmpeg()
-            from .rendering import select_backend
+            from .rendering import select_backend, set_no_gl
 
             from .experiment import warm_controllers
 
-            select_backend(meanwhile=lambda: warm_controllers(cfg))  # before MuJoCo is first imported
+            try:
+                backend = select_backend(meanwhile=lambda: warm_controllers(cfg))  # before MuJoCo is first imported
+                how = f"MuJoCo renders the backdrop ({backend or 'GL'})"
+            except GLUnavailable as exc:
+                # the paper's robot: the 2-D path draws the backdrop too; robot files need MuJoCo's renderer
+                if not cfg.robot.paper_robot or cfg.output.video.renderer != "raster":
+                    what = f"robot {cfg.robot.name}" if not cfg.robot.paper_robot else "--video-renderer mujoco"
+                    raise GLUnavailable(f"the video of {what} is drawn by MuJoCo's renderer, and {exc}") from None
+                set_no_gl(str(exc))
+                how = "no GL backend: the 2-D path (OpenCV) draws the backdrop too"
+            if not a.quiet:
+                safe_print_err(f"[video] {how}")
         path, results = execute(cfg, a.out, quiet=a.quiet, workers=a.workers)
     except (ConfigError, OSError, GLUnavailable, SimulationError) as exc:
         # bad input, an unwritable --out, no GL backend, or a run that stopped; any run

@@ -15,7 +15,7 @@ from .analysis import SLACK_TENSION, running_ise as _running_ise
 from .raster import Camera, disc, fill, line, polyline, ring
 from .registry import controllers as controller_registry
 from .registry import plants as plant_registry
-from .rendering import GHOST_ALPHA, REFERENCE_RGBA, SceneDrawer, mark_gl_used, scene_option, to3
+from .rendering import GHOST_ALPHA, REFERENCE_RGBA, GLUnavailable, SceneDrawer, mark_gl_used, no_gl, scene_option, to3
 from .report import label
 
 
@@ -184,9 +184,14 @@ class Composer:
         self.model = build_model(cfg.robot, offscreen=(width, height))
         self.data = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, self.data)
-        mark_gl_used()
-        self.renderer = mujoco.Renderer(self.model, height=height, width=width)
-        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        if no_gl():  # no GL here: the 2-D path draws the backdrop too (raster renderer only)
+            if renderer != "raster":
+                raise GLUnavailable(f"--video-renderer {renderer} needs GL ({no_gl()})")
+            self.renderer = None
+        else:
+            mark_gl_used()
+            self.renderer = mujoco.Renderer(self.model, height=height, width=width)
+            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         self.opt = scene_option()
         self.width, self.height = width, height
         self.controllers = list(controllers)
@@ -239,7 +244,8 @@ class Composer:
         return float(np.hypot(b[0] - a[0], b[1] - a[1]) / 0.1)
 
     def close(self) -> None:
-        self.renderer.close()
+        if self.renderer is not None:
+            self.renderer.close()
 
     def __enter__(self):
         return self
@@ -274,13 +280,34 @@ class Composer:
 
     def _backdrop(self) -> np.ndarray:
         """The static scene (floor, frame, anchors, reference path) rendered once by MuJoCo,
-        with the fixed part of the overlay on it when nothing that moves can pass under it."""
-        self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)
-        self._draw_path(SceneDrawer(self.renderer.scene))
-        img = self.renderer.render()
+        with the fixed part of the overlay on it when nothing that moves can pass under it;
+        without GL, drawn by the same 2-D path as the moving parts."""
+        if self.renderer is None:
+            img = self._backdrop_2d()
+        else:
+            self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)
+            self._draw_path(SceneDrawer(self.renderer.scene))
+            img = self.renderer.render()
         self.floor = np.median(np.concatenate([img[:4, :4], img[-4:, -4:]]).reshape(-1, 3), axis=0)
         if self.static_clear:
             self._static_overlay(img)
+        return img
+
+    BACKDROP_2D = {"floor": (240, 240, 235), "frame": (115, 115, 128), "anchor": (191, 38, 38)}
+
+    def _backdrop_2d(self) -> np.ndarray:
+        """The static scene without GL: the floor's colour, the frame's edges, the anchors
+        and the reference path, through the camera's projection (the model's sizes)."""
+        cam, c = self.camera, self.BACKDROP_2D
+        img = np.empty((self.height, self.width, 3), dtype=np.uint8)
+        img[:] = c["floor"]
+        a = cam.pixels(self.anchors)
+        edge = max(1.0, 2 * cam.radius(self.anchors[0], 0.004))
+        polyline(img, np.vstack([a, a[:1]]), c["frame"], edge)
+        for p in a:
+            disc(img, p, cam.radius(self.anchors[0], 0.012), c["anchor"])
+        if len(self.path) > 1:
+            polyline(img, cam.pixels(self.path), np.array(REFERENCE_RGBA[:3]) * 255, 2.0)
         return img
 
     def _draw_path(self, draw) -> None:

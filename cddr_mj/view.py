@@ -63,6 +63,13 @@ def play(cfg, record, viewer, m, d, speed: float = 1.0, fps: float = 60.0, clock
     return shown
 
 
+def _shown_plant(names: list[str]) -> str:
+    """The first plant with forces (the physics plant), else the first."""
+    from .registry import plants
+
+    return next((p for p in names if getattr(plants.get(p), "forces", False)), names[0])
+
+
 def _record(a, argv_run):
     """(cfg, record) to show: a run directory's, or a fresh simulation of the run options."""
     from . import api
@@ -70,7 +77,7 @@ def _record(a, argv_run):
 
     if a.replay:
         res = api.load_run(a.replay)
-        plant = a.plant or ("physics" if "physics" in res.records else next(iter(res.records)))
+        plant = a.plant or _shown_plant(list(res.records))
         if plant not in res.records:
             raise ConfigError(f"--plant {plant}: the run has {', '.join(res.records)}")
         controller = a.controller or next(iter(res.records[plant]))
@@ -82,8 +89,7 @@ def _record(a, argv_run):
 
     ra = parse(argv_run)
     cfg = config_from_args(ra)
-    plant = "physics" if "physics" in cfg.plant_names else cfg.plant_names[0]
-    return cfg, simulate(cfg, cfg.controller_names[0], plant)
+    return cfg, simulate(cfg, cfg.controller_names[0], _shown_plant(list(cfg.plant_names)))
 
 
 def main(argv: list[str] | None = None) -> int:

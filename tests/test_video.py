@@ -260,3 +260,36 @@ def test_encode_keeps_colours_and_frame_count(tmp_path):
         assert np.abs(got.astype(float).mean(axis=(0, 1)) - want[0, 0]).max() < 4  # BT.601 both ways
     with pytest.raises(ValueError, match="shape"):
         encode(tmp_path / "bad.mp4", [np.zeros((48, 64, 3), np.uint8), np.zeros((40, 64, 3), np.uint8)], (48, 64), 10)
+
+
+def test_without_gl_the_2d_path_draws_the_backdrop_and_the_run_writes_its_video(tmp_path, monkeypatch, capsys):
+    """No GL backend (select_backend refusing, as on a machine with pip alone): the paper
+    robot's video is still written, the log says which path drew it, and no GL context is
+    made; a robot file, which MuJoCo draws, is refused in one line naming the fix."""
+    from cddr_mj import rendering
+    from cddr_mj.rendering import GLUnavailable
+    from cddr_mj.run import main
+
+    def refuse(meanwhile=None):
+        if meanwhile:
+            meanwhile()
+        raise GLUnavailable("no OpenGL backend works (egl: test; osmesa: test); install Mesa's EGL")
+
+    monkeypatch.setattr(rendering, "select_backend", refuse)
+    monkeypatch.setattr(rendering, "_NO_GL", None)
+    made = []
+    import mujoco
+
+    real = mujoco.Renderer
+    monkeypatch.setattr(mujoco, "Renderer", lambda *a, **k: made.append(1) or real(*a, **k))
+    assert main(["square", "--duration", "2", "--controllers", "pi", "--no-figures", "--workers", "1",
+                 "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert "[video] no GL backend: the 2-D path (OpenCV) draws the backdrop too" in err
+    (run,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    assert (run / "video.mp4").stat().st_size > 5_000 and made == []
+    monkeypatch.setattr(rendering, "_NO_GL", None)
+    assert main(["square", "--robot", "kntu", "--duration", "1", "--quiet", "--out", str(tmp_path / "k")]) == 2
+    line = capsys.readouterr().err.strip().splitlines()
+    assert len(line) == 1 and "the video of robot kntu is drawn by MuJoCo's renderer, and no OpenGL" in line[0]
+    rendering.set_no_gl(None)
