@@ -442,17 +442,38 @@ def execute(spec: Spec, study_dir: Path, workers: int | None = None, scheduler: 
 
 # ---- the report ----
 
+BOOTSTRAP = 1000  # resamples of the percentile bootstrap
+LEVEL = 0.95
+
+
+def bootstrap_ci(values, stat, seed=0, resamples: int = BOOTSTRAP, level: float = LEVEL) -> tuple[float, float]:
+    """The percentile bootstrap interval of stat(values) (resampling the values with
+    replacement, seeded: the same table gives the same interval)."""
+    v = np.asarray(values, dtype=float)
+    if len(v) < 2:
+        return (np.nan, np.nan)
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, len(v), (resamples, len(v)))
+    boot = np.array([stat(v[i]) for i in idx])
+    a = (1 - level) / 2
+    return float(np.quantile(boot, a)), float(np.quantile(boot, 1 - a))
+
+
 def summary(df):
-    """mean / p5 / p50 / p95 of ISE, max deviation and min tension per (scenario, plant, controller)."""
+    """mean / p5 / p50 / p95 of ISE, max deviation and min tension per (scenario, plant,
+    controller), with bootstrap 95 % intervals of the ISE's p50 and p95."""
     ok = df[df["status"] == "ok"]
     out = []
-    for (sc, pl, c), g in ok.groupby(["scenario", "plant", "controller"], sort=True):
+    for k, ((sc, pl, c), g) in enumerate(ok.groupby(["scenario", "plant", "controller"], sort=True)):
         row = {"scenario": sc, "plant": pl, "controller": c, "runs": len(g)}
         for m in ("ise", "max_deviation", "tension_min"):
             v = g[m].dropna().to_numpy()
             for name, fn in (("mean", np.mean), ("p5", lambda a: np.percentile(a, 5)), ("p50", np.median),
                              ("p95", lambda a: np.percentile(a, 95))):
                 row[f"{m}_{name}"] = float(fn(v)) if len(v) else np.nan
+        v = g["ise"].dropna().to_numpy()
+        for q in (50, 95):
+            row[f"ise_p{q}_lo"], row[f"ise_p{q}_hi"] = bootstrap_ci(v, lambda a, q=q: np.percentile(a, q), seed=[k, q])
         out.append(row)
     import pandas as pd
 
@@ -469,9 +490,36 @@ def rank_first(df):
         wide = g.pivot_table(index="sample", columns="controller", values="ise")
         wide = wide.dropna()
         best = wide.idxmin(axis=1)
-        for c in wide.columns:
-            out.append({"scenario": sc, "plant": pl, "controller": c, "p_first": float(np.mean(best == c)), "samples": len(wide)})
+        for j, c in enumerate(wide.columns):
+            first = (best == c).to_numpy(dtype=float)
+            lo, hi = bootstrap_ci(first, np.mean, seed=[j, len(out)])
+            out.append({"scenario": sc, "plant": pl, "controller": c, "p_first": float(np.mean(first)),
+                        "p_first_lo": lo, "p_first_hi": hi, "samples": len(wide)})
     return pd.DataFrame(out)
+
+
+def p95_finding(g, lab) -> str:
+    """The lowest-p95 sentence of one (scenario, plant) group, stated only where the best
+    controller's interval lies below every other's; otherwise how many samples would settle it
+    (the intervals narrow as 1/√n)."""
+    g = g.sort_values("ise_p95")
+    best, rest = g.iloc[0], g.iloc[1:]
+    head = f"{best.scenario}, {best.plant}: "
+    if not len(rest):
+        return head + f"only {lab(best.controller)} ran."
+    runner = rest.iloc[0]
+    if np.isfinite(best.ise_p95_hi) and all(best.ise_p95_hi < r.ise_p95_lo for r in rest.itertuples()):
+        return (head + f"lowest p95 ISE {lab(best.controller)} ({best.ise_p95:.4g}, 95 % interval "
+                f"[{best.ise_p95_lo:.4g}, {best.ise_p95_hi:.4g}]), below every other controller's interval.")
+    gap = runner.ise_p95 - best.ise_p95
+    width = (best.ise_p95_hi - best.ise_p95_lo) / 2 + (runner.ise_p95_hi - runner.ise_p95_lo) / 2
+    if not (np.isfinite(width) and gap > 0):
+        need = "more samples"
+    else:
+        need = f"about {int(np.ceil(best.runs * (width / gap) ** 2))} samples"
+    return (head + f"the sample is too small to name the lowest p95 ISE: {lab(best.controller)} {best.ise_p95:.4g} "
+            f"[{best.ise_p95_lo:.4g}, {best.ise_p95_hi:.4g}] and {lab(runner.controller)} {runner.ise_p95:.4g} "
+            f"[{runner.ise_p95_lo:.4g}, {runner.ise_p95_hi:.4g}] overlap; {need} would settle it.")
 
 
 PERMUTATIONS = 999
@@ -548,21 +596,29 @@ def report(study_dir: Path) -> str:
              f"Uncertain: {', '.join(spec.uncertain) or 'none'}; grid: {', '.join(spec.grid) or 'none'}.", "",
              f"## ISE (x + y), max deviation after {TRANSIENT_S:g} s (m), min tension after {TRANSIENT_S:g} s (N): "
              "mean / p5 / p50 / p95", ""]
+    def cell(x, m, q):
+        v = f"{getattr(x, f'{m}_{q}'):.4g}"
+        if m == "ise" and q in ("p50", "p95"):  # with its bootstrap 95 % interval
+            v += f" [{getattr(x, f'ise_{q}_lo'):.3g}, {getattr(x, f'ise_{q}_hi'):.3g}]"
+        return v
+
     rows = [[x.scenario, x.plant, lab(x.controller), str(x.runs)]
-            + [f"{getattr(x, f'{m}_{q}'):.4g}" for m in ("ise", "max_deviation", "tension_min") for q in ("mean", "p5", "p50", "p95")]
+            + [cell(x, m, q) for m in ("ise", "max_deviation", "tension_min") for q in ("mean", "p5", "p50", "p95")]
             for x in s.itertuples()]
     parts += [markdown_table(["scenario", "plant", "controller", "runs"] + [f"{m} {q}" for m in ("ISE", "max dev", "min T")
-                                                                          for q in ("mean", "p5", "p50", "p95")], rows), ""]
+                                                                          for q in ("mean", "p5", "p50", "p95")], rows),
+              "", f"ISE p50 and p95 with their percentile-bootstrap {LEVEL:.0%} intervals ({BOOTSTRAP} resamples of the "
+              "samples); P(first) likewise.", ""]
     parts += ["## Probability of the lowest ISE", ""]
-    parts += [markdown_table(["scenario", "plant", "controller", "P(first)", "samples"],
-                             [[x.scenario, x.plant, lab(x.controller), f"{x.p_first:.3f}", str(x.samples)] for x in r.itertuples()]), ""]
+    parts += [markdown_table(["scenario", "plant", "controller", "P(first)", "95 % interval", "samples"],
+                             [[x.scenario, x.plant, lab(x.controller), f"{x.p_first:.3f}",
+                               f"[{x.p_first_lo:.3f}, {x.p_first_hi:.3f}]", str(x.samples)] for x in r.itertuples()]), ""]
     findings = []
     for (sc, pl), g in s.groupby(["scenario", "plant"]):
         spread = (g["ise_p95"] - g["ise_p5"]) / g["ise_p50"]
-        best = g.loc[g["ise_p95"].idxmin()]
         steady = g.loc[spread.idxmin()]
-        findings.append(f"- {sc}, {pl}: lowest p95 ISE {lab(best.controller)} ({best.ise_p95:.4g}); narrowest relative "
-                        f"spread (p95 − p5)/p50 {lab(steady.controller)} ({spread.min():.3f}); spread of each: "
+        findings.append(f"- {p95_finding(g, lab)} Relative spread (p95 − p5)/p50: narrowest {lab(steady.controller)} "
+                        f"({spread.min():.3f}); each: "
                         + ", ".join(f"{lab(c)} {v:.3f}" for c, v in zip(g["controller"], spread)) + ".")
     parts += ["## What the numbers show", "", *findings, ""]
     if len(dr):

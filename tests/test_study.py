@@ -186,3 +186,44 @@ def test_drivers_by_hand_and_only_those_a_plant_uses():
     assert set(dr[dr.plant == "kinematic"].parameter) == {"applied.delay"}
     phys = dr[(dr.plant == "physics") & (dr.parameter == "applied.mass")].iloc[0]
     assert phys.spearman_ise == pytest.approx(1.0) and phys.p_value < 0.01 and phys.samples == 6
+
+
+def test_summary_p_first_and_the_p95_finding_by_hand():
+    """Hand-made rows: the summary's percentiles and their bootstrap intervals contain the
+    estimate; P(first) counts the samples each controller wins; the finding names the best
+    only where its interval lies below the others', else says the sample is too small."""
+    rows = []
+    for i in range(40):
+        rows += [{"sample": i, "scenario": "step", "plant": "kinematic", "controller": c, "status": "ok", "ise": v,
+                  "max_deviation": 0.0, "tension_min": np.nan}
+                 for c, v in (("pi", 1.0 + 0.01 * i), ("smc", 2.0 + 0.01 * i), ("fuzzy_smc", 1.0 + 0.011 * i))]
+    df = pd.DataFrame(rows)
+    s = study.summary(df).set_index("controller")
+    assert s.loc["pi", "ise_p50"] == pytest.approx(1.195) and s.loc["smc", "ise_p95"] == pytest.approx(2.0 + 0.3705)
+    for c in ("pi", "smc", "fuzzy_smc"):
+        assert s.loc[c, "ise_p95_lo"] <= s.loc[c, "ise_p95"] <= s.loc[c, "ise_p95_hi"]
+    r = study.rank_first(df).set_index("controller")
+    assert r.loc["pi", "p_first"] == pytest.approx(39 / 40) and r.loc["smc", "p_first"] == 0.0  # sample 0: a tie, pi first
+    assert r.loc["pi", "p_first_lo"] <= r.loc["pi", "p_first"] <= r.loc["pi", "p_first_hi"]
+    lab = str
+    g = study.summary(df[df.controller != "fuzzy_smc"])
+    assert "lowest p95 ISE pi" in study.p95_finding(g, lab) and "below every other" in study.p95_finding(g, lab)
+    close = study.p95_finding(study.summary(df[df.controller != "smc"]), lab)
+    assert "the sample is too small to name the lowest p95 ISE" in close and "samples would settle it" in close
+
+
+def test_a_batch_whose_runs_differ_in_gains_equals_single_runs():
+    """simulate_batch over runs with different controller gains, masses and substeps: each
+    record equals simulate's for its own config, bitwise."""
+    import cddr_mj
+    from cddr_mj.batch import simulate_batch
+    from cddr_mj.simulation import simulate as single
+
+    cfgs = [cddr_mj.config("step", duration=1.0, controllers=("smc",), plants=("physics",), lam=lam, k1=k1, mass=m)
+            for lam, k1, m in ((0.5, 1.0, 0.1), (0.8, 1.4, 0.1), (0.3, 0.5, 0.05), (0.6, 0.8, 0.2))]
+    assert len({c.robot.physics_substeps for c in cfgs}) == 3  # 0.05 kg and 0.2 kg step differently
+    for cfg, rec in zip(cfgs, simulate_batch(cfgs, "smc")):
+        want = single(cfg, "smc", "physics")
+        np.testing.assert_array_equal(rec.position_dense, want.position_dense)
+        np.testing.assert_array_equal(rec.tension_dense, want.tension_dense)
+        np.testing.assert_array_equal(rec.command, want.command)
