@@ -10,6 +10,7 @@ import numpy as np
 
 from .record import RunRecord
 from .registry import controllers
+from .registry import plants as plants_registry
 
 AXES = ("x", "y")  # the paper's robot; a record names its own (RunRecord.coords)
 SLACK_TENSION = 1e-3  # N: a cable pulling less than this counts as slack
@@ -189,3 +190,19 @@ def compare_plants(kin: RunRecord, phys: RunRecord) -> dict[str, float]:
         raise ValueError("trajectories are on different grids")
     dev = position_deviation(phys.position_dense - kin.position_dense, kin.coords)
     return {"max_deviation": float(dev.max()), "rms_deviation": float(np.sqrt(np.mean(dev**2)))}
+
+
+def video_plant(results) -> str | None:
+    """The plant whose runs the video shows: the first one with forces (cable tensions)."""
+    for plant, d in results.records.items():
+        if any(r.tension_dense is not None for r in d.values()):
+            return plant
+    return None
+
+
+def ghost_plant(results) -> str | None:
+    """The ideal plant whose runs are drawn as ghosts."""
+    for plant in results.records:
+        if getattr(plants_registry.get(plant), "ideal", False):
+            return plant
+    return None

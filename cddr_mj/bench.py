@@ -408,6 +408,9 @@ BENCHES = {"physics": bench_physics, "convergence": bench_convergence, "tension"
 
 def main(argv: list[str] | None = None) -> int:
     names = (argv if argv is not None else sys.argv[1:]) or list(BENCHES)
+    if any(n in ("-h", "--help") for n in names):
+        print(__doc__.strip() + "\n\nbenches: " + ", ".join(BENCHES))
+        return 0
     for n in names:
         if n not in BENCHES:
             print(f"python -m cddr_mj.bench: error: unknown bench {n!r}; choose from {', '.join(BENCHES)}", file=sys.stderr)

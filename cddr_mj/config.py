@@ -13,18 +13,12 @@ from typing import Any, Callable
 import numpy as np
 
 from .errors import ConfigError, check_number
+from .paperdata import PAPER_ANCHORS  # Table 2 (its home: the paper's data)
 from . import registry
 
 __all__ = ["ConfigError", "RobotConfig", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
            "RunConfig", "PAPER_ANCHORS", "option", "pair", "points"]
 
-# Table 2 of the paper: motor (anchor) positions, metres, in the order A1..A4.
-PAPER_ANCHORS: tuple[tuple[float, float], ...] = (
-    (-0.35, -0.35),
-    (0.35, -0.35),
-    (0.35, 0.35),
-    (-0.35, 0.35),
-)
 DEFAULT_CONTROLLERS: tuple[str, ...] = ("pi", "smc", "fuzzy_smc")
 DEFAULT_PLANTS: tuple[str, ...] = ("kinematic", "physics")
 DEFAULT_SCENARIO = "square"

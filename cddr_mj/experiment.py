@@ -15,9 +15,10 @@ from . import __version__
 from .analysis import compare_plants, metrics
 from .config import RunConfig
 from .record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
-from .references import check_reference
+from .references import check_reference, dense_path
 from .report import comparison_key, comparison_pairs, run_report
 from .rundir import run_directory, utc_stamp, write_json
+from .jobs import fork_context
 from .simulation import simulate
 
 
@@ -125,18 +126,6 @@ def validate(cfg: RunConfig) -> None:
         check_points(dense_path(cfg), cfg.robot)
 
 
-def dense_path(cfg: RunConfig, per_segment: int = 50):
-    """The reference path's vertices and points along its segments, (N, m)."""
-    from .references import path_points, run_reference
-
-    pts = path_points(run_reference(cfg), cfg.scenario.duration, cfg.timing.ts)
-    if len(pts) < 2:
-        return np.vstack([pts, [cfg.scenario.start]])
-    s = np.linspace(0.0, 1.0, per_segment + 1)[:, None]
-    along = [p0 + s * (p1 - p0) for p0, p1 in zip(pts[:-1], pts[1:])]
-    return np.vstack([*along, [cfg.scenario.start]])
-
-
 def _progress(total: int, desc: str, quiet: bool):
     if quiet or not sys.stderr.isatty():
         return None
@@ -148,12 +137,6 @@ def _progress(total: int, desc: str, quiet: bool):
 def _simulate_pair(args) -> RunRecord:
     cfg, ctrl, plant = args
     return simulate(cfg, ctrl, plant)
-
-
-def fork_context():
-    import multiprocessing as mp
-
-    return mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
 
 
 def analyse(cfg: RunConfig, records: dict[str, dict[str, RunRecord]]) -> Results:

@@ -18,7 +18,7 @@ def surface_grid(output_points: int, n: int = 121):
 
 def write_fuzzy_figures(params, out: Path, plt) -> list[Path]:
     """fuzzy_surface_3d, fuzzy_surface_heatmap, fuzzy_membership (.png) and fuzzy_surface.npz."""
-    from .plots import COLUMN, PAGE, save_figure
+    from .figstyle import COLUMN, PAGE, save_figure
 
     g, s = surface_grid(params.output_points)
     np.savez(out / "fuzzy_surface.npz", e=g, integral=g, s=s,

@@ -10,6 +10,13 @@ from typing import Callable, Sequence
 Job = Callable[[], None]
 
 
+
+def fork_context():
+    """multiprocessing's fork context where the platform has one (else None: run here)."""
+    import multiprocessing as mp
+
+    return mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+
 def _worker(jobs: Sequence[Job], counter, finish: Sequence[Callable[[], None]], errors) -> None:
     """Take jobs until none is left; a failure is written to `errors/<pid>.txt` (its one
     line, then the traceback) for the parent to report, and ends this worker."""
@@ -45,8 +52,6 @@ def run_jobs(jobs: Sequence[Job], workers: int, finish: Sequence[Callable[[], No
     meanwhile. `finish` runs in each process after its last job (closing what the jobs kept
     open). A failed job fails the whole: RuntimeError in a worker, the job's own exception
     here."""
-    from .experiment import fork_context
-
     ctx = fork_context()
     if workers <= 1 or not jobs or ctx is None or (len(jobs) == 1 and not here):
         _run_here([*jobs, *here], finish)

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .config import PAPER_ANCHORS, ConfigError
+from .errors import ConfigError
+from .paperdata import PAPER_ANCHORS
 
 
 def as_anchors(anchors=PAPER_ANCHORS) -> np.ndarray:

@@ -110,36 +110,3 @@ def poles_table(cfg, delays=(0, 1, 2)) -> list[Poles]:
             continue
         out += [closed_loop_poles(c, p, cfg.timing.ts, d) for d in delays]
     return out
-
-
-def poles_markdown(rows: list[Poles]) -> str:
-    from .report import label, markdown_table
-
-    def fmt(v, spec):
-        return "—" if v is None else format(v, spec)
-
-    return markdown_table(
-        ["controller", "delay (samples)", "Kp (1/s)", "Ki (1/s²)", "largest |z|", "stable", "dominant pole",
-         "period s", "time constant s"],
-        [[label(r.controller), str(r.delay), f"{r.kp:.4g}", f"{r.ki:.4g}", f"{r.radius:.7f}",
-          "yes" if r.radius < 1 else "no", f"{r.dominant.real:.4f} {'+' if r.dominant.imag >= 0 else '−'} "
-          f"{abs(r.dominant.imag):.4f}j", fmt(r.period_s, ".3g"), fmt(r.time_constant_s, ".3g")] for r in rows])
-
-
-def poles_findings(rows: list[Poles]) -> list[str]:
-    """One sentence per controller, from the table's numbers: up to which delay it is stable."""
-    from .report import label
-
-    out = []
-    for c in dict.fromkeys(r.controller for r in rows):
-        mine = sorted((r for r in rows if r.controller == c), key=lambda r: r.delay)
-        stable = [r.delay for r in mine if r.radius < 1]
-        first_bad = next((r for r in mine if r.radius >= 1), None)
-        if first_bad is None:
-            out.append(f"- {label(c)}: stable at every delay tabled (largest |z| {max(r.radius for r in mine):.4f}).")
-        else:
-            ok = f"stable with {max(stable)} sample(s) of delay or fewer" if stable else "unstable even without delay"
-            per = f", oscillating with a period of {first_bad.period_s:.3g} s" if first_bad.period_s else ""
-            out.append(f"- {label(c)}: {ok}; with {first_bad.delay} the largest |z| is {first_bad.radius:.7f}{per} "
-                       "(as a linear loop: saturation and the physics plant's losses may hold it in a bounded cycle).")
-    return out

@@ -152,10 +152,10 @@ def sweep_table(sweep: dict) -> str:
 
 
 def sweep_figure(sweep: dict, path: Path) -> Path:
-    from .plots import PAGE, _plt, save_figure
+    from .figstyle import PAGE, pyplot, save_figure
     from .registry import controllers
 
-    plt = _plt()
+    plt = pyplot()
     names = list(sweep)
     fig, axes = plt.subplots(1, len(names), figsize=(PAGE, 2.4), squeeze=False)
     for ax, name in zip(axes[0], names):
@@ -367,7 +367,7 @@ def build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, fi
               "", "## Assumption study (kinematic plant, ISE of x)", "", assumption_table(assumptions), sampled_row(runs_by_test),
               "", *fuzzy_findings(), ""]
     if poles:
-        from .linear import poles_findings, poles_markdown
+        from .report import poles_findings, poles_markdown
 
         parts += ["## Linear analysis (sampled kinematic plant, per axis)", "",
                   "Each controller's law linearised about e = ∫e = 0 on P_{k+1} = P_k + Ts·v_k, the controller "

@@ -1,9 +1,16 @@
 """What the paper (shared/paper.md) prints, as data: Tables 4 and 5, the Δ columns and
-the ranking it reports. Table 1 is `fuzzy.RULE_TABLE`, Table 2 `config.PAPER_ANCHORS`,
+the ranking it reports. Table 1 is `fuzzy.RULE_TABLE`, Table 2 `PAPER_ANCHORS` (here),
 Table 3 `controllers.TABLE3`."""
 
 from __future__ import annotations
 
+# Table 2 of the paper: motor (anchor) positions, metres, in the order A1..A4.
+PAPER_ANCHORS: tuple[tuple[float, float], ...] = (
+    (-0.35, -0.35),
+    (0.35, -0.35),
+    (0.35, 0.35),
+    (-0.35, 0.35),
+)
 PAPER_CONTROLLERS = ("pi", "smc", "fuzzy_smc")
 PAPER_TESTS = ("step", "square")
 # Tables 4 and 5 as printed (X and Y rows are equal in the paper).

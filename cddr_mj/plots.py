@@ -9,29 +9,10 @@ from pathlib import Path
 import numpy as np
 
 from .analysis import position_deviation, slack
+from .figstyle import COLUMN, DPI, MAX_POINTS, PAGE, draw_frame, pyplot, save_figure  # noqa: F401  (the figures' style)
 from .registry import controllers as controller_registry
 from .rendering import REFERENCE_RGBA
 from .report import comparison_pairs, label
-
-COLUMN, PAGE = 3.5, 7.2  # inches
-DPI = 200
-MAX_POINTS = 4000
-
-
-def _plt():
-    """pyplot on the Agg backend with the house style (call before making figures)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    plt.rcParams.update({
-        "font.size": 8, "axes.titlesize": 8, "axes.labelsize": 8, "legend.fontsize": 7,
-        "xtick.labelsize": 7, "ytick.labelsize": 7, "lines.linewidth": 1.0, "axes.grid": True,
-        "grid.alpha": 0.3, "savefig.dpi": DPI, "figure.constrained_layout.use": True,
-    })
-    return plt
-
 
 def _col(c):
     return controller_registry.color(c)[:3]
@@ -50,31 +31,10 @@ def _envelope(y: np.ndarray, step: int) -> np.ndarray:
     return pad.reshape(-1, step).max(axis=1)
 
 
-def save_figure(fig, path: Path) -> Path:
-    """Write a figure and free it: the one place figures are saved."""
-    import matplotlib.pyplot as plt
-
-    # zlib level 1: a figure's PNG is about 9 % larger than at the default 6, and savefig
-    # (drawing included) takes about 70 % of the time (the tension figure: 0.70 -> 0.50 s)
-    fig.savefig(path, pil_kwargs={"compress_level": 1})
-    plt.close(fig)
-    return Path(path)
-
-
 def _finish(fig, out: Path | None, name: str):
     """A builder's last step: with out=None return the Figure (for notebooks), else save it
     as out/name and return the path."""
     return fig if out is None else save_figure(fig, Path(out) / name)
-
-
-def _frame(ax, anchors):
-    anchors = np.asarray(anchors, dtype=float)[:, :2]
-    if len(anchors) != 4:  # any robot: the anchors' outline in the x-y plane, by angle about their centre
-        c = anchors.mean(axis=0)
-        anchors = anchors[np.argsort(np.arctan2(*(anchors - c).T[::-1]))]
-    a = np.vstack([anchors, anchors[:1]])
-    ax.plot(a[:, 0], a[:, 1], color="0.6", lw=0.8)
-    ax.plot(anchors[:, 0], anchors[:, 1], "s", color="0.4", ms=3)
 
 
 def xy_paths(results, out: Path, plt) -> Path:
@@ -84,7 +44,7 @@ def xy_paths(results, out: Path, plt) -> Path:
     for ax, plant in zip(axes[0], plants):
         runs = results.records[plant]
         first = next(iter(runs.values()))
-        _frame(ax, anchors)
+        draw_frame(ax, anchors)
         ax.plot(*first.reference_dense[_thin(len(first.t_dense)), :2].T, "--", color=REFERENCE_RGBA[:3], lw=1.0,
                 label="reference")
         for c, tr in runs.items():
@@ -200,7 +160,7 @@ def cables(results, out: Path, plt, plants=None) -> list[Path]:
 
 def tensions(results, out: Path, plt) -> Path | None:
     """Cable tensions on the plant with forces, the whole run and its first seconds; slack shaded."""
-    from .video import video_plant
+    from .analysis import video_plant
 
     plant = video_plant(results)
     if plant is None:
@@ -281,7 +241,7 @@ def figure_builders(results) -> list:
     ]
     if cfg.robot.taut and any(r.tension_dense is not None for d in results.records.values() for r in d.values()):
         def workspace(out, plt):
-            from .experiment import dense_path
+            from .references import dense_path
             from .workspace import feasibility_map, robot_map, write
 
             ws = feasibility_map(cfg.robot) if cfg.robot.paper_robot else robot_map(cfg.robot, 61, dict(
@@ -294,11 +254,11 @@ def figure_builders(results) -> list:
 
 def figure_jobs(results, out: Path) -> list:
     """One job per builder: draw and save into `out` (for jobs.run_jobs)."""
-    return [lambda b=b: b(Path(out), _plt()) for b in figure_builders(results)]
+    return [lambda b=b: b(Path(out), pyplot()) for b in figure_builders(results)]
 
 
 def write_figures(results, out: Path) -> list[Path]:
-    plt = _plt()
+    plt = pyplot()
     files = []
     for b in figure_builders(results):
         got = b(Path(out), plt)
@@ -310,7 +270,7 @@ def figure(results, kind: str = "xy"):
     """A matplotlib Figure of a run (not saved): 'xy', 'time', 'error' or 'tensions'."""
     from .errors import ConfigError
 
-    plt = _plt()
+    plt = pyplot()
     if kind == "xy":
         return xy_paths(results, None, plt)
     if kind == "time":

@@ -330,3 +330,13 @@ def check_reference(sc, ts: float, anchors, margin: float) -> None:
         s = np.clip(((a - p0) @ d) / max(float(d @ d), 1e-300), 0.0, 1.0)  # closest point to each anchor
         for q in p0 + s[:, None] * d:
             check_workspace(q, anchors, margin, what=f"path segment ({p0[0]:g}, {p0[1]:g}) -> ({p1[0]:g}, {p1[1]:g})")
+
+
+def dense_path(cfg, per_segment: int = 50):
+    """The reference path's vertices and points along its segments, (N, m)."""
+    pts = path_points(run_reference(cfg), cfg.scenario.duration, cfg.timing.ts)
+    if len(pts) < 2:
+        return np.vstack([pts, [cfg.scenario.start]])
+    s = np.linspace(0.0, 1.0, per_segment + 1)[:, None]
+    along = [p0 + s * (p1 - p0) for p0, p1 in zip(pts[:-1], pts[1:])]
+    return np.vstack([*along, [cfg.scenario.start]])

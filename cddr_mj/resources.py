@@ -65,8 +65,6 @@ def check(cfg, out: Path | None = None) -> None:
 
 def check_ffmpeg() -> str:
     """The ffmpeg the video will use, checked to run; else a one-line refusal."""
-    from .video import find_ffmpeg
-
     try:
         exe = find_ffmpeg()
         r = subprocess.run([exe, "-version"], capture_output=True, timeout=30)
@@ -81,3 +79,13 @@ def drop_unused_gl() -> None:
     """A run that renders nothing must not fail on a bad MUJOCO_GL: forget it before MuJoCo loads."""
     if os.environ.get("MUJOCO_GL") not in (None, "egl", "osmesa", "glfw"):
         os.environ.pop("MUJOCO_GL", None)
+
+
+def find_ffmpeg() -> str:
+    """The system ffmpeg if there is one, else imageio-ffmpeg's bundled binary."""
+    exe = shutil.which("ffmpeg")
+    if exe:
+        return exe
+    import imageio_ffmpeg
+
+    return imageio_ffmpeg.get_ffmpeg_exe()

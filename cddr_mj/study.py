@@ -634,7 +634,8 @@ def report(study_dir: Path) -> str:
         parts += ["All correlations: drivers.csv. Figures: study_ise.png (ECDF of ISE per controller).", ""]
     delays = sorted({int(v) for v in df["applied.delay"].dropna()}) if "applied.delay" in df else [0]
     try:
-        from .linear import poles_findings, poles_markdown, poles_table
+        from .linear import poles_table
+        from .report import poles_findings, poles_markdown
 
         poles = poles_table(sample_config(spec, spec.scenarios[0], 0), delays=tuple(delays))
     except (ConfigError, ValueError):
@@ -650,10 +651,10 @@ def report(study_dir: Path) -> str:
 
 
 def _ecdf_figure(df, path: Path):
-    from .plots import PAGE, _plt, save_figure
+    from .figstyle import PAGE, pyplot, save_figure
     from .registry import controllers
 
-    plt = _plt()
+    plt = pyplot()
     ok = df[df["status"] == "ok"]
     groups = sorted(ok.groupby(["scenario", "plant"]).groups)
     if not groups:

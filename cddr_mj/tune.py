@@ -193,9 +193,9 @@ def tune(cfg: RunConfig, controller: str, plant: str | None = None, names: Seque
 def landscape_figure(result: TuneResult, path: Path, title: str) -> Path | None:
     if len(result.grid_axes) < 2:
         return None
-    from .plots import COLUMN, _plt, save_figure
+    from .figstyle import COLUMN, pyplot, save_figure
 
-    plt = _plt()
+    plt = pyplot()
     a, b = result.grid_axes
     z = np.array(result.grid_values)
     fig, ax = plt.subplots(figsize=(COLUMN * 1.15, COLUMN))

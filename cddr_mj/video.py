@@ -5,44 +5,19 @@ ISE. Frames are rendered once each and streamed to ffmpeg, so memory stays flat.
 
 from __future__ import annotations
 
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from .analysis import SLACK_TENSION, running_ise as _running_ise
+from .analysis import SLACK_TENSION, ghost_plant, video_plant  # noqa: F401  (video_plant: part of this module's API)
+from .analysis import running_ise as _running_ise
+from .resources import find_ffmpeg
 from .raster import Camera, disc, fill, line, polyline, ring
 from .registry import controllers as controller_registry
 from .registry import plants as plant_registry
 from .rendering import GHOST_ALPHA, REFERENCE_RGBA, GLUnavailable, SceneDrawer, mark_gl_used, no_gl, scene_option, to3
 from .report import label
-
-
-def video_plant(results) -> str | None:
-    """The plant whose runs the video shows: the first one with forces (cable tensions)."""
-    for plant, d in results.records.items():
-        if any(r.tension_dense is not None for r in d.values()):
-            return plant
-    return None
-
-
-def ghost_plant(results) -> str | None:
-    """The ideal plant whose runs are drawn as ghosts."""
-    for plant in results.records:
-        if getattr(plant_registry.get(plant), "ideal", False):
-            return plant
-    return None
-
-
-def find_ffmpeg() -> str:
-    """The system ffmpeg if there is one, else imageio-ffmpeg's bundled binary."""
-    exe = shutil.which("ffmpeg")
-    if exe:
-        return exe
-    import imageio_ffmpeg
-
-    return imageio_ffmpeg.get_ffmpeg_exe()
 
 
 def frame_indices(t_end: float, dt: float, fps: int, speed: float) -> np.ndarray:

@@ -137,17 +137,17 @@ def feasibility_map(robot: RobotConfig, n: int = 121) -> WorkspaceMap:
 
 
 def figure(ws: WorkspaceMap, path_points=None):
-    from .plots import COLUMN, _plt
+    from .figstyle import COLUMN, pyplot
 
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(COLUMN * 1.2, COLUMN))
     m = np.where(ws.feasible, ws.margin, np.nan)
     im = ax.pcolormesh(ws.x, ws.y, m, shading="nearest", cmap="viridis")
     ax.contour(ws.x, ws.y, ws.feasible.astype(float), levels=[0.5], colors="r", linewidths=0.8)
     fig.colorbar(im, ax=ax, label="tension margin [N]")
-    from .plots import _frame
+    from .figstyle import draw_frame
 
-    _frame(ax, np.asarray(ws.robot.anchors))
+    draw_frame(ax, np.asarray(ws.robot.anchors))
     if ws.closure is not None:
         ax.contour(ws.x, ws.y, ws.closure.astype(float), levels=[0.5], colors="k", linewidths=0.8, linestyles=":")
     if path_points is not None and len(path_points):
@@ -169,7 +169,7 @@ def figure(ws: WorkspaceMap, path_points=None):
 
 
 def write(ws: WorkspaceMap, out: Path, path_points=None) -> Path:
-    from .plots import save_figure
+    from .figstyle import save_figure
 
     extra = {} if ws.closure is None else {"closure": ws.closure}
     np.savez(Path(out) / "workspace.npz", x=ws.x, y=ws.y, feasible=ws.feasible, margin=ws.margin, **extra)

@@ -323,3 +323,22 @@ def test_the_readme_python_snippet_runs_as_written_without_mujoco_gl(tmp_path, r
     assert r.returncode == 0, r.stderr[-3000:]
     name, size = r.stdout.split()[-2:]
     assert name.startswith("step-") and int(size) > 10_000
+
+
+@pytest.mark.parametrize("module", ["cddr_mj.run", "cddr_mj.study", "cddr_mj.report", "cddr_mj.workspace",
+                                    "cddr_mj.view", "cddr_mj.bench", "cddr_mj.tune"])
+def test_every_documented_command_answers_help(module):
+    """The commands README documents keep working (each gives its usage and exits 0)."""
+    r = subprocess.run([sys.executable, "-m", module, "--help"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip()
+
+
+def test_every_exported_name_is_there():
+    import cddr_mj.envs  # noqa: F401  registers the Gymnasium environment
+
+    assert set(cddr_mj.__all__) >= {"config", "simulate", "run", "load_run", "SimulationResult", "Controller",
+                                     "Observation", "ConfigError", "controllers", "references", "plants", "register"}
+    for name in cddr_mj.__all__:
+        assert hasattr(cddr_mj, name), name
+    assert callable(cddr_mj.run) and cddr_mj.run.__name__ in ("run", "cddr_mj.run")

@@ -144,16 +144,25 @@ def test_frame_indices_cover_the_run():
     assert len(fast) == 331 and fast[-1] == 110_000
 
 
-def test_no_gl_backend_stops_before_simulating(tmp_path):
+def test_no_gl_backend_the_2d_path_draws_the_paper_robot_and_a_robot_file_stops_before_simulating(tmp_path):
+    """MUJOCO_GL=glx without an X display cannot render: the paper robot's run still writes
+    its video through the 2-D path (and says so); a robot file's video, which MuJoCo draws,
+    is refused in one line naming what to install, before anything is written."""
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     env["MUJOCO_GL"] = "glx"  # no X display here: GLX cannot work
-    r = subprocess.run([sys.executable, "-m", "cddr_mj.run", "step", "--quiet", "--out", str(tmp_path)],
-                       env=env, capture_output=True, text=True, timeout=300)
+    r = subprocess.run([sys.executable, "-m", "cddr_mj.run", "step", "--duration", "2", "--no-figures",
+                        "--out", str(tmp_path / "a")], env=env, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    assert "[video] no GL backend: the 2-D path (OpenCV) draws the backdrop too" in r.stderr
+    (run,) = (tmp_path / "a").iterdir()
+    assert (run / "video.mp4").stat().st_size > 5_000
+    r = subprocess.run([sys.executable, "-m", "cddr_mj.run", "step", "--robot", "kntu", "--quiet", "--out",
+                        str(tmp_path / "b")], env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1, r.stderr
-    assert "libegl1" in lines[0] and "libosmesa6" in lines[0] and "--no-video" in lines[0]
-    assert list(tmp_path.iterdir()) == []
+    assert "robot kntu is drawn by MuJoCo's renderer" in lines[0] and "libegl1" in lines[0] and "--no-video" in lines[0]
+    assert not (tmp_path / "b").exists() or list((tmp_path / "b").iterdir()) == []
 
 
 @pytest.mark.parametrize("renderer", ["raster", "mujoco"])
