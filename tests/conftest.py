@@ -28,6 +28,16 @@ def requires_gl():
     return GL_BACKEND
 
 
+def needs(what: str, present: bool, why: str) -> None:
+    """A test's system requirement (GL, a system ffmpeg, a browser): missing, it fails naming
+    what to install; with CDDR_ALLOW_NO_GL=1 (a machine with pip alone) it is skipped, saying why."""
+    if present:
+        return
+    if os.environ.get("CDDR_ALLOW_NO_GL") == "1":
+        pytest.skip(f"no {what}: {why}")
+    pytest.fail(f"no {what}: {why}")
+
+
 def pytest_collection_modifyitems(config, items):
     """Under mutmut (`./dev mutate`) a mutant's tests run fastest first, by the durations of
     mutmut's own stats pass: the run stops at the first failure, so a killed mutant costs

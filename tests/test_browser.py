@@ -16,7 +16,9 @@ def browser():
     from selenium.webdriver.chrome.service import Service
 
     exe, drv = shutil.which("chromium"), shutil.which("chromedriver")
-    assert exe and drv, "install Debian's chromium and chromium-driver (./dev does)"
+    from conftest import needs
+
+    needs("browser", bool(exe and drv), "install Debian's chromium and chromium-driver (./dev test does)")
     opts = webdriver.ChromeOptions()
     opts.binary_location = exe
     for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage", "--window-size=1280,2000",

@@ -30,18 +30,20 @@ def rgb(c):
 def read_video(path):
     import mediapy
 
+    from conftest import needs
+
     exe = shutil.which("ffmpeg")
-    assert exe, "Debian's ffmpeg must be installed (./dev installs it)"
+    needs("system ffmpeg", bool(exe), "mediapy.read_video needs a system ffmpeg 5-7 (Debian's ffmpeg; ./dev test "
+          "installs it)")
     mediapy.set_ffmpeg(exe)  # imageio-ffmpeg's ffmpeg 9 cannot read_video
     return mediapy.read_video(path)
 
 
 @pytest.fixture(scope="module")
 def gl_module():
-    from conftest import GL_ERROR
+    from conftest import GL_ERROR, needs
 
-    if GL_ERROR:
-        pytest.fail(f"no GL backend: {GL_ERROR}")
+    needs("GL backend", not GL_ERROR, str(GL_ERROR))
 
 
 @pytest.fixture(scope="module")
