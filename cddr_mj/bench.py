@@ -24,30 +24,50 @@ def _best(fn, repeat: int = 3) -> float:
     return min(times)
 
 
-def bench_physics() -> None:
+PHYSICS_GOAL = {"pi": 1.3, "smc": 1.3, "fuzzy_smc": 1.5}  # the closed loop against raw mj_step
+
+
+def _physics_case(robot: str, duration: float, substeps: int = 0) -> None:
     import mujoco
 
-    from .config import RunConfig, ScenarioConfig
-    from .model import build_model
+    from . import api
+    from .model import build_model, pose_to_qpos
     from .simulation import simulate
 
-    cfg = RunConfig(scenario=ScenarioConfig(kind="square"))
-    steps = int(round(cfg.scenario.duration / cfg.robot.physics_step))  # the physics steps the runs take
-    m = build_model(cfg.robot)
+    cfg = api.config("square", robot=robot, duration=duration, substeps=substeps, video=False, figures=False)
+    r = cfg.robot
+    steps = int(round(cfg.scenario.duration / r.physics_step))  # the physics steps the runs take
+    m = build_model(r)
+    q0 = pose_to_qpos(r.plant_geometry, cfg.scenario.start)
 
     def raw():
         d = mujoco.MjData(m)
+        d.qpos[:] = q0
         d.ctrl[:] = -0.001
         mujoco.mj_step(m, d, nstep=steps)
 
     t_raw = _best(raw)
-    print(f"physics: raw mj_step x{steps}: {t_raw:.3f} s")
+    print(f"physics {robot}, {r.integrator} at {r.physics_step * 1e3:g} ms, {duration:g} s: raw mj_step x{steps}: "
+          f"{t_raw:.3f} s")
     for c in cfg.controller_names:
         t = _best(lambda: simulate(cfg, c, "physics"))
-        print(f"  closed loop {c:<9} on physics: {t:.3f} s  ratio {t / t_raw:.2f}x  (goal <= 1.3x)")
+        print(f"  closed loop {c:<9} on physics: {t:.3f} s  ratio {t / t_raw:.2f}x  (goal <= {PHYSICS_GOAL.get(c, 1.5)}x)")
     for c in cfg.controller_names:
         t = _best(lambda: simulate(cfg, c, "kinematic"), repeat=2)
-        print(f"  closed loop {c:<9} on kinematic (RK45): {t:.3f} s  ratio to raw physics {t / t_raw:.2f}x")
+        print(f"  closed loop {c:<9} on kinematic (RK45): {t:.3f} s  ratio to raw physics {t / t_raw:.2f}x  "
+              f"(goal <= 1.0x)")
+
+
+def bench_physics() -> None:
+    """The closed loop against raw mj_step of the same physics steps: the paper's robot at the
+    default step and at 1 ms (substeps 1), and every other library robot at its default."""
+    from .robot import library
+
+    _physics_case("cddr4", 110.0)
+    _physics_case("cddr4", 110.0, substeps=1)
+    for name in library():
+        if name != "cddr4":
+            _physics_case(name, 20.0)
 
 
 CONVERGENCE_STEPS = (1e-3, 5e-4, 2.5e-4, 1e-4)  # s
