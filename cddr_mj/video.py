@@ -141,6 +141,21 @@ def params_text(results) -> str:
     return "; ".join(parts)
 
 
+def clip_segment(c, q, box) -> tuple[float, float]:
+    """The end of the segment from c (inside box = (x0, y0, x1, y1)) towards q, cut at the
+    box's edge: q itself when q is inside."""
+    (cx, cy), (qx, qy) = (float(c[0]), float(c[1])), (float(q[0]), float(q[1]))
+    x0, y0, x1, y1 = box
+    t = 1.0
+    for d, lo, hi, o in ((qx - cx, x0, x1, cx), (qy - cy, y0, y1, cy)):
+        if d > 0:
+            t = min(t, (hi - o) / d)
+        elif d < 0:
+            t = min(t, (lo - o) / d)
+    t = max(0.0, t)
+    return (qx, qy) if t >= 1.0 else (cx + t * (qx - cx), cy + t * (qy - cy))
+
+
 class Composer:
     """Renders frames of a set of physics runs (and their kinematic ghosts), with the error
     magnifier, the tension bars, a legend and a caption drawn over the scene."""
@@ -435,13 +450,19 @@ class Composer:
             self.text.draw(frame, xa, y, f"{ise[j, 0]:.3e}", col)
             self.text.draw(frame, xb, y, f"{ise[j, 1]:.3e}", col)
         c = self.inset_point((0.0, 0.0))
+        box = (self.inset_xy[0] + 1, self.inset_xy[1] + 1, self.inset_xy[0] + self.inset - 2,
+               self.inset_xy[1] + self.inset - 2)
         for tr, ghost in zip(self.runs, self.ghosts):
             col = self.rgba[tr.controller][:3] * 255
             if ghost is not None:
-                ring(frame, self.inset_point(ghost.position_dense[j] - ghost.reference_dense[j]), 4, col, 1)
+                g = self.inset_point(ghost.position_dense[j] - ghost.reference_dense[j])
+                if clip_segment(c, g, box) == g:  # a ghost beyond the inset is not drawn
+                    ring(frame, g, 4, col, 1)
             q = self.inset_point(tr.position_dense[j] - tr.reference_dense[j])
-            line(frame, c, q, col, 2)
-            fill(frame, int(q[0]) - 2, int(q[1]) - 2, int(q[0]) + 3, int(q[1]) + 3, col)
+            end = clip_segment(c, q, box)  # an error larger than the inset ends at its edge, unmarked
+            line(frame, c, end, col, 2)
+            if end == q:
+                fill(frame, int(q[0]) - 2, int(q[1]) - 2, int(q[0]) + 3, int(q[1]) + 3, col)
         top = self.inset_xy[1]
         hb = self.inset - self.small.height
         fmax = self.force_limit

@@ -227,3 +227,15 @@ def test_a_batch_whose_runs_differ_in_gains_equals_single_runs():
         np.testing.assert_array_equal(rec.position_dense, want.position_dense)
         np.testing.assert_array_equal(rec.tension_dense, want.tension_dense)
         np.testing.assert_array_equal(rec.command, want.command)
+
+
+def test_draws_with_both_bounds_clip_at_each():
+    """normal(0, 1) clipped to [−1, 2]: P(x = −1) = Φ(−1) = 0.1587, P(x = 2) = 1 − Φ(2) = 0.0228;
+    lognormal(1, σ 1) clipped to [0.5, 3]: P(x = 0.5) = Φ(ln 0.5) = 0.2441, P(x = 3) = 1 − Φ(ln 3) = 0.1357."""
+    rng = np.random.default_rng(1)
+    x = study.draw({"dist": "normal", "mean": 0.0, "std": 1.0, "low": -1.0, "high": 2.0}, rng, 40000)
+    assert x.min() == -1.0 and x.max() == 2.0
+    assert np.mean(x == -1.0) == pytest.approx(0.1587, abs=0.006) and np.mean(x == 2.0) == pytest.approx(0.0228, abs=0.003)
+    x = study.draw({"dist": "lognormal", "mean": 1.0, "sigma": 1.0, "low": 0.5, "high": 3.0}, rng, 40000)
+    assert x.min() == 0.5 and x.max() == 3.0
+    assert np.mean(x == 0.5) == pytest.approx(0.2441, abs=0.006) and np.mean(x == 3.0) == pytest.approx(0.1357, abs=0.006)

@@ -304,3 +304,19 @@ def test_without_gl_the_2d_path_draws_the_backdrop_and_the_run_writes_its_video(
     line = capsys.readouterr().err.strip().splitlines()
     assert len(line) == 1 and "the video of robot kntu is drawn by MuJoCo's renderer, and no OpenGL" in line[0]
     rendering.set_no_gl(None)
+
+
+def test_the_magnifiers_vectors_end_at_the_insets_edge():
+    """An error larger than the inset is drawn to its edge only (frame 0 of every video: the
+    whole step): the segment's end is on the box, along the same direction; inside, unchanged."""
+    from cddr_mj.video import clip_segment
+
+    box = (100, 200, 160, 260)  # x0, y0, x1, y1
+    c = (130.0, 230.0)
+    assert clip_segment(c, (140.0, 220.0), box) == (140.0, 220.0)
+    end = clip_segment(c, (430.0, 230.0 - 150.0), box)  # far right and up: leaves through the right edge
+    assert end[0] == pytest.approx(160.0) and end[1] == pytest.approx(230.0 - 15.0)
+    end = clip_segment(c, (130.0, 1000.0), box)  # straight down
+    assert end == pytest.approx((130.0, 260.0))
+    end = clip_segment(c, (0.0, 100.0), box)  # left and up at 45°: the corner region, the nearer edge first
+    assert end == pytest.approx((100.0, 200.0))
