@@ -88,9 +88,31 @@ def parse_spec(d: dict) -> Spec:
     """Validate a spec dictionary: field names, distributions, values — before anything runs."""
     known = {"name", "scenarios", "controllers", "plants", "duration", "samples", "seed", "base", "grid", "uncertain",
              "robot"}
+    if not isinstance(d, dict):
+        raise ConfigError("a study spec is a table of keys (scenarios, controllers, ...)")
     bad = sorted(set(d) - known)
     if bad:
         raise ConfigError(f"study spec has no key {bad[0]!r}; it has {', '.join(sorted(known))}")
+    for key in ("base", "grid", "uncertain"):
+        if key in d and not isinstance(d[key], dict):
+            raise ConfigError(f"study spec: {key} must be a table of fields, got {type(d[key]).__name__}")
+    for key in ("scenarios", "controllers", "plants"):
+        if key in d and (not isinstance(d[key], (list, tuple)) or not all(isinstance(v, str) for v in d[key])):
+            raise ConfigError(f"study spec: {key} must be a list of names")
+    for key in ("samples", "seed"):
+        v = d.get(key, 0)
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ConfigError(f"--{key} must be a whole number >= 0, got {v!r}")
+    for k, v in dict(d.get("grid", {})).items():
+        if not isinstance(v, (list, tuple)):
+            raise ConfigError(f"grid field {k!r} must be a list of values")
+    for k, v in dict(d.get("uncertain", {})).items():
+        if not isinstance(v, dict):
+            raise ConfigError(f"uncertain field {k!r} must be a table (dist, and its parameters)")
+    both = sorted(set(d.get("grid", {})) & set(d.get("uncertain", {})))
+    if both:
+        raise ConfigError(f"field {both[0]!r} is both on the grid and uncertain: the draws would overwrite the grid's "
+                          "values; keep it in one")
     spec = Spec(
         name=str(d.get("name", "study")),
         scenarios=tuple(d.get("scenarios", (DEFAULT_SCENARIO,))),
@@ -106,6 +128,9 @@ def parse_spec(d: dict) -> Spec:
     )
     if spec.samples < 1:
         raise ConfigError(f"--samples must be >= 1, got {spec.samples}")
+    if spec.n_samples > MAX_SAMPLES:
+        raise ConfigError(f"the study has {spec.n_samples} samples (grid × --samples), more than the {MAX_SAMPLES} this "
+                          "tool runs; lower --samples or the grid")
     for k, v in spec.grid.items():
         if not v:
             raise ConfigError(f"grid field {k!r} has no values")
@@ -120,6 +145,13 @@ def parse_spec(d: dict) -> Spec:
         for n, x in u.items():
             if n != "dist":
                 _number(x, f"uncertain field {k!r} {n}")
+        if "low" in u and "high" in u and not u["low"] <= u["high"]:
+            raise ConfigError(f"uncertain field {k!r}: low ({u['low']:g}) must not exceed high ({u['high']:g})")
+        for n in ("std", "sigma"):
+            if n in u and u[n] < 0:
+                raise ConfigError(f"uncertain field {k!r}: {n} must be >= 0, got {u[n]:g}")
+        if dist == "lognormal" and u["mean"] <= 0:
+            raise ConfigError(f"uncertain field {k!r}: a lognormal's mean (its median) must be > 0, got {u['mean']:g}")
     # every field must name something real and every sample must be a valid config: build
     # them all before anything runs (cheap: no simulation)
     for scenario in spec.scenarios:
@@ -224,6 +256,7 @@ def sample_config(spec: Spec, scenario: str, sample: int):
         raise ConfigError(f"sample {sample}: {exc}") from None
 
 
+MAX_SAMPLES = 100_000  # a study beyond this is surely a typo (it would validate for minutes)
 TRANSIENT_S = 10.0  # s: max deviation and min tension are taken after the initial transient
 
 
@@ -682,7 +715,9 @@ def load_spec(arg: str) -> dict:
         return json.loads(json.dumps(BUILTIN[arg]))
     p = Path(arg)
     try:
-        text = p.read_text()
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(f"study spec {p} is not UTF-8 text (a TOML or JSON file)") from None
     except OSError as exc:
         raise ConfigError(f"no built-in study {arg!r} (built-ins: {', '.join(BUILTIN)}) and cannot read it as a file: "
                           f"{exc.strerror}") from None
@@ -690,10 +725,16 @@ def load_spec(arg: str) -> dict:
         if p.suffix == ".toml":
             import tomllib
 
-            return tomllib.loads(text)
-        return json.loads(text)
-    except ValueError as exc:
-        raise ConfigError(f"study spec {p} is not valid {p.suffix.lstrip('.').upper() or 'JSON'}: {exc}") from None
+            d = tomllib.loads(text)
+        else:
+            d = json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise ConfigError(f"study spec {p} is not valid {p.suffix.lstrip('.').upper() or 'JSON'}: "
+                          f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    if not isinstance(d, dict):
+        raise ConfigError(f"study spec {p} must be a table of keys (scenarios, controllers, ...), not a "
+                          f"{type(d).__name__}")
+    return d
 
 
 def _grid_arg(text: str) -> tuple[str, list]:

@@ -239,3 +239,29 @@ def test_draws_with_both_bounds_clip_at_each():
     x = study.draw({"dist": "lognormal", "mean": 1.0, "sigma": 1.0, "low": 0.5, "high": 3.0}, rng, 40000)
     assert x.min() == 0.5 and x.max() == 3.0
     assert np.mean(x == 0.5) == pytest.approx(0.2441, abs=0.006) and np.mean(x == 3.0) == pytest.approx(0.1357, abs=0.006)
+
+
+@pytest.mark.parametrize("content, argv, words", [
+    (b"\x00\x01\xff\xfe", [], "is not UTF-8 text"),
+    (b"[1, 2, 3]", [], "must be a table of keys (scenarios, controllers, ...), not a list"),
+    (b'{"uncertain": 3}', [], "uncertain must be a table of fields, got int"),
+    (b'{"grid": {"robot.mass": 0.1}}', [], "grid field 'robot.mass' must be a list of values"),
+    (b'{"uncertain": {"robot.mass": {"dist": "uniform", "low": 0.2, "high": 0.1}}}', [], "low (0.2) must not exceed high (0.1)"),
+    (b'{"uncertain": {"robot.mass": {"dist": "normal", "mean": 0.1, "std": -1}}}', [], "std must be >= 0"),
+    (b'{"uncertain": {"robot.mass": {"dist": "normal", "mean": 0.1, "std": 0.01, "low": 0.3, "high": 0.2}}}', [],
+     "low (0.3) must not exceed high (0.2)"),
+    (b'{"grid": {"robot.mass": [0.1, 0.2]}, "uncertain": {"robot.mass": {"dist": "normal", "mean": 0.1, "std": 0.01}}}',
+     [], "is both on the grid and uncertain"),
+    (b'{"scenarios": "step"}', [], "scenarios must be a list of names"),
+    (b'{}', ["--seed", "-1"], "--seed must be a whole number >= 0, got -1"),
+    (b'{"uncertain": {"robot.mass": {"dist": "uniform", "low": 0.05, "high": 0.2}}}', ["--samples", "1000000"],
+     "more than the 100000 this tool runs"),
+])
+def test_hostile_specs_are_one_line_and_write_nothing(tmp_path, capsys, content, argv, words):
+    f = tmp_path / "spec.json"
+    f.write_bytes(content)
+    out = tmp_path / "o"
+    assert study.main([str(f), "--out", str(out), *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+    assert not out.exists() or list(out.iterdir()) == []
