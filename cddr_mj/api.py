@@ -196,12 +196,18 @@ def load_run(path: str | Path):
     from .experiment import Results
     from .report import comparison_pairs
 
+    import zipfile
+
     d = Path(path)
     try:
-        cfg_doc = json.loads((d / "config.json").read_text())
-        met = json.loads((d / "metrics.json").read_text())
+        cfg_doc = json.loads((d / "config.json").read_text(encoding="utf-8"))
+        met = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+        if not zipfile.is_zipfile(d / "trajectories.npz"):  # truncated or foreign: np.load would leave it open
+            raise ValueError("trajectories.npz is not a complete .npz file")
         npz = np.load(d / "trajectories.npz")
-    except (OSError, ValueError) as exc:
+        if not isinstance(met, dict) or "runs" not in met or not isinstance(cfg_doc, dict) or "config" not in cfg_doc:
+            raise ValueError("metrics.json has no runs, or config.json no config")
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
         raise ConfigError(f"{d} is not a complete run directory: {exc}") from None
     cfg = RunConfig.from_dict(cfg_doc["config"])
     every = cfg.output.dense_every

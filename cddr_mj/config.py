@@ -339,8 +339,8 @@ class ScenarioConfig:
         check_number("--sensor-noise", self.sensor_noise, nonnegative=True)
         if isinstance(self.delay, bool) or not isinstance(self.delay, int) or self.delay < 0:
             raise ConfigError(f"--delay must be a whole number of samples >= 0, got {self.delay!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int):
-            raise ConfigError(f"--seed must be an integer, got {self.seed!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"--seed must be a whole number >= 0, got {self.seed!r}")
         name = registry.references.resolve(self.kind)
         if self.disturbances is None:
             object.__setattr__(self, "disturbances", tuple(getattr(registry.references.get(name), "disturbances", ())))

@@ -112,17 +112,22 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     for d in a.run_dir:
         m = d / "metrics.json"
-        if m.exists() and not (d / "report.md").exists():
-            doc = json.loads(m.read_text())
-            if "runs" in doc:  # metrics.json has sorted keys: restore the config's order of plants and controllers
-                from .config import RunConfig
+        try:
+            if m.exists() and not (d / "report.md").exists():
+                doc = json.loads(m.read_text(encoding="utf-8"))
+                if isinstance(doc, dict) and "runs" in doc:  # sorted keys: restore the config's order of plants, controllers
+                    from .config import RunConfig
 
-                cfg = RunConfig.from_dict(json.loads((d / "config.json").read_text())["config"])
-                runs = {p: {c: doc["runs"][p][c] for c in cfg.controller_names if c in doc["runs"][p]}
-                        for p in cfg.plant_names if p in doc["runs"]}
-                comparisons = {tuple(k.split("_vs_")): {c: doc[k][c] for c in cfg.controller_names if c in doc[k]}
-                               for k in doc if "_vs_" in k}
-                (d / "report.md").write_text(run_report(doc["scenario"], runs, comparisons))
+                    cfg = RunConfig.from_dict(json.loads((d / "config.json").read_text(encoding="utf-8"))["config"])
+                    runs = {p: {c: doc["runs"][p][c] for c in cfg.controller_names if c in doc["runs"][p]}
+                            for p in cfg.plant_names if p in doc["runs"]}
+                    comparisons = {tuple(k.split("_vs_")): {c: doc[k][c] for c in cfg.controller_names if c in doc[k]}
+                                   for k in doc if "_vs_" in k}
+                    (d / "report.md").write_text(run_report(doc["scenario"], runs, comparisons))
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:  # a corrupted or foreign file: one line
+            cli.print_error(prog, "error", f"{d}: its metrics.json or config.json cannot be read ({type(exc).__name__}: "
+                            f"{str(exc).splitlines()[0] if str(exc) else ''}); rerun the run to write them again")
+            return 2
         print(f"wrote {write_index(d)}")
     return 0
 

@@ -211,3 +211,47 @@ def test_signals_end_in_one_clean_failure(tmp_path, sig, phase, requires_gl):
     time.sleep(1.0)
     alive = [c for c in children if psutil.pid_exists(c) and psutil.Process(c).status() != psutil.STATUS_ZOMBIE]
     assert alive == []  # no orphaned workers or figure child
+
+
+@pytest.mark.parametrize("damage, words", [
+    (("metrics.json", b"\xff\xfe"), "UnicodeDecodeError"),
+    (("config.json", b"{"), "JSONDecodeError"),
+])
+def test_report_on_corrupted_files_is_one_line(tmp_path, capsys, damage, words):
+    from cddr_mj.report import main as report_main
+    from cddr_mj.run import main
+
+    assert main(["step", "--duration", "1", "--no-video", "--no-figures", "--quiet", "--out", str(tmp_path)]) == 0
+    (d,) = tmp_path.iterdir()
+    (d / "report.md").unlink()
+    name, content = damage
+    (d / name).write_bytes(content)
+    capsys.readouterr()
+    assert report_main([str(d)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0] and "rerun the run" in err[0]
+
+
+@pytest.mark.parametrize("damage, words", [
+    (("metrics.json", b'{"x": 1}'), "metrics.json has no runs"),
+    (("trajectories.npz", b"PK\x03\x04broken"), "is not a complete run directory"),
+    (("metrics.json", b"\xff"), "is not a complete run directory"),
+])
+def test_load_run_on_damaged_directories_is_a_config_error(tmp_path, damage, words):
+    import cddr_mj
+    from cddr_mj.run import main
+
+    assert main(["step", "--duration", "1", "--no-video", "--no-figures", "--quiet", "--out", str(tmp_path)]) == 0
+    (d,) = tmp_path.iterdir()
+    name, content = damage
+    (d / name).write_bytes(content)
+    with pytest.raises(cddr_mj.ConfigError, match=words):
+        cddr_mj.load_run(d)
+
+
+def test_a_negative_seed_is_refused_up_front(tmp_path, capsys):
+    from cddr_mj.run import main
+
+    assert main(["step", "--seed", "-1", "--no-video", "--out", str(tmp_path)]) == 2
+    assert "--seed must be a whole number >= 0, got -1" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []
