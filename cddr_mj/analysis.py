@@ -9,8 +9,7 @@ import math
 import numpy as np
 
 from .record import RunRecord
-from .registry import controllers
-from .registry import plants as plants_registry
+from .registry import controllers, plants as plants_registry
 
 AXES = ("x", "y")  # the paper's robot; a record names its own (RunRecord.coords)
 SLACK_TENSION = 1e-3  # N: a cable pulling less than this counts as slack

@@ -20,13 +20,27 @@ from typing import Any
 
 import numpy as np
 
-from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS, DEFAULT_SCENARIO
-from .config import OutputConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
-from .config import robot_reference_defaults
+from .config import (
+    DEFAULT_CONTROLLERS,
+    DEFAULT_PLANTS,
+    DEFAULT_SCENARIO,
+    OutputConfig,
+    RobotConfig,
+    RunConfig,
+    ScenarioConfig,
+    TimingConfig,
+    VideoConfig,
+    robot_reference_defaults,
+)
 from .robot import DEFAULT_ROBOT
 from .errors import ConfigError
 from .record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
 from .registry import controllers, ideal_plant, plants, references
+from .analysis import metrics
+from .experiment import Results, analyse, record_frame, run_all, validate
+from .plots import figure
+from .report import comparison_pairs
+from .simulation import simulate as _simulate
 
 
 def _spec(reg, x) -> str:
@@ -121,13 +135,11 @@ class SimulationResult:
         return self.config.controller_params[self.record.controller]
 
     def metrics(self) -> dict:
-        from .analysis import metrics
 
         return metrics(self.record)
 
     def to_dataframe(self):
         """The samples as a pandas DataFrame (one row per sample time)."""
-        from .experiment import record_frame
 
         return record_frame(self.record)
 
@@ -149,9 +161,6 @@ class SimulationResult:
 
     def plot(self, kind: str = "xy"):
         """A matplotlib Figure: 'xy' (path), 'time' (x, y against time) or 'error'."""
-        from .experiment import analyse
-
-        from .plots import figure
 
         return figure(analyse(self.config, {self.plant: {self.controller: self.record}}), kind)
 
@@ -160,8 +169,6 @@ def simulate(cfg: RunConfig | None = None, controller: Any = None, plant: Any = 
     """One controller on one plant (default: cfg's first controller, the ideal plant).
     `cfg` defaults to `config(**kw)`; the controller and plant need not be among cfg's
     (their registered default parameters are then used)."""
-    from .experiment import validate
-    from .simulation import simulate as _simulate
 
     if controller is None:
         controller = cfg.controllers[0] if cfg is not None else DEFAULT_CONTROLLERS[0]
@@ -181,7 +188,6 @@ def simulate(cfg: RunConfig | None = None, controller: Any = None, plant: Any = 
 def run(cfg: RunConfig | None = None, *, workers: int = 1, **kw):
     """Every controller of `cfg` on every plant -> Results (`.save(dir)`, `.metrics`,
     `.to_dataframe()`, `.metrics_frame()`, `.plot(kind)`)."""
-    from .experiment import run_all
 
     if cfg is None:
         cfg = config(**kw)
@@ -193,8 +199,6 @@ def run(cfg: RunConfig | None = None, *, workers: int = 1, **kw):
 def load_run(path: str | Path):
     """Read a run directory back into Results: its config, metrics and records (the dense
     arrays as stored, every `dense_every`-th physics step)."""
-    from .experiment import Results
-    from .report import comparison_pairs
 
     import zipfile
 

@@ -17,6 +17,8 @@ from .plants import PhysicsPlant, PlantError
 from .record import RunRecord
 from .references import make_reference
 from .registry import controllers as controller_registry
+from .simulation import simulate
+from .tension import distribute, structure_matrix
 
 
 class BatchError(RuntimeError):
@@ -32,7 +34,6 @@ def _same(cfgs, what, get):
 
 def simulate_batch(cfgs: list[RunConfig], controller: str, nthread: int = 0) -> list[RunRecord]:
     """`simulate(cfg, controller, "physics")` for every cfg, stepped together."""
-    from .simulation import simulate
 
     groups: dict[int, list[int]] = {}  # runs with equal physics substeps step together
     for i, c in enumerate(cfgs):
@@ -97,7 +98,6 @@ def _lockstep(cfgs, controller, nthread):
     measured = np.zeros((B, n, 2))
     p = np.array([pl.reset(np.asarray(c.scenario.start, dtype=float)) for pl, c in zip(plants, cfgs)])
     models = [pl.model for pl in plants]
-    from .tension import distribute, structure_matrix
 
     taut = np.array([c.robot.taut for c in cfgs])
     w_ff = np.array([pl.w_ff for pl in plants])

@@ -13,6 +13,17 @@ import time
 from pathlib import Path
 
 import numpy as np
+from .analysis import ise
+from .batch import simulate_batch
+from .config import DEFAULT_CONTROLLERS, RobotConfig, RunConfig, ScenarioConfig
+from .experiment import run_all
+from .model import build_model, pose_to_qpos
+from .rendering import select_backend
+from .robot import library, load_robot
+from .simulation import simulate
+from .tension import METHODS, distribute
+from .video import Composer, encode, frame_indices, write_video
+from . import api, fuzzy
 
 
 def _best(fn, repeat: int = 3) -> float:
@@ -29,10 +40,6 @@ PHYSICS_GOAL = {"pi": 1.3, "smc": 1.3, "fuzzy_smc": 1.5}  # the closed loop agai
 
 def _physics_case(robot: str, duration: float, substeps: int = 0) -> None:
     import mujoco
-
-    from . import api
-    from .model import build_model, pose_to_qpos
-    from .simulation import simulate
 
     cfg = api.config("square", robot=robot, duration=duration, substeps=substeps, video=False, figures=False)
     r = cfg.robot
@@ -61,7 +68,6 @@ def _physics_case(robot: str, duration: float, substeps: int = 0) -> None:
 def bench_physics() -> None:
     """The closed loop against raw mj_step of the same physics steps: the paper's robot at the
     default step and at 1 ms (substeps 1), and every other library robot at its default."""
-    from .robot import library
 
     _physics_case("cddr4", 110.0)
     _physics_case("cddr4", 110.0, substeps=1)
@@ -80,10 +86,6 @@ def convergence_table(duration: float = 20.0, integrators=("implicitfast", "impl
     """ISE x and y of each controller on the physics plant at each (integrator, step) against
     RK4 at 0.05 ms, for the horizontal and the vertical plane, step and square. Returns one
     row per (case, controller, integrator, step) with the worst relative error of x and y."""
-    from . import api
-    from .analysis import ise
-    from .config import DEFAULT_CONTROLLERS
-    from .simulation import simulate
 
     controllers = tuple(controllers or DEFAULT_CONTROLLERS)
     cases = tuple(cases or [(k, p) for p in ("horizontal", "vertical") for k in ("step", "square")])
@@ -136,8 +138,6 @@ def bench_tension(poses: int = 200) -> None:
     """Time per pose of each tension distribution on the paper's robot and IPAnema 1 (8 cables,
     6 DOF: n = m + 2, where the polygon method applies), poses near home, against the
     closed form; with the share of poses each finds feasible."""
-    from .robot import load_robot
-    from .tension import METHODS, distribute
 
     for name in ("cddr4", "ipanema1"):
         g = load_robot(name)
@@ -153,8 +153,6 @@ def bench_tension(poses: int = 200) -> None:
 
 def bench_fuzzy() -> None:
     import warnings
-
-    from . import fuzzy
 
     fast = fuzzy.make_fast_surface()
     ref = fuzzy.SkfuzzySurface()
@@ -180,9 +178,6 @@ def bench_fuzzy() -> None:
 
 
 def _video_phases(seconds: float):
-    from .config import RunConfig, ScenarioConfig
-    from .experiment import run_all
-    from .video import frame_indices
 
     cfg = RunConfig(scenario=ScenarioConfig(kind="square", duration=seconds))
     res = run_all(cfg, workers=os.cpu_count() or 1)
@@ -192,10 +187,8 @@ def _video_phases(seconds: float):
 
 
 def bench_video() -> None:
-    from .rendering import select_backend
 
     select_backend()
-    from .video import Composer, encode
 
     res, vc, idx = _video_phases(20.0)
     shape = (vc.height, vc.width)
@@ -242,9 +235,6 @@ def video_memory(seconds: float) -> None:
     resident memory just before (run in a child process)."""
     import threading
 
-    from .rendering import select_backend
-    from .video import write_video
-
     select_backend()
     res, vc, idx = _video_phases(seconds)
     before = _rss_mib()
@@ -270,11 +260,8 @@ def bench_pipeline(repeat: int = 3) -> None:
     scene with the same frame count and x264 settings, taken in turns, best of `repeat`."""
     import subprocess
 
-    from .rendering import select_backend
-
     select_backend()
     res, vc, idx = _video_phases(110.0)
-    from .video import write_video
 
     whole, alone, bare = [], [], []
     for _ in range(repeat):
@@ -297,9 +284,6 @@ def _bare_render_encode(n: int, vc, path: Path) -> float:
     """The baseline: render the bare scene n times in one process and encode it, same settings."""
     import mujoco
 
-    from .model import build_model
-    from .video import encode
-
     m = build_model(offscreen=(vc.width, vc.height))
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
@@ -317,8 +301,6 @@ def _bare_render_encode(n: int, vc, path: Path) -> float:
 
 
 def _study_cfgs(b0: int, b1: int, seconds: float):
-    from .config import RunConfig, ScenarioConfig
-    from .config import RobotConfig
 
     masses = np.linspace(0.05, 0.3, 64)
     return [RunConfig(scenario=ScenarioConfig(kind="square", duration=seconds), plants=("physics",),
@@ -326,7 +308,6 @@ def _study_cfgs(b0: int, b1: int, seconds: float):
 
 
 def _study_part(args):
-    from .batch import simulate_batch
 
     b0, b1, seconds, controllers = args
     cfgs = _study_cfgs(b0, b1, seconds)
@@ -339,8 +320,6 @@ def _study_part(args):
 def _raw_part(args):
     import mujoco
 
-    from .model import build_model
-
     nsteps, = args
     m = build_model()
     d = mujoco.MjData(m)
@@ -352,8 +331,6 @@ def _raw_part(args):
 
 def _ceiling_part(args):
     from mujoco import rollout
-
-    from .model import build_model
 
     n_models, nsteps = args
     models = [build_model(c.robot) for c in _study_cfgs(0, n_models, 1.0)]

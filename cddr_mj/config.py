@@ -15,6 +15,7 @@ import numpy as np
 from .errors import ConfigError, check_number
 from .paperdata import PAPER_ANCHORS  # Table 2 (its home: the paper's data)
 from . import registry
+from .robot import DEFAULT_ROBOT, default_bounds, load_robot
 
 __all__ = ["ConfigError", "RobotConfig", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
            "RunConfig", "PAPER_ANCHORS", "option", "pair", "points"]
@@ -152,7 +153,6 @@ class RobotConfig:
                                    parse=_json_offsets, metavar="'[[DX,DY],...]'")
 
     def __post_init__(self) -> None:
-        from .robot import DEFAULT_ROBOT, load_robot
 
         rob = load_robot(self.name)
         own = {"mass": rob.mass, "kv": rob.kv if rob.kv is not None else 100.0, "force_limit": rob.t_max,
@@ -220,7 +220,6 @@ class RobotConfig:
     @property
     def paper_robot(self) -> bool:
         """Whether this is the paper's robot (models/cddr4.xml, the 2-D video path)."""
-        from .robot import DEFAULT_ROBOT
 
         return self.name == DEFAULT_ROBOT
 
@@ -237,8 +236,6 @@ class RobotConfig:
 
     def _geometry(self, anchors):
         import dataclasses as dc
-
-        from .robot import default_bounds, load_robot
 
         rob = load_robot(self.name)
         a3 = tuple(tuple(a) + (0.0,) * (3 - len(a)) for a in anchors)
@@ -423,7 +420,6 @@ def _params_map(reg: registry.Registry, names: tuple[str, ...], given) -> dict:
 
 def robot_reference_defaults(robot: str, reference: str) -> dict:
     """The reference parameters a robot file gives (its [scenarios.NAME] table), as tuples."""
-    from .robot import load_robot
 
     def tup(x):
         return tuple(tup(v) for v in x) if isinstance(x, list) else x

@@ -25,6 +25,8 @@ import numpy as np
 from .config import option
 from .errors import ConfigError, check_number
 from .registry import controllers
+from .fuzzy import make_surface, saturated
+from .fuzzy_plots import write_fuzzy_figures
 
 INTEGRAL_RULES: tuple[str, ...] = ("forward", "backward", "trapezoid")
 # The paper's Table 3 gains: the one home of these numbers.
@@ -247,7 +249,6 @@ class FuzzySMCParams(SlidingParams):
 
 @functools.lru_cache(maxsize=8)
 def _surface(backend: str, points: int):
-    from .fuzzy import make_surface
 
     return make_surface(backend, points)
 
@@ -270,14 +271,12 @@ class FuzzySMC(SlidingMode):
     @staticmethod
     def write_figures(params, out, plt) -> list:
         """The fuzzy surface (3-D, heat map with the rule grid) and the membership functions."""
-        from .fuzzy_plots import write_fuzzy_figures
 
         return write_fuzzy_figures(params, out, plt)
 
     @staticmethod
     def record_metrics(record) -> dict:
         """Samples whose input lay beyond the fuzzy universe and was saturated at its edge."""
-        from .fuzzy import saturated
 
         sat = saturated(record.error, record.integral)
         return {"fuzzy_saturated_samples": int(np.sum(sat)), "fuzzy_saturated_fraction": float(np.mean(sat))}

@@ -31,6 +31,11 @@ except ImportError as exc:  # pragma: no cover - the message is the point
 from .config import DEFAULT_CONTROLLERS, DEFAULT_SCENARIO
 from .errors import ConfigError
 from .registry import plants as plant_registry
+from .model import build_model, pose_to_qpos
+from .plants import PlantError, make_plant
+from .references import run_reference
+from . import api
+from .rendering import select_backend
 
 ENV_ID = "cddr_mj/CableRobot-v0"
 
@@ -41,7 +46,6 @@ def _force_plant() -> str:
 
 
 def _config(robot, scenario, plant, duration, config):
-    from . import api
 
     kw = dict(config or {})
     if duration is not None:
@@ -55,8 +59,6 @@ class _Episode:
     """One run's plant, reference and grid, driven a sample period at a time."""
 
     def __init__(self, cfg, plant_name: str):
-        from .plants import make_plant
-        from .references import run_reference
 
         self.cfg = cfg
         self.geo = cfg.robot.geometry
@@ -85,7 +87,6 @@ class CableRobotEnv(gym.Env):
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if render_mode == "rgb_array":
-            from .rendering import select_backend
 
             select_backend()  # before MuJoCo is imported
         self.cfg = _config(robot, scenario, plant, duration, config)
@@ -132,7 +133,6 @@ class CableRobotEnv(gym.Env):
         return self._obs(p, self._v), {"layout": dict(self.layout), "coords": self.coords, "t": 0.0}
 
     def step(self, action):
-        from .plants import PlantError
 
         ep = self._ep
         a = np.clip(np.asarray(action, dtype=float).reshape(self.n), -self.max_rate, self.max_rate)
@@ -174,8 +174,6 @@ class CableRobotEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
         import mujoco
-
-        from .model import build_model, pose_to_qpos
 
         if self._renderer is None:
             w, h = self._size
@@ -230,7 +228,6 @@ class CableRobotVectorEnv(gym.vector.VectorEnv):
         return np.stack([o for o, _ in out]), {"t": np.zeros(self.num_envs)}
 
     def step(self, actions):
-        from .plants import PlantError
 
         actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
         obs, rew = [], np.zeros(self.num_envs)

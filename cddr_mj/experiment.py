@@ -18,8 +18,17 @@ from .record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunReco
 from .references import check_reference, dense_path
 from .report import comparison_key, comparison_pairs, run_report
 from .rundir import run_directory, utc_stamp, write_json
-from .jobs import fork_context
+from .jobs import fork_context, run_jobs
 from .simulation import simulate
+from .controllers import make_controller
+from .html import write_index
+from .plants import make_plant
+from .plots import figure, figure_jobs
+from .registry import plants
+from .resources import check
+from .video import gl_jobs, video_plant, close_composers, video_jobs, video_plans
+from .signals import child_init, terminate_pool
+from .workspace import check_points, check_robot_points
 
 
 @dataclass(frozen=True)
@@ -71,7 +80,6 @@ class Results:
 
     def plot(self, kind: str = "xy"):
         """A matplotlib Figure (not saved): 'xy', 'time', 'error' or 'tensions'."""
-        from .plots import figure
 
         return figure(self, kind)
 
@@ -111,17 +119,14 @@ def versions() -> dict[str, str]:
 def validate(cfg: RunConfig) -> None:
     """Refuse, before anything runs, a reference that leaves the workspace, or, on a plant
     with forces and a tension distribution, the wrench-feasible workspace."""
-    from .resources import check
 
     check(cfg)
     if not cfg.robot.paper_robot:  # any robot: its bounds, and where its cables can hold it
-        from .workspace import check_robot_points
 
         check_robot_points(dense_path(cfg), cfg.robot, taut=cfg.robot.taut and has_video_plant(cfg))
         return
     check_reference(cfg.scenario, cfg.timing.ts, cfg.robot.anchors, cfg.robot.anchor_margin)
     if cfg.robot.taut and has_video_plant(cfg):
-        from .workspace import check_points
 
         check_points(dense_path(cfg), cfg.robot)
 
@@ -149,7 +154,6 @@ def analyse(cfg: RunConfig, records: dict[str, dict[str, RunRecord]]) -> Results
 
 def warm_controllers(cfg: RunConfig) -> None:
     """The controllers' part of `warm` (it does not import MuJoCo)."""
-    from .controllers import make_controller
 
     for c in cfg.controller_names:
         make_controller(c, cfg.controller_params[c])
@@ -159,7 +163,6 @@ def warm(cfg: RunConfig) -> None:
     """Build each part once in this process, so that forked workers inherit its imports and
     caches (scipy, MuJoCo, the fuzzy surface) instead of each loading them again. Nothing
     built here is kept: the runs build their own parts."""
-    from .plants import make_plant
 
     warm_controllers(cfg)
     for p in cfg.plant_names:
@@ -176,8 +179,6 @@ def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1) -> Results:
     done: dict[tuple[str, str], RunRecord] = {}
     if workers > 1 and len(pairs) > 1 and ctx is not None:
         import concurrent.futures as cf
-
-        from .signals import child_init, terminate_pool
 
         warm(cfg)
         bar = _progress(len(pairs), "runs", quiet)
@@ -235,13 +236,11 @@ def write_results(results: Results, out: Path) -> None:
 
 def has_video_plant(cfg: RunConfig) -> bool:
     """Whether a chosen plant has forces, so that the video (which needs GL) will be made."""
-    from .registry import plants
 
     return any(getattr(plants.get(p), "forces", False) for p in cfg.plant_names)
 
 
 def has_video(results: Results) -> bool:
-    from .video import video_plant
 
     return results.config.output.video.enabled and video_plant(results) is not None
 
@@ -250,24 +249,19 @@ def write_outputs(results: Results, path: Path, quiet: bool = True, workers: int
     """Files, figures and video of `results` into the existing directory `path`. The
     video's chunks (each rendered and encoded by a worker with its own GL context, then
     joined without re-encoding) and the figures are jobs that `workers` processes share."""
-    from .jobs import run_jobs
-    from .plots import figure_jobs
 
     write_results(results, path)
     video, plans, finish = [], [], []
     figures = figure_jobs(results, path) if results.config.output.figures else []
     if has_video(results):
-        from .video import close_composers, video_jobs, video_plans
 
         plans = video_plans(results, path, workers)
         video = [j for p in plans for j in video_jobs(results, p, workers)]
         finish.append(close_composers)
-    from .video import gl_jobs
 
     run_jobs(**gl_jobs(video, figures), workers=workers, finish=finish, what="writing the video or the figures")
     for p in plans:
         p.finish()
-    from .html import write_index
 
     write_index(path)
 

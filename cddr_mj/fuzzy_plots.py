@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .fuzzy import INPUT_RANGE, RULE_TABLE, TERMS, build_variables, make_fast_surface
+from .figstyle import COLUMN, PAGE, save_figure
 
 
 def surface_grid(output_points: int, n: int = 121):
@@ -18,7 +19,6 @@ def surface_grid(output_points: int, n: int = 121):
 
 def write_fuzzy_figures(params, out: Path, plt) -> list[Path]:
     """fuzzy_surface_3d, fuzzy_surface_heatmap, fuzzy_membership (.png) and fuzzy_surface.npz."""
-    from .figstyle import COLUMN, PAGE, save_figure
 
     g, s = surface_grid(params.output_points)
     np.savez(out / "fuzzy_surface.npz", e=g, integral=g, s=s,

@@ -6,6 +6,7 @@ they read) without pickling."""
 from __future__ import annotations
 
 from typing import Callable, Sequence
+from .signals import child_init
 
 Job = Callable[[], None]
 
@@ -22,8 +23,6 @@ def _worker(jobs: Sequence[Job], counter, finish: Sequence[Callable[[], None]], 
     line, then the traceback) for the parent to report, and ends this worker."""
     import os
     import traceback
-
-    from .signals import child_init
 
     child_init()
     try:

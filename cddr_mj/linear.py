@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from .controllers import make_controller
 
 
 @dataclass(frozen=True)
@@ -83,7 +84,6 @@ def loop_matrix(kp: float, ki: float, ts: float, delay: int, rule: str = "forwar
 
 def closed_loop_poles(controller: str, params, ts: float, delay: int = 0) -> Poles:
     """The poles of a registered law controller with `params` at sample period `ts`."""
-    from .controllers import make_controller
 
     ctrl = make_controller(controller, params)
     if not hasattr(ctrl, "law"):
@@ -102,7 +102,6 @@ def linearisable(controller: str, params) -> bool:
 
 def poles_table(cfg, delays=(0, 1, 2)) -> list[Poles]:
     """Every law controller of `cfg` at each delay."""
-    from .controllers import make_controller
 
     out = []
     for c, p in cfg.controller_params.items():

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from .config import RobotConfig
+from .robot import rotvec_to_quat
 
 
 def models_dir() -> Path:
@@ -230,8 +231,6 @@ def robot_spec(robot: RobotConfig, start=None):
 def pose_to_qpos(geo, pose):
     """MuJoCo's qpos of the generated model for a pose (a free joint: position, quaternion)."""
     import numpy as np
-
-    from .robot import rotvec_to_quat
 
     pose = np.asarray(pose, dtype=float)
     if geo.motion == "spatial_rigid":

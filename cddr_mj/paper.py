@@ -8,10 +8,22 @@ import dataclasses
 import os
 from pathlib import Path
 
-from .analysis import AXES, delta_pct
+from .analysis import AXES, delta_pct, compare_plants, metrics
 from .config import OutputConfig, RobotConfig, RunConfig, ScenarioConfig, VideoConfig
 from .paperdata import PAPER_CONTROLLERS, PAPER_DELTA, PAPER_ISE, PAPER_RANKING, PAPER_TESTS
-from .report import fmt, label, markdown_table
+from .report import fmt, label, markdown_table, poles_findings, poles_markdown
+from .controllers import TABLE3
+from .errors import ConfigError
+from .experiment import run_all, versions, write_results
+from .figstyle import PAGE, pyplot, save_figure
+from .fuzzy import INPUT_RANGE, RULE_TABLE, TERMS, make_fast_surface
+from .registry import controllers
+from .rundir import check_writable, run_directory, utc_stamp
+from .simulation import SimulationError, simulate, simulate_continuous
+from .tune import default_executor, landscape_figure, tune
+from .html import write_index
+from .linear import poles_table
+from .plots import write_figures
 
 CONTROLLERS = PAPER_CONTROLLERS
 TESTS = PAPER_TESTS
@@ -23,8 +35,6 @@ MATCH = 1e-3  # a reproduction search "matches" when sum(log(ISE/paper)^2) is be
 def _metrics_of(args) -> dict:
     """One run, by config dict, controller and mode ("sampled" or "continuous"); returns its
     metrics (picklable)."""
-    from .analysis import metrics
-    from .simulation import SimulationError, simulate, simulate_continuous
 
     cfg_dict, controller, mode = args
     cfg = RunConfig.from_dict(cfg_dict)
@@ -36,8 +46,6 @@ def _metrics_of(args) -> dict:
 
 
 def _deviation_of(args) -> dict:
-    from .analysis import compare_plants, metrics
-    from .simulation import simulate
 
     cfg_dict, controller = args
     cfg = RunConfig.from_dict(cfg_dict)
@@ -152,8 +160,6 @@ def sweep_table(sweep: dict) -> str:
 
 
 def sweep_figure(sweep: dict, path: Path) -> Path:
-    from .figstyle import PAGE, pyplot, save_figure
-    from .registry import controllers
 
     plt = pyplot()
     names = list(sweep)
@@ -174,14 +180,12 @@ def sweep_figure(sweep: dict, path: Path) -> Path:
 
 def surface_slope() -> float:
     """s_F(e, 0) / e near the origin: the Fuzzy-SMC's σ against the SMC's σ = e."""
-    from .fuzzy import make_fast_surface
 
     return float(make_fast_surface()(0.2, 0.0)) / 0.2
 
 
 def rule_table_asymmetries() -> list[tuple[str, str, str, str, str, str]]:
     """Cell pairs of Table 1 that break s(−e, −∫e) = −s(e, ∫e): (ie, e, out, −ie, −e, out')."""
-    from .fuzzy import RULE_TABLE, TERMS
 
     neg = {t: TERMS[len(TERMS) - 1 - i] for i, t in enumerate(TERMS)}
     out = []
@@ -198,8 +202,6 @@ def surface_dip() -> float:
     """Largest gap, along ∫e = 0, between s_F and the straight lines through its values at
     the term peaks (max aggregation makes the centroid sag between peaks)."""
     import numpy as np
-
-    from .fuzzy import INPUT_RANGE, TERMS, make_fast_surface
 
     f = make_fast_surface()
     peaks = np.linspace(-INPUT_RANGE, INPUT_RANGE, len(TERMS))
@@ -331,7 +333,6 @@ def sweep_findings(sweep: dict) -> list[str]:
 
 def build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, figures_note: str,
                  duration: float = 110.0, poles=()) -> str:
-    from .controllers import TABLE3
 
     t3 = ", ".join(f"{n} {v:g}" for n, v in TABLE3.items())
     b = base_config("step")
@@ -367,7 +368,6 @@ def build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, fi
               "", "## Assumption study (kinematic plant, ISE of x)", "", assumption_table(assumptions), sampled_row(runs_by_test),
               "", *fuzzy_findings(), ""]
     if poles:
-        from .report import poles_findings, poles_markdown
 
         parts += ["## Linear analysis (sampled kinematic plant, per axis)", "",
                   "Each controller's law linearised about e = ∫e = 0 on P_{k+1} = P_k + Ts·v_k, the controller "
@@ -401,11 +401,6 @@ def run_paper(a) -> int:
     """Entry from the CLI (`a`: the parsed `paper` options)."""
     import sys
 
-    from .errors import ConfigError
-    from .experiment import run_all, versions, write_results
-    from .rundir import check_writable, run_directory, utc_stamp
-    from .tune import default_executor, landscape_figure, tune
-
     duration = a.duration
     if duration is not None and duration <= 0:
         raise ConfigError(f"--duration must be > 0, got {duration:g}")
@@ -430,7 +425,6 @@ def run_paper(a) -> int:
             (rd.path / t).mkdir()
             write_results(res, rd.path / t)
             if not a.no_figures:
-                from .plots import write_figures
 
                 write_figures(res, rd.path / t)
         with default_executor(workers) as ex:
@@ -472,7 +466,6 @@ def run_paper(a) -> int:
         note = ("Figures of each test are in step/ and square/ (xy_path, xy_zoom, position_time, error_time, cables, "
                 "tensions, kinematic_vs_physics, fuzzy surface)." if not a.no_figures else "")
         gains = base_config("step", duration).controller_params
-        from .linear import poles_table
 
         poles = poles_table(base_config("step", duration))
         report = build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, note,
@@ -485,7 +478,6 @@ def run_paper(a) -> int:
                                                    "largest_abs_z": p.radius,
                                                    "poles": [[z.real, z.imag] for z in p.poles]} for p in poles]})
         rd.write_text("report.md", report)
-        from .html import write_index
 
         write_index(rd.path)
     if not a.quiet:
@@ -498,6 +490,5 @@ def run_paper(a) -> int:
 
 
 def cfg_tunable(c: str) -> dict:
-    from .registry import controllers
 
     return controllers.tunable(c)

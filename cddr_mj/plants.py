@@ -30,6 +30,9 @@ from .config import RobotConfig
 from .errors import check_number
 from .kinematics import jacobian, pseudo_inverse
 from .registry import plants
+from .model import build_model, pose_to_qpos
+from .robot import quat_to_rotvec, rotvec_to_matrix
+from .tension import distribute
 
 
 MAX_RK_STEPS = 20000  # per hold: far beyond any well-posed hold (tens of steps), well before a hang
@@ -228,8 +231,6 @@ class PhysicsPlant(Plant, _Grid):
         import mujoco
         from mujoco import rollout
 
-        from .model import build_model
-
         _Grid.__init__(self, robot, ts, n_samples)
         self._mj = mujoco
         # MuJoCo's own warnings would print and write MUJOCO_LOG.TXT into the working directory;
@@ -294,7 +295,6 @@ class PhysicsPlant(Plant, _Grid):
     def tension_setpoint(self, p) -> np.ndarray:
         """t_des at pose p: the distribution of the gravity-compensating wrench within
         [t_min, t_max]; where infeasible, the method's tensions clipped to the band (counted)."""
-        from .tension import distribute
 
         d = distribute(self.known.structure_matrix(p), self.w_ff, self.t_min, self.t_max, self.robot.tension_method)
         if not bool(d.feasible):
@@ -305,7 +305,6 @@ class PhysicsPlant(Plant, _Grid):
         """Poses (..., m) of qpos rows (a free joint: position and rotation vector)."""
         if not self._free:
             return qpos
-        from .robot import quat_to_rotvec
 
         return np.concatenate([qpos[..., :3], quat_to_rotvec(qpos[..., 3:7])], axis=-1)
 
@@ -313,7 +312,6 @@ class PhysicsPlant(Plant, _Grid):
         """Twists (..., m) of qvel rows (a free joint's ω is in the body frame: rotated to the world)."""
         if not self._free:
             return qvel
-        from .robot import quat_to_rotvec, rotvec_to_matrix
 
         R = rotvec_to_matrix(quat_to_rotvec(qpos[..., 3:7]))
         return np.concatenate([qvel[..., :3], np.einsum("...ij,...j->...i", R, qvel[..., 3:6])], axis=-1)
@@ -322,7 +320,6 @@ class PhysicsPlant(Plant, _Grid):
         mj = self._mj
         mj.mj_resetData(self.model, self.data)
         if self._free:
-            from .model import pose_to_qpos
 
             self.data.qpos[:] = pose_to_qpos(self.geo, p0)
         else:

@@ -8,11 +8,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .analysis import position_deviation, slack
+from .analysis import position_deviation, slack, video_plant
 from .figstyle import COLUMN, DPI, MAX_POINTS, PAGE, draw_frame, pyplot, save_figure  # noqa: F401  (the figures' style)
 from .registry import controllers as controller_registry
 from .rendering import REFERENCE_RGBA
 from .report import comparison_pairs, label
+from .errors import ConfigError
+from .references import dense_path, path_points, run_reference
+from .workspace import feasibility_map, robot_map, write
 
 def _col(c):
     return controller_registry.color(c)[:3]
@@ -77,7 +80,6 @@ def _near(p: np.ndarray, c0, half: float) -> np.ndarray:
 def xy_zoom(results, out: Path, plt) -> Path:
     """Zooms like the paper's Fig. 9: where the effector first meets the path (the step's
     target, or the square's starting corner) and, for the square, its next corner."""
-    from .references import path_points, run_reference
 
     sc = results.config.scenario
     plants = list(results.records)
@@ -160,7 +162,6 @@ def cables(results, out: Path, plt, plants=None) -> list[Path]:
 
 def tensions(results, out: Path, plt) -> Path | None:
     """Cable tensions on the plant with forces, the whole run and its first seconds; slack shaded."""
-    from .analysis import video_plant
 
     plant = video_plant(results)
     if plant is None:
@@ -241,8 +242,6 @@ def figure_builders(results) -> list:
     ]
     if cfg.robot.taut and any(r.tension_dense is not None for d in results.records.values() for r in d.values()):
         def workspace(out, plt):
-            from .references import dense_path
-            from .workspace import feasibility_map, robot_map, write
 
             ws = feasibility_map(cfg.robot) if cfg.robot.paper_robot else robot_map(cfg.robot, 61, dict(
                 zip(cfg.robot.geometry.coords[2:], cfg.scenario.start[2:])))
@@ -268,7 +267,6 @@ def write_figures(results, out: Path) -> list[Path]:
 
 def figure(results, kind: str = "xy"):
     """A matplotlib Figure of a run (not saved): 'xy', 'time', 'error' or 'tensions'."""
-    from .errors import ConfigError
 
     plt = pyplot()
     if kind == "xy":

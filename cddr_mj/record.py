@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from .robot import pose_error
 
 SAMPLE_FIELDS = ("t", "position", "reference", "reference_rate", "error", "integral", "command", "rates_cmd")
 OPTIONAL_SAMPLE_FIELDS = ("tension_setpoint", "measured")
@@ -49,6 +50,5 @@ class RunRecord:
     def error_dense(self) -> np.ndarray:
         if self.motion in ("planar_point", "spatial_point"):
             return self.reference_dense - self.position_dense
-        from .robot import pose_error
 
         return pose_error(self.motion, self.reference_dense, self.position_dense)

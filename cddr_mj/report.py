@@ -6,6 +6,10 @@ from __future__ import annotations
 from .analysis import AXES, delta_pct
 from .paperdata import DELTAS
 from .registry import controllers, plants
+from .errors import ConfigError
+from .html import write_index
+from . import cli
+from .config import RunConfig
 
 
 def label(c: str) -> str:
@@ -92,10 +96,6 @@ def main(argv: list[str] | None = None) -> int:
     import sys
     from pathlib import Path
 
-    from . import cli
-    from .errors import ConfigError
-    from .html import write_index
-
     prog = "python -m cddr_mj.report"
     p = cli.Parser(prog=prog, description="Rebuild index.html (and, for a run, report.md from metrics.json) in a run, "
                    "paper or study directory.", epilog="exit codes: 0 done, 2 bad input")
@@ -116,7 +116,6 @@ def main(argv: list[str] | None = None) -> int:
             if m.exists() and not (d / "report.md").exists():
                 doc = json.loads(m.read_text(encoding="utf-8"))
                 if isinstance(doc, dict) and "runs" in doc:  # sorted keys: restore the config's order of plants, controllers
-                    from .config import RunConfig
 
                     cfg = RunConfig.from_dict(json.loads((d / "config.json").read_text(encoding="utf-8"))["config"])
                     runs = {p: {c: doc["runs"][p][c] for c in cfg.controller_names if c in doc["runs"][p]}

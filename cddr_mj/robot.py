@@ -21,8 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import kinematics as kin
-from . import tension
+from . import kinematics as kin, tension
 from .errors import ConfigError, check_number
 
 MOTIONS: dict[str, tuple[str, ...]] = {

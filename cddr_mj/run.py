@@ -12,11 +12,29 @@ import types
 from pathlib import Path
 
 from . import cli
-from .config import OutputConfig, RobotConfig, RunConfig, ScenarioConfig, TimingConfig, VideoConfig
-from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS, robot_reference_defaults
+from .config import (
+    OutputConfig,
+    RobotConfig,
+    RunConfig,
+    ScenarioConfig,
+    TimingConfig,
+    VideoConfig,
+    DEFAULT_CONTROLLERS,
+    DEFAULT_PLANTS,
+    robot_reference_defaults,
+)
 from .errors import ConfigError
 from .registry import controllers, plants, references
 from .robot import DEFAULT_ROBOT
+from .api import run
+from .rendering import GLUnavailable, select_backend, set_no_gl
+from .rundir import check_writable
+from .signals import Interrupted, install
+from .simulation import SimulationError
+from .experiment import execute, has_video_plant, validate, warm_controllers
+from .paper import run_paper
+from .resources import check, check_ffmpeg, drop_unused_gl
+from .tune import main as tune_main
 
 PROG = "python -m cddr_mj.run"
 EXIT_CODES = "exit codes: 0 done, 1 run failed (a .failed directory says why), 2 bad input, 130 interrupted"
@@ -226,7 +244,6 @@ def safe_print(*lines: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from .signals import Interrupted, install
 
     in_main = argv is None
     if in_main:
@@ -242,13 +259,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None = None) -> int:
-    from .rendering import GLUnavailable
-    from .rundir import check_writable
-    from .simulation import SimulationError
 
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "tune":
-        from .tune import main as tune_main
 
         return tune_main(argv[1:], prog=f"{PROG} tune")
     try:
@@ -260,12 +273,9 @@ def _main(argv: list[str] | None = None) -> int:
         return 2
     try:
         if a.command == "paper":
-            from .paper import run_paper
 
             return run_paper(a)
         cfg = config_from_args(a)
-        from .experiment import execute, has_video_plant, validate
-        from .resources import check, check_ffmpeg, drop_unused_gl
 
         video = cfg.output.video.enabled and has_video_plant(cfg)
         if not video:
@@ -277,9 +287,6 @@ def _main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"--workers must be >= 1, got {a.workers}")
         if video:
             check_ffmpeg()
-            from .rendering import select_backend, set_no_gl
-
-            from .experiment import warm_controllers
 
             try:
                 backend = select_backend(meanwhile=lambda: warm_controllers(cfg))  # before MuJoCo is first imported
@@ -313,7 +320,6 @@ class _CallableModule(types.ModuleType):
     `cddr_mj.run(...)` means the same whichever of the two a user has."""
 
     def __call__(self, *args, **kwargs):
-        from .api import run
 
         return run(*args, **kwargs)
 

@@ -14,9 +14,7 @@ from .kinematics import cable_lengths, cable_rates
 from .plants import PlantError, make_plant
 from .record import RunRecord
 from .references import make_reference, run_reference
-from .registry import controllers as controller_registry
-from .registry import ideal_plant
-from .registry import plants as plant_registry
+from .registry import controllers as controller_registry, ideal_plant, plants as plant_registry
 
 
 class SimulationError(RuntimeError):

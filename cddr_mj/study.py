@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS, DEFAULT_SCENARIO
+from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS, DEFAULT_SCENARIO, RunConfig
 from .errors import ConfigError
 
 PROG = "python -m cddr_mj.study"
@@ -43,6 +43,20 @@ METRIC_COLUMNS = ("ise_x", "ise_y", "ise", "iae_x", "iae_y", "max_deviation", "f
                   "tension_min", "tension_max", "slack_fraction", "push_peak_deviation", "push_recovery_time_s")
 
 from .paperdata import ROBUSTNESS  # noqa: E402  the built-in study: the paper's robustness claim
+from .analysis import metrics, position_deviation
+from .batch import simulate_batch
+from .experiment import execute as run_execute, validate
+from .figstyle import PAGE, pyplot, save_figure
+from .plants import PhysicsPlant
+from .registry import controllers, plants
+from .report import markdown_table, poles_findings, poles_markdown
+from .robot import load_robot
+from .rundir import check_writable, utc_stamp
+from .signals import Interrupted, install
+from .simulation import SimulationError, simulate
+from . import api, cli
+from .html import write_index
+from .linear import poles_table
 
 BUILTIN = {"robustness": ROBUSTNESS}
 
@@ -199,7 +213,6 @@ def sample_values(spec: Spec, sample: int) -> dict[str, Any]:
 
 
 def _anchor_coords(robot: str) -> int:
-    from .robot import load_robot
 
     geo = load_robot(robot)
     return geo.n * (2 if geo.planar else 3)
@@ -224,8 +237,6 @@ def _set(cfg_dict: dict, dotted: str, value) -> None:
 
 def sample_config(spec: Spec, scenario: str, sample: int):
     """The RunConfig of one (sample, scenario): every controller and plant of the spec."""
-    from . import api
-    from .config import RunConfig
 
     kw = {"controllers": spec.controllers, "plants": spec.plants, "enabled": False, "figures": False,
           "robot": spec.robot}
@@ -273,7 +284,6 @@ def row_metrics(m: dict, r=None) -> dict:
     out.update({f"ise_{a}": v for a, v in ise.items() if a not in ("x", "y")})  # other robots' further coordinates
     late = r.t_dense > min(TRANSIENT_S, 0.5 * r.t_dense[-1]) if r is not None else None
     if r is not None:
-        from .analysis import position_deviation
 
         out["max_deviation"] = float(position_deviation(r.error_dense[late], r.coords).max())
     else:
@@ -327,10 +337,6 @@ def applied_values(cfg) -> dict:
 def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
     """Every (scenario, controller, plant) of the given samples: the rows (runs on a worker).
     Physics runs of one scenario and controller go through `batch.simulate_batch` in lock-step."""
-    from .analysis import metrics
-    from .batch import simulate_batch
-    from .experiment import validate
-    from .simulation import SimulationError, simulate
 
     spec = parse_spec_light(spec_dict)
     rows: dict[tuple, dict] = {}
@@ -373,7 +379,6 @@ def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
 
 def batched_plant() -> str:
     """The plant whose runs step in lock-step (batch.simulate_batch)."""
-    from .plants import PhysicsPlant
 
     return PhysicsPlant.name
 
@@ -585,8 +590,6 @@ def drivers(df, params: list[str]):
     not use (FORCE_PARAMETERS on a plant without forces) is left out."""
     import pandas as pd
 
-    from .registry import plants
-
     ok = df[df["status"] == "ok"]
     out = []
     for (sc, pl, c), g in ok.groupby(["scenario", "plant", "controller"], sort=True):
@@ -614,8 +617,6 @@ def driver_parameters(df) -> list[str]:
 
 
 def report(study_dir: Path) -> str:
-    from .registry import controllers
-    from .report import markdown_table
 
     spec = parse_spec_light(json.loads((study_dir / "spec.json").read_text())["spec"])
     df = read_table(study_dir)
@@ -667,8 +668,6 @@ def report(study_dir: Path) -> str:
         parts += ["All correlations: drivers.csv. Figures: study_ise.png (ECDF of ISE per controller).", ""]
     delays = sorted({int(v) for v in df["applied.delay"].dropna()}) if "applied.delay" in df else [0]
     try:
-        from .linear import poles_table
-        from .report import poles_findings, poles_markdown
 
         poles = poles_table(sample_config(spec, spec.scenarios[0], 0), delays=tuple(delays))
     except (ConfigError, ValueError):
@@ -684,8 +683,6 @@ def report(study_dir: Path) -> str:
 
 
 def _ecdf_figure(df, path: Path):
-    from .figstyle import PAGE, pyplot, save_figure
-    from .registry import controllers
 
     plt = pyplot()
     ok = df[df["status"] == "ok"]
@@ -770,8 +767,6 @@ def rerun_config(study_dir: Path, row: int):
 def rerun_main(argv: list[str]) -> int:
     """python -m cddr_mj.study rerun STUDY_DIR ROW [--out DIR]: an ordinary run directory of
     one row (its config.json holds every applied value; its ISE equals the row's)."""
-    from . import cli
-    from .experiment import execute as run_execute
 
     prog = f"{PROG} rerun"
     p = cli.Parser(prog=prog, description=rerun_main.__doc__)
@@ -786,7 +781,6 @@ def rerun_main(argv: list[str]) -> int:
             import dataclasses as dc
 
             cfg = dc.replace(cfg, output=dc.replace(cfg.output, video=dc.replace(cfg.output.video, enabled=False)))
-        from .rundir import check_writable
 
         check_writable(a.out)
         path, results = run_execute(cfg, a.out, quiet=True, name=f"{Path(a.study_dir).name}-row{a.row}")
@@ -803,8 +797,6 @@ def rerun_main(argv: list[str]) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from . import cli
-    from .rundir import check_writable, utc_stamp
 
     argv = list(sys.argv[1:] if argv is None else argv)
     p = cli.Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -866,7 +858,6 @@ def main(argv: list[str] | None = None) -> int:
         cli.print_error(PROG, "error", str(exc))
         return 2
     t0 = time.perf_counter()
-    from .signals import Interrupted, install
 
     if argv is None or __name__ == "__main__":
         install()
@@ -874,7 +865,6 @@ def main(argv: list[str] | None = None) -> int:
         execute(spec, study_dir, a.workers, a.scheduler, a.batch, a.quiet, a.timeout)
         text = report(study_dir)
         (study_dir / "report.md").write_text(text)
-        from .html import write_index
 
         write_index(study_dir)
     except ConfigError as exc:

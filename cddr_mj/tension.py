@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from .errors import ConfigError
 
 METHODS = ("closed_form", "improved", "qp", "polygon")
 TOL = 1e-9  # N: a bound counts as held within this
@@ -195,7 +196,6 @@ def polygon(W, w, t_min, t_max) -> np.ndarray:
     W = np.asarray(W, dtype=float)
     m, n = W.shape[-2:]
     if n != m + 2:
-        from .errors import ConfigError
 
         raise ConfigError(f"the polygon method is for n = m + 2 cables; this robot has n = {n}, m = {m}: "
                           "choose closed_form, improved or qp")
@@ -212,7 +212,6 @@ def distribute(W, w, t_min, t_max, method: str = "closed_form") -> Distribution:
     """Tensions for wrench w at structure matrices W (see module doc). An ordinary
     infeasible pose is a result (feasible False, with the cable and bound), not an error."""
     if method not in METHODS:
-        from .errors import ConfigError
 
         raise ConfigError(f"tension method must be one of {', '.join(METHODS)}, got {method!r}")
     fn = {"closed_form": closed_form, "improved": improved, "qp": min_norm, "polygon": polygon}[method]

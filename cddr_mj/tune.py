@@ -23,8 +23,17 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .config import ConfigError, RunConfig, ScenarioConfig
+from .config import ConfigError, RunConfig, ScenarioConfig, OutputConfig, TimingConfig, VideoConfig
 from .registry import controllers, ideal_plant, plants, references
+from .analysis import ise, metrics
+from .figstyle import COLUMN, pyplot, save_figure
+from .rundir import RunDir, utc_stamp
+from .signals import Interrupted, child_init, install
+from .simulation import SimulationError, simulate
+from .study import parse_spec_light, sample_config
+from . import cli, study
+from .api import config as api_config
+from .experiment import validate
 
 PENALTY = 1e3  # objective of a run that fails (runaway)
 
@@ -42,8 +51,6 @@ class Objective:
     target: tuple[float, float] | None = None
 
     def __call__(self, values: Sequence[float]) -> float:
-        from .analysis import ise
-        from .simulation import SimulationError, simulate
 
         cfg = RunConfig.from_dict(self.config)
         try:
@@ -71,9 +78,6 @@ class RobustObjective:
     statistic: str = "mean"
 
     def __call__(self, values: Sequence[float]) -> float:
-        from .analysis import metrics
-        from .study import parse_spec_light, sample_config
-        from .simulation import SimulationError, simulate
 
         spec = parse_spec_light(self.spec)
         base = dict(spec.base)
@@ -166,7 +170,6 @@ def minimise(
 
 
 def default_executor(workers: int | None = None) -> cf.Executor:
-    from .signals import child_init
 
     return cf.ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1, initializer=child_init)
 
@@ -193,7 +196,6 @@ def tune(cfg: RunConfig, controller: str, plant: str | None = None, names: Seque
 def landscape_figure(result: TuneResult, path: Path, title: str) -> Path | None:
     if len(result.grid_axes) < 2:
         return None
-    from .figstyle import COLUMN, pyplot, save_figure
 
     plt = pyplot()
     a, b = result.grid_axes
@@ -224,9 +226,6 @@ def _ready_references() -> list[str]:
 
 
 def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") -> int:
-    from . import cli
-    from .rundir import RunDir, utc_stamp
-    from .signals import Interrupted, install
 
     if argv is None:
         install()
@@ -259,7 +258,6 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
         cli.print_error(prog, "error", str(exc))
         return 2
     try:
-        from .config import OutputConfig, TimingConfig, VideoConfig
 
         if a.grid < 2 or a.max_evals < 0:
             raise ConfigError("--grid must be >= 2 and --max-evals >= 0")
@@ -271,7 +269,6 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
                             controllers=(a.controller,), plants=(a.plant,),
                             output=OutputConfig(video=VideoConfig(enabled=False), figures=False))
         else:  # any robot: its own reference defaults (api.config reads them from its file)
-            from .api import config as api_config
 
             cfg = api_config(a.scenario, robot=a.robot, duration=a.duration, ts=a.ts, controllers=(a.controller,),
                              plants=(a.plant,), video=False, figures=False)
@@ -282,12 +279,10 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
                 raise ConfigError(f"{name} has no tunable gain {n!r}; choose from {','.join(bounds) or 'none'}")
         if not bounds:
             raise ConfigError(f"{name} declares no tunable gains (a class attribute tunable = {{gain: (low, high)}})")
-        from .experiment import validate
 
         validate(cfg)
         robust = None
         if a.robust:
-            from . import study
 
             if a.samples < 1:
                 raise ConfigError("--samples must be >= 1")

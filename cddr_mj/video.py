@@ -13,11 +13,24 @@ import numpy as np
 from .analysis import SLACK_TENSION, ghost_plant, video_plant  # noqa: F401  (video_plant: part of this module's API)
 from .analysis import running_ise as _running_ise
 from .resources import find_ffmpeg
-from .raster import Camera, disc, fill, line, polyline, ring
-from .registry import controllers as controller_registry
-from .registry import plants as plant_registry
-from .rendering import GHOST_ALPHA, REFERENCE_RGBA, GLUnavailable, SceneDrawer, mark_gl_used, no_gl, scene_option, to3
+from .raster import Camera, disc, fill, line, polyline, ring, _cv2
+from .registry import controllers as controller_registry, plants as plant_registry
+from .rendering import (
+    GHOST_ALPHA,
+    REFERENCE_RGBA,
+    GLUnavailable,
+    SceneDrawer,
+    mark_gl_used,
+    no_gl,
+    scene_option,
+    to3,
+    gl_in_process,
+    world_to_pixel,
+)
 from .report import label
+from .jobs import run_jobs
+from .model import build_model, pose_to_qpos
+from .references import make_reference, path_points, run_reference
 
 
 def frame_indices(t_end: float, dt: float, fps: int, speed: float) -> np.ndarray:
@@ -164,9 +177,6 @@ class Composer:
                  renderer: str = "raster"):
         import mujoco
 
-        from .model import build_model
-        from .references import make_reference, path_points
-
         if renderer not in RENDERERS:
             raise ValueError(f"renderer must be one of {', '.join(RENDERERS)}, got {renderer!r}")
         self.renderer_kind = renderer
@@ -227,7 +237,6 @@ class Composer:
         self._px_cache = None
 
     def _px_per_m(self) -> float:
-        from .rendering import world_to_pixel
 
         a = world_to_pixel(self.model, self.data, "top", self.width, self.height, (0.0, 0.0, 0.0))
         b = world_to_pixel(self.model, self.data, "top", self.width, self.height, (0.1, 0.0, 0.0))
@@ -547,8 +556,6 @@ def encode(path: Path, frames, shape: tuple[int, int], fps: int, crf: int = 23, 
     import subprocess
     import tempfile
 
-    from .raster import _cv2
-
     cv2 = _cv2()
     h, w = shape
     cmd = [find_ffmpeg(), "-v", "error", "-y", "-f", "rawvideo", "-pix_fmt", "yuv420p", "-s", f"{w}x{h}", "-r", str(fps),
@@ -690,7 +697,6 @@ def gl_jobs(jobs: list, others: list = ()) -> dict:
     """run_jobs' arguments for rendering jobs: the workers' queue, or, in a process that
     already has a GL context (a test, a notebook), this process (forked renderers would
     hang); `others` go to the workers either way."""
-    from .rendering import gl_in_process
 
     if gl_in_process():
         return {"jobs": list(others), "here": list(jobs)}
@@ -699,7 +705,6 @@ def gl_jobs(jobs: list, others: list = ()) -> dict:
 
 def write_video(results, path: Path, controllers, quiet: bool = True, workers: int = 1) -> int:
     """Render and encode one video; returns its frame count."""
-    from .jobs import run_jobs
 
     plan = plan_video(results, path, controllers, workers)
     run_jobs(**gl_jobs(video_jobs(results, plan, workers)), workers=workers, finish=[close_composers],
@@ -709,7 +714,6 @@ def write_video(results, path: Path, controllers, quiet: bool = True, workers: i
 
 
 def write_videos(results, out: Path, quiet: bool = True, workers: int = 1) -> list[Path]:
-    from .jobs import run_jobs
 
     plans = video_plans(results, out, workers)
     run_jobs(**gl_jobs([j for p in plans for j in video_jobs(results, p, workers)]), workers=workers,
@@ -728,9 +732,6 @@ class RobotComposer:
     def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0,
                  renderer: str = "mujoco"):
         import mujoco
-
-        from .model import build_model, pose_to_qpos
-        from .references import path_points, run_reference
 
         cfg = results.config
         self._mj = mujoco

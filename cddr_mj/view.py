@@ -15,6 +15,12 @@ import sys
 import time
 
 import numpy as np
+from .errors import ConfigError
+from .model import build_model, pose_to_qpos
+from .registry import plants
+from .run import config_from_args, parse
+from .simulation import SimulationError, simulate
+from . import api, cli
 
 PROG = "python -m cddr_mj.view"
 
@@ -37,8 +43,6 @@ def play(cfg, record, viewer, m, d, speed: float = 1.0, fps: float = 60.0, clock
     """Show `record` through the model `m` and data `d` that `viewer` displays (its sync()
     and is_running(), as launch_passive's handle has); returns the frames shown."""
     import mujoco
-
-    from .model import pose_to_qpos
 
     geo = cfg.robot.plant_geometry
     qpos = record.position_dense if cfg.robot.paper_robot else pose_to_qpos(geo, record.position_dense)
@@ -65,15 +69,12 @@ def play(cfg, record, viewer, m, d, speed: float = 1.0, fps: float = 60.0, clock
 
 def _shown_plant(names: list[str]) -> str:
     """The first plant with forces (the physics plant), else the first."""
-    from .registry import plants
 
     return next((p for p in names if getattr(plants.get(p), "forces", False)), names[0])
 
 
 def _record(a, argv_run):
     """(cfg, record) to show: a run directory's, or a fresh simulation of the run options."""
-    from . import api
-    from .errors import ConfigError
 
     if a.replay:
         res = api.load_run(a.replay)
@@ -84,8 +85,6 @@ def _record(a, argv_run):
         if controller not in res.records[plant]:
             raise ConfigError(f"--controller {controller}: the run has {', '.join(res.records[plant])}")
         return res.config, res.records[plant][controller]
-    from .run import config_from_args, parse
-    from .simulation import simulate
 
     ra = parse(argv_run)
     cfg = config_from_args(ra)
@@ -94,10 +93,6 @@ def _record(a, argv_run):
 
 def main(argv: list[str] | None = None) -> int:
     import argparse
-
-    from . import cli
-    from .errors import ConfigError
-    from .simulation import SimulationError
 
     argv = list(sys.argv[1:] if argv is None else argv)
     p = cli.Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -132,8 +127,6 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     import mujoco
     import mujoco.viewer
-
-    from .model import build_model
 
     model = build_model(cfg.robot)
     data = mujoco.MjData(model)

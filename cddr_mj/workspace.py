@@ -18,6 +18,9 @@ import numpy as np
 from .config import RobotConfig
 from .errors import ConfigError
 from .tension import distribute, structure_matrix
+from .figstyle import COLUMN, draw_frame, pyplot, save_figure
+from .rundir import run_directory, utc_stamp, check_writable
+from . import cli
 
 
 @dataclass(frozen=True)
@@ -137,7 +140,6 @@ def feasibility_map(robot: RobotConfig, n: int = 121) -> WorkspaceMap:
 
 
 def figure(ws: WorkspaceMap, path_points=None):
-    from .figstyle import COLUMN, pyplot
 
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(COLUMN * 1.2, COLUMN))
@@ -145,7 +147,6 @@ def figure(ws: WorkspaceMap, path_points=None):
     im = ax.pcolormesh(ws.x, ws.y, m, shading="nearest", cmap="viridis")
     ax.contour(ws.x, ws.y, ws.feasible.astype(float), levels=[0.5], colors="r", linewidths=0.8)
     fig.colorbar(im, ax=ax, label="tension margin [N]")
-    from .figstyle import draw_frame
 
     draw_frame(ax, np.asarray(ws.robot.anchors))
     if ws.closure is not None:
@@ -169,7 +170,6 @@ def figure(ws: WorkspaceMap, path_points=None):
 
 
 def write(ws: WorkspaceMap, out: Path, path_points=None) -> Path:
-    from .figstyle import save_figure
 
     extra = {} if ws.closure is None else {"closure": ws.closure}
     np.savez(Path(out) / "workspace.npz", x=ws.x, y=ws.y, feasible=ws.feasible, margin=ws.margin, **extra)
@@ -177,8 +177,6 @@ def write(ws: WorkspaceMap, out: Path, path_points=None) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from . import cli
-    from .rundir import run_directory, utc_stamp
 
     prog = "python -m cddr_mj.workspace"
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -198,7 +196,6 @@ def main(argv: list[str] | None = None) -> int:
         robot = RobotConfig(**cli.given(a, RobotConfig))
         if robot.pretension <= 0:
             raise ConfigError("the workspace map needs --pretension > 0 (with none, no tension is distributed)")
-        from .rundir import check_writable
 
         check_writable(a.out)
     except SystemExit as exc:

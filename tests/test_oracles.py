@@ -248,7 +248,9 @@ LDOTS = [(0.1, -0.05, -0.1, 0.05), (-0.2, 0.1, 0.15, -0.05), (0.05, 0.05, -0.05,
 def test_kinematic_hold_counts_its_rk45_steps_and_caps_them_per_hold(monkeypatch):
     """rk_steps counts the RK45 steps (solve_ivp's own count over each hold, same tolerances);
     MAX_RK_STEPS caps one hold, not the run: a hold that needs exactly the cap passes."""
-    from cddr_mj import plants
+    import importlib
+
+    plants = importlib.import_module("cddr_mj.plants")  # the module (cddr_mj.plants is the registry)
     from cddr_mj.plants import PlantError
 
     robot = RobotConfig()

@@ -286,7 +286,9 @@ def test_without_gl_the_2d_path_draws_the_backdrop_and_the_run_writes_its_video(
             meanwhile()
         raise GLUnavailable("no OpenGL backend works (egl: test; osmesa: test); install Mesa's EGL")
 
-    monkeypatch.setattr(rendering, "select_backend", refuse)
+    import importlib
+
+    monkeypatch.setattr(importlib.import_module("cddr_mj.run"), "select_backend", refuse)  # where the CLI calls it
     monkeypatch.setattr(rendering, "_NO_GL", None)
     made = []
     import mujoco
