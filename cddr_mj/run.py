@@ -148,6 +148,34 @@ def _owner(name: str, cfg_names: dict[str, tuple]) -> tuple:
                       f"({', '.join(n for _, names in cfg_names.values() for n in names)})")
 
 
+def refuse_unused_flags(a: argparse.Namespace, ref_name: str, ctrl_names, pl_names) -> None:
+    """The rule for flags of parts a run does not use (README, Options): refused by name. A
+    flag that sets a field only of controllers, references or plants that are not chosen (e.g.
+    --delta with --controllers pi, --hold-at on step) would silently do nothing."""
+    import dataclasses as dc
+
+    chosen = {references.params_class(ref_name), *(controllers.params_class(n) for n in ctrl_names),
+              *(plants.params_class(n) for n in pl_names)}
+    used = {f.metadata.get("flag") for cls in chosen if cls is not None for f in dc.fields(cls)}
+    owners: dict[str, list[str]] = {}
+    for reg in (controllers, references, plants):
+        for n in reg.names():
+            cls = reg.params_class(n)
+            if cls is None or cls in chosen:
+                continue
+            for f in dc.fields(cls):
+                flag = f.metadata.get("flag")
+                if flag and flag not in used and f.name in cli.given(a, cls):
+                    owners.setdefault(flag, []).append(n)
+    if owners:
+        flag, names = next(iter(sorted(owners.items())))
+        raise ConfigError(f"{flag} sets a parameter of {', '.join(sorted(set(names)))}, which this run does not use "
+                          f"(scenario {ref_name}, controllers {','.join(ctrl_names)}); drop it or choose one of them")
+    ref_cls = references.params_class(ref_name)
+    if a.points_file is not None and "points" not in ({f.name for f in dc.fields(ref_cls)} if ref_cls else set()):
+        raise ConfigError(f"--points-file is for the waypoints scenario, not {ref_name}")
+
+
 def config_from_args(a: argparse.Namespace) -> RunConfig:
     """The RunConfig of parsed scenario options."""
     if a.command == "custom":
@@ -168,6 +196,7 @@ def config_from_args(a: argparse.Namespace) -> RunConfig:
         raise ConfigError("choose at least one plant with --plant")
     pl_names = tuple(plants.resolve(p) for p in pl_specs)
 
+    refuse_unused_flags(a, ref_name, ctrl_names, pl_names)
     extra: dict[str, dict] = {}
     for name, vals in cli.read_params_file(a.params).items():
         extra.setdefault(name, {}).update(vals)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cddr_mj.run import main
+from cddr_mj.run import config_from_args, main, parse
 
 FAST = ["--duration", "3", "--no-video", "--no-figures", "--quiet"]
 
@@ -182,3 +182,23 @@ def test_run_directory_lifecycle(tmp_path, monkeypatch):
     assert main(["step", *FAST, "--kp", "40", "--controllers", "pi", "--out", str(tmp_path / "f")]) == 1
     (f,) = run_dirs(tmp_path / "f")
     assert f.name.endswith(".failed") and (f / "error.txt").read_text().strip()
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["step", "--delta", "0.2", "--controllers", "pi"], "--delta sets a parameter of fuzzy_smc, smc, which this run does not use"),
+    (["step", "--hold-at", "0.1,0"], "--hold-at sets a parameter of disturbance"),
+    (["step", "--reference-file", "x.csv"], "--reference-file sets a parameter of timed"),
+    (["square", "--target", "0.1,0.1"], "--target sets a parameter of step"),
+    (["step", "--points-file", "p.json"], "--points-file is for the waypoints scenario, not step"),
+])
+def test_flags_of_parts_the_run_does_not_use_are_refused_by_name(tmp_path, capsys, argv, words):
+    assert main([*argv, "--no-video", "--quiet", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_flag_shared_with_a_chosen_controller_is_applied():
+    """--lam sets SMC's and Fuzzy-SMC's lambda: with only SMC chosen it is used, not refused."""
+    cfg = config_from_args(parse(["step", "--lam", "0.7", "--controllers", "pi,smc"]))
+    assert cfg.params_of("smc").lam == 0.7
