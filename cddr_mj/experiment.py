@@ -25,6 +25,7 @@ from .html import write_index
 from .plants import make_plant
 from .plots import figure, figure_jobs
 from .registry import plants
+from .rendering import DEBIAN_HINT, GLUnavailable, mujoco_gl_error, no_gl, set_no_gl
 from .resources import check
 from .video import gl_jobs, video_plant, close_composers, video_jobs, video_plans
 from .signals import child_init, terminate_pool
@@ -245,6 +246,22 @@ def has_video(results: Results) -> bool:
     return results.config.output.video.enabled and video_plant(results) is not None
 
 
+def check_video_gl(cfg: RunConfig) -> None:
+    """Before a video (the API's path; the CLI chose its backend up front): if MuJoCo could not
+    load its GL library, the paper robot's video is drawn by the 2-D path alone, and a robot
+    file's (which MuJoCo draws) is refused in one line."""
+    if no_gl():
+        return
+    err = mujoco_gl_error()
+    if err is None:
+        return
+    if not cfg.robot.paper_robot or cfg.output.video.renderer != "raster":
+        what = f"robot {cfg.robot.name}" if not cfg.robot.paper_robot else "--video-renderer mujoco"
+        raise GLUnavailable(f"the video of {what} is drawn by MuJoCo's renderer, which cannot load GL ({err}); "
+                            f"{DEBIAN_HINT}")
+    set_no_gl(err)
+
+
 def write_outputs(results: Results, path: Path, quiet: bool = True, workers: int = 1) -> None:
     """Files, figures and video of `results` into the existing directory `path`. The
     video's chunks (each rendered and encoded by a worker with its own GL context, then
@@ -254,7 +271,7 @@ def write_outputs(results: Results, path: Path, quiet: bool = True, workers: int
     video, plans, finish = [], [], []
     figures = figure_jobs(results, path) if results.config.output.figures else []
     if has_video(results):
-
+        check_video_gl(results.config)
         plans = video_plans(results, path, workers)
         video = [j for p in plans for j in video_jobs(results, p, workers)]
         finish.append(close_composers)

@@ -63,6 +63,16 @@ def no_gl() -> str | None:
     return _NO_GL
 
 
+def mujoco_gl_error() -> str | None:
+    """Why MuJoCo could not load its GL library at import (it then keeps a placeholder
+    context), or None; cheap: no context is made."""
+    import mujoco  # noqa: F401  (the GL choice was made at its import)
+    from mujoco.rendering.classic import gl_context
+
+    err = getattr(gl_context, "_import_error", None)
+    return None if err is None else str(err).splitlines()[0]
+
+
 def mark_gl_used() -> None:
     """Called before this process makes a GL context (a forked child of it can no longer make one)."""
     global _GL_USED

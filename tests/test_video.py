@@ -322,3 +322,26 @@ def test_the_magnifiers_vectors_end_at_the_insets_edge():
     assert end == pytest.approx((130.0, 260.0))
     end = clip_segment(c, (0.0, 100.0), box)  # left and up at 45°: the corner region, the nearer edge first
     assert end == pytest.approx((100.0, 200.0))
+
+
+def test_the_api_without_a_gl_library_saves_its_video_through_the_2d_path(tmp_path, monkeypatch):
+    """MuJoCo imported without its GL library (a fresh root with pip alone: its placeholder
+    context): results.save still writes the paper robot's video, drawn by the 2-D path and
+    making no GL context; a robot file's video is refused in one line."""
+    import mujoco
+
+    from cddr_mj import experiment, rendering
+
+    monkeypatch.setattr(experiment, "mujoco_gl_error", lambda: "PyOpenGL found no EGL library")
+    monkeypatch.setattr(rendering, "_NO_GL", None)
+    made = []
+    real = mujoco.Renderer
+    monkeypatch.setattr(mujoco, "Renderer", lambda *a, **k: made.append(1) or real(*a, **k))
+    res = cddr_mj.run(cddr_mj.config("step", duration=1.0, controllers=("pi",), figures=False))
+    path = res.save(tmp_path, workers=1)
+    assert (path / "video.mp4").stat().st_size > 3_000 and made == [] and rendering.no_gl()
+    monkeypatch.setattr(rendering, "_NO_GL", None)
+    kntu = cddr_mj.run(cddr_mj.config("step", robot="kntu", duration=0.5, controllers=("pi",), figures=False))
+    with pytest.raises(rendering.GLUnavailable, match="the video of robot kntu is drawn by MuJoCo's renderer"):
+        kntu.save(tmp_path / "k", workers=1)
+    rendering.set_no_gl(None)
