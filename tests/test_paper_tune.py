@@ -191,3 +191,26 @@ def test_continuous_control_of_a_reference_without_knots():
     pd = np.c_[0.1 * np.cos(2 * np.pi * tr.t_dense / 20.0), 0.1 * np.sin(2 * np.pi * tr.t_dense / 20.0)]
     np.testing.assert_allclose(tr.reference_dense, pd, rtol=0, atol=1e-15)
     assert np.abs(tr.error_dense).max() < 0.01 and tr.error_dense[0].tolist() == [0.0, 0.0]
+
+
+def test_the_papers_verdict_and_sweep_findings_from_hand_made_numbers():
+    """The ranking sentence names the order of the numbers it is given, and says whether the
+    paper's (Fuzzy-SMC < SMC < PI) holds; the sweep sentence reports the first and last RMS
+    deviation, whether it falls throughout or where it is smallest, and the slack range."""
+    from cddr_mj.paper import sweep_findings, verdict
+
+    def ise(pi, smc, fz):
+        return {"pi": {"ise": {"x": pi, "y": pi}}, "smc": {"ise": {"x": smc, "y": smc}},
+                "fuzzy_smc": {"ise": {"x": fz, "y": fz}}}
+
+    lines = verdict({"step": {"kinematic": ise(3.0, 2.0, 1.0), "physics": ise(1.0, 2.0, 3.0)}})
+    assert lines[0] == "- step, kinematic plant, X: Fuzzy-SMC < SMC < PI — the paper's ranking (Fuzzy-SMC < SMC < PI) holds."
+    assert lines[2].startswith("- step, physics plant, X: PI < SMC < Fuzzy-SMC") and lines[2].endswith("does NOT hold.")
+    m = lambda d, s: {"rms_deviation": d, "slack_fraction": s}  # noqa: E731
+    sweep = {"kv": [(25.0, c, m(0.004, 0.0)) for c in ("pi", "smc", "fuzzy_smc")]
+             + [(100.0, c, m(0.002, 0.01)) for c in ("pi", "smc", "fuzzy_smc")]
+             + [(1000.0, "pi", m(0.003, 0.02)), (1000.0, "smc", m(0.001, 0.0)), (1000.0, "fuzzy_smc", m(0.001, 0.0))]}
+    text, slack = sweep_findings(sweep)
+    assert "PI, kv: RMS deviation 4.000 → 3.000 mm from 25 to 1000, smallest at 100" in text
+    assert "SMC, kv: RMS deviation 4.000 → 1.000 mm from 25 to 1000, falling throughout" in text
+    assert slack.startswith("- Slack: a cable is slack during 0.00–2.00 % of these physics runs")
