@@ -3,10 +3,11 @@
 A controller is any class with
     name                     an identifier (its key in metrics.json)
     reset(obs)               called once at t = 0
-    step(obs) -> v           every sample: task-space velocity command, m/s, shape (2,)
+    step(obs) -> v           every sample: task-space velocity command, m/s, shape (m,)
+                             (the robot's coordinates; the paper's robot: (2,))
 and, optionally, `label`, `color` (RGBA), `Params` (a frozen dataclass; the class is then
 built as cls(params), otherwise as cls()), `tunable` ({gain: (low, high)}), `output`
-("velocity", the default, or "cable_rates": step returns the four cable rates L̇ in m/s
+("velocity", the default, or "cable_rates": step returns the n cable rates L̇ in m/s
 itself) and `last_integral` (recorded as the run's ∫e). `obs` is an `Observation`.
 The loop turns v into cable rates L̇ = J(P_k) v and holds them for one sample period.
 

@@ -1,11 +1,12 @@
 """The plants and the plant contract. A plant is any class with
     name, and a constructor cls(robot, ts, n_samples, params) (without `Params`:
         cls(robot, ts, n_samples)); robot is a RobotConfig, ts the sample period
-    reset(p0) -> p          put the effector at rest at p0 (2,), return its position
-    hold(ldot) -> p         apply cable rates ldot (4,) for one sample period
+    reset(p0) -> p          put the effector at rest at pose p0 (m,), return its pose
+    hold(ldot) -> p         apply cable rates ldot (n,) for one sample period
     dense() -> dict         the record on the dense grid t_j = j * robot.timestep:
-                            position (M, 2), lengths (M, 4), rates (M, 4) and, where the
-                            plant has forces, tension (M, 4)
+                            position (M, m), lengths (M, n), rates (M, n) and, where the
+                            plant has forces, tension (M, n)
+(m: the robot's coordinates, n its cables; the paper's robot: m = 2, n = 4)
 and optionally `observe() -> dict` (lengths, tensions at the current sample, passed to
 the controller), `label`, `Params`, and `ideal = True` for a plant that is the ideal
 model the others are compared with (at most one per run; the kinematic plant).
@@ -13,8 +14,9 @@ The built-ins:
 
 - KinematicPlant: the paper's model, Pdot = J*(P) Ldot (Eq. 6), integrated with scipy's
   adaptive RK45 (ODE45's Dormand-Prince pair) and read on the grid from its dense output.
-- PhysicsPlant: MuJoCo, four velocity servos on the cables (ctrl = Ldot), one-sided
-  forces, an effector with mass; every physics step recorded through mujoco.rollout.
+- PhysicsPlant: MuJoCo, a velocity servo on each cable (ctrl = Ldot), one-sided forces,
+  an effector (any robot: a platform) with mass; stepped through mujoco.rollout and
+  recorded on the grid. Any robot: the KinematicPlant integrates the pose rate of J⁺ L̇.
 """
 
 from __future__ import annotations
