@@ -39,7 +39,7 @@ class SuperTwisting:
         self.params = params
 
     def reset(self, obs):
-        self.w = np.zeros(2)
+        self.w = np.zeros(np.shape(obs.error))  # one per coordinate: the paper robot's x, y, or any robot's
         self.ts = obs.ts
 
     def step(self, obs):
