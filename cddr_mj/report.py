@@ -16,8 +16,14 @@ def label(c: str) -> str:
     return controllers.label(c) if c in controllers else c
 
 
-def fmt(v, spec: str = ".6f") -> str:
-    return "—" if v is None else format(v, spec)
+def fmt(v, spec: str | None = None) -> str:
+    """A table cell. Default: six decimals, and below 1e-3 four significant digits instead
+    (so 2.9e-8 does not print as 0.000000 beside a Δ of −32 %)."""
+    if v is None:
+        return "—"
+    if spec is None:
+        return format(v, ".4g") if v != 0 and abs(v) < 1e-3 else format(v, ".6f")
+    return format(v, spec)
 
 
 def markdown_table(header: list[str], rows: list[list[str]]) -> str:

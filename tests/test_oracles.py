@@ -490,3 +490,14 @@ def test_index_title_is_the_final_name_not_the_partial_one(tmp_path):
     (d / "report.md").write_text("# hello\n")
     text = write_index(d).read_text()
     assert "<title>step-1</title>" in text and "<h1>step-1</h1>" in text and "partial" not in text
+
+
+def test_table_cells_keep_four_significant_digits_below_a_thousandth():
+    from cddr_mj.report import fmt
+
+    assert fmt(0.008) == "0.008000" and fmt(0.0014946) == "0.001495" and fmt(0.0) == "0.000000"
+    assert fmt(2.9e-8) == "2.9e-08" and fmt(0.000123456) == "0.0001235" and fmt(-5e-5) == "-5e-05"
+    assert fmt(None) == "—" and fmt(12.3456, ".2f") == "12.35"
+    runs = {c: {"ise": {"x": v, "theta": w}} for c, v, w in (("pi", 0.008, 2.9e-8), ("smc", 0.0039, 4e-8),
+                                                              ("fuzzy_smc", 0.0017, 2.1e-8))}
+    assert "| THETA | 2.9e-08 | 4e-08 | 2.1e-08 |" in report.ise_table(runs)
