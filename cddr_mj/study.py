@@ -5,6 +5,8 @@ run on Dask, one Parquet row per (sample, scenario, controller, plant).
     python -m cddr_mj.study SPEC.toml|SPEC.json [--samples N] [--seed S] [--out DIR]
     python -m cddr_mj.study --resume runs/study-robustness-...  (redo only what is missing)
         [--workers W | --scheduler ADDRESS] [--batch B] [--grid FIELD=V1,V2,...]
+    python -m cddr_mj.study rerun STUDY_DIR ROW [--out DIR] [--no-video]
+                                 (one row as an ordinary run directory, its ISE the row's, bitwise)
 
 A spec names `scenarios`, `controllers`, `plants`, `duration`, `base` (fixed fields), `grid`
 ({field: [values]}: every combination) and `uncertain` ({field: {dist, ...}}: sampled per

@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("-h", "--help", action="store_true")
     a, rest = p.parse_known_args(argv)
     if a.help or not (a.replay or rest):
-        print(__doc__)
+        p.print_help()
         return 0
     try:
         if a.speed <= 0:
