@@ -144,6 +144,9 @@ def load_class(spec: str, kind: str = "class") -> type:
             module = importlib.import_module(where)
     except ConfigError:
         raise
+    except SystemExit as exc:  # the user's module ended the process while loading: it may not
+        raise ConfigError(f"{kind} {spec!r}: loading it exited ({exc.code!r}); a module must not call sys.exit "
+                          "at import") from None
     except Exception as exc:  # the user's code failed to import: say where, in one line
         raise ConfigError(f"{kind} {spec!r}: loading failed: {type(exc).__name__}: {exc}") from None
     try:

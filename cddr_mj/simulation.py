@@ -21,6 +21,25 @@ class SimulationError(RuntimeError):
     """A run stopped; the message names controller, plant and time."""
 
 
+class PartError(RuntimeError):
+    """A part (a user's controller or plant) raised inside its method: the message names its
+    class and method."""
+
+
+def call(method, *args):
+    """A part's bound method called with args, any exception it raises (SystemExit too: a
+    part may not end the process) turned into a PartError naming its class and method; the
+    plant's own PlantError, numbers leaving floating point and interruptions pass as they are."""
+    try:
+        return method(*args)
+    except (PlantError, FloatingPointError, ZeroDivisionError, OverflowError):
+        raise
+    except (Exception, SystemExit) as exc:
+        what = f"exited ({exc.code!r})" if isinstance(exc, SystemExit) else f"raised {type(exc).__name__}: {exc}"
+        owner = type(getattr(method, "__self__", None)).__name__
+        raise PartError(f"{owner}.{getattr(method, '__name__', 'call')} {what}") from None
+
+
 def simulate(
     cfg: RunConfig,
     controller: str,
@@ -77,8 +96,8 @@ def simulate(
                               lengths=extra.get("lengths"), tensions=extra.get("tensions"), coords=geo.coords,
                               n_cables=nc)
             if k == 0:
-                ctrl.reset(obs)
-            out = np.asarray(ctrl.step(obs), dtype=float)
+                call(ctrl.reset, obs)
+            out = np.asarray(call(ctrl.step, obs), dtype=float)
             if out.shape != ((nc,) if cable_out else (m,)):
                 raise PlantError(f"controller returned shape {out.shape}, expected {(nc,) if cable_out else (m,)}")
             if not np.isfinite(out).all():
@@ -95,13 +114,14 @@ def simulate(
             if used is not None:
                 rec["integral"][k] = used
             rates_cmd[k] = ldot
-            p = pl.hold(ldot)
+            p = call(pl.hold, ldot)
             if progress is not None:
                 progress(1)
-    except (PlantError, FloatingPointError, ZeroDivisionError, OverflowError, ValueError, RuntimeWarning) as exc:
+    except (PlantError, PartError, FloatingPointError, ZeroDivisionError, OverflowError, ValueError,
+            RuntimeWarning) as exc:
         # ZeroDivision/Overflow/Value: numbers that left floating point (e.g. --kp 1e308)
         raise SimulationError(f"{cname} on the {pname} plant stopped at t={t[k]:.2f} s: "
-                              f"{exc if isinstance(exc, PlantError) else type(exc).__name__ + ': ' + str(exc)}") from None
+                              f"{exc if isinstance(exc, (PlantError, PartError)) else type(exc).__name__ + ': ' + str(exc)}") from None
     finally:
         np.seterr(**err)
 

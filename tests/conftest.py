@@ -28,6 +28,20 @@ def requires_gl():
     return GL_BACKEND
 
 
+@pytest.fixture
+def clean_registry():
+    """Forget the user classes a test registers (they have no Params, which other tests
+    expect of every registered controller)."""
+    from cddr_mj.registry import controllers as reg
+
+    entries, specs = dict(reg._entries), dict(reg._specs)
+    yield
+    reg._entries.clear()
+    reg._entries.update(entries)
+    reg._specs.clear()
+    reg._specs.update(specs)
+
+
 def needs(what: str, present: bool, why: str) -> None:
     """A test's system requirement (GL, a system ffmpeg, a browser): missing, it fails naming
     what to install; with CDDR_ALLOW_NO_GL=1 (a machine with pip alone) it is skipped, saying why."""

@@ -238,20 +238,6 @@ class CableRateP(VelocityP):
 
 
 @pytest.fixture
-def clean_registry():
-    """Forget the user classes a test registers (they have no Params, which other tests
-    expect of every registered controller)."""
-    from cddr_mj.registry import controllers as reg
-
-    entries, specs = dict(reg._entries), dict(reg._specs)
-    yield
-    reg._entries.clear()
-    reg._entries.update(entries)
-    reg._specs.clear()
-    reg._specs.update(specs)
-
-
-@pytest.fixture
 def user_parts(tmp_path, clean_registry):
     f = tmp_path / "user_parts.py"
     f.write_text(USER_PARTS)

@@ -255,3 +255,34 @@ def test_a_negative_seed_is_refused_up_front(tmp_path, capsys):
     assert main(["step", "--seed", "-1", "--no-video", "--out", str(tmp_path)]) == 2
     assert "--seed must be a whole number >= 0, got -1" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("body, words, code", [
+    ("    def step(self, obs):\n        if obs.k == 3:\n            raise KeyError('gain')\n        return np.zeros(2)\n",
+     "boom on the kinematic plant stopped at t=0.30 s: Boom.step raised KeyError: 'gain'", 1),
+    ("    def step(self, obs):\n        raise SystemExit(0)\n", "boom on the kinematic plant stopped at t=0.00 s: Boom.step exited (0)", 1),
+    ("    def reset(self, obs):\n        raise TypeError('bad start')\n    def step(self, obs):\n        return np.zeros(2)\n",
+     "Boom.reset raised TypeError: bad start", 1),
+])
+def test_a_users_controller_failing_is_named_by_class_and_method(tmp_path, capsys, clean_registry, body, words, code):
+    from cddr_mj.run import main
+
+    f = tmp_path / "boom.py"
+    f.write_text("import numpy as np\nfrom cddr_mj import Controller\n\n\nclass Boom(Controller):\n    name = 'boom'\n" + body)
+    assert main(["step", "--controllers", f"{f}:Boom", "--plant", "kinematic", "--duration", "1", "--no-video",
+                 "--no-figures", "--workers", "1", "--out", str(tmp_path / "o")]) == code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0] and "internal error" not in err[0]
+    (failed,) = (tmp_path / "o").iterdir()
+    assert failed.name.endswith(".failed") and words in (failed / "error.txt").read_text().splitlines()[0]
+
+
+def test_a_module_that_exits_while_loading_is_one_line(tmp_path, capsys, clean_registry):
+    from cddr_mj.run import main
+
+    f = tmp_path / "exits.py"
+    f.write_text("import sys\nsys.exit(0)\n")
+    assert main(["step", "--controllers", f"{f}:X", "--no-video", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "loading it exited (0); a module must not call sys.exit at import" in err[0]
+    assert not (tmp_path / "o").exists() or list((tmp_path / "o").iterdir()) == []
