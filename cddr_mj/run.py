@@ -29,7 +29,7 @@ from .robot import DEFAULT_ROBOT
 from .api import run
 from .rendering import GLUnavailable, select_backend, set_no_gl
 from .rundir import check_writable
-from .signals import Interrupted, install
+from .signals import EXIT, Interrupted, exit_guard, install
 from .simulation import SimulationError
 from .experiment import execute, has_video_plant, validate, warm_controllers
 from .paper import run_paper
@@ -278,12 +278,19 @@ def main(argv: list[str] | None = None) -> int:
     if in_main:
         install()  # SIGINT, SIGTERM, SIGHUP -> Interrupted: one clean failure path
     try:
-        return _main(argv)
+        rc = _main(argv)
+        if in_main and rc in EXIT.values():  # an interrupt handled inside (paper, tune): the same time bound
+            exit_guard(rc)
+        return rc
     except Interrupted as exc:
         cli.print_error(PROG, "interrupted", f"{exc}; any run directory is marked .failed")
+        if in_main:
+            exit_guard(exc.code)  # shutdown may not hang on a pool's thread
         return exc.code
     except KeyboardInterrupt:
         cli.print_error(PROG, "interrupted", "any run directory is marked .failed")
+        if in_main:
+            exit_guard(130)
         return 130
 
 

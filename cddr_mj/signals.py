@@ -5,8 +5,12 @@ them), die with their parent (PR_SET_PDEATHSIG), and are terminated by it."""
 
 from __future__ import annotations
 
+import os
 import signal
+import sys
+import threading
 
+EXIT_GUARD_S = 10.0  # after an interrupt, the process ends within this even if a pool's thread hangs
 EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 
 
@@ -54,3 +58,22 @@ def terminate_pool(executor) -> None:
             p.join(5)
         except (OSError, ValueError, AssertionError):
             pass
+
+
+def exit_guard(code: int, seconds: float = EXIT_GUARD_S) -> None:
+    """After an interrupt has been reported: make sure the process ends with `code` within
+    `seconds`. Interpreter shutdown joins a process pool's management thread, which can block
+    for ever on the pipe of a worker that was killed mid-task (seen: a SIGHUP during a run left
+    it in a futex wait, orphaned); a daemon timer then ends the process with os._exit, after
+    flushing the standard streams. A normal exit before the timer is untouched."""
+    def end():
+        for f in (sys.stdout, sys.stderr):
+            try:
+                f.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(code)
+
+    t = threading.Timer(seconds, end)
+    t.daemon = True
+    t.start()
