@@ -253,13 +253,18 @@ def check_video_gl(cfg: RunConfig) -> None:
     if no_gl():
         return
     err = mujoco_gl_error()
-    if err is None:
-        return
+    if err is not None:
+        video_without_gl(cfg, f"MuJoCo cannot load GL ({err}); {DEBIAN_HINT}")
+
+
+def video_without_gl(cfg: RunConfig, reason: str) -> None:
+    """No GL (`reason` says why): the paper robot's raster video is drawn by the 2-D path
+    alone from now on in this process and its workers; any other video (a robot file's, or
+    --video-renderer mujoco) needs MuJoCo's renderer and is refused in one line."""
     if not cfg.robot.paper_robot or cfg.output.video.renderer != "raster":
         what = f"robot {cfg.robot.name}" if not cfg.robot.paper_robot else "--video-renderer mujoco"
-        raise GLUnavailable(f"the video of {what} is drawn by MuJoCo's renderer, which cannot load GL ({err}); "
-                            f"{DEBIAN_HINT}")
-    set_no_gl(err)
+        raise GLUnavailable(f"the video of {what} is drawn by MuJoCo's renderer, and {reason}")
+    set_no_gl(reason)
 
 
 def write_outputs(results: Results, path: Path, quiet: bool = True, workers: int = 1) -> None:

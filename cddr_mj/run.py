@@ -27,11 +27,11 @@ from .errors import ConfigError
 from .registry import controllers, plants, references
 from .robot import DEFAULT_ROBOT
 from .api import run
-from .rendering import GLUnavailable, select_backend, set_no_gl
+from .rendering import GLUnavailable, select_backend
 from .rundir import check_writable
 from .signals import EXIT, Interrupted, exit_guard, install
 from .simulation import SimulationError
-from .experiment import execute, has_video_plant, validate, warm_controllers
+from .experiment import execute, has_video_plant, validate, video_without_gl, warm_controllers
 from .paper import run_paper
 from .resources import check, check_ffmpeg, drop_unused_gl
 from .tune import main as tune_main
@@ -327,12 +327,8 @@ def _main(argv: list[str] | None = None) -> int:
             try:
                 backend = select_backend(meanwhile=lambda: warm_controllers(cfg))  # before MuJoCo is first imported
                 how = f"MuJoCo renders the backdrop ({backend or 'GL'})"
-            except GLUnavailable as exc:
-                # the paper's robot: the 2-D path draws the backdrop too; robot files need MuJoCo's renderer
-                if not cfg.robot.paper_robot or cfg.output.video.renderer != "raster":
-                    what = f"robot {cfg.robot.name}" if not cfg.robot.paper_robot else "--video-renderer mujoco"
-                    raise GLUnavailable(f"the video of {what} is drawn by MuJoCo's renderer, and {exc}") from None
-                set_no_gl(str(exc))
+            except GLUnavailable as exc:  # the paper's robot: the 2-D path; robot files: refused
+                video_without_gl(cfg, str(exc))
                 how = "no GL backend: the 2-D path (OpenCV) draws the backdrop too"
             if not a.quiet:
                 safe_print_err(f"[video] {how}")

@@ -23,7 +23,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .config import ConfigError, RunConfig, ScenarioConfig, OutputConfig, TimingConfig, VideoConfig
+from .config import ConfigError, RunConfig, ScenarioConfig
 from .registry import controllers, ideal_plant, plants, references
 from .analysis import ise, metrics
 from .figstyle import COLUMN, pyplot, save_figure
@@ -264,14 +264,9 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
         if a.workers is not None and a.workers < 1:
             raise ConfigError("--workers must be >= 1")
         name = controllers.resolve(a.controller)
-        if a.robot == "cddr4":
-            cfg = RunConfig(scenario=ScenarioConfig(kind=a.scenario, duration=a.duration), timing=TimingConfig(ts=a.ts),
-                            controllers=(a.controller,), plants=(a.plant,),
-                            output=OutputConfig(video=VideoConfig(enabled=False), figures=False))
-        else:  # any robot: its own reference defaults (api.config reads them from its file)
-
-            cfg = api_config(a.scenario, robot=a.robot, duration=a.duration, ts=a.ts, controllers=(a.controller,),
-                             plants=(a.plant,), video=False, figures=False)
+        # the one builder: a robot file's reference defaults come with it
+        cfg = api_config(a.scenario, robot=a.robot, duration=a.duration, ts=a.ts, controllers=(a.controller,),
+                         plants=(a.plant,), video=False, figures=False)
         names = tuple(n.strip() for n in a.gains.split(",")) if a.gains else None
         bounds = controllers.tunable(name)
         for n in names or ():

@@ -14,7 +14,7 @@ from .analysis import SLACK_TENSION, ghost_plant, video_plant  # noqa: F401  (vi
 from .analysis import running_ise as _running_ise
 from .resources import find_ffmpeg
 from .raster import Camera, disc, fill, line, polyline, ring, _cv2
-from .registry import controllers as controller_registry, plants as plant_registry
+from .registry import controllers as controller_registry
 from .rendering import (
     GHOST_ALPHA,
     REFERENCE_RGBA,
