@@ -29,7 +29,7 @@ from .robot import DEFAULT_ROBOT
 from .api import run
 from .rendering import GLUnavailable, select_backend
 from .rundir import check_writable
-from .signals import EXIT, Interrupted, exit_guard, install
+from .signals import EXIT, Interrupted, exit_now, install
 from .simulation import SimulationError
 from .experiment import execute, has_video_plant, validate, video_without_gl, warm_controllers
 from .paper import run_paper
@@ -279,18 +279,18 @@ def main(argv: list[str] | None = None) -> int:
         install()  # SIGINT, SIGTERM, SIGHUP -> Interrupted: one clean failure path
     try:
         rc = _main(argv)
-        if in_main and rc in EXIT.values():  # an interrupt handled inside (paper, tune): the same time bound
-            exit_guard(rc)
+        if in_main and rc in EXIT.values():  # an interrupt handled inside (paper, tune): end the same way
+            exit_now(rc)
         return rc
     except Interrupted as exc:
         cli.print_error(PROG, "interrupted", f"{exc}; any run directory is marked .failed")
         if in_main:
-            exit_guard(exc.code)  # shutdown may not hang on a pool's thread
+            exit_now(exc.code)  # no interpreter shutdown: it may hang on, or trace from, a torn-down pool
         return exc.code
     except KeyboardInterrupt:
         cli.print_error(PROG, "interrupted", "any run directory is marked .failed")
         if in_main:
-            exit_guard(130)
+            exit_now(130)
         return 130
 
 

@@ -8,9 +8,6 @@ from __future__ import annotations
 import os
 import signal
 import sys
-import threading
-
-EXIT_GUARD_S = 10.0  # after an interrupt, the process ends within this even if a pool's thread hangs
 EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 
 
@@ -60,20 +57,15 @@ def terminate_pool(executor) -> None:
             pass
 
 
-def exit_guard(code: int, seconds: float = EXIT_GUARD_S) -> None:
-    """After an interrupt has been reported: make sure the process ends with `code` within
-    `seconds`. Interpreter shutdown joins a process pool's management thread, which can block
-    for ever on the pipe of a worker that was killed mid-task (seen: a SIGHUP during a run left
-    it in a futex wait, orphaned); a daemon timer then ends the process with os._exit, after
-    flushing the standard streams. A normal exit before the timer is untouched."""
-    def end():
-        for f in (sys.stdout, sys.stderr):
-            try:
-                f.flush()
-            except (OSError, ValueError):
-                pass
-        os._exit(code)
-
-    t = threading.Timer(seconds, end)
-    t.daemon = True
-    t.start()
+def exit_now(code: int) -> None:
+    """After an interrupt has been reported and the run directory marked: flush the standard
+    streams and end the process with `code` at once. Interpreter shutdown would join a process
+    pool's management thread and run its atexit hook, which can block for ever on the pipe of
+    a worker killed mid-task (seen: a SIGHUP'd run left orphaned in a futex wait) or print a
+    traceback from a closed pipe (seen: "Exception ignored in ... _python_exit")."""
+    for f in (sys.stdout, sys.stderr):
+        try:
+            f.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)

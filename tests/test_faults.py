@@ -288,15 +288,15 @@ def test_a_module_that_exits_while_loading_is_one_line(tmp_path, capsys, clean_r
     assert not (tmp_path / "o").exists() or list((tmp_path / "o").iterdir()) == []
 
 
-def test_exit_guard_ends_a_process_whose_shutdown_hangs(tmp_path):
+def test_exit_now_ends_a_process_whose_shutdown_would_hang(tmp_path):
     """A process whose interpreter shutdown would wait for ever on a non-daemon thread (as a
-    pool's management thread blocked on a killed worker's pipe did) ends with its code
-    within the guard's bound."""
+    pool's management thread blocked on a killed worker's pipe did) ends with its code at
+    once, its output flushed."""
     code = ("import threading, time\n"
-            "from cddr_mj.signals import exit_guard\n"
+            "from cddr_mj.signals import exit_now\n"
             "threading.Thread(target=lambda: time.sleep(600)).start()  # non-daemon: shutdown would join it\n"
-            "print('reported', flush=True)\n"
-            "exit_guard(143, seconds=1.0)\n")
+            "print('reported')\n"
+            "exit_now(143)\n")
     t0 = time.monotonic()
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 143 and r.stdout.strip() == "reported"
