@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from .record import RunRecord
-from .registry import controllers, plants as plants_registry
+from .registry import controllers, is_ideal
 
 AXES = ("x", "y")  # the paper's robot; a record names its own (RunRecord.coords)
 SLACK_TENSION = 1e-3  # N: a cable pulling less than this counts as slack
@@ -202,6 +202,6 @@ def video_plant(results) -> str | None:
 def ghost_plant(results) -> str | None:
     """The ideal plant whose runs are drawn as ghosts."""
     for plant in results.records:
-        if getattr(plants_registry.get(plant), "ideal", False):
+        if is_ideal(plant):
             return plant
     return None

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from .analysis import ise
-from .batch import simulate_batch
+from .simulation import simulate_many
 from .config import DEFAULT_CONTROLLERS, RobotConfig, RunConfig, ScenarioConfig
 from .experiment import run_all
 from .model import build_model, pose_to_qpos
@@ -313,7 +313,7 @@ def _study_part(args):
     cfgs = _study_cfgs(b0, b1, seconds)
     t = time.perf_counter()
     for c in controllers:
-        simulate_batch(cfgs, c)
+        simulate_many(cfgs, c, "physics")
     return time.perf_counter() - t
 
 

@@ -8,7 +8,9 @@ A controller is any class with
 and, optionally, `label`, `color` (RGBA), `Params` (a frozen dataclass; the class is then
 built as cls(params), otherwise as cls()), `tunable` ({gain: (low, high)}), `output`
 ("velocity", the default, or "cable_rates": step returns the n cable rates L̇ in m/s
-itself) and `last_integral` (recorded as the run's ∫e). `obs` is an `Observation`.
+itself), `last_integral` (recorded as the run's ∫e) and `batched = True` (one object may
+step several runs of equal parameters at once: the Observation's arrays then carry a
+leading batch axis, and so do step's output and last_integral). `obs` is an `Observation`.
 The loop turns v into cable rates L̇ = J(P_k) v and holds them for one sample period.
 
 The built-ins, PI (Eq. 8-9), SMC (Eq. 10-17, 24) and Fuzzy-SMC (Eq. 25 in Eq. 16),
@@ -67,6 +69,7 @@ class Controller:
     Params: ClassVar[type | None] = None
     tunable: ClassVar[dict] = {}
     output: ClassVar[str] = "velocity"
+    batched: ClassVar[bool] = False
 
     def __init__(self, params=None):
         self.params = params
@@ -127,7 +130,11 @@ class IntegralParams:
 
 class LawController(Controller):
     """A controller given by a law v = law(e, ∫e, Pd_dot), elementwise per axis, with ∫e
-    kept by the `Integral` rule of its params. The law also serves continuous control."""
+    kept by the `Integral` rule of its params. The law also serves continuous control.
+    Batched: one object steps B runs of equal parameters, the observation's arrays then
+    (B, m) (simulation.simulate_many)."""
+
+    batched: ClassVar[bool] = True
 
     def reset(self, obs):
         self.integral = Integral(self.params.integral_rule, obs.ts)

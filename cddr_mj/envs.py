@@ -30,7 +30,7 @@ except ImportError as exc:  # pragma: no cover - the message is the point
 
 from .config import DEFAULT_CONTROLLERS, DEFAULT_SCENARIO
 from .errors import ConfigError
-from .registry import plants as plant_registry
+from .registry import force_plant
 from .model import build_model, pose_to_qpos
 from .plants import PlantError, make_plant
 from .references import run_reference
@@ -40,18 +40,13 @@ from .rendering import select_backend
 ENV_ID = "cddr_mj/CableRobot-v0"
 
 
-def _force_plant() -> str:
-    """The registered plant with forces (the physics plant)."""
-    return next(p for p in plant_registry.names() if getattr(plant_registry.get(p), "forces", False))
-
-
 def _config(robot, scenario, plant, duration, config):
 
     kw = dict(config or {})
     if duration is not None:
         kw["duration"] = duration
     # the controllers do not run (the agent is the controller); the config needs one
-    return api.config(scenario, robot=robot, plants=(plant or _force_plant(),), controllers=DEFAULT_CONTROLLERS[:1],
+    return api.config(scenario, robot=robot, plants=(plant or force_plant(),), controllers=DEFAULT_CONTROLLERS[:1],
                       video=False, figures=False, **kw)
 
 
@@ -195,8 +190,8 @@ class CableRobotEnv(gym.Env):
 
 
 class CableRobotVectorEnv(gym.vector.VectorEnv):
-    """B copies of the physics environment stepped together: each step prepares every plant's
-    controls and advances all B with one `mujoco.rollout` call (as the studies' batch does).
+    """B copies of the physics environment stepped together: each step advances all B with
+    the physics plant's `hold_many` (one `mujoco.rollout` call, as in the studies' loop).
     Autoreset: an episode that ends is reset at the next step (gymnasium's next-step mode)."""
 
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
@@ -204,10 +199,8 @@ class CableRobotVectorEnv(gym.vector.VectorEnv):
     def __init__(self, num_envs: int = 2, robot: str = "cddr4", scenario: str = DEFAULT_SCENARIO,
                  plant: str | None = None, duration: float | None = 20.0, reward_weights=(1.0, 1.0),
                  max_rate: float = 1.0, config: dict | None = None, render_mode=None):
-        from mujoco import rollout
-
-        plant = plant or _force_plant()
-        if plant != _force_plant():
+        plant = plant or force_plant()
+        if plant != force_plant():
             raise ConfigError("the vectorised environment steps the physics plant (mujoco.rollout); "
                               "use gymnasium.make_vec(..., vectorization_mode='sync') for others")
         self.envs = [CableRobotEnv(robot, scenario, plant, duration, reward_weights, max_rate, None, config=config)
@@ -217,7 +210,6 @@ class CableRobotVectorEnv(gym.vector.VectorEnv):
         self.single_action_space, self.single_observation_space = e0.action_space, e0.observation_space
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
         self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
-        self._rollout = rollout.Rollout(nthread=0)
         self._done = np.zeros(num_envs, dtype=bool)
         self.render_mode = None
 
@@ -237,24 +229,12 @@ class CableRobotVectorEnv(gym.vector.VectorEnv):
             if self._done[i]:
                 self.envs[i].reset()
         plants = [self.envs[i]._ep.plant for i in live]
-        if plants:
-            ctrls = np.stack([pl.prepare(np.clip(actions[i], -self.envs[i].max_rate, self.envs[i].max_rate))
-                              for i, pl in zip(live, plants)])
-            state0 = np.stack([pl._state0[0] for pl in plants])
-            nstep = plants[0].nstep
-            states = np.zeros((len(plants), nstep, state0.shape[1]))
-            sens = np.zeros((len(plants), nstep, plants[0].model.nsensordata))
-            self._rollout.rollout([pl.model for pl in plants], [pl.data for pl in plants[:1]], state0, ctrls,
-                                  control_spec=plants[0]._control_spec, nstep=nstep, skip_checks=True, state=states,
-                                  sensordata=sens)
+        held = type(plants[0]).hold_many(plants, [np.clip(actions[i], -self.envs[i].max_rate, self.envs[i].max_rate)
+                                                  for i in live]) if plants else []
         results = {}
-        for j, i in enumerate(live):
-            env, pl = self.envs[i], plants[j]
-            try:
-                pl.absorb(states[j], sens[j])
-                results[i] = env._after_hold()
-            except PlantError as exc:
-                results[i] = env._stopped(exc)
+        for i, p in zip(live, held):
+            env = self.envs[i]
+            results[i] = env._stopped(p) if isinstance(p, PlantError) else env._after_hold()
         for i in range(self.num_envs):
             if i in results:
                 o, r, te, tr, _ = results[i]
@@ -268,8 +248,6 @@ class CableRobotVectorEnv(gym.vector.VectorEnv):
     def close(self, **kwargs):
         for e in self.envs:
             e.close()
-        if hasattr(self._rollout, "close"):
-            self._rollout.close()
 
 
 gym.register(id=ENV_ID, entry_point="cddr_mj.envs:CableRobotEnv", vector_entry_point="cddr_mj.envs:CableRobotVectorEnv")

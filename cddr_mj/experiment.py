@@ -24,7 +24,7 @@ from .controllers import make_controller
 from .html import write_index
 from .plants import make_plant
 from .plots import figure, figure_jobs
-from .registry import plants
+from .registry import has_forces
 from .rendering import DEBIAN_HINT, GLUnavailable, mujoco_gl_error, no_gl, set_no_gl
 from .resources import check
 from .video import gl_jobs, video_plant, close_composers, video_jobs, video_plans
@@ -238,7 +238,7 @@ def write_results(results: Results, out: Path) -> None:
 def has_video_plant(cfg: RunConfig) -> bool:
     """Whether a chosen plant has forces, so that the video (which needs GL) will be made."""
 
-    return any(getattr(plants.get(p), "forces", False) for p in cfg.plant_names)
+    return any(has_forces(p) for p in cfg.plant_names)
 
 
 def has_video(results: Results) -> bool:

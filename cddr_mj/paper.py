@@ -9,7 +9,8 @@ import os
 from pathlib import Path
 
 from .analysis import AXES, delta_pct, compare_plants, metrics
-from .config import OutputConfig, RobotConfig, RunConfig, ScenarioConfig, VideoConfig
+from .api import config as build_config
+from .config import RobotConfig, RunConfig
 from .paperdata import PAPER_CONTROLLERS, PAPER_DELTA, PAPER_ISE, PAPER_RANKING, PAPER_TESTS
 from .report import fmt, label, markdown_table, poles_findings, poles_markdown
 from .controllers import TABLE3
@@ -58,8 +59,8 @@ def _deviation_of(args) -> dict:
 
 def base_config(kind: str, duration: float | None = None, controllers: tuple[str, ...] = CONTROLLERS,
                 plants: tuple[str, ...] = ("kinematic", "physics")) -> RunConfig:
-    sc = ScenarioConfig(kind=kind) if duration is None else ScenarioConfig(kind=kind, duration=duration)
-    return RunConfig(scenario=sc, controllers=controllers, plants=plants, output=OutputConfig(video=VideoConfig(enabled=False)))
+    kw = {} if duration is None else {"duration": duration}
+    return build_config(kind, controllers=controllers, plants=plants, video=False, **kw)
 
 
 def variants(kind: str, duration: float | None) -> list[tuple[str, RunConfig, tuple[str, ...], str]]:

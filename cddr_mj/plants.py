@@ -8,8 +8,11 @@
                             plant has forces, tension (M, n)
 (m: the robot's coordinates, n its cables; the paper's robot: m = 2, n = 4)
 and optionally `observe() -> dict` (lengths, tensions at the current sample, passed to
-the controller), `label`, `Params`, and `ideal = True` for a plant that is the ideal
-model the others are compared with (at most one per run; the kinematic plant).
+the controller), `label`, `Params`, `ideal = True` for a plant that is the ideal
+model the others are compared with (at most one per run; the kinematic plant), `forces =
+True` for a plant that records tensions, and a classmethod `hold_many(plants, ldots) ->
+list` (each plant's new pose, or the PlantError that stopped it) that advances several
+runs at once where that is faster than one `hold` each (the physics plant).
 The built-ins:
 
 - KinematicPlant: the paper's model, Pdot = J*(P) Ldot (Eq. 6), integrated with scipy's
@@ -299,9 +302,12 @@ class PhysicsPlant(Plant, _Grid):
         [t_min, t_max]; where infeasible, the method's tensions clipped to the band (counted)."""
 
         d = distribute(self.known.structure_matrix(p), self.w_ff, self.t_min, self.t_max, self.robot.tension_method)
-        if not bool(d.feasible):
+        return self._setpoint(bool(d.feasible), d.t)
+
+    def _setpoint(self, feasible: bool, t: np.ndarray) -> np.ndarray:
+        if not feasible:
             self.infeasible += 1
-        return np.clip(np.nan_to_num(d.t, nan=self.t_min), self.t_min, self.t_max)
+        return np.clip(np.nan_to_num(t, nan=self.t_min), self.t_min, self.t_max)
 
     def _pose(self, qpos: np.ndarray) -> np.ndarray:
         """Poses (..., m) of qpos rows (a free joint: position and rotation vector)."""
@@ -396,6 +402,53 @@ class PhysicsPlant(Plant, _Grid):
         p = self._out[base + s, :m]
         self.check(p, t)
         return p.copy()
+
+    @classmethod
+    def hold_many(cls, plants: list, ldots: list) -> list:
+        """`hold` for several physics plants at once: their tension setpoints in one
+        `distribute` call per group of equal method and shape, their steps in one
+        `mujoco.rollout` call per group of equal layout. Each entry is the plant's new pose
+        or the PlantError that stopped it; the numbers equal those of `hold`, bitwise."""
+        mj = plants[0]._mj
+        t_des: list = [None] * len(plants)
+        same: dict = {}
+        for i, pl in enumerate(plants):
+            if pl.taut:
+                same.setdefault((pl.robot.tension_method, pl.m, pl.n), []).append(i)
+        for (method, _, _), idx in same.items():
+            ps = [plants[i] for i in idx]
+            W = np.stack([pl.known.structure_matrix(pl._out[pl.k * pl.steps, : pl.m]) for pl in ps])
+            d = distribute(W, np.stack([pl.w_ff for pl in ps]), np.array([[pl.t_min] for pl in ps]),
+                           np.array([[pl.t_max] for pl in ps]), method)
+            for j, (i, pl) in enumerate(zip(idx, ps)):
+                t_des[i] = pl._setpoint(bool(d.feasible[j]), d.t[j])
+        out: list = [None] * len(plants)
+        layouts: dict = {}
+        for i, pl in enumerate(plants):
+            mdl = pl.model
+            layouts.setdefault((pl.nstep, pl._control_spec, pl._ctrl.shape[2], pl._state0.shape[1], mdl.nq, mdl.nv,
+                                mdl.na, mdl.nsensordata), []).append(i)
+        for (nstep, spec, *_), idx in layouts.items():
+            ps = [plants[i] for i in idx]
+            ctrl = np.stack([pl.prepare(ldots[i], t_des[i]) for i, pl in zip(idx, ps)])
+            state0 = np.concatenate([pl._state0 for pl in ps])
+            states = np.empty((len(ps), nstep, state0.shape[1]))
+            sens = np.empty((len(ps), nstep, ps[0].model.nsensordata))
+            data = ps[0].data  # steps every run of the group; its warnings are then everyone's
+            ps[0]._rollout.rollout([pl.model for pl in ps], [data], state0, ctrl, control_spec=spec, nstep=nstep,
+                                   skip_checks=True, state=states, sensordata=sens)
+            if data.warning.number.any():  # whose? each run again alone, on its own data
+                mj.mj_resetData(ps[0].model, data)
+                for j, pl in enumerate(ps):
+                    pl._rollout.rollout([pl.model], [pl.data], state0[j : j + 1], ctrl[j : j + 1], control_spec=spec,
+                                        nstep=nstep, skip_checks=True, state=states[j : j + 1],
+                                        sensordata=sens[j : j + 1])
+            for j, (i, pl) in enumerate(zip(idx, ps)):
+                try:
+                    out[i] = pl.absorb(states[j], sens[j])
+                except PlantError as exc:
+                    out[i] = exc
+        return out
 
     def hold(self, ldot):
         self.prepare(ldot)

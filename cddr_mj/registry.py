@@ -169,9 +169,29 @@ def register(cls: type) -> type:
     return table[kind].register(cls)
 
 
+# A plant's role is what its class declares (`ideal`, `forces`: see cddr_mj.plants); these
+# are the only readers of those declarations.
+def is_ideal(plant: str) -> bool:
+    """Whether the registered plant is the ideal model the others are compared with."""
+    return bool(getattr(plants.get(plant), "ideal", False))
+
+
+def has_forces(plant: str) -> bool:
+    """Whether the registered plant records cable tensions (drawn in the video)."""
+    return bool(getattr(plants.get(plant), "forces", False))
+
+
 def ideal_plant() -> str:
     """The registered plant that is the ideal model (the kinematic one)."""
     for n in plants.names():
-        if getattr(plants.get(n), "ideal", False):
+        if is_ideal(n):
             return n
     raise ConfigError("no registered plant is marked ideal")
+
+
+def force_plant() -> str:
+    """The first registered plant with forces (the physics one)."""
+    for n in plants.names():
+        if has_forces(n):
+            return n
+    raise ConfigError("no registered plant has forces")

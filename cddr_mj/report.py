@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from .analysis import AXES, delta_pct
 from .paperdata import DELTAS
-from .registry import controllers, plants
+from .registry import controllers, is_ideal
 from .errors import ConfigError
 from .html import write_index
 from . import cli
@@ -89,7 +89,7 @@ def comparison_key(ideal: str, other: str) -> str:
 
 def comparison_pairs(plant_names) -> list[tuple[str, str]]:
     """(ideal plant, other plant) for each non-ideal plant, when the run has an ideal one."""
-    ideal = [p for p in plant_names if getattr(plants.get(p), "ideal", False)]
+    ideal = [p for p in plant_names if is_ideal(p)]
     if not ideal:
         return []
     return [(ideal[0], p) for p in plant_names if p != ideal[0]]
@@ -97,7 +97,6 @@ def comparison_pairs(plant_names) -> list[tuple[str, str]]:
 
 def main(argv: list[str] | None = None) -> int:
     """python -m cddr_mj.report RUN_DIR: rebuild index.html (and a run's report.md) in place."""
-    import argparse
     import json
     import sys
     from pathlib import Path

@@ -21,12 +21,10 @@ from .config import (
     VideoConfig,
     DEFAULT_CONTROLLERS,
     DEFAULT_PLANTS,
-    robot_reference_defaults,
 )
 from .errors import ConfigError
 from .registry import controllers, plants, references
-from .robot import DEFAULT_ROBOT
-from .api import run
+from .api import config as build_config, run
 from .rendering import GLUnavailable, select_backend
 from .rundir import check_writable
 from .signals import EXIT, Interrupted, exit_now, install
@@ -206,32 +204,23 @@ def config_from_args(a: argparse.Namespace) -> RunConfig:
     for name in extra:
         _owner(name, owners)
 
-    def params(reg, name):
-        cls = reg.params_class(name)
-        vals = cli.given(a, cls)
-        vals.update(cli.typed_values(cls, name, extra.get(name, {})))
-        return reg.make_params(name, vals)
-
-    robot_vals = cli.given(a, RobotConfig)
-    ref_vals = {**robot_reference_defaults(robot_vals.get("name", DEFAULT_ROBOT), ref_name),
-                **cli.given(a, references.params_class(ref_name))}
+    # every part's values, flags first and --params/--set over them, through the one builder
+    own = {}
+    for reg, names in ((controllers, ctrl_names), (plants, pl_names)):
+        for name in names:
+            cls = reg.params_class(name)
+            own[name] = {**cli.given(a, cls), **cli.typed_values(cls, name, extra.get(name, {}))}
+    ref_cls = references.params_class(ref_name)
+    own[ref_name] = cli.given(a, ref_cls)
     if a.points_file is not None:
-        ref_vals["points"] = _load_points(a.points_file)
-    ref_vals.update(cli.typed_values(references.params_class(ref_name), ref_name, extra.get(ref_name, {})))
-    scenario = ScenarioConfig(kind=kind, params=references.make_params(ref_name, ref_vals), **cli.given(a, ScenarioConfig))
+        own[ref_name]["points"] = _load_points(a.points_file)
+    own[ref_name].update(cli.typed_values(ref_cls, ref_name, extra.get(ref_name, {})))
     video_vals = cli.given(a, VideoConfig)
     if a.size is not None:
         video_vals["width"], video_vals["height"] = a.size
-    return RunConfig(
-        scenario=scenario,
-        robot=RobotConfig(**robot_vals),
-        timing=TimingConfig(**cli.given(a, TimingConfig)),
-        output=OutputConfig(video=VideoConfig(**video_vals), **cli.given(a, OutputConfig)),
-        controllers=ctrl_specs,
-        plants=pl_specs,
-        controller_params={n: params(controllers, n) for n in ctrl_names},
-        plant_params={n: params(plants, n) for n in pl_names},
-    )
+    return build_config(kind, controllers=ctrl_specs, plants=pl_specs, params=own, **cli.given(a, RobotConfig),
+                      **cli.given(a, ScenarioConfig), **cli.given(a, TimingConfig), **video_vals,
+                      **cli.given(a, OutputConfig))
 
 
 def _load_points(path: Path) -> tuple[tuple[float, float], ...]:

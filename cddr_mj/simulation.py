@@ -4,6 +4,7 @@ pose. The controller owns its state (∫e among it); the loop owns time and the 
 
 from __future__ import annotations
 
+import zlib
 from typing import Callable
 
 import numpy as np
@@ -45,113 +46,246 @@ def simulate(
     controller: str,
     plant: str,
     progress: Callable[[int], None] | None = None,
+    reference=None,
 ) -> RunRecord:
-    """Run `controller` on `plant` (registered names or class specs) for the scenario of `cfg`."""
+    """Run `controller` on `plant` (registered names or class specs) for the scenario of
+    `cfg`: the loop of `simulate_many` with one run (`reference`: the run's, when the caller
+    has built it already). A run that stops raises SimulationError."""
+    out = simulate_many([cfg], controller, plant, progress, None if reference is None else [reference])[0]
+    if isinstance(out, SimulationError):
+        raise out
+    return out
+
+
+class _Run:
+    """One run's part of the loop: its plant, its reference on the samples, what the
+    controller sees (delay, noise) and the arrays the record is assembled from."""
+
+    def __init__(self, cfg: RunConfig, cname: str, pname: str, ref):
+        self.cfg, self.ref = cfg, ref
+        n, ts = cfg.n_samples, cfg.timing.ts
+        self.geo = geo = cfg.robot.geometry  # the robot the controller knows
+        m, nc = geo.m, geo.n
+        self.anchors = np.asarray(cfg.robot.anchors, dtype=float)
+        self.plant = make_plant(pname, cfg.robot, ts, n, cfg.plant_params[pname])
+        self.observe = getattr(self.plant, "observe", None)
+        sc = cfg.scenario
+        if sc.disturbances and hasattr(self.plant, "set_disturbances"):
+            self.plant.set_disturbances(sc.disturbances)
+        self.delay = sc.delay
+        self.sensing = sc.sensor_noise > 0 or sc.delay > 0
+        if self.sensing:  # the noise of a run depends only on (seed, controller, plant): same numbers in any order
+            rng = np.random.default_rng([sc.seed, zlib.crc32(f"{cname}/{pname}".encode())])
+            self.noise = rng.normal(0.0, sc.sensor_noise, (n, m)) if sc.sensor_noise > 0 else np.zeros((n, m))
+            self.measured = np.zeros((n, m))
+            self.history: list = []
+        self.t = np.arange(n) * ts
+        pd, pd_dot = ref(self.t)
+        self.pd, self.pd_dot = np.asarray(pd, dtype=float), np.asarray(pd_dot, dtype=float)
+        self.rec = {k: np.zeros((n, m)) for k in ("position", "error", "command")}
+        self.rec["integral"] = np.full((n, m), np.nan)
+        self.rates_cmd = np.zeros((n, nc))
+        self.p = self.plant.reset(np.asarray(sc.start, dtype=float))
+        self.error: SimulationError | None = None
+
+    def sense(self, k: int):
+        """The pose the controller sees at sample k (`delay` samples ago, plus noise) and its error."""
+        if self.sensing:
+            self.history.append(self.p)
+            seen = self.history[max(0, k - self.delay)] + self.noise[k]
+            self.measured[k] = seen
+        else:
+            seen = self.p
+        return seen, self.geo.pose_error(self.pd[k], seen)
+
+    def observation(self, k: int, seen, e) -> Observation:
+        extra = self.observe() if self.observe is not None else {}
+        geo = self.geo
+        return Observation(k=k, t=float(self.t[k]), ts=self.cfg.timing.ts, position=seen, reference=self.pd[k],
+                           reference_rate=self.pd_dot[k], error=e, anchors=self.anchors,
+                           lengths=extra.get("lengths"), tensions=extra.get("tensions"), coords=geo.coords,
+                           n_cables=geo.n)
+
+    def command(self, k: int, seen, out, cable_out: bool, integral) -> np.ndarray:
+        """Record sample k (the command `out` of the controller) and return the cable rates to hold."""
+        geo = self.geo
+        out = np.asarray(out, dtype=float)
+        want = (geo.n,) if cable_out else (geo.m,)
+        if out.shape != want:
+            raise PlantError(f"controller returned shape {out.shape}, expected {want}")
+        if not np.isfinite(out).all():
+            raise PlantError(f"controller output is not finite at t={self.t[k]:.3f} s")
+        if cable_out:
+            ldot, v = out, geo.twist_of_rates(seen, out)
+        else:
+            v, ldot = out, geo.cable_rates(seen, out)  # J(P_k) v, at the measured pose
+        rec = self.rec
+        rec["position"][k], rec["command"][k] = self.p, v
+        rec["error"][k] = geo.pose_error(self.pd[k], self.p)  # the true error (the controller's is pd - measured)
+        if integral is not None:
+            rec["integral"][k] = integral
+        self.rates_cmd[k] = ldot
+        return ldot
+
+    def record(self, cname: str, pname: str) -> RunRecord:
+        cfg, geo = self.cfg, self.geo
+        dense = self.plant.dense()
+        t_dense = np.arange(len(dense["position"])) * cfg.robot.timestep
+        return RunRecord(
+            plant=pname, controller=cname, ts=cfg.timing.ts, dt=cfg.robot.timestep, t=self.t,
+            reference=self.pd, reference_rate=self.pd_dot, rates_cmd=self.rates_cmd, t_dense=t_dense,
+            position_dense=dense["position"], reference_dense=np.asarray(self.ref(t_dense)[0], dtype=float),
+            lengths_dense=dense["lengths"], rates_dense=dense["rates"], tension_dense=dense.get("tension"),
+            t_min=float(dense.get("t_min", 0.0)), t_max=float(dense.get("t_max", 0.0)),
+            infeasible_samples=int(dense.get("infeasible_samples", 0)),
+            tension_setpoint=dense.get("tension_setpoint"),
+            disturbances=tuple(cfg.scenario.disturbances) if dense.get("tension") is not None else (),
+            measured=self.measured if self.sensing else None, coords=geo.coords, motion=geo.motion,
+            **self.rec,
+        )
+
+
+class _GroupFault(Exception):
+    """A batched controller group failed as a whole: its runs are redone one by one, so
+    that the failure is named for the run that caused it."""
+
+
+_STOPS = (PlantError, PartError, FloatingPointError, ZeroDivisionError, OverflowError, ValueError, RuntimeWarning)
+
+
+def _stopped(cname: str, pname: str, t: float, exc: BaseException) -> SimulationError:
+    # ZeroDivision/Overflow/Value: numbers that left floating point (e.g. --kp 1e308)
+    why = exc if isinstance(exc, (PlantError, PartError)) else f"{type(exc).__name__}: {exc}"
+    return SimulationError(f"{cname} on the {pname} plant stopped at t={t:.2f} s: {why}")
+
+
+def simulate_many(
+    cfgs: list[RunConfig],
+    controller: str,
+    plant: str,
+    progress: Callable[[int], None] | None = None,
+    references: list | None = None,
+) -> list[RunRecord | SimulationError]:
+    """The closed loop, for B >= 1 runs of one controller on one plant advanced together,
+    sample by sample: each run has its own config (gains, plant parameters, robot, noise,
+    pushes, reference); they share the sample period and the number of samples. Each
+    entry is the run's record, or the SimulationError that stopped it (the others go on).
+
+    Controllers whose class declares `batched = True` (step takes an Observation whose
+    arrays have a leading batch axis; the built-in laws) step once per group of runs with
+    equal parameters; a plant class with `hold_many(plants, ldots)` advances its runs in one
+    call (the physics plant: one `mujoco.rollout` for all). Each run's numbers equal those
+    of the same config run alone, bitwise (tested): batching changes the grouping of the
+    work, not one operation on a run's numbers."""
+    if not cfgs:
+        return []
     cname, pname = controller_registry.resolve(controller), plant_registry.resolve(plant)
-    ts = cfg.timing.ts
-    n = cfg.n_samples
-    anchors = np.asarray(cfg.robot.anchors, dtype=float)
-    geo = cfg.robot.geometry  # the robot the controller knows
-    m, nc = geo.m, geo.n
-    ref = run_reference(cfg)
-    ctrl = make_controller(cname, cfg.controller_params[cname])
-    pl = make_plant(pname, cfg.robot, ts, n, cfg.plant_params[pname])
-    cable_out = getattr(ctrl, "output", "velocity") == "cable_rates"
-    observe = getattr(pl, "observe", None)
-    sc = cfg.scenario
-    if sc.disturbances and hasattr(pl, "set_disturbances"):
-        pl.set_disturbances(sc.disturbances)
-    sensing = sc.sensor_noise > 0 or sc.delay > 0
-    if sensing:  # the noise of a run depends only on (seed, controller, plant): same numbers in any order
-        import zlib
+    c0 = cfgs[0]
+    ts, n = c0.timing.ts, c0.n_samples
+    for c in cfgs[1:]:
+        if c.timing.ts != ts or c.n_samples != n:
+            raise ValueError("the runs of one loop share the sample period and the number of samples")
+    refs = references if references is not None else [run_reference(c) for c in cfgs]
+    try:
+        return _loop(cfgs, cname, pname, progress, refs)
+    except _GroupFault:
+        return [_loop([c], cname, pname, progress, [r])[0] for c, r in zip(cfgs, refs)]
 
-        rng = np.random.default_rng([sc.seed, zlib.crc32(f"{cname}/{pname}".encode())])
-        noise = rng.normal(0.0, sc.sensor_noise, (n, m)) if sc.sensor_noise > 0 else np.zeros((n, m))
-        measured = np.zeros((n, m))
-        history = []
 
-    t = np.arange(n) * ts
-    pd_all, pd_dot_all = ref(t)
-    pd_all, pd_dot_all = np.asarray(pd_all, dtype=float), np.asarray(pd_dot_all, dtype=float)
-    rec = {k: np.zeros((n, m)) for k in ("position", "error", "command")}
-    rec["integral"] = np.full((n, m), np.nan)
-    rates_cmd = np.zeros((n, nc))
-    err_of = geo.pose_error
-    p = pl.reset(np.asarray(cfg.scenario.start, dtype=float))
+def _loop(cfgs, cname, pname, progress, refs):
+    n = cfgs[0].n_samples
+    runs = []
+    for c, r in zip(cfgs, refs):
+        runs.append(_Run(c, cname, pname, r))
+    cls = controller_registry.get(cname)
+    cable_out = getattr(cls, "output", "velocity") == "cable_rates"
+    # the controllers: one object per group of runs with equal parameters where the class is
+    # batched, else one per run
+    groups: dict = {}
+    for b, c in enumerate(cfgs):
+        key = repr(c.controller_params[cname]) if getattr(cls, "batched", False) and len(cfgs) > 1 else b
+        groups.setdefault(key, []).append(b)
+    ctrls = [(idx, make_controller(cname, cfgs[idx[0]].controller_params[cname])) for idx in groups.values()]
+    hold_many = getattr(type(runs[0].plant), "hold_many", None) if len(runs) > 1 else None
+    live = list(range(len(runs)))
     k = 0
     err = np.seterr(over="raise", invalid="raise", divide="raise")  # numbers leaving floating point end the run
+
+    def stop(b, exc):
+        runs[b].error = _stopped(cname, pname, float(runs[b].t[k]), exc)
+
     try:
         for k in range(n):
-            if sensing:  # the controller sees the position of `delay` samples ago, plus noise
-                history.append(p)
-                p_seen = history[max(0, k - sc.delay)] + noise[k]
-                measured[k] = p_seen
-                e = err_of(pd_all[k], p_seen)
+            ldots: dict[int, np.ndarray] = {}
+            for idx, obj in ctrls:
+                if len(idx) == 1:  # one run, one controller
+                    b = idx[0]
+                    run = runs[b]
+                    if run.error is not None:
+                        continue
+                    try:
+                        seen, e = run.sense(k)
+                        obs = run.observation(k, seen, e)
+                        if k == 0:
+                            call(obj.reset, obs)
+                        out = call(obj.step, obs)
+                        ldots[b] = run.command(k, seen, out, cable_out, getattr(obj, "last_integral", None))
+                    except _STOPS as exc:
+                        stop(b, exc)
+                    continue
+                if all(runs[b].error is not None for b in idx):
+                    continue
+                # a batched group: the runs' observations stacked (a stopped run keeps its last
+                # row, which the law handles row by row and the loop then ignores)
+                try:
+                    for b in idx:
+                        if runs[b].error is None:
+                            runs[b].seen = runs[b].sense(k)
+                    seen = np.array([runs[b].seen[0] for b in idx])
+                    r0 = runs[idx[0]]
+                    obs = Observation(k=k, t=float(r0.t[k]), ts=r0.cfg.timing.ts, position=seen,
+                                      reference=np.array([runs[b].pd[k] for b in idx]),
+                                      reference_rate=np.array([runs[b].pd_dot[k] for b in idx]),
+                                      error=np.array([runs[b].seen[1] for b in idx]), anchors=r0.anchors,
+                                      coords=r0.geo.coords, n_cables=r0.geo.n)
+                    if k == 0:
+                        call(obj.reset, obs)
+                    out = np.asarray(call(obj.step, obs), dtype=float)
+                    used = getattr(obj, "last_integral", None)
+                except _STOPS as exc:
+                    raise _GroupFault from exc
+                if out.shape[:1] != (len(idx),):
+                    raise _GroupFault
+                for j, b in enumerate(idx):
+                    if runs[b].error is not None:
+                        continue
+                    try:
+                        ldots[b] = runs[b].command(k, seen[j], out[j], cable_out, None if used is None else used[j])
+                    except _STOPS as exc:
+                        stop(b, exc)
+            held = [b for b in live if b in ldots]
+            if hold_many is not None and len(held) > 1:
+                outs = hold_many([runs[b].plant for b in held], [ldots[b] for b in held])
             else:
-                p_seen = p
-                e = err_of(pd_all[k], p)
-            extra = observe() if observe is not None else {}
-            obs = Observation(k=k, t=float(t[k]), ts=ts, position=p_seen, reference=pd_all[k],
-                              reference_rate=pd_dot_all[k], error=e, anchors=anchors,
-                              lengths=extra.get("lengths"), tensions=extra.get("tensions"), coords=geo.coords,
-                              n_cables=nc)
-            if k == 0:
-                call(ctrl.reset, obs)
-            out = np.asarray(call(ctrl.step, obs), dtype=float)
-            if out.shape != ((nc,) if cable_out else (m,)):
-                raise PlantError(f"controller returned shape {out.shape}, expected {(nc,) if cable_out else (m,)}")
-            if not np.isfinite(out).all():
-                raise PlantError(f"controller output is not finite at t={t[k]:.3f} s")
-            if cable_out:
-                ldot = out
-                v = geo.twist_of_rates(p_seen, ldot)
-            else:
-                v = out
-                ldot = geo.cable_rates(p_seen, v)  # J(P_k) v, at the measured pose
-            rec["position"][k], rec["command"][k] = p, v
-            rec["error"][k] = err_of(pd_all[k], p)  # the true error (the controller's is pd - measured)
-            used = getattr(ctrl, "last_integral", None)
-            if used is not None:
-                rec["integral"][k] = used
-            rates_cmd[k] = ldot
-            p = call(pl.hold, ldot)
+                outs = []
+                for b in held:
+                    try:
+                        outs.append(call(runs[b].plant.hold, ldots[b]))
+                    except _STOPS as exc:
+                        outs.append(exc)
+            for b, p in zip(held, outs):
+                if isinstance(p, BaseException):
+                    stop(b, p)
+                else:
+                    runs[b].p = p
+            live = [b for b in live if runs[b].error is None]
             if progress is not None:
-                progress(1)
-    except (PlantError, PartError, FloatingPointError, ZeroDivisionError, OverflowError, ValueError,
-            RuntimeWarning) as exc:
-        # ZeroDivision/Overflow/Value: numbers that left floating point (e.g. --kp 1e308)
-        raise SimulationError(f"{cname} on the {pname} plant stopped at t={t[k]:.2f} s: "
-                              f"{exc if isinstance(exc, (PlantError, PartError)) else type(exc).__name__ + ': ' + str(exc)}") from None
+                progress(len(live))
+            if not live:
+                break
     finally:
         np.seterr(**err)
-
-    dense = pl.dense()
-    t_dense = np.arange(len(dense["position"])) * cfg.robot.timestep
-    return RunRecord(
-        plant=pname,
-        controller=cname,
-        ts=ts,
-        dt=cfg.robot.timestep,
-        t=t,
-        reference=pd_all,
-        reference_rate=pd_dot_all,
-        rates_cmd=rates_cmd,
-        t_dense=t_dense,
-        position_dense=dense["position"],
-        reference_dense=np.asarray(ref(t_dense)[0], dtype=float),
-        lengths_dense=dense["lengths"],
-        rates_dense=dense["rates"],
-        tension_dense=dense.get("tension"),
-        t_min=float(dense.get("t_min", 0.0)),
-        t_max=float(dense.get("t_max", 0.0)),
-        infeasible_samples=int(dense.get("infeasible_samples", 0)),
-        tension_setpoint=dense.get("tension_setpoint"),
-        disturbances=tuple(sc.disturbances) if dense.get("tension") is not None else (),
-        measured=measured if sensing else None,
-        coords=geo.coords,
-        motion=geo.motion,
-        **rec,
-    )
+    return [r.error if r.error is not None else r.record(cname, pname) for r in runs]
 
 
 def simulate_continuous(cfg: RunConfig, controller: str) -> RunRecord:

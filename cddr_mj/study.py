@@ -46,16 +46,14 @@ METRIC_COLUMNS = ("ise_x", "ise_y", "ise", "iae_x", "iae_y", "max_deviation", "f
 
 from .paperdata import ROBUSTNESS  # noqa: E402  the built-in study: the paper's robustness claim
 from .analysis import metrics, position_deviation
-from .batch import simulate_batch
 from .experiment import execute as run_execute, validate
 from .figstyle import PAGE, pyplot, save_figure
-from .plants import PhysicsPlant
-from .registry import controllers, plants
+from .registry import controllers, has_forces, plants
 from .report import markdown_table, poles_findings, poles_markdown
 from .robot import load_robot
 from .rundir import check_writable, utc_stamp
 from .signals import Interrupted, install
-from .simulation import SimulationError, simulate
+from .simulation import SimulationError, simulate_many
 from . import api, cli
 from .html import write_index
 from .linear import poles_table
@@ -338,7 +336,8 @@ def applied_values(cfg) -> dict:
 
 def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
     """Every (scenario, controller, plant) of the given samples: the rows (runs on a worker).
-    Physics runs of one scenario and controller go through `batch.simulate_batch` in lock-step."""
+    The runs of one scenario, controller and plant go through one loop together
+    (`simulation.simulate_many`; physics: one `mujoco.rollout` call per sample period)."""
 
     spec = parse_spec_light(spec_dict)
     rows: dict[tuple, dict] = {}
@@ -354,35 +353,23 @@ def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
             except ConfigError as exc:
                 refused[i] = str(exc)
         c0 = cfgs[samples[0]]
+        ok = [i for i in samples if i not in refused]
         for plant in c0.plant_names:
             for c in c0.controller_names:
-                ok = [i for i in samples if i not in refused]
-                done: dict[int, Any] = {}
-                if plant == batched_plant() and len(ok) > 1 and c0.robot.paper_robot:  # the batch: the paper's robot
-                    try:
-                        for i, r in zip(ok, simulate_batch([cfgs[i] for i in ok], c)):
-                            done[i] = r
-                    except SimulationError:
-                        done = {}
+                # every run of the batch through one loop (the physics plant: one rollout call a sample)
+                done = dict(zip(ok, simulate_many([cfgs[i] for i in ok], c, plant)))
                 for i in samples:
                     row = {"row": row_id(spec, i, scenario, c, plant), "sample": i, "scenario": scenario,
                            "controller": c, "plant": plant, **flats[i], **applied_values(cfgs[i])}
+                    r = done.get(i)
                     if i in refused:
                         row.update({k: np.nan for k in METRIC_COLUMNS}, status="refused", message=refused[i])
+                    elif isinstance(r, SimulationError):
+                        row.update({k: np.nan for k in METRIC_COLUMNS}, status="failed", message=str(r))
                     else:
-                        try:
-                            r = done[i] if i in done else simulate(cfgs[i], c, plant)
-                            row.update(row_metrics(metrics(r), r), status="ok", message="")
-                        except SimulationError as exc:
-                            row.update({k: np.nan for k in METRIC_COLUMNS}, status="failed", message=str(exc))
+                        row.update(row_metrics(metrics(r), r), status="ok", message="")
                     rows[(i, scenario, c, plant)] = row
     return [rows[k] for k in sorted(rows)]
-
-
-def batched_plant() -> str:
-    """The plant whose runs step in lock-step (batch.simulate_batch)."""
-
-    return PhysicsPlant.name
 
 
 def parse_spec_light(d: dict) -> Spec:
@@ -595,7 +582,7 @@ def drivers(df, params: list[str]):
     ok = df[df["status"] == "ok"]
     out = []
     for (sc, pl, c), g in ok.groupby(["scenario", "plant", "controller"], sort=True):
-        forces = bool(getattr(plants.get(pl), "forces", False)) if pl in plants else True
+        forces = has_forces(pl) if pl in plants else True
         for p in params:
             if not forces and p in FORCE_PARAMETERS:
                 continue

@@ -17,7 +17,7 @@ import time
 import numpy as np
 from .errors import ConfigError
 from .model import build_model, pose_to_qpos
-from .registry import plants
+from .registry import has_forces
 from .run import config_from_args, parse
 from .simulation import SimulationError, simulate
 from . import api, cli
@@ -70,7 +70,7 @@ def play(cfg, record, viewer, m, d, speed: float = 1.0, fps: float = 60.0, clock
 def _shown_plant(names: list[str]) -> str:
     """The first plant with forces (the physics plant), else the first."""
 
-    return next((p for p in names if getattr(plants.get(p), "forces", False)), names[0])
+    return next((p for p in names if has_forces(p)), names[0])
 
 
 def _record(a, argv_run):

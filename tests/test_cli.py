@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from cddr_mj.run import config_from_args, main, parse
+import cddr_mj
 
 FAST = ["--duration", "3", "--no-video", "--no-figures", "--quiet"]
 
@@ -202,3 +203,27 @@ def test_a_flag_shared_with_a_chosen_controller_is_applied():
     """--lam sets SMC's and Fuzzy-SMC's lambda: with only SMC chosen it is used, not refused."""
     cfg = config_from_args(parse(["step", "--lam", "0.7", "--controllers", "pi,smc"]))
     assert cfg.params_of("smc").lam == 0.7
+
+
+@pytest.mark.parametrize("argv, kw", [
+    (["square"], {}),
+    (["step", "--kp", "3", "--lam", "0.7", "--controllers", "pi,smc", "--mass", "0.2", "--no-video"],
+     dict(kp=3.0, lam=0.7, controllers=("pi", "smc"), mass=0.2, video=False)),
+    (["step", "--set", "smc.lam=0.9", "--kp", "4", "--duration", "5", "--robot", "kntu", "--target", "0.1,0.05"],
+     dict(params={"smc": {"lam": 0.9}}, kp=4.0, duration=5.0, robot="kntu", target=(0.1, 0.05))),
+])
+def test_the_cli_builds_its_config_with_the_api_builder(argv, kw):
+    """One builder: the config of a command line equals api.config of the same values."""
+    assert config_from_args(parse(argv)) == cddr_mj.config(argv[0], **kw)
+
+
+def test_the_paper_config_is_the_api_config_and_todays():
+    """paper.base_config goes through api.config and equals the config it built before."""
+    from cddr_mj.config import OutputConfig, RunConfig, ScenarioConfig, VideoConfig
+    from cddr_mj.paper import base_config
+
+    for kind, dur in (("step", None), ("square", 20.0)):
+        sc = ScenarioConfig(kind=kind) if dur is None else ScenarioConfig(kind=kind, duration=dur)
+        before = RunConfig(scenario=sc, controllers=("pi", "smc", "fuzzy_smc"), plants=("kinematic", "physics"),
+                           output=OutputConfig(video=VideoConfig(enabled=False)))
+        assert base_config(kind, dur) == before

@@ -549,3 +549,58 @@ def test_explicit_substeps_more_are_allowed_fewer_refused():
         resources.check(cddr_mj.config("step", substeps=1, duration=1.0))
     with pytest.raises(ConfigError, match="--substeps must be a whole number"):
         cddr_mj.config("step", substeps=-1)
+
+
+def _same_record(a, b):
+    """Every field of two RunRecords equal, arrays bitwise."""
+    import dataclasses
+
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            np.testing.assert_array_equal(x, y, err_msg=f.name)
+        else:
+            assert x == y, f.name
+
+
+@pytest.mark.parametrize("controller, plant", [("smc", "physics"), ("pi", "physics"), ("pi", "kinematic"),
+                                               ("fuzzy_smc", "physics")])
+def test_one_loop_many_runs_equal_each_run_alone(controller, plant):
+    """simulate_many over runs that differ in gains (two groups of equal gains and a lone
+    one), mass and so physics substeps, noise, delay and a push: each run's record equals
+    simulate's for its own config, bitwise, every field."""
+    import cddr_mj
+    from cddr_mj.simulation import simulate_many
+
+    gains = {"smc": [dict(lam=0.5), dict(lam=0.5), dict(lam=0.8, k1=1.4), dict(lam=0.8, k1=1.4), dict(lam=0.3)],
+             "pi": [dict(kp=3.0), dict(kp=3.0), dict(kp=4.0, ki=0.5), dict(kp=4.0, ki=0.5), dict(kp=2.0)],
+             "fuzzy_smc": [dict(lam=0.5)] * 2 + [dict(lam=0.8)] * 3}[controller]
+    extra = [dict(mass=0.1), dict(mass=0.05, sensor_noise=1e-3, seed=3), dict(mass=0.2, delay=1),
+             dict(mass=0.1, push=(0.4, 0.1, 0.3, -0.2)), dict(mass=0.1, sensor_noise=5e-4, delay=2)]
+    cfgs = []
+    for g, x in zip(gains, extra):
+        x = dict(x)
+        push = x.pop("push", None)
+        if push is not None:
+            x["disturbances"] = (push,)
+        cfgs.append(cddr_mj.config("square", duration=1.2, controllers=(controller,), plants=(plant,), **g, **x))
+    if plant == "physics":
+        assert len({c.robot.physics_substeps for c in cfgs}) > 1  # the loop groups the rollouts by layout
+    for cfg, rec in zip(cfgs, simulate_many(cfgs, controller, plant)):
+        _same_record(rec, simulate(cfg, controller, plant))
+
+
+def test_a_run_that_stops_inside_many_is_named_and_the_others_go_on():
+    """One unstable run (Kp·Ts = 30: runaway) among stable ones: its entry is the
+    SimulationError a lone run raises, word for word; the others equal their lone runs."""
+    import cddr_mj
+    from cddr_mj.simulation import simulate_many
+
+    cfgs = [cddr_mj.config("step", duration=3.0, controllers=("pi",), plants=("physics",), kp=kp) for kp in (10.0, 300.0, 8.0)]
+    out = simulate_many(cfgs, "pi", "physics")
+    assert isinstance(out[1], SimulationError)
+    with pytest.raises(SimulationError) as alone:
+        simulate(cfgs[1], "pi", "physics")
+    assert str(out[1]) == str(alone.value) and "pi on the physics plant stopped at t=" in str(out[1])
+    for i in (0, 2):
+        _same_record(out[i], simulate(cfgs[i], "pi", "physics"))

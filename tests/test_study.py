@@ -212,23 +212,6 @@ def test_summary_p_first_and_the_p95_finding_by_hand():
     assert "the sample is too small to name the lowest p95 ISE" in close and "samples would settle it" in close
 
 
-def test_a_batch_whose_runs_differ_in_gains_equals_single_runs():
-    """simulate_batch over runs with different controller gains, masses and substeps: each
-    record equals simulate's for its own config, bitwise."""
-    import cddr_mj
-    from cddr_mj.batch import simulate_batch
-    from cddr_mj.simulation import simulate as single
-
-    cfgs = [cddr_mj.config("step", duration=1.0, controllers=("smc",), plants=("physics",), lam=lam, k1=k1, mass=m)
-            for lam, k1, m in ((0.5, 1.0, 0.1), (0.8, 1.4, 0.1), (0.3, 0.5, 0.05), (0.6, 0.8, 0.2))]
-    assert len({c.robot.physics_substeps for c in cfgs}) == 3  # 0.05 kg and 0.2 kg step differently
-    for cfg, rec in zip(cfgs, simulate_batch(cfgs, "smc")):
-        want = single(cfg, "smc", "physics")
-        np.testing.assert_array_equal(rec.position_dense, want.position_dense)
-        np.testing.assert_array_equal(rec.tension_dense, want.tension_dense)
-        np.testing.assert_array_equal(rec.command, want.command)
-
-
 def test_draws_with_both_bounds_clip_at_each():
     """normal(0, 1) clipped to [−1, 2]: P(x = −1) = Φ(−1) = 0.1587, P(x = 2) = 1 − Φ(2) = 0.0228;
     lognormal(1, σ 1) clipped to [0.5, 3]: P(x = 0.5) = Φ(ln 0.5) = 0.2441, P(x = 3) = 1 − Φ(ln 3) = 0.1357."""
