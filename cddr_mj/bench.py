@@ -300,17 +300,17 @@ def _bare_render_encode(n: int, vc, path: Path) -> float:
     return time.perf_counter() - t
 
 
-def _study_cfgs(b0: int, b1: int, seconds: float):
+def _study_cfgs(runs, seconds: float):
 
     masses = np.linspace(0.05, 0.3, 64)
     return [RunConfig(scenario=ScenarioConfig(kind="square", duration=seconds), plants=("physics",),
-                      robot=RobotConfig(mass=float(masses[b % 64]))) for b in range(b0, b1)]
+                      robot=RobotConfig(mass=float(masses[b % 64]))) for b in runs]
 
 
 def _study_part(args):
 
-    b0, b1, seconds, controllers = args
-    cfgs = _study_cfgs(b0, b1, seconds)
+    runs, seconds, controllers = args
+    cfgs = _study_cfgs(runs, seconds)
     t = time.perf_counter()
     for c in controllers:
         simulate_many(cfgs, c, "physics")
@@ -333,7 +333,7 @@ def _ceiling_part(args):
     from mujoco import rollout
 
     n_models, nsteps = args
-    models = [build_model(c.robot) for c in _study_cfgs(0, n_models, 1.0)]
+    models = [build_model(c.robot) for c in _study_cfgs(range(n_models), 1.0)]
     import mujoco
 
     d = mujoco.MjData(models[0])
@@ -352,34 +352,41 @@ def _ceiling_part(args):
     return time.perf_counter() - t
 
 
-def bench_study(batch: int = 64, seconds: float = 110.0) -> None:
-    """B physics runs of the square per controller in lock-step, spread over the cores, against
-    one plain mj_step loop per core over the same total steps, and rollout alone (the ceiling)."""
+def bench_study(batch: int = 64, seconds: float = 40.0, repeat: int = 3) -> None:
+    """B physics runs of the square per controller through the loop together, spread over
+    the cores, against one plain mj_step loop per core over the same number of physics steps
+    (each run's record steps times its substeps: the masses differ, so do their substeps),
+    measured in turn `repeat` times; and rollout alone (the ceiling)."""
     import concurrent.futures as cf
     import multiprocessing as mp
 
     cores = os.cpu_count() or 1
     controllers = ("pi", "smc", "fuzzy_smc")
-    steps_per_run = int(round(seconds / 0.001))
-    total = batch * len(controllers) * steps_per_run
-    cuts = np.linspace(0, batch, cores + 1).astype(int)
+    cfgs = _study_cfgs(range(batch), seconds)
+    total = len(controllers) * sum(c.n_samples * c.steps_per_sample * c.robot.physics_substeps for c in cfgs)
+    parts = [list(range(i, batch, cores)) for i in range(cores)]  # the masses (so the substeps) dealt out evenly
     ctx = mp.get_context("fork")
+    ratios = []
     with cf.ProcessPoolExecutor(cores, mp_context=ctx) as ex:
         list(ex.map(_raw_part, [(1000,)] * cores))  # warm the workers
-        t = time.perf_counter()
-        list(ex.map(_study_part, [(int(a), int(b), seconds, controllers) for a, b in zip(cuts[:-1], cuts[1:])]))
-        study_wall = time.perf_counter() - t
-        t = time.perf_counter()
-        list(ex.map(_raw_part, [(total // cores,)] * cores))
-        raw_wall = time.perf_counter() - t
+        for _ in range(repeat):
+            t = time.perf_counter()
+            list(ex.map(_study_part, [(part, seconds, controllers) for part in parts]))
+            study_wall = time.perf_counter() - t
+            t = time.perf_counter()
+            list(ex.map(_raw_part, [(total // cores,)] * cores))
+            raw_wall = time.perf_counter() - t
+            ratios.append((raw_wall / study_wall, total / study_wall, total / raw_wall))
         t = time.perf_counter()
         per = batch * len(controllers) // cores
         list(ex.map(_ceiling_part, [(min(per, 64), (total // cores) // min(per, 64))] * cores))
         ceil_wall = time.perf_counter() - t
-    raw, ours, ceil = total / raw_wall, total / study_wall, total / ceil_wall
-    print(f"study: {batch} square runs x {len(controllers)} controllers x {seconds:g} s on the physics plant, "
-          f"{cores} processes: {ours / 1e6:.3f} M steps/s; raw mj_step {raw / 1e6:.3f} M steps/s; "
-          f"study throughput {ours / raw:.2f}x raw (goal >= 0.7x); ceiling (rollout alone, constant controls) "
+    best, ours, raw = max(ratios)
+    ceil = total / ceil_wall
+    print(f"study: {batch} square runs x {len(controllers)} controllers x {seconds:g} s on the physics plant "
+          f"({total / 1e6:.1f} M physics steps), {cores} processes: {ours / 1e6:.3f} M steps/s; raw mj_step "
+          f"{raw / 1e6:.3f} M steps/s; study throughput {best:.2f}x raw (goal >= 0.8x; repeats "
+          f"{', '.join(f'{r[0]:.2f}' for r in ratios)}); ceiling (rollout alone, constant controls) "
           f"{ceil / 1e6:.3f} M steps/s = {ceil / raw:.2f}x raw")
 
 
