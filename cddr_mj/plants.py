@@ -37,7 +37,7 @@ from .kinematics import jacobian, pseudo_inverse
 from .registry import plants
 from .model import build_model, pose_to_qpos
 from .robot import quat_to_rotvec, rotvec_to_matrix
-from .tension import distribute
+from .tension import closed_form_planar_point, distribute
 
 
 MAX_RK_STEPS = 20000  # per hold: far beyond any well-posed hold (tens of steps), well before a hang
@@ -251,6 +251,10 @@ class PhysicsPlant(Plant, _Grid):
         # the cables hold the platform against gravity
         self.w_ff = robot.mass * -np.asarray(robot.gravity) if robot.paper_robot else self.known.gravity_wrench()
         self.infeasible = 0
+        # the paper's kind of robot with the closed form: the setpoint in scalar code
+        self._scalar_tension = self.known.motion == "planar_point" and robot.tension_method == "closed_form"
+        self._known_anchors = [tuple(map(float, a[:2])) for a in self.nominal]
+        self._wx, self._wy = float(self.w_ff[0]), float(self.w_ff[1])
         n = self.n
         self._t_prev = np.zeros(n)
         self._setpoints = np.zeros((n_samples, n))
@@ -301,6 +305,10 @@ class PhysicsPlant(Plant, _Grid):
         """t_des at pose p: the distribution of the gravity-compensating wrench within
         [t_min, t_max]; where infeasible, the method's tensions clipped to the band (counted)."""
 
+        if self._scalar_tension:
+            t, ok = closed_form_planar_point(self._known_anchors, float(p[0]), float(p[1]), self._wx, self._wy,
+                                             self.t_min, self.t_max)
+            return self._setpoint(ok, np.array(t))
         d = distribute(self.known.structure_matrix(p), self.w_ff, self.t_min, self.t_max, self.robot.tension_method)
         return self._setpoint(bool(d.feasible), d.t)
 
@@ -413,7 +421,9 @@ class PhysicsPlant(Plant, _Grid):
         t_des: list = [None] * len(plants)
         same: dict = {}
         for i, pl in enumerate(plants):
-            if pl.taut:
+            if pl.taut and pl._scalar_tension:
+                t_des[i] = pl.tension_setpoint(pl._out[pl.k * pl.steps, : pl.m])
+            elif pl.taut:
                 same.setdefault((pl.robot.tension_method, pl.m, pl.n), []).append(i)
         for (method, _, _), idx in same.items():
             ps = [plants[i] for i in idx]

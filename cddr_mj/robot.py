@@ -185,11 +185,16 @@ class Robot:
         """W (..., m, n): the wrench the cables exert is W t."""
         if self._point2:
             return tension.structure_matrix(self.A2, pose)
-        pose, _ = self._split(pose)
-        d = self.cable_vectors(pose)
+        pose, pos = self._split(pose)
+        if self.motion == "spatial_point":  # no attachment offsets: W's columns are the unit vectors
+            d = self.A - pos[..., None, :]
+            return np.swapaxes(d / np.linalg.norm(d, axis=-1, keepdims=True), -1, -2)
+        rb = np.einsum("...ij,nj->...ni", self.rotation(pose), self.B)  # R b_i, once for both uses
+        d = self.A - (pos[..., None, :] + rb)
         u = d / np.linalg.norm(d, axis=-1, keepdims=True)
-        rb = np.einsum("...ij,nj->...ni", self.rotation(pose), self.B)
-        full = np.concatenate([u, np.cross(rb, u)], axis=-1)  # (..., n, 6)
+        r0, r1, r2, u0, u1, u2 = rb[..., 0], rb[..., 1], rb[..., 2], u[..., 0], u[..., 1], u[..., 2]
+        moment = np.stack([r1 * u2 - r2 * u1, r2 * u0 - r0 * u2, r0 * u1 - r1 * u0], axis=-1)  # (R b_i) × u_i
+        full = np.concatenate([u, moment], axis=-1)  # (..., n, 6)
         return np.swapaxes(full[..., list(_ROWS[self.motion])], -1, -2)
 
     def jacobian(self, pose) -> np.ndarray:

@@ -21,6 +21,7 @@ robots", 2009; CASPR (id_cf_cfm.m, id_cf_icfm.m); Gouttefarde et al., IEEE T-RO 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,6 +86,32 @@ def closed_form(W, w, t_min, t_max) -> np.ndarray:
     tm = np.broadcast_to((np.asarray(t_min, dtype=float) + np.asarray(t_max, dtype=float)) / 2.0, W.shape[:-2] + (W.shape[-1],))
     r = w - np.einsum("...ij,...j->...i", W, tm)
     return tm + np.einsum("...ij,...j->...i", _pinv(W), r)
+
+
+def closed_form_planar_point(anchors, x: float, y: float, wx: float, wy: float, t_min: float,
+                             t_max: float) -> tuple[list[float], bool]:
+    """`closed_form` for one planar point-mass pose in scalar code (the per-sample tension
+    setpoint: numpy's overhead on 2 x n arrays costs more than the arithmetic), with the
+    (W Wᵀ)⁻¹ of Pott's W⁺ written out; the tensions and whether they hold [t_min, t_max]
+    within TOL. Equal to the array version to rounding (tested)."""
+    tm = 0.5 * (t_min + t_max)
+    a = b = c = 0.0
+    rx, ry = wx, wy
+    us = []
+    for ax, ay in anchors:
+        dx, dy = ax - x, ay - y
+        r = math.sqrt(dx * dx + dy * dy)
+        ux, uy = dx / r, dy / r
+        a += ux * ux
+        b += ux * uy
+        c += uy * uy
+        rx -= ux * tm
+        ry -= uy * tm
+        us.append((ux, uy))
+    det = a * c - b * b
+    lx, ly = (c * rx - b * ry) / det, (a * ry - b * rx) / det
+    t = [tm + ux * lx + uy * ly for ux, uy in us]
+    return t, max(max(t_min - v, v - t_max) for v in t) <= TOL
 
 
 def _improved_one(W, w, lo, hi) -> np.ndarray:

@@ -14,6 +14,7 @@ from cddr_mj.config import RobotConfig
 from cddr_mj.model import SCENE_XML
 from cddr_mj.plants import PhysicsPlant
 from cddr_mj.run import main
+from cddr_mj import tension
 from cddr_mj.tension import METHODS, distribute, structure_matrix
 
 SQ = np.array([(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)])
@@ -506,3 +507,24 @@ def test_polygon_method_is_feasible_exactly_where_a_linear_program_is():
                 np.testing.assert_allclose(W @ d.t, w, atol=1e-9)
     with pytest.raises(ConfigError, match="polygon method is for n = m \\+ 2"):
         polygon(load_robot("kntu").structure_matrix([0, 0, 0]), np.zeros(3), 1.0, 60.0)
+
+
+def test_the_scalar_closed_form_equals_the_array_one():
+    """closed_form_planar_point (the physics plant's per-sample setpoint) against
+    closed_form + distribute's feasibility, at random poses, loads and bands, feasible and not."""
+    from cddr_mj.tension import closed_form_planar_point
+
+    rng = np.random.default_rng(4)
+    anchors = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
+    seen = set()
+    for _ in range(400):
+        p = rng.uniform(-0.45, 0.45, 2)
+        w = rng.normal(0.0, 3.0, 2)
+        lo = float(rng.uniform(0.0, 2.0))
+        hi = lo + float(rng.uniform(0.5, 20.0))
+        t, ok = closed_form_planar_point([tuple(a) for a in anchors], p[0], p[1], w[0], w[1], lo, hi)
+        W = tension.structure_matrix(anchors, p)
+        np.testing.assert_allclose(t, tension.closed_form(W, w, lo, hi), rtol=1e-12, atol=1e-12)
+        assert ok == bool(tension.distribute(W, w, lo, hi).feasible)
+        seen.add(ok)
+    assert seen == {True, False}
