@@ -37,12 +37,19 @@ def write_fuzzy_figures(params, out: Path, plt) -> list[Path]:
     fig, ax = plt.subplots(figsize=(COLUMN * 1.15, COLUMN))
     im = ax.imshow(s, origin="lower", extent=(g[0], g[-1], g[0], g[-1]), cmap="RdBu_r", vmin=-0.6, vmax=0.6)
     centres = np.linspace(-INPUT_RANGE, INPUT_RANGE, len(TERMS))
-    for c in centres:
+    # the grid between the terms' peaks, each rule's output term in its own cell (on the
+    # peaks, the labels sat on the lines)
+    for c in (centres[:-1] + centres[1:]) / 2:
         ax.axvline(c, color="k", lw=0.3, alpha=0.5)
         ax.axhline(c, color="k", lw=0.3, alpha=0.5)
     for r, row in enumerate(RULE_TABLE):
         for col, out_term in enumerate(row):
-            ax.text(centres[col], centres[r], out_term, ha="center", va="center", fontsize=5)
+            ax.text(centres[col], centres[r], out_term, ha="center", va="center", fontsize=5,
+                    bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.7))
+    half = (centres[1] - centres[0]) / 2  # the outer terms' cells whole: a margin beyond the universes (grey)
+    ax.set_xlim(centres[0] - half, centres[-1] + half)
+    ax.set_ylim(centres[0] - half, centres[-1] + half)
+    ax.set_facecolor("0.85")
     ax.set_xticks(centres, TERMS)
     ax.set_yticks(centres, TERMS)
     ax.set_xlabel("e")

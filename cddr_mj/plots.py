@@ -56,7 +56,9 @@ def xy_paths(results, out: Path, plt) -> Path:
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
         ax.set_title(f"{plant} plant")
-        ax.legend(loc="upper left", frameon=True)
+    # the legend below the axes: inside, it covered a corner of the path
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), frameon=False)
     fig.suptitle("XY path (paper Fig. 6 / 8)", fontsize=8)
     return _finish(fig, out, "xy_path.png")
 
@@ -138,6 +140,25 @@ def _time_plot(results, out: Path, plt, name: str, title: str, fn, ylabels, t_ma
     return _finish(fig, out, f"{name}.png")
 
 
+RATE_SETTLE = 1.0  # s: the commanded rates' scale is that of the run after this (the start's jump is off scale)
+
+
+def _rate_scale(ax, t: np.ndarray, rates: np.ndarray) -> None:
+    """Scale a rate panel to the rates after RATE_SETTLE (or the run's second half, if
+    shorter) when the start's are larger than 1.5 times those, and say on the panel how
+    large the start's were."""
+    late = t >= min(RATE_SETTLE, 0.5 * float(t[-1]))
+    if late.all() or not late.any():
+        return
+    hi, early = float(np.abs(rates[late]).max()), float(np.abs(rates[~late]).max())
+    if hi <= 0.0 or early <= 1.5 * hi:
+        return
+    ax.set_ylim(-1.15 * hi, 1.15 * hi)
+    cut = float(t[late][0])
+    ax.text(0.98, 0.96, f"t < {cut:g} s: up to {early:.3g} m/s, off scale", transform=ax.transAxes, ha="right",
+            va="top", fontsize=5)
+
+
 def cables(results, out: Path, plt, plants=None) -> list[Path]:
     """Cable lengths and rates of each run (rows: lengths, rates; columns: controllers), one
     figure per plant (of `plants`, default all)."""
@@ -151,11 +172,13 @@ def cables(results, out: Path, plt, plants=None) -> list[Path]:
             for i in range(tr.lengths_dense.shape[1]):
                 axes[0, col].plot(tr.t_dense[s], tr.lengths_dense[s, i], label=f"cable {i + 1}")
                 axes[1, col].step(tr.t, tr.rates_cmd[:, i], where="post", lw=0.8, label=f"cable {i + 1}")
+            _rate_scale(axes[1, col], tr.t, tr.rates_cmd)
             axes[0, col].set_title(f"{label(c)} ({plant})")
             axes[0, col].set_ylabel("length [m]")
             axes[1, col].set_ylabel("commanded rate [m/s]")
             axes[1, col].set_xlabel("t [s]")
-        axes[0, 0].legend(loc="best", ncol=2)
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=len(labels), frameon=False)
         files.append(_finish(fig, out, f"cables_{plant}.png"))
     return files
 
