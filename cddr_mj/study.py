@@ -28,6 +28,7 @@ import hashlib
 import json
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -406,7 +407,9 @@ def read_table(study_dir: Path):
     return df.sort_values(["sample", "scenario", "controller", "plant"], kind="stable").reset_index(drop=True)
 
 
-def _client(workers: int | None, scheduler: str | None, timeout: float):
+def dask_client(workers: int | None, scheduler: str | None, timeout: float):
+    """A Dask client: on `scheduler` (reached within `timeout` s, else one ConfigError line),
+    or on a new LocalCluster of `workers` processes; (client, cluster or None)."""
     import logging
 
     from dask.distributed import Client, LocalCluster
@@ -416,11 +419,28 @@ def _client(workers: int | None, scheduler: str | None, timeout: float):
         logging.getLogger(name).setLevel(logging.ERROR)  # a study's progress is its bar, not Dask's log
 
     if scheduler:
-        try:
-            return Client(scheduler, timeout=timeout), None
-        except (OSError, TimeoutError) as exc:
-            raise ConfigError(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s ({type(exc).__name__}); "
-                              "check --scheduler") from None
+        # Client's own timeout covers the connection, not the handshake: a server that accepts
+        # and never answers held it forever (seen). The handshake runs in a daemon thread,
+        # waited on for the same time.
+        got: dict = {}
+
+        def connect():
+            try:
+                got["client"] = Client(scheduler, timeout=timeout)
+            except BaseException as exc:  # handed to the caller below
+                got["error"] = exc
+
+        th = threading.Thread(target=connect, name="dask-connect", daemon=True)
+        th.start()
+        th.join(timeout + 1.0)
+        exc = got.get("error")
+        if "client" in got:
+            return got["client"], None
+        if exc is not None and not isinstance(exc, (OSError, TimeoutError)):
+            raise exc
+        why = type(exc).__name__ if exc is not None else "no answer"
+        raise ConfigError(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s ({why}); "
+                          "check --scheduler")
     # one thread per worker: the runs are single-threaded numpy/MuJoCo; the dashboard on a free port
     cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                            dashboard_address=":0", scheduler_port=0, silence_logs=50)
@@ -447,7 +467,7 @@ def execute(spec: Spec, study_dir: Path, workers: int | None = None, scheduler: 
                    file=sys.stderr, dynamic_ncols=True)
     if not todo:
         return study_dir
-    client, cluster = _client(workers, scheduler, timeout)
+    client, cluster = dask_client(workers, scheduler, timeout)
     try:
         spec_d = spec.to_dict()
         futures = {client.submit(run_batch, spec_d, b, key=f"cddr-{spec_hash(spec)}-{j}", pure=False, retries=2): j
@@ -830,7 +850,7 @@ def main(argv: list[str] | None = None) -> int:
             if a.batch < 1:
                 raise ConfigError("--batch must be >= 1")
             if a.scheduler:  # reach it before writing anything
-                client, _ = _client(None, a.scheduler, a.timeout)
+                client, _ = dask_client(None, a.scheduler, a.timeout)
                 client.close()
             check_writable(a.out)
             study_dir = a.out / f"study-{spec.name}-{utc_stamp()}"

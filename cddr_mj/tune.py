@@ -116,9 +116,11 @@ def minimise(
     grid: int = 5,
     max_evals: int = 40,
     executor: cf.Executor | None = None,
+    progress: Callable[[int, float], None] | None = None,
 ) -> TuneResult:
     """Grid over the first two names (the rest held at `fixed`), then bounded Powell over
-    all names from the best grid point. Deterministic for a deterministic objective."""
+    all names from the best grid point. Deterministic for a deterministic objective.
+    `progress(evaluations, best)` is called after each evaluation."""
     from scipy.optimize import minimize
 
     names = tuple(names)
@@ -134,10 +136,11 @@ def minimise(
             if b is not None:
                 p[1] = b
             points.append(p)
-    if executor is None:
-        values = [objective(p) for p in points]
-    else:
-        values = list(executor.map(objective, points))
+    values: list[float] = []
+    for v in (map(objective, points) if executor is None else executor.map(objective, points)):
+        values.append(v)
+        if progress is not None:
+            progress(len(values), min(values))
     k = int(np.argmin(values))
     x0 = points[k]
     count = [len(points)]
@@ -149,6 +152,8 @@ def minimise(
         if key not in seen:
             seen[key] = objective(x)
             count[0] += 1
+            if progress is not None:
+                progress(count[0], min(seen.values()))
         return seen[key]
 
     res = minimize(f, x0, method="Powell", bounds=list(zip(lo, hi)),
@@ -176,7 +181,8 @@ def default_executor(workers: int | None = None) -> cf.Executor:
 
 def tune(cfg: RunConfig, controller: str, plant: str | None = None, names: Sequence[str] | None = None,
          grid: int = 5, max_evals: int = 40, executor: cf.Executor | None = None,
-         target: tuple[float, float] | None = None) -> TuneResult:
+         target: tuple[float, float] | None = None,
+         progress: Callable[[int, float], None] | None = None) -> TuneResult:
     """Tune `names` (default: all of the controller's tunable gains) within the bounds its
     class declares."""
     name = controllers.resolve(controller)
@@ -190,7 +196,7 @@ def tune(cfg: RunConfig, controller: str, plant: str | None = None, names: Seque
             raise ConfigError(f"{name} has no tunable gain {n!r}; choose from {','.join(bounds)}")
     obj = Objective(cfg.to_dict(), name, plant, names, target)
     fixed = [getattr(cfg.params_of(name), n) for n in names]
-    return minimise(obj, names, [bounds[n] for n in names], fixed, grid, max_evals, executor)
+    return minimise(obj, names, [bounds[n] for n in names], fixed, grid, max_evals, executor, progress)
 
 
 def landscape_figure(result: TuneResult, path: Path, title: str) -> Path | None:
@@ -249,6 +255,9 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
     p.add_argument("--statistic", choices=["mean", "p95"], default="mean", help="--robust: what to minimise")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS", help="--robust: evaluate on this Dask scheduler "
                    "(default: a local Dask cluster of --workers)")
+    p.add_argument("--timeout", type=cli.finite_float("--timeout"), default=10.0,
+                   help="--robust: seconds to reach --scheduler")
+    p.add_argument("--quiet", action="store_true", help="no progress lines (the result line stays)")
     p.add_argument("--out", type=cli.out_dir, default=Path("runs"))
     try:
         a = p.parse_args(cli.join_negative_values(argv, p))
@@ -286,23 +295,32 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
             if a.robot != "cddr4":
                 d["robot"] = a.robot
             robust = study.parse_spec(d)
+            if a.timeout <= 0:
+                raise ConfigError(f"--timeout must be > 0, got {a.timeout:g}")
+            # before anything is written: an unreachable scheduler is bad input
+            client, cluster = study.dask_client(a.workers, a.scheduler, a.timeout)
         rd = RunDir(a.out, f"tune-{a.scenario}-{name}-{utc_stamp()}")
     except (ConfigError, OSError) as exc:
         cli.print_error(prog, "error", str(exc))
         return 2
+    except (KeyboardInterrupt, Interrupted) as exc:
+        cli.print_error(prog, "interrupted", "nothing was written")
+        return getattr(exc, "code", 130)
+    total = a.grid ** min(2, len(names or bounds)) + a.max_evals
+
+    def progress(k: int, best: float) -> None:
+        if not a.quiet:
+            print(f"tune: evaluation {k} of at most {total}, best {best:.6g}", file=sys.stderr, flush=True)
     try:
         if robust is None:
             with default_executor(a.workers) as ex:
-                res = tune(cfg, a.controller, a.plant, names, a.grid, a.max_evals, ex)
+                res = tune(cfg, a.controller, a.plant, names, a.grid, a.max_evals, ex, progress=progress)
         else:
-            from .study import _client
-
             names = tuple(names or bounds)
             obj = RobustObjective(robust.to_dict(), name, a.scenario, a.plant, names, a.statistic)
-            client, cluster = _client(a.workers, a.scheduler, 10.0)
             try:  # Dask's concurrent.futures executor: the same optimiser, the runs on the cluster
                 res = minimise(obj, names, [bounds[n] for n in names], [getattr(cfg.params_of(name), n) for n in names],
-                               a.grid, a.max_evals, client.get_executor())
+                               a.grid, a.max_evals, client.get_executor(), progress)
             finally:
                 client.close()
                 if cluster is not None:

@@ -64,6 +64,9 @@ BAD_RUN = [
     (["tune", "step", "--controller", "pi", "--grid", "1"], "--grid must be >= 2"),
     (["tune", "spiral", "--controller", "pi"], "invalid choice"),
     (["tune", "step", "--controller", "pi", "--robust", "nosuch"], "no built-in study"),
+    (["tune", "step", "--controller", "pi", "--robust", "robustness", "--timeout", "0"], "--timeout must be > 0"),
+    (["tune", "step", "--controller", "pi", "--robust", "robustness", "--scheduler", "tcp://127.0.0.1:9",
+      "--timeout", "1"], "cannot reach the Dask scheduler at tcp://127.0.0.1:9 within 1 s"),
 ]
 
 
@@ -301,3 +304,49 @@ def test_exit_now_ends_a_process_whose_shutdown_would_hang(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 143 and r.stdout.strip() == "reported"
     assert time.monotonic() - t0 < 30
+
+
+@pytest.fixture
+def silent_scheduler():
+    """A TCP server that accepts connections and never answers (a scheduler that hangs)."""
+    import socket
+    import threading
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(8)
+    held = []
+    stop = threading.Event()
+
+    def serve():
+        srv.settimeout(0.2)
+        while not stop.is_set():
+            try:
+                held.append(srv.accept()[0])
+            except OSError:
+                pass
+
+    th = threading.Thread(target=serve, daemon=True)
+    th.start()
+    yield f"tcp://127.0.0.1:{srv.getsockname()[1]}"
+    stop.set()
+    th.join()
+    for c in held:
+        c.close()
+    srv.close()
+
+
+@pytest.mark.parametrize("entry", ["study", "tune"])
+def test_a_scheduler_that_never_answers_is_bounded_by_timeout(tmp_path, capsys, silent_scheduler, entry):
+    """--timeout bounds the handshake too: one line, exit 2, nothing written, in about --timeout."""
+    out = tmp_path / "out"
+    argv = ["--samples", "2", "--scheduler", silent_scheduler, "--timeout", "1", "--out", str(out)]
+    t = time.monotonic()
+    if entry == "study":
+        code = study_main(["robustness", *argv])
+    else:
+        code = run_main(["tune", "step", "--controller", "pi", "--robust", "robustness", *argv])
+    took = time.monotonic() - t
+    err = capsys.readouterr().err
+    assert code == 2 and f"cannot reach the Dask scheduler at {silent_scheduler} within 1 s" in one_line(err)
+    assert took < 8.0 and left(out) == []

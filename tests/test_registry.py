@@ -188,7 +188,14 @@ def test_tune_a_user_controller(tmp_path, capsys):
 
     assert run_main(["tune", "step", "--controller", ST, "--gains", "k1,k2", "--grid", "2", "--max-evals", "2",
                      "--duration", "1", "--workers", "1", "--out", str(tmp_path)]) == 0
-    assert "best gains: k1 = " in capsys.readouterr().out
+    got = capsys.readouterr()
+    assert "best gains: k1 = " in got.out
+    lines = got.err.splitlines()  # one progress line per evaluation: the 2 x 2 grid, then the search's
+    assert lines[0].startswith("tune: evaluation 1 of at most 6, best ") and len(lines) >= 4
+    assert run_main(["tune", "step", "--controller", ST, "--gains", "k1,k2", "--grid", "2", "--max-evals", "2",
+                     "--duration", "1", "--workers", "1", "--quiet", "--out", str(tmp_path)]) == 0
+    got = capsys.readouterr()
+    assert got.err == "" and "best gains: k1 = " in got.out
 
 
 def test_user_reference_and_plant(tmp_path):
