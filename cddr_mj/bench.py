@@ -159,7 +159,7 @@ def bench_fuzzy() -> None:
     rng = np.random.default_rng(0)
     e, ie = rng.uniform(-2.5, 2.5, (2, 200))
     with warnings.catch_warnings():
-        fuzzy._quiet_skfuzzy()
+        fuzzy.quiet_skfuzzy()
         t_ref = _best(lambda: [ref(a, b) for a, b in zip(e, ie)], repeat=1) / len(e)
     t_fast = _best(lambda: [fast(a, b) for a, b in zip(e, ie)]) / len(e)
     pair = _best(lambda: [fast(e[i : i + 2], ie[i : i + 2]) for i in range(0, len(e), 2)]) / (len(e) / 2)
@@ -169,7 +169,7 @@ def bench_fuzzy() -> None:
     sim = ctrl.ControlSystemSimulation(fuzzy.build_system())
     sim.input["e"], sim.input["ie"] = big_e, big_ie
     with warnings.catch_warnings():
-        fuzzy._quiet_skfuzzy()
+        fuzzy.quiet_skfuzzy()
         sim.compute()
     delta = float(np.max(np.abs(fast(big_e, big_ie) - sim.output["s"])))
     print(f"fuzzy: skfuzzy compute() {t_ref * 1e3:.2f} ms/call, fast {t_fast * 1e6:.0f} us/call "

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 from typing import Any, Iterable
 
+from .documents import read_document
 from .errors import ConfigError, check_number
 
 
@@ -199,19 +200,7 @@ def read_params_file(path: Path | None) -> dict[str, dict[str, Any]]:
     """--params F.json or F.toml: {NAME: {FIELD: value}}."""
     if path is None:
         return {}
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise ConfigError(f"cannot read --params {path}: {exc.strerror}") from None
-    try:
-        if str(path).endswith(".toml"):
-            import tomllib
-
-            data = tomllib.loads(text)
-        else:
-            data = json.loads(text)
-    except ValueError as exc:
-        raise ConfigError(f"--params {path} is not valid {'TOML' if str(path).endswith('.toml') else 'JSON'}: {exc}") from None
+    data = read_document(path, "--params")
     if not isinstance(data, dict) or not all(isinstance(v, dict) for v in data.values()):
         raise ConfigError(f"--params {path} must map each controller or plant name to a table of fields")
     return data

@@ -85,8 +85,12 @@ class Results:
         return figure(self, kind)
 
     def save(self, out: Path | str = "runs", name: str | None = None, quiet: bool = True, workers: int | None = None) -> Path:
-        """Write a complete run directory (files, figures and video as configured) under `out`."""
-        return save_results(self, Path(out), name=name, quiet=quiet, workers=workers)
+        """Write a complete run directory (files, figures and video as configured) under `out`
+        and return its path (quiet=False also prints it)."""
+        path = save_results(self, Path(out), name=name, workers=workers)
+        if not quiet:
+            print(f"wrote {path}")
+        return path
 
 
 def record_frame(r: RunRecord):
@@ -267,7 +271,7 @@ def video_without_gl(cfg: RunConfig, reason: str) -> None:
     set_no_gl(reason)
 
 
-def write_outputs(results: Results, path: Path, quiet: bool = True, workers: int = 1) -> None:
+def write_outputs(results: Results, path: Path, workers: int = 1) -> None:
     """Files, figures and video of `results` into the existing directory `path`. The
     video's chunks (each rendered and encoded by a worker with its own GL context, then
     joined without re-encoding) and the figures are jobs that `workers` processes share."""
@@ -292,12 +296,11 @@ def config_record(cfg: RunConfig) -> dict:
     return {"config": cfg.to_dict(), "versions": versions()}
 
 
-def save_results(results: Results, out: Path, name: str | None = None, quiet: bool = True,
-                 workers: int | None = None) -> Path:
+def save_results(results: Results, out: Path, name: str | None = None, workers: int | None = None) -> Path:
     workers = workers if workers is not None else (os.cpu_count() or 1)
     with run_directory(out, name or f"{results.config.scenario.name}-{utc_stamp()}") as rd:
         write_json(rd.path / "config.json", config_record(results.config))
-        write_outputs(results, rd.path, quiet, workers)
+        write_outputs(results, rd.path, workers)
     return rd.final
 
 
@@ -310,5 +313,5 @@ def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = No
     with run_directory(out, name or f"{cfg.scenario.name}-{utc_stamp()}") as rd:
         write_json(rd.path / "config.json", config_record(cfg))
         results = run_all(cfg, quiet, workers=workers)
-        write_outputs(results, rd.path, quiet, workers)
+        write_outputs(results, rd.path, workers)
     return rd.final, results

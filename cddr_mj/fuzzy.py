@@ -38,7 +38,7 @@ DEFAULT_OUTPUT_POINTS = 101  # MATLAB's default defuzzification sample count
 _SKFUZZY_NP_WARNING = r"Passing more than 2 positional arguments to np\.maximum"
 
 
-def _quiet_skfuzzy():
+def quiet_skfuzzy():
     warnings.filterwarnings(
         "ignore", message=_SKFUZZY_NP_WARNING, category=DeprecationWarning, module=r"skfuzzy(\..*)?$"
     )
@@ -99,7 +99,7 @@ class SkfuzzySurface:
         e, ie = np.broadcast_arrays(e, ie)
         out = np.empty(e.shape)
         with warnings.catch_warnings():
-            _quiet_skfuzzy()
+            quiet_skfuzzy()
             for idx in np.ndindex(e.shape):
                 self.sim.input["e"] = float(e[idx])
                 self.sim.input["ie"] = float(ie[idx])

@@ -51,7 +51,7 @@ def _bgr(rgb) -> tuple[float, float, float]:
     return tuple(float(c) for c in rgb)
 
 
-def _cv2():
+def opencv():
     """OpenCV, single-threaded: its primitives here are far too small for threads to pay
     (and the video's segments already run in parallel processes)."""
     import cv2
@@ -63,12 +63,12 @@ def _cv2():
 
 def line(frame: np.ndarray, a, b, rgb, width: float = 1.0) -> None:
     """An anti-aliased segment from pixel a to pixel b, about `width` pixels thick."""
-    cv2 = _cv2()
+    cv2 = opencv()
     cv2.line(frame, _fixed(a), _fixed(b), _bgr(rgb), max(1, int(round(width))), cv2.LINE_AA, SHIFT)
 
 
 def polyline(frame: np.ndarray, pts: np.ndarray, rgb, width: float = 1.0) -> None:
-    cv2 = _cv2()
+    cv2 = opencv()
     if len(pts) < 2:
         return
     p = np.rint(np.asarray(pts, dtype=float) * _ONE).astype(np.int32).reshape(-1, 1, 2)
@@ -77,7 +77,7 @@ def polyline(frame: np.ndarray, pts: np.ndarray, rgb, width: float = 1.0) -> Non
 
 def disc(frame: np.ndarray, c, radius: float, rgb, alpha: float = 1.0, outline=None) -> None:
     """A filled anti-aliased disc; with alpha < 1 blended into what is under it."""
-    cv2 = _cv2()
+    cv2 = opencv()
     if alpha >= 1.0:
         cv2.circle(frame, _fixed(c), int(round(radius * _ONE)), _bgr(rgb), -1, cv2.LINE_AA, SHIFT)
     else:
@@ -95,7 +95,7 @@ def disc(frame: np.ndarray, c, radius: float, rgb, alpha: float = 1.0, outline=N
 
 
 def ring(frame: np.ndarray, c, radius: float, rgb, width: int = 1) -> None:
-    cv2 = _cv2()
+    cv2 = opencv()
     cv2.circle(frame, _fixed(c), int(round(radius * _ONE)), _bgr(rgb), max(1, int(width)), cv2.LINE_AA, SHIFT)
 
 
@@ -109,7 +109,7 @@ def fill(frame: np.ndarray, x0: int, y0: int, x1: int, y1: int, rgb, alpha: floa
     if alpha >= 1.0:
         region[:] = np.asarray(rgb, dtype=np.float64).round().astype(frame.dtype)
         return
-    cv2 = _cv2()
+    cv2 = opencv()
     solid = np.empty_like(region)
     solid[:] = np.asarray(rgb, dtype=np.float64).round().astype(frame.dtype)
     cv2.addWeighted(solid, alpha, region, 1.0 - alpha, 0.0, dst=region)

@@ -19,7 +19,6 @@ from typing import Any
 
 from .errors import ConfigError
 
-KINDS = ("controller", "reference", "plant")
 _BUILTIN_MODULES = {"controller": ".controllers", "reference": ".references", "plant": ".plants"}
 _DEFAULT_RGBA = ((0.58, 0.40, 0.74, 1.0), (0.55, 0.34, 0.29, 1.0), (0.89, 0.47, 0.76, 1.0),
                  (0.50, 0.50, 0.50, 1.0), (0.74, 0.74, 0.13, 1.0), (0.09, 0.75, 0.81, 1.0))

@@ -14,7 +14,6 @@ restricted to the motion's coordinates, and L̇ = J ẋ with J = −Wᵀ.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from pathlib import Path
@@ -22,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from . import kinematics as kin, tension
+from .documents import read_document
 from .errors import ConfigError, check_number
 
 MOTIONS: dict[str, tuple[str, ...]] = {
@@ -432,13 +432,7 @@ def default_bounds(anchors, npos: int) -> tuple:
 @lru_cache(maxsize=64)
 def _load_file(path: str, mtime: float) -> Robot:
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise ConfigError(f"robot file {path} is not UTF-8 text") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"robot file {path} is not valid TOML: {exc}") from None
-    return _from_dict(data, p.stem, path)
+    return _from_dict(read_document(p, "robot file", "toml"), p.stem, path)
 
 
 def load_robot(spec: str = DEFAULT_ROBOT) -> Robot:

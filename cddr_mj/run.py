@@ -12,6 +12,7 @@ import types
 from pathlib import Path
 
 from . import cli
+from .documents import read_document
 from .config import (
     OutputConfig,
     RobotConfig,
@@ -224,13 +225,9 @@ def config_from_args(a: argparse.Namespace) -> RunConfig:
 
 
 def _load_points(path: Path) -> tuple[tuple[float, float], ...]:
-    import json
-
+    data = read_document(path, "--points-file", "json")
     try:
-        data = json.loads(path.read_text())
         return tuple((float(x), float(y)) for x, y in data)
-    except OSError as exc:
-        raise ConfigError(f"cannot read --points-file {path}: {exc.strerror}") from None
     except (ValueError, TypeError):
         raise ConfigError(f"--points-file {path} must hold a JSON list of [x, y] pairs") from None
 

@@ -37,11 +37,11 @@ from typing import Any
 import numpy as np
 
 from .config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS, DEFAULT_SCENARIO, RunConfig
+from .documents import read_document
 from .errors import ConfigError
 
 PROG = "python -m cddr_mj.study"
 DISTS = ("uniform", "normal", "lognormal")
-DERIVED = ("robot.anchor_error", "push.force")
 METRIC_COLUMNS = ("ise_x", "ise_y", "ise", "iae_x", "iae_y", "max_deviation", "final_error", "rate_cmd_rms",
                   "tension_min", "tension_max", "slack_fraction", "push_peak_deviation", "push_recovery_time_s")
 
@@ -720,23 +720,8 @@ def load_spec(arg: str) -> dict:
     if arg in BUILTIN:
         return json.loads(json.dumps(BUILTIN[arg]))
     p = Path(arg)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ConfigError(f"study spec {p} is not UTF-8 text (a TOML or JSON file)") from None
-    except OSError as exc:
-        raise ConfigError(f"no built-in study {arg!r} (built-ins: {', '.join(BUILTIN)}) and cannot read it as a file: "
-                          f"{exc.strerror}") from None
-    try:
-        if p.suffix == ".toml":
-            import tomllib
-
-            d = tomllib.loads(text)
-        else:
-            d = json.loads(text)
-    except (ValueError, RecursionError) as exc:
-        raise ConfigError(f"study spec {p} is not valid {p.suffix.lstrip('.').upper() or 'JSON'}: "
-                          f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    d = read_document(p, "study spec", unreadable=lambda exc: f"no built-in study {arg!r} (built-ins: "
+                      f"{', '.join(BUILTIN)}) and cannot read it as a file: {exc.strerror}")
     if not isinstance(d, dict):
         raise ConfigError(f"study spec {p} must be a table of keys (scenarios, controllers, ...), not a "
                           f"{type(d).__name__}")

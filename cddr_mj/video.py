@@ -13,7 +13,7 @@ import numpy as np
 from .analysis import SLACK_TENSION, ghost_plant, video_plant  # noqa: F401  (video_plant: part of this module's API)
 from .analysis import running_ise as _running_ise
 from .resources import find_ffmpeg
-from .raster import Camera, disc, fill, line, polyline, ring, _cv2
+from .raster import Camera, disc, fill, line, polyline, ring, opencv
 from .registry import controllers as controller_registry
 from .rendering import (
     GHOST_ALPHA,
@@ -103,13 +103,6 @@ class GlyphText:
         if len(self._texts) < 64:
             self._texts[text] = out
         return out
-
-    def mask(self, text: str) -> np.ndarray:
-        """Coverage (h, w, 1) of `text`."""
-        ys, xs, a = self._stamp(text)
-        m = np.zeros((self.height, self.width(text) + 2, 1), dtype=np.float32)
-        m[ys, xs] = a
-        return m
 
     def draw(self, frame: np.ndarray, x: int, y: int, text: str, rgb) -> None:
         """Blend `text` in colour rgb (0-255) into the frame, top-left at (x, y): only the
@@ -556,7 +549,7 @@ def encode(path: Path, frames, shape: tuple[int, int], fps: int, crf: int = 23, 
     import subprocess
     import tempfile
 
-    cv2 = _cv2()
+    cv2 = opencv()
     h, w = shape
     cmd = [find_ffmpeg(), "-v", "error", "-y", "-f", "rawvideo", "-pix_fmt", "yuv420p", "-s", f"{w}x{h}", "-r", str(fps),
            "-i", "-", "-an", "-c:v", "libx264", "-preset", preset, "-crf", str(crf), "-pix_fmt", "yuv420p",
@@ -703,7 +696,7 @@ def gl_jobs(jobs: list, others: list = ()) -> dict:
     return {"jobs": list(jobs) + list(others), "here": []}
 
 
-def write_video(results, path: Path, controllers, quiet: bool = True, workers: int = 1) -> int:
+def write_video(results, path: Path, controllers, workers: int = 1) -> int:
     """Render and encode one video; returns its frame count."""
 
     plan = plan_video(results, path, controllers, workers)
@@ -711,16 +704,6 @@ def write_video(results, path: Path, controllers, quiet: bool = True, workers: i
              what="a video chunk")
     plan.finish()
     return plan.frames
-
-
-def write_videos(results, out: Path, quiet: bool = True, workers: int = 1) -> list[Path]:
-
-    plans = video_plans(results, out, workers)
-    run_jobs(**gl_jobs([j for p in plans for j in video_jobs(results, p, workers)]), workers=workers,
-             finish=[close_composers], what="a video chunk")
-    for p in plans:
-        p.finish()
-    return [p.path for p in plans]
 
 
 class RobotComposer:

@@ -87,7 +87,17 @@ def test_points_file_that_is_not_json(tmp_path, capsys):
     f = tmp_path / "p.json"
     f.write_text("[[0.1, ")
     assert run_main(["waypoints", "--points-file", str(f), *FAST, "--out", str(tmp_path / "o")]) == 2
-    assert "must hold a JSON list" in one_line(capsys.readouterr().err)
+    assert f"--points-file {f} is not valid JSON: Expecting value" in one_line(capsys.readouterr().err)
+    f.write_text('{"x": 1}')
+    assert run_main(["waypoints", "--points-file", str(f), *FAST, "--out", str(tmp_path / "o")]) == 2
+    assert "must hold a JSON list of [x, y] pairs" in one_line(capsys.readouterr().err)
+    f.write_bytes(b"\xff\xfe[")
+    assert run_main(["waypoints", "--points-file", str(f), *FAST, "--out", str(tmp_path / "o")]) == 2
+    assert "is not UTF-8 text" in one_line(capsys.readouterr().err)
+    f.write_text("[" * 100000 + "]" * 100000)  # nested past Python's recursion limit
+    assert run_main(["waypoints", "--points-file", str(f), *FAST, "--out", str(tmp_path / "o")]) == 2
+    assert "is not valid JSON" in one_line(capsys.readouterr().err)
+    assert left(tmp_path / "o") == []
 
 
 BAD_OTHER = [
