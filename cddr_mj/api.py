@@ -39,7 +39,7 @@ from .registry import controllers, ideal_plant, plants, references
 from .analysis import metrics
 from .experiment import Results, analyse, record_frame, run_all, validate
 from .plots import figure
-from .report import comparison_pairs
+from .tables import comparison_pairs
 from .simulation import simulate as _simulate
 
 

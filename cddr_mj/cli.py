@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import re
 import sys
 from pathlib import Path
@@ -234,3 +235,27 @@ def print_error(prog: str, kind: str, message: str) -> None:
         print(f"{prog}: {kind}: {message}", file=sys.stderr)
     except (OSError, ValueError):
         pass
+
+
+def safe_print_err(line: str) -> None:
+    """One line to stderr; a closed stderr loses it."""
+    try:
+        print(line, file=sys.stderr)
+    except (OSError, ValueError):
+        pass
+
+
+def safe_print(*lines: str) -> None:
+    """Print to stdout; a closed (`>&-`: sys.stdout is None) or full stdout loses only the
+    echo (stdout then goes to /dev/null)."""
+    if sys.stdout is None:
+        return
+    try:
+        for ln in lines:
+            print(ln)
+        sys.stdout.flush()
+    except (BrokenPipeError, OSError, ValueError):
+        try:
+            sys.stdout = open(os.devnull, "w")
+        except OSError:
+            pass

@@ -16,7 +16,7 @@ from .analysis import compare_plants, metrics
 from .config import RunConfig
 from .record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
 from .references import check_reference, dense_path
-from .report import comparison_key, comparison_pairs, run_report
+from .tables import comparison_key, comparison_pairs, run_report
 from .rundir import run_directory, utc_stamp, write_json
 from .jobs import fork_context, run_jobs
 from .simulation import simulate
@@ -29,7 +29,7 @@ from .rendering import DEBIAN_HINT, GLUnavailable, mujoco_gl_error, no_gl, set_n
 from .resources import check
 from .video import gl_jobs, video_plant, close_composers, video_jobs, video_plans
 from .signals import child_init, terminate_pool
-from .workspace import check_points, check_robot_points
+from .feasibility import check_points, check_robot_points
 
 
 @dataclass(frozen=True)

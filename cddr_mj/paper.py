@@ -12,7 +12,7 @@ from .analysis import AXES, delta_pct, compare_plants, metrics
 from .api import config as build_config
 from .config import RobotConfig, RunConfig
 from .paperdata import PAPER_CONTROLLERS, PAPER_DELTA, PAPER_ISE, PAPER_RANKING, PAPER_TESTS
-from .report import fmt, label, markdown_table, poles_findings, poles_markdown
+from .tables import fmt, label, markdown_table, poles_findings, poles_markdown
 from .controllers import TABLE3
 from .errors import ConfigError
 from .experiment import run_all, versions, write_results
@@ -22,6 +22,7 @@ from .registry import controllers
 from .rundir import check_writable, run_directory, utc_stamp
 from .simulation import SimulationError, simulate, simulate_continuous
 from .tune import default_executor, landscape_figure, tune
+from . import cli
 from .html import write_index
 from .linear import poles_table
 from .plots import write_figures
@@ -483,8 +484,7 @@ def run_paper(a) -> int:
         write_index(rd.path)
     if not a.quiet:
         try:
-            print(report)
-            print(f"wrote {rd.final}")
+            cli.safe_print(report, f"wrote {rd.final}")
         except OSError:
             pass
     return 0

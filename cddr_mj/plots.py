@@ -12,10 +12,10 @@ from .analysis import position_deviation, slack, video_plant
 from .figstyle import COLUMN, DPI, MAX_POINTS, PAGE, draw_frame, pyplot, save_figure  # noqa: F401  (the figures' style)
 from .registry import controllers as controller_registry
 from .rendering import REFERENCE_RGBA
-from .report import comparison_pairs, label
+from .tables import comparison_pairs, label
 from .errors import ConfigError
 from .references import dense_path, path_points, run_reference
-from .workspace import feasibility_map, robot_map, write
+from .feasibility import feasibility_map, robot_map, write
 
 def _col(c):
     return controller_registry.color(c)[:3]

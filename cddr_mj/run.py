@@ -237,27 +237,6 @@ def parse(argv: list[str]) -> argparse.Namespace:
     return parser.parse_args(cli.join_negative_values(argv, parser))
 
 
-def safe_print_err(line: str) -> None:
-    """One line to stderr; a closed stderr loses it."""
-    try:
-        print(line, file=sys.stderr)
-    except (OSError, ValueError):
-        pass
-
-
-def safe_print(*lines: str) -> None:
-    """Print to stdout; a closed or full stdout loses only the echo (stdout goes to /dev/null)."""
-    try:
-        for ln in lines:
-            print(ln)
-        sys.stdout.flush()
-    except (BrokenPipeError, OSError, ValueError):
-        try:
-            sys.stdout = open(os.devnull, "w")
-        except OSError:
-            pass
-
-
 def main(argv: list[str] | None = None) -> int:
 
     in_main = argv is None
@@ -317,7 +296,7 @@ def _main(argv: list[str] | None = None) -> int:
                 video_without_gl(cfg, str(exc))
                 how = "no GL backend: the 2-D path (OpenCV) draws the backdrop too"
             if not a.quiet:
-                safe_print_err(f"[video] {how}")
+                cli.safe_print_err(f"[video] {how}")
         path, results = execute(cfg, a.out, quiet=a.quiet, workers=a.workers)
     except (ConfigError, OSError, GLUnavailable, SimulationError) as exc:
         # bad input, an unwritable --out, no GL backend, or a run that stopped; any run
@@ -329,7 +308,7 @@ def _main(argv: list[str] | None = None) -> int:
         cli.print_error(PROG, "internal error", f"{type(exc).__name__}: {exc} (traceback in the run's .failed/error.txt)")
         return 1
     # --quiet drops the tables, not where the run went
-    safe_print(*([] if a.quiet else [results.report()]), f"wrote {path}")
+    cli.safe_print(*([] if a.quiet else [results.report()]), f"wrote {path}")
     return 0
 
 
@@ -348,6 +327,6 @@ if __name__ == "__main__":
     code = main()
     try:
         sys.stdout.flush()
-    except (OSError, ValueError):
+    except (OSError, ValueError, AttributeError):  # AttributeError: a closed stdout (>&-) is None
         sys.stdout = open(os.devnull, "w")
     sys.exit(code)

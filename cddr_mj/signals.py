@@ -66,6 +66,6 @@ def exit_now(code: int) -> None:
     for f in (sys.stdout, sys.stderr):
         try:
             f.flush()
-        except (OSError, ValueError):
+        except (OSError, ValueError, AttributeError):  # a closed stream is None
             pass
     os._exit(code)

@@ -50,7 +50,7 @@ from .analysis import metrics, position_deviation
 from .experiment import execute as run_execute, validate
 from .figstyle import PAGE, pyplot, save_figure
 from .registry import controllers, has_forces, plants
-from .report import markdown_table, poles_findings, poles_markdown
+from .tables import markdown_table, poles_findings, poles_markdown
 from .robot import load_robot
 from .rundir import check_writable, utc_stamp
 from .signals import Interrupted, install
@@ -786,7 +786,7 @@ def rerun_main(argv: list[str]) -> int:
     (plant, runs), = results.metrics.items()
     (c, m), = runs.items()
     ise = m["ise"]
-    print(f"row {a.row}: {c} on {plant}, ISE {' + '.join(f'{k} {v:.10g}' for k, v in ise.items())}; wrote {path}")
+    cli.safe_print(f"row {a.row}: {c} on {plant}, ISE {' + '.join(f'{k} {v:.10g}' for k, v in ise.items())}; wrote {path}")
     return 0
 
 
@@ -869,8 +869,7 @@ def main(argv: list[str] | None = None) -> int:
         return getattr(exc, "code", 130)
     if not a.quiet:
         try:
-            print(text)
-            print(f"wrote {study_dir} in {time.perf_counter() - t0:.1f} s")
+            cli.safe_print(text, f"wrote {study_dir} in {time.perf_counter() - t0:.1f} s")
         except OSError:
             pass
     return 0

@@ -339,7 +339,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
         raise
     gains = ", ".join(f"{k} = {v:.4g}" for k, v in res.best.items())
     what = "ISE x + y" if robust is None else f"{a.statistic} ISE x + y over {robust.n_samples} samples of {robust.name}"
-    print(f"best gains: {gains}; {what} = {res.best_value:.6g} after {res.evaluations} evaluations; wrote {path}")
+    cli.safe_print(f"best gains: {gains}; {what} = {res.best_value:.6g} after {res.evaluations} evaluations; wrote {path}")
     return 0
 
 

@@ -27,7 +27,7 @@ from .rendering import (
     gl_in_process,
     world_to_pixel,
 )
-from .report import label
+from .tables import label
 from .jobs import run_jobs
 from .model import build_model, pose_to_qpos
 from .references import make_reference, path_points, run_reference

@@ -171,22 +171,41 @@ def test_bogus_mujoco_gl_does_not_break_a_run_without_video(tmp_path):
     assert len(left(tmp_path)) == 1
 
 
-@pytest.mark.parametrize("sink", ["closed", "full"])
-def test_closed_or_full_stdout(tmp_path, sink):
-    argv = _cli("step", "--duration", "1", "--no-video", "--no-figures", "--out", str(tmp_path))
+def _entry(which: str, out: Path) -> list[str]:
+    """A small, quick command of each entry point, writing into `out`."""
+    py = sys.executable
+    return {
+        "run": _cli("step", "--duration", "1", "--no-video", "--no-figures", "--out", str(out)),
+        "workspace": [py, "-m", "cddr_mj.workspace", "--grid", "11", "--out", str(out)],
+        "study": [py, "-m", "cddr_mj.study", "robustness", "--samples", "2", "--duration", "1", "--workers", "1",
+                  "--quiet", "--out", str(out)],
+        "tune": _cli("tune", "step", "--controller", "pi", "--grid", "2", "--max-evals", "1", "--duration", "1",
+                     "--workers", "1", "--quiet", "--out", str(out)),
+    }[which]
+
+
+@pytest.mark.parametrize("sink, which", [("closed", "run"), ("full", "run"), ("none", "run"), ("none", "workspace"),
+                                         ("none", "study"), ("none", "tune"), ("full", "workspace")])
+def test_closed_or_full_stdout(tmp_path, sink, which):
+    """stdout a pipe closed by the reader, /dev/full, or no stdout at all (`>&-`): the command
+    still succeeds, prints nothing on stderr and leaves one complete directory."""
+    argv = _entry(which, tmp_path)
     if sink == "closed":
         p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         p.stdout.close()
         with p.stderr:
             err = p.stderr.read()
         code = p.wait(timeout=300)
+    elif sink == "none":
+        r = subprocess.run(argv, stderr=subprocess.PIPE, text=True, timeout=300, preexec_fn=lambda: os.close(1))
+        code, err = r.returncode, r.stderr
     else:
         with open("/dev/full", "w") as full:
             r = subprocess.run(argv, stdout=full, stderr=subprocess.PIPE, text=True, timeout=300)
         code, err = r.returncode, r.stderr
     assert code == 0, err
     assert "Traceback" not in err and err.strip() == ""
-    assert len(left(tmp_path)) == 1 and not left(tmp_path)[0].startswith(".")
+    assert len(left(tmp_path)) == 1 and not left(tmp_path)[0].startswith(".") and "." not in left(tmp_path)[0][-8:]
 
 
 def _wait_for(pred, timeout=120):
@@ -360,3 +379,92 @@ def test_a_scheduler_that_never_answers_is_bounded_by_timeout(tmp_path, capsys, 
     err = capsys.readouterr().err
     assert code == 2 and f"cannot reach the Dask scheduler at {silent_scheduler} within 1 s" in one_line(err)
     assert took < 8.0 and left(out) == []
+
+
+@pytest.mark.parametrize("module", ["run", "study", "report", "workspace", "view", "bench", "tune"])
+def test_each_documented_module_runs_once_under_python_m(module):
+    """`python -m cddr_mj.X --help` prints nothing on stderr: no module the package imports is
+    run as __main__ (runpy's "found in sys.modules" warning, the module executed twice)."""
+    r = subprocess.run([sys.executable, "-m", f"cddr_mj.{module}", "--help"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert "usage" in r.stdout.lower() or "python -m cddr_mj" in r.stdout
+
+
+def test_workspace_at_on_the_paper_robot_and_an_interrupt_are_one_line(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "out"
+    assert ws_main(["--at", "z=1", "--out", str(out)]) == 2
+    assert "--at is for robot files" in one_line(capsys.readouterr().err) and left(out) == []
+    import cddr_mj.workspace as ws
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(ws, "feasibility_map", interrupted)
+    assert ws_main(["--grid", "11", "--out", str(out)]) == 130
+    assert "interrupted" in one_line(capsys.readouterr().err)
+    assert not [n for n in left(out) if not n.endswith(".failed")]
+
+
+def _marked(marker: str, psutil) -> list:
+    """Every live process (zombies aside) whose environment carries `marker`: a run's own
+    processes, its pool workers and their replacements, wherever they were reparented."""
+    out = []
+    for proc in psutil.process_iter():
+        try:
+            if proc.environ().get("CDDR_SIGNAL_TEST") == marker and proc.status() != psutil.STATUS_ZOMBIE:
+                out.append(proc)
+        except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess):
+            pass
+    return out
+
+
+@pytest.mark.slow
+def test_twenty_runs_signalled_at_random_moments_exit_cleanly_and_leave_nothing(tmp_path, requires_gl):
+    """20 runs (simulation and video phases), each sent SIGINT, SIGTERM, SIGHUP or a burst of
+    three SIGINTs at a random moment once its run directory exists: each exits within 10 s
+    with the signal's code and one line (or 0, complete, if it finished first), leaves no
+    `.partial`, and no process of its own (found by its environment, so neither a replacement
+    worker nor an orphan reparented to init escapes) is alive 2 s later."""
+    import random
+    import uuid
+
+    psutil = pytest.importorskip("psutil")
+    rng = random.Random(20)
+    sigs = [("int", signal.SIGINT), ("term", signal.SIGTERM), ("hup", signal.SIGHUP), ("burst", signal.SIGINT)]
+    codes = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
+    cases = [(i, *sigs[i % 4], rng.uniform(0.0, 2.5), i % 3 == 2) for i in range(20)]
+    for pair in range(0, 20, 2):  # two at a time: the machine has two cores
+        procs = []
+        for i, kind, sig, delay, video in cases[pair:pair + 2]:
+            out = tmp_path / f"run{i}"
+            out.mkdir()
+            argv = (["square", "--duration", "20", "--fps", "10", "--size", "320x240", "--no-figures", "--quiet"] if video
+                    else ["square", "--duration", "110", "--no-video", "--no-figures", "--quiet"])
+            marker = uuid.uuid4().hex
+            env = dict(os.environ, CDDR_SIGNAL_TEST=marker)
+            p = subprocess.Popen(_cli(*argv, "--out", str(out)), stderr=subprocess.PIPE, text=True, env=env)
+            procs.append((i, kind, sig, delay, out, marker, p))
+        for i, kind, sig, delay, out, marker, p in procs:
+            assert _wait_for(lambda: any(out.glob(".*.partial")) or p.poll() is not None), f"run {i} never started"
+            time.sleep(delay)
+            for _ in range(3 if kind == "burst" else 1):
+                if p.poll() is None:
+                    p.send_signal(sig)
+        for i, kind, sig, delay, out, marker, p in procs:
+            t = time.monotonic()
+            _, err = p.communicate(timeout=60)
+            assert time.monotonic() - t < 10.0, f"run {i} ({kind}) took more than 10 s to exit"
+            names = left(out)
+            assert not [n for n in names if n.endswith(".partial")], (i, kind, names)
+            if p.returncode == 0:  # it finished before the signal
+                assert len(names) == 1 and "." not in names[0][-8:], (i, names)
+            else:
+                assert p.returncode == codes[sig], (i, kind, p.returncode, err)
+                assert "interrupted" in one_line(err), (i, kind, err)
+                assert len(names) == 1 and names[0].endswith(".failed"), (i, names)
+        time.sleep(2.0)
+        for i, kind, sig, delay, out, marker, p in procs:
+            alive = _marked(marker, psutil)
+            for proc in alive:
+                proc.kill()
+            assert alive == [], f"run {i} ({kind}) left {[pr.pid for pr in alive]} alive"

@@ -181,7 +181,7 @@ def test_skfuzzy_warning_is_filtered_narrowly():
     """Our filter hides skfuzzy's numpy-2.4 DeprecationWarning and nothing else."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        fuzzy._quiet_skfuzzy()
+        fuzzy.quiet_skfuzzy()
         fuzzy.SkfuzzySurface()(0.3, -0.2)
         warnings.warn_explicit("Passing more than 2 positional arguments to np.maximum", DeprecationWarning,
                                "elsewhere.py", 1, module="elsewhere")
@@ -193,7 +193,7 @@ def test_skfuzzy_warning_is_filtered_narrowly():
     # from skfuzzy itself, another message or another category is kept too
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        fuzzy._quiet_skfuzzy()
+        fuzzy.quiet_skfuzzy()
         warnings.warn_explicit("a different deprecation", DeprecationWarning, "controlsystem.py", 1,
                                module="skfuzzy.control.controlsystem")
         warnings.warn_explicit("Passing more than 2 positional arguments to np.maximum", UserWarning,
