@@ -18,12 +18,24 @@ class Interrupted(BaseException):
         super().__init__(f"interrupted by {signal.Signals(signum).name}")
 
 
+_first: int | None = None  # the signal being handled, once one has arrived
+
+
 def _raise(signum, frame):
+    """The first signal becomes Interrupted; any later one (a burst: three SIGINTs within
+    1 ms left a `.partial` directory, the second one landing inside the clean-up that marks
+    it failed) is ignored, so that the clean-up finishes."""
+    global _first
+    if _first is not None:
+        return
+    _first = signum
     raise Interrupted(signum)
 
 
 def install() -> None:
     """In the CLI's main process: turn the three signals into Interrupted."""
+    global _first
+    _first = None
     for s in EXIT:
         signal.signal(s, _raise)
 
