@@ -345,3 +345,48 @@ def test_the_api_without_a_gl_library_saves_its_video_through_the_2d_path(tmp_pa
     with pytest.raises(rendering.GLUnavailable, match="the video of robot kntu is drawn by MuJoCo's renderer"):
         kntu.save(tmp_path / "k", workers=1)
     rendering.set_no_gl(None)
+
+
+def test_the_magnifiers_scale_and_each_controllers_colour(requires_gl):
+    """The inset's pixel offset is scale × error, the scale being the camera's px per metre
+    (measured here from two world points) times the magnification printed on the inset
+    (chosen by its rule: 95th percentile of |P − Pd| after 1 s at 40 % of the half-inset); at
+    a moment when the two controllers' dots lie apart, each dot has its own colour."""
+    from cddr_mj.video import nice
+
+    cfg = cddr_mj.config("step", duration=2.0, target=(0.1, 0.05), controllers=("pi", "smc"), figures=False)
+    r = run_all(cfg)
+    with Composer(r, ["pi", "smc"], 320, 240, renderer="raster") as comp:
+        a = np.array(world_to_pixel(comp.model, comp.data, "top", 320, 240, (0.0, 0.0, 0.0)))
+        b = np.array(world_to_pixel(comp.model, comp.data, "top", 320, 240, (0.1, 0.0, 0.0)))
+        px_per_m = float(np.linalg.norm(b - a)) / 0.1
+        p95 = []
+        for c in ("pi", "smc"):
+            tr = r.records["physics"][c]
+            d = np.hypot(*(tr.position_dense - tr.reference_dense).T)
+            p95.append(np.percentile(d[tr.t_dense > 1.0], 95))
+        want = max(1.0, nice(0.4 * (comp.inset / 2) / max(p95) / px_per_m))
+        assert comp.magnify == pytest.approx(want)
+        centre = np.array(comp.inset_point((0.0, 0.0)))
+        x0, y0 = comp.inset_origin()
+        assert centre == pytest.approx((x0 + comp.inset / 2, y0 + comp.inset / 2))
+        for d in ((1e-3, 0.0), (0.0, 2e-3), (-5e-4, 7e-4)):
+            off = np.array(comp.inset_point(d)) - centre
+            assert off == pytest.approx(px_per_m * comp.magnify * np.array([d[0], -d[1]]), abs=0.05)  # y up on screen
+        def dot(c, j):
+            tr = r.records["physics"][c]
+            return np.array(comp.inset_point(tr.position_dense[j] - tr.reference_dense[j]))
+
+        # the errors of a step lie on one line, so one vector covers the other's dot: each
+        # controller is checked where it is drawn last (on top), at a moment the dots are apart
+        apart = [j for j in range(200, 2000, 25) if np.linalg.norm(dot("pi", j) - dot("smc", j)) > 6]
+        assert apart
+    for order in (("smc", "pi"), ("pi", "smc")):
+        other, c = order
+        with Composer(r, list(order), 320, 240, renderer="raster") as comp:
+            frame = comp.render(apart[0]).astype(float)
+            tr = r.records["physics"][c]
+            u, w = (int(round(v)) for v in comp.inset_point(tr.position_dense[apart[0]] - tr.reference_dense[apart[0]]))
+            patch = frame[w - 1 : w + 2, u - 1 : u + 2].reshape(-1, 3)
+            own, theirs = (np.linalg.norm(patch - rgb(k), axis=1).max() for k in (c, other))
+            assert own < 40 and theirs > 60, (c, own, theirs)  # the whole 3 x 3 centre of the dot
