@@ -257,11 +257,21 @@ class TimedPoints(Reference):
         super().__init__(t, xy)
 
 
+_BUILT: list[tuple] = []  # (scenario, class, reference) of late: one build per scenario object
+
+
 def make_reference(sc):
-    """The reference object of a ScenarioConfig."""
+    """The reference object of a ScenarioConfig, built once per scenario object (a
+    reference is a function of t; the runs, figures and video of one config share it, and a
+    `timed` reference reads its file once)."""
     name = references.resolve(sc.kind)
     cls = references.get(name)
+    for s, c, obj in _BUILT:
+        if s is sc and c is cls:
+            return obj
     obj = cls(sc.params, sc.duration) if getattr(cls, "Params", None) is not None else cls(sc.duration)
+    _BUILT.append((sc, cls, obj))
+    del _BUILT[:-16]
     return obj
 
 

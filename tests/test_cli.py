@@ -227,3 +227,30 @@ def test_the_paper_config_is_the_api_config_and_todays():
         before = RunConfig(scenario=sc, controllers=("pi", "smc", "fuzzy_smc"), plants=("kinematic", "physics"),
                            output=OutputConfig(video=VideoConfig(enabled=False)))
         assert base_config(kind, dur) == before
+
+
+def test_a_run_validates_its_config_once(tmp_path, monkeypatch):
+    """The CLI, execute and run_all each ask for validation; the workspace check runs once."""
+    from cddr_mj import experiment
+
+    calls = []
+    real = experiment.check_reference
+    monkeypatch.setattr(experiment, "check_reference", lambda *a, **k: calls.append(1) or real(*a, **k))
+    assert main(["step", "--duration", "1", "--no-video", "--no-figures", "--quiet", "--out", str(tmp_path)]) == 0
+    assert len(calls) == 1
+
+
+def test_a_timed_reference_file_is_read_once_per_run(tmp_path, monkeypatch):
+    """Validation, six runs and the records share one reference object: its file is read once."""
+    import importlib
+
+    references = importlib.import_module("cddr_mj.references")  # (cddr_mj.references is the registry)
+
+    f = tmp_path / "pts.csv"
+    f.write_text("t,x,y\n0,0,0\n1,0.1,0\n2,0.1,0.1\n")
+    reads = []
+    real = references.read_timed_points
+    monkeypatch.setattr(references, "read_timed_points", lambda p: reads.append(p) or real(p))
+    assert main(["timed", "--reference-file", str(f), "--duration", "3", "--no-video", "--no-figures", "--quiet",
+                 "--workers", "1", "--out", str(tmp_path / "o")]) == 0
+    assert reads == [str(f)]
