@@ -12,6 +12,7 @@ the way) or "path/to/file.py:ClassName" strings."""
 
 from __future__ import annotations
 
+import zipfile
 import dataclasses
 import json
 from dataclasses import dataclass
@@ -200,7 +201,6 @@ def load_run(path: str | Path):
     """Read a run directory back into Results: its config, metrics and records (the dense
     arrays as stored, every `dense_every`-th physics step)."""
 
-    import zipfile
 
     d = Path(path)
     try:

@@ -6,6 +6,12 @@
 
 from __future__ import annotations
 
+import warnings
+import subprocess
+import threading
+import concurrent.futures as cf
+import multiprocessing as mp
+import resource
 import os
 import sys
 import tempfile
@@ -152,7 +158,6 @@ def bench_tension(poses: int = 200) -> None:
 
 
 def bench_fuzzy() -> None:
-    import warnings
 
     fast = fuzzy.make_fast_surface()
     ref = fuzzy.SkfuzzySurface()
@@ -217,7 +222,6 @@ def bench_video() -> None:
     slower = min(render_fps, encode_fps)
     print(f"video {vc.width}x{vc.height}: render {render_fps:.0f} fps, encode {encode_fps:.0f} fps, "
           f"pipeline {pipe_fps:.0f} fps = {pipe_fps / slower:.2f}x the slower raw rate (goal >= 0.8x)")
-    import subprocess
 
     for seconds in (10.0, 110.0):  # a fresh process each: ru_maxrss is a high-water mark
         r = subprocess.run([sys.executable, "-c", f"from cddr_mj.bench import video_memory; video_memory({seconds})"],
@@ -233,7 +237,6 @@ def _rss_mib() -> float:
 def video_memory(seconds: float) -> None:
     """Resident memory while writing a video of `seconds`, sampled every 20 ms, against the
     resident memory just before (run in a child process)."""
-    import threading
 
     select_backend()
     res, vc, idx = _video_phases(seconds)
@@ -258,7 +261,6 @@ def video_memory(seconds: float) -> None:
 def bench_pipeline(repeat: int = 3) -> None:
     """The default `python -m cddr_mj.run square` against a raw render + encode of the bare
     scene with the same frame count and x264 settings, taken in turns, best of `repeat`."""
-    import subprocess
 
     select_backend()
     res, vc, idx = _video_phases(110.0)
@@ -357,8 +359,6 @@ def bench_study(batch: int = 64, seconds: float = 40.0, repeat: int = 3) -> None
     the cores, against one plain mj_step loop per core over the same number of physics steps
     (each run's record steps times its substeps: the masses differ, so do their substeps),
     measured in turn `repeat` times; and rollout alone (the ceiling)."""
-    import concurrent.futures as cf
-    import multiprocessing as mp
 
     cores = os.cpu_count() or 1
     controllers = ("pi", "smc", "fuzzy_smc")
@@ -393,8 +393,6 @@ def bench_study(batch: int = 64, seconds: float = 40.0, repeat: int = 3) -> None
 def bench_memory() -> None:
     """Peak resident memory of the default `python -m cddr_mj.run square` (the largest of its
     processes: the CLI, its pool workers and video segment processes), from getrusage."""
-    import resource
-    import subprocess
 
     with tempfile.TemporaryDirectory() as tmp:
         before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss

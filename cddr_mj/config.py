@@ -6,6 +6,9 @@ command-line flag of a field, so the CLI is derived from these classes."""
 
 from __future__ import annotations
 
+import json
+import dataclasses as dc
+import math
 import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -89,7 +92,6 @@ def disturbance(text: str) -> tuple[float, float, float, float]:
 
 def _json_offsets(text: str) -> tuple:
     """'[[dx, dy], ...]' -> ((dx, dy), ...)."""
-    import json
 
     try:
         v = json.loads(text)
@@ -235,7 +237,6 @@ class RobotConfig:
         return self._geometry(self.plant_anchors)
 
     def _geometry(self, anchors):
-        import dataclasses as dc
 
         rob = load_robot(self.name)
         a3 = tuple(tuple(a) + (0.0,) * (3 - len(a)) for a in anchors)
@@ -263,7 +264,6 @@ class RobotConfig:
         """The fewest physics steps per record step that resolve the servos for the
         integrator (SERVO_RESOLUTION) and, with intvelocity winches, their stiffness (20
         steps a period of sqrt(m/k))."""
-        import math
 
         n = len(self.anchors)
         h = SERVO_RESOLUTION[self.integrator] * self.servo_time_constant

@@ -3,6 +3,7 @@ tables, the files, the figures and the video, in one complete run directory."""
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import os
 import platform
 import sys
@@ -194,7 +195,6 @@ def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1) -> Results:
     ctx = fork_context()
     done: dict[tuple[str, str], RunRecord] = {}
     if workers > 1 and len(pairs) > 1 and ctx is not None:
-        import concurrent.futures as cf
 
         warm(cfg)
         bar = _progress(len(pairs), "runs", quiet)

@@ -5,6 +5,11 @@ they read) without pickling."""
 
 from __future__ import annotations
 
+import multiprocessing as mp
+import os
+import traceback
+import tempfile
+from pathlib import Path
 from typing import Callable, Sequence
 from .signals import child_init
 
@@ -14,15 +19,12 @@ Job = Callable[[], None]
 
 def fork_context():
     """multiprocessing's fork context where the platform has one (else None: run here)."""
-    import multiprocessing as mp
 
     return mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
 
 def _worker(jobs: Sequence[Job], counter, finish: Sequence[Callable[[], None]], errors) -> None:
     """Take jobs until none is left; a failure is written to `errors/<pid>.txt` (its one
     line, then the traceback) for the parent to report, and ends this worker."""
-    import os
-    import traceback
 
     child_init()
     try:
@@ -55,8 +57,6 @@ def run_jobs(jobs: Sequence[Job], workers: int, finish: Sequence[Callable[[], No
     if workers <= 1 or not jobs or ctx is None or (len(jobs) == 1 and not here):
         _run_here([*jobs, *here], finish)
         return
-    import tempfile
-    from pathlib import Path
 
     counter = ctx.Value("i", 0)
     with tempfile.TemporaryDirectory(prefix="cddr-jobs-") as errors:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 from pathlib import Path
 
 from .config import RobotConfig
@@ -43,7 +44,6 @@ def apply_robot(spec, robot: RobotConfig, start=(0.0, 0.0)):
     """Write the robot's anchors, mass, servo gain, force limit, timestep, plane (gravity),
     winch kind, armature and friction into `spec`. `start`: the pose the cables' rest
     lengths refer to (elastic cables)."""
-    import numpy as np
 
     import mujoco
 
@@ -99,7 +99,6 @@ def build_model(robot: RobotConfig | None = None, path: Path = SCENE_XML, start=
 
 def _look_at(eye, target, up=(0.0, 0.0, 1.0)) -> list[float]:
     """A camera's xyaxes looking from `eye` at `target` (MuJoCo cameras look along −z)."""
-    import numpy as np
 
     f = np.asarray(target, dtype=float) - np.asarray(eye, dtype=float)
     f /= np.linalg.norm(f)
@@ -116,7 +115,6 @@ def robot_spec(robot: RobotConfig, start=None):
     light and cameras fitted to the frame ("top" straight down; "view", spatial robots, from
     the side). `start`: the pose the elastic cables' rest lengths refer to."""
     import mujoco
-    import numpy as np
 
     geo = robot.plant_geometry
     A, B = geo.A, geo.B
@@ -230,7 +228,6 @@ def robot_spec(robot: RobotConfig, start=None):
 
 def pose_to_qpos(geo, pose):
     """MuJoCo's qpos of the generated model for a pose (a free joint: position, quaternion)."""
-    import numpy as np
 
     pose = np.asarray(pose, dtype=float)
     if geo.motion == "spatial_rigid":

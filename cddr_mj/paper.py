@@ -4,6 +4,8 @@ gain tuning, and the kinematic-vs-physics study with a servo-gain and mass sweep
 
 from __future__ import annotations
 
+import numpy as np
+import sys
 import dataclasses
 import os
 from pathlib import Path
@@ -203,7 +205,6 @@ def rule_table_asymmetries() -> list[tuple[str, str, str, str, str, str]]:
 def surface_dip() -> float:
     """Largest gap, along ∫e = 0, between s_F and the straight lines through its values at
     the term peaks (max aggregation makes the centroid sag between peaks)."""
-    import numpy as np
 
     f = make_fast_surface()
     peaks = np.linspace(-INPUT_RANGE, INPUT_RANGE, len(TERMS))
@@ -401,7 +402,6 @@ def build_report(runs_by_test, assumptions, sweep, tuning, prediction, gains, fi
 
 def run_paper(a) -> int:
     """Entry from the CLI (`a`: the parsed `paper` options)."""
-    import sys
 
     duration = a.duration
     if duration is not None and duration <= 0:

@@ -5,6 +5,7 @@ dataclasses and from the Params of every registered part (see cddr_mj.cli)."""
 
 from __future__ import annotations
 
+import dataclasses as dc
 import argparse
 import os
 import sys
@@ -151,7 +152,6 @@ def refuse_unused_flags(a: argparse.Namespace, ref_name: str, ctrl_names, pl_nam
     """The rule for flags of parts a run does not use (README, Options): refused by name. A
     flag that sets a field only of controllers, references or plants that are not chosen (e.g.
     --delta with --controllers pi, --hold-at on step) would silently do nothing."""
-    import dataclasses as dc
 
     chosen = {references.params_class(ref_name), *(controllers.params_class(n) for n in ctrl_names),
               *(plants.params_class(n) for n in pl_names)}

@@ -5,6 +5,7 @@ them), die with their parent (PR_SET_PDEATHSIG), and are terminated by it."""
 
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import sys
@@ -46,7 +47,6 @@ def child_init() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.signal(signal.SIGHUP, signal.SIG_DFL)
     try:
-        import ctypes
 
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):

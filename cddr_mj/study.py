@@ -22,6 +22,8 @@ each sample draws from its own generator seeded by (seed, sample).
 
 from __future__ import annotations
 
+import logging
+import dataclasses as dc
 import argparse
 import dataclasses
 import hashlib
@@ -410,7 +412,6 @@ def read_table(study_dir: Path):
 def dask_client(workers: int | None, scheduler: str | None, timeout: float):
     """A Dask client: on `scheduler` (reached within `timeout` s, else one ConfigError line),
     or on a new LocalCluster of `workers` processes; (client, cluster or None)."""
-    import logging
 
     from dask.distributed import Client, LocalCluster
 
@@ -744,7 +745,6 @@ def _grid_arg(text: str) -> tuple[str, list]:
 def rerun_config(study_dir: Path, row: int):
     """The RunConfig of one row of a study directory: its sample's config with only the
     row's controller and plant (the numbers of a run depend on nothing else)."""
-    import dataclasses as dc
 
     try:
         saved = json.loads((Path(study_dir) / "spec.json").read_text())
@@ -772,7 +772,6 @@ def rerun_main(argv: list[str]) -> int:
         a = p.parse_args(argv)
         cfg = rerun_config(a.study_dir, a.row)
         if a.no_video:
-            import dataclasses as dc
 
             cfg = dc.replace(cfg, output=dc.replace(cfg.output, video=dc.replace(cfg.output.video, enabled=False)))
 

@@ -5,6 +5,10 @@ ISE. Frames are rendered once each and streamed to ffmpeg, so memory stays flat.
 
 from __future__ import annotations
 
+import dataclasses
+import subprocess
+import tempfile
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -136,7 +140,6 @@ def nice(x: float) -> float:
 
 def params_text(results) -> str:
     """The caption's gains: each controller's numeric parameters."""
-    import dataclasses
 
     parts = []
     for c, p in results.config.controller_params.items():
@@ -546,8 +549,6 @@ def encode(path: Path, frames, shape: tuple[int, int], fps: int, crf: int = 23, 
     OpenCV converts each frame to I420 (BT.601, limited range: what ffmpeg's own RGB
     conversion gives) before the pipe: half the bytes of RGB, and no conversion in
     ffmpeg (`python -m cddr_mj.bench video`)."""
-    import subprocess
-    import tempfile
 
     cv2 = opencv()
     h, w = shape
@@ -645,7 +646,6 @@ def plan_video(results, path: Path, controllers, workers: int = 1) -> VideoPlan:
 
 def video_jobs(results, plan: VideoPlan, workers: int = 1) -> list:
     """One job per chunk: render its frames and encode them into its part file."""
-    import os
 
     vc = results.config.output.video
     # x264's own threads would only compete with the other workers
@@ -664,7 +664,6 @@ def video_jobs(results, plan: VideoPlan, workers: int = 1) -> list:
 
 def concat(parts: list[Path], path: Path) -> None:
     """Join H.264 segments without re-encoding (ffmpeg's concat demuxer), faststart."""
-    import subprocess
 
     listing = path.with_suffix(".segments.txt")
     listing.write_text("".join(f"file '{p.resolve()}'\n" for p in parts))

@@ -10,6 +10,7 @@ the viewer cannot open: one line says so (exit 1); `python -m cddr_mj.run` write
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 import time
@@ -92,7 +93,6 @@ def _record(a, argv_run):
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
 
     argv = list(sys.argv[1:] if argv is None else argv)
     p = cli.Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
