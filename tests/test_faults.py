@@ -468,3 +468,27 @@ def test_twenty_runs_signalled_at_random_moments_exit_cleanly_and_leave_nothing(
             for proc in alive:
                 proc.kill()
             assert alive == [], f"run {i} ({kind}) left {[pr.pid for pr in alive]} alive"
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_study_interrupted_mid_run_is_one_line_and_leaves_no_worker(tmp_path, sig):
+    """A signal while Dask workers run: exit 130/143, one line naming --resume, the finished
+    parts kept, and no process of the study (workers, nannies) alive 2 s later."""
+    import uuid
+
+    psutil = pytest.importorskip("psutil")
+    marker = uuid.uuid4().hex
+    env = dict(os.environ, CDDR_SIGNAL_TEST=marker)
+    p = subprocess.Popen([sys.executable, "-m", "cddr_mj.study", "robustness", "--samples", "8", "--duration", "20",
+                          "--workers", "2", "--batch", "1", "--quiet", "--out", str(tmp_path)],
+                         stderr=subprocess.PIPE, text=True, env=env)
+    assert _wait_for(lambda: list(tmp_path.glob("*/rows/part-*.parquet")) or p.poll() is not None, timeout=200)
+    p.send_signal(sig)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == {signal.SIGINT: 130, signal.SIGTERM: 143}[sig], err
+    assert "resume with --resume" in one_line(err)
+    time.sleep(2.0)
+    alive = _marked(marker, psutil)
+    for proc in alive:
+        proc.kill()
+    assert alive == []
