@@ -259,3 +259,43 @@ def safe_print(*lines: str) -> None:
             sys.stdout = open(os.devnull, "w")
         except OSError:
             pass
+
+
+class TolerantStream:
+    """A stdout that a reader closing its pipe, or a full disk, cannot break: the first
+    failed write or flush points the descriptor at /dev/null and drops the rest (a user's
+    controller printing each sample then does not fail its run)."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def _drop(self) -> None:
+        try:
+            null = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(null, self._stream.fileno())  # the original stream's last flush lands there too
+            os.close(null)
+        except (OSError, ValueError, AttributeError):
+            pass
+        self._stream = open(os.devnull, "w")
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except (OSError, ValueError):
+            self._drop()
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except (OSError, ValueError):
+            self._drop()
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def tolerant_stdout() -> None:
+    """In a command's main process (before any worker forks): stdout as a TolerantStream."""
+    if sys.stdout is not None and not isinstance(sys.stdout, TolerantStream):
+        sys.stdout = TolerantStream(sys.stdout)

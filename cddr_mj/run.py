@@ -242,6 +242,7 @@ def main(argv: list[str] | None = None) -> int:
     in_main = argv is None
     if in_main:
         install()  # SIGINT, SIGTERM, SIGHUP -> Interrupted: one clean failure path
+        cli.tolerant_stdout()
     try:
         rc = _main(argv)
         if in_main and rc in EXIT.values():  # an interrupt handled inside (paper, tune): end the same way

@@ -854,6 +854,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if argv is None or __name__ == "__main__":
         install()
+        cli.tolerant_stdout()
     try:
         execute(spec, study_dir, a.workers, a.scheduler, a.batch, a.quiet, a.timeout)
         text = report(study_dir)

@@ -235,6 +235,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
 
     if argv is None:
         install()
+        cli.tolerant_stdout()
     argv = list(sys.argv[1:] if argv is None else argv)
     p = cli.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                    epilog="exit codes: 0 done, 2 bad input, 130 interrupted")

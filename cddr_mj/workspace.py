@@ -30,6 +30,7 @@ def main(argv: list[str] | None = None) -> int:
     prog = "python -m cddr_mj.workspace"
     if argv is None:
         install()
+        cli.tolerant_stdout()
     argv = list(sys.argv[1:] if argv is None else argv)
     p = cli.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                    epilog="exit codes: 0 done, 2 bad input")

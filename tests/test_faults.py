@@ -492,3 +492,19 @@ def test_a_study_interrupted_mid_run_is_one_line_and_leaves_no_worker(tmp_path, 
     for proc in alive:
         proc.kill()
     assert alive == []
+
+
+def test_a_controller_printing_to_a_closed_stdout_does_not_fail_its_run(tmp_path):
+    """A user's controller prints every sample while the reader of stdout has gone: the run
+    completes (stdout then points at /dev/null), with nothing on stderr."""
+    f = tmp_path / "chatty.py"
+    f.write_text("from cddr_mj import Controller\n\nclass Chatty(Controller):\n    name = 'chatty'\n\n"
+                 "    def step(self, obs):\n        print('step', obs.k, obs.error)\n        return 2.0 * obs.error\n")
+    out = tmp_path / "o"
+    p = subprocess.Popen(_cli("step", "--controllers", f"{f}:Chatty", "--duration", "2", "--no-video", "--no-figures",
+                              "--out", str(out)), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p.stdout.close()
+    with p.stderr:
+        err = p.stderr.read()
+    assert p.wait(timeout=300) == 0, err
+    assert err.strip() == "" and len(left(out)) == 1 and "." not in left(out)[0][-8:]
