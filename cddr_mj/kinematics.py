@@ -7,6 +7,8 @@ leading dimensions of the position.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .errors import ConfigError
@@ -107,3 +109,20 @@ def check_workspace(p, anchors=PAPER_ANCHORS, margin: float = 0.02, what: str = 
     msg = workspace_error(p, anchors, margin)
     if msg is not None:
         raise ConfigError(f"{what}: {msg}")
+
+
+def unit_gram(anchors, x: float, y: float) -> tuple[list, float, float, float]:
+    """Scalar code for one planar pose (the hot paths: the kinematic plant's RK45 right-hand
+    side, the physics plant's tension setpoint): the unit vectors u_i from each anchor to
+    the point (J's rows, Eq. 5) and the entries a, b, c of JᵀJ = [[a, b], [b, c]]."""
+    us = []
+    a = b = c = 0.0
+    for ax, ay in anchors:
+        dx, dy = x - ax, y - ay
+        r = math.sqrt(dx * dx + dy * dy)
+        ux, uy = dx / r, dy / r
+        a += ux * ux
+        b += ux * uy
+        c += uy * uy
+        us.append((ux, uy))
+    return us, a, b, c

@@ -33,7 +33,7 @@ from typing import ClassVar
 
 from .config import RobotConfig
 from .errors import check_number
-from .kinematics import jacobian, pseudo_inverse
+from .kinematics import jacobian, pseudo_inverse, unit_gram
 from .registry import plants
 from .model import build_model, pose_to_qpos
 from .robot import quat_to_rotvec, rotvec_to_matrix
@@ -150,15 +150,9 @@ class KinematicPlant(Plant, _Grid):
         pose rate of the twist J⁺ L̇ (robot.Robot)."""
         if not self._point2:
             return self.geo.pose_rate(p, self.geo.twist_of_rates(p, np.asarray(ldot)))
-        x, y = float(p[0]), float(p[1])
-        a = b = c = gx = gy = 0.0
-        for (ax, ay), l in zip(self._anchor_list, ldot):
-            dx, dy = x - ax, y - ay
-            r = math.sqrt(dx * dx + dy * dy)
-            ux, uy = dx / r, dy / r
-            a += ux * ux
-            b += ux * uy
-            c += uy * uy
+        us, a, b, c = unit_gram(self._anchor_list, float(p[0]), float(p[1]))
+        gx = gy = 0.0
+        for (ux, uy), l in zip(us, ldot):
             gx += ux * l
             gy += uy * l
         det = a * c - b * b

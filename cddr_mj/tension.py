@@ -21,11 +21,11 @@ robots", 2009; CASPR (id_cf_cfm.m, id_cf_icfm.m); Gouttefarde et al., IEEE T-RO 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from .errors import ConfigError
+from .kinematics import unit_gram
 
 METHODS = ("closed_form", "improved", "qp", "polygon")
 TOL = 1e-9  # N: a bound counts as held within this
@@ -95,22 +95,14 @@ def closed_form_planar_point(anchors, x: float, y: float, wx: float, wy: float, 
     (W Wᵀ)⁻¹ of Pott's W⁺ written out; the tensions and whether they hold [t_min, t_max]
     within TOL. Equal to the array version to rounding (tested)."""
     tm = 0.5 * (t_min + t_max)
-    a = b = c = 0.0
+    us, a, b, c = unit_gram(anchors, x, y)  # W's columns are −u_i (toward the anchors); W Wᵀ = JᵀJ
     rx, ry = wx, wy
-    us = []
-    for ax, ay in anchors:
-        dx, dy = ax - x, ay - y
-        r = math.sqrt(dx * dx + dy * dy)
-        ux, uy = dx / r, dy / r
-        a += ux * ux
-        b += ux * uy
-        c += uy * uy
-        rx -= ux * tm
-        ry -= uy * tm
-        us.append((ux, uy))
+    for ux, uy in us:
+        rx += ux * tm
+        ry += uy * tm
     det = a * c - b * b
     lx, ly = (c * rx - b * ry) / det, (a * ry - b * rx) / det
-    t = [tm + ux * lx + uy * ly for ux, uy in us]
+    t = [tm - ux * lx - uy * ly for ux, uy in us]
     return t, max(max(t_min - v, v - t_max) for v in t) <= TOL
 
 
