@@ -136,7 +136,7 @@ class RobotConfig:
     # t_min: CASPR's point-mass example holds 5 kg within [5, 50] N; scaled to this 0.1 kg
     # tabletop effector, 0.5 N (the [0.5, 50] N band of a 0.2 kg tabletop robot)
     pretension: float | None = option(None, "--pretension", "t_min, N: the least tension the distribution keeps in "
-                                      "every cable (0: pure velocity servos, round 1's plant; default: the robot's "
+                                      "every cable (0: pure velocity servos, version 0.1's plant; default: the robot's "
                                       "t_min, cddr4 0.5)", parse=float, metavar="T_MIN")
     t_max: float | None = option(None, "--t-max", "t_max, N: the most the distribution asks of a cable (<= "
                                  "--force-limit; default: the robot's, cddr4 50)", parse=float, metavar="T_MAX")
