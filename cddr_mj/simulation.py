@@ -203,7 +203,9 @@ def _loop(cfgs, cname, pname, progress, refs):
     # batched, else one per run
     groups: dict = {}
     for b, c in enumerate(cfgs):
-        key = repr(c.controller_params[cname]) if getattr(cls, "batched", False) and len(cfgs) > 1 else b
+        # equal parameters and an equal robot as the controller knows it (its observation's anchors)
+        key = ((repr(c.controller_params[cname]), c.robot.name, c.robot.anchors)
+               if getattr(cls, "batched", False) and len(cfgs) > 1 else b)
         groups.setdefault(key, []).append(b)
     ctrls = [(idx, make_controller(cname, cfgs[idx[0]].controller_params[cname])) for idx in groups.values()]
     hold_many = getattr(type(runs[0].plant), "hold_many", None) if len(runs) > 1 else None
