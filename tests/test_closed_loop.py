@@ -604,3 +604,35 @@ def test_a_run_that_stops_inside_many_is_named_and_the_others_go_on():
     assert str(out[1]) == str(alone.value) and "pi on the physics plant stopped at t=" in str(out[1])
     for i in (0, 2):
         _same_record(out[i], simulate(cfgs[i], "pi", "physics"))
+
+
+def test_hold_many_finds_whose_mujoco_warning_it_was():
+    """hold_many steps a group on one MjData, so a MuJoCo warning there could be anyone's: it
+    steps each run again on its own data, and only the run whose data warns stops (here a
+    warning planted in run 1's data); the group's other poses equal those of hold."""
+    import mujoco
+
+    import cddr_mj
+    from cddr_mj.plants import PhysicsPlant, PlantError, make_plant
+
+    cfgs = [cddr_mj.config("step", duration=1.0, controllers=("pi",), plants=("physics",), mass=m) for m in (0.1, 0.12, 0.1)]
+    assert len({c.robot.physics_substeps for c in cfgs}) == 1  # one group
+
+    def fresh():
+        out = []
+        for c in cfgs:
+            pl = make_plant("physics", c.robot, c.timing.ts, c.n_samples, c.plant_params["physics"])
+            pl.reset(np.asarray(c.scenario.start, dtype=float))
+            out.append(pl)
+        return out
+
+    ldots = [np.array([0.01, -0.02, 0.01, 0.0])] * 3
+    alone = [pl.hold(ld) for pl, ld in zip(fresh(), ldots)]
+    plants = fresh()
+    bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
+    plants[0].data.warning[bad].number = 1  # the shared data warns: whose is it?
+    plants[1].data.warning[bad].number = 1  # run 1's own data does
+    got = PhysicsPlant.hold_many(plants, ldots)
+    assert isinstance(got[1], PlantError) and "mjWARN_BADQACC" in str(got[1])
+    for i in (0, 2):
+        np.testing.assert_array_equal(got[i], alone[i])
