@@ -398,6 +398,16 @@ def write_part(rows: list[dict], path: Path) -> None:
     os.replace(tmp, path)
 
 
+def part_complete(path: Path, rows: int) -> bool:
+    """Whether a rows part is a readable Parquet file of `rows` rows (its footer says)."""
+    import pyarrow.parquet as pq
+
+    try:
+        return pq.read_metadata(path).num_rows == rows
+    except (OSError, ValueError):  # ArrowInvalid is a ValueError
+        return False
+
+
 def read_table(study_dir: Path):
     """The study's rows, sorted by (sample, scenario, controller, plant)."""
     import pandas as pd
@@ -456,8 +466,20 @@ def execute(spec: Spec, study_dir: Path, workers: int | None = None, scheduler: 
     rows_dir = study_dir / "rows"
     rows_dir.mkdir(parents=True, exist_ok=True)
     all_batches = batches(spec, batch)
-    todo = [(j, b) for j, b in enumerate(all_batches) if not (rows_dir / f"part-{j:05d}.parquet").exists()]
     n_rows = len(spec.scenarios) * len(spec.controllers) * len(spec.plants)
+
+    def done(j: int, b: list[int]) -> bool:
+        path = rows_dir / f"part-{j:05d}.parquet"
+        if not path.exists():
+            return False
+        if part_complete(path, len(b) * n_rows):
+            return True
+        path.unlink()  # truncated, empty or not ours: redone
+        if not quiet:
+            print(f"study: {path.name} was damaged; it is redone", file=sys.stderr)
+        return False
+
+    todo = [(j, b) for j, b in enumerate(all_batches) if not done(j, b)]
     bar = None
     if not quiet:
         from tqdm import tqdm

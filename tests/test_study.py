@@ -65,6 +65,22 @@ def test_resume_redoes_only_what_is_missing(tmp_path):
     assert (d / "report.md").read_text().startswith("# Study t")
 
 
+def test_resume_redoes_damaged_parts(tmp_path, capsys):
+    """A part that is garbage, empty or cut short (footer gone) is not a finished batch:
+    --resume redoes it (and says so) and the table equals the undamaged one."""
+    d = run(tmp_path, "r", ["--workers", "1"])
+    full = study.read_table(d)
+    parts = sorted((d / "rows").glob("part-*.parquet"))
+    assert len(parts) >= 3
+    parts[0].write_bytes(b"PAR1 not a parquet file")
+    parts[1].write_bytes(b"")
+    parts[2].write_bytes(parts[2].read_bytes()[:-20])
+    assert study.main(["--resume", str(d), "--workers", "1"]) == 0
+    err = capsys.readouterr().err
+    assert all(f"{p.name} was damaged; it is redone" in err for p in parts[:3]) and "Traceback" not in err
+    pd.testing.assert_frame_equal(study.read_table(d), full)
+
+
 def test_a_killed_worker_loses_and_duplicates_no_row(tmp_path):
     psutil = pytest.importorskip("psutil")
     ref = study.read_table(run(tmp_path, "ref", ["--workers", "1"]))
