@@ -652,14 +652,19 @@ def report(study_dir: Path) -> str:
 
     spec = parse_spec_light(json.loads((study_dir / "spec.json").read_text())["spec"])
     df = read_table(study_dir)
+    lab = lambda c: controllers.label(c) if c in controllers else c  # noqa: E731
+    head = [f"# Study {spec.name}: {spec.n_samples} samples × {len(spec.scenarios)} scenarios × "
+            f"{len(spec.controllers)} controllers × {len(spec.plants)} plants", "",
+            f"Rows: {len(df)} ({int((df['status'] == 'ok').sum())} ok, {int((df['status'] == 'failed').sum())} failed, "
+            f"{int((df['status'] == 'refused').sum())} refused before simulating). Seed {spec.seed}. "
+            f"Uncertain: {', '.join(spec.uncertain) or 'none'}; grid: {', '.join(spec.grid) or 'none'}.", ""]
+    if not (df["status"] == "ok").any():  # nothing to summarise: say why, from the rows' own messages
+        why = df["message"].value_counts().head(3)
+        return "\n".join(head + ["No run completed, so there is no statistic to report. The most frequent reasons:", ""]
+                         + [f"- {n} rows: {m}" for m, n in why.items()]) + "\n"
     params = driver_parameters(df)
     s, r, dr = summary(df), rank_first(df), drivers(df, params)
-    lab = lambda c: controllers.label(c) if c in controllers else c  # noqa: E731
-    parts = [f"# Study {spec.name}: {spec.n_samples} samples × {len(spec.scenarios)} scenarios × "
-             f"{len(spec.controllers)} controllers × {len(spec.plants)} plants", "",
-             f"Rows: {len(df)} ({int((df['status'] == 'ok').sum())} ok, {int((df['status'] == 'failed').sum())} failed, "
-             f"{int((df['status'] == 'refused').sum())} refused before simulating). Seed {spec.seed}. "
-             f"Uncertain: {', '.join(spec.uncertain) or 'none'}; grid: {', '.join(spec.grid) or 'none'}.", "",
+    parts = head + [
              f"## ISE (x + y), max deviation after {TRANSIENT_S:g} s (m), min tension after {TRANSIENT_S:g} s (N): "
              "mean / p5 / p50 / p95", ""]
     def cell(x, m, q):

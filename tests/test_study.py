@@ -264,3 +264,16 @@ def test_hostile_specs_are_one_line_and_write_nothing(tmp_path, capsys, content,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
     assert not out.exists() or list(out.iterdir()) == []
+
+
+def test_a_study_in_which_no_run_completes_reports_why(tmp_path, capsys):
+    """Every run unstable (Kp·Ts = 30): the study still ends complete, its report saying no
+    run completed and giving the rows' own reason, and index.html is written."""
+    f = tmp_path / "allfail.json"
+    f.write_text(json.dumps({"name": "allfail", "scenarios": ["step"], "controllers": ["pi"], "plants": ["kinematic"],
+                             "duration": 3, "base": {"controller.pi.kp": 300.0}}))
+    assert study.main([str(f), "--workers", "1", "--quiet", "--out", str(tmp_path / "o")]) == 0
+    (d,) = (tmp_path / "o").iterdir()
+    text = (d / "report.md").read_text()
+    assert "0 ok, 1 failed" in text and "No run completed" in text and "left the anchor frame" in text
+    assert (d / "index.html").exists() and "Traceback" not in capsys.readouterr().err
