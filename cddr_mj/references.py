@@ -11,7 +11,6 @@ the continuous-control integration) and `label`.
 from __future__ import annotations
 
 import csv
-import json
 from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
@@ -19,6 +18,7 @@ from typing import ClassVar
 import numpy as np
 
 from .config import coords, option, pair, points
+from .documents import read_document
 from .errors import ConfigError, check_number
 from .kinematics import check_workspace
 from .registry import references
@@ -212,20 +212,17 @@ def read_timed_points(path: str) -> tuple[np.ndarray, np.ndarray]:
     """(t, xy) from a CSV with columns t, x, y (a header line is allowed) or a JSON list of
     [t, x, y] or {"t", "x", "y"} rows."""
     p = Path(path)
+    json_file = p.suffix.lower() == ".json"
+    doc = read_document(p, "--reference-file", "json" if json_file else "text")
     try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ConfigError(f"cannot read --reference-file {path}: {exc.strerror}") from None
-    try:
-        if p.suffix.lower() == ".json":
-            rows = json.loads(text)
-            rows = [(r["t"], r["x"], r["y"]) if isinstance(r, dict) else tuple(r) for r in rows]
+        if json_file:
+            rows = [(r["t"], r["x"], r["y"]) if isinstance(r, dict) else tuple(r) for r in doc]
         else:
-            rows = [r for r in csv.reader(text.splitlines()) if r and r[0].strip()]
+            rows = [r for r in csv.reader(doc.splitlines()) if r and r[0].strip()]
             if rows and not _is_number(rows[0][0]):
                 rows = rows[1:]
         data = np.array([[float(v) for v in r] for r in rows], dtype=float)
-    except (ValueError, TypeError, KeyError):
+    except (ValueError, TypeError, KeyError, csv.Error):  # csv.Error: e.g. a field beyond csv's size limit
         raise ConfigError(f"--reference-file {path} must hold rows of t, x, y numbers") from None
     if data.ndim != 2 or data.shape[1] != 3 or len(data) < 1 or not np.all(np.isfinite(data)):
         raise ConfigError(f"--reference-file {path} must hold at least one row of three finite numbers t, x, y")

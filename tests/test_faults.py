@@ -508,3 +508,20 @@ def test_a_controller_printing_to_a_closed_stdout_does_not_fail_its_run(tmp_path
         err = p.stderr.read()
     assert p.wait(timeout=300) == 0, err
     assert err.strip() == "" and len(left(out)) == 1 and "." not in left(out)[0][-8:]
+
+
+@pytest.mark.parametrize("name, content, words", [
+    ("bin.csv", b"\xff\xfe\x00bin", "is not UTF-8 text"),
+    ("deep.json", b"[" * 100000 + b"]" * 100000, "is not valid JSON"),
+    ("huge.csv", b"t,x,y\n0," + b"1" * 1_000_000 + b",0\n", "must hold rows of t, x, y numbers"),
+    ("bad.json", b'[{"t": 0}]', "must hold rows of t, x, y numbers"),
+])
+def test_hostile_reference_files_are_bad_input(tmp_path, capsys, name, content, words):
+    """A binary, a too-deep, a one-megabyte-field or a field-less timed reference file: exit 2,
+    one line naming the file, nothing written (they were internal errors with a .failed run)."""
+    f = tmp_path / name
+    f.write_bytes(content)
+    out = tmp_path / "o"
+    assert run_main(["timed", "--reference-file", str(f), *FAST, "--out", str(out)]) == 2
+    line = one_line(capsys.readouterr().err)
+    assert f"--reference-file {f}" in line and words in line and left(out) == []
