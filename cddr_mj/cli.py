@@ -29,7 +29,7 @@ def _typed(fn, what: str):
     def conv(text):
         try:
             return fn(text)
-        except (ValueError, TypeError) as exc:
+        except (ValueError, TypeError, RecursionError) as exc:  # RecursionError: JSON nested too deep
             raise argparse.ArgumentTypeError(str(exc) or f"expected {what}, got {text!r}") from None
 
     conv.__name__ = what
@@ -229,8 +229,15 @@ def typed_values(cls: type | None, owner: str, values: dict[str, Any]) -> dict[s
     return out
 
 
+MAX_MESSAGE = 400  # characters of a one-line error; beyond, the echo of a huge value is cut
+
+
 def print_error(prog: str, kind: str, message: str) -> None:
-    """One line on stderr; survives a closed stderr."""
+    """One line on stderr (a value echoed in it is cut past MAX_MESSAGE characters);
+    survives a closed stderr."""
+    message = " ".join(str(message).split("\n"))
+    if len(message) > MAX_MESSAGE:
+        message = f"{message[:MAX_MESSAGE - 60]}… (cut: {len(message)} characters in all)"
     try:
         print(f"{prog}: {kind}: {message}", file=sys.stderr)
     except (OSError, ValueError):

@@ -96,7 +96,7 @@ def _json_offsets(text: str) -> tuple:
     try:
         v = json.loads(text)
         out = tuple(tuple(float(x) for x in o) for o in v)
-    except (ValueError, TypeError):
+    except (ValueError, TypeError, RecursionError):
         raise ValueError(f"expected a JSON list of [dx, dy] (or [dx, dy, dz]) per anchor, got {text!r}") from None
     return out
 

@@ -525,3 +525,16 @@ def test_hostile_reference_files_are_bad_input(tmp_path, capsys, name, content, 
     assert run_main(["timed", "--reference-file", str(f), *FAST, "--out", str(out)]) == 2
     line = one_line(capsys.readouterr().err)
     assert f"--reference-file {f}" in line and words in line and left(out) == []
+
+
+@pytest.mark.parametrize("argv", [["step", "--anchor-offsets"], ["step", "--target"], ["waypoints", "--points"],
+                                  ["step", "--set", "smc.lam="]])
+def test_a_huge_deeply_nested_flag_value_is_one_short_line(tmp_path, capsys, argv):
+    """50 000 nested brackets as a flag's value: exit 2, one line, the echo cut (it was a
+    RecursionError traceback for --anchor-offsets, a 100 kB line for the others)."""
+    deep = "[" * 50000 + "]" * 50000
+    argv = [*argv[:-1], argv[-1] + deep] if argv[-1].endswith("=") else [*argv, deep]
+    out = tmp_path / "o"
+    assert run_main([*argv, *FAST, "--out", str(out)]) == 2
+    line = one_line(capsys.readouterr().err)
+    assert len(line) <= 480 and left(out) == []
