@@ -10,7 +10,7 @@ import json
 import dataclasses as dc
 import math
 import dataclasses
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Callable
 
 import numpy as np
@@ -19,6 +19,7 @@ from .errors import ConfigError, check_number
 from .paperdata import PAPER_ANCHORS  # Table 2 (its home: the paper's data)
 from . import registry
 from .robot import DEFAULT_ROBOT, default_bounds, load_robot
+from .tension import METHODS
 
 __all__ = ["ConfigError", "RobotConfig", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
            "RunConfig", "PAPER_ANCHORS", "option", "pair", "points"]
@@ -27,7 +28,7 @@ DEFAULT_CONTROLLERS: tuple[str, ...] = ("pi", "smc", "fuzzy_smc")
 DEFAULT_PLANTS: tuple[str, ...] = ("kinematic", "physics")
 DEFAULT_SCENARIO = "square"
 PLANES = ("horizontal", "vertical")
-TENSION_METHODS = ("closed_form", "improved", "qp", "polygon")
+TENSION_METHODS = METHODS  # tension.py is their home
 WINCHES = ("velocity", "intvelocity")
 INTEGRATORS = ("RK4", "implicit", "implicitfast")
 # The physics step that resolves the winch servos, as a fraction of their time constant
@@ -77,6 +78,16 @@ def option(default, flag: str | None = None, help: str = "", *, parse: Callable 
     meta = {"flag": flag, "help": help, "parse": parse, "choices": choices, "negate": negate, "metavar": metavar,
             "repeat": repeat}
     return field(default=default, metadata=meta)
+
+
+def check_choices(obj) -> None:
+    """Refuse a field outside the choices its `option` declares (the one place those values
+    are written), naming its flag."""
+    for f in fields(obj):
+        choices = f.metadata.get("choices")
+        v = getattr(obj, f.name)
+        if choices and v not in choices:
+            raise ConfigError(f"{f.metadata.get('flag') or f.name} must be one of {', '.join(choices)}, got {v!r}")
 
 
 def disturbance(text: str) -> tuple[float, float, float, float]:
@@ -188,14 +199,7 @@ class RobotConfig:
         for o in self.anchor_offsets:
             for v in o:
                 check_number("anchor offset", v)
-        if self.plane not in PLANES:
-            raise ConfigError(f"--plane must be one of {', '.join(PLANES)}, got {self.plane!r}")
-        if self.tension_method not in TENSION_METHODS:
-            raise ConfigError(f"--tension-method must be one of {', '.join(TENSION_METHODS)}, got {self.tension_method!r}")
-        if self.integrator not in INTEGRATORS:
-            raise ConfigError(f"--integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}")
-        if self.winch not in WINCHES:
-            raise ConfigError(f"--winch must be one of {', '.join(WINCHES)}, got {self.winch!r}")
+        check_choices(self)  # --plane, --tension-method, --integrator, --winch
         check_number("--pretension", self.pretension, nonnegative=True)
         check_number("--t-max", self.t_max, positive=True)
         for n in ("winch_kp", "cable_stiffness", "winch_armature", "winch_friction"):
@@ -382,10 +386,7 @@ class VideoConfig:
         if isinstance(self.fps, bool) or not isinstance(self.fps, int) or self.fps <= 0:
             raise ConfigError(f"fps must be a positive integer, got {self.fps!r}")
         check_number("video speed", self.speed, positive=True)
-        if self.layout not in ("overlay", "grid"):
-            raise ConfigError(f"--video-layout must be overlay or grid, got {self.layout!r}")
-        if self.renderer not in ("raster", "mujoco"):
-            raise ConfigError(f"--video-renderer must be raster or mujoco, got {self.renderer!r}")
+        check_choices(self)  # --video-layout, --video-renderer
         for name in ("width", "height"):
             v = getattr(self, name)
             if not isinstance(v, int) or v < 16 or v > 1920 or v % 2:

@@ -25,7 +25,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .config import option
+from .config import check_choices, option
 from .errors import ConfigError, check_number
 from .registry import controllers
 from .fuzzy import make_surface, saturated
@@ -124,8 +124,7 @@ class IntegralParams:
     integral_rule: str = option("forward", "--integral-rule", "discrete integral of the error", choices=INTEGRAL_RULES)
 
     def __post_init__(self):
-        if self.integral_rule not in INTEGRAL_RULES:
-            raise ConfigError(f"--integral-rule must be one of {', '.join(INTEGRAL_RULES)}, got {self.integral_rule!r}")
+        check_choices(self)
 
 
 class LawController(Controller):
@@ -214,8 +213,7 @@ class SMCParams(SlidingParams):
 
     def __post_init__(self):
         super().__post_init__()
-        if self.switch not in ("sigmoid", "sign"):
-            raise ConfigError(f"--smc-switch must be 'sigmoid' or 'sign', got {self.switch!r}")
+        check_choices(self)
 
 
 @controllers.register
@@ -247,10 +245,7 @@ class FuzzySMCParams(SlidingParams):
 
     def __post_init__(self):
         super().__post_init__()
-        if self.law not in ("sigmoid", "direct"):
-            raise ConfigError(f"--fuzzy-law must be 'sigmoid' or 'direct', got {self.law!r}")
-        if self.backend not in ("fast", "skfuzzy"):
-            raise ConfigError(f"--fuzzy-backend must be 'fast' or 'skfuzzy', got {self.backend!r}")
+        check_choices(self)  # --fuzzy-law, --fuzzy-backend
         if isinstance(self.output_points, bool) or not isinstance(self.output_points, int) or self.output_points < 3:
             raise ConfigError(f"--fuzzy-points must be an integer >= 3, got {self.output_points!r}")
 

@@ -17,7 +17,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from .config import coords, option, pair, points
+from .config import check_choices, coords, option, pair, points
 from .documents import read_document
 from .errors import ConfigError, check_number
 from .kinematics import check_workspace
@@ -104,8 +104,7 @@ class SquareParams:
     def __post_init__(self):
         check_number("side", self.side, positive=True)
         _check_pair("center", self.center)
-        if self.direction not in ("ccw", "cw"):
-            raise ConfigError(f"direction must be 'ccw' or 'cw', got {self.direction!r}")
+        check_choices(self)
 
 
 def square_corners(p: SquareParams) -> np.ndarray:

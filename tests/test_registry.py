@@ -349,3 +349,28 @@ def test_every_exported_name_is_there():
     for name in cddr_mj.__all__:
         assert hasattr(cddr_mj, name), name
     assert callable(cddr_mj.run) and cddr_mj.run.__name__ in ("run", "cddr_mj.run")
+
+
+def test_every_field_with_choices_refuses_others_naming_its_flag():
+    """One loop over the configs and every registered part's Params: a field whose option
+    declares choices refuses another value, in one line naming its flag and the choices
+    (config.check_choices: the one place those values are checked)."""
+    import dataclasses
+
+    from cddr_mj.config import OutputConfig, RobotConfig, ScenarioConfig, TimingConfig, VideoConfig
+    from cddr_mj.registry import controllers as creg, plants as preg, references as rreg
+
+    classes = [RobotConfig, ScenarioConfig, TimingConfig, VideoConfig, OutputConfig]
+    classes += [reg.params_class(n) for reg in (creg, preg, rreg) for n in reg.names()]
+    seen = 0
+    for cls in {c for c in classes if c is not None}:
+        base = {"file": "x.csv"} if "file" in {f.name for f in dataclasses.fields(cls)} else {}
+        for f in dataclasses.fields(cls):
+            choices = f.metadata.get("choices")
+            if not choices:
+                continue
+            with pytest.raises(cddr_mj.ConfigError) as exc:
+                cls(**{**base, f.name: "bogus"})
+            assert str(exc.value) == f"{f.metadata['flag']} must be one of {', '.join(choices)}, got 'bogus'"
+            seen += 1
+    assert seen >= 10  # plane, tension method, integrator, winch, layout, renderer, switch, law, backend, rule, direction
