@@ -125,19 +125,20 @@ def versions() -> dict[str, str]:
 _VALIDATED: list[RunConfig] = []  # the configs checked lately: the same object is not checked twice
 
 
-def validate(cfg: RunConfig) -> None:
-    """Refuse, before anything runs, a reference that leaves the workspace, or, on a plant
+def validate(cfg: RunConfig, out: Path | None = None) -> None:
+    """Refuse, before anything runs, what the machine cannot hold (resources.check: memory,
+    steps, and with `out` its disk), a reference that leaves the workspace, or, on a plant
     with forces and a tension distribution, the wrench-feasible workspace. A config object
     validated already passes at once (the CLI, execute and run_all each ask)."""
     if any(c is cfg for c in _VALIDATED):
         return
+    check(cfg, out)
     _check(cfg)
     _VALIDATED.append(cfg)
     del _VALIDATED[:-8]
 
 
 def _check(cfg: RunConfig) -> None:
-    check(cfg)
     if not cfg.robot.paper_robot:  # any robot: its bounds, and where its cables can hold it
 
         check_robot_points(dense_path(cfg), cfg.robot, taut=cfg.robot.taut and has_video_plant(cfg))

@@ -33,7 +33,7 @@ from .signals import EXIT, Interrupted, exit_now, install
 from .simulation import SimulationError
 from .experiment import execute, has_video_plant, validate, video_without_gl, warm_controllers
 from .paper import run_paper
-from .resources import check, check_ffmpeg, drop_unused_gl
+from .resources import check_ffmpeg, drop_unused_gl
 from .tune import main as tune_main
 
 PROG = "python -m cddr_mj.run"
@@ -282,9 +282,8 @@ def _main(argv: list[str] | None = None) -> int:
         video = cfg.output.video.enabled and has_video_plant(cfg)
         if not video:
             drop_unused_gl()
-        validate(cfg)
         check_writable(a.out)
-        check(cfg, a.out)
+        validate(cfg, a.out)  # resources (the disk of --out too), then the workspace
         if a.workers is not None and a.workers < 1:
             raise ConfigError(f"--workers must be >= 1, got {a.workers}")
         if video:

@@ -254,3 +254,14 @@ def test_a_timed_reference_file_is_read_once_per_run(tmp_path, monkeypatch):
     assert main(["timed", "--reference-file", str(f), "--duration", "3", "--no-video", "--no-figures", "--quiet",
                  "--workers", "1", "--out", str(tmp_path / "o")]) == 0
     assert reads == [str(f)]
+
+
+def test_a_run_checks_its_resources_once(tmp_path, monkeypatch):
+    """validate() holds the resource check (memory, steps, the disk of --out): once per run."""
+    from cddr_mj import experiment
+
+    calls = []
+    real = experiment.check
+    monkeypatch.setattr(experiment, "check", lambda *a, **k: calls.append(a[1:]) or real(*a, **k))
+    assert main(["step", "--duration", "1", "--no-video", "--no-figures", "--quiet", "--out", str(tmp_path)]) == 0
+    assert calls == [(tmp_path,)]
