@@ -229,7 +229,7 @@ def typed_values(cls: type | None, owner: str, values: dict[str, Any]) -> dict[s
     return out
 
 
-MAX_MESSAGE = 400  # characters of a one-line error; beyond, the echo of a huge value is cut
+MAX_MESSAGE = 1000  # characters of a one-line error (the longest we write: about 460); beyond, an echoed value is cut
 
 
 def print_error(prog: str, kind: str, message: str) -> None:

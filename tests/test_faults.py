@@ -537,4 +537,4 @@ def test_a_huge_deeply_nested_flag_value_is_one_short_line(tmp_path, capsys, arg
     out = tmp_path / "o"
     assert run_main([*argv, *FAST, "--out", str(out)]) == 2
     line = one_line(capsys.readouterr().err)
-    assert len(line) <= 480 and left(out) == []
+    assert len(line) <= 1080 and left(out) == []
