@@ -636,3 +636,16 @@ def test_hold_many_finds_whose_mujoco_warning_it_was():
     assert isinstance(got[1], PlantError) and "mjWARN_BADQACC" in str(got[1])
     for i in (0, 2):
         np.testing.assert_array_equal(got[i], alone[i])
+
+
+@pytest.mark.parametrize("robot, method", [("cddr4", "improved"), ("kntu", "closed_form"), ("suspended4", "closed_form")])
+def test_one_loop_many_runs_equal_alone_through_the_array_tension_path(robot, method):
+    """The runs whose setpoint goes through `distribute` (not the scalar closed form): one
+    call for the batch, each run's record equal to its lone run's, bitwise."""
+    import cddr_mj
+    from cddr_mj.simulation import simulate_many
+
+    cfgs = [cddr_mj.config("step", robot=robot, duration=1.0, controllers=("smc",), plants=("physics",),
+                           tension_method=method, lam=lam) for lam in (0.5, 0.5, 0.8)]
+    for cfg, rec in zip(cfgs, simulate_many(cfgs, "smc", "physics")):
+        _same_record(rec, simulate(cfg, "smc", "physics"))
