@@ -37,7 +37,7 @@ from .kinematics import jacobian, pseudo_inverse, unit_gram
 from .registry import plants
 from .model import build_model, pose_to_qpos
 from .robot import quat_to_rotvec, rotvec_to_matrix
-from .tension import closed_form_planar_point, distribute
+from .tension import closed_form_one, closed_form_planar_point, distribute
 
 
 MAX_RK_STEPS = 20000  # per hold: far beyond any well-posed hold (tens of steps), well before a hang
@@ -303,6 +303,9 @@ class PhysicsPlant(Plant, _Grid):
             t, ok = closed_form_planar_point(self._known_anchors, float(p[0]), float(p[1]), self._wx, self._wy,
                                              self.t_min, self.t_max)
             return self._setpoint(ok, np.array(t))
+        if self.robot.tension_method == "closed_form":  # any robot, one pose: the lean form
+            t, ok = closed_form_one(self.known.structure_matrix(p), self.w_ff, self.t_min, self.t_max)
+            return self._setpoint(ok, t)
         d = distribute(self.known.structure_matrix(p), self.w_ff, self.t_min, self.t_max, self.robot.tension_method)
         return self._setpoint(bool(d.feasible), d.t)
 
@@ -407,15 +410,16 @@ class PhysicsPlant(Plant, _Grid):
 
     @classmethod
     def hold_many(cls, plants: list, ldots: list) -> list:
-        """`hold` for several physics plants at once: their tension setpoints in one
-        `distribute` call per group of equal method and shape, their steps in one
+        """`hold` for several physics plants at once: their tension setpoints (the closed
+        form per plant, other methods in one `distribute` call per group of equal method
+        and shape), their steps in one
         `mujoco.rollout` call per group of equal layout. Each entry is the plant's new pose
         or the PlantError that stopped it; the numbers equal those of `hold`, bitwise."""
         mj = plants[0]._mj
         t_des: list = [None] * len(plants)
         same: dict = {}
         for i, pl in enumerate(plants):
-            if pl.taut and pl._scalar_tension:
+            if pl.taut and pl.robot.tension_method == "closed_form":  # per plant: scalar or lean code
                 t_des[i] = pl.tension_setpoint(pl._out[pl.k * pl.steps, : pl.m])
             elif pl.taut:
                 same.setdefault((pl.robot.tension_method, pl.m, pl.n), []).append(i)

@@ -106,6 +106,15 @@ def closed_form_planar_point(anchors, x: float, y: float, wx: float, wy: float, 
     return t, max(max(t_min - v, v - t_max) for v in t) <= TOL
 
 
+def closed_form_one(W: np.ndarray, w: np.ndarray, t_min: float, t_max: float) -> tuple[np.ndarray, bool]:
+    """`closed_form` for one pose (W (m, n)) with scalar bounds, and whether its tensions
+    hold [t_min, t_max] within TOL: the per-sample setpoint of any robot, without the
+    array form's broadcasting (a quarter of its time). Equal to it to rounding (tested)."""
+    tm = 0.5 * (t_min + t_max)
+    t = tm + W.T @ np.linalg.solve(W @ W.T, w - tm * W.sum(axis=1))
+    return t, max(t_min - t.min(), t.max() - t_max) <= TOL
+
+
 def _improved_one(W, w, lo, hi) -> np.ndarray:
     free = list(range(W.shape[1]))
     t = np.zeros(W.shape[1])

@@ -528,3 +528,25 @@ def test_the_scalar_closed_form_equals_the_array_one():
         assert ok == bool(tension.distribute(W, w, lo, hi).feasible)
         seen.add(ok)
     assert seen == {True, False}
+
+
+def test_the_one_pose_closed_form_equals_the_array_one_for_every_library_robot():
+    """closed_form_one (the physics plant's setpoint off the paper's kind of robot) against
+    closed_form + distribute's feasibility, at 60 poses around each library robot's home."""
+    from cddr_mj.robot import library, load_robot
+    from cddr_mj.tension import closed_form_one
+
+    rng = np.random.default_rng(5)
+    for name in library():
+        rob = load_robot(name)
+        seen = set()
+        for _ in range(60):
+            p = np.asarray(rob.home, dtype=float) + rng.normal(0.0, 0.04, rob.m)
+            W = rob.structure_matrix(p)
+            w = rob.gravity_wrench() + rng.normal(0.0, 0.2 * rob.mass, rob.m)
+            lo, hi = rob.t_min * float(rng.uniform(0.5, 1.5)), rob.t_max * float(rng.uniform(0.3, 1.2))
+            t, ok = closed_form_one(W, w, lo, hi)
+            np.testing.assert_allclose(t, tension.closed_form(W, w, lo, hi), rtol=1e-11, atol=1e-10)
+            assert ok == bool(tension.distribute(W, w, lo, hi).feasible)
+            seen.add(ok)
+        assert True in seen, name
