@@ -29,7 +29,7 @@ from .registry import controllers, plants, references
 from .api import config as build_config, run
 from .rendering import GLUnavailable, select_backend
 from .rundir import check_writable
-from .signals import EXIT, Interrupted, exit_now, install
+from .signals import EXIT, Interrupted, exit_now, ignore_late, install
 from .simulation import SimulationError
 from .experiment import execute, has_video_plant, validate, video_without_gl, warm_controllers
 from .paper import run_paper
@@ -325,6 +325,7 @@ sys.modules[__name__].__class__ = _CallableModule
 
 if __name__ == "__main__":
     code = main()
+    ignore_late()
     try:
         sys.stdout.flush()
     except (OSError, ValueError, AttributeError):  # AttributeError: a closed stdout (>&-) is None

@@ -41,6 +41,14 @@ def install() -> None:
         signal.signal(s, _raise)
 
 
+def ignore_late() -> None:
+    """Once a command has finished: the three signals are ignored, so that one arriving
+    during interpreter shutdown (which restores the default handlers: seen, a burst of
+    SIGINTs then killed a finished run with -2) cannot undo the outcome."""
+    for s in EXIT:
+        signal.signal(s, signal.SIG_IGN)
+
+
 def child_init() -> None:
     """In a worker process: no KeyboardInterrupt traceback, and end with the parent."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)

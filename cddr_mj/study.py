@@ -55,7 +55,7 @@ from .registry import controllers, has_forces, plants
 from .tables import markdown_table, poles_findings, poles_markdown
 from .robot import load_robot
 from .rundir import check_writable, utc_stamp
-from .signals import Interrupted, install
+from .signals import Interrupted, ignore_late, install
 from .simulation import SimulationError, simulate_many
 from . import api, cli
 from .html import write_index
@@ -903,4 +903,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    ignore_late()
+    sys.exit(code)

@@ -22,7 +22,7 @@ from .errors import ConfigError
 from .feasibility import (WorkspaceMap, check_points, check_robot_points, feasibility_map, figure, robot_map,  # noqa: F401
                           wrench, wrench_closure, write)
 from .rundir import check_writable, run_directory, utc_stamp
-from .signals import Interrupted, install
+from .signals import Interrupted, ignore_late, install
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -84,4 +84,6 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    code = main()
+    ignore_late()
+    sys.exit(code)
