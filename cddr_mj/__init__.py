@@ -8,16 +8,15 @@ and seams for your own controllers, references and plants (see cddr_mj.registry)
     results = cddr_mj.run(cddr_mj.config("square")); results.save("runs")
 """
 
-__version__ = "0.3.0"
-
-from .rendering import default_backend as _default_backend  # noqa: E402
+from cddr_mj.core.version import __version__  # noqa: E402
+from cddr_mj.outputs.rendering import default_backend as _default_backend  # noqa: E402
 
 _default_backend()  # MUJOCO_GL before MuJoCo's first import: the API renders as the CLI does
 
-from .api import SimulationResult, config, load_run, run, simulate  # noqa: E402
-from .controllers import Controller, Observation  # noqa: E402
-from .errors import ConfigError  # noqa: E402
-from .registry import controllers, plants, references, register  # noqa: E402
+from cddr_mj.pipeline.api import SimulationResult, config, load_run, run, simulate  # noqa: E402
+from cddr_mj.control.controllers import Controller, Observation  # noqa: E402
+from cddr_mj.core.errors import ConfigError  # noqa: E402
+from cddr_mj.core.registry import controllers, plants, references, register  # noqa: E402
 
 __all__ = ["config", "simulate", "run", "load_run", "SimulationResult", "Controller", "Observation", "ConfigError",
            "controllers", "references", "plants", "register", "__version__"]

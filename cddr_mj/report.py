@@ -1,57 +1,9 @@
-"""`python -m cddr_mj.report RUN_DIR...`: rebuild index.html (and, for a run, report.md
-from its metrics.json) in a run, paper or study directory. The tables are
-`cddr_mj.tables`'s (re-exported here)."""
+"""`python -m cddr_mj.report`: tables of a run, paper or study directory; the command lives in cddr_mj.cli.report."""
 
-from __future__ import annotations
+from cddr_mj.cli.report import main
+from cddr_mj.core.signals import finish
 
-import json
-import sys
-from pathlib import Path
-
-from . import cli
-from .config import RunConfig
-from .errors import ConfigError
-from .html import write_index
-from .tables import (comparison_key, comparison_pairs, deltas, fmt, ise_table, label, markdown_table,  # noqa: F401
-                     plants_table, poles_findings, poles_markdown, run_report)  # (code that imported them from here)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """python -m cddr_mj.report RUN_DIR: rebuild index.html (and a run's report.md) in place."""
-    prog = "python -m cddr_mj.report"
-    p = cli.Parser(prog=prog, description="Rebuild index.html (and, for a run, report.md from metrics.json) in a run, "
-                   "paper or study directory.", epilog="exit codes: 0 done, 2 bad input")
-    p.add_argument("run_dir", type=Path, nargs="+")
-    try:
-        a = p.parse_args(sys.argv[1:] if argv is None else argv)
-        for d in a.run_dir:
-            if not (d / "config.json").exists() and not (d / "spec.json").exists():
-                raise ConfigError(f"{d} is not a run, paper or study directory (no config.json or spec.json)")
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    except ConfigError as exc:
-        cli.print_error(prog, "error", str(exc))
-        return 2
-    for d in a.run_dir:
-        m = d / "metrics.json"
-        try:
-            if m.exists() and not (d / "report.md").exists():
-                doc = json.loads(m.read_text(encoding="utf-8"))
-                if isinstance(doc, dict) and "runs" in doc:  # sorted keys: restore the config's order of plants, controllers
-
-                    cfg = RunConfig.from_dict(json.loads((d / "config.json").read_text(encoding="utf-8"))["config"])
-                    runs = {p: {c: doc["runs"][p][c] for c in cfg.controller_names if c in doc["runs"][p]}
-                            for p in cfg.plant_names if p in doc["runs"]}
-                    comparisons = {tuple(k.split("_vs_")): {c: doc[k][c] for c in cfg.controller_names if c in doc[k]}
-                                   for k in doc if "_vs_" in k}
-                    (d / "report.md").write_text(run_report(doc["scenario"], runs, comparisons))
-        except (ValueError, KeyError, TypeError, AttributeError) as exc:  # a corrupted or foreign file: one line
-            cli.print_error(prog, "error", f"{d}: its metrics.json or config.json cannot be read ({type(exc).__name__}: "
-                            f"{str(exc).splitlines()[0] if str(exc) else ''}); rerun the run to write them again")
-            return 2
-        cli.safe_print(f"wrote {write_index(d)}")
-    return 0
-
+__all__ = ["main"]
 
 if __name__ == "__main__":
-    sys.exit(main())
+    finish(main())

@@ -1,89 +1,9 @@
-"""The wrench-feasible workspace map of a robot, as a run directory (workspace.png):
-where the tension distribution can hold the effector (its weight in the vertical plane,
-nothing in the horizontal one) with every cable in [t_min, t_max], and by how much (the
-tension margin). The maps themselves are `cddr_mj.feasibility`'s.
+"""`python -m cddr_mj.workspace`: workspace maps; the command lives in cddr_mj.cli.workspace."""
 
-    python -m cddr_mj.workspace [--plane vertical] [--mass 0.1] [--pretension 0.5] [--t-max 50]
-                                [--tension-method closed_form] [--grid 121] [--out runs]
-    python -m cddr_mj.workspace --robot NAME|FILE.toml [--at z=...,rz=...] [--grid 61]
-"""
+from cddr_mj.cli.workspace import main
+from cddr_mj.core.signals import finish
 
-from __future__ import annotations
-
-import argparse
-import sys
-from pathlib import Path
-
-import numpy as np
-
-from . import cli
-from .config import RobotConfig
-from .errors import ConfigError
-from .feasibility import (WorkspaceMap, check_points, check_robot_points, feasibility_map, figure, robot_map,  # noqa: F401
-                          wrench, wrench_closure, write)
-from .rundir import check_writable, run_directory, utc_stamp
-from .signals import Interrupted, ignore_late, install
-
-
-def main(argv: list[str] | None = None) -> int:
-
-    prog = "python -m cddr_mj.workspace"
-    if argv is None:
-        install()
-        cli.tolerant_stdout()
-    argv = list(sys.argv[1:] if argv is None else argv)
-    p = cli.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
-                   epilog="exit codes: 0 done, 2 bad input")
-    cli.add_flags(p, [RobotConfig], set())
-    p.add_argument("--grid", type=cli.integer, default=None, help="grid points per axis (default: 121; robot files: 61)")
-    p.add_argument("--at", default=None, metavar="COORD=V,...", help="robot files: the slice's other coordinates "
-                   "(e.g. z=1.2,rz=0.1; default: the robot's home)")
-    p.add_argument("--out", type=cli.out_dir, default=Path("runs"), help="where the map's directory goes")
-    try:
-        a = p.parse_args(cli.join_negative_values(argv, p))
-        if a.grid is None:
-            a.grid = 121 if cli.given(a, RobotConfig).get("name", "cddr4") == "cddr4" else 61
-        if not 5 <= a.grid <= 2001:
-            raise ConfigError(f"--grid must be in 5..2001, got {a.grid}")
-        robot = RobotConfig(**cli.given(a, RobotConfig))
-        if robot.pretension <= 0:
-            raise ConfigError("the workspace map needs --pretension > 0 (with none, no tension is distributed)")
-        if robot.paper_robot and a.at:
-            raise ConfigError("--at is for robot files (the paper's robot is planar: x, y only)")
-        check_writable(a.out)
-    except SystemExit as exc:
-        return int(exc.code or 0)
-    except (ConfigError, OSError) as exc:
-        cli.print_error(prog, "error", str(exc))
-        return 2
-    try:
-        if robot.paper_robot:
-            ws = feasibility_map(robot, a.grid)
-        else:
-            try:
-                at = dict(kv.split("=", 1) for kv in a.at.split(",")) if a.at else {}
-                at = {k.strip(): float(v) for k, v in at.items()}
-            except ValueError:
-                cli.print_error(prog, "error", f"--at must be COORD=V,... with numbers, got {a.at!r}")
-                return 2
-            ws = robot_map(robot, a.grid, at)
-        with run_directory(a.out, f"workspace-{utc_stamp()}") as rd:
-            write(ws, rd.path)
-    except ConfigError as exc:
-        cli.print_error(prog, "error", str(exc))
-        return 2
-    except (KeyboardInterrupt, Interrupted) as exc:  # the run directory, if begun, is marked .failed
-        cli.print_error(prog, "interrupted", "nothing complete was written")
-        return getattr(exc, "code", 130)
-    finite = ws.margin[ws.feasible]
-    wc = f"; wrench closure {100 * float(np.mean(ws.closure)):.1f} %" if ws.closure is not None else ""
-    cli.safe_print(f"feasible {100 * ws.feasible_fraction:.1f} % of the anchor rectangle{wc}; margin "
-                   f"{np.min(finite) if finite.size else float('nan'):.3g} … "
-                   f"{np.max(finite) if finite.size else float('nan'):.3g} N; wrote {rd.final}")
-    return 0
-
+__all__ = ["main"]
 
 if __name__ == "__main__":
-    code = main()
-    ignore_late()
-    sys.exit(code)
+    finish(main())

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cddr_mj.kinematics import cable_lengths, cable_rates, jacobian, pseudo_inverse
+from cddr_mj.model.kinematics import cable_lengths, cable_rates, jacobian, pseudo_inverse
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cddr_mj.rendering import GLUnavailable, select_backend
+from cddr_mj.outputs.rendering import GLUnavailable, select_backend
 
 try:
     GL_BACKEND, GL_ERROR = select_backend(), None
@@ -32,7 +32,7 @@ def requires_gl():
 def clean_registry():
     """Forget the user classes a test registers (they have no Params, which other tests
     expect of every registered controller)."""
-    from cddr_mj.registry import controllers as reg
+    from cddr_mj.core.registry import controllers as reg
 
     entries, specs = dict(reg._entries), dict(reg._specs)
     yield

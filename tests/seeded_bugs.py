@@ -9,14 +9,14 @@ import sys
 
 R = pathlib.Path(__file__).resolve().parents[1]
 bugs = [
- ("rundir in place", "cddr_mj/rundir.py", 'self.path = out / f".{name}.partial"', 'self.path = out / name'),
- ("kv 200", "cddr_mj/config.py", 'kv: float = option(100.0', 'kv: float = option(200.0'),
- ("slack flipped", "cddr_mj/analysis.py", "return np.asarray(tension) < SLACK_TENSION", "return np.asarray(tension) > SLACK_TENSION"),
- ("no feed-forward", "cddr_mj/controllers.py", 'return pd_dot + self.params.lam * e + self.switching', 'return 0 * pd_dot + self.params.lam * e + self.switching'),
- ("deltas swapped", "cddr_mj/paperdata.py", 'DELTAS = (("Δ1 %", "smc", "fuzzy_smc"), ("Δ2 %", "pi", "fuzzy_smc"))', 'DELTAS = (("Δ1 %", "pi", "fuzzy_smc"), ("Δ2 %", "smc", "fuzzy_smc"))'),
- ("rms as mean", "cddr_mj/analysis.py", '"rms_deviation": float(np.sqrt(np.mean(dev**2)))', '"rms_deviation": float(np.mean(dev))'),
- ("target (0.2, 0.2)", "cddr_mj/references.py", 'option((0.2, -0.2), "--target"', 'option((0.2, 0.2), "--target"'),
- ("table 1 two cells", "cddr_mj/fuzzy.py", '("NB", "NM", "NM", "NS", "ZE", "PS", "PM"),  # ∫e = NS', '("NB", "NM", "NS", "NS", "ZE", "PS", "PM"),  # ∫e = NS'),
+ ("rundir in place", "cddr_mj/core/rundir.py", 'self.path = out / f".{name}.partial"', 'self.path = out / name'),
+ ("kv 200", "cddr_mj/model/config.py", 'kv: float = option(100.0', 'kv: float = option(200.0'),
+ ("slack flipped", "cddr_mj/analysis/metrics.py", "return np.asarray(tension) < SLACK_TENSION", "return np.asarray(tension) > SLACK_TENSION"),
+ ("no feed-forward", "cddr_mj/control/controllers.py", 'return pd_dot + self.params.lam * e + self.switching', 'return 0 * pd_dot + self.params.lam * e + self.switching'),
+ ("deltas swapped", "cddr_mj/core/paperdata.py", 'DELTAS = (("Δ1 %", "smc", "fuzzy_smc"), ("Δ2 %", "pi", "fuzzy_smc"))', 'DELTAS = (("Δ1 %", "pi", "fuzzy_smc"), ("Δ2 %", "smc", "fuzzy_smc"))'),
+ ("rms as mean", "cddr_mj/analysis/metrics.py", '"rms_deviation": float(np.sqrt(np.mean(dev**2)))', '"rms_deviation": float(np.mean(dev))'),
+ ("target (0.2, 0.2)", "cddr_mj/control/references.py", 'option((0.2, -0.2), "--target"', 'option((0.2, 0.2), "--target"'),
+ ("table 1 two cells", "cddr_mj/control/fuzzy.py", '("NB", "NM", "NM", "NS", "ZE", "PS", "PM"),  # ∫e = NS', '("NB", "NM", "NS", "NS", "ZE", "PS", "PM"),  # ∫e = NS'),
 ]
 tests = ["tests/test_oracles.py", "tests/test_paper_values.py", "tests/test_fuzzy.py", "tests/test_cli.py", "tests/test_closed_loop.py::test_controller_laws_by_hand"]
 survived = 0

@@ -1,9 +1,7 @@
 import numpy as np
 import pytest
 
-from cddr_mj import analysis
-
-
+from cddr_mj.analysis import metrics as analysis
 def test_ise_of_first_order_decay():
     # e(t) = e0 exp(-t / tau): ISE = e0^2 tau / 2 (1 - exp(-2T / tau))
     e0, tau, T = 0.2, 0.5, 10.0
@@ -63,7 +61,7 @@ def test_step_response_without_a_step_on_an_axis():
 
 def test_run_report_is_exactly_the_expected_markdown():
     # written by hand: the tables' layout is what users paste into papers
-    from cddr_mj.report import run_report
+    from cddr_mj.outputs.tables import run_report
 
     def m(x, y, xs, ys, **extra):
         return {"ise": {"x": x, "y": y}, "ise_sampled": {"x": xs, "y": ys}, **extra}

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from cddr_mj.run import main
+from cddr_mj.cli.run import main
 
 
 @pytest.fixture(scope="module")

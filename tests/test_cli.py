@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cddr_mj.run import config_from_args, main, parse
+from cddr_mj.cli.run import config_from_args, main, parse
 import cddr_mj
 
 FAST = ["--duration", "3", "--no-video", "--no-figures", "--quiet"]
@@ -46,8 +46,8 @@ def test_main_writes_a_complete_directory(tmp_path, capsys):
 
 
 def test_config_json_reruns_the_same_run(tmp_path):
-    from cddr_mj.config import RunConfig
-    from cddr_mj.experiment import run_all
+    from cddr_mj.model.config import RunConfig
+    from cddr_mj.pipeline.experiment import run_all
 
     assert main(["square", *FAST, "--controllers", "smc", "--kv", "150", "--out", str(tmp_path)]) == 0
     (d,) = run_dirs(tmp_path)
@@ -147,7 +147,7 @@ def test_module_entry_point(tmp_path):
 
 
 def test_an_internal_error_is_one_line_and_marked_failed(tmp_path, capsys, monkeypatch):
-    import cddr_mj.experiment as experiment
+    import cddr_mj.pipeline.experiment as experiment
 
     def boom(*a, **k):
         raise ZeroDivisionError("simulated bug")
@@ -164,7 +164,7 @@ def test_an_internal_error_is_one_line_and_marked_failed(tmp_path, capsys, monke
 def test_run_directory_lifecycle(tmp_path, monkeypatch):
     """While a run works only `.<name>.partial/` exists; after success only `<name>/`;
     after a failure only `<name>.failed/`."""
-    import cddr_mj.experiment as experiment
+    import cddr_mj.pipeline.experiment as experiment
 
     seen = []
     real = experiment.run_all
@@ -219,8 +219,8 @@ def test_the_cli_builds_its_config_with_the_api_builder(argv, kw):
 
 def test_the_paper_config_is_the_api_config_and_todays():
     """paper.base_config goes through api.config and equals the config it built before."""
-    from cddr_mj.config import OutputConfig, RunConfig, ScenarioConfig, VideoConfig
-    from cddr_mj.paper import base_config
+    from cddr_mj.model.config import OutputConfig, RunConfig, ScenarioConfig, VideoConfig
+    from cddr_mj.studies.paper import base_config
 
     for kind, dur in (("step", None), ("square", 20.0)):
         sc = ScenarioConfig(kind=kind) if dur is None else ScenarioConfig(kind=kind, duration=dur)
@@ -231,8 +231,7 @@ def test_the_paper_config_is_the_api_config_and_todays():
 
 def test_a_run_validates_its_config_once(tmp_path, monkeypatch):
     """The CLI, execute and run_all each ask for validation; the workspace check runs once."""
-    from cddr_mj import experiment
-
+    from cddr_mj.pipeline import experiment
     calls = []
     real = experiment.check_reference
     monkeypatch.setattr(experiment, "check_reference", lambda *a, **k: calls.append(1) or real(*a, **k))
@@ -244,7 +243,7 @@ def test_a_timed_reference_file_is_read_once_per_run(tmp_path, monkeypatch):
     """Validation, six runs and the records share one reference object: its file is read once."""
     import importlib
 
-    references = importlib.import_module("cddr_mj.references")  # (cddr_mj.references is the registry)
+    references = importlib.import_module("cddr_mj.control.references")  # (cddr_mj.references is the registry)
 
     f = tmp_path / "pts.csv"
     f.write_text("t,x,y\n0,0,0\n1,0.1,0\n2,0.1,0.1\n")
@@ -258,8 +257,7 @@ def test_a_timed_reference_file_is_read_once_per_run(tmp_path, monkeypatch):
 
 def test_a_run_checks_its_resources_once(tmp_path, monkeypatch):
     """validate() holds the resource check (memory, steps, the disk of --out): once per run."""
-    from cddr_mj import experiment
-
+    from cddr_mj.pipeline import experiment
     calls = []
     real = experiment.check
     monkeypatch.setattr(experiment, "check", lambda *a, **k: calls.append(a[1:]) or real(*a, **k))

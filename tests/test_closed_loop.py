@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 import cddr_mj
-from cddr_mj.controllers import Integral
-from cddr_mj.experiment import run_all
-from cddr_mj.simulation import SimulationError, simulate
+from cddr_mj.control.controllers import Integral
+from cddr_mj.pipeline.experiment import run_all
+from cddr_mj.sim.simulation import SimulationError, simulate
 
 CONTROLLERS = ("pi", "smc", "fuzzy_smc")
 SCENARIOS = {
@@ -128,7 +128,7 @@ def test_integral_rules_by_hand(rule, want):
 def test_a_law_controller_applies_its_integral_rule(rule, want):
     """PI with Kp = 0, Ki = 1 through reset/step: its command and last_integral are ∫e by the
     rule (the same hand values as above)."""
-    from cddr_mj.controllers import Observation, PIParams, make_controller
+    from cddr_mj.control.controllers import Observation, PIParams, make_controller
 
     pi = make_controller("pi", PIParams(kp=0.0, ki=1.0, integral_rule=rule))
     got = []
@@ -164,7 +164,7 @@ def test_runaway_names_controller_plant_and_time():
 
 
 def test_controller_laws_by_hand():
-    from cddr_mj.controllers import FuzzySMCParams, PIParams, SMCParams, make_controller
+    from cddr_mj.control.controllers import FuzzySMCParams, PIParams, SMCParams, make_controller
 
     e, i, pd = np.array([0.2, -0.1]), np.array([0.05, 0.0]), np.array([0.01, 0.0])
     np.testing.assert_allclose(make_controller("pi").law(e, i, pd), 10 * e + 0.08 * i)
@@ -256,13 +256,13 @@ def test_a_cable_rate_controller_equals_its_velocity_twin(user_parts, plant):
 
 
 def test_observations_carry_what_each_plant_measures(user_parts):
-    from cddr_mj.kinematics import cable_lengths
+    from cddr_mj.model.kinematics import cable_lengths
 
     spec = f"{user_parts}:VelocityP"
     cfg = cddr_mj.config("step", duration=0.5, target=(0.1, -0.05), controllers=(spec,), enabled=False, figures=False)
     for plant in ("kinematic", "physics"):
         tr = simulate(cfg, spec, plant)
-        from cddr_mj.registry import controllers as reg
+        from cddr_mj.core.registry import controllers as reg
 
         seen = reg.get(reg.resolve(spec)).step.__globals__["SEEN"]
         assert [s[0] for s in seen] == list(range(5))
@@ -357,7 +357,7 @@ def test_a_taut_physics_record_carries_its_band_and_setpoints():
 
 
 def test_a_plant_without_observe_gives_no_lengths_or_tensions(user_parts):
-    from cddr_mj.registry import plants as plant_reg
+    from cddr_mj.core.registry import plants as plant_reg
 
     entries, specs = dict(plant_reg._entries), dict(plant_reg._specs)
     try:
@@ -365,7 +365,7 @@ def test_a_plant_without_observe_gives_no_lengths_or_tensions(user_parts):
         cfg = cddr_mj.config("step", duration=0.5, target=(0.1, -0.05), controllers=(spec,), plants=(plant,),
                              enabled=False, figures=False)
         tr = simulate(cfg, spec, plant)
-        from cddr_mj.registry import controllers as reg
+        from cddr_mj.core.registry import controllers as reg
 
         seen = reg.get(reg.resolve(spec)).step.__globals__["SEEN"]
         assert [s[0] for s in seen] == list(range(5))
@@ -383,8 +383,8 @@ def test_a_plant_without_observe_gives_no_lengths_or_tensions(user_parts):
 def test_fuzzy_smc_params_and_saturation_metrics():
     from types import SimpleNamespace
 
-    from cddr_mj.controllers import FuzzySMC, FuzzySMCParams
-    from cddr_mj.errors import ConfigError
+    from cddr_mj.control.controllers import FuzzySMC, FuzzySMCParams
+    from cddr_mj.core.errors import ConfigError
 
     assert FuzzySMCParams(backend="skfuzzy", output_points=3).backend == "skfuzzy"  # 3 is the fewest
     for bad in (2, 5.0, True, "101"):
@@ -402,9 +402,9 @@ def test_fuzzy_smc_params_and_saturation_metrics():
 def test_negative_gains_are_refused_by_name(cls, field):
     import importlib
 
-    from cddr_mj.errors import ConfigError
+    from cddr_mj.core.errors import ConfigError
 
-    params = getattr(importlib.import_module("cddr_mj.controllers"), cls)
+    params = getattr(importlib.import_module("cddr_mj.control.controllers"), cls)
     with pytest.raises(ConfigError, match=rf"^{field} must be >= 0, got -0\.1$"):
         params(**{field: -0.1})
     with pytest.raises(ConfigError, match=rf"^{field} must be a finite number, got nan$"):
@@ -522,8 +522,8 @@ def test_physics_substeps_resolve_the_servo_time_constant():
     """The rule of config.SERVO_RESOLUTION by hand: RK4 steps at most (2/n)·m/kv, implicit
     m/kv / 4, implicitfast m/kv / 16, on the 1 ms grid; what resolves it is refined, and a
     run too fine to finish is refused in one line naming the physics step."""
-    from cddr_mj import resources
-    from cddr_mj.errors import ConfigError
+    from cddr_mj.core import resources
+    from cddr_mj.core.errors import ConfigError
 
     def sub(**kw):
         return cddr_mj.config("step", **kw).robot.physics_substeps
@@ -539,8 +539,8 @@ def test_physics_substeps_resolve_the_servo_time_constant():
 
 
 def test_explicit_substeps_more_are_allowed_fewer_refused():
-    from cddr_mj import resources
-    from cddr_mj.errors import ConfigError
+    from cddr_mj.core import resources
+    from cddr_mj.core.errors import ConfigError
 
     assert cddr_mj.config("step", substeps=5).robot.physics_step == 0.0002
     resources.check(cddr_mj.config("step", substeps=5, duration=1.0))
@@ -570,7 +570,7 @@ def test_one_loop_many_runs_equal_each_run_alone(controller, plant):
     one), mass and so physics substeps, noise, delay and a push: each run's record equals
     simulate's for its own config, bitwise, every field."""
     import cddr_mj
-    from cddr_mj.simulation import simulate_many
+    from cddr_mj.sim.simulation import simulate_many
 
     gains = {"smc": [dict(lam=0.5), dict(lam=0.5), dict(lam=0.8, k1=1.4), dict(lam=0.8, k1=1.4), dict(lam=0.3)],
              "pi": [dict(kp=3.0), dict(kp=3.0), dict(kp=4.0, ki=0.5), dict(kp=4.0, ki=0.5), dict(kp=2.0)],
@@ -594,7 +594,7 @@ def test_a_run_that_stops_inside_many_is_named_and_the_others_go_on():
     """One unstable run (Kp·Ts = 30: runaway) among stable ones: its entry is the
     SimulationError a lone run raises, word for word; the others equal their lone runs."""
     import cddr_mj
-    from cddr_mj.simulation import simulate_many
+    from cddr_mj.sim.simulation import simulate_many
 
     cfgs = [cddr_mj.config("step", duration=3.0, controllers=("pi",), plants=("physics",), kp=kp) for kp in (10.0, 300.0, 8.0)]
     out = simulate_many(cfgs, "pi", "physics")
@@ -613,7 +613,7 @@ def test_hold_many_finds_whose_mujoco_warning_it_was():
     import mujoco
 
     import cddr_mj
-    from cddr_mj.plants import PhysicsPlant, PlantError, make_plant
+    from cddr_mj.sim.plants import PhysicsPlant, PlantError, make_plant
 
     cfgs = [cddr_mj.config("step", duration=1.0, controllers=("pi",), plants=("physics",), mass=m) for m in (0.1, 0.12, 0.1)]
     assert len({c.robot.physics_substeps for c in cfgs}) == 1  # one group
@@ -643,7 +643,7 @@ def test_one_loop_many_runs_equal_alone_through_the_array_tension_path(robot, me
     """The runs whose setpoint goes through `distribute` (not the scalar closed form): one
     call for the batch, each run's record equal to its lone run's, bitwise."""
     import cddr_mj
-    from cddr_mj.simulation import simulate_many
+    from cddr_mj.sim.simulation import simulate_many
 
     cfgs = [cddr_mj.config("step", robot=robot, duration=1.0, controllers=("smc",), plants=("physics",),
                            tension_method=method, lam=lam) for lam in (0.5, 0.5, 0.8)]

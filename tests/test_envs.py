@@ -9,9 +9,9 @@ gym = pytest.importorskip("gymnasium", reason="the Gymnasium environment needs g
 
 import cddr_mj  # noqa: E402
 import cddr_mj.envs  # noqa: E402,F401  registers cddr_mj/CableRobot-v0
-from cddr_mj.analysis import ise  # noqa: E402
-from cddr_mj.controllers import Observation, make_controller  # noqa: E402
-from cddr_mj.simulation import simulate  # noqa: E402
+from cddr_mj.analysis.metrics import ise  # noqa: E402
+from cddr_mj.control.controllers import Observation, make_controller  # noqa: E402
+from cddr_mj.sim.simulation import simulate  # noqa: E402
 
 
 def test_the_environment_passes_gymnasiums_checker():

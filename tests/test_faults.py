@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from cddr_mj.run import main as run_main
-from cddr_mj.study import main as study_main
-from cddr_mj.workspace import main as ws_main
+from cddr_mj.cli.run import main as run_main
+from cddr_mj.studies.study import main as study_main
+from cddr_mj.cli.workspace import main as ws_main
 
 FAST = ["--duration", "1", "--no-video", "--no-figures", "--quiet"]
 
@@ -143,7 +143,7 @@ def test_a_video_larger_than_the_model_buffer(tmp_path, requires_gl):
 
 
 def test_a_stale_partial_with_the_same_name_is_skipped(tmp_path, monkeypatch):
-    import cddr_mj.experiment as experiment
+    import cddr_mj.pipeline.experiment as experiment
 
     monkeypatch.setattr(experiment, "utc_stamp", lambda: "20260101T000000Z")
     (tmp_path / ".step-20260101T000000Z.partial").mkdir()
@@ -250,8 +250,8 @@ def test_signals_end_in_one_clean_failure(tmp_path, sig, phase, requires_gl):
     (("config.json", b"{"), "JSONDecodeError"),
 ])
 def test_report_on_corrupted_files_is_one_line(tmp_path, capsys, damage, words):
-    from cddr_mj.report import main as report_main
-    from cddr_mj.run import main
+    from cddr_mj.cli.report import main as report_main
+    from cddr_mj.cli.run import main
 
     assert main(["step", "--duration", "1", "--no-video", "--no-figures", "--quiet", "--out", str(tmp_path)]) == 0
     (d,) = tmp_path.iterdir()
@@ -271,7 +271,7 @@ def test_report_on_corrupted_files_is_one_line(tmp_path, capsys, damage, words):
 ])
 def test_load_run_on_damaged_directories_is_a_config_error(tmp_path, damage, words):
     import cddr_mj
-    from cddr_mj.run import main
+    from cddr_mj.cli.run import main
 
     assert main(["step", "--duration", "1", "--no-video", "--no-figures", "--quiet", "--out", str(tmp_path)]) == 0
     (d,) = tmp_path.iterdir()
@@ -282,7 +282,7 @@ def test_load_run_on_damaged_directories_is_a_config_error(tmp_path, damage, wor
 
 
 def test_a_negative_seed_is_refused_up_front(tmp_path, capsys):
-    from cddr_mj.run import main
+    from cddr_mj.cli.run import main
 
     assert main(["step", "--seed", "-1", "--no-video", "--out", str(tmp_path)]) == 2
     assert "--seed must be a whole number >= 0, got -1" in capsys.readouterr().err
@@ -297,7 +297,7 @@ def test_a_negative_seed_is_refused_up_front(tmp_path, capsys):
      "Boom.reset raised TypeError: bad start", 1),
 ])
 def test_a_users_controller_failing_is_named_by_class_and_method(tmp_path, capsys, clean_registry, body, words, code):
-    from cddr_mj.run import main
+    from cddr_mj.cli.run import main
 
     f = tmp_path / "boom.py"
     f.write_text("import numpy as np\nfrom cddr_mj import Controller\n\n\nclass Boom(Controller):\n    name = 'boom'\n" + body)
@@ -310,7 +310,7 @@ def test_a_users_controller_failing_is_named_by_class_and_method(tmp_path, capsy
 
 
 def test_a_module_that_exits_while_loading_is_one_line(tmp_path, capsys, clean_registry):
-    from cddr_mj.run import main
+    from cddr_mj.cli.run import main
 
     f = tmp_path / "exits.py"
     f.write_text("import sys\nsys.exit(0)\n")
@@ -325,7 +325,7 @@ def test_exit_now_ends_a_process_whose_shutdown_would_hang(tmp_path):
     pool's management thread blocked on a killed worker's pipe did) ends with its code at
     once, its output flushed."""
     code = ("import threading, time\n"
-            "from cddr_mj.signals import exit_now\n"
+            "from cddr_mj.core.signals import exit_now\n"
             "threading.Thread(target=lambda: time.sleep(600)).start()  # non-daemon: shutdown would join it\n"
             "print('reported')\n"
             "exit_now(143)\n")
@@ -394,7 +394,7 @@ def test_workspace_at_on_the_paper_robot_and_an_interrupt_are_one_line(tmp_path,
     out = tmp_path / "out"
     assert ws_main(["--at", "z=1", "--out", str(out)]) == 2
     assert "--at is for robot files" in one_line(capsys.readouterr().err) and left(out) == []
-    import cddr_mj.workspace as ws
+    import cddr_mj.cli.workspace as ws
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt

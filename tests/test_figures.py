@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import cddr_mj
-from cddr_mj import fuzzy_plots, plots
-from cddr_mj.figstyle import pyplot
+from cddr_mj.control import fuzzy_plots
+from cddr_mj.outputs import plots
+from cddr_mj.core.figstyle import pyplot
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,7 @@ import warnings
 import numpy as np
 import pytest
 
-from cddr_mj import fuzzy
-
+from cddr_mj.control import fuzzy
 @pytest.fixture(scope="module")
 def fast():
     return fuzzy.make_fast_surface()

@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from cddr_mj.jobs import run_jobs
+from cddr_mj.core.jobs import run_jobs
 
 
 def _writer(path, i):
@@ -43,8 +43,8 @@ def test_finish_runs_in_every_process_and_a_failed_job_fails_the_whole(tmp_path)
 
 
 def test_renderers_stay_in_a_process_that_has_gl(monkeypatch):
-    import cddr_mj.rendering as rendering
-    from cddr_mj.video import gl_jobs
+    import cddr_mj.outputs.rendering as rendering
+    from cddr_mj.outputs.video import gl_jobs
 
     a, b = object(), object()
     monkeypatch.setattr(rendering, "_GL_USED", False)
@@ -58,8 +58,7 @@ def test_renderers_stay_in_a_process_that_has_gl(monkeypatch):
 
 def test_bench_cli_loads_and_refuses_an_unknown_bench(capsys):
     # the benchmarks are not timed in the suite (shared machines), but they must load
-    from cddr_mj import bench
-
+    from cddr_mj.studies import bench
     assert bench.main(["nonsense"]) == 2
     assert "unknown bench 'nonsense'" in capsys.readouterr().err
     assert {"physics", "fuzzy", "video", "pipeline", "study", "memory"} <= set(bench.BENCHES)

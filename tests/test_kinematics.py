@@ -2,9 +2,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from cddr_mj import kinematics as kin
-from cddr_mj.config import PAPER_ANCHORS, ConfigError, RobotConfig
-from cddr_mj.model import build_model
+from cddr_mj.model import kinematics as kin
+from cddr_mj.model.config import PAPER_ANCHORS, ConfigError, RobotConfig
+from cddr_mj.model.mjcf import build_model
 
 A = np.array(PAPER_ANCHORS)
 
@@ -164,7 +164,7 @@ def test_forward_least_squares_in_another_frame():
 def test_workspace_in_another_frame_by_hand():
     """A 0.9 x 0.6 m frame: strictly inside its own rectangle (the edge is out), 2 cm from its
     own anchors; the messages name the point and the bounds."""
-    from cddr_mj.errors import ConfigError
+    from cddr_mj.core.errors import ConfigError
 
     frame = ((-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3))
     for p in ((0.4, 0.0), (-0.4, 0.0), (0.0, 0.25), (0.0, -0.25)):

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 import cddr_mj
-from cddr_mj.linear import closed_loop_poles, loop_matrix, poles_table
-from cddr_mj.simulation import simulate
+from cddr_mj.analysis.linear import closed_loop_poles, loop_matrix, poles_table
+from cddr_mj.sim.simulation import simulate
 
 
 def test_pi_with_one_sample_of_delay_is_marginal():
@@ -64,8 +64,8 @@ def test_every_law_controller_is_tabled_at_each_delay_and_the_sign_switch_is_not
 
 
 def test_findings_sentences_from_hand_made_poles():
-    from cddr_mj.linear import Poles
-    from cddr_mj.report import poles_findings
+    from cddr_mj.analysis.linear import Poles
+    from cddr_mj.outputs.tables import poles_findings
 
     rows = [Poles("pi", 0, 0.1, 10, 0.08, (0.9,)), Poles("pi", 1, 0.1, 10, 0.08, (0.5 + 0.8661j, 0.5 - 0.8661j)),
             Poles("smc", 0, 0.1, 10, 5, (0.95,)), Poles("smc", 1, 0.1, 10, 5, (0.97,))]

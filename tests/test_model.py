@@ -2,8 +2,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from cddr_mj.config import PAPER_ANCHORS, RobotConfig
-from cddr_mj.model import ROBOT_XML, SCENE_XML, build_model
+from cddr_mj.model.config import PAPER_ANCHORS, RobotConfig
+from cddr_mj.model.mjcf import ROBOT_XML, SCENE_XML, build_model
 
 
 @pytest.fixture(scope="module")
@@ -99,7 +99,7 @@ def test_force_limit_caps_the_pull(model):
 
 def test_servo_tracks_consistent_rates():
     """Cable rates J v, held, move the effector at v once the servo has settled."""
-    from cddr_mj.kinematics import jacobian
+    from cddr_mj.model.kinematics import jacobian
 
     m = build_model(RobotConfig(kv=300.0))
     d = mujoco.MjData(m)

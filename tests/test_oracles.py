@@ -12,11 +12,12 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import cddr_mj
-from cddr_mj import analysis, report
-from cddr_mj.config import RobotConfig
-from cddr_mj.model import SCENE_XML
-from cddr_mj.plants import KinematicPlant, KinematicParams, PhysicsPlant
-from cddr_mj.record import RunRecord
+from cddr_mj.analysis import metrics as analysis
+from cddr_mj.outputs import tables
+from cddr_mj.model.config import RobotConfig
+from cddr_mj.model.mjcf import SCENE_XML
+from cddr_mj.sim.plants import KinematicPlant, KinematicParams, PhysicsPlant
+from cddr_mj.model.record import RunRecord
 
 ANCHORS = np.array([(-0.35, -0.35), (0.35, -0.35), (0.35, 0.35), (-0.35, 0.35)])
 GOLDEN = json.loads((Path(__file__).parent / "data" / "golden.json").read_text())["runs"]
@@ -156,14 +157,14 @@ def test_plant_comparison_by_hand():
 
 def test_report_delta_columns_by_hand():
     runs = {c: {"ise": {"x": v, "y": v}} for c, v in (("pi", 0.0080), ("smc", 0.0039), ("fuzzy_smc", 0.0017))}
-    table = report.ise_table(runs)
+    table = tables.ise_table(runs)
     header, _, row_x, _ = table.splitlines()
     cols = [c.strip() for c in header.strip("|").split("|")]
     vals = [c.strip() for c in row_x.strip("|").split("|")]
     assert cols == ["", "PI", "SMC", "Fuzzy-SMC", "Δ1 %", "Δ2 %"]
     assert vals == ["X", "0.008000", "0.003900", "0.001700", "78.57", "129.90"]  # Tables 4's printed Δ values
     runs["fuzzy_smc"]["ise"] = {"x": 0.0039, "y": 0.0039}
-    assert report.ise_table(runs).splitlines()[2].endswith("| 0.00 | 68.91 |")
+    assert tables.ise_table(runs).splitlines()[2].endswith("| 0.00 | 68.91 |")
 
 
 def _close(got, want, path=""):
@@ -208,7 +209,7 @@ def test_disturbance_metrics_by_hand():
     to the next push's), the recovery time into the 2 mm band after its end; a push that never
     recovers, one inside the band from its end on, one back in it at the last sample, two after
     the run's end."""
-    from cddr_mj.analysis import disturbance_metrics
+    from cddr_mj.analysis.metrics import disturbance_metrics
 
     t = np.arange(21) * 0.5
     dev = np.array([0, 0, 0, 0, 0.01, 0.03, 0.02, 0.001, 0.001, 0.002, 0.003, 0, 0.005, 0.01, 0.01, 0.008, 0.006,
@@ -250,8 +251,8 @@ def test_kinematic_hold_counts_its_rk45_steps_and_caps_them_per_hold(monkeypatch
     MAX_RK_STEPS caps one hold, not the run: a hold that needs exactly the cap passes."""
     import importlib
 
-    plants = importlib.import_module("cddr_mj.plants")  # the module (cddr_mj.plants is the registry)
-    from cddr_mj.plants import PlantError
+    plants = importlib.import_module("cddr_mj.sim.plants")  # the module (cddr_mj.plants is the registry)
+    from cddr_mj.sim.plants import PlantError
 
     robot = RobotConfig()
     plant = KinematicPlant(robot, 0.1, len(LDOTS), KinematicParams())
@@ -278,7 +279,7 @@ def test_kinematic_hold_counts_its_rk45_steps_and_caps_them_per_hold(monkeypatch
 def test_kinematic_runaway_is_caught_inside_the_hold():
     """Leaving a 0.9 x 0.6 m frame along x only, in the second hold: the plant stops at the
     first RK45 step outside (after the exit time from solve_ivp's event, before the hold's end)."""
-    from cddr_mj.plants import PlantError
+    from cddr_mj.sim.plants import PlantError
 
     anchors = ((-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3))
     robot = RobotConfig(anchors=anchors)
@@ -327,7 +328,7 @@ def test_kinematic_plant_record_and_observation_in_another_frame(ts):
 def test_band_metrics_by_hand():
     """Nine samples 0.25 s apart, band [1, 10] N: a cable below t_min but pulling, cables slack
     (under 1 mN; exactly 1 mN is not), at t_max within 1 mN, before and after the first second."""
-    from cddr_mj.analysis import band_metrics
+    from cddr_mj.analysis.metrics import band_metrics
 
     ten = np.array([[2, 2, 2, 2],
                     [0.5, 2, 2, 2],  # below t_min, not slack
@@ -372,16 +373,16 @@ def test_band_metrics_by_hand():
 def test_comparison_pairs_by_hand(tmp_path):
     """Each other plant against the ideal one; a plant class without `ideal` is not ideal;
     no ideal plant, no pairs."""
-    from cddr_mj.registry import plants as reg
+    from cddr_mj.core.registry import plants as reg
 
     f = tmp_path / "bare.py"
     f.write_text("class Bare:\n    name = 'bare_plant'\n")
     entries, specs = dict(reg._entries), dict(reg._specs)
     try:
         bare = reg.resolve(f"{f}:Bare")
-        assert report.comparison_pairs(["kinematic", "physics", bare]) == [("kinematic", "physics"), ("kinematic", bare)]
-        assert report.comparison_pairs(["physics", bare]) == []
-        assert report.comparison_pairs([bare, "kinematic"]) == [("kinematic", bare)]
+        assert tables.comparison_pairs(["kinematic", "physics", bare]) == [("kinematic", "physics"), ("kinematic", bare)]
+        assert tables.comparison_pairs(["physics", bare]) == []
+        assert tables.comparison_pairs([bare, "kinematic"]) == [("kinematic", bare)]
     finally:
         reg._entries.clear()
         reg._entries.update(entries)
@@ -393,7 +394,7 @@ def test_the_frame_check_by_hand():
     """A 0.9 x 0.6 m frame: inside passes (also where a square frame's bounds would not);
     leaving along x or y (on the frame's edge counts as out), or a non-finite coordinate, is a
     one-line PlantError with the pose."""
-    from cddr_mj.plants import PlantError, _Grid
+    from cddr_mj.sim.plants import PlantError, _Grid
 
     g = _Grid(RobotConfig(anchors=((-0.45, -0.3), (0.45, -0.3), (0.45, 0.3), (-0.45, 0.3))), 0.1, 1)
     for p in ((0.4, 0.25), (-0.4, 0.0), (0.0, -0.29)):
@@ -443,8 +444,8 @@ def test_pushes_match_a_plain_mj_step_loop_with_xfrc_applied():
 
 
 def test_kinematic_params_and_make_plant_defaults():
-    from cddr_mj.errors import ConfigError
-    from cddr_mj.plants import make_plant
+    from cddr_mj.core.errors import ConfigError
+    from cddr_mj.sim.plants import make_plant
 
     for field in ("rtol", "atol"):
         with pytest.raises(ConfigError, match=rf"^{field} must be > 0, got 0\.0$"):
@@ -459,7 +460,7 @@ def test_kinematic_params_and_make_plant_defaults():
 def test_delta_columns_of_a_coordinate_no_controller_moved_are_blank():
     """Both ISE exactly 0 (the kinematic plant's z on a planar path): Δ has no value, '—'."""
     runs = {c: {"ise": {"x": v, "z": 0.0}} for c, v in (("pi", 0.008), ("smc", 0.0039), ("fuzzy_smc", 0.0017))}
-    rows = report.ise_table(runs).splitlines()
+    rows = tables.ise_table(runs).splitlines()
     assert rows[0].startswith("|  | PI |") and rows[2].startswith("| X |") and rows[3].startswith("| Z |")
     assert rows[3].endswith("| — | — |") and rows[2].endswith("| 78.57 | 129.90 |")
 
@@ -481,7 +482,7 @@ def test_tension_range_after_the_first_second_and_a_short_repr():
 
 
 def test_index_title_is_the_final_name_not_the_partial_one(tmp_path):
-    from cddr_mj.html import final_name, write_index
+    from cddr_mj.outputs.html import final_name, write_index
 
     assert final_name(".square-20261215T000000Z.partial") == "square-20261215T000000Z"
     assert final_name("square-1") == "square-1" and final_name(".hidden") == ".hidden"
@@ -493,11 +494,11 @@ def test_index_title_is_the_final_name_not_the_partial_one(tmp_path):
 
 
 def test_table_cells_keep_four_significant_digits_below_a_thousandth():
-    from cddr_mj.report import fmt
+    from cddr_mj.outputs.tables import fmt
 
     assert fmt(0.008) == "0.008000" and fmt(0.0014946) == "0.001495" and fmt(0.0) == "0.000000"
     assert fmt(2.9e-8) == "2.9e-08" and fmt(0.000123456) == "0.0001235" and fmt(-5e-5) == "-5e-05"
     assert fmt(None) == "—" and fmt(12.3456, ".2f") == "12.35"
     runs = {c: {"ise": {"x": v, "theta": w}} for c, v, w in (("pi", 0.008, 2.9e-8), ("smc", 0.0039, 4e-8),
                                                               ("fuzzy_smc", 0.0017, 2.1e-8))}
-    assert "| THETA | 2.9e-08 | 4e-08 | 2.1e-08 |" in report.ise_table(runs)
+    assert "| THETA | 2.9e-08 | 4e-08 | 2.1e-08 |" in tables.ise_table(runs)

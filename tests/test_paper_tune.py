@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import cddr_mj
-from cddr_mj.run import main
-from cddr_mj.simulation import simulate_continuous
-from cddr_mj.tune import minimise, tune
+from cddr_mj.cli.run import main
+from cddr_mj.sim.simulation import simulate_continuous
+from cddr_mj.studies.tune import minimise, tune
 
 
 def quadratic(x):
@@ -71,7 +71,7 @@ def test_paper_report_numbers_equal_metrics(tmp_path):
 def test_continuous_pi_record_against_its_closed_form():
     """Continuous PI (Ki > 0) on a step: e'' + Kp e' + Ki e = 0, e(0) = e0, e'(0) = -Kp e0;
     every field of the record from the closed form, written here."""
-    from cddr_mj.config import PAPER_ANCHORS
+    from cddr_mj.model.config import PAPER_ANCHORS
 
     kp, ki, e0 = 2.0, 0.5, np.array([0.1, -0.05])
     cfg = cddr_mj.config("step", duration=3.0, target=tuple(e0), kp=kp, ki=ki, enabled=False)
@@ -176,7 +176,7 @@ def test_continuous_control_of_a_reference_without_knots():
     """examples/circle.py has no knots_t: one piece, the record follows its reference."""
     from pathlib import Path
 
-    from cddr_mj.registry import references as reg
+    from cddr_mj.core.registry import references as reg
 
     entries, specs = dict(reg._entries), dict(reg._specs)
     try:
@@ -197,7 +197,7 @@ def test_the_papers_verdict_and_sweep_findings_from_hand_made_numbers():
     """The ranking sentence names the order of the numbers it is given, and says whether the
     paper's (Fuzzy-SMC < SMC < PI) holds; the sweep sentence reports the first and last RMS
     deviation, whether it falls throughout or where it is smallest, and the slack range."""
-    from cddr_mj.paper import sweep_findings, verdict
+    from cddr_mj.studies.paper import sweep_findings, verdict
 
     def ise(pi, smc, fz):
         return {"pi": {"ise": {"x": pi, "y": pi}}, "smc": {"ise": {"x": smc, "y": smc}},

@@ -5,7 +5,7 @@ import mujoco
 import numpy as np
 
 import cddr_mj
-from cddr_mj.model import ROBOT_XML, build_model
+from cddr_mj.model.mjcf import ROBOT_XML, build_model
 
 
 def test_table_2_anchors():
@@ -42,7 +42,7 @@ def test_default_scenarios_and_timing():
 
 def test_square_visits_its_corners_on_time():
     cfg = cddr_mj.config("square")
-    from cddr_mj.references import make_reference
+    from cddr_mj.control.references import make_reference
 
     ref = make_reference(cfg.scenario)
     pd, pd_dot = ref(np.array([0.0, 27.5, 55.0, 82.5, 110.0, 13.75]))

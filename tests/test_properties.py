@@ -5,9 +5,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cddr_mj import fuzzy
-from cddr_mj import kinematics as kin
-
+from cddr_mj.control import fuzzy
+from cddr_mj.model import kinematics as kin
 ANCHORS = np.array([(-0.35, -0.35), (0.35, -0.35), (0.35, 0.35), (-0.35, 0.35)])
 inside = st.tuples(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3)).map(np.array)
 velocity = st.tuples(st.floats(-1, 1), st.floats(-1, 1)).map(np.array)

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import cddr_mj
-from cddr_mj import cli
-from cddr_mj.registry import controllers, plants, references
-from cddr_mj.run import main, parse, run_options
+from cddr_mj.core import flags
+from cddr_mj.core.registry import controllers, plants, references
+from cddr_mj.cli.run import main, parse, run_options
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
@@ -99,15 +99,15 @@ def test_cli_flags_match_the_dataclasses():
     p = run_options()
     dests = {a.dest for a in p._actions}
     classes = [cddr_mj.config().__class__]
-    from cddr_mj.config import OutputConfig, RobotConfig, ScenarioConfig, TimingConfig, VideoConfig
+    from cddr_mj.model.config import OutputConfig, RobotConfig, ScenarioConfig, TimingConfig, VideoConfig
 
     classes = [ScenarioConfig, RobotConfig, TimingConfig, VideoConfig, OutputConfig]
     classes += [controllers.params_class(n) for n in controllers.names()]
     classes += [references.params_class(n) for n in references.names()]
-    for flag, pairs in cli.flag_fields(classes).items():
-        assert cli._dest(flag) in dests, flag
+    for flag, pairs in flags.flag_fields(classes).items():
+        assert flags._dest(flag) in dests, flag
         for _, f in pairs:
-            assert p.get_default(cli._dest(flag)) is None  # absent: the dataclass default applies
+            assert p.get_default(flags._dest(flag)) is None  # absent: the dataclass default applies
     cfg = parse_cfg(["square"])
     assert cfg == cddr_mj.config("square")
     cfg = parse_cfg(["square", "--lam", "0.7", "--kp", "3", "--fuzzy-points", "21", "--kv", "120", "--ts", "0.05",
@@ -120,7 +120,7 @@ def test_cli_flags_match_the_dataclasses():
 
 
 def parse_cfg(argv):
-    from cddr_mj.run import config_from_args
+    from cddr_mj.cli.run import config_from_args
 
     return config_from_args(parse(argv))
 
@@ -184,7 +184,7 @@ def test_a_controller_from_a_module_and_a_class(tmp_path, monkeypatch):
 
 
 def test_tune_a_user_controller(tmp_path, capsys):
-    from cddr_mj.run import main as run_main
+    from cddr_mj.cli.run import main as run_main
 
     assert run_main(["tune", "step", "--controller", ST, "--gains", "k1,k2", "--grid", "2", "--max-evals", "2",
                      "--duration", "1", "--workers", "1", "--out", str(tmp_path)]) == 0
@@ -268,7 +268,7 @@ def test_run_module_is_callable_like_the_api():
     import cddr_mj.run as run_module
 
     res = run_module(scenario="step", duration=1.0, controllers=("pi",), plants=("kinematic",))
-    assert cddr_mj.run is run_module or callable(cddr_mj.run)
+    assert callable(run_module) and callable(cddr_mj.run)
     assert set(res.metrics["kinematic"]) == {"pi"}
 
 
@@ -292,11 +292,11 @@ def test_a_wheel_without_the_checkout_runs_the_physics_plant(tmp_path):
     env = dict(os.environ, PYTHONPATH=str(target))
     work = tmp_path / "elsewhere"
     work.mkdir()
-    r = subprocess.run([sys.executable, "-c", "import cddr_mj, cddr_mj.model as m; print(cddr_mj.__file__); print(m.SCENE_XML)"],
+    r = subprocess.run([sys.executable, "-c", "import cddr_mj, cddr_mj.model.mjcf as m; print(cddr_mj.__file__); print(m.SCENE_XML)"],
                        cwd=work, env=env, capture_output=True, text=True, timeout=120)
     where, scene = r.stdout.split()
     assert where.startswith(str(target)) and scene.startswith(str(target)), r.stdout
-    r = subprocess.run([sys.executable, "-c", "from cddr_mj.robot import library, robots_dir; print(robots_dir()); "
+    r = subprocess.run([sys.executable, "-c", "from cddr_mj.model.robot import library, robots_dir; print(robots_dir()); "
                         "print(','.join(library()))"], cwd=work, env=env, capture_output=True, text=True, timeout=120)
     lib_dir, names = r.stdout.split()
     assert lib_dir.startswith(str(target)) and {"cddr4", "kntu", "tri3", "suspended4", "ipanema1"} <= set(names.split(","))
@@ -357,8 +357,8 @@ def test_every_field_with_choices_refuses_others_naming_its_flag():
     (config.check_choices: the one place those values are checked)."""
     import dataclasses
 
-    from cddr_mj.config import OutputConfig, RobotConfig, ScenarioConfig, TimingConfig, VideoConfig
-    from cddr_mj.registry import controllers as creg, plants as preg, references as rreg
+    from cddr_mj.model.config import OutputConfig, RobotConfig, ScenarioConfig, TimingConfig, VideoConfig
+    from cddr_mj.core.registry import controllers as creg, plants as preg, references as rreg
 
     classes = [RobotConfig, ScenarioConfig, TimingConfig, VideoConfig, OutputConfig]
     classes += [reg.params_class(n) for reg in (creg, preg, rreg) for n in reg.names()]

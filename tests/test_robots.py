@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 import cddr_mj
-from cddr_mj.config import PAPER_ANCHORS
-from cddr_mj.errors import ConfigError
-from cddr_mj.model import build_model, pose_to_qpos
-from cddr_mj.plants import PhysicsPlant
-from cddr_mj.robot import (MOTIONS, library, load_robot, matrix_to_rotvec, quat_to_rotvec, rotvec_rate,
+from cddr_mj.model.config import PAPER_ANCHORS
+from cddr_mj.core.errors import ConfigError
+from cddr_mj.model.mjcf import build_model, pose_to_qpos
+from cddr_mj.sim.plants import PhysicsPlant
+from cddr_mj.model.robot import (MOTIONS, library, load_robot, matrix_to_rotvec, quat_to_rotvec, rotvec_rate,
                            rotvec_to_matrix, rotvec_to_quat)
-from cddr_mj.simulation import simulate
-from cddr_mj.tension import distribute
+from cddr_mj.sim.simulation import simulate
+from cddr_mj.model.tension import distribute
 
 ROBOTS = library()
 OTHERS = tuple(r for r in ROBOTS if r != "cddr4")
@@ -190,7 +190,7 @@ def test_every_robot_controller_and_plant_runs_finite_deterministic_and_taut(nam
     assert a.position.shape == (30, geo.m) and a.rates_cmd.shape == (30, geo.n) and a.coords == geo.coords
     assert np.isfinite(a.position_dense).all() and np.isfinite(a.lengths_dense).all()
     np.testing.assert_array_equal(a.position_dense, b.position_dense)
-    m = cddr_mj.api.SimulationResult(cfg, a).metrics()
+    m = cddr_mj.SimulationResult(cfg, a).metrics()
     assert set(m["ise"]) == set(geo.coords)
     assert m["ise"]["x"] < 0.05
     if plant == "physics":
@@ -223,7 +223,7 @@ def test_a_user_s_robot_file_runs(tmp_path):
     ('motion = "planar_point"\nmass = [1\n', "not valid TOML"),
 ])
 def test_bad_robot_files_are_one_line_errors(tmp_path, capsys, text, words):
-    from cddr_mj.run import main
+    from cddr_mj.cli.run import main
 
     f = tmp_path / "bad.toml"
     f.write_text(text)
@@ -236,7 +236,7 @@ def test_bad_robot_files_are_one_line_errors(tmp_path, capsys, text, words):
 
 
 def test_an_unknown_robot_name_lists_the_library(capsys, tmp_path):
-    from cddr_mj.run import main
+    from cddr_mj.cli.run import main
 
     assert main(["step", "--robot", "nope", "--no-video", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
@@ -265,7 +265,7 @@ def test_a_reference_outside_a_robot_s_workspace_is_refused_before_running():
 
 
 def test_run_cli_with_a_robot_writes_metrics_per_coordinate(tmp_path, requires_gl):
-    from cddr_mj.run import main
+    from cddr_mj.cli.run import main
 
     assert main(["square", "--robot", "kntu", "--duration", "2", "--controllers", "pi,smc", "--quiet",
                  "--out", str(tmp_path)]) == 0
@@ -284,7 +284,7 @@ def test_workspace_maps_of_any_robot_by_their_known_shapes(tmp_path):
     """Wrench closure: the triangle of tri3's anchors (half its bounding box), nowhere for a
     robot hung from above (cables cannot push it down), IPAnema 1 near its centre; the
     wrench-feasible set inside the closure set where there is no load, and the CLI's map."""
-    from cddr_mj.workspace import main, robot_map
+    from cddr_mj.cli.workspace import main, robot_map
 
     tri = robot_map(cddr_mj.config("step", robot="tri3").robot, 81)
     assert abs(float(np.mean(tri.closure)) - 0.5) < 0.03

@@ -9,8 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cddr_mj import study
-
+from cddr_mj.studies import study
 SPEC = {
     "name": "t", "scenarios": ["step"], "controllers": ["pi", "smc"], "plants": ["kinematic", "physics"],
     "duration": 2.0, "samples": 6, "seed": 3,

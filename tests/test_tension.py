@@ -10,12 +10,12 @@ import pytest
 from scipy.optimize import minimize
 
 import cddr_mj
-from cddr_mj.config import RobotConfig
-from cddr_mj.model import SCENE_XML
-from cddr_mj.plants import PhysicsPlant
-from cddr_mj.run import main
-from cddr_mj import tension
-from cddr_mj.tension import METHODS, distribute, structure_matrix
+from cddr_mj.model.config import RobotConfig
+from cddr_mj.model.mjcf import SCENE_XML
+from cddr_mj.sim.plants import PhysicsPlant
+from cddr_mj.cli.run import main
+from cddr_mj.model import tension
+from cddr_mj.model.tension import METHODS, distribute, structure_matrix
 
 SQ = np.array([(-0.5, -0.5), (0.5, -0.5), (0.5, 0.5), (-0.5, 0.5)])
 PAPER = np.array([(-0.35, -0.35), (0.35, -0.35), (0.35, 0.35), (-0.35, 0.35)])
@@ -225,7 +225,7 @@ def test_workspace_command(tmp_path, capsys):
 
 
 def main_ws(argv):
-    from cddr_mj.workspace import main as ws
+    from cddr_mj.cli.workspace import main as ws
 
     return ws(argv)
 
@@ -264,7 +264,7 @@ def _exact_min_norm(W, w, lo, hi):
 
 def test_min_norm_equals_the_exact_active_set_optimum():
     """Poses with cables on t_min, poses with a cable on t_max, infeasible poses (NaN)."""
-    from cddr_mj.tension import min_norm
+    from cddr_mj.model.tension import min_norm
 
     rng = np.random.default_rng(4)
     P = np.concatenate([[(0.2, -0.3), (-0.3, -0.4), (0.0, 0.4)], rng.uniform((-0.3, -0.4), (0.3, 0.0), (10, 2))])
@@ -290,7 +290,7 @@ def test_improved_closed_form_fixes_the_worst_cable_and_redistributes():
     """3 kg vertical, t in [1, 25] N. Where the closed form holds it is the answer; where it
     breaks a bound the worst cable is fixed at that bound and the others take Pott's closed form
     of what is left (np.linalg.pinv here), once or twice; where cables run out, NaN."""
-    from cddr_mj.tension import closed_form, improved
+    from cddr_mj.model.tension import closed_form, improved
 
     w, lo, hi = np.array([0.0, 3.0 * 9.81]), 1.0, 25.0
 
@@ -381,7 +381,7 @@ def test_physics_setpoints_follow_the_configured_method_and_clip_infeasible_pose
     """3 kg held vertically within [1, 25] N on the 1 x 1 m frame: at (-0.35, -0.4) the closed
     form would ask 25.7 N of cable 4, the improved form fixes it at 25 N; at (-0.45, -0.4) no
     method can, and the setpoint is the closed form clipped to the band, counted."""
-    from cddr_mj.tension import closed_form, improved
+    from cddr_mj.model.tension import closed_form, improved
 
     sq = tuple(map(tuple, SQ))
     w = np.array([0.0, 3.0 * 9.81])
@@ -418,7 +418,7 @@ def test_an_intvelocity_winch_at_rest_holds_its_start(pretension):
 
 def test_assess_names_the_worst_cable_by_hand():
     """Band [1, 10] N: feasible; above t_max worse than below t_min; below worse; a tie (t_min)."""
-    from cddr_mj.tension import _assess
+    from cddr_mj.model.tension import _assess
 
     t = np.array([[2.0, 5.0, 9.0, 3.0], [0.5, 5.0, 11.0, 3.0], [0.2, 5.0, 10.5, 3.0], [0.5, 5.0, 10.5, 3.0]])
     d = _assess(t, np.full((4, 4), 1.0), np.full((4, 4), 10.0))
@@ -437,7 +437,7 @@ def test_a_mujoco_warning_ends_the_hold_with_one_line_and_writes_nothing(tmp_pat
     """A 1 µg effector makes MuJoCo's accelerations blow up (mjWARN_BADQACC) in the first
     hold: a PlantError naming the warning and the time; MuJoCo itself prints nothing and
     writes no MUJOCO_LOG.TXT into the working directory."""
-    from cddr_mj.plants import PlantError
+    from cddr_mj.sim.plants import PlantError
 
     monkeypatch.chdir(tmp_path)
     # stepped at 1 ms as round 2 did: the servo rule would refine a 1 µg effector's step 1e8-fold
@@ -455,7 +455,7 @@ def test_a_batch_mixing_solved_and_unsolved_poses_reports_each_as_alone():
     """The improved form on three poses at once (solved by the closed form, solved after
     fixing a cable, unsolvable): every field of each pose equals that pose's own call, and
     the unsolvable one reports the closed form's tensions and worst cable."""
-    from cddr_mj.tension import closed_form
+    from cddr_mj.model.tension import closed_form
 
     w, lo, hi = np.array([0.0, 3.0 * 9.81]), 1.0, 25.0
     P = np.array([(0.05, -0.25), (-0.35, -0.4), (-0.45, -0.4)])
@@ -477,7 +477,7 @@ def test_a_batch_mixing_solved_and_unsolved_poses_reports_each_as_alone():
 def test_polygon_method_at_the_centre_is_the_middle_of_the_band():
     """At the frame's centre with no load, opposite cables balance: the feasible set is the
     square t1 = t3, t2 = t4 in [t_min, t_max], whose centroid is t_m in every cable."""
-    from cddr_mj.tension import polygon
+    from cddr_mj.model.tension import polygon
 
     W = structure_matrix(PAPER, np.zeros(2))
     np.testing.assert_allclose(polygon(W, np.zeros(2), 0.5, 50.0), [25.25] * 4, atol=1e-12)
@@ -489,9 +489,9 @@ def test_polygon_method_is_feasible_exactly_where_a_linear_program_is():
     and then W t = w and the bounds hold; n != m + 2 is refused by name."""
     from scipy.optimize import linprog
 
-    from cddr_mj.errors import ConfigError
-    from cddr_mj.robot import load_robot
-    from cddr_mj.tension import polygon
+    from cddr_mj.core.errors import ConfigError
+    from cddr_mj.model.robot import load_robot
+    from cddr_mj.model.tension import polygon
 
     rng = np.random.default_rng(4)
     for name, load in (("cddr4", (0.0, 3.0)), ("ipanema1", (1.0, 4.0))):
@@ -512,7 +512,7 @@ def test_polygon_method_is_feasible_exactly_where_a_linear_program_is():
 def test_the_scalar_closed_form_equals_the_array_one():
     """closed_form_planar_point (the physics plant's per-sample setpoint) against
     closed_form + distribute's feasibility, at random poses, loads and bands, feasible and not."""
-    from cddr_mj.tension import closed_form_planar_point
+    from cddr_mj.model.tension import closed_form_planar_point
 
     rng = np.random.default_rng(4)
     anchors = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
@@ -533,8 +533,8 @@ def test_the_scalar_closed_form_equals_the_array_one():
 def test_the_one_pose_closed_form_equals_the_array_one_for_every_library_robot():
     """closed_form_one (the physics plant's setpoint off the paper's kind of robot) against
     closed_form + distribute's feasibility, at 60 poses around each library robot's home."""
-    from cddr_mj.robot import library, load_robot
-    from cddr_mj.tension import closed_form_one
+    from cddr_mj.model.robot import library, load_robot
+    from cddr_mj.model.tension import closed_form_one
 
     rng = np.random.default_rng(5)
     for name in library():

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 import cddr_mj
-from cddr_mj.experiment import run_all
-from cddr_mj.registry import controllers
-from cddr_mj.rendering import GHOST_ALPHA, REFERENCE_RGBA, to3, world_to_pixel
-from cddr_mj.run import main
-from cddr_mj.video import Composer, frame_indices
+from cddr_mj.pipeline.experiment import run_all
+from cddr_mj.core.registry import controllers
+from cddr_mj.outputs.rendering import GHOST_ALPHA, REFERENCE_RGBA, to3, world_to_pixel
+from cddr_mj.cli.run import main
+from cddr_mj.outputs.video import Composer, frame_indices
 
 FIGURES = [
     "xy_path.png", "xy_zoom.png", "position_time.png", "position_time_start.png", "error_time.png",
@@ -75,7 +75,7 @@ def _nearest_controller(colour, controllers=("smc",)):
 def test_effector_moves_between_first_and_last_frame(short_run):
     import mujoco
 
-    from cddr_mj.model import build_model
+    from cddr_mj.model.mjcf import build_model
 
     v = read_video(short_run / "video_smc.mp4").astype(float)  # one robot: no overlaps
     m = build_model()
@@ -169,7 +169,7 @@ def test_no_gl_backend_the_2d_path_draws_the_paper_robot_and_a_robot_file_stops_
 
 @pytest.mark.parametrize("renderer", ["raster", "mujoco"])
 def test_magnifier_draws_each_error_vector_where_it_belongs(requires_gl, renderer):
-    from cddr_mj.video import GridComposer
+    from cddr_mj.outputs.video import GridComposer
 
     cfg = cddr_mj.config("step", duration=2.0, target=(0.1, 0.05), controllers=("pi", "smc"), figures=False)
     r = run_all(cfg)
@@ -261,7 +261,7 @@ def test_overlay_is_drawn_over_the_scene_where_the_margin_is_too_narrow(requires
 
 
 def test_encode_keeps_colours_and_frame_count(tmp_path):
-    from cddr_mj.video import encode
+    from cddr_mj.outputs.video import encode
 
     frames = [np.full((48, 64, 3), c, dtype=np.uint8) for c in ((200, 30, 30), (30, 200, 30), (30, 30, 200))]
     assert encode(tmp_path / "c.mp4", frames, (48, 64), 10) == 3
@@ -277,9 +277,9 @@ def test_without_gl_the_2d_path_draws_the_backdrop_and_the_run_writes_its_video(
     """No GL backend (select_backend refusing, as on a machine with pip alone): the paper
     robot's video is still written, the log says which path drew it, and no GL context is
     made; a robot file, which MuJoCo draws, is refused in one line naming the fix."""
-    from cddr_mj import rendering
-    from cddr_mj.rendering import GLUnavailable
-    from cddr_mj.run import main
+    from cddr_mj.outputs import rendering
+    from cddr_mj.outputs.rendering import GLUnavailable
+    from cddr_mj.cli.run import main
 
     def refuse(meanwhile=None):
         if meanwhile:
@@ -288,7 +288,7 @@ def test_without_gl_the_2d_path_draws_the_backdrop_and_the_run_writes_its_video(
 
     import importlib
 
-    monkeypatch.setattr(importlib.import_module("cddr_mj.run"), "select_backend", refuse)  # where the CLI calls it
+    monkeypatch.setattr(importlib.import_module("cddr_mj.cli.run"), "select_backend", refuse)  # where the CLI calls it
     monkeypatch.setattr(rendering, "_NO_GL", None)
     made = []
     import mujoco
@@ -311,7 +311,7 @@ def test_without_gl_the_2d_path_draws_the_backdrop_and_the_run_writes_its_video(
 def test_the_magnifiers_vectors_end_at_the_insets_edge():
     """An error larger than the inset is drawn to its edge only (frame 0 of every video: the
     whole step): the segment's end is on the box, along the same direction; inside, unchanged."""
-    from cddr_mj.video import clip_segment
+    from cddr_mj.outputs.video import clip_segment
 
     box = (100, 200, 160, 260)  # x0, y0, x1, y1
     c = (130.0, 230.0)
@@ -330,8 +330,9 @@ def test_the_api_without_a_gl_library_saves_its_video_through_the_2d_path(tmp_pa
     making no GL context; a robot file's video is refused in one line."""
     import mujoco
 
-    from cddr_mj import experiment, rendering
+    from cddr_mj.pipeline import experiment
 
+    from cddr_mj.outputs import rendering
     monkeypatch.setattr(experiment, "mujoco_gl_error", lambda: "PyOpenGL found no EGL library")
     monkeypatch.setattr(rendering, "_NO_GL", None)
     made = []
@@ -352,7 +353,7 @@ def test_the_magnifiers_scale_and_each_controllers_colour(requires_gl):
     (measured here from two world points) times the magnification printed on the inset
     (chosen by its rule: 95th percentile of |P − Pd| after 1 s at 40 % of the half-inset); at
     a moment when the two controllers' dots lie apart, each dot has its own colour."""
-    from cddr_mj.video import nice
+    from cddr_mj.outputs.video import nice
 
     cfg = cddr_mj.config("step", duration=2.0, target=(0.1, 0.05), controllers=("pi", "smc"), figures=False)
     r = run_all(cfg)

@@ -5,9 +5,9 @@ import mujoco
 import numpy as np
 
 import cddr_mj
-from cddr_mj import view
-from cddr_mj.model import build_model
-from cddr_mj.simulation import simulate
+from cddr_mj.cli import view
+from cddr_mj.model.mjcf import build_model
+from cddr_mj.sim.simulation import simulate
 
 
 class FakeViewer:

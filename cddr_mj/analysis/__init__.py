@@ -1,0 +1,1 @@
+"""Numbers from records: ISE and the other metrics, the linearised closed loop's poles."""

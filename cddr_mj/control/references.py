@@ -1,0 +1,348 @@
+"""References (scenarios) Pd(t), Pd_dot(t), vectorised over time, and their registry.
+
+A reference is any class with `name`, an optional `Params` dataclass, a constructor
+cls(params, duration) (cls(duration) without Params) and `__call__(t) -> (pd, pd_dot)`
+for an array of times (shapes t.shape + (2,)). Optional: `points` (N, 2), the vertices
+of its path (drawn in figures and video, checked against the workspace; without them
+the reference is checked on the sample grid), `knots_t` (times where Pd_dot jumps, for
+the continuous-control integration) and `label`.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+
+from cddr_mj.model.config import check_choices, coords, option, pair, points
+from cddr_mj.core.documents import read_document
+from cddr_mj.core.errors import ConfigError, check_number
+from cddr_mj.model.kinematics import check_workspace
+from cddr_mj.core.registry import references
+
+
+class PiecewiseLinear:
+    """A piecewise-linear reference through `points` at the given knot times.
+
+    Before the first knot and after the last it holds the end point. The velocity is the
+    slope of the segment that contains t (right-continuous at knots).
+    """
+
+    def __init__(self, knots_t, points):
+        self.knots_t = np.asarray(knots_t, dtype=float)
+        self.points = np.asarray(points, dtype=float)
+        seg = np.diff(self.knots_t)
+        if np.any(seg <= 0):
+            raise ConfigError("reference knot times must increase")
+        self._vel = np.diff(self.points, axis=0) / seg[:, None] if len(seg) else np.zeros((0, self.points.shape[1]))
+
+    def __call__(self, t):
+        t = np.asarray(t, dtype=float)
+        pd = np.stack([np.interp(t, self.knots_t, self.points[:, i]) for i in range(self.points.shape[1])], axis=-1)
+        if len(self._vel) == 0:
+            return pd, np.zeros_like(pd)
+        idx = np.searchsorted(self.knots_t, t, side="right") - 1
+        inside = (idx >= 0) & (idx < len(self._vel))
+        vel = np.where(inside[..., None], self._vel[np.clip(idx, 0, len(self._vel) - 1)], 0.0)
+        return pd, vel
+
+
+class Reference(PiecewiseLinear):
+    """Base class of the built-in references (nothing requires it)."""
+
+    kind: ClassVar[str] = "reference"
+    Params: ClassVar[type | None] = None
+
+
+def _check_pair(name, p):
+    if len(p) != 2:
+        raise ConfigError(f"{name} must be an (x, y) pair")
+    for v in p:
+        check_number(name, v)
+
+
+def _check_coords(name, p):
+    """A point in a motion's coordinates: (x, y), (x, y, theta), (x, y, z) or all six."""
+    if len(p) not in (2, 3, 6):
+        raise ConfigError(f"{name} must have 2, 3 or 6 coordinates (x,y | x,y,theta | x,y,z | x,y,z,rx,ry,rz)")
+    for v in p:
+        check_number(name, v)
+
+
+@dataclass(frozen=True)
+class StepParams:
+    target: tuple[float, ...] = option((0.2, -0.2), "--target", "step target in the robot's coordinates, m and rad "
+                                       "(x and y alone: the others held at the start)", parse=coords, metavar="X,Y[,...]")
+
+    def __post_init__(self):
+        _check_coords("target", self.target)
+
+
+@references.register
+class Step(Reference):
+    """Pd = target from t = 0 (paper Table 4: (0, 0) -> (0.2, -0.2))."""
+
+    name = "step"
+    label = "step"
+    Params = StepParams
+    help = "step: from --start to the target"
+    point_name = "target"
+
+    def __init__(self, params: StepParams, duration: float):
+        super().__init__([0.0], [params.target])
+
+
+@dataclass(frozen=True)
+class SquareParams:
+    side: float = option(0.4, "--side", "square side, m")
+    center: tuple[float, float] = option((0.0, 0.0), "--center", "square centre, m", parse=pair, metavar="X,Y")
+    direction: str = option("ccw", "--direction", "square direction", choices=("ccw", "cw"))
+
+    def __post_init__(self):
+        check_number("side", self.side, positive=True)
+        _check_pair("center", self.center)
+        check_choices(self)
+
+
+def square_corners(p: SquareParams) -> np.ndarray:
+    """Corners of the square in the order visited, starting at (cx + s/2, cy - s/2)."""
+    h = p.side / 2.0
+    cx, cy = p.center
+    ccw = [(cx + h, cy - h), (cx + h, cy + h), (cx - h, cy + h), (cx - h, cy - h)]
+    if p.direction == "cw":
+        ccw = [ccw[0]] + ccw[1:][::-1]
+    return np.array(ccw + [ccw[0]], dtype=float)
+
+
+@references.register
+class Square(Reference):
+    """One lap of a square in the run's duration, corners at equal times (paper Table 5)."""
+
+    name = "square"
+    label = "square"
+    Params = SquareParams
+    help = "square: one lap of a square"
+    point_name = "square corner"
+
+    def __init__(self, params: SquareParams, duration: float):
+        pts = square_corners(params)
+        super().__init__(np.linspace(0.0, duration, len(pts)), pts)
+
+
+@dataclass(frozen=True)
+class WaypointsParams:
+    points: tuple[tuple[float, ...], ...] = option((), "--points", "waypoints in the robot's coordinates, m (or "
+                                                   "--points-file F.json)", parse=points, metavar="'X,Y;X,Y;...'")
+    path_speed: float = option(0.01, "--path-speed", "waypoint path speed, m/s")
+
+    def __post_init__(self):
+        check_number("path speed", self.path_speed, positive=True)
+        for p in self.points:
+            _check_coords("every waypoint", p)
+            for v in p:
+                check_number("waypoint", v)
+        if len({len(p) for p in self.points}) > 1:
+            raise ConfigError("every waypoint must have the same number of coordinates")
+        if len(self.points) < 1:
+            raise ConfigError("the waypoints scenario needs at least one point (--points or --points-file)")
+
+
+@references.register
+class Waypoints(Reference):
+    """Straight segments through the points at a constant path speed."""
+
+    name = "waypoints"
+    label = "waypoints"
+    Params = WaypointsParams
+    help = "waypoints: your points at a path speed"
+    point_name = "waypoint"
+
+    def __init__(self, params: WaypointsParams, duration: float):
+        pts = np.asarray(params.points, dtype=float)
+        # the path speed is along x and y (rotations and z ride along)
+        seg = np.hypot(*np.diff(pts[:, :2], axis=0).T) if len(pts) > 1 else np.zeros(0)
+        keep = np.concatenate([[True], seg > 0])
+        pts, seg = pts[keep], seg[seg > 0]
+        if len(pts) == 1:
+            super().__init__([0.0], pts)
+        else:
+            super().__init__(np.concatenate([[0.0], np.cumsum(seg) / params.path_speed]), pts)
+
+
+@dataclass(frozen=True)
+class DisturbanceParams:
+    target: tuple[float, float] = option((0.1, 0.0), "--hold-at", "disturbance scenario: the point held, m", parse=pair,
+                                         metavar="X,Y")
+
+    def __post_init__(self):
+        _check_pair("hold-at", self.target)
+
+
+@references.register
+class Disturbance(Reference):
+    """Go to a point, hold it, get pushed: a step to `target`, and by default (unless
+    --disturbance is given) a 10 N push along +y for 0.3 s at t = 5 s and a 10 N push along
+    -x for 0.3 s at t = 10 s. Run it for 15 s or more (--duration)."""
+
+    name = "disturbance"
+    label = "disturbance rejection"
+    Params = DisturbanceParams
+    help = "disturbance: go to a point, hold it, get pushed (10 N at 5 s and 10 s, or --disturbance)"
+    point_name = "hold point"
+    disturbances = ((5.0, 0.3, 0.0, 10.0), (10.0, 0.3, -10.0, 0.0))
+
+    def __init__(self, params: DisturbanceParams, duration: float):
+        super().__init__([0.0], [params.target])
+
+
+@dataclass(frozen=True)
+class TimedPointsParams:
+    file: str = option("", "--reference-file", "CSV (t,x,y) or JSON ([[t, x, y], ...]) of timed points")
+
+    def __post_init__(self):
+        if not self.file:
+            raise ConfigError("the timed-points reference needs --reference-file F.csv or F.json")
+
+
+def read_timed_points(path: str) -> tuple[np.ndarray, np.ndarray]:
+    """(t, xy) from a CSV with columns t, x, y (a header line is allowed) or a JSON list of
+    [t, x, y] or {"t", "x", "y"} rows."""
+    p = Path(path)
+    json_file = p.suffix.lower() == ".json"
+    doc = read_document(p, "--reference-file", "json" if json_file else "text")
+    try:
+        if json_file:
+            rows = [(r["t"], r["x"], r["y"]) if isinstance(r, dict) else tuple(r) for r in doc]
+        else:
+            rows = [r for r in csv.reader(doc.splitlines()) if r and r[0].strip()]
+            if rows and not _is_number(rows[0][0]):
+                rows = rows[1:]
+        data = np.array([[float(v) for v in r] for r in rows], dtype=float)
+    except (ValueError, TypeError, KeyError, csv.Error):  # csv.Error: e.g. a field beyond csv's size limit
+        raise ConfigError(f"--reference-file {path} must hold rows of t, x, y numbers") from None
+    if data.ndim != 2 or data.shape[1] != 3 or len(data) < 1 or not np.all(np.isfinite(data)):
+        raise ConfigError(f"--reference-file {path} must hold at least one row of three finite numbers t, x, y")
+    if np.any(np.diff(data[:, 0]) <= 0):
+        raise ConfigError(f"--reference-file {path}: the times must increase")
+    return data[:, 0], data[:, 1:]
+
+
+def _is_number(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
+@references.register
+class TimedPoints(Reference):
+    """Straight segments through timed points read from a file; holds the ends."""
+
+    name = "timed"
+    label = "timed points"
+    Params = TimedPointsParams
+    help = "timed: points at given times from --reference-file (CSV t,x,y or JSON)"
+    point_name = "timed point"
+
+    def __init__(self, params: TimedPointsParams, duration: float):
+        t, xy = read_timed_points(params.file)
+        super().__init__(t, xy)
+
+
+_BUILT: list[tuple] = []  # (scenario, class, reference) of late: one build per scenario object
+
+
+def make_reference(sc):
+    """The reference object of a ScenarioConfig, built once per scenario object (a
+    reference is a function of t; the runs, figures and video of one config share it, and a
+    `timed` reference reads its file once)."""
+    name = references.resolve(sc.kind)
+    cls = references.get(name)
+    for s, c, obj in _BUILT:
+        if s is sc and c is cls:
+            return obj
+    obj = cls(sc.params, sc.duration) if getattr(cls, "Params", None) is not None else cls(sc.duration)
+    _BUILT.append((sc, cls, obj))
+    del _BUILT[:-16]
+    return obj
+
+
+class Lifted:
+    """A reference in the robot's m coordinates: a reference that gives fewer (x, y: the
+    built-ins on any robot) holds the others at the start pose's, their rate 0."""
+
+    def __init__(self, ref, start, m: int):
+        self.ref, self.start, self.m = ref, np.asarray(start, dtype=float), m
+        pts = getattr(ref, "points", None)
+        if pts is not None:
+            self.points = self._lift(np.asarray(pts, dtype=float))
+        if hasattr(ref, "knots_t"):
+            self.knots_t = ref.knots_t
+
+    def _lift(self, a: np.ndarray) -> np.ndarray:
+        k = a.shape[-1]
+        if k == self.m:
+            return a
+        if k > self.m:
+            raise ConfigError(f"the reference has {k} coordinates; this robot has {self.m}")
+        rest = np.broadcast_to(self.start[k:], a.shape[:-1] + (self.m - k,))
+        return np.concatenate([a, rest], axis=-1)
+
+    def __call__(self, t):
+        pd, pd_dot = self.ref(t)
+        pd, pd_dot = np.asarray(pd, dtype=float), np.asarray(pd_dot, dtype=float)
+        if pd.shape[-1] == self.m:
+            return pd, pd_dot
+        return self._lift(pd), np.concatenate([pd_dot, np.zeros(pd_dot.shape[:-1] + (self.m - pd_dot.shape[-1],))],
+                                              axis=-1)
+
+
+def run_reference(cfg):
+    """The reference of a run in its robot's coordinates (the paper's robot: the reference
+    itself, unchanged)."""
+    ref = make_reference(cfg.scenario)
+    if cfg.robot.paper_robot:
+        return ref
+    return Lifted(ref, cfg.scenario.start, cfg.robot.geometry.m)
+
+
+def path_points(ref, duration: float, ts: float) -> np.ndarray:
+    """The vertices of a reference's path: its `points`, or its samples."""
+    pts = getattr(ref, "points", None)
+    if pts is not None:
+        return np.asarray(pts, dtype=float)
+    n = max(1, int(round(duration / ts)))
+    return np.asarray(ref(np.arange(n + 1) * ts)[0], dtype=float)
+
+
+def check_reference(sc, ts: float, anchors, margin: float) -> None:
+    """Refuse, before simulating, a reference with a point outside the workspace.
+    Segments between points inside a rectangle stay inside it; the anchor margin is
+    checked along each segment too."""
+    check_workspace(sc.start, anchors, margin, what="start")
+    ref = make_reference(sc)
+    name = references.resolve(sc.kind)
+    what = getattr(references.get(name), "point_name", None) or f"{name} reference point"
+    pts = path_points(ref, sc.duration, ts)
+    for p in pts:
+        check_workspace(p, anchors, margin, what=what)
+    a = np.asarray(anchors, dtype=float)
+    for p0, p1 in zip(pts[:-1], pts[1:]):
+        d = p1 - p0
+        s = np.clip(((a - p0) @ d) / max(float(d @ d), 1e-300), 0.0, 1.0)  # closest point to each anchor
+        for q in p0 + s[:, None] * d:
+            check_workspace(q, anchors, margin, what=f"path segment ({p0[0]:g}, {p0[1]:g}) -> ({p1[0]:g}, {p1[1]:g})")
+
+
+def dense_path(cfg, per_segment: int = 50):
+    """The reference path's vertices and points along its segments, (N, m)."""
+    pts = path_points(run_reference(cfg), cfg.scenario.duration, cfg.timing.ts)
+    if len(pts) < 2:
+        return np.vstack([pts, [cfg.scenario.start]])
+    s = np.linspace(0.0, 1.0, per_segment + 1)[:, None]
+    along = [p0 + s * (p1 - p0) for p0, p1 in zip(pts[:-1], pts[1:])]
+    return np.vstack([*along, [cfg.scenario.start]])

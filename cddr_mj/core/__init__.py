@@ -1,0 +1,1 @@
+"""The base every layer may use: errors, the part registries, documents (TOML/JSON), flags, signals, run directories, worker pools, resource checks, figure style, the paper's tables, late-loaded libraries."""

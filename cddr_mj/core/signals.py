@@ -1,0 +1,103 @@
+"""One path for SIGINT, SIGTERM and SIGHUP: each becomes an `Interrupted` exception in the
+main process (a BaseException, so the run directory is marked failed with the reason and
+no handler mistakes it for a bug); child processes ignore SIGINT (no tracebacks from
+them), die with their parent (PR_SET_PDEATHSIG), and are terminated by it."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import sys
+EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
+
+
+class Interrupted(BaseException):
+    def __init__(self, signum: int):
+        self.signum = signum
+        self.code = EXIT.get(signum, 128 + signum)
+        super().__init__(f"interrupted by {signal.Signals(signum).name}")
+
+
+_first: int | None = None  # the signal being handled, once one has arrived
+
+
+def _raise(signum, frame):
+    """The first signal becomes Interrupted; any later one (a burst: three SIGINTs within
+    1 ms left a `.partial` directory, the second one landing inside the clean-up that marks
+    it failed) is ignored, so that the clean-up finishes."""
+    global _first
+    if _first is not None:
+        return
+    _first = signum
+    raise Interrupted(signum)
+
+
+def install() -> None:
+    """In the CLI's main process: turn the three signals into Interrupted."""
+    global _first
+    _first = None
+    for s in EXIT:
+        signal.signal(s, _raise)
+
+
+def ignore_late() -> None:
+    """Once a command has finished: the three signals are ignored, so that one arriving
+    during interpreter shutdown (which restores the default handlers: seen, a burst of
+    SIGINTs then killed a finished run with -2) cannot undo the outcome."""
+    for s in EXIT:
+        signal.signal(s, signal.SIG_IGN)
+
+
+def finish(code: int):
+    """The end of a command run with `python -m`: late signals ignored (`ignore_late`), and
+    a stdout closed under it (`>&-`, a reader gone) costs nothing: the exit code stays the
+    command's."""
+    ignore_late()
+    try:
+        sys.stdout.flush()
+    except (OSError, ValueError, AttributeError):  # AttributeError: a closed stdout (>&-) is None
+        sys.stdout = open(os.devnull, "w")
+    sys.exit(code)
+
+
+def child_init() -> None:
+    """In a worker process: no KeyboardInterrupt traceback, and end with the parent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    try:
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def terminate_pool(executor) -> None:
+    """Stop a ProcessPoolExecutor's workers now (on an interrupt)."""
+    procs = list(getattr(executor, "_processes", {}).values())
+    executor.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        try:
+            p.terminate()
+        except (OSError, ValueError):
+            pass
+    for p in procs:
+        try:
+            p.join(5)
+        except (OSError, ValueError, AssertionError):
+            pass
+
+
+def exit_now(code: int) -> None:
+    """After an interrupt has been reported and the run directory marked: flush the standard
+    streams and end the process with `code` at once. Interpreter shutdown would join a process
+    pool's management thread and run its atexit hook, which can block for ever on the pipe of
+    a worker killed mid-task (seen: a SIGHUP'd run left orphaned in a futex wait) or print a
+    traceback from a closed pipe (seen: "Exception ignored in ... _python_exit")."""
+    for f in (sys.stdout, sys.stderr):
+        try:
+            f.flush()
+        except (OSError, ValueError, AttributeError):  # a closed stream is None
+            pass
+    os._exit(code)

@@ -1,0 +1,583 @@
+"""Every configuration of a run, as frozen dataclasses split by component: the reference
+(scenario), the robot and its model, the timing of the controller, each controller's own
+parameters, each plant's own options, and the output. The defaults live here (and, for a
+part's own parameters, in that part's `Params`) and only there; `option(...)` names the
+command-line flag of a field, so the CLI is derived from these classes."""
+
+from __future__ import annotations
+
+import json
+import dataclasses as dc
+import math
+import dataclasses
+from dataclasses import dataclass, field, fields
+from typing import Any, Callable
+
+import numpy as np
+
+from cddr_mj.core.errors import ConfigError, check_number
+from cddr_mj.core.paperdata import PAPER_ANCHORS  # Table 2 (its home: the paper's data)
+from cddr_mj.core import registry
+from cddr_mj.model.robot import DEFAULT_ROBOT, default_bounds, load_robot
+from cddr_mj.model.tension import METHODS
+
+__all__ = ["ConfigError", "RobotConfig", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
+           "RunConfig", "PAPER_ANCHORS", "option", "pair", "points"]
+
+DEFAULT_CONTROLLERS: tuple[str, ...] = ("pi", "smc", "fuzzy_smc")
+DEFAULT_PLANTS: tuple[str, ...] = ("kinematic", "physics")
+DEFAULT_SCENARIO = "square"
+PLANES = ("horizontal", "vertical")
+TENSION_METHODS = METHODS  # tension.py is their home
+WINCHES = ("velocity", "intvelocity")
+INTEGRATORS = ("RK4", "implicit", "implicitfast")
+# The physics step that resolves the winch servos, as a fraction of their time constant
+# m/kv (python -m cddr_mj.bench convergence, README "Converged physics"): the servo damping
+# kv·JᵀJ/m has its fastest rate at most n·kv/m (JᵀJ's trace is n for unit rows), RK4 is
+# stable on the real axis to h·rate = 2.785, and at h = m/kv it measured +1.9 % at kv 130 and
+# +14 % at kv 200 (20 s step, PI): RK4 steps at most 2/n of m/kv (0.5 m/kv for four cables,
+# 72 % of its stability bound; ΔISE <= 0.002 % at the default). The implicit integrators are
+# stable at any step but their error grows with h: implicit −0.34 % at m/kv / 4 and
+# implicitfast (which drops the servo damping's cross terms on the two slide joints)
+# +0.76 % at m/kv / 10, so these take m/kv / 4 and m/kv / 16.
+SERVO_RESOLUTION = {"RK4": 2.0, "implicit": 0.25, "implicitfast": 1.0 / 16.0}  # RK4: times 1/n
+GRAVITY = 9.81  # m/s²
+
+
+def pair(text: str) -> tuple[float, float]:
+    """'X,Y' -> (x, y)."""
+    try:
+        x, y = (float(v) for v in str(text).replace(",", " ").split())
+    except ValueError:
+        raise ValueError(f"expected 'X,Y', got {text!r}") from None
+    return (x, y)
+
+
+def coords(text: str) -> tuple[float, ...]:
+    """'X,Y[,...]' -> a point in a motion's coordinates: 2, 3 or 6 numbers."""
+    try:
+        vals = tuple(float(v) for v in str(text).replace(",", " ").split())
+    except ValueError:
+        vals = ()
+    if len(vals) not in (2, 3, 6):
+        raise ValueError(f"expected 'X,Y' (or x,y,theta | x,y,z | x,y,z,rx,ry,rz), got {text!r}")
+    return vals
+
+
+def points(text: str) -> tuple[tuple[float, ...], ...]:
+    """'X,Y;X,Y;...' -> ((x, y), ...); each point may have 3 or 6 coordinates too."""
+    return tuple(coords(p) for p in str(text).split(";") if p.strip())
+
+
+def option(default, flag: str | None = None, help: str = "", *, parse: Callable | None = None,
+           choices: tuple[str, ...] | None = None, negate: bool = False, metavar: str | None = None,
+           repeat: bool = False):
+    """A dataclass field with the command-line flag that sets it. `negate`: a boolean
+    field set False by the flag (e.g. --no-video); `repeat`: the flag may be given several
+    times, each value parsed by `parse`, the field a tuple of them."""
+    meta = {"flag": flag, "help": help, "parse": parse, "choices": choices, "negate": negate, "metavar": metavar,
+            "repeat": repeat}
+    return field(default=default, metadata=meta)
+
+
+def check_choices(obj) -> None:
+    """Refuse a field outside the choices its `option` declares (the one place those values
+    are written), naming its flag."""
+    for f in fields(obj):
+        choices = f.metadata.get("choices")
+        v = getattr(obj, f.name)
+        if choices and v not in choices:
+            raise ConfigError(f"{f.metadata.get('flag') or f.name} must be one of {', '.join(choices)}, got {v!r}")
+
+
+def disturbance(text: str) -> tuple[float, float, float, float]:
+    """'T0,DURATION,FX,FY' -> a push of (FX, FY) N on the effector from T0 for DURATION s."""
+    try:
+        vals = tuple(float(v) for v in str(text).replace(",", " ").split())
+    except ValueError:
+        vals = ()
+    if len(vals) != 4:
+        raise ValueError(f"expected T0,DURATION,FX,FY (s, s, N, N), got {text!r}")
+    return vals
+
+
+def _json_offsets(text: str) -> tuple:
+    """'[[dx, dy], ...]' -> ((dx, dy), ...)."""
+
+    try:
+        v = json.loads(text)
+        out = tuple(tuple(float(x) for x in o) for o in v)
+    except (ValueError, TypeError, RecursionError):
+        raise ValueError(f"expected a JSON list of [dx, dy] (or [dx, dy, dz]) per anchor, got {text!r}") from None
+    return out
+
+
+def _pair_field(name: str, p) -> None:
+    if not isinstance(p, (tuple, list)) or len(p) != 2:
+        raise ConfigError(f"{name} must be an (x, y) pair")
+    for v in p:
+        check_number(name, v)
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Geometry and physics of the robot. The MJCF file holds the same defaults; the
+    physics plant writes these into the model through mujoco.MjSpec."""
+
+    # the robot: "cddr4" (the paper's, models/cddr4.xml), another library robot or a robot
+    # file; the fields left None take the robot's own values (its file's)
+    name: str = option("cddr4", "--robot", "the robot: a library name (models/robots: cddr4, kntu, tri3, suspended4, "
+                       "ipanema1) or a robot file FILE.toml", metavar="NAME|FILE.toml")
+    anchors: tuple | None = None  # cddr4: the paper's Table 2, (x, y) pairs; other robots: their file's (x, y, z)
+    mass: float | None = option(None, "--mass", "effector (platform) mass, kg (default: the robot's; cddr4 0.1)",
+                                parse=float, metavar="MASS")
+    kv: float | None = option(None, "--kv", "winch velocity-servo gain, N/(m/s) (default: the robot's; cddr4 100)",
+                              parse=float, metavar="KV")
+    force_limit: float | None = option(None, "--force-limit", "largest winch pull, N (default: the robot's t_max; "
+                                       "cddr4 50)", parse=float, metavar="FORCE_LIMIT")
+    timestep: float = option(0.001, "--timestep", "physics step, s")
+    integrator: str = option("RK4", "--integrator", "MuJoCo's integrator of the physics plant (it steps "
+                             "--timestep / physics_substeps, chosen to resolve the servos' time constant m/kv)",
+                             choices=INTEGRATORS)
+    substeps: int = option(0, "--substeps", "physics steps per --timestep (0: the fewest that resolve the servos' "
+                           "time constant m/kv; more is allowed, fewer is refused)")
+    anchor_margin: float = 0.02  # m, refuse points closer than this to an anchor
+    plane: str = option("horizontal", "--plane", "horizontal, or vertical: gravity 9.81 m/s² along -y in the robot's plane",
+                        choices=PLANES)
+    # t_min: CASPR's point-mass example holds 5 kg within [5, 50] N; scaled to this 0.1 kg
+    # tabletop effector, 0.5 N (the [0.5, 50] N band of a 0.2 kg tabletop robot)
+    pretension: float | None = option(None, "--pretension", "t_min, N: the least tension the distribution keeps in "
+                                      "every cable (0: pure velocity servos, version 0.1's plant; default: the robot's "
+                                      "t_min, cddr4 0.5)", parse=float, metavar="T_MIN")
+    t_max: float | None = option(None, "--t-max", "t_max, N: the most the distribution asks of a cable (<= "
+                                 "--force-limit; default: the robot's, cddr4 50)", parse=float, metavar="T_MAX")
+    tension_method: str = option("closed_form", "--tension-method", "tension distribution", choices=TENSION_METHODS)
+    winch: str = option("velocity", "--winch", "velocity servo on the cable rate, or intvelocity: the rate integrated "
+                        "into a length setpoint held by a stiffness", choices=WINCHES)
+    winch_kp: float = option(2000.0, "--winch-kp", "intvelocity winch stiffness, N/m (when --cable-stiffness is 0)")
+    cable_stiffness: float = option(0.0, "--cable-stiffness", "EA, N: elastic cables of stiffness EA/L0 "
+                                    "(with --winch intvelocity; 0: the winch stiffness alone)")
+    winch_armature: float = option(0.0, "--winch-armature", "winch inertia as tendon armature J/r², kg")
+    winch_friction: float = option(0.0, "--winch-friction", "winch dry friction (tendon frictionloss), N")
+    # m: where the plant's anchors really are, relative to `anchors` (which the controller
+    # uses); four (dx, dy) pairs (any robot: n offsets of its anchors' dimension), or () for none
+    anchor_offsets: tuple = option((), "--anchor-offsets", "where the plant's anchors really are, relative to the "
+                                   "ones the controller knows: a JSON list of (dx, dy[, dz]) per anchor, m",
+                                   parse=_json_offsets, metavar="'[[DX,DY],...]'")
+
+    def __post_init__(self) -> None:
+
+        rob = load_robot(self.name)
+        own = {"mass": rob.mass, "kv": rob.kv if rob.kv is not None else 100.0, "force_limit": rob.t_max,
+               "pretension": rob.t_min, "t_max": rob.t_max}
+        if self.anchors is None:
+            object.__setattr__(self, "anchors", PAPER_ANCHORS if self.name == DEFAULT_ROBOT else
+                               tuple(tuple(a[: 2 if rob.planar else 3]) for a in rob.anchors))
+        for k, v in own.items():
+            if getattr(self, k) is None:
+                object.__setattr__(self, k, v)
+        dim = 2 if rob.planar else 3
+        object.__setattr__(self, "anchors", tuple(tuple(a) for a in self.anchors))
+        if len(self.anchors) != rob.n or any(len(a) != dim for a in self.anchors):
+            raise ConfigError(f"anchors must be {rob.n} ({', '.join('xyz'[:dim])}) tuples for robot {rob.name}"
+                              if self.name != DEFAULT_ROBOT else "anchors must be four (x, y) pairs")
+        for i, a in enumerate(self.anchors):
+            for v in a:
+                check_number(f"anchor_{i + 1} coordinate", v)
+        if self.name != DEFAULT_ROBOT and self.plane != "horizontal":
+            raise ConfigError(f"--plane is the paper robot's; robot {rob.name} has its gravity in its file")
+        check_number("mass", self.mass, positive=True)
+        check_number("kv", self.kv, positive=True)
+        check_number("force_limit", self.force_limit, positive=True)
+        check_number("timestep", self.timestep, positive=True)
+        check_number("anchor_margin", self.anchor_margin, nonnegative=True)
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 0:
+            raise ConfigError(f"--substeps must be a whole number >= 0, got {self.substeps!r}")
+        if self.anchor_offsets and (len(self.anchor_offsets) != rob.n or any(len(o) != dim for o in self.anchor_offsets)):
+            raise ConfigError("anchor_offsets must be four (dx, dy) pairs" if self.name == DEFAULT_ROBOT else
+                              f"anchor_offsets must be {rob.n} ({', '.join('xyz'[:dim])}) offsets for robot {rob.name}")
+        for o in self.anchor_offsets:
+            for v in o:
+                check_number("anchor offset", v)
+        check_choices(self)  # --plane, --tension-method, --integrator, --winch
+        check_number("--pretension", self.pretension, nonnegative=True)
+        check_number("--t-max", self.t_max, positive=True)
+        for n in ("winch_kp", "cable_stiffness", "winch_armature", "winch_friction"):
+            check_number("--" + n.replace("_", "-"), getattr(self, n), nonnegative=True)
+        if self.pretension > 0 and not self.pretension < self.t_high:
+            raise ConfigError(f"--pretension ({self.pretension:g} N) must be below --t-max and --force-limit "
+                              f"({self.t_high:g} N)")
+        if self.cable_stiffness > 0 and self.winch != "intvelocity":
+            raise ConfigError("--cable-stiffness needs --winch intvelocity: the elastic cable is the spring between "
+                              "the winch's paid-out length and the cable's length")
+        if self.winch == "intvelocity" and self.winch_kp <= 0 and self.cable_stiffness <= 0:
+            raise ConfigError("--winch intvelocity needs --winch-kp > 0 or --cable-stiffness > 0")
+        if self.plane == "vertical" and self.pretension <= 0:
+            raise ConfigError("--plane vertical needs --pretension > 0: pure velocity servos cannot hold the effector "
+                              "against gravity")
+
+    @property
+    def plant_anchors(self) -> tuple[tuple[float, ...], ...]:
+        """The anchors the plant has: nominal plus the offsets the controller does not know."""
+        if not self.anchor_offsets:
+            return self.anchors
+        return tuple(tuple(x + d for x, d in zip(a, o)) for a, o in zip(self.anchors, self.anchor_offsets))
+
+    @property
+    def paper_robot(self) -> bool:
+        """Whether this is the paper's robot (models/cddr4.xml, the 2-D video path)."""
+
+        return self.name == DEFAULT_ROBOT
+
+    @property
+    def geometry(self):
+        """The robot the controller knows (robot.Robot): its file with these anchors, mass,
+        tension band and, for the paper's robot, the plane's gravity."""
+        return self._geometry(self.anchors)
+
+    @property
+    def plant_geometry(self):
+        """The robot the plant is: the nominal one with the anchor offsets applied."""
+        return self._geometry(self.plant_anchors)
+
+    def _geometry(self, anchors):
+
+        rob = load_robot(self.name)
+        a3 = tuple(tuple(a) + (0.0,) * (3 - len(a)) for a in anchors)
+        g = (0.0, -GRAVITY, 0.0) if self.plane == "vertical" else rob.gravity
+        bounds = rob.bounds if rob.bounds_given else default_bounds(a3, rob.npos)
+        return dc.replace(rob, anchors=a3, mass=self.mass, t_min=self.pretension, t_max=self.t_high, gravity=g,
+                          bounds=bounds)
+
+    @property
+    def servo_time_constant(self) -> float:
+        """m/kv, s: the winch servos' time constant on the effector (a rigid platform: its
+        effective mass, robot.Robot.effective_mass)."""
+        if self.paper_robot:
+            return self.mass / self.kv
+        return self.geometry.effective_mass / self.kv
+
+    @property
+    def physics_substeps(self) -> int:
+        """Physics steps per record step (--timestep): --substeps when given, else the
+        fewest that resolve the servos (`resolving_substeps`)."""
+        return self.substeps if self.substeps > 0 else self.resolving_substeps
+
+    @property
+    def resolving_substeps(self) -> int:
+        """The fewest physics steps per record step that resolve the servos for the
+        integrator (SERVO_RESOLUTION) and, with intvelocity winches, their stiffness (20
+        steps a period of sqrt(m/k))."""
+
+        n = len(self.anchors)
+        h = SERVO_RESOLUTION[self.integrator] * self.servo_time_constant
+        if self.integrator == "RK4":
+            h /= n
+        if self.winch == "intvelocity":
+            k = max(self.winch_kp, self.cable_stiffness / 0.05)  # EA/L0 with L0 >= 5 cm
+            h = min(h, 2 * math.pi * math.sqrt(self.mass / k) / 20)
+        return max(1, math.ceil(self.timestep / h * (1 - 1e-12)))
+
+    @property
+    def physics_step(self) -> float:
+        """The physics plant's step, s: --timestep / physics_substeps."""
+        return self.timestep / self.physics_substeps
+
+    @property
+    def t_high(self) -> float:
+        """The upper tension bound in force: --t-max, or the winch force limit if lower."""
+        return min(self.t_max, self.force_limit)
+
+    @property
+    def gravity(self) -> tuple[float, float]:
+        """In-plane gravity, m/s²."""
+        return (0.0, -GRAVITY) if self.plane == "vertical" else (0.0, 0.0)
+
+    @property
+    def taut(self) -> bool:
+        """Whether the physics plant adds a tension feed-forward (pretension > 0)."""
+        return self.pretension > 0
+
+
+@dataclass(frozen=True)
+class TimingConfig:
+    """How the discrete controller is sampled: the paper's Simulink setup read as Ts = 0.1 s
+    with a zero-order hold on the command."""
+
+    ts: float = option(0.1, "--ts", "controller sample period, s (a whole multiple of --timestep)")
+
+    def __post_init__(self) -> None:
+        check_number("ts", self.ts, positive=True)
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """The reference: `kind` names a registered reference, `params` is its own Params
+    (the registered default when left None)."""
+
+    kind: str = DEFAULT_SCENARIO
+    duration: float = option(110.0, "--duration", "simulated time, s (rounded to whole sample periods)")
+    # None: the robot's home pose (the paper's robot: (0, 0))
+    start: tuple | None = option(None, "--start", "initial pose in the robot's coordinates, m and rad (default: the "
+                                 "robot's home; cddr4 0,0)", parse=coords, metavar="X,Y[,...]")
+    params: Any = None
+    # None: the reference's own default pushes (the disturbance scenario has one), else none
+    disturbances: tuple | None = option(None, "--disturbance", "a push on the effector, T0,DURATION,FX,FY in s, s, N, N "
+                                        "(repeatable; plants with forces)", parse=disturbance, metavar="T0,DUR,FX,FY",
+                                        repeat=True)
+    sensor_noise: float = option(0.0, "--sensor-noise", "std of the measured position, m (seeded by --seed)")
+    delay: int = option(0, "--delay", "measurement delay, whole samples")
+    seed: int = option(0, "--seed", "seed of the sensor noise")
+
+    def __post_init__(self) -> None:
+        check_number("duration", self.duration, positive=True)
+        if self.start is not None:
+            if not isinstance(self.start, (tuple, list)) or len(self.start) not in (2, 3, 6):
+                raise ConfigError("start must have 2, 3 or 6 coordinates (x,y | x,y,theta | x,y,z | x,y,z,rx,ry,rz)")
+            for v in self.start:
+                check_number("start", v)
+            object.__setattr__(self, "start", tuple(float(v) for v in self.start))
+        check_number("--sensor-noise", self.sensor_noise, nonnegative=True)
+        if isinstance(self.delay, bool) or not isinstance(self.delay, int) or self.delay < 0:
+            raise ConfigError(f"--delay must be a whole number of samples >= 0, got {self.delay!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"--seed must be a whole number >= 0, got {self.seed!r}")
+        name = registry.references.resolve(self.kind)
+        if self.disturbances is None:
+            object.__setattr__(self, "disturbances", tuple(getattr(registry.references.get(name), "disturbances", ())))
+        pushes = tuple(tuple(float(v) for v in d) for d in self.disturbances)
+        for d in pushes:
+            if len(d) != 4:
+                raise ConfigError("every disturbance is T0,DURATION,FX,FY")
+            for v in d:
+                check_number("--disturbance value", v)
+            if d[0] < 0 or d[1] <= 0:
+                raise ConfigError(f"--disturbance {','.join(f'{v:g}' for v in d)}: T0 must be >= 0 and DURATION > 0")
+        object.__setattr__(self, "disturbances", pushes)
+        if self.params is None:
+            object.__setattr__(self, "params", registry.references.default_params(name))
+        elif isinstance(self.params, dict):
+            object.__setattr__(self, "params", registry.references.make_params(name, self.params))
+
+    @property
+    def name(self) -> str:
+        """The registered name of the reference (what metrics.json calls the scenario)."""
+        return registry.references.resolve(self.kind)
+
+
+@dataclass(frozen=True)
+class VideoConfig:
+    enabled: bool = option(True, "--no-video", "skip the video", negate=True)
+    fps: int = option(30, "--fps", "video frames per second")
+    speed: float = option(1.0, "--speed", "video playback speed-up")
+    width: int = 640  # --size WxH sets width and height
+    height: int = 480
+    per_controller: bool = option(False, "--video-per-controller", "also write video_<controller>.mp4")
+    layout: str = option("overlay", "--video-layout", "overlay: every controller in one scene; grid: one panel each",
+                         choices=("overlay", "grid"))
+    renderer: str = option("raster", "--video-renderer",
+                           "raster: MuJoCo renders the static scene once, the moving parts are drawn on it "
+                           "(fast); mujoco: MuJoCo renders every frame", choices=("raster", "mujoco"))
+    trail_seconds: float = 3.0
+    crf: int = 23
+    preset: str = "superfast"
+
+    def __post_init__(self) -> None:
+        if isinstance(self.fps, bool) or not isinstance(self.fps, int) or self.fps <= 0:
+            raise ConfigError(f"fps must be a positive integer, got {self.fps!r}")
+        check_number("video speed", self.speed, positive=True)
+        check_choices(self)  # --video-layout, --video-renderer
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 16 or v > 1920 or v % 2:
+                raise ConfigError(f"video {name} must be an even integer in 16..1920, got {v!r}")
+
+
+@dataclass(frozen=True)
+class OutputConfig:
+    video: VideoConfig = field(default_factory=VideoConfig)
+    figures: bool = option(True, "--no-figures", "skip the PNG figures", negate=True)
+    dense_every: int = option(10, "--dense-every", "keep every Nth physics step in trajectories.npz")
+
+    def __post_init__(self) -> None:
+        if isinstance(self.dense_every, bool) or not isinstance(self.dense_every, int) or self.dense_every < 1:
+            raise ConfigError(f"--dense-every must be a positive integer, got {self.dense_every!r}")
+
+
+def _params_map(reg: registry.Registry, names: tuple[str, ...], given) -> dict:
+    given = dict(given or {})
+    out = {}
+    for n in names:
+        p = given.pop(n, None)
+        if p is None:
+            p = reg.default_params(n)
+        elif isinstance(p, dict):
+            p = reg.make_params(n, p)
+        out[n] = p
+    if given:
+        raise ConfigError(f"parameters given for {', '.join(sorted(given))}, which is not a chosen {reg.kind}")
+    return out
+
+
+def robot_reference_defaults(robot: str, reference: str) -> dict:
+    """The reference parameters a robot file gives (its [scenarios.NAME] table), as tuples."""
+
+    def tup(x):
+        return tuple(tup(v) for v in x) if isinstance(x, list) else x
+
+    rob = load_robot(robot)
+    if reference in rob.scenarios:
+        return {k: tup(v) for k, v in rob.scenarios[reference].items()}
+    if robot == "cddr4":  # the paper's robot: the references' own defaults
+        return {}
+    lo, hi = (np.asarray(b, dtype=float)[:2] for b in rob.bounds)
+    half, home = (hi - lo) / 2, np.asarray(rob.home, dtype=float)[:2]
+    if reference in ("step", "disturbance"):  # a file without its own: sized to the robot's bounds
+        return {"target": tuple(float(v) for v in home + (0.25 * half[0], -0.25 * half[1]))}
+    if reference == "square":
+        return {"side": float(0.5 * min(half)), "center": tuple(float(v) for v in home)}
+    return {}
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything needed to rerun: written to config.json in every run directory.
+    `controllers` and `plants` are registered names or user classes (file.py:Class,
+    package.module:Class); `controller_params` and `plant_params` map each one's
+    registered name to its Params (registered defaults for those left out)."""
+
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    timing: TimingConfig = field(default_factory=TimingConfig)
+    output: OutputConfig = field(default_factory=OutputConfig)
+    controllers: tuple[str, ...] = DEFAULT_CONTROLLERS
+    plants: tuple[str, ...] = DEFAULT_PLANTS
+    controller_params: dict = field(default_factory=dict)
+    plant_params: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.controllers:
+            raise ConfigError("choose at least one controller")
+        if not self.plants:
+            raise ConfigError("choose at least one plant")
+        geo = self.robot.geometry
+        start = self.scenario.start
+        if start is None:
+            object.__setattr__(self, "scenario", dataclasses.replace(self.scenario, start=tuple(geo.home)))
+        elif len(start) != geo.m:
+            if not (len(start) == 2 and geo.m > 2):
+                raise ConfigError(f"--start has {len(start)} coordinates; robot {geo.name} has {geo.m} "
+                                  f"({','.join(geo.coords)})")
+            object.__setattr__(self, "scenario", dataclasses.replace(self.scenario, start=tuple(start) +
+                                                                     tuple(geo.home[2:])))
+        cn = tuple(registry.controllers.resolve(c) for c in self.controllers)
+        pn = tuple(registry.plants.resolve(p) for p in self.plants)
+        if len(set(cn)) != len(cn):
+            raise ConfigError("a controller is named twice")
+        if len(set(pn)) != len(pn):
+            raise ConfigError("a plant is named twice")
+        object.__setattr__(self, "controller_params", _params_map(registry.controllers, cn, self.controller_params))
+        object.__setattr__(self, "plant_params", _params_map(registry.plants, pn, self.plant_params))
+        steps = self.timing.ts / self.robot.timestep
+        if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
+            raise ConfigError(
+                f"ts ({self.timing.ts:g} s) must be a whole multiple of the physics step "
+                f"({self.robot.timestep:g} s)"
+            )
+        if self.scenario.duration < self.timing.ts * (1 - 1e-9):
+            raise ConfigError(
+                f"duration ({self.scenario.duration:g} s) must be at least one sample period ts ({self.timing.ts:g} s)"
+            )
+
+    @property
+    def controller_names(self) -> tuple[str, ...]:
+        return tuple(self.controller_params)
+
+    @property
+    def plant_names(self) -> tuple[str, ...]:
+        return tuple(self.plant_params)
+
+    @property
+    def steps_per_sample(self) -> int:
+        return int(round(self.timing.ts / self.robot.timestep))
+
+    @property
+    def n_samples(self) -> int:
+        return int(round(self.scenario.duration / self.timing.ts))
+
+    def params_of(self, controller: str):
+        return self.controller_params[registry.controllers.resolve(controller)]
+
+    def replace_params(self, controller: str, **changes) -> "RunConfig":
+        """A copy with some of one controller's parameters changed."""
+        name = registry.controllers.resolve(controller)
+        new = dict(self.controller_params)
+        new[name] = dataclasses.replace(new[name], **changes)
+        return dataclasses.replace(self, controller_params=new)
+
+    def with_all_params(self, **changes) -> "RunConfig":
+        """A copy with each named field changed in every controller whose Params has it."""
+        new = {}
+        for n, p in self.controller_params.items():
+            fields = {f.name for f in dataclasses.fields(p)} if p is not None else set()
+            mine = {k: v for k, v in changes.items() if k in fields}
+            new[n] = dataclasses.replace(p, **mine) if mine else p
+        return dataclasses.replace(self, controller_params=new)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> "RunConfig":
+        """Inverse of to_dict; also reads round 1's layout (`gains`, top-level video)."""
+        d = _migrate(dict(d))
+
+        def tup(x):
+            if isinstance(x, list):
+                return tuple(tup(v) for v in x)
+            if isinstance(x, dict):
+                return {k: tup(v) for k, v in x.items()}
+            return x
+
+        sc = tup(d.get("scenario", {}))
+        out = tup(d.get("output", {}))
+        video = VideoConfig(**out.pop("video", {}))
+        return cls(
+            scenario=ScenarioConfig(**sc),
+            robot=RobotConfig(**tup(d.get("robot", {}))),
+            timing=TimingConfig(**tup(d.get("timing", {}))),
+            output=OutputConfig(video=video, **out),
+            controllers=tup(d.get("controllers", DEFAULT_CONTROLLERS)),
+            plants=tup(d.get("plants", DEFAULT_PLANTS)),
+            controller_params=tup(d.get("controller_params", {})),
+            plant_params=tup(d.get("plant_params", {})),
+        )
+
+
+def _migrate(d: dict) -> dict:
+    """Round 1 wrote one shared `gains` block, scenario fields flat, the integral rule and
+    RK45 tolerances under timing, and video/figures/dense_every at the top level."""
+    if "gains" not in d:
+        return d
+    g = d.pop("gains")
+    timing = dict(d.get("timing", {}))
+    rule = timing.pop("integral_rule", "forward")
+    kin = {k: timing.pop(k) for k in ("rtol", "atol") if k in timing}
+    d["timing"] = timing
+    share = {"lam": g["lam"], "k1": g["k1"], "delta": g["delta"], "integral_rule": rule}
+    per = {"pi": {"kp": g["kp"], "ki": g["ki"], "integral_rule": rule},
+           "smc": {**share, "switch": g["smc_switch"]},
+           "fuzzy_smc": {**share, "law": g["fuzzy_law"], "backend": g["fuzzy_backend"], "output_points": g["fuzzy_output_points"]}}
+    d["controller_params"] = {c: per[c] for c in d.get("controllers", DEFAULT_CONTROLLERS) if c in per}
+    if kin and "kinematic" in d.get("plants", DEFAULT_PLANTS):
+        d["plant_params"] = {"kinematic": kin}
+    sc = dict(d.get("scenario", {}))
+    kind = sc.get("kind", DEFAULT_SCENARIO)
+    own = {"step": ("target",), "square": ("side", "center", "direction"), "waypoints": ("waypoints", "speed")}
+    flat = {k: sc.pop(k) for k in ("target", "side", "center", "direction", "waypoints", "speed") if k in sc}
+    rename = {"waypoints": "points", "speed": "path_speed"}
+    sc["params"] = {rename.get(k, k): v for k, v in flat.items() if k in own.get(kind, ())}
+    d["scenario"] = sc
+    d["output"] = {"video": d.pop("video", {}), "figures": d.pop("figures", True), "dense_every": d.pop("dense_every", 10)}
+    d["robot"] = {"pretension": 0.0, **d.get("robot", {})}  # round 1's plant had no tension distribution
+    return d

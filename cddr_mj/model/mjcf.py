@@ -1,0 +1,225 @@
+"""The MJCF model, varied from Python through mujoco.MjSpec (never by editing XML text)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pathlib import Path
+
+from cddr_mj.model.config import RobotConfig
+from cddr_mj.model.robot import models_dir, rotvec_to_quat
+
+
+MODELS_DIR = models_dir()
+SCENE_XML = MODELS_DIR / "scene.xml"
+ROBOT_XML = MODELS_DIR / "cddr4.xml"
+
+N_CABLES = 4
+
+
+def load_spec(path: Path = SCENE_XML):
+    import mujoco
+
+    return mujoco.MjSpec.from_file(str(path))
+
+
+def cable_stiffness(robot: RobotConfig, lengths) -> list[float]:
+    """Per cable, the intvelocity winch's stiffness, N/m: EA/L0 for elastic cables (L0 the
+    cable's length at the start pose), else the winch stiffness."""
+    if robot.cable_stiffness > 0:
+        return [robot.cable_stiffness / float(l) for l in lengths]
+    return [robot.winch_kp] * len(lengths)
+
+
+def apply_robot(spec, robot: RobotConfig, start=(0.0, 0.0)):
+    """Write the robot's anchors, mass, servo gain, force limit, timestep, plane (gravity),
+    winch kind, armature and friction into `spec`. `start`: the pose the cables' rest
+    lengths refer to (elastic cables)."""
+
+    import mujoco
+
+    spec.option.timestep = robot.physics_step
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{robot.integrator.upper()}")
+    if robot.plane == "vertical":  # the plane's second axis points up: gravity along -y
+        spec.option.gravity = [0.0, robot.gravity[1], 0.0]
+    anchors = robot.plant_anchors
+    for i, (x, y) in enumerate(anchors, start=1):
+        spec.site(f"anchor_{i}").pos = [x, y, 0.0]
+        x2, y2 = anchors[i % N_CABLES]
+        spec.geom(f"frame_{i}").fromto = [x, y, 0.0, x2, y2, 0.0]
+    spec.geom("effector").mass = robot.mass
+    lengths = np.hypot(*(np.asarray(start, dtype=float) - np.asarray(anchors, dtype=float)).T)
+    kp = cable_stiffness(robot, lengths)
+    for i in range(1, N_CABLES + 1):
+        act = spec.actuator(f"winch_{i}")
+        if robot.winch == "intvelocity":
+            # ctrl (a rate) integrates into a paid-out length; force kp (act - L) - kv Ldot
+            act.set_to_intvelocity(kp=kp[i - 1], kv=robot.kv)
+            act.actlimited = True
+            act.actrange = [0.0, 4.0 * float(lengths.max()) + 1.0]
+        else:
+            gain = list(act.gainprm)
+            bias = list(act.biasprm)
+            gain[0] = robot.kv
+            bias[2] = -robot.kv
+            act.gainprm = gain
+            act.biasprm = bias
+        act.forcelimited = True
+        act.forcerange = [-robot.force_limit, 0.0]
+        if robot.winch_armature or robot.winch_friction:
+            cable = spec.tendon(f"cable_{i}")
+            cable.armature = robot.winch_armature
+            cable.frictionloss = robot.winch_friction
+    return spec
+
+
+def build_model(robot: RobotConfig | None = None, path: Path = SCENE_XML, start=None, offscreen=None):
+    """Compile the scene with `robot`'s parameters (the paper's robot: models/scene.xml;
+    any other: `robot_spec`); returns an MjModel. `offscreen` (w, h): an offscreen buffer at
+    least that large (video frames)."""
+    robot = robot or RobotConfig()
+    if robot.paper_robot:
+        spec = apply_robot(load_spec(path), robot, (0.0, 0.0) if start is None else start)
+    else:
+        spec = robot_spec(robot, start)
+    if offscreen is not None:
+        g = spec.visual.global_
+        g.offwidth, g.offheight = max(g.offwidth, int(offscreen[0])), max(g.offheight, int(offscreen[1]))
+    return spec.compile()
+
+
+def _look_at(eye, target, up=(0.0, 0.0, 1.0)) -> list[float]:
+    """A camera's xyaxes looking from `eye` at `target` (MuJoCo cameras look along −z)."""
+
+    f = np.asarray(target, dtype=float) - np.asarray(eye, dtype=float)
+    f /= np.linalg.norm(f)
+    x = np.cross(f, up)
+    x /= np.linalg.norm(x)
+    y = np.cross(x, f)
+    return [*x.tolist(), *y.tolist()]
+
+
+def robot_spec(robot: RobotConfig, start=None):
+    """The MJCF of any robot file, generated with MjSpec: anchor sites, a frame, the platform
+    body (its joints for the motion, mass and inertia, attachment sites), one spatial tendon
+    and one winch (velocity servo, or intvelocity) per cable, force sensors, a floor, a
+    light and cameras fitted to the frame ("top" straight down; "view", spatial robots, from
+    the side). `start`: the pose the elastic cables' rest lengths refer to."""
+    import mujoco
+
+    geo = robot.plant_geometry
+    A, B = geo.A, geo.B
+    lo, hi = A.min(axis=0), A.max(axis=0)
+    if not geo.planar:  # the box the platform moves in: the anchors' and the robot's bounds
+        lo, hi = np.minimum(lo, geo.bounds[0]), np.maximum(hi, geo.bounds[1])
+    centre = (lo + hi) / 2
+    size = float(np.max(hi[:2] - lo[:2]))
+    r = 0.012 * size / 0.7  # the paper robot's sizes, scaled to the frame
+    spec = mujoco.MjSpec()
+    spec.modelname = geo.name
+    spec.compiler.degree = False
+    spec.option.timestep = robot.physics_step
+    spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{robot.integrator.upper()}")
+    spec.option.gravity = list(geo.gravity)
+    spec.visual.quality.offsamples = 0
+    spec.visual.quality.shadowsize = 0
+    spec.visual.global_.offwidth, spec.visual.global_.offheight = 1280, 960
+    spec.visual.headlight.diffuse = [0.4, 0.4, 0.4]
+    spec.visual.headlight.ambient = [0.3, 0.3, 0.3]
+    spec.visual.headlight.specular = [0.0, 0.0, 0.0]
+    spec.add_texture(name="sky", type=mujoco.mjtTexture.mjTEXTURE_SKYBOX, builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+                     rgb1=[0.98, 0.98, 0.97], rgb2=[0.85, 0.87, 0.9], width=64, height=64)
+    spec.stat.center = centre.tolist()
+    spec.stat.extent = size
+    w = spec.worldbody
+    floor_z = (lo[2] - 0.05 * size) if not geo.planar else -0.03 * size / 0.7
+    w.add_light(name="top", pos=[centre[0], centre[1], hi[2] + 2 * size], dir=[0, 0, -1], type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+                castshadow=False, diffuse=[0.3, 0.3, 0.3], specular=[0, 0, 0])
+    w.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[1.5 * size, 1.5 * size, 0.1 * size],
+               pos=[centre[0], centre[1], floor_z], rgba=[0.94, 0.94, 0.92, 1], contype=0, conaffinity=0)
+    for i, a in enumerate(A, start=1):
+        w.add_site(name=f"anchor_{i}", pos=a.tolist(), size=[r, r, r], rgba=[0.75, 0.15, 0.15, 1],
+                   type=mujoco.mjtGeom.mjGEOM_SPHERE, group=2)
+    frame = {"rgba": [0.45, 0.45, 0.5, 1], "contype": 0, "conaffinity": 0, "group": 2,
+             "type": mujoco.mjtGeom.mjGEOM_CAPSULE, "size": [r / 3, 0, 0]}
+    if geo.planar:  # the polygon through the anchors, by angle about their centre
+        order = np.argsort(np.arctan2(A[:, 1] - centre[1], A[:, 0] - centre[0]))
+        for k, (i, j) in enumerate(zip(order, np.roll(order, -1)), start=1):
+            if np.linalg.norm(A[i] - A[j]) > 1e-9:
+                w.add_geom(name=f"frame_{k}", fromto=[*A[i], *A[j]], **frame)
+    else:  # the anchors' box: its 12 edges
+        c = [np.array([x, y, z]) for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+        k = 0
+        for i in range(8):
+            for j in range(i + 1, 8):
+                if int(np.sum(np.abs(c[i] - c[j]) > 1e-9)) == 1:
+                    k += 1
+                    w.add_geom(name=f"frame_{k}", fromto=[*c[i], *c[j]], **frame)
+    body = w.add_body(name="platform")
+    axes = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}
+    if geo.motion == "spatial_rigid":
+        body.add_freejoint(name="pose")
+    else:
+        for c_ in geo.coords[: geo.npos]:
+            body.add_joint(name=c_, type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axes[c_])
+        if geo.motion == "planar_rigid":
+            body.add_joint(name="theta", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1])
+    body.explicitinertial = True
+    body.mass = geo.mass
+    if geo.rigid:
+        body.inertia = list(geo.inertia) * 3 if len(geo.inertia) == 1 else list(geo.inertia)
+    else:
+        body.inertia = [0.4 * geo.mass * r * r] * 3
+    vis = {"contype": 0, "conaffinity": 0, "group": 1, "rgba": [0.1, 0.35, 0.8, 1], "mass": 0.0}
+    if geo.rigid:
+        half = np.maximum(np.abs(B).max(axis=0), r)
+        if geo.planar:
+            half[2] = r
+        body.add_geom(name="platform", type=mujoco.mjtGeom.mjGEOM_BOX, size=np.maximum(half, 2 * r).tolist(), **vis)
+    else:
+        body.add_geom(name="platform", type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[1.25 * r, 0, 0], **vis)
+    for i, b in enumerate(B, start=1):
+        body.add_site(name=f"attach_{i}", pos=b.tolist(), size=[r / 3, r / 3, r / 3], group=3)
+    p0 = np.asarray(geo.home if start is None else start, dtype=float)
+    lengths = geo.lengths(p0)
+    kp = cable_stiffness(robot, lengths)
+    for i in range(1, geo.n + 1):
+        t = spec.add_tendon(name=f"cable_{i}", width=r / 4, rgba=[0.9, 0.55, 0.1, 1])
+        t.wrap_site(f"anchor_{i}")
+        t.wrap_site(f"attach_{i}")
+        if robot.winch_armature or robot.winch_friction:
+            t.armature = robot.winch_armature
+            t.frictionloss = robot.winch_friction
+        act = spec.add_actuator(name=f"winch_{i}", target=f"cable_{i}", trntype=mujoco.mjtTrn.mjTRN_TENDON)
+        if robot.winch == "intvelocity":
+            act.set_to_intvelocity(kp=kp[i - 1], kv=robot.kv)
+            act.actlimited = True
+            act.actrange = [0.0, 4.0 * float(lengths.max()) + 1.0]
+        else:
+            act.set_to_velocity(kv=robot.kv)
+        act.forcelimited = True
+        act.forcerange = [-robot.force_limit, 0.0]
+    for i in range(1, geo.n + 1):
+        spec.add_sensor(name=f"force_{i}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                        objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"winch_{i}")
+    fovy = 30.0
+    if geo.planar:
+        half_view = 1.15 * max((hi[0] - lo[0]) / 2 / (4 / 3), (hi[1] - lo[1]) / 2)
+        h = half_view / np.tan(np.radians(fovy / 2))
+        w.add_camera(name="top", pos=[centre[0], centre[1], h], xyaxes=[1, 0, 0, 0, 1, 0], fovy=fovy)
+    else:
+        rad = 0.5 * float(np.linalg.norm(hi - lo))
+        eye = centre + np.array([0.55, -1.0, 0.55]) / np.linalg.norm([0.55, -1.0, 0.55]) * 1.1 * rad / np.sin(
+            np.radians(fovy / 2))
+        w.add_camera(name="view", pos=eye.tolist(), xyaxes=_look_at(eye, centre), fovy=fovy)
+        h = 1.15 * max(hi[0] - lo[0], hi[1] - lo[1]) / 2 / np.tan(np.radians(fovy / 2))
+        w.add_camera(name="top", pos=[centre[0], centre[1], hi[2] + h], xyaxes=[1, 0, 0, 0, 1, 0], fovy=fovy)
+    return spec
+
+
+def pose_to_qpos(geo, pose):
+    """MuJoCo's qpos of the generated model for a pose (a free joint: position, quaternion)."""
+
+    pose = np.asarray(pose, dtype=float)
+    if geo.motion == "spatial_rigid":
+        return np.concatenate([pose[..., :3], rotvec_to_quat(pose[..., 3:6])], axis=-1)
+    return pose

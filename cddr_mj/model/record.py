@@ -1,0 +1,54 @@
+"""The record of one closed-loop run: what the loop wrote, nothing computed from it."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from cddr_mj.model.robot import pose_error
+
+SAMPLE_FIELDS = ("t", "position", "reference", "reference_rate", "error", "integral", "command", "rates_cmd")
+OPTIONAL_SAMPLE_FIELDS = ("tension_setpoint", "measured")
+DENSE_FIELDS = ("t_dense", "position_dense", "reference_dense", "lengths_dense", "rates_dense", "tension_dense")
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """Sample arrays have n rows (t_k = k Ts, k < n); dense arrays have n * Ts / dt + 1 rows
+    on the physics-step grid (or every `dense_every`-th of them, when read back)."""
+
+    plant: str
+    controller: str
+    ts: float
+    dt: float
+    t: np.ndarray  # (n,)
+    position: np.ndarray  # (n, 2) P at the samples
+    reference: np.ndarray  # (n, 2) Pd
+    reference_rate: np.ndarray  # (n, 2) Pd_dot
+    error: np.ndarray  # (n, 2)
+    integral: np.ndarray  # (n, 2) the ∫e the controller used (NaN: it reports none)
+    command: np.ndarray  # (n, 2) task-space v
+    rates_cmd: np.ndarray  # (n, 4) commanded cable rates Ldot = J(P_k) v
+    t_dense: np.ndarray  # (M,)
+    position_dense: np.ndarray  # (M, 2)
+    reference_dense: np.ndarray  # (M, 2)
+    lengths_dense: np.ndarray  # (M, 4)
+    rates_dense: np.ndarray  # (M, 4) actual cable rates
+    tension_dense: np.ndarray | None  # (M, 4), plants with forces only
+    t_min: float = 0.0  # N, the tension band the plant kept (0: no tension distribution)
+    t_max: float = 0.0
+    infeasible_samples: int = 0  # samples whose tension distribution was infeasible
+    tension_setpoint: np.ndarray | None = None  # (n, 4) t_des per sample, taut plants only
+    disturbances: tuple = ()  # pushes (t0, duration, fx, fy) applied to the effector
+    measured: np.ndarray | None = None  # (n, 2) the position the controller saw, when noise or delay
+    # the robot's coordinates (the paper's robot: x, y; the arrays above then have m columns
+    # for the pose and n for the cables) and its motion (robot.MOTIONS)
+    coords: tuple = ("x", "y")
+    motion: str = "planar_point"
+
+    @property
+    def error_dense(self) -> np.ndarray:
+        if self.motion in ("planar_point", "spatial_point"):
+            return self.reference_dense - self.position_dense
+
+        return pose_error(self.motion, self.reference_dense, self.position_dense)

@@ -1,0 +1,460 @@
+"""Any cable robot: the robot file (TOML), the library in models/robots/, and the maths of
+any motion and any number of cables. Pure numpy, vectorised over leading pose dimensions.
+
+A pose has the motion's coordinates: planar_point (x, y), planar_rigid (x, y, theta),
+spatial_point (x, y, z), spatial_rigid (x, y, z, rx, ry, rz) with (rx, ry, rz) a rotation
+vector, rad. Velocities are twists in the same coordinates, except that a spatial rigid
+body's angular part is its angular velocity ω in the world frame (for planar bodies
+theta_dot is ω_z). Cable i runs from anchor a_i (world frame) to attachment b_i (platform
+frame): L_i = |a_i − p − R b_i|. With u_i the unit vector from the attachment toward the
+anchor, the cables exert W t on the platform, W (m × n) with columns (u_i, (R b_i) × u_i)
+restricted to the motion's coordinates, and L̇ = J ẋ with J = −Wᵀ.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cached_property, lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from cddr_mj.model import kinematics as kin
+
+from cddr_mj.model import tension
+from cddr_mj.core.documents import read_document
+from cddr_mj.core.errors import ConfigError, check_number
+
+MOTIONS: dict[str, tuple[str, ...]] = {
+    "planar_point": ("x", "y"),
+    "planar_rigid": ("x", "y", "theta"),
+    "spatial_point": ("x", "y", "z"),
+    "spatial_rigid": ("x", "y", "z", "rx", "ry", "rz"),
+}
+# rows of the full 6-D wrench (fx, fy, fz, mx, my, mz) each motion keeps
+_ROWS = {"planar_point": (0, 1), "planar_rigid": (0, 1, 5), "spatial_point": (0, 1, 2),
+         "spatial_rigid": (0, 1, 2, 3, 4, 5)}
+DEFAULT_ROBOT = "cddr4"
+ROBOT_KEYS = {"name", "source", "motion", "mass", "inertia", "gravity", "t_min", "t_max", "kv", "home", "bounds",
+              "cables", "scenarios"}
+
+
+def models_dir() -> Path:
+    """The MJCF files and the robot library: inside the installed package (the wheel ships
+    the repository's top-level models/ as cddr_mj/models/, see pyproject.toml), or the
+    checkout's models/."""
+    package = Path(__file__).resolve().parents[1]
+    for d in (package / "models", package.parent / "models"):
+        if (d / "scene.xml").is_file() and (d / "robots").is_dir():
+            return d
+    raise FileNotFoundError(f"models/ (scene.xml, robots/) is neither in {package} nor in {package.parent}; "
+                            "reinstall cddr_mj")
+
+
+def robots_dir() -> Path:
+    """The robot library (models/robots/*.toml)."""
+    return models_dir() / "robots"
+
+
+def library() -> tuple[str, ...]:
+    """The names of the library's robots."""
+    return tuple(sorted(p.stem for p in robots_dir().glob("*.toml")))
+
+
+def _vec(name: str, v, size: int | tuple[int, ...]) -> tuple[float, ...]:
+    sizes = (size,) if isinstance(size, int) else size
+    if not isinstance(v, (list, tuple)) or len(v) not in sizes:
+        raise ConfigError(f"{name} must be a list of {' or '.join(map(str, sizes))} numbers, got {v!r}")
+    for x in v:
+        check_number(name, x)
+    return tuple(float(x) for x in v)
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A cable robot as its file describes it (SI units)."""
+
+    name: str
+    motion: str
+    mass: float
+    anchors: tuple  # (n, 3) world frame
+    attachments: tuple  # (n, 3) platform frame
+    inertia: tuple = ()  # planar_rigid (Izz,), spatial_rigid (Ixx, Iyy, Izz), about the centre of mass
+    gravity: tuple = (0.0, 0.0, 0.0)
+    t_min: float = 0.5
+    t_max: float = 50.0
+    kv: float | None = None  # the winch servo gain the file suggests, N/(m/s)
+    home: tuple = ()  # the default start pose
+    bounds: tuple = ()  # ((lo...), (hi...)) of the position coordinates: leaving it ends a run
+    scenarios: dict = field(default_factory=dict, compare=False, hash=False)  # {reference: {param: value}}
+    bounds_given: bool = False  # the file states its bounds (else: the anchors' box, see default_bounds)
+    source: str = ""
+    path: str = ""
+
+    def __post_init__(self):
+        if self.motion not in MOTIONS:
+            raise ConfigError(f"robot {self.name}: motion must be one of {', '.join(MOTIONS)}, got {self.motion!r}")
+        n, m = len(self.anchors), self.m
+        if n < m + 1:
+            raise ConfigError(f"robot {self.name}: {self.motion} needs at least {m + 1} cables (n >= m + 1), got {n}")
+
+    # --- the robot's shape ---------------------------------------------------------------
+    @property
+    def coords(self) -> tuple[str, ...]:
+        return MOTIONS[self.motion]
+
+    @property
+    def m(self) -> int:
+        return len(self.coords)
+
+    @property
+    def n(self) -> int:
+        return len(self.anchors)
+
+    @property
+    def planar(self) -> bool:
+        return self.motion.startswith("planar")
+
+    @property
+    def rigid(self) -> bool:
+        return self.motion.endswith("rigid")
+
+    @property
+    def npos(self) -> int:
+        """How many of the coordinates are positions (the rest are angles)."""
+        return 2 if self.planar else 3
+
+    @cached_property
+    def A(self) -> np.ndarray:
+        return np.asarray(self.anchors, dtype=float)
+
+    @cached_property
+    def B(self) -> np.ndarray:
+        return np.asarray(self.attachments, dtype=float)
+
+    @cached_property
+    def A2(self) -> np.ndarray:
+        """(n, 2) anchors of a planar robot."""
+        return np.asarray(self.anchors, dtype=float)[:, :2]
+
+    @property
+    def _point2(self) -> bool:  # planar point masses use kinematics.py, the paper's own equations
+        return self.motion == "planar_point"
+
+    @property
+    def effective_mass(self) -> float:
+        """The smallest inertia a cable pulls against, kg: 1/(1/m + r²/I_min) with r the
+        largest attachment radius (m itself for point masses)."""
+        if not self.rigid:
+            return self.mass
+        r2 = float((self.B ** 2).sum(axis=1).max())
+        return 1.0 / (1.0 / self.mass + r2 / min(self.inertia))
+
+    def gravity_wrench(self) -> np.ndarray:
+        """w (m,): what the cables must exert to hold the platform against gravity."""
+        full = np.zeros(6)
+        full[:3] = -self.mass * np.asarray(self.gravity, dtype=float)
+        return full[list(_ROWS[self.motion])]
+
+    # --- kinematics ----------------------------------------------------------------------
+    def _split(self, pose):
+        pose = np.asarray(pose, dtype=float)
+        if pose.shape[-1] != self.m:
+            raise ValueError(f"a {self.motion} pose has {self.m} coordinates {self.coords}, got shape {pose.shape}")
+        pos = np.zeros(pose.shape[:-1] + (3,))
+        pos[..., : self.npos] = pose[..., : self.npos]
+        return pose, pos
+
+    def rotation(self, pose) -> np.ndarray:
+        """R (..., 3, 3) of the platform."""
+        pose = np.asarray(pose, dtype=float)
+        if self.motion == "planar_rigid":
+            return rot_z(pose[..., 2])
+        if self.motion == "spatial_rigid":
+            return rotvec_to_matrix(pose[..., 3:6])
+        return np.broadcast_to(np.eye(3), pose.shape[:-1] + (3, 3))
+
+    def attachment_points(self, pose) -> np.ndarray:
+        """b_i in the world frame, (..., n, 3)."""
+        pose, pos = self._split(pose)
+        rb = np.einsum("...ij,nj->...ni", self.rotation(pose), self.B)
+        return pos[..., None, :] + rb
+
+    def cable_vectors(self, pose) -> np.ndarray:
+        """From each attachment to its anchor, world frame, (..., n, 3)."""
+        return self.A - self.attachment_points(pose)
+
+    def lengths(self, pose) -> np.ndarray:
+        """Inverse kinematics: L (..., n)."""
+        if self._point2:
+            return kin.cable_lengths(pose, self.A2)
+        return np.linalg.norm(self.cable_vectors(pose), axis=-1)
+
+    def structure_matrix(self, pose) -> np.ndarray:
+        """W (..., m, n): the wrench the cables exert is W t."""
+        if self._point2:
+            return tension.structure_matrix(self.A2, pose)
+        pose, pos = self._split(pose)
+        if self.motion == "spatial_point":  # no attachment offsets: W's columns are the unit vectors
+            d = self.A - pos[..., None, :]
+            return np.swapaxes(d / np.linalg.norm(d, axis=-1, keepdims=True), -1, -2)
+        rb = np.einsum("...ij,nj->...ni", self.rotation(pose), self.B)  # R b_i, once for both uses
+        d = self.A - (pos[..., None, :] + rb)
+        u = d / np.linalg.norm(d, axis=-1, keepdims=True)
+        r0, r1, r2, u0, u1, u2 = rb[..., 0], rb[..., 1], rb[..., 2], u[..., 0], u[..., 1], u[..., 2]
+        moment = np.stack([r1 * u2 - r2 * u1, r2 * u0 - r0 * u2, r0 * u1 - r1 * u0], axis=-1)  # (R b_i) × u_i
+        full = np.concatenate([u, moment], axis=-1)  # (..., n, 6)
+        return np.swapaxes(full[..., list(_ROWS[self.motion])], -1, -2)
+
+    def jacobian(self, pose) -> np.ndarray:
+        """J (..., n, m) with L̇ = J ẋ (ẋ the twist): J = −Wᵀ."""
+        if self._point2:
+            return kin.jacobian(pose, self.A2)
+        return -np.swapaxes(self.structure_matrix(pose), -1, -2)
+
+    def cable_rates(self, pose, twist) -> np.ndarray:
+        """L̇ = J ẋ, (..., n)."""
+        if self._point2:
+            return kin.cable_rates(pose, twist, self.A2)
+        return np.einsum("...ij,...j->...i", self.jacobian(pose), np.asarray(twist, dtype=float))
+
+    def twist_of_rates(self, pose, ldot) -> np.ndarray:
+        """The least-squares twist J⁺ L̇, (..., m)."""
+        if self._point2:
+            return kin.pseudo_inverse(kin.jacobian(pose, self.A2)) @ np.asarray(ldot, dtype=float)
+        j = self.jacobian(pose)
+        jt = np.swapaxes(j, -1, -2)
+        return np.einsum("...ij,...j->...i", np.linalg.solve(jt @ j, jt), np.asarray(ldot, dtype=float))
+
+    def pose_rate(self, pose, twist) -> np.ndarray:
+        """d(pose)/dt for a twist: the twist itself, except a rotation vector's rate
+        ṙ = J_l(r)⁻¹ ω."""
+        twist = np.asarray(twist, dtype=float)
+        if self.motion != "spatial_rigid":
+            return twist
+        pose = np.asarray(pose, dtype=float)
+        return np.concatenate([twist[..., :3], rotvec_rate(pose[..., 3:6], twist[..., 3:6])], axis=-1)
+
+    def pose_error(self, pd, p) -> np.ndarray:
+        """e = pd ⊖ p: the difference, the angle wrapped to (−π, π] (planar rigid), the
+        world-frame rotation vector of R_d Rᵀ (spatial rigid)."""
+        return pose_error(self.motion, pd, p)
+
+    def forward_kinematics(self, lengths, guess=None, iterations: int = 50) -> np.ndarray:
+        """The pose whose cable lengths best match `lengths` (least squares, Gauss-Newton
+        from `guess`, the home pose by default)."""
+        lengths = np.asarray(lengths, dtype=float)
+        x = np.array(self.home if guess is None else guess, dtype=float)
+        x = np.broadcast_to(x, lengths.shape[:-1] + (self.m,)).copy()
+        for _ in range(iterations):
+            r = self.lengths(x) - lengths
+            step = self.twist_of_rates(x, r)  # J dx = r to first order
+            x = x - self.pose_rate(x, step)
+            if np.max(np.abs(step)) < 1e-14:
+                break
+        return x
+
+    def bounds_error(self, pose) -> str | None:
+        """Why a pose is outside the robot's bounds, or None."""
+        lo, hi = (np.asarray(b, dtype=float) for b in self.bounds)
+        q = np.asarray(pose, dtype=float)[: self.npos]
+        if not np.all(np.isfinite(q)):
+            return f"pose {tuple(np.round(np.asarray(pose, dtype=float), 6).tolist())} is not finite"
+        if np.all(q > lo) and np.all(q < hi):
+            return None
+        box = ", ".join(f"{c} in ({a:g}, {b:g})" for c, a, b in zip(self.coords, lo, hi))
+        return f"pose {tuple(float(f'{v:.6g}') for v in pose)} is outside the robot's bounds {box} m"
+
+    def describe(self) -> str:
+        return (f"{self.name}: {self.motion} {self.coords}, {self.n} cables, {self.mass:g} kg"
+                + (f", inertia {self.inertia}" if self.inertia else "")
+                + (f", gravity {self.gravity}" if any(self.gravity) else ", no gravity")
+                + f", tensions [{self.t_min:g}, {self.t_max:g}] N")
+
+
+def pose_error(motion: str, pd, p) -> np.ndarray:
+    """pd ⊖ p for a motion (see Robot.pose_error)."""
+    pd, p = np.asarray(pd, dtype=float), np.asarray(p, dtype=float)
+    e = pd - p
+    if motion == "planar_rigid":
+        e[..., 2] = (e[..., 2] + math.pi) % (2 * math.pi) - math.pi
+    elif motion == "spatial_rigid":
+        rd, r = rotvec_to_matrix(pd[..., 3:6]), rotvec_to_matrix(p[..., 3:6])
+        e[..., 3:6] = matrix_to_rotvec(rd @ np.swapaxes(r, -1, -2))
+    return e
+
+
+# --- rotations ------------------------------------------------------------------------------
+def rot_z(theta) -> np.ndarray:
+    theta = np.asarray(theta, dtype=float)
+    c, s = np.cos(theta), np.sin(theta)
+    out = np.zeros(theta.shape + (3, 3))
+    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1], out[..., 2, 2] = c, -s, s, c, 1.0
+    return out
+
+
+def skew(v) -> np.ndarray:
+    v = np.asarray(v, dtype=float)
+    out = np.zeros(v.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
+    return out
+
+
+def rotvec_to_matrix(r) -> np.ndarray:
+    """Rodrigues: exp([r]×), (..., 3, 3)."""
+    r = np.asarray(r, dtype=float)
+    th = np.linalg.norm(r, axis=-1)[..., None, None]
+    k = skew(r)
+    small = th < 1e-8
+    a = np.where(small, 1.0 - th ** 2 / 6, np.sin(th) / np.where(small, 1.0, th))
+    b = np.where(small, 0.5 - th ** 2 / 24, (1 - np.cos(th)) / np.where(small, 1.0, th) ** 2)
+    return np.eye(3) + a * k + b * (k @ k)
+
+
+def matrix_to_rotvec(R) -> np.ndarray:
+    """log(R) as a rotation vector, (..., 3), for rotations below π."""
+    R = np.asarray(R, dtype=float)
+    c = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1) / 2, -1.0, 1.0)
+    th = np.arccos(c)
+    v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
+    s = np.sin(th)
+    small = s < 1e-8
+    f = np.where(small, 0.5 + th ** 2 / 12, th / (2 * np.where(small, 1.0, s)))
+    return f[..., None] * v
+
+
+def rotvec_rate(r, w) -> np.ndarray:
+    """ṙ for Ṙ = [ω]× R, R = exp([r]×): ṙ = ω − ½ r × ω + (1/θ² − (1 + cos θ)/(2 θ sin θ)) r × (r × ω)."""
+    r, w = np.asarray(r, dtype=float), np.asarray(w, dtype=float)
+    th = np.linalg.norm(r, axis=-1)[..., None]
+    small = th < 1e-6
+    ts = np.where(small, 1.0, th)
+    c = np.where(small, 1.0 / 12, 1 / ts ** 2 - (1 + np.cos(ts)) / (2 * ts * np.sin(ts)))
+    rw = np.cross(r, w)
+    return w - 0.5 * rw + c * np.cross(r, rw)
+
+
+def quat_to_rotvec(q) -> np.ndarray:
+    """MuJoCo's (w, x, y, z) unit quaternion -> rotation vector."""
+    q = np.asarray(q, dtype=float)
+    q = np.where(q[..., :1] < 0, -q, q)
+    v = q[..., 1:]
+    s = np.linalg.norm(v, axis=-1, keepdims=True)
+    th = 2 * np.arctan2(s, q[..., :1])
+    return np.where(s < 1e-12, 2 * v, th * v / np.where(s < 1e-12, 1.0, s))
+
+
+def rotvec_to_quat(r) -> np.ndarray:
+    r = np.asarray(r, dtype=float)
+    th = np.linalg.norm(r, axis=-1, keepdims=True)
+    half = th / 2
+    k = np.where(th < 1e-12, 0.5, np.sin(half) / np.where(th < 1e-12, 1.0, th))
+    return np.concatenate([np.cos(half), k * r], axis=-1)
+
+
+# --- files ----------------------------------------------------------------------------------
+def _from_dict(d: dict, name: str, path: str = "") -> Robot:
+    if not isinstance(d, dict):
+        raise ConfigError(f"robot file {path or name}: expected a table of keys")
+    unknown = sorted(set(d) - ROBOT_KEYS)
+    if unknown:
+        raise ConfigError(f"robot file {path or name}: unknown key {unknown[0]!r}; keys are {', '.join(sorted(ROBOT_KEYS))}")
+    motion = d.get("motion")
+    if motion not in MOTIONS:
+        raise ConfigError(f"robot file {path or name}: motion must be one of {', '.join(MOTIONS)}, got {motion!r}")
+    planar, rigid = motion.startswith("planar"), motion.endswith("rigid")
+    mass = d.get("mass")
+    check_number(f"robot {name}: mass", mass, positive=True)
+    inertia = ()
+    if rigid:
+        inertia = _vec(f"robot {name}: inertia", d.get("inertia"), 1 if planar else 3)
+        for v in inertia:
+            check_number(f"robot {name}: inertia", v, positive=True)
+    elif "inertia" in d:
+        raise ConfigError(f"robot file {path or name}: a point mass has no inertia; remove it or choose a rigid motion")
+    gravity = _vec(f"robot {name}: gravity", d.get("gravity", [0.0, 0.0, 0.0]), 3)
+    if planar and gravity[2] != 0.0:
+        raise ConfigError(f"robot file {path or name}: a planar robot moves in the x-y plane; its gravity has no z")
+    t_min, t_max = d.get("t_min", 0.5), d.get("t_max", 50.0)
+    check_number(f"robot {name}: t_min", t_min, nonnegative=True)
+    check_number(f"robot {name}: t_max", t_max, positive=True)
+    if not t_min < t_max:
+        raise ConfigError(f"robot file {path or name}: t_min ({t_min:g} N) must be below t_max ({t_max:g} N)")
+    kv = d.get("kv")
+    if kv is not None:
+        check_number(f"robot {name}: kv", kv, positive=True)
+    cables = d.get("cables")
+    if not isinstance(cables, list) or not cables or not all(isinstance(c, dict) for c in cables):
+        raise ConfigError(f"robot file {path or name}: needs [[cables]] tables, each with an anchor")
+    anchors, attach = [], []
+    for i, c in enumerate(cables, start=1):
+        extra = sorted(set(c) - {"anchor", "attachment", "name"})
+        if extra:
+            raise ConfigError(f"robot file {path or name}: cable {i} has unknown key {extra[0]!r} (anchor, attachment)")
+        a = _vec(f"robot {name}: cable {i} anchor", c.get("anchor"), (2, 3))
+        b = _vec(f"robot {name}: cable {i} attachment", c.get("attachment", [0.0, 0.0, 0.0]), (2, 3))
+        a, b = a + (0.0,) * (3 - len(a)), b + (0.0,) * (3 - len(b))
+        if planar and (a[2] != 0.0 or b[2] != 0.0):
+            raise ConfigError(f"robot file {path or name}: cable {i} leaves the x-y plane of a planar robot (z != 0)")
+        if not rigid and any(b):
+            raise ConfigError(f"robot file {path or name}: cable {i}: a point mass has no attachment offsets")
+        anchors.append(a)
+        attach.append(b)
+    m = len(MOTIONS[motion])
+    if len(anchors) < m + 1:
+        raise ConfigError(f"robot file {path or name}: {motion} needs at least {m + 1} cables (n >= m + 1), "
+                          f"got {len(anchors)}")
+    A = np.asarray(anchors)
+    npos = 2 if planar else 3
+    home = d.get("home")
+    if home is None:
+        home = tuple(A.mean(axis=0)[:npos]) + (0.0,) * (m - npos)
+    home = _vec(f"robot {name}: home", home, m)
+    if "bounds" in d:
+        b = d["bounds"]
+        if not isinstance(b, list) or len(b) != 2:
+            raise ConfigError(f"robot file {path or name}: bounds is [[lo...], [hi...]] of the position coordinates")
+        bounds = (_vec(f"robot {name}: bounds", b[0], npos), _vec(f"robot {name}: bounds", b[1], npos))
+    else:
+        bounds = default_bounds(A, npos)
+    if not all(a < b for a, b in zip(*bounds)):
+        raise ConfigError(f"robot file {path or name}: bounds must have lo < hi in every coordinate")
+    scen = d.get("scenarios", {})
+    if not isinstance(scen, dict) or not all(isinstance(v, dict) for v in scen.values()):
+        raise ConfigError(f"robot file {path or name}: [scenarios.NAME] tables hold a reference's parameters")
+    return Robot(name=str(d.get("name", name)), motion=motion, mass=float(mass), anchors=tuple(anchors),
+                 attachments=tuple(attach), inertia=inertia, gravity=gravity, t_min=float(t_min), t_max=float(t_max),
+                 kv=None if kv is None else float(kv), home=home, bounds=bounds, scenarios=scen, bounds_given="bounds" in d,
+                 source=str(d.get("source", "")), path=path)
+
+
+def default_bounds(anchors, npos: int) -> tuple:
+    """The anchors' box over the position coordinates; a flat direction (all anchors at one
+    height) reaches the floor z = 0."""
+    A = np.asarray(anchors, dtype=float)
+    lo, hi = A.min(axis=0)[:npos], A.max(axis=0)[:npos]
+    lo = np.where(hi - lo < 1e-9, np.minimum(0.0, lo), lo)
+    return (tuple(map(float, lo)), tuple(map(float, hi)))
+
+
+@lru_cache(maxsize=64)
+def _load_file(path: str, mtime: float) -> Robot:
+    p = Path(path)
+    return _from_dict(read_document(p, "robot file", "toml"), p.stem, path)
+
+
+def load_robot(spec: str = DEFAULT_ROBOT) -> Robot:
+    """A library robot by name, or a robot file (path ending in .toml)."""
+    if not isinstance(spec, str) or not spec:
+        raise ConfigError(f"--robot must be a library name ({', '.join(library())}) or a FILE.toml, got {spec!r}")
+    if spec.endswith(".toml") or "/" in spec:
+        p = Path(spec)
+        if not p.is_file():
+            raise ConfigError(f"--robot {spec}: no such robot file")
+        return _load_file(str(p.resolve()), p.stat().st_mtime)
+    p = robots_dir() / f"{spec}.toml"
+    if not p.is_file():
+        raise ConfigError(f"--robot {spec!r} is not in the library ({', '.join(library())}); or give a FILE.toml")
+    return _load_file(str(p), p.stat().st_mtime)

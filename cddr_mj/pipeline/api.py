@@ -1,0 +1,235 @@
+"""The Python API for notebooks and scripts (exported from `cddr_mj`):
+
+    cfg = cddr_mj.config(scenario="step", duration=10, controllers=("pi", MySTSMC), kp=5)
+    res = cddr_mj.simulate(cfg, "pi", "physics")      # one controller on one plant
+    res.metrics(); res.to_dataframe(); fig = res.plot()  # saving a figure is fig.savefig(...)
+    results = cddr_mj.run(cfg)                          # every controller on every plant
+    results.save("runs")                                # a complete run directory
+    again = cddr_mj.load_run("runs/step-...")           # read one back
+
+Controllers, references and plants may be registered names, user classes (registered on
+the way) or "path/to/file.py:ClassName" strings."""
+
+from __future__ import annotations
+
+import zipfile
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cddr_mj.model.config import (
+    DEFAULT_CONTROLLERS,
+    DEFAULT_PLANTS,
+    DEFAULT_SCENARIO,
+    OutputConfig,
+    RobotConfig,
+    RunConfig,
+    ScenarioConfig,
+    TimingConfig,
+    VideoConfig,
+    robot_reference_defaults,
+)
+from cddr_mj.model.robot import DEFAULT_ROBOT
+from cddr_mj.core.errors import ConfigError
+from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
+from cddr_mj.core.registry import controllers, ideal_plant, plants, references
+from cddr_mj.analysis.metrics import metrics
+from cddr_mj.pipeline.experiment import Results, analyse, record_frame, run_all, validate
+from cddr_mj.outputs.plots import figure
+from cddr_mj.outputs.tables import comparison_pairs
+from cddr_mj.sim.simulation import simulate as _simulate
+
+
+def _spec(reg, x) -> str:
+    """A name for a registry from a name, a spec string or a class (registered here)."""
+    if isinstance(x, str):
+        reg.resolve(x)
+        return x
+    if isinstance(x, type):
+        reg.register(x, replace=True)
+        return x.name
+    raise ConfigError(f"expected a {reg.kind} name, 'file.py:Class' or a class, got {x!r}")
+
+
+def config(scenario: str | type = DEFAULT_SCENARIO, **kw) -> RunConfig:
+    """A RunConfig from keyword arguments: `scenario` (a reference name, spec or class),
+    `controllers`, `plants` (names, specs or classes), any field of ScenarioConfig,
+    RobotConfig, TimingConfig, VideoConfig or OutputConfig by name, any reference
+    parameter (target=..., side=...), and controller parameters: a name shared by several
+    controllers' Params (kp, lam, ...) sets it in each; `params={"smc": {"lam": 0.7}}` sets
+    one controller's (or plant's) own."""
+    kw = dict(kw)
+    if "robot" in kw:  # config(robot="kntu" | "my_robot.toml"): RobotConfig.name
+        if "name" in kw:
+            raise ConfigError("give the robot once: robot=... (name= is the same field)")
+        kw["name"] = kw.pop("robot")
+    ctrl = kw.pop("controllers", None)
+    ctrl_specs = tuple(_spec(controllers, c) for c in (ctrl or DEFAULT_CONTROLLERS))
+    pl_specs = tuple(_spec(plants, p) for p in kw.pop("plants", DEFAULT_PLANTS))
+    kind = _spec(references, scenario)
+    own = kw.pop("params", {}) or {}
+    ref_name = references.resolve(kind)
+
+    def take(cls):
+        names = {f.name for f in dataclasses.fields(cls)} if cls is not None else set()
+        return {k: kw.pop(k) for k in list(kw) if k in names}
+
+    ref_cls = references.params_class(ref_name)
+    ref_vals = {**robot_reference_defaults(kw.get("name", DEFAULT_ROBOT), ref_name), **take(ref_cls)}
+    ref_vals.update(own.pop(ref_name, {}))
+    sc = ScenarioConfig(kind=kind, params=references.make_params(ref_name, ref_vals), **take(ScenarioConfig))
+    robot = RobotConfig(**take(RobotConfig))
+    timing = TimingConfig(**take(TimingConfig))
+    vid = take(VideoConfig)
+    out = take(OutputConfig)
+    if "video" in out:  # video=False: no video (OutputConfig's `video` is the VideoConfig itself)
+        flag = out.pop("video")
+        if not isinstance(flag, bool):
+            raise ConfigError(f"video must be True or False, got {flag!r}")
+        vid.setdefault("enabled", flag)
+    output = OutputConfig(video=VideoConfig(**vid), **out)
+    cnames = [controllers.resolve(c) for c in ctrl_specs]
+    pnames = [plants.resolve(p) for p in pl_specs]
+    shared = dict(kw)
+    used = set()
+
+    def params(reg, name):
+        cls = reg.params_class(name)
+        fields = {f.name for f in dataclasses.fields(cls)} if cls is not None else set()
+        vals = {k: v for k, v in shared.items() if k in fields}
+        used.update(vals)
+        vals.update(own.pop(name, {}))
+        return reg.make_params(name, vals)
+
+    cp = {n: params(controllers, n) for n in cnames}
+    pp = {n: params(plants, n) for n in pnames}
+    unknown = sorted(set(shared) - used)
+    if unknown:
+        raise ConfigError(f"no chosen part or config has a field {unknown[0]!r}")
+    if own:
+        raise ConfigError(f"params given for {', '.join(own)}, which is not a chosen controller, plant or reference")
+    return RunConfig(scenario=sc, robot=robot, timing=timing, output=output, controllers=ctrl_specs, plants=pl_specs,
+                     controller_params=cp, plant_params=pp)
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """One controller on one plant: the record and the config that made it."""
+
+    config: RunConfig
+    record: RunRecord
+
+    @property
+    def controller(self) -> str:
+        return self.record.controller
+
+    @property
+    def plant(self) -> str:
+        return self.record.plant
+
+    @property
+    def params(self):
+        return self.config.controller_params[self.record.controller]
+
+    def metrics(self) -> dict:
+
+        return metrics(self.record)
+
+    def to_dataframe(self):
+        """The samples as a pandas DataFrame (one row per sample time)."""
+
+        return record_frame(self.record)
+
+    def dense_dataframe(self):
+        """The dense record (every physics step) as a pandas DataFrame."""
+        import pandas as pd
+
+        r = self.record
+        cols = {"t": r.t_dense}
+        for name in ("position_dense", "reference_dense"):
+            a = getattr(r, name)
+            for j, c in enumerate(r.coords):
+                cols[f"{name[:-6]}_{c}"] = a[:, j]
+        for i in range(r.lengths_dense.shape[1]):
+            cols[f"length_{i + 1}"] = r.lengths_dense[:, i]
+            if r.tension_dense is not None:
+                cols[f"tension_{i + 1}"] = r.tension_dense[:, i]
+        return pd.DataFrame(cols)
+
+    def plot(self, kind: str = "xy"):
+        """A matplotlib Figure: 'xy' (path), 'time' (x, y against time) or 'error'."""
+
+        return figure(analyse(self.config, {self.plant: {self.controller: self.record}}), kind)
+
+
+def simulate(cfg: RunConfig | None = None, controller: Any = None, plant: Any = None, **kw) -> SimulationResult:
+    """One controller on one plant (default: cfg's first controller, the ideal plant).
+    `cfg` defaults to `config(**kw)`; the controller and plant need not be among cfg's
+    (their registered default parameters are then used)."""
+
+    if controller is None:
+        controller = cfg.controllers[0] if cfg is not None else DEFAULT_CONTROLLERS[0]
+    c, p = _spec(controllers, controller), _spec(plants, plant if plant is not None else ideal_plant())
+    if cfg is None:
+        cfg = config(controllers=(c,), plants=(p,), **kw)
+    elif kw:
+        raise ConfigError("give either a config or keyword arguments, not both")
+    cn, pn = controllers.resolve(c), plants.resolve(p)
+    if cn not in cfg.controller_params or pn not in cfg.plant_params:
+        cfg = dataclasses.replace(cfg, controllers=tuple(dict.fromkeys((*cfg.controllers, c))),
+                                  plants=tuple(dict.fromkeys((*cfg.plants, p))))
+    validate(cfg)
+    return SimulationResult(cfg, _simulate(cfg, c, p))
+
+
+def run(cfg: RunConfig | None = None, *, workers: int = 1, **kw):
+    """Every controller of `cfg` on every plant -> Results (`.save(dir)`, `.metrics`,
+    `.to_dataframe()`, `.metrics_frame()`, `.plot(kind)`)."""
+
+    if cfg is None:
+        cfg = config(**kw)
+    elif kw:
+        raise ConfigError("give either a config or keyword arguments, not both")
+    return run_all(cfg, workers=workers)
+
+
+def load_run(path: str | Path):
+    """Read a run directory back into Results: its config, metrics and records (the dense
+    arrays as stored, every `dense_every`-th physics step)."""
+
+
+    d = Path(path)
+    try:
+        cfg_doc = json.loads((d / "config.json").read_text(encoding="utf-8"))
+        met = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
+        if not zipfile.is_zipfile(d / "trajectories.npz"):  # truncated or foreign: np.load would leave it open
+            raise ValueError("trajectories.npz is not a complete .npz file")
+        npz = np.load(d / "trajectories.npz")
+        if not isinstance(met, dict) or "runs" not in met or not isinstance(cfg_doc, dict) or "config" not in cfg_doc:
+            raise ValueError("metrics.json has no runs, or config.json no config")
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ConfigError(f"{d} is not a complete run directory: {exc}") from None
+    cfg = RunConfig.from_dict(cfg_doc["config"])
+    every = cfg.output.dense_every
+    records: dict[str, dict[str, RunRecord]] = {}
+    for plant, runs in met["runs"].items():
+        for c in runs:
+            pre = f"{plant}__{c}__"
+            arrays = {k: npz[pre + k] for k in SAMPLE_FIELDS if pre + k in npz}
+            arrays.update({k: (npz[pre + k] if pre + k in npz else None) for k in (*DENSE_FIELDS, *OPTIONAL_SAMPLE_FIELDS)})
+            if "reference_rate" not in arrays:  # round 1 did not store it
+                arrays["reference_rate"] = np.full_like(arrays["reference"], np.nan)
+            geo = cfg.robot.geometry
+            records.setdefault(plant, {})[c] = RunRecord(plant=plant, controller=c, ts=cfg.timing.ts,
+                                                         dt=cfg.robot.timestep * every, coords=geo.coords,
+                                                         motion=geo.motion, **arrays)
+    comparisons = {}
+    for ideal, other in comparison_pairs(list(records)):
+        key = f"{ideal}_vs_{other}"
+        if key in met:
+            comparisons[(ideal, other)] = met[key]
+    return Results(cfg, records, met["runs"], comparisons)

@@ -1,0 +1,329 @@
+"""One experiment: every chosen controller on every chosen plant, then the analysis, the
+tables, the files, the figures and the video, in one complete run directory."""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import os
+import platform
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cddr_mj.core.version import __version__
+from cddr_mj.analysis.metrics import compare_plants, metrics
+from cddr_mj.model.config import RunConfig
+from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
+from cddr_mj.control.references import check_reference, dense_path
+from cddr_mj.outputs.tables import comparison_key, comparison_pairs, run_report
+from cddr_mj.core.rundir import run_directory, utc_stamp, write_json
+from cddr_mj.core.jobs import fork_context, run_jobs
+from cddr_mj.sim.simulation import simulate
+from cddr_mj.control.controllers import make_controller
+from cddr_mj.outputs.html import write_index
+from cddr_mj.sim.plants import make_plant
+from cddr_mj.outputs.plots import figure, figure_jobs
+from cddr_mj.core.registry import has_forces
+from cddr_mj.outputs.rendering import DEBIAN_HINT, GLUnavailable, mujoco_gl_error, no_gl, set_no_gl
+from cddr_mj.core.resources import check
+from cddr_mj.outputs.video import gl_jobs, video_plant, close_composers, video_jobs, video_plans
+from cddr_mj.core.signals import child_init, terminate_pool
+from cddr_mj.model.feasibility import check_points, check_robot_points
+
+
+@dataclass(frozen=True)
+class Results:
+    """The records of a run, their metrics and the comparisons of each plant with the ideal one."""
+
+    config: RunConfig
+    records: dict[str, dict[str, RunRecord]]  # plant -> controller -> record
+    metrics: dict[str, dict[str, dict]]  # plant -> controller -> indices
+    comparisons: dict[tuple[str, str], dict[str, dict[str, float]]]  # (ideal, plant) -> controller -> deviation
+
+    def __repr__(self) -> str:
+        """One line: the scenario, robot, parts and each run's ISE (the records stay out of it)."""
+        cfg = self.config
+        ise = "; ".join(f"{p}/{c} {sum(m['ise'].values()):.4g}" for p, d in self.metrics.items() for c, m in d.items())
+        return (f"Results({cfg.scenario.name}, robot {cfg.robot.name}, {cfg.scenario.duration:g} s, "
+                f"{len(cfg.controller_names)} controllers x {len(cfg.plant_names)} plants; ISE {ise})")
+
+    def metrics_json(self) -> dict:
+        out = {"scenario": self.config.scenario.name, "runs": self.metrics}
+        for (ideal, other), cmp in self.comparisons.items():
+            out[comparison_key(ideal, other)] = cmp
+        return out
+
+    def report(self) -> str:
+        return run_report(self.config.scenario.name, self.metrics, self.comparisons)
+
+    def to_dataframe(self):
+        """One row per (plant, controller, sample time): the sample arrays, long format."""
+        import pandas as pd
+
+        return pd.concat([record_frame(r) for d in self.records.values() for r in d.values()], ignore_index=True)
+
+    def metrics_frame(self):
+        """One row per (plant, controller): every scalar index, per-axis ones as `<name>_x`, `<name>_y`."""
+        import pandas as pd
+
+        rows = []
+        for plant, d in self.metrics.items():
+            for c, m in d.items():
+                row = {"plant": plant, "controller": c}
+                for k, v in m.items():
+                    if isinstance(v, dict):
+                        row.update({f"{k}_{a}": x for a, x in v.items()})
+                    else:
+                        row[k] = v
+                rows.append(row)
+        return pd.DataFrame(rows)
+
+    def plot(self, kind: str = "xy"):
+        """A matplotlib Figure (not saved): 'xy', 'time', 'error' or 'tensions'."""
+
+        return figure(self, kind)
+
+    def save(self, out: Path | str = "runs", name: str | None = None, quiet: bool = True, workers: int | None = None) -> Path:
+        """Write a complete run directory (files, figures and video as configured) under `out`
+        and return its path (quiet=False also prints it)."""
+        path = save_results(self, Path(out), name=name, workers=workers)
+        if not quiet:
+            print(f"wrote {path}")
+        return path
+
+
+def record_frame(r: RunRecord):
+    import pandas as pd
+
+    cols = {"plant": r.plant, "controller": r.controller, "t": r.t}
+    for name in ("position", "reference", "reference_rate", "error", "integral", "command"):
+        a = getattr(r, name)
+        for j, c in enumerate(r.coords):
+            cols[f"{name}_{c}"] = a[:, j]
+    for i in range(r.rates_cmd.shape[1]):
+        cols[f"rate_cmd_{i + 1}"] = r.rates_cmd[:, i]
+    return pd.DataFrame(cols)
+
+
+def versions() -> dict[str, str]:
+    import mujoco
+    import scipy
+    import skfuzzy
+
+    return {
+        "cddr_mj": __version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "scikit-fuzzy": skfuzzy.__version__,
+        "python": platform.python_version(),
+    }
+
+
+_VALIDATED: list[RunConfig] = []  # the configs checked lately: the same object is not checked twice
+
+
+def validate(cfg: RunConfig, out: Path | None = None) -> None:
+    """Refuse, before anything runs, what the machine cannot hold (resources.check: memory,
+    steps, and with `out` its disk), a reference that leaves the workspace, or, on a plant
+    with forces and a tension distribution, the wrench-feasible workspace. A config object
+    validated already passes at once (the CLI, execute and run_all each ask)."""
+    if any(c is cfg for c in _VALIDATED):
+        return
+    check(cfg, out)
+    _check(cfg)
+    _VALIDATED.append(cfg)
+    del _VALIDATED[:-8]
+
+
+def _check(cfg: RunConfig) -> None:
+    if not cfg.robot.paper_robot:  # any robot: its bounds, and where its cables can hold it
+
+        check_robot_points(dense_path(cfg), cfg.robot, taut=cfg.robot.taut and has_video_plant(cfg))
+        return
+    check_reference(cfg.scenario, cfg.timing.ts, cfg.robot.anchors, cfg.robot.anchor_margin)
+    if cfg.robot.taut and has_video_plant(cfg):
+
+        check_points(dense_path(cfg), cfg.robot)
+
+
+def _progress(total: int, desc: str, quiet: bool):
+    if quiet or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="sample", leave=False)
+
+
+def _simulate_pair(args) -> RunRecord:
+    cfg, ctrl, plant = args
+    return simulate(cfg, ctrl, plant)
+
+
+def analyse(cfg: RunConfig, records: dict[str, dict[str, RunRecord]]) -> Results:
+    mets = {p: {c: metrics(tr) for c, tr in d.items()} for p, d in records.items()}
+    comparisons = {}
+    for ideal, other in comparison_pairs(list(records)):
+        comparisons[(ideal, other)] = {c: compare_plants(records[ideal][c], records[other][c]) for c in records[other]}
+    return Results(cfg, records, mets, comparisons)
+
+
+def warm_controllers(cfg: RunConfig) -> None:
+    """The controllers' part of `warm` (it does not import MuJoCo)."""
+
+    for c in cfg.controller_names:
+        make_controller(c, cfg.controller_params[c])
+
+
+def warm(cfg: RunConfig) -> None:
+    """Build each part once in this process, so that forked workers inherit its imports and
+    caches (scipy, MuJoCo, the fuzzy surface) instead of each loading them again. Nothing
+    built here is kept: the runs build their own parts."""
+
+    warm_controllers(cfg)
+    for p in cfg.plant_names:
+        make_plant(p, cfg.robot, cfg.timing.ts, 1, cfg.plant_params[p])
+
+
+def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1) -> Results:
+    """Every controller on every plant; with workers > 1 the runs go to forked processes
+    (each run is independent and deterministic, so the numbers are the same)."""
+    validate(cfg)
+    ctrls, plants = cfg.controller_names, cfg.plant_names
+    pairs = [(plant, ctrl) for ctrl in ctrls for plant in plants]  # a controller's runs side by side: balanced loads
+    ctx = fork_context()
+    done: dict[tuple[str, str], RunRecord] = {}
+    if workers > 1 and len(pairs) > 1 and ctx is not None:
+
+        warm(cfg)
+        bar = _progress(len(pairs), "runs", quiet)
+        ex = cf.ProcessPoolExecutor(max_workers=min(workers, len(pairs)), mp_context=ctx, initializer=child_init)
+        try:
+            futs = {ex.submit(_simulate_pair, (cfg, c, p)): (p, c) for p, c in pairs}
+            for f in cf.as_completed(futs):
+                done[futs[f]] = f.result()
+                if bar:
+                    bar.update(1)
+        except BaseException:
+            terminate_pool(ex)
+            raise
+        else:
+            ex.shutdown()
+        finally:
+            if bar:
+                bar.close()
+    else:
+        for plant, ctrl in pairs:
+            bar = _progress(cfg.n_samples, f"{ctrl} on {plant}", quiet)
+            try:
+                done[(plant, ctrl)] = simulate(cfg, ctrl, plant, bar.update if bar else None)
+            finally:
+                if bar:
+                    bar.close()
+    return analyse(cfg, {p: {c: done[(p, c)] for c in ctrls} for p in plants})
+
+
+def trajectory_arrays(results: Results, every: int) -> dict[str, np.ndarray]:
+    """Flat arrays for trajectories.npz: '<plant>__<controller>__<field>'. Sample arrays
+    are complete; dense arrays keep every `every`-th physics step."""
+    out = {}
+    for plant, d in results.records.items():
+        for ctrl, tr in d.items():
+            pre = f"{plant}__{ctrl}__"
+            for name in SAMPLE_FIELDS:
+                out[pre + name] = getattr(tr, name)
+            for name in OPTIONAL_SAMPLE_FIELDS:  # the tension setpoints, the measured positions
+                if getattr(tr, name) is not None:
+                    out[pre + name] = getattr(tr, name)
+            for name in DENSE_FIELDS:
+                a = getattr(tr, name)
+                if a is not None:
+                    out[pre + name] = a[::every]
+    return out
+
+
+def write_results(results: Results, out: Path) -> None:
+    """metrics.json, report.md and trajectories.npz into the directory `out`."""
+    write_json(out / "metrics.json", results.metrics_json())
+    (out / "report.md").write_text(results.report())
+    np.savez(out / "trajectories.npz", **trajectory_arrays(results, results.config.output.dense_every))
+
+
+def has_video_plant(cfg: RunConfig) -> bool:
+    """Whether a chosen plant has forces, so that the video (which needs GL) will be made."""
+
+    return any(has_forces(p) for p in cfg.plant_names)
+
+
+def has_video(results: Results) -> bool:
+
+    return results.config.output.video.enabled and video_plant(results) is not None
+
+
+def check_video_gl(cfg: RunConfig) -> None:
+    """Before a video (the API's path; the CLI chose its backend up front): if MuJoCo could not
+    load its GL library, the paper robot's video is drawn by the 2-D path alone, and a robot
+    file's (which MuJoCo draws) is refused in one line."""
+    if no_gl():
+        return
+    err = mujoco_gl_error()
+    if err is not None:
+        video_without_gl(cfg, f"MuJoCo cannot load GL ({err}); {DEBIAN_HINT}")
+
+
+def video_without_gl(cfg: RunConfig, reason: str) -> None:
+    """No GL (`reason` says why): the paper robot's raster video is drawn by the 2-D path
+    alone from now on in this process and its workers; any other video (a robot file's, or
+    --video-renderer mujoco) needs MuJoCo's renderer and is refused in one line."""
+    if not cfg.robot.paper_robot or cfg.output.video.renderer != "raster":
+        what = f"robot {cfg.robot.name}" if not cfg.robot.paper_robot else "--video-renderer mujoco"
+        raise GLUnavailable(f"the video of {what} is drawn by MuJoCo's renderer, and {reason}")
+    set_no_gl(reason)
+
+
+def write_outputs(results: Results, path: Path, workers: int = 1) -> None:
+    """Files, figures and video of `results` into the existing directory `path`. The
+    video's chunks (each rendered and encoded by a worker with its own GL context, then
+    joined without re-encoding) and the figures are jobs that `workers` processes share."""
+
+    write_results(results, path)
+    video, plans, finish = [], [], []
+    figures = figure_jobs(results, path) if results.config.output.figures else []
+    if has_video(results):
+        check_video_gl(results.config)
+        plans = video_plans(results, path, workers)
+        video = [j for p in plans for j in video_jobs(results, p, workers)]
+        finish.append(close_composers)
+
+    run_jobs(**gl_jobs(video, figures), workers=workers, finish=finish, what="writing the video or the figures")
+    for p in plans:
+        p.finish()
+
+    write_index(path)
+
+
+def config_record(cfg: RunConfig) -> dict:
+    return {"config": cfg.to_dict(), "versions": versions()}
+
+
+def save_results(results: Results, out: Path, name: str | None = None, workers: int | None = None) -> Path:
+    workers = workers if workers is not None else (os.cpu_count() or 1)
+    with run_directory(out, name or f"{results.config.scenario.name}-{utc_stamp()}") as rd:
+        write_json(rd.path / "config.json", config_record(results.config))
+        write_outputs(results, rd.path, workers)
+    return rd.final
+
+
+def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = None,
+            workers: int | None = None) -> tuple[Path, Results]:
+    """Run, analyse and write everything into a new run directory; returns its path.
+    On failure the directory is renamed `<name>.failed/` and the exception re-raised."""
+    validate(cfg)
+    workers = workers if workers is not None else (os.cpu_count() or 1)
+    with run_directory(out, name or f"{cfg.scenario.name}-{utc_stamp()}") as rd:
+        write_json(rd.path / "config.json", config_record(cfg))
+        results = run_all(cfg, quiet, workers=workers)
+        write_outputs(results, rd.path, workers)
+    return rd.final, results

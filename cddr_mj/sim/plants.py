@@ -1,0 +1,503 @@
+"""The plants and the plant contract. A plant is any class with
+    name, and a constructor cls(robot, ts, n_samples, params) (without `Params`:
+        cls(robot, ts, n_samples)); robot is a RobotConfig, ts the sample period
+    reset(p0) -> p          put the effector at rest at pose p0 (m,), return its pose
+    hold(ldot) -> p         apply cable rates ldot (n,) for one sample period
+    dense() -> dict         the record on the dense grid t_j = j * robot.timestep:
+                            position (M, m), lengths (M, n), rates (M, n) and, where the
+                            plant has forces, tension (M, n)
+(m: the robot's coordinates, n its cables; the paper's robot: m = 2, n = 4)
+and optionally `observe() -> dict` (lengths, tensions at the current sample, passed to
+the controller), `label`, `Params`, `ideal = True` for a plant that is the ideal
+model the others are compared with (at most one per run; the kinematic plant), `forces =
+True` for a plant that records tensions, and a classmethod `hold_many(plants, ldots) ->
+list` (each plant's new pose, or the PlantError that stopped it) that advances several
+runs at once where that is faster than one `hold` each (the physics plant).
+The built-ins:
+
+- KinematicPlant: the paper's model, Pdot = J*(P) Ldot (Eq. 6), integrated with scipy's
+  adaptive RK45 (ODE45's Dormand-Prince pair) and read on the grid from its dense output.
+- PhysicsPlant: MuJoCo, a velocity servo on each cable (ctrl = Ldot), one-sided forces,
+  an effector (any robot: a platform) with mass; stepped through mujoco.rollout and
+  recorded on the grid. Any robot: the KinematicPlant integrates the pose rate of J⁺ L̇.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+from cddr_mj.model.config import RobotConfig
+from cddr_mj.core.errors import check_number
+from cddr_mj.model.kinematics import jacobian, pseudo_inverse, unit_gram
+from cddr_mj.core.registry import plants
+from cddr_mj.model.mjcf import build_model, pose_to_qpos
+from cddr_mj.model.robot import quat_to_rotvec, rotvec_to_matrix
+from cddr_mj.model.tension import closed_form_one, closed_form_planar_point, distribute
+
+
+MAX_RK_STEPS = 20000  # per hold: far beyond any well-posed hold (tens of steps), well before a hang
+
+
+def _quiet_warning(msg) -> None:
+    pass
+
+
+class PlantError(RuntimeError):
+    """The plant's state became unusable (NaN, a MuJoCo warning, a runaway)."""
+
+
+class Plant:
+    """Base class of the built-in plants (nothing requires it)."""
+
+    kind: ClassVar[str] = "plant"
+    name: ClassVar[str] = ""
+    Params: ClassVar[type | None] = None
+    ideal: ClassVar[bool] = False
+    forces: ClassVar[bool] = False
+
+    def observe(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def reset(self, p0: np.ndarray) -> np.ndarray:
+        """Put the effector at rest at p0; returns its position."""
+        raise NotImplementedError
+
+    def hold(self, ldot: np.ndarray) -> np.ndarray:
+        """Apply cable rates `ldot` (4,) for one sample period; returns the new position."""
+        raise NotImplementedError
+
+    def dense(self) -> dict[str, np.ndarray]:
+        """Arrays on the dense grid: position (M, 2), lengths (M, 4), rates (M, 4) and,
+        where the plant has forces, tension (M, 4)."""
+        raise NotImplementedError
+
+
+class _Grid:
+    """Shared bookkeeping of the dense grid, and the robot the plant is (`geo`: the
+    nominal one with the anchor offsets applied)."""
+
+    def __init__(self, robot: RobotConfig, ts: float, n_samples: int):
+        self.anchors = np.asarray(robot.plant_anchors, dtype=float)
+        self.geo = robot.plant_geometry
+        self.m, self.n, self.npos = self.geo.m, self.geo.n, self.geo.npos
+        self.lo, self.hi = (np.asarray(b, dtype=float) for b in self.geo.bounds)
+        self.dt = robot.timestep
+        self.steps = int(round(ts / robot.timestep))
+        self.n_samples = n_samples
+        self.size = n_samples * self.steps + 1
+        self.k = 0  # samples held so far
+
+    def check(self, p: np.ndarray, t: float) -> None:
+        if self.npos == 2 and self.m == 2:
+            x, y = float(p[0]), float(p[1])  # scalar tests: this runs every sample
+            if not (math.isfinite(x) and math.isfinite(y)):
+                raise PlantError(f"position became non-finite at t={t:.3f} s")
+            if not (self.lo[0] < x < self.hi[0] and self.lo[1] < y < self.hi[1]):
+                raise PlantError(
+                    f"runaway at t={t:.3f} s: effector at ({p[0]:.4g}, {p[1]:.4g}) m left the anchor frame"
+                )
+            return
+        if not np.isfinite(p).all():
+            raise PlantError(f"pose became non-finite at t={t:.3f} s")
+        q = p[: self.npos]
+        if not ((self.lo < q) & (q < self.hi)).all():
+            where = ", ".join(f"{v:.4g}" for v in q)
+            raise PlantError(f"runaway at t={t:.3f} s: platform at ({where}) m left the robot's bounds")
+
+    def inside(self, p) -> bool:
+        q = p[: self.npos]
+        return bool(((self.lo < q) & (q < self.hi)).all())
+
+
+@dataclass(frozen=True)
+class KinematicParams:
+    rtol: float = 1e-10  # RK45 tolerances
+    atol: float = 1e-12
+
+    def __post_init__(self):
+        check_number("rtol", self.rtol, positive=True)
+        check_number("atol", self.atol, positive=True)
+
+
+@plants.register
+class KinematicPlant(Plant, _Grid):
+    name = "kinematic"
+    label = "kinematic"
+    Params = KinematicParams
+    ideal = True
+
+    def __init__(self, robot: RobotConfig, ts: float, n_samples: int, params: KinematicParams):
+        _Grid.__init__(self, robot, ts, n_samples)
+        self.rtol = params.rtol
+        self.atol = params.atol
+        self._p = np.zeros((self.size, self.m))
+        self._ldot = np.zeros((n_samples, self.n))
+        self.rk_steps = 0
+        self._point2 = self.geo.motion == "planar_point"
+        self._anchor_list = [tuple(map(float, a[:2])) for a in self.anchors]
+        from scipy.integrate import RK45
+
+        self._rk45 = RK45
+
+    def _rhs(self, _t, p, ldot):
+        """Pdot = J*(P) Ldot with (J^T J)^-1 written out; scalar code (a planar point mass),
+        which is several times faster than numpy for arrays this small. Other motions: the
+        pose rate of the twist J⁺ L̇ (robot.Robot)."""
+        if not self._point2:
+            return self.geo.pose_rate(p, self.geo.twist_of_rates(p, np.asarray(ldot)))
+        us, a, b, c = unit_gram(self._anchor_list, float(p[0]), float(p[1]))
+        gx = gy = 0.0
+        for (ux, uy), l in zip(us, ldot):
+            gx += ux * l
+            gy += uy * l
+        det = a * c - b * b
+        return np.array([(c * gx - b * gy) / det, (a * gy - b * gx) / det])
+
+    def reset(self, p0):
+        self.k = 0
+        self.rk_steps = 0
+        self._p[0] = p0
+        return self._p[0].copy()
+
+    def hold(self, ldot):
+        RK45 = self._rk45
+        ldot = np.array(ldot, dtype=float)
+        k, s = self.k, self.steps
+        base = k * s
+        grid = self.dt * np.arange(1, s + 1)  # local times of the grid points in this period
+        ldot_list = [float(v) for v in ldot]
+        solver = RK45(
+            lambda t, y: self._rhs(t, y, ldot_list), 0.0, self._p[base], grid[-1], rtol=self.rtol, atol=self.atol
+        )
+        done = 0
+        steps0 = self.rk_steps
+        while done < s:
+            msg = solver.step()
+            if solver.status == "failed":
+                raise PlantError(f"RK45 failed at t={(k * s) * self.dt + solver.t:.3f} s: {msg}")
+            self.rk_steps += 1
+            if not (self.lo[0] < solver.y[0] < self.hi[0] and self.lo[1] < solver.y[1] < self.hi[1]
+                    and (self.npos == 2 or self.inside(solver.y))):
+                # the effector leaves the frame inside the hold: stop here, before J turns singular
+                self.check(solver.y, (k * s) * self.dt + solver.t)
+            if self.rk_steps - steps0 > MAX_RK_STEPS:
+                raise PlantError(f"RK45 needed more than {MAX_RK_STEPS} steps in one hold at t={(k * s) * self.dt:.3f} s")
+            upto = s if solver.status == "finished" else int(np.searchsorted(grid, solver.t, side="right"))
+            if upto > done:
+                self._p[base + 1 + done : base + 1 + upto] = solver.dense_output()(grid[done:upto]).T
+                done = upto
+        self._ldot[k] = ldot
+        self.k += 1
+        p = self._p[base + s]
+        self.check(p, (base + s) * self.dt)
+        return p.copy()
+
+    def observe(self):
+        return {"lengths": self.geo.lengths(self._p[self.k * self.steps])}
+
+    def held(self) -> dict:
+        """The last sample period on the dense grid: position (steps + 1, m) from its start to
+        its end, and the velocity (twist) at its end."""
+        base = (self.k - 1) * self.steps
+        p = self._p[base : base + self.steps + 1]
+        v = self.geo.twist_of_rates(p[-1], self._ldot[self.k - 1]) if self.k else np.zeros(self.m)
+        return {"position": p.copy(), "velocity": np.asarray(v, dtype=float)}
+
+    def dense(self):
+        m = self.k * self.steps + 1
+        p = self._p[:m]
+        # the rate held over (t_{j-1}, t_j] is that of sample (j-1) // steps
+        held = self._ldot[np.maximum(np.arange(m) - 1, 0) // self.steps]
+        if self._point2:
+            pdot = np.einsum("mij,mj->mi", pseudo_inverse(jacobian(p, self.anchors)), held)
+        else:
+            pdot = self.geo.twist_of_rates(p, held)
+        return {"position": p.copy(), "lengths": self.geo.lengths(p), "rates": self.geo.cable_rates(p, pdot)}
+
+
+@plants.register
+class PhysicsPlant(Plant, _Grid):
+    name = "physics"
+    label = "physics"
+    forces = True  # records cable tensions: drawn in the video and the tension figure
+
+    def __init__(self, robot: RobotConfig, ts: float, n_samples: int):
+        import mujoco
+        from mujoco import rollout
+
+        _Grid.__init__(self, robot, ts, n_samples)
+        self._mj = mujoco
+        # MuJoCo's own warnings would print and write MUJOCO_LOG.TXT into the working directory;
+        # the plant reads the warning counters instead and ends the run with one line
+        mujoco.set_mju_user_warning(_quiet_warning)
+        self.robot = robot
+        self.model = build_model(robot)
+        self.data = mujoco.MjData(self.model)
+        self.taut = robot.taut
+        self.nominal = np.asarray(robot.anchors, dtype=float)  # what the tension feed-forward knows
+        self.known = robot.geometry  # the robot the feed-forward knows (nominal anchors)
+        self.t_min, self.t_max = robot.pretension, robot.t_high
+        # the cables hold the platform against gravity
+        self.w_ff = robot.mass * -np.asarray(robot.gravity) if robot.paper_robot else self.known.gravity_wrench()
+        self.infeasible = 0
+        # the paper's kind of robot with the closed form: the setpoint in scalar code
+        self._scalar_tension = self.known.motion == "planar_point" and robot.tension_method == "closed_form"
+        self._known_anchors = [tuple(map(float, a[:2])) for a in self.nominal]
+        self._wx, self._wy = float(self.w_ff[0]), float(self.w_ff[1])
+        n = self.n
+        self._t_prev = np.zeros(n)
+        self._setpoints = np.zeros((n_samples, n))
+        self._free = self.geo.motion == "spatial_rigid"  # a free joint: qpos (p, quaternion), local ω
+        self._pushes: tuple = ()
+        self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        nstate = mujoco.mj_stateSize(self.model, self._spec)
+        self._state0 = np.zeros((1, nstate))
+        # the model steps `sub` times per grid step (robot.physics_substeps); the record keeps
+        # the grid's points
+        self.sub = robot.physics_substeps
+        self.nstep = self.steps * self.sub
+        self._states = np.zeros((1, self.nstep, nstate))
+        self._ctrl = np.zeros((1, self.nstep, self.model.nu))
+        self._sens = np.zeros((1, self.nstep, self.model.nsensordata))
+        self._rollout = rollout.Rollout(nthread=0)
+        # rollout's states are those after each step, its sensordata is computed inside each
+        # step, before integration: positions come from the states, forces from the sensors
+        # (the force that acted over the step ending at the grid point).
+        self._qpos = mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_TIME)
+        self._qvel = self._qpos + self.model.nq
+        self._act = self._qvel + self.model.nv  # intvelocity winches: the paid-out lengths
+        self._kp = np.array(self.model.actuator_gainprm[:, 0]) if robot.winch == "intvelocity" else None
+        self._control_spec = int(mujoco.mjtState.mjSTATE_CTRL)
+        self._force = self.model.sensor("force_1").adr[0]
+        self._out = np.zeros((self.size, 2 * self.m + n))  # pose (m), twist (m), force (n)
+
+    def _warnings(self) -> list[str]:
+        if not self.data.warning.number.any():
+            return []
+        return [
+            f"{name} ({self.data.warning[int(w)].number}x)"
+            for name, w in self._mj.mjtWarning.__members__.items()
+            if name != "mjNWARNING" and self.data.warning[int(w)].number > 0
+        ]
+
+    def set_disturbances(self, pushes) -> None:
+        """Pushes (t0, duration, fx, fy) on the effector, applied through xfrc_applied."""
+        mj = self._mj
+        self._pushes = tuple(pushes)
+        if self._pushes and self._control_spec == int(mj.mjtState.mjSTATE_CTRL):
+            self._control_spec = int(mj.mjtState.mjSTATE_CTRL) | int(mj.mjtState.mjSTATE_XFRC_APPLIED)
+            self._ctrl = np.zeros((1, self.nstep, self.model.nu + 6 * self.model.nbody))
+            body = "effector" if self.robot.paper_robot else "platform"
+            self._fx = self.model.nu + 6 * self.model.body(body).id
+
+    def tension_setpoint(self, p) -> np.ndarray:
+        """t_des at pose p: the distribution of the gravity-compensating wrench within
+        [t_min, t_max]; where infeasible, the method's tensions clipped to the band (counted)."""
+
+        if self._scalar_tension:
+            t, ok = closed_form_planar_point(self._known_anchors, float(p[0]), float(p[1]), self._wx, self._wy,
+                                             self.t_min, self.t_max)
+            return self._setpoint(ok, np.array(t))
+        if self.robot.tension_method == "closed_form":  # any robot, one pose: the lean form
+            t, ok = closed_form_one(self.known.structure_matrix(p), self.w_ff, self.t_min, self.t_max)
+            return self._setpoint(ok, t)
+        d = distribute(self.known.structure_matrix(p), self.w_ff, self.t_min, self.t_max, self.robot.tension_method)
+        return self._setpoint(bool(d.feasible), d.t)
+
+    def _setpoint(self, feasible: bool, t: np.ndarray) -> np.ndarray:
+        if not feasible:
+            self.infeasible += 1
+        return np.clip(np.nan_to_num(t, nan=self.t_min), self.t_min, self.t_max)
+
+    def _pose(self, qpos: np.ndarray) -> np.ndarray:
+        """Poses (..., m) of qpos rows (a free joint: position and rotation vector)."""
+        if not self._free:
+            return qpos
+
+        return np.concatenate([qpos[..., :3], quat_to_rotvec(qpos[..., 3:7])], axis=-1)
+
+    def _twist(self, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        """Twists (..., m) of qvel rows (a free joint's ω is in the body frame: rotated to the world)."""
+        if not self._free:
+            return qvel
+
+        R = rotvec_to_matrix(quat_to_rotvec(qpos[..., 3:7]))
+        return np.concatenate([qvel[..., :3], np.einsum("...ij,...j->...i", R, qvel[..., 3:6])], axis=-1)
+
+    def reset(self, p0):
+        mj = self._mj
+        mj.mj_resetData(self.model, self.data)
+        if self._free:
+
+            self.data.qpos[:] = pose_to_qpos(self.geo, p0)
+        else:
+            self.data.qpos[:] = p0
+        mj.mj_forward(self.model, self.data)
+        if self._kp is not None:  # the winches have paid out the cables' lengths, less any pretension stretch
+            t0 = self.tension_setpoint(np.asarray(p0, dtype=float)) if self.taut else np.zeros(self.n)
+            self.data.act[:] = self.data.ten_length - t0 / self._kp
+            self._t_prev = t0
+            mj.mj_forward(self.model, self.data)
+        mj.mj_getState(self.model, self.data, self._state0[0], self._spec)
+        self._out[0] = 0.0
+        self._out[0, : self.m] = self._pose(np.array(self.data.qpos))
+        if self.taut:  # at rest at t = 0 each cable already holds its setpoint (force kv·0 − t_des)
+            self._out[0, 2 * self.m :] = -self.tension_setpoint(np.asarray(p0, dtype=float))
+        self.k = 0
+        self.infeasible = 0
+        return self._out[0, : self.m].copy()
+
+    def prepare(self, ldot, t_des=None) -> np.ndarray:
+        """The controls (steps, ncontrol) that hold `ldot` for one sample period, with the
+        tension feed-forward (t_des: given by a batch, else computed here) and the pushes;
+        also moves intvelocity setpoints in the state."""
+        k, s, n = self.k, self.steps, self.n
+        if self.taut:
+            if t_des is None:
+                t_des = self.tension_setpoint(self._out[k * s, : self.m])
+            self._setpoints[k] = t_des
+            if self._kp is None:  # velocity servo: force kv (c - Ldot) = kv (Ldot_cmd - Ldot) - t_des
+                self._ctrl[0, :, :n] = ldot - t_des / self.robot.kv
+            else:  # intvelocity: move the length setpoints by the change of t_des
+                self._ctrl[0, :, :n] = ldot
+                self._state0[0, self._act : self._act + n] -= (t_des - self._t_prev) / self._kp
+                self._t_prev = t_des
+        else:
+            self._ctrl[0, :, :n] = ldot
+        if self._pushes:
+            t = (k * self.nstep + np.arange(self.nstep)) * (self.dt / self.sub)
+            f = np.zeros((self.nstep, 2))
+            for t0, dur, fx, fy in self._pushes:
+                on = (t >= t0 - 1e-12) & (t < t0 + dur - 1e-12)
+                f[on] += (fx, fy)
+            self._ctrl[0, :, self._fx : self._fx + 2] = f
+        return self._ctrl[0]
+
+    def absorb(self, states: np.ndarray, sens: np.ndarray) -> np.ndarray:
+        """Record one sample period's post-step states and sensors (every physics step);
+        returns the new position."""
+        k, s = self.k, self.steps
+        self._state0[0] = states[-1]
+        if self.sub > 1:  # the grid's points: the state after each sub-th step, the force over it
+            states, sens = states[self.sub - 1 :: self.sub], sens[self.sub - 1 :: self.sub]
+        base = k * s
+        m, n, nq, nv = self.m, self.n, self.model.nq, self.model.nv
+        rows = self._out[base + 1 : base + 1 + s]
+        qpos, qvel = states[:, self._qpos : self._qpos + nq], states[:, self._qvel : self._qvel + nv]
+        rows[:, 0:m] = self._pose(qpos)
+        rows[:, m : 2 * m] = self._twist(qpos, qvel)
+        rows[:, 2 * m :] = sens[:, self._force : self._force + n]
+        self.k += 1
+        t = (base + s) * self.dt
+        warn = self._warnings()
+        if warn:
+            raise PlantError(f"MuJoCo warning by t={t:.3f} s: {', '.join(warn)}")
+        if not np.isfinite(rows).all():
+            raise PlantError(f"state became non-finite by t={t:.3f} s")
+        pos = rows[:, 0 : self.npos]
+        out = ((pos <= self.lo) | (pos >= self.hi)).any(axis=1)
+        if out.any():  # left the frame inside the hold (and may have come back by its end)
+            j = int(np.argmax(out))
+            self.check(pos[j], (base + 1 + j) * self.dt)
+        p = self._out[base + s, :m]
+        self.check(p, t)
+        return p.copy()
+
+    @classmethod
+    def hold_many(cls, plants: list, ldots: list) -> list:
+        """`hold` for several physics plants at once: their tension setpoints (the closed
+        form per plant, other methods in one `distribute` call per group of equal method
+        and shape), their steps in one
+        `mujoco.rollout` call per group of equal layout. Each entry is the plant's new pose
+        or the PlantError that stopped it; the numbers equal those of `hold`, bitwise."""
+        mj = plants[0]._mj
+        t_des: list = [None] * len(plants)
+        same: dict = {}
+        for i, pl in enumerate(plants):
+            if pl.taut and pl.robot.tension_method == "closed_form":  # per plant: scalar or lean code
+                t_des[i] = pl.tension_setpoint(pl._out[pl.k * pl.steps, : pl.m])
+            elif pl.taut:
+                same.setdefault((pl.robot.tension_method, pl.m, pl.n), []).append(i)
+        for (method, _, _), idx in same.items():
+            ps = [plants[i] for i in idx]
+            W = np.stack([pl.known.structure_matrix(pl._out[pl.k * pl.steps, : pl.m]) for pl in ps])
+            d = distribute(W, np.stack([pl.w_ff for pl in ps]), np.array([[pl.t_min] for pl in ps]),
+                           np.array([[pl.t_max] for pl in ps]), method)
+            for j, (i, pl) in enumerate(zip(idx, ps)):
+                t_des[i] = pl._setpoint(bool(d.feasible[j]), d.t[j])
+        out: list = [None] * len(plants)
+        layouts: dict = {}
+        for i, pl in enumerate(plants):
+            mdl = pl.model
+            layouts.setdefault((pl.nstep, pl._control_spec, pl._ctrl.shape[2], pl._state0.shape[1], mdl.nq, mdl.nv,
+                                mdl.na, mdl.nsensordata), []).append(i)
+        for (nstep, spec, *_), idx in layouts.items():
+            ps = [plants[i] for i in idx]
+            ctrl = np.stack([pl.prepare(ldots[i], t_des[i]) for i, pl in zip(idx, ps)])
+            state0 = np.concatenate([pl._state0 for pl in ps])
+            states = np.empty((len(ps), nstep, state0.shape[1]))
+            sens = np.empty((len(ps), nstep, ps[0].model.nsensordata))
+            data = ps[0].data  # steps every run of the group; its warnings are then everyone's
+            ps[0]._rollout.rollout([pl.model for pl in ps], [data], state0, ctrl, control_spec=spec, nstep=nstep,
+                                   skip_checks=True, state=states, sensordata=sens)
+            if data.warning.number.any():  # whose? each run again alone, on its own data
+                mj.mj_resetData(ps[0].model, data)
+                for j, pl in enumerate(ps):
+                    pl._rollout.rollout([pl.model], [pl.data], state0[j : j + 1], ctrl[j : j + 1], control_spec=spec,
+                                        nstep=nstep, skip_checks=True, state=states[j : j + 1],
+                                        sensordata=sens[j : j + 1])
+            for j, (i, pl) in enumerate(zip(idx, ps)):
+                try:
+                    out[i] = pl.absorb(states[j], sens[j])
+                except PlantError as exc:
+                    out[i] = exc
+        return out
+
+    def hold(self, ldot):
+        self.prepare(ldot)
+        self._rollout.rollout(
+            [self.model], [self.data], self._state0, self._ctrl, control_spec=self._control_spec,
+            nstep=self.nstep, skip_checks=True, state=self._states, sensordata=self._sens,
+        )
+        return self.absorb(self._states[0], self._sens[0])
+
+    def observe(self):
+        row = self._out[self.k * self.steps]
+        m = self.m
+        return {"lengths": self.geo.lengths(row[0:m]), "tensions": 0.0 - row[2 * m :]}
+
+    def held(self) -> dict:
+        """The last sample period on the dense grid: position (steps + 1, m) and tension
+        (steps + 1, n) from its start to its end, and the twist at its end."""
+        base, m = (self.k - 1) * self.steps, self.m
+        rows = self._out[base : base + self.steps + 1]
+        return {"position": rows[:, :m].copy(), "velocity": rows[-1, m : 2 * m].copy(), "tension": 0.0 - rows[:, 2 * m :]}
+
+    def dense(self):
+        out = self._out[: self.k * self.steps + 1]
+        m = self.m
+        p, v = out[:, 0:m], out[:, m : 2 * m]
+        return {
+            "position": p.copy(),
+            "lengths": self.geo.lengths(p),
+            "rates": self.geo.cable_rates(p, v),
+            "tension": 0.0 - out[:, 2 * m :],  # +0.0 where slack
+            "t_min": self.t_min if self.taut else 0.0,
+            "t_max": self.t_max,
+            "infeasible_samples": self.infeasible,
+            "tension_setpoint": self._setpoints[: self.k].copy(),
+        }
+
+
+def make_plant(spec: str, robot: RobotConfig, ts: float, n_samples: int, params=None):
+    """A fresh plant for a registered name or a user class spec."""
+    name = plants.resolve(spec)
+    cls = plants.get(name)
+    if getattr(cls, "Params", None) is None:
+        return cls(robot, ts, n_samples)
+    return cls(robot, ts, n_samples, params if params is not None else plants.default_params(name))

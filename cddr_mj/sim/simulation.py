@@ -1,0 +1,350 @@
+"""The closed loop, one for every plant and controller: a discrete controller sampled
+every Ts with a zero-order hold on the cable-rate command, J evaluated at the sampled
+pose. The controller owns its state (∫e among it); the loop owns time and the record."""
+
+from __future__ import annotations
+
+import zlib
+from typing import Callable
+
+import numpy as np
+
+from cddr_mj.model.config import RunConfig
+from cddr_mj.control.controllers import Observation, make_controller
+from cddr_mj.model.kinematics import cable_lengths, cable_rates
+from cddr_mj.sim.plants import PlantError, make_plant
+from cddr_mj.model.record import RunRecord
+from cddr_mj.control.references import make_reference, run_reference
+from cddr_mj.core.registry import controllers as controller_registry, ideal_plant, plants as plant_registry
+
+
+class SimulationError(RuntimeError):
+    """A run stopped; the message names controller, plant and time."""
+
+
+class PartError(RuntimeError):
+    """A part (a user's controller or plant) raised inside its method: the message names its
+    class and method."""
+
+
+def call(method, *args):
+    """A part's bound method called with args, any exception it raises (SystemExit too: a
+    part may not end the process) turned into a PartError naming its class and method; the
+    plant's own PlantError, numbers leaving floating point and interruptions pass as they are."""
+    try:
+        return method(*args)
+    except (PlantError, FloatingPointError, ZeroDivisionError, OverflowError):
+        raise
+    except (Exception, SystemExit) as exc:
+        what = f"exited ({exc.code!r})" if isinstance(exc, SystemExit) else f"raised {type(exc).__name__}: {exc}"
+        owner = type(getattr(method, "__self__", None)).__name__
+        raise PartError(f"{owner}.{getattr(method, '__name__', 'call')} {what}") from None
+
+
+def simulate(
+    cfg: RunConfig,
+    controller: str,
+    plant: str,
+    progress: Callable[[int], None] | None = None,
+    reference=None,
+) -> RunRecord:
+    """Run `controller` on `plant` (registered names or class specs) for the scenario of
+    `cfg`: the loop of `simulate_many` with one run (`reference`: the run's, when the caller
+    has built it already). A run that stops raises SimulationError."""
+    out = simulate_many([cfg], controller, plant, progress, None if reference is None else [reference])[0]
+    if isinstance(out, SimulationError):
+        raise out
+    return out
+
+
+class _Run:
+    """One run's part of the loop: its plant, its reference on the samples, what the
+    controller sees (delay, noise) and the arrays the record is assembled from."""
+
+    def __init__(self, cfg: RunConfig, cname: str, pname: str, ref):
+        self.cfg, self.ref = cfg, ref
+        n, ts = cfg.n_samples, cfg.timing.ts
+        self.geo = geo = cfg.robot.geometry  # the robot the controller knows
+        m, nc = geo.m, geo.n
+        self.anchors = np.asarray(cfg.robot.anchors, dtype=float)
+        self.plant = make_plant(pname, cfg.robot, ts, n, cfg.plant_params[pname])
+        self.observe = getattr(self.plant, "observe", None)
+        sc = cfg.scenario
+        if sc.disturbances and hasattr(self.plant, "set_disturbances"):
+            self.plant.set_disturbances(sc.disturbances)
+        self.delay = sc.delay
+        self.sensing = sc.sensor_noise > 0 or sc.delay > 0
+        if self.sensing:  # the noise of a run depends only on (seed, controller, plant): same numbers in any order
+            rng = np.random.default_rng([sc.seed, zlib.crc32(f"{cname}/{pname}".encode())])
+            self.noise = rng.normal(0.0, sc.sensor_noise, (n, m)) if sc.sensor_noise > 0 else np.zeros((n, m))
+            self.measured = np.zeros((n, m))
+            self.history: list = []
+        self.t = np.arange(n) * ts
+        pd, pd_dot = ref(self.t)
+        self.pd, self.pd_dot = np.asarray(pd, dtype=float), np.asarray(pd_dot, dtype=float)
+        self.rec = {k: np.zeros((n, m)) for k in ("position", "error", "command")}
+        self.rec["integral"] = np.full((n, m), np.nan)
+        self.rates_cmd = np.zeros((n, nc))
+        self.p = self.plant.reset(np.asarray(sc.start, dtype=float))
+        self.error: SimulationError | None = None
+
+    def sense(self, k: int):
+        """The pose the controller sees at sample k (`delay` samples ago, plus noise) and its error."""
+        if self.sensing:
+            self.history.append(self.p)
+            seen = self.history[max(0, k - self.delay)] + self.noise[k]
+            self.measured[k] = seen
+        else:
+            seen = self.p
+        return seen, self.geo.pose_error(self.pd[k], seen)
+
+    def observation(self, k: int, seen, e) -> Observation:
+        extra = self.observe() if self.observe is not None else {}
+        geo = self.geo
+        return Observation(k=k, t=float(self.t[k]), ts=self.cfg.timing.ts, position=seen, reference=self.pd[k],
+                           reference_rate=self.pd_dot[k], error=e, anchors=self.anchors,
+                           lengths=extra.get("lengths"), tensions=extra.get("tensions"), coords=geo.coords,
+                           n_cables=geo.n)
+
+    def command(self, k: int, seen, out, cable_out: bool, integral) -> np.ndarray:
+        """Record sample k (the command `out` of the controller) and return the cable rates to hold."""
+        geo = self.geo
+        out = np.asarray(out, dtype=float)
+        want = (geo.n,) if cable_out else (geo.m,)
+        if out.shape != want:
+            raise PlantError(f"controller returned shape {out.shape}, expected {want}")
+        if not np.isfinite(out).all():
+            raise PlantError(f"controller output is not finite at t={self.t[k]:.3f} s")
+        if cable_out:
+            ldot, v = out, geo.twist_of_rates(seen, out)
+        else:
+            v, ldot = out, geo.cable_rates(seen, out)  # J(P_k) v, at the measured pose
+        rec = self.rec
+        rec["position"][k], rec["command"][k] = self.p, v
+        rec["error"][k] = geo.pose_error(self.pd[k], self.p)  # the true error (the controller's is pd - measured)
+        if integral is not None:
+            rec["integral"][k] = integral
+        self.rates_cmd[k] = ldot
+        return ldot
+
+    def record(self, cname: str, pname: str) -> RunRecord:
+        cfg, geo = self.cfg, self.geo
+        dense = self.plant.dense()
+        t_dense = np.arange(len(dense["position"])) * cfg.robot.timestep
+        return RunRecord(
+            plant=pname, controller=cname, ts=cfg.timing.ts, dt=cfg.robot.timestep, t=self.t,
+            reference=self.pd, reference_rate=self.pd_dot, rates_cmd=self.rates_cmd, t_dense=t_dense,
+            position_dense=dense["position"], reference_dense=np.asarray(self.ref(t_dense)[0], dtype=float),
+            lengths_dense=dense["lengths"], rates_dense=dense["rates"], tension_dense=dense.get("tension"),
+            t_min=float(dense.get("t_min", 0.0)), t_max=float(dense.get("t_max", 0.0)),
+            infeasible_samples=int(dense.get("infeasible_samples", 0)),
+            tension_setpoint=dense.get("tension_setpoint"),
+            disturbances=tuple(cfg.scenario.disturbances) if dense.get("tension") is not None else (),
+            measured=self.measured if self.sensing else None, coords=geo.coords, motion=geo.motion,
+            **self.rec,
+        )
+
+
+class _GroupFault(Exception):
+    """A batched controller group failed as a whole: its runs are redone one by one, so
+    that the failure is named for the run that caused it."""
+
+
+_STOPS = (PlantError, PartError, FloatingPointError, ZeroDivisionError, OverflowError, ValueError, RuntimeWarning)
+
+
+def _stopped(cname: str, pname: str, t: float, exc: BaseException) -> SimulationError:
+    # ZeroDivision/Overflow/Value: numbers that left floating point (e.g. --kp 1e308)
+    why = exc if isinstance(exc, (PlantError, PartError)) else f"{type(exc).__name__}: {exc}"
+    return SimulationError(f"{cname} on the {pname} plant stopped at t={t:.2f} s: {why}")
+
+
+def simulate_many(
+    cfgs: list[RunConfig],
+    controller: str,
+    plant: str,
+    progress: Callable[[int], None] | None = None,
+    references: list | None = None,
+) -> list[RunRecord | SimulationError]:
+    """The closed loop, for B >= 1 runs of one controller on one plant advanced together,
+    sample by sample: each run has its own config (gains, plant parameters, robot, noise,
+    pushes, reference); they share the sample period and the number of samples. Each
+    entry is the run's record, or the SimulationError that stopped it (the others go on).
+
+    Controllers whose class declares `batched = True` (step takes an Observation whose
+    arrays have a leading batch axis; the built-in laws) step once per group of runs with
+    equal parameters; a plant class with `hold_many(plants, ldots)` advances its runs in one
+    call (the physics plant: one `mujoco.rollout` for all). Each run's numbers equal those
+    of the same config run alone, bitwise (tested): batching changes the grouping of the
+    work, not one operation on a run's numbers."""
+    if not cfgs:
+        return []
+    cname, pname = controller_registry.resolve(controller), plant_registry.resolve(plant)
+    c0 = cfgs[0]
+    ts, n = c0.timing.ts, c0.n_samples
+    for c in cfgs[1:]:
+        if c.timing.ts != ts or c.n_samples != n:
+            raise ValueError("the runs of one loop share the sample period and the number of samples")
+    refs = references if references is not None else [run_reference(c) for c in cfgs]
+    try:
+        return _loop(cfgs, cname, pname, progress, refs)
+    except _GroupFault:
+        return [_loop([c], cname, pname, progress, [r])[0] for c, r in zip(cfgs, refs)]
+
+
+def _loop(cfgs, cname, pname, progress, refs):
+    n = cfgs[0].n_samples
+    runs = []
+    for c, r in zip(cfgs, refs):
+        runs.append(_Run(c, cname, pname, r))
+    cls = controller_registry.get(cname)
+    cable_out = getattr(cls, "output", "velocity") == "cable_rates"
+    # the controllers: one object per group of runs with equal parameters where the class is
+    # batched, else one per run
+    groups: dict = {}
+    for b, c in enumerate(cfgs):
+        # equal parameters and an equal robot as the controller knows it (its observation's anchors)
+        key = ((repr(c.controller_params[cname]), c.robot.name, c.robot.anchors)
+               if getattr(cls, "batched", False) and len(cfgs) > 1 else b)
+        groups.setdefault(key, []).append(b)
+    ctrls = [(idx, make_controller(cname, cfgs[idx[0]].controller_params[cname])) for idx in groups.values()]
+    hold_many = getattr(type(runs[0].plant), "hold_many", None) if len(runs) > 1 else None
+    live = list(range(len(runs)))
+    k = 0
+    err = np.seterr(over="raise", invalid="raise", divide="raise")  # numbers leaving floating point end the run
+
+    def stop(b, exc):
+        runs[b].error = _stopped(cname, pname, float(runs[b].t[k]), exc)
+
+    try:
+        for k in range(n):
+            ldots: dict[int, np.ndarray] = {}
+            for idx, obj in ctrls:
+                if len(idx) == 1:  # one run, one controller
+                    b = idx[0]
+                    run = runs[b]
+                    if run.error is not None:
+                        continue
+                    try:
+                        seen, e = run.sense(k)
+                        obs = run.observation(k, seen, e)
+                        if k == 0:
+                            call(obj.reset, obs)
+                        out = call(obj.step, obs)
+                        ldots[b] = run.command(k, seen, out, cable_out, getattr(obj, "last_integral", None))
+                    except _STOPS as exc:
+                        stop(b, exc)
+                    continue
+                if all(runs[b].error is not None for b in idx):
+                    continue
+                # a batched group: the runs' observations stacked (a stopped run keeps its last
+                # row, which the law handles row by row and the loop then ignores)
+                try:
+                    for b in idx:
+                        if runs[b].error is None:
+                            runs[b].seen = runs[b].sense(k)
+                    seen = np.array([runs[b].seen[0] for b in idx])
+                    r0 = runs[idx[0]]
+                    obs = Observation(k=k, t=float(r0.t[k]), ts=r0.cfg.timing.ts, position=seen,
+                                      reference=np.array([runs[b].pd[k] for b in idx]),
+                                      reference_rate=np.array([runs[b].pd_dot[k] for b in idx]),
+                                      error=np.array([runs[b].seen[1] for b in idx]), anchors=r0.anchors,
+                                      coords=r0.geo.coords, n_cables=r0.geo.n)
+                    if k == 0:
+                        call(obj.reset, obs)
+                    out = np.asarray(call(obj.step, obs), dtype=float)
+                    used = getattr(obj, "last_integral", None)
+                except _STOPS as exc:
+                    raise _GroupFault from exc
+                if out.shape[:1] != (len(idx),):
+                    raise _GroupFault
+                for j, b in enumerate(idx):
+                    if runs[b].error is not None:
+                        continue
+                    try:
+                        ldots[b] = runs[b].command(k, seen[j], out[j], cable_out, None if used is None else used[j])
+                    except _STOPS as exc:
+                        stop(b, exc)
+            held = [b for b in live if b in ldots]
+            if hold_many is not None and len(held) > 1:
+                outs = hold_many([runs[b].plant for b in held], [ldots[b] for b in held])
+            else:
+                outs = []
+                for b in held:
+                    try:
+                        outs.append(call(runs[b].plant.hold, ldots[b]))
+                    except _STOPS as exc:
+                        outs.append(exc)
+            for b, p in zip(held, outs):
+                if isinstance(p, BaseException):
+                    stop(b, p)
+                else:
+                    runs[b].p = p
+            live = [b for b in live if runs[b].error is None]
+            if progress is not None:
+                progress(len(live))
+            if not live:
+                break
+    finally:
+        np.seterr(**err)
+    return [r.error if r.error is not None else r.record(cname, pname) for r in runs]
+
+
+def simulate_continuous(cfg: RunConfig, controller: str) -> RunRecord:
+    """The kinematic model under continuous control (no sampling, no hold): with J taken at
+    the current pose, J* J = I and the closed loop is Pdot = v(e, ∫e, Pd_dot), d∫e/dt = e,
+    integrated with RK45 at the kinematic plant's tolerances and read on the dense grid.
+    Needs a controller with a `law(e, integral, pd_dot)` (the built-ins have one). For the
+    assumption study: what the paper's numbers would be without the 0.1 s sample."""
+    from scipy.integrate import solve_ivp
+
+    cname = controller_registry.resolve(controller)
+    ctrl = make_controller(cname, cfg.controller_params[cname])
+    if not hasattr(ctrl, "law"):
+        raise SimulationError(f"{cname} has no law(e, integral, pd_dot), so it cannot run under continuous control")
+    ideal = plant_registry.resolve(ideal_plant())
+    kin = cfg.plant_params.get(ideal) or plant_registry.default_params(ideal)
+    dt = cfg.robot.timestep
+    steps = cfg.steps_per_sample
+    n = cfg.n_samples
+    t_dense = np.arange(n * steps + 1) * dt
+    ref = make_reference(cfg.scenario)
+    knots = getattr(ref, "knots_t", ())
+    bounds = sorted({0.0, float(t_dense[-1]), *[float(k) for k in knots if 0.0 < k < t_dense[-1]]})
+
+    def rhs(t, y):
+        pd, pd_dot = ref(t)
+        e = pd - y[:2]
+        return np.concatenate([ctrl.law(e, y[2:], pd_dot), e])
+
+    y = np.concatenate([np.asarray(cfg.scenario.start, dtype=float), np.zeros(2)])
+    out = np.zeros((len(t_dense), 4))
+    out[0] = y
+    # integrate piece by piece between the reference's knots, where Pd_dot jumps
+    for t0, t1 in zip(bounds[:-1], bounds[1:]):
+        sel = (t_dense > t0) & (t_dense <= t1)
+        # the next piece starts from the state at t1 itself, which need not be a grid point:
+        # a 1.2 s square's third corner is at 0.8999999999999999 s, the grid's 0.9 s after it
+        grid = t_dense[sel]
+        t_eval = grid if len(grid) and grid[-1] == t1 else np.append(grid, t1)
+        sol = solve_ivp(rhs, (t0, t1), y, method="RK45", rtol=kin.rtol, atol=kin.atol, t_eval=t_eval)
+        if sol.status != 0:
+            raise SimulationError(f"{cname} under continuous control failed at t={sol.t[-1]:.2f} s: {sol.message}")
+        out[sel] = sol.y[:, : len(grid)].T
+        y = sol.y[:, -1]
+    p, integ = out[:, :2], out[:, 2:]
+    pd_dense, pd_dot_dense = ref(t_dense)
+    e = pd_dense - p
+    v = np.asarray(ctrl.law(e, integ, pd_dot_dense), dtype=float)
+    idx = np.arange(n) * steps
+    anchors = np.asarray(cfg.robot.anchors, dtype=float)
+    rates = cable_rates(p, v, anchors)
+    return RunRecord(
+        plant="kinematic (continuous control)", controller=cname, ts=dt, dt=dt,
+        t=t_dense[idx], position=p[idx], reference=pd_dense[idx], reference_rate=pd_dot_dense[idx],
+        error=e[idx], integral=integ[idx], command=v[idx],
+        rates_cmd=rates[idx],
+        t_dense=t_dense, position_dense=p, reference_dense=pd_dense,
+        lengths_dense=cable_lengths(p, anchors), rates_dense=rates,
+        tension_dense=None,
+    )

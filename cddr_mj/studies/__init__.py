@@ -1,0 +1,1 @@
+"""Many runs: the paper report, tuning, Monte-Carlo and grid studies, benchmarks, the Gymnasium environment."""

@@ -1,0 +1,422 @@
+"""Benchmarks: each prints a ratio against a baseline run side by side in this process.
+
+    python -m cddr_mj.bench [physics] [convergence] [fuzzy] [video] [pipeline] [study] [memory]
+                                                                     (default: all)
+"""
+
+from __future__ import annotations
+
+import warnings
+import subprocess
+import threading
+import concurrent.futures as cf
+import multiprocessing as mp
+import resource
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from cddr_mj.analysis.metrics import ise
+from cddr_mj.sim.simulation import simulate_many
+from cddr_mj.model.config import DEFAULT_CONTROLLERS, RobotConfig, RunConfig, ScenarioConfig
+from cddr_mj.pipeline.experiment import run_all
+from cddr_mj.model.mjcf import build_model, pose_to_qpos
+from cddr_mj.outputs.rendering import select_backend
+from cddr_mj.model.robot import library, load_robot
+from cddr_mj.sim.simulation import simulate
+from cddr_mj.model.tension import METHODS, distribute
+from cddr_mj.outputs.video import Composer, encode, frame_indices, write_video
+from cddr_mj.pipeline import api
+from cddr_mj.control import fuzzy
+def _best(fn, repeat: int = 3) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+PHYSICS_GOAL = {"pi": 1.3, "smc": 1.3, "fuzzy_smc": 1.5}  # the closed loop against raw mj_step
+
+
+def _physics_case(robot: str, duration: float, substeps: int = 0) -> None:
+    import mujoco
+
+    cfg = api.config("square", robot=robot, duration=duration, substeps=substeps, video=False, figures=False)
+    r = cfg.robot
+    steps = int(round(cfg.scenario.duration / r.physics_step))  # the physics steps the runs take
+    m = build_model(r)
+    q0 = pose_to_qpos(r.plant_geometry, cfg.scenario.start)
+
+    def raw():
+        d = mujoco.MjData(m)
+        d.qpos[:] = q0
+        d.ctrl[:] = -0.001
+        mujoco.mj_step(m, d, nstep=steps)
+
+    t_raw = _best(raw)
+    print(f"physics {robot}, {r.integrator} at {r.physics_step * 1e3:g} ms, {duration:g} s: raw mj_step x{steps}: "
+          f"{t_raw:.3f} s")
+    for c in cfg.controller_names:
+        t = _best(lambda: simulate(cfg, c, "physics"))
+        print(f"  closed loop {c:<9} on physics: {t:.3f} s  ratio {t / t_raw:.2f}x  (goal <= {PHYSICS_GOAL.get(c, 1.5)}x)")
+    for c in cfg.controller_names:
+        t = _best(lambda: simulate(cfg, c, "kinematic"), repeat=2)
+        print(f"  closed loop {c:<9} on kinematic (RK45): {t:.3f} s  ratio to raw physics {t / t_raw:.2f}x  "
+              f"(goal <= 1.0x)")
+
+
+def bench_physics() -> None:
+    """The closed loop against raw mj_step of the same physics steps: the paper's robot at the
+    default step and at 1 ms (substeps 1), and every other library robot at its default."""
+
+    _physics_case("cddr4", 110.0)
+    _physics_case("cddr4", 110.0, substeps=1)
+    for name in library():
+        if name != "cddr4":
+            _physics_case(name, 20.0)
+
+
+CONVERGENCE_STEPS = (1e-3, 5e-4, 2.5e-4, 1e-4)  # s
+CONVERGENCE_REFERENCE = ("RK4", 5e-5)
+CONVERGENCE_TOL = 0.005  # |ΔISE| / ISE
+
+
+def convergence_table(duration: float = 20.0, integrators=("implicitfast", "implicit", "RK4"),
+                      steps=CONVERGENCE_STEPS, controllers=None, cases=None, out=print) -> list[dict]:
+    """ISE x and y of each controller on the physics plant at each (integrator, step) against
+    RK4 at 0.05 ms, for the horizontal and the vertical plane, step and square. Returns one
+    row per (case, controller, integrator, step) with the worst relative error of x and y."""
+
+    controllers = tuple(controllers or DEFAULT_CONTROLLERS)
+    cases = tuple(cases or [(k, p) for p in ("horizontal", "vertical") for k in ("step", "square")])
+
+    def one(kind, plane, c, integrator, dt):
+        cfg = api.config(kind, duration=duration, plants=("physics",), controllers=(c,), plane=plane,
+                         integrator=integrator, timestep=dt, substeps=1, video=False, figures=False)
+        t = time.perf_counter()
+        r = simulate(cfg, c, "physics")
+        return ise(r.t_dense, r.reference_dense - r.position_dense), time.perf_counter() - t
+
+    rows = []
+    for kind, plane in cases:
+        for c in controllers:
+            ref, t_ref = one(kind, plane, c, *CONVERGENCE_REFERENCE)
+            out(f"{kind:6s} {plane:10s} {c:9s} reference RK4 0.05 ms: ISE x {ref[0]:.8g} y {ref[1]:.8g} ({t_ref:.2f} s)")
+            for integrator in integrators:
+                for dt in steps:
+                    v, el = one(kind, plane, c, integrator, dt)
+                    rel = (v - ref) / ref
+                    worst = float(rel[np.argmax(np.abs(rel))])
+                    rows.append({"scenario": kind, "plane": plane, "controller": c, "integrator": integrator,
+                                 "timestep": dt, "ise_x": float(v[0]), "ise_y": float(v[1]), "rel_error": worst,
+                                 "seconds": el})
+                    out(f"    {integrator:12s} {dt * 1e3:5.2f} ms  ISE x {v[0]:.8g} y {v[1]:.8g}  "
+                        f"ΔISE {100 * worst:+7.3f} %  {el:6.2f} s")
+    return rows
+
+
+def bench_convergence() -> None:
+    """The time-step convergence of the physics ISE (the honest-numbers issue): prints every
+    row, then per (integrator, step) the worst |ΔISE| over every case and controller with the
+    mean time a run, and the cheapest that keeps |ΔISE| <= 0.5 %."""
+    rows = convergence_table()
+    print("\n| integrator | step (ms) | worst |ΔISE| | mean time a 20 s run (s) |\n|---|---|---|---|")
+    best = None
+    for integrator in ("implicitfast", "implicit", "RK4"):
+        for dt in CONVERGENCE_STEPS:
+            sel = [r for r in rows if r["integrator"] == integrator and r["timestep"] == dt]
+            worst = max(abs(r["rel_error"]) for r in sel)
+            secs = sum(r["seconds"] for r in sel) / len(sel)
+            print(f"| {integrator} | {dt * 1e3:g} | {100 * worst:.3f} % | {secs:.3f} |")
+            if worst <= CONVERGENCE_TOL and (best is None or secs < best[2]):
+                best = (integrator, dt, secs)
+    if best:
+        print(f"cheapest within {100 * CONVERGENCE_TOL:g} %: {best[0]} at {best[1] * 1e3:g} ms ({best[2]:.3f} s a run)")
+
+
+def bench_tension(poses: int = 200) -> None:
+    """Time per pose of each tension distribution on the paper's robot and IPAnema 1 (8 cables,
+    6 DOF: n = m + 2, where the polygon method applies), poses near home, against the
+    closed form; with the share of poses each finds feasible."""
+
+    for name in ("cddr4", "ipanema1"):
+        g = load_robot(name)
+        P = np.asarray(g.home) + np.random.default_rng(0).uniform(-0.1, 0.1, (poses, g.m))
+        W, w = g.structure_matrix(P), g.gravity_wrench()
+        base = _best(lambda: distribute(W, w, g.t_min, g.t_max, "closed_form")) / poses
+        for meth in METHODS:
+            el = _best(lambda: distribute(W, w, g.t_min, g.t_max, meth), repeat=1 if meth == "qp" else 3) / poses
+            d = distribute(W, w, g.t_min, g.t_max, meth)
+            print(f"tension {name:8s} {meth:11s} {el * 1e6:8.1f} us/pose (ratio to closed form {el / base:6.1f}x), "
+                  f"feasible {100 * float(np.mean(d.feasible)):.0f} % of {poses} poses")
+
+
+def bench_fuzzy() -> None:
+
+    fast = fuzzy.make_fast_surface()
+    ref = fuzzy.SkfuzzySurface()
+    rng = np.random.default_rng(0)
+    e, ie = rng.uniform(-2.5, 2.5, (2, 200))
+    with warnings.catch_warnings():
+        fuzzy.quiet_skfuzzy()
+        t_ref = _best(lambda: [ref(a, b) for a, b in zip(e, ie)], repeat=1) / len(e)
+    t_fast = _best(lambda: [fast(a, b) for a, b in zip(e, ie)]) / len(e)
+    pair = _best(lambda: [fast(e[i : i + 2], ie[i : i + 2]) for i in range(0, len(e), 2)]) / (len(e) / 2)
+    big_e, big_ie = rng.uniform(-3, 3, (2, 10_000))
+    from skfuzzy import control as ctrl
+
+    sim = ctrl.ControlSystemSimulation(fuzzy.build_system())
+    sim.input["e"], sim.input["ie"] = big_e, big_ie
+    with warnings.catch_warnings():
+        fuzzy.quiet_skfuzzy()
+        sim.compute()
+    delta = float(np.max(np.abs(fast(big_e, big_ie) - sim.output["s"])))
+    print(f"fuzzy: skfuzzy compute() {t_ref * 1e3:.2f} ms/call, fast {t_fast * 1e6:.0f} us/call "
+          f"(ratio {t_ref / t_fast:.0f}x, goal >= 100x); one call for both axes {pair * 1e6:.0f} us; "
+          f"max |delta| over 10,000 points {delta:.2e} (goal <= 1e-9)")
+
+
+def _video_phases(seconds: float):
+
+    cfg = RunConfig(scenario=ScenarioConfig(kind="square", duration=seconds))
+    res = run_all(cfg, workers=os.cpu_count() or 1)
+    vc = cfg.output.video
+    idx = frame_indices(seconds, cfg.robot.timestep, vc.fps, vc.speed)
+    return res, vc, idx
+
+
+def bench_video() -> None:
+
+    select_backend()
+
+    res, vc, idx = _video_phases(20.0)
+    shape = (vc.height, vc.width)
+    n = min(len(idx), 300)
+    with Composer(res, list(res.config.controller_names), vc.width, vc.height, renderer="mujoco") as comp:
+        comp.render(0)
+        t = time.perf_counter()
+        for j in idx[:n]:
+            comp.render(int(j))
+        mujoco_fps = n / (time.perf_counter() - t)
+    with Composer(res, list(res.config.controller_names), vc.width, vc.height) as comp:
+        comp.render(0)
+        t = time.perf_counter()
+        frames = [comp.render(int(j)) for j in idx[:n]]
+        render_fps = n / (time.perf_counter() - t)
+        print(f"video frames: raster renderer {render_fps:.0f} fps, MuJoCo every frame {mujoco_fps:.0f} fps "
+              f"(raster {render_fps / mujoco_fps:.1f}x faster)")
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            encode(Path(tmp) / "raw.mp4", frames, shape, vc.fps, vc.crf, vc.preset)
+            encode_fps = n / (time.perf_counter() - t)
+            del frames
+            t = time.perf_counter()
+            encode(Path(tmp) / "pipe.mp4", (comp.render(int(j)) for j in idx[:n]), shape, vc.fps, vc.crf, vc.preset)
+            pipe_fps = n / (time.perf_counter() - t)
+    slower = min(render_fps, encode_fps)
+    print(f"video {vc.width}x{vc.height}: render {render_fps:.0f} fps, encode {encode_fps:.0f} fps, "
+          f"pipeline {pipe_fps:.0f} fps = {pipe_fps / slower:.2f}x the slower raw rate (goal >= 0.8x)")
+
+    for seconds in (10.0, 110.0):  # a fresh process each: ru_maxrss is a high-water mark
+        r = subprocess.run([sys.executable, "-c", f"from cddr_mj.bench import video_memory; video_memory({seconds})"],
+                           capture_output=True, text=True)
+        print(r.stdout.strip() or f"  {seconds:.0f} s video failed: {r.stderr.strip().splitlines()[-1:]}", flush=True)
+
+
+def _rss_mib() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def video_memory(seconds: float) -> None:
+    """Resident memory while writing a video of `seconds`, sampled every 20 ms, against the
+    resident memory just before (run in a child process)."""
+
+    select_backend()
+    res, vc, idx = _video_phases(seconds)
+    before = _rss_mib()
+    peak = [before]
+    stop = threading.Event()
+
+    def sample():
+        while not stop.wait(0.02):
+            peak[0] = max(peak[0], _rss_mib())
+
+    th = threading.Thread(target=sample, daemon=True)
+    th.start()
+    with tempfile.TemporaryDirectory() as tmp:
+        write_video(res, Path(tmp) / "v.mp4", list(res.config.controller_names))
+    stop.set()
+    th.join()
+    print(f"  {seconds:>5.0f} s video ({len(idx)} frames): resident {before:.0f} MiB before, "
+          f"peak {peak[0]:.0f} MiB while rendering and encoding (+{peak[0] - before:.0f} MiB)")
+
+
+def bench_pipeline(repeat: int = 3) -> None:
+    """The default `python -m cddr_mj.run square` against a raw render + encode of the bare
+    scene with the same frame count and x264 settings, taken in turns, best of `repeat`."""
+
+    select_backend()
+    res, vc, idx = _video_phases(110.0)
+
+    whole, alone, bare = [], [], []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            t = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "cddr_mj.run", "square", "--quiet", "--out", tmp], check=True)
+            whole.append(time.perf_counter() - t)
+            bare.append(_bare_render_encode(len(idx), vc, Path(tmp) / "bare.mp4"))
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        write_video(res, Path(tmp) / "v.mp4", list(res.config.controller_names))
+        alone.append(time.perf_counter() - t)
+    w, b = min(whole), min(bare)
+    print(f"pipeline: whole default square run {w:.1f} s (runs: {', '.join(f'{x:.1f}' for x in whole)}); "
+          f"its {len(idx)} frames: raw render+encode of the bare scene {b:.1f} s (runs: {', '.join(f'{x:.1f}' for x in bare)}); "
+          f"whole run {w / b:.2f}x raw (goal <= 0.8x); our video alone in one process {alone[0]:.1f} s")
+
+
+def _bare_render_encode(n: int, vc, path: Path) -> float:
+    """The baseline: render the bare scene n times in one process and encode it, same settings."""
+    import mujoco
+
+    m = build_model(offscreen=(vc.width, vc.height))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    t = time.perf_counter()
+    with mujoco.Renderer(m, height=vc.height, width=vc.width) as r:
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+
+        def frames():
+            for _ in range(n):
+                r.update_scene(d, camera="top")
+                yield r.render()
+
+        encode(path, frames(), (vc.height, vc.width), vc.fps, vc.crf, vc.preset)
+    return time.perf_counter() - t
+
+
+def _study_cfgs(runs, seconds: float):
+
+    masses = np.linspace(0.05, 0.3, 64)
+    return [RunConfig(scenario=ScenarioConfig(kind="square", duration=seconds), plants=("physics",),
+                      robot=RobotConfig(mass=float(masses[b % 64]))) for b in runs]
+
+
+def _study_part(args):
+
+    runs, seconds, controllers = args
+    cfgs = _study_cfgs(runs, seconds)
+    t = time.perf_counter()
+    for c in controllers:
+        simulate_many(cfgs, c, "physics")
+    return time.perf_counter() - t
+
+
+def _raw_part(args):
+    import mujoco
+
+    nsteps, = args
+    m = build_model()
+    d = mujoco.MjData(m)
+    d.ctrl[:] = -0.001
+    t = time.perf_counter()
+    mujoco.mj_step(m, d, nstep=nsteps)
+    return time.perf_counter() - t
+
+
+def _ceiling_part(args):
+    from mujoco import rollout
+
+    n_models, nsteps = args
+    models = [build_model(c.robot) for c in _study_cfgs(range(n_models), 1.0)]
+    import mujoco
+
+    d = mujoco.MjData(models[0])
+    state = np.zeros((n_models, mujoco.mj_stateSize(models[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)))
+    for i, m in enumerate(models):
+        dd = mujoco.MjData(m)
+        mujoco.mj_getState(m, dd, state[i], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    ctrl = np.full((n_models, 100, 4), -0.001)
+    out = np.zeros((n_models, 100, state.shape[1]))
+    sens = np.zeros((n_models, 100, models[0].nsensordata))
+    r = rollout.Rollout(nthread=0)
+    t = time.perf_counter()
+    for _ in range(nsteps // 100):
+        r.rollout(models, [d], state, ctrl, nstep=100, skip_checks=True, state=out, sensordata=sens)
+        state = out[:, -1].copy()
+    return time.perf_counter() - t
+
+
+def bench_study(batch: int = 64, seconds: float = 40.0, repeat: int = 3) -> None:
+    """B physics runs of the square per controller through the loop together, spread over
+    the cores, against one plain mj_step loop per core over the same number of physics steps
+    (each run's record steps times its substeps: the masses differ, so do their substeps),
+    measured in turn `repeat` times; and rollout alone (the ceiling)."""
+
+    cores = os.cpu_count() or 1
+    controllers = ("pi", "smc", "fuzzy_smc")
+    cfgs = _study_cfgs(range(batch), seconds)
+    total = len(controllers) * sum(c.n_samples * c.steps_per_sample * c.robot.physics_substeps for c in cfgs)
+    parts = [list(range(i, batch, cores)) for i in range(cores)]  # the masses (so the substeps) dealt out evenly
+    ctx = mp.get_context("fork")
+    ratios = []
+    with cf.ProcessPoolExecutor(cores, mp_context=ctx) as ex:
+        list(ex.map(_raw_part, [(1000,)] * cores))  # warm the workers
+        for _ in range(repeat):
+            t = time.perf_counter()
+            list(ex.map(_study_part, [(part, seconds, controllers) for part in parts]))
+            study_wall = time.perf_counter() - t
+            t = time.perf_counter()
+            list(ex.map(_raw_part, [(total // cores,)] * cores))
+            raw_wall = time.perf_counter() - t
+            ratios.append((raw_wall / study_wall, total / study_wall, total / raw_wall))
+        t = time.perf_counter()
+        per = batch * len(controllers) // cores
+        list(ex.map(_ceiling_part, [(min(per, 64), (total // cores) // min(per, 64))] * cores))
+        ceil_wall = time.perf_counter() - t
+    best, ours, raw = max(ratios)
+    ceil = total / ceil_wall
+    print(f"study: {batch} square runs x {len(controllers)} controllers x {seconds:g} s on the physics plant "
+          f"({total / 1e6:.1f} M physics steps), {cores} processes: {ours / 1e6:.3f} M steps/s; raw mj_step "
+          f"{raw / 1e6:.3f} M steps/s; study throughput {best:.2f}x raw (goal >= 0.8x; repeats "
+          f"{', '.join(f'{r[0]:.2f}' for r in ratios)}); ceiling (rollout alone, constant controls) "
+          f"{ceil / 1e6:.3f} M steps/s = {ceil / raw:.2f}x raw")
+
+
+def bench_memory() -> None:
+    """Peak resident memory of the default `python -m cddr_mj.run square` (the largest of its
+    processes: the CLI, its pool workers and video segment processes), from getrusage."""
+
+    with tempfile.TemporaryDirectory() as tmp:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "cddr_mj.run", "square", "--quiet", "--out", tmp], check=True)
+        wall = time.perf_counter() - t
+        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    print(f"memory: default run square peak resident {peak / 1024:.0f} MiB in its largest process "
+          f"(before: {before / 1024:.0f} MiB); {wall:.1f} s")
+
+
+BENCHES = {"physics": bench_physics, "convergence": bench_convergence, "tension": bench_tension, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
+           "study": bench_study, "memory": bench_memory}
+
+
+def main(argv: list[str] | None = None) -> int:
+    names = (argv if argv is not None else sys.argv[1:]) or list(BENCHES)
+    if any(n in ("-h", "--help") for n in names):
+        print(__doc__.strip() + "\n\nbenches: " + ", ".join(BENCHES))
+        return 0
+    for n in names:
+        if n not in BENCHES:
+            print(f"python -m cddr_mj.bench: error: unknown bench {n!r}; choose from {', '.join(BENCHES)}", file=sys.stderr)
+            return 2
+    print(f"cpu count {os.cpu_count()}; timings are the best of a few repeats")
+    for n in names:
+        BENCHES[n]()
+    return 0

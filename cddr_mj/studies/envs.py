@@ -1,0 +1,253 @@
+"""Gymnasium environments: `import cddr_mj.envs` registers `cddr_mj/CableRobot-v0`.
+
+    env = gymnasium.make("cddr_mj/CableRobot-v0", robot="kntu", scenario="square", plant="physics")
+    obs, info = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+
+One step is one controller sample period (Ts): the action, the n cable rates L̇ (m/s,
+within ±max_rate, the winch limit), is held for it, as the loop of `simulate` holds a
+controller's command. The observation is one flat vector: the pose (m), its velocity
+(m), the cable lengths (n), the tensions (n; zeros on the kinematic plant), the reference
+and its rate (m each); `info["layout"]` names its slices. The reward of a step is
+−w_e·∫ e² dt over the period (the ISE of its dense grid, every coordinate) − w_t·(the
+fraction of the period's grid points with a cable outside [t_min, t_max]); summed over an
+episode, the first term is −w_e times the run's ISE. An episode is the scenario's
+duration (truncated), ended early (terminated) when the plant stops (runaway, NaN).
+`render_mode="rgb_array"` gives MuJoCo's frame of the current state from the robot's camera.
+`gymnasium.make_vec(..., vectorization_mode="vector_entry_point")` gives
+`CableRobotVectorEnv`: B physics plants stepped together by one `mujoco.rollout` call per
+sample period (the batched physics of the studies)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+try:
+    import gymnasium as gym
+    from gymnasium import spaces
+except ImportError as exc:  # pragma: no cover - the message is the point
+    raise ImportError("cddr_mj.envs needs gymnasium: pip install 'cddr_mj[rl]' (or pip install gymnasium)") from exc
+
+from cddr_mj.model.config import DEFAULT_CONTROLLERS, DEFAULT_SCENARIO
+from cddr_mj.core.errors import ConfigError
+from cddr_mj.core.registry import force_plant
+from cddr_mj.model.mjcf import build_model, pose_to_qpos
+from cddr_mj.sim.plants import PlantError, make_plant
+from cddr_mj.control.references import run_reference
+from cddr_mj.pipeline import api
+from cddr_mj.outputs.rendering import select_backend
+
+ENV_ID = "cddr_mj/CableRobot-v0"
+
+
+def _config(robot, scenario, plant, duration, config):
+
+    kw = dict(config or {})
+    if duration is not None:
+        kw["duration"] = duration
+    # the controllers do not run (the agent is the controller); the config needs one
+    return api.config(scenario, robot=robot, plants=(plant or force_plant(),), controllers=DEFAULT_CONTROLLERS[:1],
+                      video=False, figures=False, **kw)
+
+
+class _Episode:
+    """One run's plant, reference and grid, driven a sample period at a time."""
+
+    def __init__(self, cfg, plant_name: str):
+
+        self.cfg = cfg
+        self.geo = cfg.robot.geometry
+        self.ref = run_reference(cfg)
+        self.plant_name = plant_name
+        self.make = lambda: make_plant(plant_name, cfg.robot, cfg.timing.ts, cfg.n_samples, cfg.plant_params[plant_name])
+        self.steps = cfg.steps_per_sample
+        self.dt = cfg.robot.timestep
+        self.plant = None
+
+    def reset(self):
+        self.plant = self.make()
+        p = self.plant.reset(np.asarray(self.cfg.scenario.start, dtype=float))
+        self.k = 0
+        return p
+
+
+class CableRobotEnv(gym.Env):
+    """Any robot (library name or robot file), any scenario, the kinematic or the physics plant."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, robot: str = "cddr4", scenario: str = DEFAULT_SCENARIO, plant: str | None = None,
+                 duration: float | None = 20.0, reward_weights=(1.0, 1.0), max_rate: float = 1.0,
+                 render_mode: str | None = None, width: int = 480, height: int = 360, config: dict | None = None):
+        if render_mode not in (None, "rgb_array"):
+            raise ConfigError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if render_mode == "rgb_array":
+
+            select_backend()  # before MuJoCo is imported
+        self.cfg = _config(robot, scenario, plant, duration, config)
+        self.render_mode = render_mode
+        self.w_e, self.w_t = (float(w) for w in reward_weights)
+        self.max_rate = float(max_rate)
+        self._ep = _Episode(self.cfg, self.cfg.plant_names[0])
+        geo = self._ep.geo
+        self.m, self.n = geo.m, geo.n
+        self.action_space = spaces.Box(-self.max_rate, self.max_rate, (self.n,), dtype=np.float64)
+        # finite bounds: the robot's box (1 m beyond it), angles to ±4π, 100 m/s, the frame's
+        # diagonal twice, the winch force limit
+        lo, hi = (np.asarray(b, dtype=float) for b in geo.bounds)
+        pose_lo = np.concatenate([lo - 1.0, np.full(self.m - geo.npos, -4 * np.pi)])
+        pose_hi = np.concatenate([hi + 1.0, np.full(self.m - geo.npos, 4 * np.pi)])
+        vel = np.full(self.m, 100.0)
+        reach = 2.0 * float(np.linalg.norm(np.ptp(geo.A, axis=0))) + 2.0
+        force = float(self.cfg.robot.force_limit)
+        self.observation_space = spaces.Box(
+            np.concatenate([pose_lo, -vel, np.zeros(self.n), np.zeros(self.n), pose_lo, -vel]),
+            np.concatenate([pose_hi, vel, np.full(self.n, reach), np.full(self.n, force), pose_hi, vel]),
+            dtype=np.float64)
+        m, n = self.m, self.n
+        self.layout = {"pose": slice(0, m), "velocity": slice(m, 2 * m), "lengths": slice(2 * m, 2 * m + n),
+                       "tensions": slice(2 * m + n, 2 * m + 2 * n), "reference": slice(2 * m + 2 * n, 3 * m + 2 * n),
+                       "reference_rate": slice(3 * m + 2 * n, 4 * m + 2 * n)}
+        self.coords = geo.coords
+        self._size = (width, height)
+        self._renderer = None
+
+    # --- the loop -------------------------------------------------------------------------
+    def _obs(self, p, v):
+        ep = self._ep
+        extra = ep.plant.observe()
+        t = ep.k * self.cfg.timing.ts
+        pd, pd_dot = (np.asarray(a, dtype=float) for a in ep.ref(np.array([t])))
+        ten = extra.get("tensions")
+        return np.concatenate([p, v, extra["lengths"], np.zeros(self.n) if ten is None else ten, pd[0], pd_dot[0]])
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        p = self._ep.reset()
+        self._p, self._v = p, np.zeros(self.m)
+        return self._obs(p, self._v), {"layout": dict(self.layout), "coords": self.coords, "t": 0.0}
+
+    def step(self, action):
+
+        ep = self._ep
+        a = np.clip(np.asarray(action, dtype=float).reshape(self.n), -self.max_rate, self.max_rate)
+        try:
+            ep.plant.hold(a)
+        except PlantError as exc:
+            return self._stopped(exc)
+        return self._after_hold()
+
+    def _stopped(self, exc):
+        """The plant stopped inside the period: the episode ends (terminated) with a penalty."""
+        self._ep.k += 1
+        return self._obs(self._p, self._v), -1e3, True, False, {"error": str(exc), "t": self._ep.k * self.cfg.timing.ts}
+
+    def _after_hold(self):
+        """The step's result once the plant has held the action for one period (the env's
+        and the vector env's)."""
+        ep = self._ep
+        held = ep.plant.held()
+        k0 = ep.k
+        ep.k += 1
+        t = (k0 * ep.steps + np.arange(ep.steps + 1)) * ep.dt
+        pd = np.asarray(ep.ref(t)[0], dtype=float)
+        e = ep.geo.pose_error(pd, held["position"])
+        ise = float(np.sum(np.trapezoid(e ** 2, t, axis=0)))
+        band = 0.0
+        ten = held.get("tension")
+        if ten is not None and self.cfg.robot.taut:
+            out = (ten < self.cfg.robot.pretension - 1e-3) | (ten > self.cfg.robot.t_high + 1e-3)
+            band = float(np.mean(out[1:].any(axis=1)))
+        self._p, self._v = held["position"][-1].copy(), held["velocity"]
+        reward = -self.w_e * ise - self.w_t * band
+        truncated = ep.k >= self.cfg.n_samples
+        info = {"ise": ise, "outside_band": band, "t": ep.k * self.cfg.timing.ts}
+        return self._obs(self._p, self._v), reward, False, truncated, info
+
+    # --- frames ---------------------------------------------------------------------------
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        import mujoco
+
+        if self._renderer is None:
+            w, h = self._size
+            self._model = build_model(self.cfg.robot, offscreen=(w, h))
+            self._data = mujoco.MjData(self._model)
+            self._renderer = mujoco.Renderer(self._model, height=h, width=w)
+            self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
+        geo = self._ep.geo
+        self._data.qpos[:] = pose_to_qpos(geo, self._p) if not self.cfg.robot.paper_robot else self._p
+        mujoco.mj_fwdPosition(self._model, self._data)
+        camera = "top" if geo.planar else "view"
+        self._renderer.update_scene(self._data, camera=camera)
+        return self._renderer.render()
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+
+class CableRobotVectorEnv(gym.vector.VectorEnv):
+    """B copies of the physics environment stepped together: each step advances all B with
+    the physics plant's `hold_many` (one `mujoco.rollout` call, as in the studies' loop).
+    Autoreset: an episode that ends is reset at the next step (gymnasium's next-step mode)."""
+
+    metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 2, robot: str = "cddr4", scenario: str = DEFAULT_SCENARIO,
+                 plant: str | None = None, duration: float | None = 20.0, reward_weights=(1.0, 1.0),
+                 max_rate: float = 1.0, config: dict | None = None, render_mode=None):
+        plant = plant or force_plant()
+        if plant != force_plant():
+            raise ConfigError("the vectorised environment steps the physics plant (mujoco.rollout); "
+                              "use gymnasium.make_vec(..., vectorization_mode='sync') for others")
+        self.envs = [CableRobotEnv(robot, scenario, plant, duration, reward_weights, max_rate, None, config=config)
+                     for _ in range(num_envs)]
+        e0 = self.envs[0]
+        self.num_envs = num_envs
+        self.single_action_space, self.single_observation_space = e0.action_space, e0.observation_space
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self._done = np.zeros(num_envs, dtype=bool)
+        self.render_mode = None
+
+    def reset(self, *, seed=None, options=None):
+        seeds = [None] * self.num_envs if seed is None else [seed + i for i in range(self.num_envs)]
+        out = [e.reset(seed=s) for e, s in zip(self.envs, seeds)]
+        self._done[:] = False
+        return np.stack([o for o, _ in out]), {"t": np.zeros(self.num_envs)}
+
+    def step(self, actions):
+
+        actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
+        obs, rew = [], np.zeros(self.num_envs)
+        term, trunc = np.zeros(self.num_envs, dtype=bool), np.zeros(self.num_envs, dtype=bool)
+        live = [i for i in range(self.num_envs) if not self._done[i]]
+        for i in range(self.num_envs):
+            if self._done[i]:
+                self.envs[i].reset()
+        plants = [self.envs[i]._ep.plant for i in live]
+        held = type(plants[0]).hold_many(plants, [np.clip(actions[i], -self.envs[i].max_rate, self.envs[i].max_rate)
+                                                  for i in live]) if plants else []
+        results = {}
+        for i, p in zip(live, held):
+            env = self.envs[i]
+            results[i] = env._stopped(p) if isinstance(p, PlantError) else env._after_hold()
+        for i in range(self.num_envs):
+            if i in results:
+                o, r, te, tr, _ = results[i]
+            else:
+                o, r, te, tr = self.envs[i]._obs(self.envs[i]._p, self.envs[i]._v), 0.0, False, False
+            obs.append(o)
+            rew[i], term[i], trunc[i] = r, te, tr
+        self._done = term | trunc
+        return np.stack(obs), rew, term, trunc, {}
+
+    def close(self, **kwargs):
+        for e in self.envs:
+            e.close()
+
+
+gym.register(id=ENV_ID, entry_point="cddr_mj.studies.envs:CableRobotEnv", vector_entry_point="cddr_mj.studies.envs:CableRobotVectorEnv")
