@@ -374,3 +374,69 @@ def test_every_field_with_choices_refuses_others_naming_its_flag():
             assert str(exc.value) == f"{f.metadata['flag']} must be one of {', '.join(choices)}, got 'bogus'"
             seen += 1
     assert seen >= 10  # plane, tension method, integrator, winch, layout, renderer, switch, law, backend, rule, direction
+
+
+# the libraries a function may import for itself: heavy and optional (README, Layout)
+LATE_IMPORTS = {"matplotlib", "cv2", "dask", "skfuzzy", "selenium"}
+
+
+def _function_local_imports():
+    """(module, line, top-level package) of every import statement inside a function of cddr_mj."""
+    import ast
+
+    found = []
+    for path in sorted(Path(cddr_mj.__file__).parent.rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        for fn in ast.walk(tree):
+            if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                for node in ast.walk(fn):
+                    if isinstance(node, ast.Import):
+                        found += [(path.name, node.lineno, a.name.split(".")[0]) for a in node.names]
+                    elif isinstance(node, ast.ImportFrom):
+                        found.append((path.name, node.lineno, "." if node.level else node.module.split(".")[0]))
+    return found
+
+
+def test_function_local_imports_are_few_and_only_of_heavy_optional_libraries():
+    found = _function_local_imports()
+    assert len(found) <= 30, found
+    assert {lib for _, _, lib in found} <= LATE_IMPORTS, [f for f in found if f[2] not in LATE_IMPORTS]
+
+
+def test_the_commands_load_no_heavy_library_before_they_run():
+    """MuJoCo must wait for the GL choice, and nothing heavy is paid for --help: importing the
+    package and every command module loads none of them (cddr_mj.core.lazy stands in)."""
+    code = ("import sys, cddr_mj, cddr_mj.run, cddr_mj.study, cddr_mj.report, cddr_mj.workspace, cddr_mj.view, "
+            "cddr_mj.bench, cddr_mj.tune\n"
+            "print(sorted(m for m in ('mujoco', 'pandas', 'scipy', 'skfuzzy', 'matplotlib', 'cv2', 'dask', 'pyarrow') "
+            "if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip() == "[]"
+
+
+def test_a_lazy_module_reads_the_real_one():
+    from cddr_mj.core.lazy import LazyModule, mujoco
+
+    import mujoco as real
+
+    assert mujoco.MjModel is real.MjModel and mujoco.mj_step is real.mj_step
+    assert LazyModule("json").dumps([1]) == "[1]"
+    with pytest.raises(AttributeError, match="on the module"):
+        mujoco.MjModel = None
+    with pytest.raises(ModuleNotFoundError):
+        LazyModule("no_such_module_here").anything
+
+
+def test_every_subpackage_is_in_the_layers_contract_and_readme():
+    """Each subpackage of cddr_mj has its line in pyproject's layers and in README's Layout."""
+    import tomllib
+
+    root = Path(cddr_mj.__file__).parent
+    subs = sorted(p.parent.name for p in root.glob("*/__init__.py"))
+    layers = tomllib.loads((root.parent / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"][0]["layers"]
+    listed = {name.strip() for line in layers for name in line.split("|")}
+    readme = (root.parent / "README.md").read_text()
+    for s in subs:
+        assert f"cddr_mj.{s}" in listed, s
+        assert f"| `{s}` |" in readme, s

@@ -5,7 +5,7 @@
 
 The first chosen controller runs on the physics plant (or the first chosen plant); it is
 simulated (a 110 s run takes about a second), then played at `--speed` times real time in
-`mujoco.viewer.launch_passive`, with each cable coloured by its tension. Without a display
+`mujoco_viewer.launch_passive`, with each cable coloured by its tension. Without a display
 the viewer cannot open: one line says so (exit 1); `python -m cddr_mj.run` writes a video."""
 
 from __future__ import annotations
@@ -23,6 +23,8 @@ from cddr_mj.cli.run import config_from_args, parse
 from cddr_mj.sim.simulation import SimulationError, simulate
 from cddr_mj.pipeline import api
 from cddr_mj.core import flags
+from cddr_mj.core.lazy import mujoco
+from cddr_mj.core.lazy import mujoco_viewer
 PROG = "python -m cddr_mj.view"
 
 
@@ -43,7 +45,6 @@ def frames(record, fps: float = 60.0, speed: float = 1.0) -> np.ndarray:
 def play(cfg, record, viewer, m, d, speed: float = 1.0, fps: float = 60.0, clock=time) -> int:
     """Show `record` through the model `m` and data `d` that `viewer` displays (its sync()
     and is_running(), as launch_passive's handle has); returns the frames shown."""
-    import mujoco
 
     geo = cfg.robot.plant_geometry
     qpos = record.position_dense if cfg.robot.paper_robot else pose_to_qpos(geo, record.position_dense)
@@ -125,11 +126,9 @@ def main(argv: list[str] | None = None) -> int:
         flags.print_error(PROG, "error", f"{why}: the interactive viewer needs a desktop; "
                         "python -m cddr_mj.run writes the same run as a video")
         return 1
-    import mujoco
-    import mujoco.viewer
 
     model = build_model(cfg.robot)
     data = mujoco.MjData(model)
-    with mujoco.viewer.launch_passive(model, data) as viewer:
+    with mujoco_viewer.launch_passive(model, data) as viewer:
         play(cfg, record, viewer, model, data, a.speed)
     return 0

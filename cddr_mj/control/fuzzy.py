@@ -15,6 +15,8 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from cddr_mj.core.lazy import skfuzzy as fuzz
+from cddr_mj.core.lazy import fuzzy_control as ctrl
 
 TERMS: tuple[str, ...] = ("NB", "NM", "NS", "ZE", "PS", "PM", "PB")
 
@@ -53,8 +55,6 @@ def triangle_vertices(half_range: float, n: int = len(TERMS)) -> list[tuple[floa
 
 def build_variables(output_points: int = DEFAULT_OUTPUT_POINTS):
     """The skfuzzy Antecedents e, ie (∫e) and the Consequent s, with their 7 terms each."""
-    import skfuzzy as fuzz
-    from skfuzzy import control as ctrl
 
     e = ctrl.Antecedent(np.linspace(-INPUT_RANGE, INPUT_RANGE, INPUT_POINTS), "e")
     ie = ctrl.Antecedent(np.linspace(-INPUT_RANGE, INPUT_RANGE, INPUT_POINTS), "ie")
@@ -68,7 +68,6 @@ def build_variables(output_points: int = DEFAULT_OUTPUT_POINTS):
 
 def build_system(output_points: int = DEFAULT_OUTPUT_POINTS):
     """The 49-rule skfuzzy ControlSystem (min AND, max aggregation, centroid)."""
-    from skfuzzy import control as ctrl
 
     e, ie, s = build_variables(output_points)
     rules = [
@@ -88,7 +87,6 @@ class SkfuzzySurface:
     """s_F through skfuzzy's ControlSystemSimulation.compute(): the slow reference."""
 
     def __init__(self, output_points: int = DEFAULT_OUTPUT_POINTS):
-        from skfuzzy import control as ctrl
 
         self.sim = ctrl.ControlSystemSimulation(build_system(output_points), clip_to_bounds=True)
 

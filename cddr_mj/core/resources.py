@@ -9,6 +9,7 @@ import subprocess
 from pathlib import Path
 
 from cddr_mj.core.errors import ConfigError
+import imageio_ffmpeg
 
 BYTES_PER_STEP = 440  # measured order: dense records of one run (~24 floats per step) and their copies
 MAX_STEPS = 2e8  # per run: 55 h at 1 ms; beyond this a run is surely a typo
@@ -86,6 +87,5 @@ def find_ffmpeg() -> str:
     exe = shutil.which("ffmpeg")
     if exe:
         return exe
-    import imageio_ffmpeg
 
     return imageio_ffmpeg.get_ffmpeg_exe()

@@ -14,6 +14,7 @@ from cddr_mj.model.config import RobotConfig
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.model.tension import distribute, structure_matrix
 from cddr_mj.core.figstyle import COLUMN, draw_frame, pyplot, save_figure
+from cddr_mj.core.lazy import optimize
 
 
 @dataclass(frozen=True)
@@ -35,7 +36,6 @@ def wrench_closure(W: np.ndarray) -> np.ndarray:
     """Per pose of W (..., m, n): whether the cables can produce any wrench (W has full rank
     and a strictly positive null vector: t >= 1 with W t = 0, a linear program; n = m + 1:
     the null vector's components share one sign)."""
-    from scipy.optimize import linprog
 
     W = np.asarray(W, dtype=float)
     m, n = W.shape[-2:]
@@ -48,7 +48,7 @@ def wrench_closure(W: np.ndarray) -> np.ndarray:
             v = np.linalg.svd(w)[2][-1]
             out[i] = bool(np.all(v > 1e-12) or np.all(v < -1e-12))
         else:
-            out[i] = linprog(np.zeros(n), A_eq=w, b_eq=np.zeros(m), bounds=[(1.0, None)] * n, method="highs").status == 0
+            out[i] = optimize.linprog(np.zeros(n), A_eq=w, b_eq=np.zeros(m), bounds=[(1.0, None)] * n, method="highs").status == 0
     return out.reshape(W.shape[:-2])
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from cddr_mj.model.config import RobotConfig
 from cddr_mj.model.robot import models_dir, rotvec_to_quat
+from cddr_mj.core.lazy import mujoco
 
 
 MODELS_DIR = models_dir()
@@ -17,7 +18,6 @@ N_CABLES = 4
 
 
 def load_spec(path: Path = SCENE_XML):
-    import mujoco
 
     return mujoco.MjSpec.from_file(str(path))
 
@@ -35,7 +35,6 @@ def apply_robot(spec, robot: RobotConfig, start=(0.0, 0.0)):
     winch kind, armature and friction into `spec`. `start`: the pose the cables' rest
     lengths refer to (elastic cables)."""
 
-    import mujoco
 
     spec.option.timestep = robot.physics_step
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{robot.integrator.upper()}")
@@ -104,7 +103,6 @@ def robot_spec(robot: RobotConfig, start=None):
     and one winch (velocity servo, or intvelocity) per cable, force sensors, a floor, a
     light and cameras fitted to the frame ("top" straight down; "view", spatial robots, from
     the side). `start`: the pose the elastic cables' rest lengths refer to."""
-    import mujoco
 
     geo = robot.plant_geometry
     A, B = geo.A, geo.B

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.model.kinematics import unit_gram
+from cddr_mj.core.lazy import optimize
 
 METHODS = ("closed_form", "improved", "qp", "polygon")
 TOL = 1e-9  # N: a bound counts as held within this
@@ -150,7 +151,6 @@ def improved(W, w, t_min, t_max) -> np.ndarray:
 
 def min_norm(W, w, t_min, t_max) -> np.ndarray:
     """Reference: minimum ‖t‖₂ subject to W·t = w and the bounds (scipy), shape (..., n)."""
-    from scipy.optimize import minimize
 
     W = np.asarray(W, dtype=float)
     shape = W.shape[:-2]
@@ -162,7 +162,7 @@ def min_norm(W, w, t_min, t_max) -> np.ndarray:
     out = np.empty((len(Wf), n))
     for i in range(len(Wf)):
         x0 = np.clip(closed_form(Wf[i], wf[i], lo[i], hi[i]), lo[i], hi[i])
-        res = minimize(lambda t: t @ t, x0, jac=lambda t: 2 * t, method="SLSQP",
+        res = optimize.minimize(lambda t: t @ t, x0, jac=lambda t: 2 * t, method="SLSQP",
                        bounds=list(zip(lo[i], hi[i])),
                        constraints=[{"type": "eq", "fun": lambda t, i=i: Wf[i] @ t - wf[i], "jac": lambda t, i=i: Wf[i]}],
                        options={"ftol": 1e-12, "maxiter": 200})

@@ -11,6 +11,8 @@ import subprocess
 import sys
 
 import numpy as np
+from cddr_mj.core.lazy import mujoco
+from cddr_mj.core.lazy import gl_context
 
 # MuJoCo's MUJOCO_GL values by platform, in the order tried
 PLATFORM_GL = {"linux": ("egl", "osmesa"), "darwin": ("cgl", "glfw"), "win32": ("glfw",)}
@@ -66,8 +68,6 @@ def no_gl() -> str | None:
 def mujoco_gl_error() -> str | None:
     """Why MuJoCo could not load its GL library at import (it then keeps a placeholder
     context), or None; cheap: no context is made."""
-    import mujoco  # noqa: F401  (the GL choice was made at its import)
-    from mujoco.rendering.classic import gl_context
 
     err = getattr(gl_context, "_import_error", None)
     return None if err is None else str(err).splitlines()[0]
@@ -181,7 +181,6 @@ def select_backend(meanwhile=None) -> str:
 def scene_option():
     """Show the frame and anchors; hide the model's own effector and cables (the runs
     are drawn as extra geoms)."""
-    import mujoco
 
     opt = mujoco.MjvOption()
     opt.geomgroup[1] = 0
@@ -193,7 +192,6 @@ class SceneDrawer:
     """Appends geoms to an MjvScene after `update_scene`."""
 
     def __init__(self, scene):
-        import mujoco
 
         self._mj = mujoco
         self.scene = scene

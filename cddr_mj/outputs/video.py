@@ -35,6 +35,8 @@ from cddr_mj.outputs.tables import label
 from cddr_mj.core.jobs import run_jobs
 from cddr_mj.model.mjcf import build_model, pose_to_qpos
 from cddr_mj.control.references import make_reference, path_points, run_reference
+from PIL import Image, ImageDraw, ImageFont
+from cddr_mj.core.lazy import mujoco
 
 
 def frame_indices(t_end: float, dt: float, fps: int, speed: float) -> np.ndarray:
@@ -50,7 +52,6 @@ def running_ise(tr) -> np.ndarray:
 
 
 def _font(size: int):
-    from PIL import ImageFont
 
     try:
         return ImageFont.load_default(size=size)
@@ -65,7 +66,6 @@ class GlyphText:
     side by side at their advances, blended into the frame in one step."""
 
     def __init__(self, size: int):
-        from PIL import Image, ImageDraw
 
         self.font = _font(size)
         self.height = int(size * 1.3)
@@ -171,7 +171,6 @@ class Composer:
 
     def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0,
                  renderer: str = "raster"):
-        import mujoco
 
         if renderer not in RENDERERS:
             raise ValueError(f"renderer must be one of {', '.join(RENDERERS)}, got {renderer!r}")
@@ -713,7 +712,6 @@ class RobotComposer:
 
     def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0,
                  renderer: str = "mujoco"):
-        import mujoco
 
         cfg = results.config
         self._mj = mujoco

@@ -42,6 +42,7 @@ from cddr_mj.pipeline.experiment import Results, analyse, record_frame, run_all,
 from cddr_mj.outputs.plots import figure
 from cddr_mj.outputs.tables import comparison_pairs
 from cddr_mj.sim.simulation import simulate as _simulate
+from cddr_mj.core.lazy import pandas as pd
 
 
 def _spec(reg, x) -> str:
@@ -146,7 +147,6 @@ class SimulationResult:
 
     def dense_dataframe(self):
         """The dense record (every physics step) as a pandas DataFrame."""
-        import pandas as pd
 
         r = self.record
         cols = {"t": r.t_dense}

@@ -6,6 +6,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import os
 import platform
+from importlib import metadata
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +32,8 @@ from cddr_mj.core.resources import check
 from cddr_mj.outputs.video import gl_jobs, video_plant, close_composers, video_jobs, video_plans
 from cddr_mj.core.signals import child_init, terminate_pool
 from cddr_mj.model.feasibility import check_points, check_robot_points
+from cddr_mj.core.lazy import pandas as pd
+from tqdm import tqdm
 
 
 @dataclass(frozen=True)
@@ -60,13 +63,11 @@ class Results:
 
     def to_dataframe(self):
         """One row per (plant, controller, sample time): the sample arrays, long format."""
-        import pandas as pd
 
         return pd.concat([record_frame(r) for d in self.records.values() for r in d.values()], ignore_index=True)
 
     def metrics_frame(self):
         """One row per (plant, controller): every scalar index, per-axis ones as `<name>_x`, `<name>_y`."""
-        import pandas as pd
 
         rows = []
         for plant, d in self.metrics.items():
@@ -95,7 +96,6 @@ class Results:
 
 
 def record_frame(r: RunRecord):
-    import pandas as pd
 
     cols = {"plant": r.plant, "controller": r.controller, "t": r.t}
     for name in ("position", "reference", "reference_rate", "error", "integral", "command"):
@@ -108,16 +108,14 @@ def record_frame(r: RunRecord):
 
 
 def versions() -> dict[str, str]:
-    import mujoco
-    import scipy
-    import skfuzzy
-
+    """The versions a run's numbers depend on, from the installed distributions (nothing
+    is imported for it)."""
     return {
         "cddr_mj": __version__,
-        "mujoco": mujoco.__version__,
+        "mujoco": metadata.version("mujoco"),
         "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "scikit-fuzzy": skfuzzy.__version__,
+        "scipy": metadata.version("scipy"),
+        "scikit-fuzzy": metadata.version("scikit-fuzzy"),
         "python": platform.python_version(),
     }
 
@@ -152,7 +150,6 @@ def _check(cfg: RunConfig) -> None:
 def _progress(total: int, desc: str, quiet: bool):
     if quiet or not sys.stderr.isatty():
         return None
-    from tqdm import tqdm
 
     return tqdm(total=total, desc=desc, unit="sample", leave=False)
 

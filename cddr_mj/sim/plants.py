@@ -38,6 +38,9 @@ from cddr_mj.core.registry import plants
 from cddr_mj.model.mjcf import build_model, pose_to_qpos
 from cddr_mj.model.robot import quat_to_rotvec, rotvec_to_matrix
 from cddr_mj.model.tension import closed_form_one, closed_form_planar_point, distribute
+from cddr_mj.core.lazy import integrate
+from cddr_mj.core.lazy import mujoco
+from cddr_mj.core.lazy import rollout
 
 
 MAX_RK_STEPS = 20000  # per hold: far beyond any well-posed hold (tens of steps), well before a hang
@@ -140,9 +143,8 @@ class KinematicPlant(Plant, _Grid):
         self.rk_steps = 0
         self._point2 = self.geo.motion == "planar_point"
         self._anchor_list = [tuple(map(float, a[:2])) for a in self.anchors]
-        from scipy.integrate import RK45
 
-        self._rk45 = RK45
+        self._rk45 = integrate.RK45
 
     def _rhs(self, _t, p, ldot):
         """Pdot = J*(P) Ldot with (J^T J)^-1 written out; scalar code (a planar point mass),
@@ -227,8 +229,6 @@ class PhysicsPlant(Plant, _Grid):
     forces = True  # records cable tensions: drawn in the video and the tension figure
 
     def __init__(self, robot: RobotConfig, ts: float, n_samples: int):
-        import mujoco
-        from mujoco import rollout
 
         _Grid.__init__(self, robot, ts, n_samples)
         self._mj = mujoco

@@ -16,6 +16,7 @@ from cddr_mj.sim.plants import PlantError, make_plant
 from cddr_mj.model.record import RunRecord
 from cddr_mj.control.references import make_reference, run_reference
 from cddr_mj.core.registry import controllers as controller_registry, ideal_plant, plants as plant_registry
+from cddr_mj.core.lazy import integrate
 
 
 class SimulationError(RuntimeError):
@@ -296,7 +297,6 @@ def simulate_continuous(cfg: RunConfig, controller: str) -> RunRecord:
     integrated with RK45 at the kinematic plant's tolerances and read on the dense grid.
     Needs a controller with a `law(e, integral, pd_dot)` (the built-ins have one). For the
     assumption study: what the paper's numbers would be without the 0.1 s sample."""
-    from scipy.integrate import solve_ivp
 
     cname = controller_registry.resolve(controller)
     ctrl = make_controller(cname, cfg.controller_params[cname])
@@ -327,7 +327,7 @@ def simulate_continuous(cfg: RunConfig, controller: str) -> RunRecord:
         # a 1.2 s square's third corner is at 0.8999999999999999 s, the grid's 0.9 s after it
         grid = t_dense[sel]
         t_eval = grid if len(grid) and grid[-1] == t1 else np.append(grid, t1)
-        sol = solve_ivp(rhs, (t0, t1), y, method="RK45", rtol=kin.rtol, atol=kin.atol, t_eval=t_eval)
+        sol = integrate.solve_ivp(rhs, (t0, t1), y, method="RK45", rtol=kin.rtol, atol=kin.atol, t_eval=t_eval)
         if sol.status != 0:
             raise SimulationError(f"{cname} under continuous control failed at t={sol.t[-1]:.2f} s: {sol.message}")
         out[sel] = sol.y[:, : len(grid)].T

@@ -31,6 +31,9 @@ from cddr_mj.model.tension import METHODS, distribute
 from cddr_mj.outputs.video import Composer, encode, frame_indices, write_video
 from cddr_mj.pipeline import api
 from cddr_mj.control import fuzzy
+from cddr_mj.core.lazy import mujoco
+from cddr_mj.core.lazy import fuzzy_control as ctrl
+from cddr_mj.core.lazy import rollout
 def _best(fn, repeat: int = 3) -> float:
     times = []
     for _ in range(repeat):
@@ -44,7 +47,6 @@ PHYSICS_GOAL = {"pi": 1.3, "smc": 1.3, "fuzzy_smc": 1.5}  # the closed loop agai
 
 
 def _physics_case(robot: str, duration: float, substeps: int = 0) -> None:
-    import mujoco
 
     cfg = api.config("square", robot=robot, duration=duration, substeps=substeps, video=False, figures=False)
     r = cfg.robot
@@ -168,7 +170,6 @@ def bench_fuzzy() -> None:
     t_fast = _best(lambda: [fast(a, b) for a, b in zip(e, ie)]) / len(e)
     pair = _best(lambda: [fast(e[i : i + 2], ie[i : i + 2]) for i in range(0, len(e), 2)]) / (len(e) / 2)
     big_e, big_ie = rng.uniform(-3, 3, (2, 10_000))
-    from skfuzzy import control as ctrl
 
     sim = ctrl.ControlSystemSimulation(fuzzy.build_system())
     sim.input["e"], sim.input["ie"] = big_e, big_ie
@@ -283,7 +284,6 @@ def bench_pipeline(repeat: int = 3) -> None:
 
 def _bare_render_encode(n: int, vc, path: Path) -> float:
     """The baseline: render the bare scene n times in one process and encode it, same settings."""
-    import mujoco
 
     m = build_model(offscreen=(vc.width, vc.height))
     d = mujoco.MjData(m)
@@ -319,7 +319,6 @@ def _study_part(args):
 
 
 def _raw_part(args):
-    import mujoco
 
     nsteps, = args
     m = build_model()
@@ -331,11 +330,9 @@ def _raw_part(args):
 
 
 def _ceiling_part(args):
-    from mujoco import rollout
 
     n_models, nsteps = args
     models = [build_model(c.robot) for c in _study_cfgs(range(n_models), 1.0)]
-    import mujoco
 
     d = mujoco.MjData(models[0])
     state = np.zeros((n_models, mujoco.mj_stateSize(models[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)))

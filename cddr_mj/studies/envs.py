@@ -36,6 +36,7 @@ from cddr_mj.sim.plants import PlantError, make_plant
 from cddr_mj.control.references import run_reference
 from cddr_mj.pipeline import api
 from cddr_mj.outputs.rendering import select_backend
+from cddr_mj.core.lazy import mujoco
 
 ENV_ID = "cddr_mj/CableRobot-v0"
 
@@ -168,7 +169,6 @@ class CableRobotEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        import mujoco
 
         if self._renderer is None:
             w, h = self._size

@@ -61,6 +61,10 @@ from cddr_mj.pipeline import api
 from cddr_mj.core import flags
 from cddr_mj.outputs.html import write_index
 from cddr_mj.analysis.linear import poles_table
+from cddr_mj.core.lazy import pandas as pd
+from cddr_mj.core.lazy import parquet as pq
+from tqdm import tqdm
+from cddr_mj.core.lazy import stats
 
 BUILTIN = {"robustness": ROBUSTNESS}
 
@@ -392,7 +396,6 @@ def batches(spec: Spec, size: int) -> list[list[int]]:
 
 def write_part(rows: list[dict], path: Path) -> None:
     """One batch's rows as a Parquet file, written whole or not at all."""
-    import pandas as pd
 
     tmp = path.with_name(f".{path.name}.tmp")
     pd.DataFrame(rows).to_parquet(tmp, index=False)
@@ -401,7 +404,6 @@ def write_part(rows: list[dict], path: Path) -> None:
 
 def part_complete(path: Path, rows: int) -> bool:
     """Whether a rows part is a readable Parquet file of `rows` rows (its footer says)."""
-    import pyarrow.parquet as pq
 
     try:
         return pq.read_metadata(path).num_rows == rows
@@ -411,7 +413,6 @@ def part_complete(path: Path, rows: int) -> bool:
 
 def read_table(study_dir: Path):
     """The study's rows, sorted by (sample, scenario, controller, plant)."""
-    import pandas as pd
 
     parts = sorted((Path(study_dir) / "rows").glob("part-*.parquet"))
     if not parts:
@@ -483,7 +484,6 @@ def execute(spec: Spec, study_dir: Path, workers: int | None = None, scheduler: 
     todo = [(j, b) for j, b in enumerate(all_batches) if not done(j, b)]
     bar = None
     if not quiet:
-        from tqdm import tqdm
 
         done_rows = (len(all_batches) - len(todo)) and sum(len(b) for j, b in enumerate(all_batches)
                                                            if (rows_dir / f"part-{j:05d}.parquet").exists()) * n_rows
@@ -546,14 +546,12 @@ def summary(df):
         for q in (50, 95):
             row[f"ise_p{q}_lo"], row[f"ise_p{q}_hi"] = bootstrap_ci(v, lambda a, q=q: np.percentile(a, q), seed=[k, q])
         out.append(row)
-    import pandas as pd
 
     return pd.DataFrame(out)
 
 
 def rank_first(df):
     """P(each controller has the lowest ISE) per (scenario, plant), over the samples."""
-    import pandas as pd
 
     ok = df[df["status"] == "ok"]
     out = []
@@ -603,9 +601,8 @@ def spearman_permutation(x, y, permutations: int = PERMUTATIONS, seed: int = 0) 
     """Spearman's ρ of x and y and its two-sided permutation p-value: (1 + #{|ρ*| >= |ρ|}) /
     (1 + permutations) over `permutations` shuffles of y's ranks (seeded: the same table
     gives the same p)."""
-    from scipy.stats import rankdata
 
-    rx, ry = rankdata(x), rankdata(y)
+    rx, ry = stats.rankdata(x), stats.rankdata(y)
     rx, ry = rx - rx.mean(), ry - ry.mean()
     den = float(np.sqrt((rx @ rx) * (ry @ ry)))
     if den == 0:
@@ -621,7 +618,6 @@ def drivers(df, params: list[str]):
     """Spearman rank correlation of each parameter's applied value with ISE (x + y) per
     (scenario, plant, controller), with its permutation p-value; a parameter the plant does
     not use (FORCE_PARAMETERS on a plant without forces) is left out."""
-    import pandas as pd
 
     ok = df[df["status"] == "ok"]
     out = []

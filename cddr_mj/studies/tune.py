@@ -35,6 +35,7 @@ from cddr_mj.core import flags
 from cddr_mj.studies import study
 from cddr_mj.pipeline.api import config as api_config
 from cddr_mj.pipeline.experiment import validate
+from cddr_mj.core.lazy import optimize
 
 PENALTY = 1e3  # objective of a run that fails (runaway)
 
@@ -122,7 +123,6 @@ def minimise(
     """Grid over the first two names (the rest held at `fixed`), then bounded Powell over
     all names from the best grid point. Deterministic for a deterministic objective.
     `progress(evaluations, best)` is called after each evaluation."""
-    from scipy.optimize import minimize
 
     names = tuple(names)
     lo = np.array([b[0] for b in bounds], dtype=float)
@@ -157,7 +157,7 @@ def minimise(
                 progress(count[0], min(seen.values()))
         return seen[key]
 
-    res = minimize(f, x0, method="Powell", bounds=list(zip(lo, hi)),
+    res = optimize.minimize(f, x0, method="Powell", bounds=list(zip(lo, hi)),
                    options={"maxfev": max(1, max_evals), "xtol": 1e-4, "ftol": 1e-6})
     x = np.clip(res.x, lo, hi)
     best_value = f(x)
