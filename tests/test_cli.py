@@ -52,7 +52,7 @@ def test_config_json_reruns_the_same_run(tmp_path):
     assert main(["square", *FAST, "--controllers", "smc", "--kv", "150", "--out", str(tmp_path)]) == 0
     (d,) = run_dirs(tmp_path)
     cfg = RunConfig.from_dict(json.loads((d / "config.json").read_text())["config"])
-    assert cfg.robot.kv == 150.0 and cfg.controllers == ("smc",)
+    assert cfg.physics.kv == 150.0 and cfg.controllers == ("smc",)
     again = run_all(cfg).metrics_json()
     assert json.loads((d / "metrics.json").read_text()) == json.loads(json.dumps(again))
 

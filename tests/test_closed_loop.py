@@ -35,7 +35,7 @@ def test_every_run_is_finite_and_well_shaped(controller, scenario, plant):
     # the dense record agrees with the samples at the sample times
     np.testing.assert_array_equal(tr.position_dense[:: cfg.steps_per_sample][:n], tr.position)
     if plant == "physics":
-        assert np.all(tr.tension_dense >= 0.0) and np.all(tr.tension_dense <= cfg.robot.force_limit + 1e-9)
+        assert np.all(tr.tension_dense >= 0.0) and np.all(tr.tension_dense <= cfg.physics.force_limit + 1e-9)
     else:
         assert tr.tension_dense is None
     # every controller moves the effector towards the reference
@@ -61,7 +61,7 @@ def test_stiff_servo_physics_matches_kinematic_ise(kind):
     """With a stiff servo (kv 500, 10 g: m/kv = 20 µs, stepped at 10 µs), a 0.2 ms grid and
     Ts = 10 ms the physics run is the kinematic model: ISE within 1 % for every controller."""
     cfg = cfg_for(dict(scenario=kind, duration=4.0), kv=500.0, mass=0.01, force_limit=1e4, timestep=0.0002, ts=0.01)
-    assert cfg.robot.physics_substeps == 20
+    assert cfg.physics.physics_substeps == 20
     r = run_all(cfg)
     for c in CONTROLLERS:
         for a in ("x", "y"):
@@ -347,7 +347,7 @@ def test_a_taut_physics_record_carries_its_band_and_setpoints():
     cfg = cddr_mj.config("step", duration=1.0, target=(0.1, 0.05), controllers=("smc",), enabled=False, figures=False)
     phys = simulate(cfg, "smc", "physics")
     kin = simulate(cfg, "smc", "kinematic")
-    r = cfg.robot
+    r = cfg.physics
     assert (phys.t_min, phys.t_max) == (r.pretension, r.t_high) == (0.5, 50.0)
     assert (kin.t_min, kin.t_max) == (0.0, 0.0) and kin.tension_setpoint is None and kin.tension_dense is None
     sp = phys.tension_setpoint
@@ -512,7 +512,7 @@ def test_default_physics_step_is_converged_against_an_independent_rk4_loop():
     want = _independent_rk4_pi(20.0, 1e-4)
     assert want == pytest.approx(0.00148346, rel=1e-5)
     cfg = cddr_mj.config("step", duration=20.0, plants=("physics",), controllers=("pi",))
-    assert cfg.robot.integrator == "RK4" and cfg.robot.physics_step == 0.0005
+    assert cfg.physics.integrator == "RK4" and cfg.physics.physics_step == 0.0005
     got = simulate(cfg, "pi", "physics")
     ise_x = float(np.trapezoid((got.reference_dense - got.position_dense)[:, 0] ** 2, got.t_dense))
     assert abs(ise_x / want - 1) <= 0.005
@@ -526,9 +526,9 @@ def test_physics_substeps_resolve_the_servo_time_constant():
     from cddr_mj.core.errors import ConfigError
 
     def sub(**kw):
-        return cddr_mj.config("step", **kw).robot.physics_substeps
+        return cddr_mj.config("step", **kw).physics.physics_substeps
 
-    assert sub() == 2 and cddr_mj.config("step").robot.physics_step == 0.0005  # τ = 1 ms, h <= 0.5 ms
+    assert sub() == 2 and cddr_mj.config("step").physics.physics_step == 0.0005  # τ = 1 ms, h <= 0.5 ms
     assert sub(kv=50) == 1 and sub(kv=200) == 4 and sub(kv=1000) == 20 and sub(mass=0.02) == 10
     assert sub(kv=150) == 3  # h <= 0.333 ms
     assert sub(integrator="implicit") == 4 and sub(integrator="implicitfast") == 16
@@ -542,7 +542,7 @@ def test_explicit_substeps_more_are_allowed_fewer_refused():
     from cddr_mj.core import resources
     from cddr_mj.core.errors import ConfigError
 
-    assert cddr_mj.config("step", substeps=5).robot.physics_step == 0.0002
+    assert cddr_mj.config("step", substeps=5).physics.physics_step == 0.0002
     resources.check(cddr_mj.config("step", substeps=5, duration=1.0))
     with pytest.raises(ConfigError, match=r"--substeps 1 steps the physics at 0.001 s, which does not resolve the servos' "
                                           r"time constant m/kv = 0.001 s with RK4: use --substeps 2 or more"):
@@ -585,7 +585,7 @@ def test_one_loop_many_runs_equal_each_run_alone(controller, plant):
             x["disturbances"] = (push,)
         cfgs.append(cddr_mj.config("square", duration=1.2, controllers=(controller,), plants=(plant,), **g, **x))
     if plant == "physics":
-        assert len({c.robot.physics_substeps for c in cfgs}) > 1  # the loop groups the rollouts by layout
+        assert len({c.physics.physics_substeps for c in cfgs}) > 1  # the loop groups the rollouts by layout
     for cfg, rec in zip(cfgs, simulate_many(cfgs, controller, plant)):
         _same_record(rec, simulate(cfg, controller, plant))
 
@@ -616,7 +616,7 @@ def test_hold_many_finds_whose_mujoco_warning_it_was():
     from cddr_mj.sim.plants import PhysicsPlant, PlantError, make_plant
 
     cfgs = [cddr_mj.config("step", duration=1.0, controllers=("pi",), plants=("physics",), mass=m) for m in (0.1, 0.12, 0.1)]
-    assert len({c.robot.physics_substeps for c in cfgs}) == 1  # one group
+    assert len({c.physics.physics_substeps for c in cfgs}) == 1  # one group
 
     def fresh():
         out = []

@@ -2,7 +2,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from cddr_mj.model.config import PAPER_ANCHORS, RobotConfig
+from cddr_mj.model.config import PAPER_ANCHORS, Physics, RobotConfig
 from cddr_mj.model.mjcf import ROBOT_XML, SCENE_XML, build_model
 
 
@@ -46,7 +46,7 @@ def test_anchors_cables_winches(model):
 
 def test_mjspec_changes_parameters():
     anchors = ((-0.4, -0.3), (0.4, -0.3), (0.4, 0.3), (-0.4, 0.3))
-    robot = RobotConfig(anchors=anchors, mass=0.5, kv=321.0, force_limit=12.5, timestep=0.002, integrator="implicit")
+    robot = Physics.make(anchors=anchors, mass=0.5, kv=321.0, force_limit=12.5, timestep=0.002, integrator="implicit")
     m = build_model(robot)
     assert robot.physics_substeps == 6  # m/kv = 1.56 ms: implicit steps at most 0.389 ms, 2 ms / 6
     assert m.opt.timestep == 0.002 / 6 and m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICIT
@@ -101,7 +101,7 @@ def test_servo_tracks_consistent_rates():
     """Cable rates J v, held, move the effector at v once the servo has settled."""
     from cddr_mj.model.kinematics import jacobian
 
-    m = build_model(RobotConfig(kv=300.0))
+    m = build_model(Physics.make(kv=300.0))
     d = mujoco.MjData(m)
     v = np.array([0.05, -0.02])
     for _ in range(200):

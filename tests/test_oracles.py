@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 import cddr_mj
 from cddr_mj.analysis import metrics as analysis
 from cddr_mj.outputs import tables
-from cddr_mj.model.config import RobotConfig
+from cddr_mj.model.config import Physics, RobotConfig
 from cddr_mj.model.mjcf import SCENE_XML
 from cddr_mj.sim.plants import KinematicPlant, KinematicParams, PhysicsPlant
 from cddr_mj.model.record import RunRecord
@@ -53,7 +53,7 @@ def test_physics_hold_matches_a_plain_mj_step_loop():
     """Post-step positions and tensions (−actuator force) of the plant equal a loop of
     mj_step on the MJCF file as written (RK4 at 0.5 ms: two physics steps a 1 ms grid step)."""
     rates = [np.array(r) for r in ((0.1, -0.2, -0.1, 0.05), (-0.3, 0.1, 0.2, -0.2), (0.0, -0.05, 0.0, -0.05))]
-    plant = PhysicsPlant(RobotConfig(pretension=0.0), 0.1, len(rates))
+    plant = PhysicsPlant(Physics.make(pretension=0.0), 0.1, len(rates))
     plant.reset(np.array([0.05, -0.1]))
     for r in rates:
         plant.hold(r)
@@ -417,7 +417,7 @@ def test_pushes_match_a_plain_mj_step_loop_with_xfrc_applied():
     that start in [t0, t0 + duration), the same as setting xfrc_applied in a plain loop."""
     rates = [np.array(r) for r in ((0.1, -0.2, -0.1, 0.05), (-0.3, 0.1, 0.2, -0.2), (0.0, -0.05, 0.0, -0.05))]
     pushes = [(0.05, 0.02, 3.0, -1.0), (0.2, 0.1, -2.0, 2.0), (0.25, 0.1, 1.0, 0.5)]  # the last two overlap: forces add
-    plant = PhysicsPlant(RobotConfig(pretension=0.0), 0.1, len(rates))
+    plant = PhysicsPlant(Physics.make(pretension=0.0), 0.1, len(rates))
     plant.set_disturbances(pushes)
     plant.reset(np.array([0.05, -0.1]))
     for r in rates:

@@ -52,7 +52,7 @@ def test_square_visits_its_corners_on_time():
 
 def test_model_values():
     cfg = cddr_mj.config()
-    r = cfg.robot
+    r = cfg.physics
     assert (r.mass, r.kv, r.force_limit, r.timestep, r.anchor_margin) == (0.1, 100.0, 50.0, 0.001, 0.02)
     for m in (mujoco.MjModel.from_xml_path(str(ROBOT_XML).replace("cddr4", "scene")), build_model()):
         assert m.opt.timestep == 0.0005 and m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4

@@ -115,7 +115,7 @@ def test_cli_flags_match_the_dataclasses():
     assert cfg.params_of("smc").lam == 0.7 and cfg.params_of("fuzzy_smc").lam == 0.7
     assert cfg.params_of("smc").k1 == 2.0 and cfg.params_of("fuzzy_smc").k1 == 1.0
     assert cfg.params_of("pi").kp == 3.0 and cfg.params_of("fuzzy_smc").output_points == 21
-    assert cfg.robot.kv == 120.0 and cfg.timing.ts == 0.05 and cfg.scenario.params.center == (-0.05, 0.02)
+    assert cfg.physics.kv == 120.0 and cfg.timing.ts == 0.05 and cfg.scenario.params.center == (-0.05, 0.02)
     assert cfg.output.figures is False
 
 
@@ -440,3 +440,36 @@ def test_every_subpackage_is_in_the_layers_contract_and_readme():
     for s in subs:
         assert f"cddr_mj.{s}" in listed, s
         assert f"| `{s}` |" in readme, s
+
+
+def test_the_physics_plant_owns_its_params_and_old_flags_and_configs_keep_working():
+    from cddr_mj.core.errors import ConfigError
+    from cddr_mj.model.config import PhysicsParams, RobotConfig, RunConfig
+    from cddr_mj.sim.plants import PhysicsPlant
+
+    assert PhysicsPlant.Params is PhysicsParams and plants.params_class("physics") is PhysicsParams
+    assert {f.name for f in dataclasses.fields(RobotConfig)} == {"name", "anchors", "mass", "timestep", "anchor_margin",
+                                                                 "plane", "anchor_offsets"}
+    # version 0.3.0's flags, now the physics plant's; --set and the API reach the same fields
+    cfg = parse_cfg(["step", "--kv", "150", "--pretension", "0.8", "--winch-friction", "0.1", "--integrator", "implicit"])
+    assert cfg.plant_params["physics"] == PhysicsParams(kv=150.0, pretension=0.8, winch_friction=0.1,
+                                                        integrator="implicit")
+    assert cfg.physics.kv == 150.0 and cfg.physics.mass == 0.1 and cfg.physics.t_high == 50.0  # the robot's own
+    assert parse_cfg(["step", "--set", "physics.kv=150"]).physics.kv == 150.0
+    assert cddr_mj.config("step", kv=150.0).plant_params["physics"].kv == 150.0
+    with pytest.raises(ConfigError, match="--kv sets a parameter of physics"):
+        parse_cfg(["step", "--plant", "kinematic", "--kv", "150"])
+    # a version 0.3.0 config.json kept them in robot: read into the physics plant's Params
+    new = cddr_mj.config("step", kv=150.0, pretension=0.8, duration=2.0)
+    old = json.loads(json.dumps(new.to_dict()))
+    old["robot"].update({k: v for k, v in dataclasses.asdict(new.physics).items() if k != "robot"})
+    del old["plant_params"]["physics"]
+    again = RunConfig.from_dict(old)
+    assert again.physics == new.physics and again.plant_params["physics"].kv == 150.0
+    np.testing.assert_array_equal(cddr_mj.simulate(again, "pi", "physics").record.position,
+                                  cddr_mj.simulate(new, "pi", "physics").record.position)
+    old["plants"] = ["kinematic"]  # where no plant took them they changed nothing: dropped
+    assert set(RunConfig.from_dict(old).plant_params) == {"kinematic"}
+    # refused against the robot, in one line
+    with pytest.raises(ConfigError, match="--plane vertical needs --pretension > 0"):
+        cddr_mj.config("step", plane="vertical", pretension=0.0)

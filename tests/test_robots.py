@@ -47,7 +47,7 @@ def test_the_library_holds_the_five_robots_and_each_names_its_source():
 
 def test_the_cddr4_file_is_the_default_robot():
     geo = load_robot("cddr4")
-    rc = cddr_mj.config("step").robot
+    rc = cddr_mj.config("step").physics
     assert tuple(a[:2] for a in geo.anchors) == PAPER_ANCHORS == rc.anchors
     assert (geo.mass, geo.t_min, geo.t_max, geo.kv) == (rc.mass, rc.pretension, rc.t_max, rc.kv)
     assert rc.paper_robot and rc.name == "cddr4"
@@ -66,7 +66,7 @@ def test_kntu_is_caspr_s_robot():
 def test_lengths_jacobian_and_forces_equal_mujoco_s(name):
     """ten_length, the dense ten_J (a free joint's angular columns are in the body frame)
     and the servo forces kv·(ctrl − L̇), clamped, against MuJoCo, to 1e-10."""
-    rc = cddr_mj.config("step", robot=name).robot
+    rc = cddr_mj.config("step", robot=name).physics
     geo = rc.geometry
     m = build_model(rc)
     d = mujoco.MjData(m)
@@ -205,7 +205,7 @@ def test_a_user_s_robot_file_runs(tmp_path):
                      for a in np.linspace(0, 2 * np.pi, 6)[:-1] + np.pi / 2)
     f.write_text(f'motion = "planar_point"\nmass = 0.2\ngravity = [0.0, -9.81, 0.0]\nt_min = 1.0\nt_max = 40.0\n{cables}')
     cfg = cddr_mj.config("square", robot=str(f), duration=4.0, side=0.2)
-    assert cfg.robot.geometry.n == 5 and cfg.robot.kv == 100.0 and cfg.robot.mass == 0.2
+    assert cfg.robot.geometry.n == 5 and cfg.physics.kv == 100.0 and cfg.robot.mass == 0.2
     r = cddr_mj.run(cfg)
     for c in ("pi", "smc", "fuzzy_smc"):
         m = r.metrics["physics"][c]

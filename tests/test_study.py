@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from cddr_mj.core.errors import ConfigError
 from cddr_mj.studies import study
 SPEC = {
     "name": "t", "scenarios": ["step"], "controllers": ["pi", "smc"], "plants": ["kinematic", "physics"],
@@ -276,3 +277,15 @@ def test_a_study_in_which_no_run_completes_reports_why(tmp_path, capsys):
     text = (d / "report.md").read_text()
     assert "0 ok, 1 failed" in text and "No run completed" in text and "left the anchor frame" in text
     assert (d / "index.html").exists() and "Traceback" not in capsys.readouterr().err
+
+
+def test_robot_physics_fields_of_a_spec_set_the_physics_plants_params():
+    """Specs name the physics plant's parameters robot.kv, robot.pretension, ... (version
+    0.3.0's layout): they set its Params; a study without that plant refuses them."""
+    spec = study.parse_spec({**SPEC, "uncertain": {"robot.kv": {"dist": "uniform", "low": 50.0, "high": 200.0}}})
+    kv = [study.sample_config(spec, "step", s).plant_params["physics"].kv for s in range(3)]
+    assert len(set(kv)) == 3 and all(50.0 <= v <= 200.0 for v in kv)
+    assert study.sample_config(spec, "step", 1).physics.kv == kv[1]
+    bad = {**SPEC, "plants": ["kinematic"], "uncertain": {"robot.kv": {"dist": "uniform", "low": 50.0, "high": 200.0}}}
+    with pytest.raises(ConfigError, match="robot.kv is a parameter of the physics plant"):
+        study.sample_config(study.parse_spec(bad), "step", 0)

@@ -10,7 +10,7 @@ import pytest
 from scipy.optimize import minimize
 
 import cddr_mj
-from cddr_mj.model.config import RobotConfig
+from cddr_mj.model.config import Physics, RobotConfig
 from cddr_mj.model.mjcf import SCENE_XML
 from cddr_mj.sim.plants import PhysicsPlant
 from cddr_mj.cli.run import main
@@ -159,7 +159,7 @@ def test_elastic_cable_axial_mode_frequency(armature):
     """Elastic cables (EA 1000 N, k = EA/L0) on an intvelocity winch, lightly damped, pushed
     once: the effector rings along x at √(k_x/m_x)/2π with k_x = Σ k cos²θ = 2k and, with
     winch armature a, m_x = m + 2a (each winch's inertia seen along its cable)."""
-    robot = RobotConfig(winch="intvelocity", cable_stiffness=1000.0, kv=0.05, pretension=5.0, timestep=0.0002,
+    robot = Physics.make(winch="intvelocity", cable_stiffness=1000.0, kv=0.05, pretension=5.0, timestep=0.0002,
                         winch_armature=armature)
     f, x = _ring(robot)
     k = 1000.0 / np.hypot(0.35, 0.35)
@@ -169,10 +169,10 @@ def test_elastic_cable_axial_mode_frequency(armature):
 
 
 def test_winch_friction_resists_a_push():
-    base = RobotConfig(pretension=0.5)
+    base = Physics.make(pretension=0.5)
     peaks = []
     for friction in (0.0, 3.0):
-        plant = PhysicsPlant(RobotConfig(pretension=0.5, winch_friction=friction), 0.1, 10)
+        plant = PhysicsPlant(Physics.make(pretension=0.5, winch_friction=friction), 0.1, 10)
         plant.set_disturbances([(0.1, 0.3, 2.0, 0.0)])
         plant.reset(np.zeros(2))
         for _ in range(10):
@@ -343,7 +343,7 @@ def test_physics_record_and_observation_in_another_frame(pretension):
     """A 0.9 x 0.6 m frame: lengths and rates on the dense grid from the configured anchors
     (rates = u · v, u from anchor to effector, written here), tensions as observed at each
     sample, the band and the infeasible count, one row per physics step."""
-    robot = RobotConfig(anchors=FRAME, pretension=pretension)
+    robot = Physics.make(anchors=FRAME, pretension=pretension)
     velocities = [np.array(v) for v in ((0.2, -0.1), (-0.3, 0.2), (0.05, 0.1))]
     plant = PhysicsPlant(robot, 0.1, len(velocities))
     p0 = np.array([0.05, -0.1])
@@ -386,7 +386,7 @@ def test_physics_setpoints_follow_the_configured_method_and_clip_infeasible_pose
     sq = tuple(map(tuple, SQ))
     w = np.array([0.0, 3.0 * 9.81])
     for method, fn in (("closed_form", closed_form), ("improved", improved)):
-        robot = RobotConfig(anchors=sq, plane="vertical", mass=3.0, pretension=1.0, t_max=25.0, tension_method=method)
+        robot = Physics.make(anchors=sq, plane="vertical", mass=3.0, pretension=1.0, t_max=25.0, tension_method=method)
         plant = PhysicsPlant(robot, 0.1, 1)
         W = structure_matrix(SQ, [-0.35, -0.4])
         want = fn(W, w, 1.0, 25.0)
@@ -403,7 +403,7 @@ def test_physics_setpoints_follow_the_configured_method_and_clip_infeasible_pose
 def test_an_intvelocity_winch_at_rest_holds_its_start(pretension):
     """The winches start having paid out each cable's length less its pretension stretch
     (t_des / kp): at rest the effector stays put, each cable at its setpoint (none if slack)."""
-    robot = RobotConfig(winch="intvelocity", pretension=pretension)
+    robot = Physics.make(winch="intvelocity", pretension=pretension)
     plant = PhysicsPlant(robot, 0.1, 3)
     p0 = np.array([0.05, -0.1])
     plant.reset(p0)
@@ -441,7 +441,7 @@ def test_a_mujoco_warning_ends_the_hold_with_one_line_and_writes_nothing(tmp_pat
 
     monkeypatch.chdir(tmp_path)
     # stepped at 1 ms as round 2 did: the servo rule would refine a 1 µg effector's step 1e8-fold
-    monkeypatch.setattr(RobotConfig, "physics_substeps", property(lambda self: 1))
+    monkeypatch.setattr(Physics, "physics_substeps", property(lambda self: 1))
     plant = PhysicsPlant(RobotConfig(mass=1e-9), 0.1, 3)
     plant.reset(np.array([0.05, -0.1]))
     with pytest.raises(PlantError) as err:

@@ -49,7 +49,7 @@ def play(cfg, record, viewer, m, d, speed: float = 1.0, fps: float = 60.0, clock
     geo = cfg.robot.plant_geometry
     qpos = record.position_dense if cfg.robot.paper_robot else pose_to_qpos(geo, record.position_dense)
     ten = record.tension_dense
-    hi = max(cfg.robot.t_high, 1e-9)
+    hi = max(cfg.physics.t_high, 1e-9)
     shown = 0
     t0 = clock.perf_counter()
     for j in frames(record, fps, speed):

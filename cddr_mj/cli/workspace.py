@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from cddr_mj.core import flags
-from cddr_mj.model.config import RobotConfig
+from cddr_mj.model.config import PhysicsParams, RobotConfig
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.model.feasibility import feasibility_map, robot_map, write
 from cddr_mj.core.rundir import check_writable, run_directory, utc_stamp
@@ -33,7 +33,7 @@ def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     p = flags.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                    epilog="exit codes: 0 done, 2 bad input")
-    flags.add_flags(p, [RobotConfig], set())
+    flags.add_flags(p, [RobotConfig, PhysicsParams], set())
     p.add_argument("--grid", type=flags.integer, default=None, help="grid points per axis (default: 121; robot files: 61)")
     p.add_argument("--at", default=None, metavar="COORD=V,...", help="robot files: the slice's other coordinates "
                    "(e.g. z=1.2,rz=0.1; default: the robot's home)")
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> int:
             a.grid = 121 if flags.given(a, RobotConfig).get("name", "cddr4") == "cddr4" else 61
         if not 5 <= a.grid <= 2001:
             raise ConfigError(f"--grid must be in 5..2001, got {a.grid}")
-        robot = RobotConfig(**flags.given(a, RobotConfig))
+        robot = PhysicsParams(**flags.given(a, PhysicsParams)).resolve(RobotConfig(**flags.given(a, RobotConfig)))
         if robot.pretension <= 0:
             raise ConfigError("the workspace map needs --pretension > 0 (with none, no tension is distributed)")
         if robot.paper_robot and a.at:

@@ -32,7 +32,7 @@ def gib(n: float) -> str:
 
 def check(cfg, out: Path | None = None) -> None:
     steps = cfg.scenario.duration / cfg.robot.timestep
-    r = cfg.robot
+    r = cfg.physics
     if 0 < r.substeps < r.resolving_substeps:
         raise ConfigError(f"--substeps {r.substeps} steps the physics at {r.physics_step:.3g} s, which does not resolve "
                           f"the servos' time constant m/kv = {r.servo_time_constant:.3g} s with {r.integrator}: use "

@@ -21,7 +21,7 @@ from cddr_mj.core import registry
 from cddr_mj.model.robot import DEFAULT_ROBOT, default_bounds, load_robot
 from cddr_mj.model.tension import METHODS
 
-__all__ = ["ConfigError", "RobotConfig", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
+__all__ = ["ConfigError", "RobotConfig", "PhysicsParams", "Physics", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
            "RunConfig", "PAPER_ANCHORS", "option", "pair", "points"]
 
 DEFAULT_CONTROLLERS: tuple[str, ...] = ("pi", "smc", "fuzzy_smc")
@@ -121,8 +121,10 @@ def _pair_field(name: str, p) -> None:
 
 @dataclass(frozen=True)
 class RobotConfig:
-    """Geometry and physics of the robot. The MJCF file holds the same defaults; the
-    physics plant writes these into the model through mujoco.MjSpec."""
+    """The robot: which one (a library name or a file), where its anchors are (the ones the
+    controller knows, and the plant's offsets from them), the effector's mass, the plane of
+    the paper's robot, and the record grid's step both plants step on. The physics plant's
+    own options (winches, cables, integrator, tension band) are its Params, PhysicsParams."""
 
     # the robot: "cddr4" (the paper's, models/cddr4.xml), another library robot or a robot
     # file; the fields left None take the robot's own values (its file's)
@@ -131,34 +133,11 @@ class RobotConfig:
     anchors: tuple | None = None  # cddr4: the paper's Table 2, (x, y) pairs; other robots: their file's (x, y, z)
     mass: float | None = option(None, "--mass", "effector (platform) mass, kg (default: the robot's; cddr4 0.1)",
                                 parse=float, metavar="MASS")
-    kv: float | None = option(None, "--kv", "winch velocity-servo gain, N/(m/s) (default: the robot's; cddr4 100)",
-                              parse=float, metavar="KV")
-    force_limit: float | None = option(None, "--force-limit", "largest winch pull, N (default: the robot's t_max; "
-                                       "cddr4 50)", parse=float, metavar="FORCE_LIMIT")
-    timestep: float = option(0.001, "--timestep", "physics step, s")
-    integrator: str = option("RK4", "--integrator", "MuJoCo's integrator of the physics plant (it steps "
-                             "--timestep / physics_substeps, chosen to resolve the servos' time constant m/kv)",
-                             choices=INTEGRATORS)
-    substeps: int = option(0, "--substeps", "physics steps per --timestep (0: the fewest that resolve the servos' "
-                           "time constant m/kv; more is allowed, fewer is refused)")
+    timestep: float = option(0.001, "--timestep", "record step, s: the dense grid both plants are read on (the "
+                             "physics plant steps it in --substeps)")
     anchor_margin: float = 0.02  # m, refuse points closer than this to an anchor
     plane: str = option("horizontal", "--plane", "horizontal, or vertical: gravity 9.81 m/s² along -y in the robot's plane",
                         choices=PLANES)
-    # t_min: CASPR's point-mass example holds 5 kg within [5, 50] N; scaled to this 0.1 kg
-    # tabletop effector, 0.5 N (the [0.5, 50] N band of a 0.2 kg tabletop robot)
-    pretension: float | None = option(None, "--pretension", "t_min, N: the least tension the distribution keeps in "
-                                      "every cable (0: pure velocity servos, version 0.1's plant; default: the robot's "
-                                      "t_min, cddr4 0.5)", parse=float, metavar="T_MIN")
-    t_max: float | None = option(None, "--t-max", "t_max, N: the most the distribution asks of a cable (<= "
-                                 "--force-limit; default: the robot's, cddr4 50)", parse=float, metavar="T_MAX")
-    tension_method: str = option("closed_form", "--tension-method", "tension distribution", choices=TENSION_METHODS)
-    winch: str = option("velocity", "--winch", "velocity servo on the cable rate, or intvelocity: the rate integrated "
-                        "into a length setpoint held by a stiffness", choices=WINCHES)
-    winch_kp: float = option(2000.0, "--winch-kp", "intvelocity winch stiffness, N/m (when --cable-stiffness is 0)")
-    cable_stiffness: float = option(0.0, "--cable-stiffness", "EA, N: elastic cables of stiffness EA/L0 "
-                                    "(with --winch intvelocity; 0: the winch stiffness alone)")
-    winch_armature: float = option(0.0, "--winch-armature", "winch inertia as tendon armature J/r², kg")
-    winch_friction: float = option(0.0, "--winch-friction", "winch dry friction (tendon frictionloss), N")
     # m: where the plant's anchors really are, relative to `anchors` (which the controller
     # uses); four (dx, dy) pairs (any robot: n offsets of its anchors' dimension), or () for none
     anchor_offsets: tuple = option((), "--anchor-offsets", "where the plant's anchors really are, relative to the "
@@ -168,14 +147,11 @@ class RobotConfig:
     def __post_init__(self) -> None:
 
         rob = load_robot(self.name)
-        own = {"mass": rob.mass, "kv": rob.kv if rob.kv is not None else 100.0, "force_limit": rob.t_max,
-               "pretension": rob.t_min, "t_max": rob.t_max}
         if self.anchors is None:
             object.__setattr__(self, "anchors", PAPER_ANCHORS if self.name == DEFAULT_ROBOT else
                                tuple(tuple(a[: 2 if rob.planar else 3]) for a in rob.anchors))
-        for k, v in own.items():
-            if getattr(self, k) is None:
-                object.__setattr__(self, k, v)
+        if self.mass is None:
+            object.__setattr__(self, "mass", rob.mass)
         dim = 2 if rob.planar else 3
         object.__setattr__(self, "anchors", tuple(tuple(a) for a in self.anchors))
         if len(self.anchors) != rob.n or any(len(a) != dim for a in self.anchors):
@@ -187,34 +163,15 @@ class RobotConfig:
         if self.name != DEFAULT_ROBOT and self.plane != "horizontal":
             raise ConfigError(f"--plane is the paper robot's; robot {rob.name} has its gravity in its file")
         check_number("mass", self.mass, positive=True)
-        check_number("kv", self.kv, positive=True)
-        check_number("force_limit", self.force_limit, positive=True)
         check_number("timestep", self.timestep, positive=True)
         check_number("anchor_margin", self.anchor_margin, nonnegative=True)
-        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 0:
-            raise ConfigError(f"--substeps must be a whole number >= 0, got {self.substeps!r}")
         if self.anchor_offsets and (len(self.anchor_offsets) != rob.n or any(len(o) != dim for o in self.anchor_offsets)):
             raise ConfigError("anchor_offsets must be four (dx, dy) pairs" if self.name == DEFAULT_ROBOT else
                               f"anchor_offsets must be {rob.n} ({', '.join('xyz'[:dim])}) offsets for robot {rob.name}")
         for o in self.anchor_offsets:
             for v in o:
                 check_number("anchor offset", v)
-        check_choices(self)  # --plane, --tension-method, --integrator, --winch
-        check_number("--pretension", self.pretension, nonnegative=True)
-        check_number("--t-max", self.t_max, positive=True)
-        for n in ("winch_kp", "cable_stiffness", "winch_armature", "winch_friction"):
-            check_number("--" + n.replace("_", "-"), getattr(self, n), nonnegative=True)
-        if self.pretension > 0 and not self.pretension < self.t_high:
-            raise ConfigError(f"--pretension ({self.pretension:g} N) must be below --t-max and --force-limit "
-                              f"({self.t_high:g} N)")
-        if self.cable_stiffness > 0 and self.winch != "intvelocity":
-            raise ConfigError("--cable-stiffness needs --winch intvelocity: the elastic cable is the spring between "
-                              "the winch's paid-out length and the cable's length")
-        if self.winch == "intvelocity" and self.winch_kp <= 0 and self.cable_stiffness <= 0:
-            raise ConfigError("--winch intvelocity needs --winch-kp > 0 or --cable-stiffness > 0")
-        if self.plane == "vertical" and self.pretension <= 0:
-            raise ConfigError("--plane vertical needs --pretension > 0: pure velocity servos cannot hold the effector "
-                              "against gravity")
+        check_choices(self)  # --plane
 
     @property
     def plant_anchors(self) -> tuple[tuple[float, ...], ...]:
@@ -232,30 +189,152 @@ class RobotConfig:
     @property
     def geometry(self):
         """The robot the controller knows (robot.Robot): its file with these anchors, mass,
-        tension band and, for the paper's robot, the plane's gravity."""
-        return self._geometry(self.anchors)
+        its file's tension band and, for the paper's robot, the plane's gravity."""
+        return self.geometry_with(self.anchors)
 
     @property
     def plant_geometry(self):
         """The robot the plant is: the nominal one with the anchor offsets applied."""
-        return self._geometry(self.plant_anchors)
+        return self.geometry_with(self.plant_anchors)
 
-    def _geometry(self, anchors):
-
+    def geometry_with(self, anchors, band: tuple[float, float] | None = None):
+        """The robot file with these anchors, this mass and gravity, and a tension band
+        (t_min, t_max) in N (None: the file's)."""
         rob = load_robot(self.name)
         a3 = tuple(tuple(a) + (0.0,) * (3 - len(a)) for a in anchors)
         g = (0.0, -GRAVITY, 0.0) if self.plane == "vertical" else rob.gravity
         bounds = rob.bounds if rob.bounds_given else default_bounds(a3, rob.npos)
-        return dc.replace(rob, anchors=a3, mass=self.mass, t_min=self.pretension, t_max=self.t_high, gravity=g,
-                          bounds=bounds)
+        t_min, t_max = band if band is not None else (rob.t_min, rob.t_max)
+        return dc.replace(rob, anchors=a3, mass=self.mass, t_min=t_min, t_max=t_max, gravity=g, bounds=bounds)
+
+    @property
+    def gravity(self) -> tuple[float, float]:
+        """In-plane gravity, m/s²."""
+        return (0.0, -GRAVITY) if self.plane == "vertical" else (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class PhysicsParams:
+    """The physics plant's own parameters (PhysicsPlant.Params; `--set physics.kv=200` or
+    the flags below): the winches, the cables, MuJoCo's integrator and the tension band its
+    feed-forward keeps. None: the robot's own value (its file's). `resolve(robot)` gives
+    the values a robot runs with."""
+
+    kv: float | None = option(None, "--kv", "winch velocity-servo gain, N/(m/s) (default: the robot's; cddr4 100)",
+                              parse=float, metavar="KV")
+    force_limit: float | None = option(None, "--force-limit", "largest winch pull, N (default: the robot's t_max; "
+                                       "cddr4 50)", parse=float, metavar="FORCE_LIMIT")
+    integrator: str = option("RK4", "--integrator", "MuJoCo's integrator of the physics plant (it steps "
+                             "--timestep / physics_substeps, chosen to resolve the servos' time constant m/kv)",
+                             choices=INTEGRATORS)
+    substeps: int = option(0, "--substeps", "physics steps per --timestep (0: the fewest that resolve the servos' "
+                           "time constant m/kv; more is allowed, fewer is refused)")
+    # t_min: CASPR's point-mass example holds 5 kg within [5, 50] N; scaled to this 0.1 kg
+    # tabletop effector, 0.5 N (the [0.5, 50] N band of a 0.2 kg tabletop robot)
+    pretension: float | None = option(None, "--pretension", "t_min, N: the least tension the distribution keeps in "
+                                      "every cable (0: pure velocity servos, version 0.1's plant; default: the robot's "
+                                      "t_min, cddr4 0.5)", parse=float, metavar="T_MIN")
+    t_max: float | None = option(None, "--t-max", "t_max, N: the most the distribution asks of a cable (<= "
+                                 "--force-limit; default: the robot's, cddr4 50)", parse=float, metavar="T_MAX")
+    tension_method: str = option("closed_form", "--tension-method", "tension distribution", choices=TENSION_METHODS)
+    winch: str = option("velocity", "--winch", "velocity servo on the cable rate, or intvelocity: the rate integrated "
+                        "into a length setpoint held by a stiffness", choices=WINCHES)
+    winch_kp: float = option(2000.0, "--winch-kp", "intvelocity winch stiffness, N/m (when --cable-stiffness is 0)")
+    cable_stiffness: float = option(0.0, "--cable-stiffness", "EA, N: elastic cables of stiffness EA/L0 "
+                                    "(with --winch intvelocity; 0: the winch stiffness alone)")
+    winch_armature: float = option(0.0, "--winch-armature", "winch inertia as tendon armature J/r², kg")
+    winch_friction: float = option(0.0, "--winch-friction", "winch dry friction (tendon frictionloss), N")
+
+    def __post_init__(self) -> None:
+        for n in ("kv", "force_limit", "t_max"):
+            if getattr(self, n) is not None:
+                check_number("--" + n.replace("_", "-"), getattr(self, n), positive=True)
+        if self.pretension is not None:
+            check_number("--pretension", self.pretension, nonnegative=True)
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 0:
+            raise ConfigError(f"--substeps must be a whole number >= 0, got {self.substeps!r}")
+        check_choices(self)  # --tension-method, --integrator, --winch
+        for n in ("winch_kp", "cable_stiffness", "winch_armature", "winch_friction"):
+            check_number("--" + n.replace("_", "-"), getattr(self, n), nonnegative=True)
+        if self.cable_stiffness > 0 and self.winch != "intvelocity":
+            raise ConfigError("--cable-stiffness needs --winch intvelocity: the elastic cable is the spring between "
+                              "the winch's paid-out length and the cable's length")
+        if self.winch == "intvelocity" and self.winch_kp <= 0 and self.cable_stiffness <= 0:
+            raise ConfigError("--winch intvelocity needs --winch-kp > 0 or --cable-stiffness > 0")
+
+    def resolve(self, robot: RobotConfig) -> "Physics":
+        """These parameters on `robot`, the robot's own values where they are None."""
+        rob = load_robot(robot.name)
+        own = {"kv": rob.kv if rob.kv is not None else 100.0, "force_limit": rob.t_max, "pretension": rob.t_min,
+               "t_max": rob.t_max}
+        vals = {f.name: getattr(self, f.name) for f in fields(self)}
+        vals.update({k: v for k, v in own.items() if vals[k] is None})
+        return Physics(robot=robot, **vals)
+
+
+def as_physics(robot: "RobotConfig | Physics") -> "Physics":
+    """A Physics as given, or a RobotConfig with the physics plant's default parameters."""
+    return robot if isinstance(robot, Physics) else PhysicsParams().resolve(robot)
+
+
+@dataclass(frozen=True)
+class Physics:
+    """A robot with the physics plant's parameters resolved (`PhysicsParams.resolve`): what
+    the MJCF builder, the physics plant, the workspace maps and the outputs read. The robot's
+    own fields read through: `physics.mass` is `physics.robot.mass`."""
+
+    robot: RobotConfig
+    kv: float
+    force_limit: float
+    integrator: str
+    substeps: int
+    pretension: float
+    t_max: float
+    tension_method: str
+    winch: str
+    winch_kp: float
+    cable_stiffness: float
+    winch_armature: float
+    winch_friction: float
+
+    def __post_init__(self) -> None:
+        if self.pretension > 0 and not self.pretension < self.t_high:
+            raise ConfigError(f"--pretension ({self.pretension:g} N) must be below --t-max and --force-limit "
+                              f"({self.t_high:g} N)")
+        if self.robot.plane == "vertical" and self.pretension <= 0:
+            raise ConfigError("--plane vertical needs --pretension > 0: pure velocity servos cannot hold the effector "
+                              "against gravity")
+
+    @classmethod
+    def make(cls, **kw) -> "Physics":
+        """A robot and its physics parameters from one set of keyword arguments: RobotConfig's
+        fields and PhysicsParams' (as version 0.3.0's RobotConfig took them)."""
+        own = {f.name for f in fields(PhysicsParams)}
+        return PhysicsParams(**{k: v for k, v in kw.items() if k in own}).resolve(
+            RobotConfig(**{k: v for k, v in kw.items() if k not in own}))
+
+    def __getattr__(self, name: str):
+        if name == "robot" or name.startswith("__"):  # unpickling, copying: no robot yet
+            raise AttributeError(name)
+        return getattr(self.robot, name)
+
+    @property
+    def geometry(self):
+        """The robot the feed-forward knows (nominal anchors), with this tension band."""
+        return self.robot.geometry_with(self.robot.anchors, (self.pretension, self.t_high))
+
+    @property
+    def plant_geometry(self):
+        """The robot the plant is (the anchor offsets applied), with this tension band."""
+        return self.robot.geometry_with(self.robot.plant_anchors, (self.pretension, self.t_high))
 
     @property
     def servo_time_constant(self) -> float:
         """m/kv, s: the winch servos' time constant on the effector (a rigid platform: its
         effective mass, robot.Robot.effective_mass)."""
         if self.paper_robot:
-            return self.mass / self.kv
-        return self.geometry.effective_mass / self.kv
+            return self.robot.mass / self.kv
+        return self.robot.geometry.effective_mass / self.kv
 
     @property
     def physics_substeps(self) -> int:
@@ -287,11 +366,6 @@ class RobotConfig:
     def t_high(self) -> float:
         """The upper tension bound in force: --t-max, or the winch force limit if lower."""
         return min(self.t_max, self.force_limit)
-
-    @property
-    def gravity(self) -> tuple[float, float]:
-        """In-plane gravity, m/s²."""
-        return (0.0, -GRAVITY) if self.plane == "vertical" else (0.0, 0.0)
 
     @property
     def taut(self) -> bool:
@@ -478,6 +552,7 @@ class RunConfig:
             raise ConfigError("a plant is named twice")
         object.__setattr__(self, "controller_params", _params_map(registry.controllers, cn, self.controller_params))
         object.__setattr__(self, "plant_params", _params_map(registry.plants, pn, self.plant_params))
+        self.physics  # the physics parameters resolve against this robot: refused here if they cannot
         steps = self.timing.ts / self.robot.timestep
         if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
             raise ConfigError(
@@ -498,6 +573,14 @@ class RunConfig:
         return tuple(self.plant_params)
 
     @property
+    def physics(self) -> Physics:
+        """The robot with the physics plant's parameters: this run's PhysicsParams, or the
+        defaults when no chosen plant takes them (what the workspace checks and the outputs
+        read)."""
+        prm = next((v for v in self.plant_params.values() if isinstance(v, PhysicsParams)), None)
+        return (prm or PhysicsParams()).resolve(self.robot)
+
+    @property
     def steps_per_sample(self) -> int:
         return int(round(self.timing.ts / self.robot.timestep))
 
@@ -515,6 +598,15 @@ class RunConfig:
         new[name] = dataclasses.replace(new[name], **changes)
         return dataclasses.replace(self, controller_params=new)
 
+    def with_physics(self, **changes) -> "RunConfig":
+        """This config with the physics plant's parameters changed (kv=..., pretension=...)."""
+        if not any(isinstance(p, PhysicsParams) for p in self.plant_params.values()):
+            raise ConfigError(f"no chosen plant ({', '.join(self.plant_params)}) takes physics parameters "
+                              f"({', '.join(sorted(changes))})")
+        new = {n: dataclasses.replace(p, **changes) if isinstance(p, PhysicsParams) else p
+               for n, p in self.plant_params.items()}
+        return dataclasses.replace(self, plant_params=new)
+
     def with_all_params(self, **changes) -> "RunConfig":
         """A copy with each named field changed in every controller whose Params has it."""
         new = {}
@@ -530,7 +622,7 @@ class RunConfig:
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "RunConfig":
         """Inverse of to_dict; also reads round 1's layout (`gains`, top-level video)."""
-        d = _migrate(dict(d))
+        d = _physics_into_plant_params(_migrate(dict(d)))
 
         def tup(x):
             if isinstance(x, list):
@@ -552,6 +644,28 @@ class RunConfig:
             controller_params=tup(d.get("controller_params", {})),
             plant_params=tup(d.get("plant_params", {})),
         )
+
+
+PHYSICS_FIELDS = tuple(f.name for f in fields(PhysicsParams))
+
+
+def _physics_into_plant_params(d: dict) -> dict:
+    """Version 0.3.0 kept the physics plant's parameters (kv, winch, tension band, ...) in
+    `robot`: they move to the Params of the chosen plant that takes them, or are dropped
+    where no chosen plant does (they changed nothing there)."""
+    robot = dict(d.get("robot") or {})
+    moved = {k: robot.pop(k) for k in PHYSICS_FIELDS if k in robot}
+    if not moved:
+        return d
+    d = {**d, "robot": robot}
+    for spec in d.get("plants", DEFAULT_PLANTS):
+        name = registry.plants.resolve(spec)
+        if registry.plants.params_class(name) is PhysicsParams:
+            pp = dict(d.get("plant_params") or {})
+            pp[name] = {**moved, **(pp.get(name) or {})}
+            d["plant_params"] = pp
+            break
+    return d
 
 
 def _migrate(d: dict) -> dict:

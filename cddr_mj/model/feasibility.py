@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cddr_mj.model.config import RobotConfig
+from cddr_mj.model.config import Physics, RobotConfig, as_physics
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.model.tension import distribute, structure_matrix
 from cddr_mj.core.figstyle import COLUMN, draw_frame, pyplot, save_figure
@@ -52,10 +52,11 @@ def wrench_closure(W: np.ndarray) -> np.ndarray:
     return out.reshape(W.shape[:-2])
 
 
-def robot_map(robot: RobotConfig, n: int = 61, at: dict | None = None, closure: bool = True) -> WorkspaceMap:
+def robot_map(robot: RobotConfig | Physics, n: int = 61, at: dict | None = None, closure: bool = True) -> WorkspaceMap:
     """Any robot: the wrench-feasible workspace (its weight held within [t_min, t_max]) and
     the wrench-closure workspace on an x-y grid over its bounds, the other coordinates at
     `at` (default: home) — a slice for spatial and rigid robots."""
+    robot = as_physics(robot)
     geo = robot.geometry
     pose = np.array(geo.home, dtype=float)
     for k, v in (at or {}).items():
@@ -79,13 +80,14 @@ def robot_map(robot: RobotConfig, n: int = 61, at: dict | None = None, closure: 
                         tuple((c, float(v)) for c, v in zip(geo.coords[2:], pose[2:])))
 
 
-def wrench(robot: RobotConfig) -> np.ndarray:
+def wrench(robot: RobotConfig | Physics) -> np.ndarray:
     """The force the cables must exert: the weight's opposite in the vertical plane."""
     return robot.mass * -np.asarray(robot.gravity)
 
 
-def check_points(points, robot: RobotConfig, what: str = "reference point") -> None:
+def check_points(points, robot: RobotConfig | Physics, what: str = "reference point") -> None:
     """Refuse a point where the distribution is infeasible, naming the point and the bound."""
+    robot = as_physics(robot)
     pts = np.atleast_2d(np.asarray(points, dtype=float))
     d = distribute(structure_matrix(robot.anchors, pts), wrench(robot), robot.pretension, robot.t_high,
                    robot.tension_method)
@@ -98,9 +100,10 @@ def check_points(points, robot: RobotConfig, what: str = "reference point") -> N
                           "see python -m cddr_mj.workspace")
 
 
-def check_robot_points(points, robot: RobotConfig, taut: bool = True, what: str = "reference pose") -> None:
+def check_robot_points(points, robot: RobotConfig | Physics, taut: bool = True, what: str = "reference pose") -> None:
     """Any robot: refuse a pose outside its bounds or, with a tension distribution, where
     its cables cannot hold it within [t_min, t_max]; names the pose, the cable and the bound."""
+    robot = as_physics(robot)
     geo = robot.geometry
     pts = np.atleast_2d(np.asarray(points, dtype=float))
     for p in pts:
@@ -119,7 +122,8 @@ def check_robot_points(points, robot: RobotConfig, taut: bool = True, what: str 
                           f"{d.describe((i,))} (t in [{robot.pretension:g}, {robot.t_high:g}] N)")
 
 
-def feasibility_map(robot: RobotConfig, n: int = 121) -> WorkspaceMap:
+def feasibility_map(robot: RobotConfig | Physics, n: int = 121) -> WorkspaceMap:
+    robot = as_physics(robot)
     a = np.asarray(robot.anchors, dtype=float)
     lo, hi = a.min(0), a.max(0)
     x = np.linspace(lo[0], hi[0], n)[1:-1]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from pathlib import Path
 
-from cddr_mj.model.config import RobotConfig
+from cddr_mj.model.config import Physics, RobotConfig, as_physics
 from cddr_mj.model.robot import models_dir, rotvec_to_quat
 from cddr_mj.core.lazy import mujoco
 
@@ -22,7 +22,7 @@ def load_spec(path: Path = SCENE_XML):
     return mujoco.MjSpec.from_file(str(path))
 
 
-def cable_stiffness(robot: RobotConfig, lengths) -> list[float]:
+def cable_stiffness(robot: RobotConfig | Physics, lengths) -> list[float]:
     """Per cable, the intvelocity winch's stiffness, N/m: EA/L0 for elastic cables (L0 the
     cable's length at the start pose), else the winch stiffness."""
     if robot.cable_stiffness > 0:
@@ -30,12 +30,11 @@ def cable_stiffness(robot: RobotConfig, lengths) -> list[float]:
     return [robot.winch_kp] * len(lengths)
 
 
-def apply_robot(spec, robot: RobotConfig, start=(0.0, 0.0)):
+def apply_robot(spec, robot: RobotConfig | Physics, start=(0.0, 0.0)):
     """Write the robot's anchors, mass, servo gain, force limit, timestep, plane (gravity),
     winch kind, armature and friction into `spec`. `start`: the pose the cables' rest
     lengths refer to (elastic cables)."""
-
-
+    robot = as_physics(robot)
     spec.option.timestep = robot.physics_step
     spec.option.integrator = getattr(mujoco.mjtIntegrator, f"mjINT_{robot.integrator.upper()}")
     if robot.plane == "vertical":  # the plane's second axis points up: gravity along -y
@@ -71,11 +70,11 @@ def apply_robot(spec, robot: RobotConfig, start=(0.0, 0.0)):
     return spec
 
 
-def build_model(robot: RobotConfig | None = None, path: Path = SCENE_XML, start=None, offscreen=None):
+def build_model(robot: RobotConfig | Physics | None = None, path: Path = SCENE_XML, start=None, offscreen=None):
     """Compile the scene with `robot`'s parameters (the paper's robot: models/scene.xml;
     any other: `robot_spec`); returns an MjModel. `offscreen` (w, h): an offscreen buffer at
     least that large (video frames)."""
-    robot = robot or RobotConfig()
+    robot = as_physics(robot or RobotConfig())
     if robot.paper_robot:
         spec = apply_robot(load_spec(path), robot, (0.0, 0.0) if start is None else start)
     else:
@@ -97,12 +96,13 @@ def _look_at(eye, target, up=(0.0, 0.0, 1.0)) -> list[float]:
     return [*x.tolist(), *y.tolist()]
 
 
-def robot_spec(robot: RobotConfig, start=None):
+def robot_spec(robot: RobotConfig | Physics, start=None):
     """The MJCF of any robot file, generated with MjSpec: anchor sites, a frame, the platform
     body (its joints for the motion, mass and inertia, attachment sites), one spatial tendon
     and one winch (velocity servo, or intvelocity) per cable, force sensors, a floor, a
     light and cameras fitted to the frame ("top" straight down; "view", spatial robots, from
     the side). `start`: the pose the elastic cables' rest lengths refer to."""
+    robot = as_physics(robot)
 
     geo = robot.plant_geometry
     A, B = geo.A, geo.B

@@ -263,7 +263,7 @@ def figure_builders(results) -> list:
         lambda out, plt: kin_vs_phys(results, out, plt),
         lambda out, plt: xy_paths(results, out, plt),
     ]
-    if cfg.robot.taut and any(r.tension_dense is not None for d in results.records.values() for r in d.values()):
+    if cfg.physics.taut and any(r.tension_dense is not None for d in results.records.values() for r in d.values()):
         def workspace(out, plt):
 
             ws = feasibility_map(cfg.robot) if cfg.robot.paper_robot else robot_map(cfg.robot, 61, dict(

@@ -199,7 +199,7 @@ class Composer:
         self.ise = [running_ise(tr) for tr in self.runs]
         self.anchors = to3(np.asarray(cfg.robot.plant_anchors, dtype=float))
         self.dt = cfg.robot.timestep
-        self.force_limit = cfg.robot.force_limit
+        self.force_limit = cfg.physics.force_limit
         self.trail = max(2, int(round(trail_seconds / self.dt)))
         ref = make_reference(cfg.scenario)
         self.path = to3(path_points(ref, cfg.scenario.duration, cfg.timing.ts), 0.001)
@@ -208,7 +208,7 @@ class Composer:
         self.text = GlyphText(max(10, height // 36))
         self.small = GlyphText(max(9, height // 44))
         self.radius = 0.015
-        r = cfg.robot
+        r = cfg.physics
         self.t_band = (r.pretension, r.t_high) if r.taut else None
         self.caption = (f"{cfg.scenario.name}, {self.plant}: {r.mass:g} kg, kv {r.kv:g}, {r.plane}, {r.winch} winch, "
                         + (f"t in [{r.pretension:g}, {r.t_high:g}] N ({r.tension_method})" if r.taut else "no pretension"))
@@ -732,13 +732,13 @@ class RobotComposer:
         self.qpos = [pose_to_qpos(self.geo, tr.position_dense) for tr in self.runs]
         self.ise = [running_ise(tr) for tr in self.runs]
         self.rgba = {c: np.array(controller_registry.color(c)) for c in self.controllers}
-        self.t_high = cfg.robot.t_high
+        self.t_high = cfg.physics.t_high
         pts = np.asarray(path_points(run_reference(cfg), cfg.scenario.duration, cfg.timing.ts), dtype=float)
         self.path = np.zeros((len(pts), 3))
         self.path[:, : self.geo.npos] = pts[:, : self.geo.npos]
         self.text = GlyphText(max(10, height // 36))
         self.small = GlyphText(max(9, height // 44))
-        r = cfg.robot
+        r = cfg.physics
         self.caption = (f"{self.geo.name} ({self.geo.motion}, {self.geo.n} cables), {cfg.scenario.name}, {self.plant}: "
                         f"{r.mass:g} kg, kv {r.kv:g}, t in [{r.pretension:g}, {r.t_high:g}] N")
         self.gains = params_text(results)

@@ -139,10 +139,10 @@ def validate(cfg: RunConfig, out: Path | None = None) -> None:
 def _check(cfg: RunConfig) -> None:
     if not cfg.robot.paper_robot:  # any robot: its bounds, and where its cables can hold it
 
-        check_robot_points(dense_path(cfg), cfg.robot, taut=cfg.robot.taut and has_video_plant(cfg))
+        check_robot_points(dense_path(cfg), cfg.robot, taut=cfg.physics.taut and has_video_plant(cfg))
         return
     check_reference(cfg.scenario, cfg.timing.ts, cfg.robot.anchors, cfg.robot.anchor_margin)
-    if cfg.robot.taut and has_video_plant(cfg):
+    if cfg.physics.taut and has_video_plant(cfg):
 
         check_points(dense_path(cfg), cfg.robot)
 

@@ -31,7 +31,7 @@ import numpy as np
 from dataclasses import dataclass
 from typing import ClassVar
 
-from cddr_mj.model.config import RobotConfig
+from cddr_mj.model.config import Physics, PhysicsParams, RobotConfig, as_physics
 from cddr_mj.core.errors import check_number
 from cddr_mj.model.kinematics import jacobian, pseudo_inverse, unit_gram
 from cddr_mj.core.registry import plants
@@ -227,9 +227,15 @@ class PhysicsPlant(Plant, _Grid):
     name = "physics"
     label = "physics"
     forces = True  # records cable tensions: drawn in the video and the tension figure
+    Params = PhysicsParams
 
-    def __init__(self, robot: RobotConfig, ts: float, n_samples: int):
+    def __init__(self, robot: RobotConfig | Physics, ts: float, n_samples: int, params: PhysicsParams | None = None):
 
+        # the robot with these winches, cables and tension band (None: a Physics as given, or the defaults)
+        if params is None:
+            robot = as_physics(robot)
+        else:
+            robot = params.resolve(robot.robot if isinstance(robot, Physics) else robot)
         _Grid.__init__(self, robot, ts, n_samples)
         self._mj = mujoco
         # MuJoCo's own warnings would print and write MUJOCO_LOG.TXT into the working directory;

@@ -49,7 +49,7 @@ PHYSICS_GOAL = {"pi": 1.3, "smc": 1.3, "fuzzy_smc": 1.5}  # the closed loop agai
 def _physics_case(robot: str, duration: float, substeps: int = 0) -> None:
 
     cfg = api.config("square", robot=robot, duration=duration, substeps=substeps, video=False, figures=False)
-    r = cfg.robot
+    r = cfg.physics
     steps = int(round(cfg.scenario.duration / r.physics_step))  # the physics steps the runs take
     m = build_model(r)
     q0 = pose_to_qpos(r.plant_geometry, cfg.scenario.start)
@@ -359,7 +359,7 @@ def bench_study(batch: int = 64, seconds: float = 40.0, repeat: int = 3) -> None
     cores = os.cpu_count() or 1
     controllers = ("pi", "smc", "fuzzy_smc")
     cfgs = _study_cfgs(range(batch), seconds)
-    total = len(controllers) * sum(c.n_samples * c.steps_per_sample * c.robot.physics_substeps for c in cfgs)
+    total = len(controllers) * sum(c.n_samples * c.steps_per_sample * c.physics.physics_substeps for c in cfgs)
     parts = [list(range(i, batch, cores)) for i in range(cores)]  # the masses (so the substeps) dealt out evenly
     ctx = mp.get_context("fork")
     ratios = []

@@ -100,7 +100,7 @@ class CableRobotEnv(gym.Env):
         pose_hi = np.concatenate([hi + 1.0, np.full(self.m - geo.npos, 4 * np.pi)])
         vel = np.full(self.m, 100.0)
         reach = 2.0 * float(np.linalg.norm(np.ptp(geo.A, axis=0))) + 2.0
-        force = float(self.cfg.robot.force_limit)
+        force = float(self.cfg.physics.force_limit)
         self.observation_space = spaces.Box(
             np.concatenate([pose_lo, -vel, np.zeros(self.n), np.zeros(self.n), pose_lo, -vel]),
             np.concatenate([pose_hi, vel, np.full(self.n, reach), np.full(self.n, force), pose_hi, vel]),
@@ -156,8 +156,8 @@ class CableRobotEnv(gym.Env):
         ise = float(np.sum(np.trapezoid(e ** 2, t, axis=0)))
         band = 0.0
         ten = held.get("tension")
-        if ten is not None and self.cfg.robot.taut:
-            out = (ten < self.cfg.robot.pretension - 1e-3) | (ten > self.cfg.robot.t_high + 1e-3)
+        if ten is not None and self.cfg.physics.taut:
+            out = (ten < self.cfg.physics.pretension - 1e-3) | (ten > self.cfg.physics.t_high + 1e-3)
             band = float(np.mean(out[1:].any(axis=1)))
         self._p, self._v = held["position"][-1].copy(), held["velocity"]
         reward = -self.w_e * ise - self.w_t * band

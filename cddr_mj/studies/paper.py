@@ -57,7 +57,7 @@ def _deviation_of(args) -> dict:
     m = metrics(p)
     return {"ise_physics": m["ise"], "ise_kinematic": metrics(k)["ise"],
             "slack_fraction": m["slack_fraction"], "tension_max": m["tension_max"],
-            "physics_step": cfg.robot.physics_step, **compare_plants(k, p)}
+            "physics_step": cfg.physics.physics_step, **compare_plants(k, p)}
 
 
 def base_config(kind: str, duration: float | None = None, controllers: tuple[str, ...] = CONTROLLERS,
@@ -326,7 +326,7 @@ def sweep_findings(sweep: dict) -> list[str]:
             out.append(f"{label(c)}, {name}: RMS deviation {devs[0] * 1000:.3f} → {devs[-1] * 1000:.3f} mm from "
                        f"{pts[0][0]:g} to {pts[-1][0]:g}, " + ("falling throughout" if mono else f"smallest at {best[0]:g}"))
     slack = [m["slack_fraction"] for e in sweep.values() for _, _, m in e]
-    robot = base_config("square").robot
+    robot = base_config("square").physics
     why = (f"with the tension distribution keeping t_min = {robot.pretension:g} N by {robot.tension_method}"
            if robot.taut else "pure velocity servos hold no pretension")
     return ["- " + "; ".join(out) + ".",
@@ -441,7 +441,7 @@ def run_paper(a) -> int:
             sweep_jobs = []
             for F in (50.0, 1e4):
                 for kv in KV_SWEEP:
-                    sweep_jobs += [(f"kv (force limit {F:g} N)", kv, c, dataclasses.replace(sq, robot=RobotConfig(kv=kv, force_limit=F)))
+                    sweep_jobs += [(f"kv (force limit {F:g} N)", kv, c, sq.with_physics(kv=kv, force_limit=F))
                                    for c in CONTROLLERS]
             for mass in MASS_SWEEP:
                 sweep_jobs += [("mass kg (kv 100, 50 N)", mass, c, dataclasses.replace(sq, robot=RobotConfig(mass=mass))) for c in CONTROLLERS]

@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from cddr_mj.model.config import DEFAULT_CONTROLLERS, DEFAULT_PLANTS, DEFAULT_SCENARIO, RunConfig
+from cddr_mj.model.config import PHYSICS_FIELDS, PhysicsParams, DEFAULT_CONTROLLERS, DEFAULT_PLANTS, DEFAULT_SCENARIO, RunConfig
 from cddr_mj.core.documents import read_document
 from cddr_mj.core.errors import ConfigError
 
@@ -228,6 +228,13 @@ def _anchor_coords(robot: str) -> int:
 
 def _set(cfg_dict: dict, dotted: str, value) -> None:
     parts = dotted.split(".")
+    if parts[0] == "robot" and len(parts) == 2 and parts[1] in PHYSICS_FIELDS:
+        # robot.kv, robot.pretension, ...: the physics plant's parameters (version 0.3.0 kept them in robot)
+        owner = [n for n in cfg_dict["plant_params"] if plants.params_class(n) is PhysicsParams]
+        if not owner:
+            raise ConfigError(f"{dotted} is a parameter of the physics plant, which this study does not run "
+                              f"(plants: {', '.join(cfg_dict['plant_params'])})")
+        parts = ["plant_params", owner[0], parts[1]]
     if parts[0] == "controller" and len(parts) == 3:
         parts = ["controller_params", parts[1], parts[2]]
     elif parts[0] == "plant" and len(parts) == 3:
@@ -329,7 +336,7 @@ def applied_values(cfg) -> dict:
     """What a row's run applied, every value (not the draws they came from): each anchor
     offset, the integer delay, the noise seed and std, the push's time, duration and force,
     mass and kv."""
-    r, sc = cfg.robot, cfg.scenario
+    r, sc = cfg.physics, cfg.scenario
     out = {"applied.mass": r.mass, "applied.kv": r.kv, "applied.delay": int(sc.delay), "applied.seed": int(sc.seed),
            "applied.sensor_noise": float(sc.sensor_noise)}
     coords = "xyz"
