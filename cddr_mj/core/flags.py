@@ -238,14 +238,11 @@ def print_error(prog: str, kind: str, message: str) -> None:
     message = " ".join(str(message).split("\n"))
     if len(message) > MAX_MESSAGE:
         message = f"{message[:MAX_MESSAGE - 60]}… (cut: {len(message)} characters in all)"
-    try:
-        print(f"{prog}: {kind}: {message}", file=sys.stderr)
-    except (OSError, ValueError):
-        pass
+    safe_print_err(f"{prog}: {kind}: {message}")
 
 
 def safe_print_err(line: str) -> None:
-    """One line to stderr; a closed stderr loses it."""
+    """One line to stderr (an error's, or a note such as `[video] ...`); a closed stderr loses it."""
     try:
         print(line, file=sys.stderr)
     except (OSError, ValueError):

@@ -112,13 +112,6 @@ def _json_offsets(text: str) -> tuple:
     return out
 
 
-def _pair_field(name: str, p) -> None:
-    if not isinstance(p, (tuple, list)) or len(p) != 2:
-        raise ConfigError(f"{name} must be an (x, y) pair")
-    for v in p:
-        check_number(name, v)
-
-
 @dataclass(frozen=True)
 class RobotConfig:
     """The robot: which one (a library name or a file), where its anchors are (the ones the

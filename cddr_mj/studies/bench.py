@@ -224,7 +224,7 @@ def bench_video() -> None:
           f"pipeline {pipe_fps:.0f} fps = {pipe_fps / slower:.2f}x the slower raw rate (goal >= 0.8x)")
 
     for seconds in (10.0, 110.0):  # a fresh process each: ru_maxrss is a high-water mark
-        r = subprocess.run([sys.executable, "-c", f"from cddr_mj.bench import video_memory; video_memory({seconds})"],
+        r = subprocess.run([sys.executable, "-c", f"from cddr_mj.studies.bench import video_memory; video_memory({seconds})"],
                            capture_output=True, text=True)
         print(r.stdout.strip() or f"  {seconds:.0f} s video failed: {r.stderr.strip().splitlines()[-1:]}", flush=True)
 
