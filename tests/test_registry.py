@@ -473,3 +473,25 @@ def test_the_physics_plant_owns_its_params_and_old_flags_and_configs_keep_workin
     # refused against the robot, in one line
     with pytest.raises(ConfigError, match="--plane vertical needs --pretension > 0"):
         cddr_mj.config("step", plane="vertical", pretension=0.0)
+
+
+def test_code_the_package_hands_to_child_processes_names_real_modules():
+    """Strings of code (python -c, entry points) name modules and attributes that exist: a
+    moved module must not leave a child importing its old place."""
+    import ast
+    import importlib
+    import re
+
+    seen = 0
+    for path in sorted(Path(cddr_mj.__file__).parent.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                for mod, names in re.findall(r"from (cddr_mj[\w.]*) import ([\w, ]+)", node.value):
+                    m = importlib.import_module(mod)
+                    for n in names.split(","):
+                        assert hasattr(m, n.strip()), (path.name, mod, n)
+                    seen += 1
+                for mod, attr in re.findall(r"\b(cddr_mj[\w.]*):(\w+)", node.value):
+                    assert hasattr(importlib.import_module(mod), attr), (path.name, mod, attr)
+                    seen += 1
+    assert seen >= 3  # bench's memory child, the Gymnasium entry points
