@@ -445,6 +445,7 @@ def test_every_subpackage_is_in_the_layers_contract_and_readme():
 def test_the_physics_plant_owns_its_params_and_old_flags_and_configs_keep_working():
     from cddr_mj.core.errors import ConfigError
     from cddr_mj.model.config import PhysicsParams, RobotConfig, RunConfig
+    from cddr_mj.model.robot import load_robot
     from cddr_mj.sim.plants import PhysicsPlant
 
     assert PhysicsPlant.Params is PhysicsParams and plants.params_class("physics") is PhysicsParams
@@ -470,6 +471,12 @@ def test_the_physics_plant_owns_its_params_and_old_flags_and_configs_keep_workin
                                   cddr_mj.simulate(new, "pi", "physics").record.position)
     old["plants"] = ["kinematic"]  # where no plant took them they changed nothing: dropped
     assert set(RunConfig.from_dict(old).plant_params) == {"kinematic"}
+    # config.json keeps None (the robot's value) and, beside the config, the values resolved
+    from cddr_mj.pipeline.experiment import config_record
+
+    rec = config_record(cddr_mj.config("step", robot="kntu"))
+    assert rec["config"]["plant_params"]["physics"]["kv"] is None
+    assert rec["physics_resolved"]["t_max"] == load_robot("kntu").t_max and rec["physics_resolved"]["kv"] > 0
     # refused against the robot, in one line
     with pytest.raises(ConfigError, match="--plane vertical needs --pretension > 0"):
         cddr_mj.config("step", plane="vertical", pretension=0.0)

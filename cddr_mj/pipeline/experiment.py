@@ -8,6 +8,7 @@ import os
 import platform
 from importlib import metadata
 import sys
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -302,7 +303,10 @@ def write_outputs(results: Results, path: Path, workers: int = 1) -> None:
 
 
 def config_record(cfg: RunConfig) -> dict:
-    return {"config": cfg.to_dict(), "versions": versions()}
+    """config.json: the config (None in the physics plant's Params: the robot's value), those
+    values as this robot resolved them, and the versions the numbers depend on."""
+    resolved = {f.name: getattr(cfg.physics, f.name) for f in dataclasses.fields(cfg.physics) if f.name != "robot"}
+    return {"config": cfg.to_dict(), "physics_resolved": resolved, "versions": versions()}
 
 
 def save_results(results: Results, out: Path, name: str | None = None, workers: int | None = None) -> Path:
