@@ -502,3 +502,140 @@ def test_table_cells_keep_four_significant_digits_below_a_thousandth():
     runs = {c: {"ise": {"x": v, "theta": w}} for c, v, w in (("pi", 0.008, 2.9e-8), ("smc", 0.0039, 4e-8),
                                                               ("fuzzy_smc", 0.0017, 2.1e-8))}
     assert "| THETA | 2.9e-08 | 4e-08 | 2.1e-08 |" in tables.ise_table(runs)
+
+
+def test_markdown_to_html_by_hand():
+    """Every construct the reports use, each to the HTML written here by hand."""
+    from cddr_mj.outputs.html import markdown
+
+    md = ("# Title **bold**\n\n| a | `b` |\n|---|:---:|\n| 1 | x<y |\n\n- one\n- `two`\n\n![a plot](figs/p.png)\n"
+          "text & more\n###### six\n####### seven")
+    assert markdown(md) == (
+        "<h2>Title <b>bold</b></h2>\n"
+        "<table><thead><tr><th>a</th><th><code>b</code></th></tr></thead><tbody><tr><td>1</td><td>x&lt;y</td></tr>"
+        "</tbody></table>\n"
+        "<ul><li>one</li><li><code>two</code></li></ul>\n"
+        '<img src="figs/p.png" alt="a plot">\n'
+        "<p>text &amp; more</p>\n"
+        "<h6>six</h6>\n"
+        "<h6>seven</h6>")
+    assert markdown("") == "" and markdown("|a|\n|b|") == "<table><thead><tr><th>a</th></tr></thead><tbody><tr><td>b</td></tr></tbody></table>"
+
+
+def test_index_html_by_hand(tmp_path):
+    """The page of a directory: title, report, each video, each figure (sub-folders too),
+    versions, the configuration, and every file but itself and hidden ones, with sizes."""
+    import json
+
+    from cddr_mj.outputs.html import STYLE, write_index
+
+    d = tmp_path / "run-1"
+    (d / "sub").mkdir(parents=True)
+    (d / "report.md").write_text("# R\n")
+    (d / "video.mp4").write_bytes(b"v" * 1234)
+    (d / "video_grid.mp4").write_bytes(b"g")
+    (d / "b.png").write_bytes(b"p")
+    (d / "sub" / "a.png").write_bytes(b"pp")
+    (d / ".hidden").write_text("x")
+    doc = {"config": {"k": 1}, "versions": {"mujoco": "4.0.1", "numpy": "2"}}
+    (d / "config.json").write_text(json.dumps(doc))
+    page = write_index(d).read_text()
+    body = page.split("<body>\n", 1)[1]
+    pre = json.dumps(doc, indent=1, sort_keys=True).replace('"', "&quot;")
+    cfg_size = (d / "config.json").stat().st_size
+    assert page.startswith('<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>run-1</title><style>'
+                           + STYLE + "</style></head><body>\n")
+    assert body == (
+        "<h1>run-1</h1>\n<h2>R</h2>\n"
+        '<h2>Video: video.mp4</h2><video controls preload="metadata" src="video.mp4"></video>\n'
+        '<h2>Video: video_grid.mp4</h2><video controls preload="metadata" src="video_grid.mp4"></video>\n'
+        "<h2>Figures</h2>\n"
+        '<figure><a href="b.png"><img src="b.png" alt="b.png" loading="eager"></a><figcaption>b.png</figcaption></figure>\n'
+        '<figure><a href="sub/a.png"><img src="sub/a.png" alt="sub/a.png" loading="eager"></a>'
+        "<figcaption>sub/a.png</figcaption></figure>\n"
+        "<h2>Versions</h2><table><tbody><tr><td>mujoco</td><td>4.0.1</td></tr><tr><td>numpy</td><td>2</td></tr>"
+        "</tbody></table>\n"
+        f"<h2>Configuration (config.json)</h2><pre>{pre}</pre>\n"
+        "<h2>Files</h2><ul>"
+        '<li><a href="b.png">b.png</a> (1 bytes)</li>'
+        f'<li><a href="config.json">config.json</a> ({cfg_size:,} bytes)</li>'
+        '<li><a href="report.md">report.md</a> (4 bytes)</li>'
+        '<li><a href="sub/a.png">sub/a.png</a> (2 bytes)</li>'
+        '<li><a href="video.mp4">video.mp4</a> (1,234 bytes)</li>'
+        '<li><a href="video_grid.mp4">video_grid.mp4</a> (1 bytes)</li>'
+        "</ul>\n</body></html>\n")
+    # a study directory: spec.json, no versions table; nothing else
+    s = tmp_path / "study-1"
+    s.mkdir()
+    (s / "spec.json").write_text('{"a": [1]}')
+    text = write_index(s).read_text()
+    assert "<h2>Configuration (spec.json)</h2>" in text and "Versions" not in text and "Figures" not in text
+    assert "Video" not in text and "<h2>Files</h2>" in text
+
+
+class _Cam:
+    """A model and data with one camera: at (0, 0, 1) looking straight down (identity
+    frame: camera x right, y up, looking along -z), fovy 90°."""
+
+    def __init__(self):
+        self.cam_fovy = np.array([90.0])
+        self.cam_xpos = np.array([[0.0, 0.0, 1.0]])
+        self.cam_xmat = np.eye(3).reshape(1, 9)
+
+    def camera(self, name):
+        assert name == "top"
+        return type("C", (), {"id": 0})()
+
+
+def test_raster_camera_projects_by_hand():
+    from cddr_mj.outputs.raster import Camera
+
+    m = _Cam()
+    cam = Camera(m, m, "top", 200, 100)
+    assert cam.f == pytest.approx(50.0)  # 0.5·H / tan(45°)
+    np.testing.assert_allclose(cam.pixels([[0.0, 0.0, 0.0], [0.1, 0.2, 0.0], [0.2, -0.4, 0.5]]),
+                               [[99.5, 49.5], [104.5, 39.5], [119.5, 89.5]])  # depth 1, 1, 0.5
+    assert cam.radius([0.0, 0.0, 0.0], 0.1) == pytest.approx(5.0) and cam.radius([0, 0, 0.5], 0.1) == pytest.approx(10.0)
+
+
+def test_raster_primitives_draw_where_and_what_they_are_told():
+    from cddr_mj.outputs import raster
+
+    assert raster._fixed((1.5, 2.25)) == (24, 36) and raster._bgr((1, 2, 3)) == (1.0, 2.0, 3.0)
+    assert raster.opencv().getNumThreads() in (0, 1)
+    f = np.zeros((21, 31, 3), np.uint8)
+    raster.fill(f, 2, 3, 6, 5, (10, 20, 30))
+    assert (f[3:5, 2:6] == (10, 20, 30)).all() and f[3:5].sum() == 4 * 2 * 60 and f.sum() == 8 * 60
+    raster.fill(f, 2, 3, 6, 5, (110, 20, 230), alpha=0.5)  # the average, rounded
+    assert (f[3:5, 2:6] == (60, 20, 130)).all() and f[:3].sum() == 0 and f[5:].sum() == 0
+    raster.fill(f, -5, -5, 1, 1, (255, 255, 255))  # clipped at the corner
+    assert (f[0, 0] == 255).all() and f[1:, :].sum() + f[0, 1:].sum() == 8 * 210
+    raster.fill(f, 40, 0, 50, 5, (1, 1, 1))  # outside: nothing
+    g = np.zeros((21, 31, 3), np.uint8)
+    raster.disc(g, (15, 10), 5, (255, 0, 0))
+    assert tuple(g[10, 15]) == (255, 0, 0) and tuple(g[10, 12]) == (255, 0, 0) and g[10, 23].sum() == 0
+    assert g[1, 15].sum() == 0 and g[10, :, 1:].sum() == 0
+    h = np.zeros((21, 31, 3), np.uint8)
+    raster.disc(h, (15, 10), 5, (200, 100, 0), alpha=0.5)
+    assert tuple(h[10, 15]) == (100, 50, 0) and h[10, 23].sum() == 0
+    raster.disc(h, (100, 100), 3, (1, 1, 1), alpha=0.5)  # off the frame: nothing
+    o = np.zeros((21, 31, 3), np.uint8)
+    raster.disc(o, (15, 10), 6, (0, 0, 0), outline=(0, 255, 0))
+    assert o[10, 21, 1] > 100 and o[10, 15].sum() == 0  # the outline at the radius, the inside black
+    r = np.zeros((21, 31, 3), np.uint8)
+    raster.ring(r, (15, 10), 6, (0, 0, 255), width=1)
+    assert r[10, 21, 2] > 100 and r[10, 15].sum() == 0 and r[10, 9, 2] > 100
+    ln = np.zeros((21, 31, 3), np.uint8)
+    raster.line(ln, (2, 5), (28, 5), (0, 255, 0))
+    assert (ln[5, 3:28, 1] > 200).all() and ln[8].sum() == 0 and ln[2].sum() == 0
+    wide = np.zeros((21, 31, 3), np.uint8)
+    raster.line(wide, (2, 10), (28, 10), (0, 255, 0), width=5)
+    assert wide[12, 15, 1] > 200 and wide[8, 15, 1] > 200 and ln[12].sum() == 0
+    pl = np.zeros((21, 31, 3), np.uint8)
+    raster.polyline(pl, np.array([[2.0, 2.0]]), (9, 9, 9))
+    assert pl.sum() == 0  # one point: nothing
+    raster.polyline(pl, np.array([[2.0, 2.0], [2.0, 18.0], [28.0, 18.0]]), (255, 255, 255))
+    assert (pl[3:17, 2] > 200).all() and (pl[18, 3:28] > 200).all() and pl[10, 15].sum() == 0
+    pw = np.zeros((21, 31, 3), np.uint8)
+    raster.polyline(pw, np.array([[2.0, 2.0], [2.0, 18.0]]), (255, 255, 255), width=5)
+    assert (pw[10, 0:5] > 200).all()
