@@ -289,3 +289,21 @@ def test_robot_physics_fields_of_a_spec_set_the_physics_plants_params():
     bad = {**SPEC, "plants": ["kinematic"], "uncertain": {"robot.kv": {"dist": "uniform", "low": 50.0, "high": 200.0}}}
     with pytest.raises(ConfigError, match="robot.kv is a parameter of the physics plant"):
         study.sample_config(study.parse_spec(bad), "step", 0)
+
+
+def test_a_part_parameter_drives_only_that_parts_runs():
+    """plant.<name>.* and controller.<name>.* columns (a grid's) are drivers of their own
+    part's runs only; other columns of every run that uses them."""
+    assert study.uses("physics", "pi", "plant.physics.kv", True) and not study.uses("kinematic", "pi", "plant.physics.kv", False)
+    assert study.uses("kinematic", "smc", "controller.smc.lam", False)
+    assert not study.uses("kinematic", "pi", "controller.smc.lam", False)
+    assert not study.uses("kinematic", "pi", "robot.kv", False) and study.uses("physics", "pi", "robot.kv", True)
+    assert study.uses("kinematic", "pi", "applied.delay", False) and study.uses("kinematic", "pi", "plant", False)
+    rows = [{"scenario": "step", "plant": pl, "controller": c, "status": "ok", "plant.physics.kv": kv,
+             "controller.pi.kp": kp, "ise": kv * kp + (pl == "physics")}
+            for pl in ("kinematic", "physics") for c in ("pi", "smc")
+            for kv, kp in ((50.0, 1.0), (100.0, 3.0), (150.0, 2.0), (200.0, 4.0))]
+    dr = study.drivers(pd.DataFrame(rows), ["plant.physics.kv", "controller.pi.kp"])
+    got = {(r.plant, r.controller, r.parameter) for r in dr.itertuples()}
+    assert got == {("physics", "pi", "plant.physics.kv"), ("physics", "pi", "controller.pi.kp"),
+                   ("physics", "smc", "plant.physics.kv"), ("kinematic", "pi", "controller.pi.kp")}

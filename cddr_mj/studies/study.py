@@ -621,17 +621,26 @@ def spearman_permutation(x, y, permutations: int = PERMUTATIONS, seed: int = 0) 
     return rho, float((1 + np.sum(np.abs(null) >= abs(rho) - 1e-12)) / (1 + permutations))
 
 
+def uses(plant: str, controller: str, parameter: str, forces: bool) -> bool:
+    """Whether a run of this plant and controller uses the parameter: `plant.<name>.*` and
+    `controller.<name>.*` only their own part's runs, FORCE_PARAMETERS only plants with forces."""
+    kind, _, rest = parameter.partition(".")
+    if kind in ("plant", "controller") and "." in rest:
+        return rest.split(".", 1)[0] == (plant if kind == "plant" else controller)
+    return forces or parameter not in FORCE_PARAMETERS
+
+
 def drivers(df, params: list[str]):
     """Spearman rank correlation of each parameter's applied value with ISE (x + y) per
-    (scenario, plant, controller), with its permutation p-value; a parameter the plant does
-    not use (FORCE_PARAMETERS on a plant without forces) is left out."""
+    (scenario, plant, controller), with its permutation p-value; a parameter the run does
+    not use (`uses`) is left out."""
 
     ok = df[df["status"] == "ok"]
     out = []
     for (sc, pl, c), g in ok.groupby(["scenario", "plant", "controller"], sort=True):
         forces = has_forces(pl) if pl in plants else True
         for p in params:
-            if not forces and p in FORCE_PARAMETERS:
+            if not uses(pl, c, p, forces):
                 continue
             if p in g and g[p].nunique() > 1 and g["ise"].nunique() > 1:
                 rho, pv = spearman_permutation(g[p].to_numpy(dtype=float), g["ise"].to_numpy(dtype=float))
