@@ -639,3 +639,56 @@ def test_raster_primitives_draw_where_and_what_they_are_told():
     pw = np.zeros((21, 31, 3), np.uint8)
     raster.polyline(pw, np.array([[2.0, 2.0], [2.0, 18.0]]), (255, 255, 255), width=5)
     assert (pw[10, 0:5] > 200).all()
+
+
+def test_video_helpers_by_hand():
+    """Frame times, the scale bar's rounding, the magnifier's clipping and point, the caption's gains."""
+    import types
+
+    from cddr_mj.outputs import video
+
+    np.testing.assert_array_equal(video.frame_indices(1.0, 0.001, 4, 1.0), [0, 250, 500, 750, 1000])
+    np.testing.assert_array_equal(video.frame_indices(1.0, 0.001, 4, 2.0), [0, 500, 1000])  # twice as fast
+    np.testing.assert_array_equal(video.frame_indices(0.9, 0.001, 2, 1.0), [0, 500])  # no frame past the end
+    np.testing.assert_array_equal(video.frame_indices(0.3, 0.1, 10, 1.0), [0, 1, 2, 3])
+    assert [video.nice(x) for x in (7.3, 5.0, 4.99, 2.0, 1.9, 0.034, 1e-4, 0.0, -1.0, np.inf, np.nan)] == \
+        [5.0, 5.0, 2.0, 2.0, 1.0, 0.02, 1e-4, 1.0, 1.0, 1.0, 1.0]
+    box = (0.0, 0.0, 10.0, 10.0)
+    assert video.clip_segment((5, 5), (7, 8), box) == (7.0, 8.0)  # inside: q itself
+    assert video.clip_segment((5, 5), (15, 5), box) == (10.0, 5.0)
+    assert video.clip_segment((5, 5), (5, -15), box) == (5.0, 0.0)
+    assert video.clip_segment((5, 5), (-5, 25), box) == (2.5, 10.0)  # y leaves first
+    assert video.clip_segment((5, 5), (25, -5), box) == (10.0, 2.5)
+    assert video.clip_segment((10, 5), (20, 5), box) == (10.0, 5.0)  # on the edge, going out: stays
+    c = types.SimpleNamespace(inset_xy=(100, 40), inset=60, px_per_m=200.0, magnify=5.0)
+    c.inset_origin = lambda: video.Composer.inset_origin(c)
+    assert video.Composer.inset_point(c, (0.0, 0.0)) == (130.0, 70.0)  # the inset's centre
+    assert video.Composer.inset_point(c, (0.01, 0.02)) == (140.0, 50.0)  # pixel offset = px/m · magnify · error, y up
+    cfg = cddr_mj.config("step", controllers=("pi", "smc"), kp=3.0)
+    text = video.params_text(types.SimpleNamespace(config=cfg))
+    assert text.startswith("PI: kp 3, ki ") and "; SMC: lam 0.5, k1 1, delta 0.1" in text
+    assert text.count(";") == 1
+
+
+def test_glyph_text_stamps_each_glyph_at_its_advance():
+    from cddr_mj.outputs.video import GlyphText
+
+    g = GlyphText(12)
+    assert g.height == 15 and g.width("") == 0
+    assert g.width("ab") == g.width("a") + g.width("b") > 0
+    a, b = g._stamp("a"), g._stamp("b")
+    ab = g._stamp("ab")
+    np.testing.assert_array_equal(ab[0], np.concatenate([a[0], b[0]]))
+    np.testing.assert_array_equal(ab[1], np.concatenate([a[1], b[1] + g.width("a")]))
+    assert g._stamp("ab") is ab  # kept
+    f = np.zeros((20, 40, 3), np.uint8)
+    g.draw(f, 3, 2, "ab", (255, 0, 0))
+    ys, xs = np.nonzero(f[..., 0])
+    assert f[..., 1:].sum() == 0 and ys.min() >= 2 and xs.min() >= 3 and xs.max() < 3 + g.width("ab") + 2
+    full = np.nonzero(ab[2][:, 0] >= 1.0)[0]
+    assert (f[ab[0][full] + 2, ab[1][full] + 3, 0] == 255).all()  # fully covered pixels take the colour
+    edge = np.zeros((20, 40, 3), np.uint8)
+    g.draw(edge, 35, 10, "ab", (0, 255, 0))  # cut at the frame's edge, nothing wraps
+    assert edge[:, :35].sum() == 0 and edge[:10].sum() == 0
+    g.draw(edge, 50, 50, "ab", (0, 0, 255))  # outside: nothing
+    assert edge[..., 2].sum() == 0
