@@ -692,3 +692,42 @@ def test_glyph_text_stamps_each_glyph_at_its_advance():
     assert edge[:, :35].sum() == 0 and edge[:10].sum() == 0
     g.draw(edge, 50, 50, "ab", (0, 0, 255))  # outside: nothing
     assert edge[..., 2].sum() == 0
+
+
+def test_raster_primitives_are_anti_aliased_of_their_width_and_blend_where_they_draw():
+    """Each primitive anti-aliases (partial pixels) at the width it is given; a blended disc
+    covers the pixels the opaque one does, at half the colour, wherever it sits; the outline
+    is the ring; primitives off the frame draw nothing and raise nothing."""
+    from cddr_mj.outputs import raster
+
+    ln = np.zeros((21, 31, 3), np.uint8)
+    raster.line(ln, (2, 5), (28, 5), (0, 255, 0))
+    assert ln[5, 15, 1] > 200 and ln[4, 15, 1] < 128 and ln[6, 15, 1] < 128  # one pixel wide
+    diag = np.zeros((21, 31, 3), np.uint8)
+    raster.line(diag, (2, 3), (28, 17), (0, 255, 0))
+    assert ((diag[..., 1] > 0) & (diag[..., 1] < 255)).sum() > 20  # anti-aliased
+    pl = np.zeros((21, 31, 3), np.uint8)
+    raster.polyline(pl, np.array([[2, 5], [28, 5], [28, 17]]), (0, 255, 0))
+    assert pl[5, 15, 1] > 200 and pl[4, 15, 1] < 128 and ((pl[..., 1] > 0) & (pl[..., 1] < 255)).any()
+    assert pl[17, 2:26, 1].sum() == 0  # open: the last point is not joined to the first
+    r1, r3 = np.zeros((21, 31, 3), np.uint8), np.zeros((21, 31, 3), np.uint8)
+    raster.ring(r1, (15, 10), 6, (0, 0, 255))
+    raster.ring(r3, (15, 10), 6, (0, 0, 255), width=3)
+    assert ((r1[..., 2] > 0) & (r1[..., 2] < 255)).sum() > 20 and (r3[..., 2] > 0).sum() > 2 * (r1[..., 2] > 0).sum()
+    o = np.zeros((21, 31, 3), np.uint8)
+    raster.disc(o, (15, 10), 6, (0, 0, 0), outline=(0, 0, 255))
+    np.testing.assert_array_equal(o, r1)
+    for c in ((15, 10), (8, 15), (2, 10), (28, 18), (15.5, 2.0)):
+        solid, half = np.zeros((25, 31, 3), np.uint8), np.zeros((25, 31, 3), np.uint8)
+        raster.disc(solid, c, 5, (200, 100, 0))
+        raster.disc(half, c, 5, (200, 100, 0), alpha=0.5)
+        np.testing.assert_array_equal(half > 0, solid > 0)
+        assert np.abs(half.astype(int) - solid // 2).max() <= 1
+        assert ((solid[..., 0] > 0) & (solid[..., 0] < 200)).any()  # anti-aliased edge
+    off = np.zeros((21, 31, 3), np.uint8)
+    for c in ((100, 10), (38, 10), (10, 40), (10, 28)):
+        raster.disc(off, c, 5, (9, 9, 9), alpha=0.5)
+    for x0, y0, x1, y1 in ((40, 0, 50, 5), (31, 0, 40, 5), (0, 21, 5, 30), (5, 5, 5, 9)):
+        raster.fill(off, x0, y0, x1, y1, (9, 9, 9), alpha=0.5)
+        raster.fill(off, x0, y0, x1, y1, (9, 9, 9))
+    assert off.sum() == 0
