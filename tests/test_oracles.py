@@ -651,8 +651,8 @@ def test_video_helpers_by_hand():
     np.testing.assert_array_equal(video.frame_indices(1.0, 0.001, 4, 2.0), [0, 500, 1000])  # twice as fast
     np.testing.assert_array_equal(video.frame_indices(0.9, 0.001, 2, 1.0), [0, 500])  # no frame past the end
     np.testing.assert_array_equal(video.frame_indices(0.3, 0.1, 10, 1.0), [0, 1, 2, 3])
-    assert [video.nice(x) for x in (7.3, 5.0, 4.99, 2.0, 1.9, 0.034, 1e-4, 0.0, -1.0, np.inf, np.nan)] == \
-        [5.0, 5.0, 2.0, 2.0, 1.0, 0.02, 1e-4, 1.0, 1.0, 1.0, 1.0]
+    assert [video.nice(x) for x in (7.3, 5.0, 4.99, 2.0, 1.9, 0.034, 0.045, 52.0, 1e-4, 0.0, -1.0, np.inf, np.nan)] == \
+        [5.0, 5.0, 2.0, 2.0, 1.0, 0.02, 0.02, 50.0, 1e-4, 1.0, 1.0, 1.0, 1.0]
     box = (0.0, 0.0, 10.0, 10.0)
     assert video.clip_segment((5, 5), (7, 8), box) == (7.0, 8.0)  # inside: q itself
     assert video.clip_segment((5, 5), (15, 5), box) == (10.0, 5.0)

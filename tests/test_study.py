@@ -307,3 +307,16 @@ def test_a_part_parameter_drives_only_that_parts_runs():
     got = {(r.plant, r.controller, r.parameter) for r in dr.itertuples()}
     assert got == {("physics", "pi", "plant.physics.kv"), ("physics", "pi", "controller.pi.kp"),
                    ("physics", "smc", "plant.physics.kv"), ("kinematic", "pi", "controller.pi.kp")}
+
+
+def test_driver_parameters_by_hand():
+    """Drivers come from the applied values (not the seed, not each anchor offset or push
+    part: their RMS and the push force stand for them) and the grid's part fields; a table
+    without applied values falls back to its robot and scenario draws."""
+    cols = ["sample", "applied.mass", "applied.delay", "applied.seed", "applied.anchor_1_dx", "applied.push_time",
+            "anchor_error_rms", "push.force", "controller.pi.kp", "plant.physics.kv", "robot.mass", "scenario.delay",
+            "ise", "status"]
+    assert study.driver_parameters(pd.DataFrame(columns=cols)) == [
+        "applied.mass", "applied.delay", "anchor_error_rms", "push.force", "controller.pi.kp", "plant.physics.kv"]
+    old = ["sample", "robot.mass", "scenario.delay", "controller.pi.kp", "ise"]
+    assert study.driver_parameters(pd.DataFrame(columns=old)) == ["controller.pi.kp", "robot.mass", "scenario.delay"]
