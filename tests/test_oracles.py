@@ -731,3 +731,28 @@ def test_raster_primitives_are_anti_aliased_of_their_width_and_blend_where_they_
         raster.fill(off, x0, y0, x1, y1, (9, 9, 9), alpha=0.5)
         raster.fill(off, x0, y0, x1, y1, (9, 9, 9))
     assert off.sum() == 0
+
+
+def test_glyph_text_blends_toward_its_colour_and_crops_like_a_larger_frame():
+    from cddr_mj.outputs.video import GlyphText, frame_indices, clip_segment
+
+    assert frame_indices(1.0, 0.001, 4, 1.0).dtype.kind == "i"
+    assert clip_segment((9.5, 5), (10.4, 5), (0, 0, 10, 10)) == (10.0, 5.0)  # a short step out is cut too
+    assert clip_segment((0.5, 5), (-0.4, 5), (0, 0, 10, 10)) == (0.0, 5.0)
+    g = GlyphText(12)
+    assert GlyphText(30).width("abc") > g.width("abc")  # the size is the font's
+    ys, xs, a = g._stamp("a")
+    gy, gx, ga, adv = g._glyph("a")
+    np.testing.assert_array_equal(xs, gx)  # the first glyph at x = 0
+    assert a.max() == 1.0 and len(ys) < 0.5 * (adv + 2) * g.height  # full coverage exists; the box is mostly empty
+    assert all(len(v) == 0 for v in g._stamp(""))
+    f = np.full((20, 40, 3), 100, np.uint8)
+    g.draw(f, 2, 2, "ab", (255, 0, 0))
+    assert f[..., 0].min() >= 100 and f[..., 1].max() <= 100  # between the background and the colour
+    assert abs(int((f[..., 1] < 100).sum()) - int((f[..., 0] > 100).sum())) <= 3 and (f[..., 0] > 100).sum() > 20
+    big = np.zeros((80, 120, 3), np.uint8)
+    g.draw(big, 50, 30, "Ay", (0, 255, 0))
+    for x, y in ((0, 0), (39 - 3, 5), (10, 19 - 5), (39, 19)):  # at the origin, and cut at the right and bottom edges
+        small = np.zeros((20, 40, 3), np.uint8)
+        g.draw(small, x, y, "Ay", (0, 255, 0))
+        np.testing.assert_array_equal(small, big[30 - y: 50 - y, 50 - x: 90 - x])
