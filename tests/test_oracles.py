@@ -756,3 +756,21 @@ def test_glyph_text_blends_toward_its_colour_and_crops_like_a_larger_frame():
         small = np.zeros((20, 40, 3), np.uint8)
         g.draw(small, x, y, "Ay", (0, 255, 0))
         np.testing.assert_array_equal(small, big[30 - y: 50 - y, 50 - x: 90 - x])
+
+
+def test_index_html_lists_itself_never_and_keeps_the_config_sorted(tmp_path):
+    import json
+
+    from cddr_mj.outputs.html import markdown, write_index
+
+    assert markdown("| a |\n|---|\n| 1 |\n| 2 |\n- last") == (
+        "<table><thead><tr><th>a</th></tr></thead><tbody><tr><td>1</td></tr><tr><td>2</td></tr></tbody></table>\n"
+        "<ul><li>last</li></ul>")
+    d = tmp_path / "r"
+    d.mkdir()
+    (d / "config.json").write_text(json.dumps({"versions": {"b": "1"}, "config": {"z": 1, "a": 2}}))
+    first = write_index(d)
+    assert first == d / "index.html"
+    text = write_index(d).read_text()  # again, with index.html there
+    assert text == first.read_text() and "index.html<" not in text
+    assert text.index("&quot;a&quot;: 2") < text.index("&quot;z&quot;: 1") and text.index("&quot;config&quot;") < text.index("&quot;versions&quot;")
