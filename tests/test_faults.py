@@ -538,3 +538,33 @@ def test_a_huge_deeply_nested_flag_value_is_one_short_line(tmp_path, capsys, arg
     assert run_main([*argv, *FAST, "--out", str(out)]) == 2
     line = one_line(capsys.readouterr().err)
     assert len(line) <= 1080 and left(out) == []
+
+
+def test_a_signal_wrapped_by_python_ends_as_the_signal_not_as_a_bug(tmp_path, monkeypatch, capsys):
+    """Python 3.11 wraps an exception raised while a class is created (a signal landing in
+    matplotlib's import did) in a RuntimeError: the run still ends as interrupted, 143."""
+    import signal
+
+    from cddr_mj.cli import run as run_cli
+    from cddr_mj.core.signals import Interrupted, interrupt_in
+
+    inner = Interrupted(signal.SIGTERM)
+    try:
+        try:
+            raise inner
+        except Interrupted as e:
+            raise RuntimeError("Error calling __set_name__") from e
+    except RuntimeError as wrapped:
+        assert interrupt_in(wrapped) is inner
+    assert interrupt_in(RuntimeError("a bug")) is None and interrupt_in(ValueError()) is None
+
+    def boom(*a, **k):
+        try:
+            raise Interrupted(signal.SIGTERM)
+        except Interrupted as e:
+            raise RuntimeError("Error calling __set_name__ on '_axis_method_wrapper'") from e
+
+    monkeypatch.setattr(run_cli, "execute", boom)
+    assert run_cli.main(["step", "--duration", "1", "--no-video", "--out", str(tmp_path)]) == 143
+    err = capsys.readouterr().err
+    assert "interrupted by SIGTERM" in err and "internal error" not in err

@@ -93,11 +93,20 @@ def test_a_killed_worker_loses_and_duplicates_no_row(tmp_path):
         me = psutil.Process()
         for _ in range(600):
             time.sleep(0.05)
-            workers = [p for p in me.children(recursive=True) if "dask" in " ".join(p.cmdline()).lower()
-                       or "multiprocessing" in " ".join(p.cmdline())]
+            workers = []
+            for p in me.children(recursive=True):
+                try:  # a child may end between the listing and the reading of its command line
+                    line = " ".join(p.cmdline())
+                except psutil.Error:
+                    continue
+                if "dask" in line.lower() or "multiprocessing" in line:
+                    workers.append(p)
             parts = list((tmp_path / "k").glob("*/rows/part-*.parquet"))
             if parts and workers:
-                workers[-1].kill()
+                try:
+                    workers[-1].kill()
+                except psutil.Error:
+                    continue
                 killed.append(workers[-1].pid)
                 return
 

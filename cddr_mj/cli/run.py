@@ -27,7 +27,7 @@ from cddr_mj.core.registry import controllers, plants, references
 from cddr_mj.pipeline.api import config as build_config
 from cddr_mj.outputs.rendering import GLUnavailable, select_backend
 from cddr_mj.core.rundir import check_writable
-from cddr_mj.core.signals import EXIT, Interrupted, exit_now, install
+from cddr_mj.core.signals import EXIT, Interrupted, exit_now, install, interrupt_in
 from cddr_mj.sim.simulation import SimulationError
 from cddr_mj.pipeline.experiment import execute, has_video_plant, validate, video_without_gl, warm_controllers
 from cddr_mj.studies.paper import run_paper
@@ -303,6 +303,9 @@ def _main(argv: list[str] | None = None) -> int:
         flags.print_error(PROG, kind, str(exc))
         return 1 if isinstance(exc, SimulationError) else 2
     except Exception as exc:  # a bug, not bad input: one line here, the traceback in error.txt
+        signalled = interrupt_in(exc)
+        if signalled is not None:  # a signal raised inside something that wrapped it
+            raise signalled from None
         flags.print_error(PROG, "internal error", f"{type(exc).__name__}: {exc} (traceback in the run's .failed/error.txt)")
         return 1
     # --quiet drops the tables, not where the run went

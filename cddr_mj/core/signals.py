@@ -19,6 +19,19 @@ class Interrupted(BaseException):
         super().__init__(f"interrupted by {signal.Signals(signum).name}")
 
 
+def interrupt_in(exc: BaseException) -> BaseException | None:
+    """The Interrupted (or KeyboardInterrupt) behind `exc`, if a signal caused it: Python
+    3.11 wraps one raised while a class is created (`__set_name__`, seen when a signal
+    landed during matplotlib's import) in a RuntimeError."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, (Interrupted, KeyboardInterrupt)):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
 _first: int | None = None  # the signal being handled, once one has arrived
 
 
