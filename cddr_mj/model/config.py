@@ -545,7 +545,10 @@ class RunConfig:
             raise ConfigError("a plant is named twice")
         object.__setattr__(self, "controller_params", _params_map(registry.controllers, cn, self.controller_params))
         object.__setattr__(self, "plant_params", _params_map(registry.plants, pn, self.plant_params))
-        self.physics  # the physics parameters resolve against this robot: refused here if they cannot
+        # the physics parameters resolved on this robot, once (refused here if they cannot be);
+        # `physics` reads it, so the outputs and the environment's step pay no robot-file lookup
+        prm = next((v for v in self.plant_params.values() if isinstance(v, PhysicsParams)), None)
+        object.__setattr__(self, "_physics", (prm or PhysicsParams()).resolve(self.robot))
         steps = self.timing.ts / self.robot.timestep
         if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
             raise ConfigError(
@@ -570,8 +573,7 @@ class RunConfig:
         """The robot with the physics plant's parameters: this run's PhysicsParams, or the
         defaults when no chosen plant takes them (what the workspace checks and the outputs
         read)."""
-        prm = next((v for v in self.plant_params.values() if isinstance(v, PhysicsParams)), None)
-        return (prm or PhysicsParams()).resolve(self.robot)
+        return self._physics
 
     @property
     def steps_per_sample(self) -> int:
