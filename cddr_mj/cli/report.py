@@ -1,6 +1,6 @@
 """`python -m cddr_mj.report RUN_DIR...`: rebuild index.html (and, for a run, report.md
 from its metrics.json) in a run, paper or study directory. The tables are
-`cddr_mj.tables`'s (re-exported here)."""
+`cddr_mj.outputs.tables`'s."""
 
 from __future__ import annotations
 

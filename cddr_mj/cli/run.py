@@ -1,7 +1,7 @@
 """Command line: `python -m cddr_mj.run {step,square,waypoints,timed,custom,paper,tune}`.
 
 The scenario subcommands share one set of options, derived from the configuration
-dataclasses and from the Params of every registered part (see cddr_mj.cli)."""
+dataclasses and from the Params of every registered part (see cddr_mj.core.flags)."""
 
 from __future__ import annotations
 
