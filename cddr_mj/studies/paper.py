@@ -189,7 +189,8 @@ def surface_slope() -> float:
 
 
 def rule_table_asymmetries() -> list[tuple[str, str, str, str, str, str]]:
-    """Cell pairs of Table 1 that break s(−e, −∫e) = −s(e, ∫e): (ie, e, out, −ie, −e, out')."""
+    """Cell pairs of Table 1 that break s(−e, −∫e) = −s(e, ∫e): (ie, e, out, −ie, −e, out'),
+    each pair once (the centre cell is its own mirror: it breaks the symmetry unless Z)."""
 
     neg = {t: TERMS[len(TERMS) - 1 - i] for i, t in enumerate(TERMS)}
     out = []
@@ -197,7 +198,7 @@ def rule_table_asymmetries() -> list[tuple[str, str, str, str, str, str]]:
     for r in range(n):
         for c in range(n):
             a, b = RULE_TABLE[r][c], RULE_TABLE[n - 1 - r][n - 1 - c]
-            if neg[a] != b and (r, c) < (n - 1 - r, n - 1 - c):
+            if neg[a] != b and (r, c) <= (n - 1 - r, n - 1 - c):
                 out.append((TERMS[r], TERMS[c], a, TERMS[n - 1 - r], TERMS[n - 1 - c], b))
     return out
 
