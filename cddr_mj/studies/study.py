@@ -12,12 +12,13 @@ A spec names `scenarios`, `controllers`, `plants`, `duration`, `base` (fixed fie
 ({field: [values]}: every combination) and `uncertain` ({field: {dist, ...}}: sampled per
 sample). Fields are dotted config names: `robot.mass`, `robot.kv`, `robot.pretension`,
 `scenario.sensor_noise`, `scenario.delay` (whole samples), `controller.<name>.<param>`, and
-two derived uncertainties: `robot.anchor_error` (std or half-width of each anchor
-coordinate's error, m, unknown to the controller) and `push.force` (a push of that many N
-in a random direction at the middle of the run for 0.2 s). Distributions: uniform (low,
-high), normal (mean, std), lognormal (mean = the median, sigma of the log), each with
-optional low/high bounds that clip. A row's numbers depend only on (spec, seed, sample):
-each sample draws from its own generator seeded by (seed, sample).
+two derived uncertainties: `robot.anchor_error` (each anchor coordinate's error, m, drawn
+from the distribution coordinate by coordinate, unknown to the controller) and
+`push.force` (a push of that many N in a random direction at the middle of the run for
+0.2 s). Distributions: uniform (low, high), normal (std, mean 0 unless given), lognormal
+(mean = the median, sigma of the log), the last two with optional low/high bounds that
+clip; any other parameter is refused. A row's numbers depend only on (spec, seed,
+sample): each sample draws from its own generator seeded by (seed, sample).
 """
 
 from __future__ import annotations
@@ -164,6 +165,11 @@ def parse_spec(d: dict) -> Spec:
         for n in need:
             if n not in u:
                 raise ConfigError(f"uncertain field {k!r}: a {dist} distribution needs {', '.join(need)}")
+        takes = {"uniform": ("low", "high"), "normal": ("mean", "std", "low", "high"),
+                 "lognormal": ("mean", "sigma", "low", "high")}[dist]
+        extra = sorted(set(u) - {"dist", *takes})
+        if extra:
+            raise ConfigError(f"uncertain field {k!r}: a {dist} distribution takes {', '.join(takes)}, not {extra[0]!r}")
         for n, x in u.items():
             if n != "dist":
                 _number(x, f"uncertain field {k!r} {n}")
@@ -210,8 +216,7 @@ def sample_values(spec: Spec, sample: int) -> dict[str, Any]:
     for k in sorted(spec.uncertain):  # sorted: the draw order is part of the spec, not of dict order
         u = spec.uncertain[k]
         if k == "robot.anchor_error":  # every coordinate of every anchor (the paper's robot: 4 x 2)
-            values[k] = [float(v) for v in draw({**u, "mean": 0.0} if u["dist"] != "lognormal" else u, rng,
-                                                _anchor_coords(spec.robot))]
+            values[k] = [float(v) for v in draw(u, rng, _anchor_coords(spec.robot))]
         elif k == "push.force":
             values[k] = float(draw(u, rng))
             values["push.angle"] = float(rng.uniform(0.0, 2 * np.pi))
