@@ -1,0 +1,211 @@
+"""The video's frames, read back pixel by pixel on the 2-D path (no GL: the same on every
+machine): each part where the camera's projection puts it (`world_to_pixel`, MuJoCo's own
+camera, not the raster's), in its own colour, its size from the rule it is drawn by."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import cddr_mj
+from cddr_mj.core.registry import controllers
+from cddr_mj.outputs import rendering
+from cddr_mj.outputs.rendering import REFERENCE_RGBA, to3, world_to_pixel
+from cddr_mj.outputs.video import SLACK_TENSION, Composer, GridComposer, RobotComposer, nice
+from cddr_mj.pipeline.experiment import run_all
+
+W, H = 480, 360
+J = 300  # 0.3 s into the step: the effector well away from the reference and the anchors
+
+
+@pytest.fixture(scope="module")
+def results():
+    return run_all(cddr_mj.config("step", duration=1.0, target=(0.1, 0.05), controllers=("pi", "smc"), figures=False))
+
+
+@pytest.fixture
+def no_gl():
+    before = rendering.no_gl()
+    rendering.set_no_gl("a test of the 2-D path")
+    yield
+    rendering.set_no_gl(before)
+
+
+def rgb(c):
+    return np.array(controllers.color(c)[:3]) * 255
+
+
+def px(comp, p):
+    p = np.asarray(p, dtype=float)
+    return np.array(world_to_pixel(comp.model, comp.data, "top", comp.width, comp.height, tuple(p if len(p) == 3 else to3(p))))
+
+
+def at(frame, p):
+    return frame[int(round(p[1])), int(round(p[0]))].astype(float)
+
+
+def test_the_moving_parts_are_where_and_of_the_colour_they_belong(results, no_gl):
+    """The effector's centre in its controller's colour, the reference dot in purple, each
+    cable between its anchor and the effector of its style: the darkness summed over a 9 × 9
+    window at the cable's middle ≈ its drawn width × its length in the window × (floor −
+    colour), the colour darker and the line wider the higher its tension."""
+    with Composer(results, ["pi"], W, H) as comp:
+        frame = comp.render(J).astype(float)
+        tr = comp.runs[0]
+        p = px(comp, tr.position_dense[J])
+        assert at(frame, p) == pytest.approx(rgb("pi"), abs=3)
+        early = comp.render(50).astype(float)  # 0.05 s: halfway through the first held command
+        ref = px(comp, tr.reference_dense[50])
+        assert np.linalg.norm(ref - px(comp, tr.position_dense[50])) > 10
+        assert at(early, ref) == pytest.approx(np.array(REFERENCE_RGBA[:3]) * 255, abs=3)
+        floor = np.array(comp.floor)
+        assert floor == pytest.approx(comp.BACKDROP_2D["floor"])
+        for a, t in zip(comp.anchors, tr.tension_dense[J]):
+            assert t > SLACK_TENSION
+            k = min(1.0, t / tr.t_max)
+            colour = rgb("pi") * (1 - 0.6 * k)  # taut: opaque
+            assert round((1.5 + 2.0 * k) / 2) == 1  # MuJoCo's GL line of width w shows about w / 2 px wide: 1 px here,
+            width = 1.3  # which OpenCV's anti-aliased line covers as about 1.3 px
+            pa = px(comp, a)
+            mid, d = (pa + p) / 2, p - pa
+            cx, cy = (int(round(v)) for v in mid)
+            win = frame[cy - 4: cy + 5, cx - 4: cx + 5].reshape(-1, 3)
+            length = 9 / max(abs(d[0]), abs(d[1])) * np.linalg.norm(d)
+            want = width * length * (floor - colour)
+            assert (floor - win).sum(axis=0) == pytest.approx(want, rel=0.2), (t, (floor - win).sum(axis=0), want)
+        style = [comp._cable_style(tr, t) for t in (0.0, 10.0, 40.0, 100.0)]
+        assert style[0] == (1.0, pytest.approx(comp.rgba["pi"][:3]), 0.45)  # slack: thin and faint
+        assert [s[0] for s in style[1:]] == pytest.approx([1.5 + 2.0 * 0.2, 1.5 + 2.0 * 0.8, 3.5])
+        assert style[2][1] == pytest.approx(comp.rgba["pi"][:3] * (1 - 0.6 * 0.8)) and style[3][2] == 1.0
+
+
+def test_the_trail_and_the_ghost_follow_their_runs(results, no_gl):
+    """The trail (80 % of the colour over the floor) passes through the run's position a
+    tenth of a second earlier; the kinematic ghost is a disc of its colour blended over the
+    floor at the ghost's own position."""
+    with Composer(results, ["pi"], W, H) as comp:
+        tr, ghost = comp.runs[0], comp.ghosts[0]
+        j = 150
+        frame = comp.render(j).astype(float)
+        floor = np.array(comp.floor)
+        back = px(comp, tr.position_dense[j - 100])
+        assert np.linalg.norm(back - px(comp, tr.position_dense[j])) > 12
+        trail = 0.8 * rgb("pi") + 0.2 * floor
+        near = frame[int(round(back[1])) - 1: int(round(back[1])) + 2, int(round(back[0])) - 1: int(round(back[0])) + 2]
+        assert np.linalg.norm(near.reshape(-1, 3) - trail, axis=1).min() < 25
+        alpha = comp._px["ghost_alpha"]
+        assert alpha == pytest.approx(1 - (1 - rendering.GHOST_ALPHA) ** 2)  # a sphere's two faces, blended
+        # the ghost moved 5 cm aside (its own record is what the frame reads): a disc of the blend there
+        shifted = SimpleNamespace(position_dense=ghost.position_dense + (0.05, 0.0),
+                                  reference_dense=ghost.reference_dense)
+        comp.ghosts = [shifted]
+        frame = comp.render(j).astype(float)
+        g = px(comp, shifted.position_dense[j] + 0.0)
+        assert at(frame, g) == pytest.approx(alpha * rgb("pi") + (1 - alpha) * floor, abs=3)
+        edge = comp._px["ghost"] + 2
+        assert at(frame, g + (0, edge)) == pytest.approx(floor, abs=3)  # and only within its radius
+
+
+def test_the_tension_bars_the_band_and_the_magnifier_by_hand(results, no_gl):
+    """Bar i of run b fills x = 6 + 30b + 6i .. +5 from the row top + hb − round(hb·t/F) down
+    (hb = inset − text height, F the force limit), the band's lines at t_min and t_high; the
+    magnifier's vector ends in a 5 × 5 dot at centre + px/m × magnify × (e_x, −e_y); the scale
+    bar is bar_m × px/m × magnify long."""
+    with Composer(results, ["pi", "smc"], W, H) as comp:
+        frame = comp.render(J).astype(float)
+        top, s = comp.inset_xy[1], comp.inset
+        hb, fmax = s - comp.small.height, comp.force_limit
+        assert fmax == 50.0 and comp.t_band == (0.5, comp.t_band[1])
+        for b, c in enumerate(("pi", "smc")):
+            for i, t in enumerate(comp.runs[b].tension_dense[J]):
+                x = 6 + 30 * b + 6 * i + 2
+                y = top + hb - int(round(hb * min(1.0, t / fmax)))
+                col = frame[:, x]
+                assert y + 2 < top + hb - 4  # (a bar tall enough to read, clear of the t_min line at its foot)
+                assert col[y + 2] == pytest.approx(rgb(c), abs=1) and col[(y + top + hb) // 2] == pytest.approx(rgb(c), abs=1)
+                assert np.linalg.norm(col[y - 2] - rgb(c)) > 60  # above the bar: the panel
+            for t in comp.t_band:
+                y = top + hb - int(round(hb * min(1.0, t / fmax)))
+                assert frame[y, 6 + 30 * b + 22] == pytest.approx((40, 140, 40), abs=30), (c, t)
+        k = comp.px_per_m * comp.magnify
+        assert comp.px_per_m == pytest.approx(np.linalg.norm(px(comp, (0.1, 0.0)) - px(comp, (0.0, 0.0))) / 0.1)
+        ix, iy = comp.inset_xy
+        centre = np.array((ix + s / 2, iy + s / 2))
+        tr = comp.runs[1]  # drawn last: on top
+        e = tr.position_dense[J] - tr.reference_dense[J]
+        q = centre + k * np.array([e[0], -e[1]])
+        assert ix + 4 < q[0] < ix + s - 4 and iy + 4 < q[1] < iy + s - 4
+        dot = frame[int(q[1]) - 2: int(q[1]) + 3, int(q[0]) - 2: int(q[0]) + 3].reshape(-1, 3)
+        assert np.abs(dot - rgb("smc")).max() <= 1
+        bar = comp.bar_m * k
+        assert comp.bar_m == nice(0.25 * s / k) and 0.1 * s < bar < 0.6 * s
+        row = frame[iy + s - 8, ix + 6: ix + s].astype(float)
+        dark = np.flatnonzero(np.linalg.norm(row - 30, axis=1) < 60)
+        assert dark[0] <= 1 and abs(dark[dark < bar + 3].max() - bar) <= 1.5
+
+
+def test_the_layout_and_the_overlay_by_hand(results, no_gl):
+    """The inset: a third of the frame's smaller side (at least 60 px), narrowed to the free
+    margin right of the anchors' hull when that is 60 px or more; it sits 6 px from the right
+    edge above the two caption lines; the bars' panel spans the runs. Where no fixed panel can
+    be covered by a moving part the overlay is drawn once into the backdrop, else each frame
+    over the scene: both frames carry it."""
+    for (w, h) in ((W, H), (320, 240)):
+        with Composer(results, ["pi", "smc"], w, h) as comp:
+            a = np.array([px(comp, p) for p in comp.anchors]) - 0.5  # OpenCV's pixel centres: MuJoCo's − ½
+            pad = np.linalg.norm(px(comp, comp.anchors[0] + (1.25 * comp.radius, 0, 0)) - 0.5 - a[0]) + 3  # a sphere's px radius there
+            hull = (a[:, 0].min() - pad, a[:, 1].min() - pad, a[:, 0].max() + pad, a[:, 1].max() + pad)
+            assert comp.hull == pytest.approx(hull, abs=0.05)
+            free = w - 6 - int(np.ceil(hull[2]))
+            third = max(60, min(w, h) // 3)
+            assert comp.inset == (free if 60 <= free < third else third)
+            s = comp.inset
+            assert comp.inset_xy == (w - s - 6, h - s - 8 - 2 * comp.small.height)
+            assert comp.inset_origin() == comp.inset_xy
+            assert comp.bars_box == (2, comp.inset_xy[1] - 2, 6 + 2 * 30 + 4, comp.inset_xy[1] + s + 2)
+            frame = comp.render(J)
+            again = np.zeros_like(frame)
+            assert comp.render(J, out=again) is again and np.array_equal(again, frame)
+            ix, iy = comp.inset_xy
+            # the inset's grey frame and its white 85 % fill over the floor
+            assert frame[iy, ix + s // 2] == pytest.approx((90, 90, 90), abs=1)
+            assert frame[iy + s - 1, ix + 3] == pytest.approx((90, 90, 90), abs=1)
+            inside = frame[iy + s // 4, ix + s - 4].astype(float)
+            assert inside == pytest.approx(0.85 * 255 + 0.15 * np.array(comp.floor), abs=2)
+            # the legend's first line is purple text; the caption's grey: pixels of their colours appear
+            legend = frame[4: 4 + comp.small.height, max(0, w - 170): w].reshape(-1, 3).astype(float)
+            assert np.linalg.norm(legend - np.array(REFERENCE_RGBA[:3]) * 255, axis=1).min() < 40
+            later = comp.render(J + 400)
+            clock = (slice(4, 4 + comp.text.height), slice(8, 8 + comp.text.width("t = 000.00")))
+            assert not np.array_equal(later[clock], frame[clock])  # the time moves on
+        expect_clear = (w, h) == (W, H)
+        assert comp.static_clear == expect_clear
+
+
+def test_a_grid_gives_each_controller_a_panel_with_one_magnification(results, no_gl):
+    """n panels side by side, each the overlay's size shrunk to fit 1920 px, even sizes; one
+    magnification (the smallest), the scale bar recomputed for it."""
+    with GridComposer(results, ["pi", "smc"], 640, 480) as grid:
+        assert (grid.width, grid.height) == (1280, 480) and [p.controllers for p in grid.panels] == [["pi"], ["smc"]]
+        with Composer(results, ["pi"], 640, 480) as alone_pi, Composer(results, ["smc"], 640, 480) as alone_smc:
+            mag = min(alone_pi.magnify, alone_smc.magnify)
+        assert [p.magnify for p in grid.panels] == [mag, mag]
+        for p in grid.panels:
+            assert p.bar_m == nice(0.25 * p.inset / (p.px_per_m * mag))
+        frame = grid.render(J)
+        assert frame.shape == (480, 1280, 3)
+        assert np.array_equal(frame[:, 640:], grid.panels[1].render(J))
+    with GridComposer(results, ["pi", "smc", "pi", "smc", "pi"], 641, 481) as wide:
+        assert (wide.width, wide.height) == (5 * 384, 288)  # 1920 // 5 = 384 px wide each, 481·384/641 → 288
+
+
+def test_a_robot_files_cables_shade_by_tension():
+    """RobotComposer.cable_rgba: the colour times 1 − 0.6·t/t_high (clipped to [0, 1]),
+    opaque when taut, alpha 0.25 below the slack tension."""
+    comp = object.__new__(RobotComposer)
+    comp.rgba = {"pi": np.array([0.5, 0.25, 1.0, 1.0])}
+    comp.t_high = 40.0
+    out = comp.cable_rgba("pi", np.array([0.0, 10.0, 40.0, 80.0]))
+    want_rgb = np.array([0.5, 0.25, 1.0]) * np.array([[1.0], [0.85], [0.4], [0.4]])
+    assert out[:, :3] == pytest.approx(want_rgb) and out[:, 3].tolist() == [0.25, 1.0, 1.0, 1.0]
+    assert comp.cable_rgba("pi", np.array([SLACK_TENSION * 0.99, SLACK_TENSION]))[:, 3].tolist() == [0.25, 1.0]
