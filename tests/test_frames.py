@@ -209,3 +209,64 @@ def test_a_robot_files_cables_shade_by_tension():
     want_rgb = np.array([0.5, 0.25, 1.0]) * np.array([[1.0], [0.85], [0.4], [0.4]])
     assert out[:, :3] == pytest.approx(want_rgb) and out[:, 3].tolist() == [0.25, 1.0, 1.0, 1.0]
     assert comp.cable_rgba("pi", np.array([SLACK_TENSION * 0.99, SLACK_TENSION]))[:, 3].tolist() == [0.25, 1.0]
+
+
+def test_the_overlays_texts_by_hand(results, no_gl):
+    """Every text of the overlay: what it says, where and in which colour — the clock, each
+    controller's line of running ISE (∫e² dt by the trapezoid up to the frame, computed here),
+    the magnifier's factor and scale, the tension scale, the legend and the caption."""
+    with Composer(results, ["pi", "smc"], W, H) as comp:
+        calls = []
+        for font in ("text", "small"):
+            g = getattr(comp, font)
+            g.draw = lambda frame, x, y, text, colour, font=font: calls.append((font, x, y, text, tuple(colour)))
+        frame = np.zeros((H, W, 3), np.uint8)
+        comp._static_overlay(frame)
+        lh, sh, tw = comp.text.height, comp.small.height, comp.text.width
+        ix, iy, s = *comp.inset_xy, comp.inset
+        bar = comp.bar_m * comp.px_per_m * comp.magnify
+        dark, ink, grey = (30, 30, 30), (20, 20, 20), (40, 40, 40)
+        xb = 8 + 6 * lh + tw("ISE x ") + tw("0.000e+00   y ")
+        col = {c: tuple(int(255 * v) for v in controllers.color(c)[:3]) for c in ("pi", "smc")}
+        purple = tuple(int(255 * v) for v in REFERENCE_RGBA[:3])
+        assert comp.magnify == 5.0 and comp.bar_m == 0.01
+        assert calls == [
+            ("text", 8, 4, "t = ", ink),
+            ("text", 8 + tw("t = ") + tw("000.00"), 4, " s   physics runs, ghosts: kinematic-ideal", ink),
+            ("text", 8, 4 + lh, "PI", col["pi"]), ("text", 8 + 6 * lh, 4 + lh, "ISE x", col["pi"]),
+            ("text", xb - tw("y "), 4 + lh, "y", col["pi"]),
+            ("text", 8, 4 + 2 * lh, "SMC", col["smc"]), ("text", 8 + 6 * lh, 4 + 2 * lh, "ISE x", col["smc"]),
+            ("text", xb - tw("y "), 4 + 2 * lh, "y", col["smc"]),
+            ("small", ix + 4, iy + 2, "error x5", dark),
+            ("small", ix + 8 + int(bar), iy + s - 8 - sh // 2, "10 mm", dark),
+            ("small", 4, iy + s - sh + 1, "tension 0-50 N", dark),
+            ("small", W - 170, 4, "purple: reference path, dot: Pd(t)", purple),
+            ("small", W - 170, 4 + sh, "rings: kinematic-ideal ghost", grey),
+            ("small", W - 170, 4 + 2 * sh, "dark cable: high tension", grey),
+            ("small", 4, H - 2 * sh - 2, "step, physics: 0.1 kg, kv 100, horizontal, velocity winch, t in [0.5, 50] N "
+                                         "(closed_form)", dark),
+            ("small", 4, H - sh - 2, "PI: kp 10, ki 0.08; SMC: lam 0.5, k1 1, delta 0.1", dark),
+        ]
+        calls.clear()
+        comp._dynamic_overlay(frame, 437)
+        texts = [c for c in calls]
+        assert texts[0] == ("text", 8 + tw("t = 000.00") - tw("0.44"), 4, "0.44", ink)
+        for i, c in enumerate(("pi", "smc")):
+            tr = results.records["physics"][c]
+            e2 = (tr.position_dense - tr.reference_dense)[:438] ** 2
+            ise = [sum(0.5 * (e2[k, a] + e2[k + 1, a]) * (tr.t_dense[k + 1] - tr.t_dense[k]) for k in range(437))
+                   for a in (0, 1)]
+            y = 4 + lh * (i + 1)
+            assert texts[1 + 2 * i: 3 + 2 * i] == [("text", xb - tw("0.000e+00   y "), y, f"{ise[0]:.3e}", col[c]),
+                                                   ("text", xb, y, f"{ise[1]:.3e}", col[c])]
+        assert len(texts) == 5
+    full = "PI: kp 10, ki 0.08; SMC: lam 0.5, k1 1, delta 0.1"  # every controller of the results
+    for w, x, shown in ((320, 150, full), (120, 0, full[:2 * 120 // 5])):  # small text 11 px high: 2·W/5 characters
+        with Composer(results, ["pi"], w, 240) as narrow:
+            calls = []
+            narrow.small.draw = lambda frame, x, y, text, colour: calls.append((x, y, text))
+            narrow.text.draw = lambda *a: None
+            narrow._static_overlay(np.zeros((240, w, 3), np.uint8))
+            assert narrow.small.height // 2 == 5 and (x, 4, "purple: reference path, dot: Pd(t)") in calls
+            assert [t for x, y, t in calls if y == 240 - narrow.small.height - 2] == [shown]
+    assert len(full) > 2 * 120 // 5

@@ -1,6 +1,7 @@
 """The paper report's tables and finding sentences from hand-made numbers: each cell and
 each sentence written out by hand, so a slip in a column, a format or a comparison shows."""
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -260,3 +261,16 @@ def test_build_report_by_hand():
     for line in paper.sweep_findings(sweep):
         assert line in full
     assert "110 s per test" in full and full.endswith("![sweep](sweep.png)\n\nFIGURES\n")
+    # the prose is not computed: the whole page is compared with the one read by eye (tests/data)
+    assert full == (Path(__file__).parent / "data" / "paper_report_by_hand.md").read_text()
+
+
+def test_a_printed_delta_off_by_more_than_a_hundredth_is_named(monkeypatch):
+    """Table 4's printed Δ1 set to 78.00 (its ISE give 78.57): the report names it; 129.89
+    against the 129.90 its ISE give is within the table's rounding and is not named."""
+    monkeypatch.setattr(paper, "PAPER_DELTA", {**paper.PAPER_DELTA, "step": (78.0, 129.89)})
+    runs = {t: {p: {c: m(0.001, ise_sampled={"x": 0.001, "y": 0.001}) for c in C} for p in ("kinematic", "physics")}
+            for t in paper.TESTS}
+    text = paper.build_report(runs, ASSUMPTIONS, {}, {}, {}, {"pi": SimpleNamespace(kp=10.0)}, "")
+    assert "Table 4: printed Δ1 = 78.00 does not follow from its own ISE values, which give 78.57." in text
+    assert "Δ2 = 129.89" not in text
