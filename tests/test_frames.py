@@ -270,3 +270,80 @@ def test_the_overlays_texts_by_hand(results, no_gl):
             assert narrow.small.height // 2 == 5 and (x, 4, "purple: reference path, dot: Pd(t)") in calls
             assert [t for x, y, t in calls if y == 240 - narrow.small.height - 2] == [shown]
     assert len(full) > 2 * 120 // 5
+
+
+def test_mujocos_scene_holds_each_moving_part_as_drawn_by_hand(results, requires_gl):
+    """The MuJoCo renderer's frame: the geoms the composer adds to the scene, one by one —
+    the reference path (GL lines 2 px, purple, 1 mm up), the reference point (a 6 mm sphere),
+    the ghost (1.25 × the effector's radius, 0.4 radius below, GHOST_ALPHA), the trail (every
+    ⌊j/20⌋-th sample of the last 3 s and the current one, 0.5 mm up, 80 % opaque), each cable
+    from its anchor to the effector in its style, the effector (15 mm)."""
+    import mujoco
+
+    sq = run_all(cddr_mj.config("square", duration=1.0, controllers=("pi",), figures=False))
+    for res, j in ((results, 60), (sq, 700)):
+        with Composer(res, ["pi"], 320, 240, renderer="mujoco") as comp:
+            comp.renderer.update_scene(comp.data, camera="top", scene_option=comp.opt)
+            n0 = comp.renderer.scene.ngeom
+            comp._draw(j)
+            scene = comp.renderer.scene
+            geoms = [scene.geoms[i] for i in range(n0, scene.ngeom)]
+            tr, ghost = comp.runs[0], comp.ghosts[0]
+            colour = np.array(controllers.color("pi"))
+            want = []  # (type, size, pos, rgba, length)
+            path = to3(comp.path[:, :2], 0.001) if comp.path.shape[1] == 3 else to3(comp.path, 0.001)
+            assert (len(path) == 1) == (res is results) and (res is results or len(path) > 4)  # a step has no path
+            for a, b in zip(path[:-1], path[1:]):
+                want.append(("line", 2.0, a, REFERENCE_RGBA, np.linalg.norm(b - a)))
+            want.append(("sphere", 0.006, to3(tr.reference_dense[j], 0.001), REFERENCE_RGBA, None))
+            want.append(("sphere", 1.25 * 0.015, to3(ghost.position_dense[j], -0.4 * 0.015),
+                         (*colour[:3], rendering.GHOST_ALPHA), None))
+            step = max(1, j // 20)
+            pts = to3(np.vstack([tr.position_dense[0: j + 1: step], tr.position_dense[j]]), 0.0005)
+            for a, b in zip(pts[:-1], pts[1:]):
+                want.append(("line", 2.0, a, (*colour[:3], 0.8), np.linalg.norm(b - a)))
+            p = to3(tr.position_dense[j])
+            for a, t in zip(comp.anchors, tr.tension_dense[j]):
+                k = min(1.0, t / tr.t_max)
+                want.append(("line", 1.5 + 2.0 * k, a, (*(colour[:3] * (1 - 0.6 * k)), 1.0), np.linalg.norm(p - a)))
+            want.append(("sphere", 0.015, p, colour, None))
+            assert len(geoms) == len(want)
+            kinds = {"line": mujoco.mjtGeom.mjGEOM_LINE, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE}
+            for g, (kind, size, pos, rgba, length) in zip(geoms, want):
+                assert g.type == kinds[kind]
+                assert g.size[0] == pytest.approx(size, rel=1e-6) and g.pos == pytest.approx(pos, abs=1e-7)  # float32
+                assert g.rgba == pytest.approx(np.asarray(rgba, dtype=np.float32), abs=1e-6)
+                if length is not None:
+                    assert g.size[2] == pytest.approx(length, abs=1e-7)
+            frame = comp._mujoco(j)
+            assert frame.shape == (240, 320, 3) and scene.ngeom == n0 + len(want)
+
+
+def test_the_2d_backdrop_by_hand(no_gl):
+    """Without GL the backdrop is drawn too: the floor's colour, each anchor a 12 mm disc,
+    the frame's edges 2 × 4 mm wide between them, the reference path 2 px wide in purple
+    (darkness summed across a line ≈ its width × (floor − colour))."""
+    sq = run_all(cddr_mj.config("square", duration=1.0, controllers=("pi",), figures=False))
+    with Composer(sq, ["pi"], W, H) as comp:
+        img = comp._backdrop_2d().astype(float)
+        c = {k: np.array(v, dtype=float) for k, v in comp.BACKDROP_2D.items()}
+        assert img[2, 2] == pytest.approx(c["floor"]) and img[H - 3, W - 3] == pytest.approx(c["floor"])
+        a = np.array([px(comp, p) for p in comp.anchors]) - 0.5  # OpenCV's pixel centres
+        r_anchor = np.linalg.norm(px(comp, comp.anchors[0] + (0.012, 0, 0)) - 0.5 - a[0])
+        edge = max(1, round(2 * np.linalg.norm(px(comp, comp.anchors[0] + (0.004, 0, 0)) - 0.5 - a[0])))
+        assert r_anchor > 3 and edge >= 2
+        inward = np.sign(a.mean(axis=0) - a)
+        for p, d in zip(a, inward):
+            assert at(img, p + 0.5) == pytest.approx(c["anchor"], abs=2)
+            assert at(img, p + 0.5 + 0.6 * r_anchor * d / np.sqrt(2)) == pytest.approx(c["anchor"], abs=2)
+            assert at(img, p + 0.5 + (r_anchor + edge + 3) * d) == pytest.approx(c["floor"], abs=2)
+        for i in range(4):  # the middle of each edge: a profile across it
+            m = (a[i] + a[(i + 1) % 4]) / 2
+            horizontal = abs(a[i][1] - a[(i + 1) % 4][1]) < 1
+            u, v = int(round(m[0])), int(round(m[1]))
+            prof = img[v - 6: v + 7, u] if horizontal else img[v, u - 6: u + 7]
+            assert (c["floor"] - prof).sum(axis=0) == pytest.approx(edge * (c["floor"] - c["frame"]), rel=0.25)
+        purple = np.array(REFERENCE_RGBA[:3]) * 255
+        side = px(comp, (0.2, 0.0, 0.001)) - 0.5  # the square's right side, x = 0.2
+        u, v = int(round(side[0])), int(round(side[1]))
+        assert (c["floor"] - img[v, u - 6: u + 7]).sum(axis=0) == pytest.approx(2 * (c["floor"] - purple), rel=0.3)

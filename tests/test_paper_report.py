@@ -274,3 +274,42 @@ def test_a_printed_delta_off_by_more_than_a_hundredth_is_named(monkeypatch):
     text = paper.build_report(runs, ASSUMPTIONS, {}, {}, {}, {"pi": SimpleNamespace(kp=10.0)}, "")
     assert "Table 4: printed Δ1 = 78.00 does not follow from its own ISE values, which give 78.57." in text
     assert "Δ2 = 129.89" not in text
+
+
+def test_the_reports_comparisons_at_their_edges(monkeypatch):
+    """Where each comparison tips: a search objective of exactly MATCH is not a match, a
+    lowest ISE equal to the paper's is not "above" it; deviations that stay equal do not
+    "fall throughout"; two hits are listed with a comma; the slack range from its own
+    minimum; without pretension the slack sentence says the servos hold none; a broken pair
+    in Table 1's middle row is listed once; the physics step in ms to three digits."""
+    rep = lambda v, ise=0.0085: {"best_value": v, "best": {"kp": 1.0}, "ise_x": ise, "evaluations": 5}  # noqa: E731
+    tuning = {"pi": {"reproduce": rep(paper.MATCH), "minimise": {"best_value": 0.02, "best": {"kp": 2.0}, "evaluations": 5}},
+              "smc": {"reproduce": rep(0.5), "minimise": {"best_value": 2 * 0.0039, "best": {"lam": 1.0}, "evaluations": 5}}}
+    lines = paper.tuning_lines(tuning, {"pi": {"ise_x": 0.0095}, "smc": {"ise_x": 0.005}, "fuzzy_smc": {"ise_x": 0.0018}})
+    assert lines[0].startswith("- PI: no gains reproduce the paper's step ISE 0.0080 — the lowest ISE the search found "
+                               "for it is 0.010000 per axis")
+    assert "the closest point was ISE x 0.008500 at kp 1: the search budget (5 runs) ran out" in lines[1]
+    assert lines[2].endswith("within 10 % for: PI, Fuzzy-SMC (table below).")
+    m_ = lambda d, s: {"rms_deviation": d, "slack_fraction": s}  # noqa: E731
+    sweep = {"mass": [(v, c, m_(d, s)) for v, d, s in ((0.02, 0.002, 0.004), (0.1, 0.002, 0.01), (0.5, 0.001, 0.03))
+                      for c in paper.CONTROLLERS]}
+    text, slack = paper.sweep_findings(sweep)
+    one = "RMS deviation 2.000 → 1.000 mm from 0.02 to 0.5, smallest at 0.5"
+    assert text == f"- PI, mass: {one}; SMC, mass: {one}; Fuzzy-SMC, mass: {one}."
+    assert slack == ("- Slack: a cable is slack during 0.40–3.00 % of these physics runs (with the tension distribution "
+                     "keeping t_min = 0.5 N by closed_form; the kinematic model has no tension at all).")
+    real = paper.base_config
+    monkeypatch.setattr(paper, "base_config", lambda kind, *a, **k: real(kind, *a, **k).with_physics(pretension=0.0))
+    assert paper.sweep_findings(sweep)[1].endswith("(pure velocity servos hold no pretension; the kinematic model has "
+                                                   "no tension at all).")
+    monkeypatch.undo()
+    terms = ("NB", "NS", "Z", "PS", "PB")
+    table = [["NB", "NB", "NS", "Z", "PS"], ["NB", "NS", "Z", "PS", "PS"], ["NS", "PS", "Z", "Z", "PS"],
+             ["NS", "NS", "Z", "PS", "PB"], ["NS", "Z", "PS", "PB", "PB"]]  # (2, 1) is PS, its mirror (2, 3) Z
+    monkeypatch.setattr(paper, "TERMS", terms)
+    monkeypatch.setattr(paper, "RULE_TABLE", table)
+    assert paper.rule_table_asymmetries() == [("Z", "NS", "PS", "Z", "PS", "Z")]
+    monkeypatch.undo()
+    entry = {"ise_kinematic": {"x": 0.001}, "ise_physics": {"x": 0.001}, "physics_step": 0.00999, "max_deviation": 0.0,
+             "rms_deviation": 0.0, "slack_fraction": 0.0}
+    assert "| kv | 1 | PI | 9.99 |" in paper.sweep_table({"kv": [(1.0, "pi", entry)]})
