@@ -141,7 +141,7 @@ def test_the_tension_bars_the_band_and_the_magnifier_by_hand(results, no_gl):
         assert comp.bar_m == nice(0.25 * s / k) and 0.1 * s < bar < 0.6 * s
         row = frame[iy + s - 8, ix + 6: ix + s].astype(float)
         dark = np.flatnonzero(np.linalg.norm(row - 30, axis=1) < 60)
-        assert dark[0] <= 1 and abs(dark[dark < bar + 3].max() - bar) <= 1.5
+        assert dark[0] <= 1 and abs(dark[dark < bar + 3].max() - bar) <= 2  # to the pixel its end covers
 
 
 def test_the_layout_and_the_overlay_by_hand(results, no_gl):
@@ -330,8 +330,8 @@ def test_the_2d_backdrop_by_hand(no_gl):
         assert img[2, 2] == pytest.approx(c["floor"]) and img[H - 3, W - 3] == pytest.approx(c["floor"])
         a = np.array([px(comp, p) for p in comp.anchors]) - 0.5  # OpenCV's pixel centres
         r_anchor = np.linalg.norm(px(comp, comp.anchors[0] + (0.012, 0, 0)) - 0.5 - a[0])
-        edge = max(1, round(2 * np.linalg.norm(px(comp, comp.anchors[0] + (0.004, 0, 0)) - 0.5 - a[0])))
-        assert r_anchor > 3 and edge >= 2
+        edge = 2 * np.linalg.norm(px(comp, comp.anchors[0] + (0.004, 0, 0)) - 0.5 - a[0])  # the frame's 8 mm
+        assert r_anchor > 3 and edge > 2
         inward = np.sign(a.mean(axis=0) - a)
         for p, d in zip(a, inward):
             assert at(img, p + 0.5) == pytest.approx(c["anchor"], abs=2)
@@ -342,8 +342,29 @@ def test_the_2d_backdrop_by_hand(no_gl):
             horizontal = abs(a[i][1] - a[(i + 1) % 4][1]) < 1
             u, v = int(round(m[0])), int(round(m[1]))
             prof = img[v - 6: v + 7, u] if horizontal else img[v, u - 6: u + 7]
-            assert (c["floor"] - prof).sum(axis=0) == pytest.approx(edge * (c["floor"] - c["frame"]), rel=0.25)
+            drawn = (c["floor"] - prof).sum(axis=0) / (c["floor"] - c["frame"])  # px of full colour across the line
+            assert np.all(np.abs(drawn - edge) < 1.0), (drawn, edge)  # OpenCV's nearest anti-aliased width
         purple = np.array(REFERENCE_RGBA[:3]) * 255
         side = px(comp, (0.2, 0.0, 0.001)) - 0.5  # the square's right side, x = 0.2
         u, v = int(round(side[0])), int(round(side[1]))
-        assert (c["floor"] - img[v, u - 6: u + 7]).sum(axis=0) == pytest.approx(2 * (c["floor"] - purple), rel=0.3)
+        drawn = (c["floor"] - img[v, u - 6: u + 7]).sum(axis=0) / (c["floor"] - purple)
+        assert np.all(np.abs(drawn - 2.0) < 1.0), drawn
+
+
+def test_raster_lines_are_about_as_wide_as_asked():
+    """raster.line and polyline: a line's ink (its pixels summed, in pixels of full colour)
+    over its length is within 1.1 px of the width asked for, 1 to 6 px, at any angle (OpenCV's
+    anti-aliased lines come about 1.35, 3.5, 5.6, 7.9 px wide: the nearest is chosen)."""
+    from cddr_mj.outputs import raster
+
+    for width in (1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 5.0, 6.0):
+        for angle in (0.0, 0.3, np.pi / 4):
+            img = np.zeros((101, 101, 3), np.uint8)  # (OpenCV anti-aliases float frames differently)
+            d = 40 * np.array([np.cos(angle), np.sin(angle)])
+            raster.line(img, 50 - d, 50 + d, (255, 255, 255), width)
+            ink = img[..., 0].sum(dtype=float) / 255 / 80
+            assert abs(ink - width) < 1.1, (width, angle, ink)  # half the gap between two of its widths
+        pl = np.zeros((41, 101, 3), np.uint8)
+        raster.polyline(pl, np.array([[10.0, 20.0], [90.0, 20.0]]), (255, 255, 255), width)
+        assert abs(pl[..., 0].sum(dtype=float) / 255 / 80 - width) < 1.1
+    assert [raster.thickness(w) for w in (0.5, 1, 2, 2.5, 3, 4, 5, 6, 8)] == [1, 1, 1, 2, 2, 2, 4, 4, 6]

@@ -61,18 +61,26 @@ def opencv():
     return cv2
 
 
+def thickness(width: float) -> int:
+    """OpenCV's thickness for an anti-aliased line about `width` pixels wide. Its AA line of
+    thickness 1 covers about 1.35 px, and of thickness t >= 2 about 2·⌈t/2⌉ + 1.5 px (3.5 px
+    for 2, 5.6 for 3 and 4, 7.9 for 6: measured on uint8 frames), so the nearest is chosen."""
+    return max(1, 2 * int(round((float(width) - 1.4) / 2)))
+
+
 def line(frame: np.ndarray, a, b, rgb, width: float = 1.0) -> None:
     """An anti-aliased segment from pixel a to pixel b, about `width` pixels thick."""
     cv2 = opencv()
-    cv2.line(frame, _fixed(a), _fixed(b), _bgr(rgb), max(1, int(round(width))), cv2.LINE_AA, SHIFT)
+    cv2.line(frame, _fixed(a), _fixed(b), _bgr(rgb), thickness(width), cv2.LINE_AA, SHIFT)
 
 
 def polyline(frame: np.ndarray, pts: np.ndarray, rgb, width: float = 1.0) -> None:
+    """An open anti-aliased polyline through the pixels pts, about `width` pixels thick."""
     cv2 = opencv()
     if len(pts) < 2:
         return
     p = np.rint(np.asarray(pts, dtype=float) * _ONE).astype(np.int32).reshape(-1, 1, 2)
-    cv2.polylines(frame, [p], False, _bgr(rgb), max(1, int(round(width))), cv2.LINE_AA, SHIFT)
+    cv2.polylines(frame, [p], False, _bgr(rgb), thickness(width), cv2.LINE_AA, SHIFT)
 
 
 def disc(frame: np.ndarray, c, radius: float, rgb, alpha: float = 1.0, outline=None) -> None:
