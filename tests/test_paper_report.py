@@ -313,3 +313,25 @@ def test_the_reports_comparisons_at_their_edges(monkeypatch):
     entry = {"ise_kinematic": {"x": 0.001}, "ise_physics": {"x": 0.001}, "physics_step": 0.00999, "max_deviation": 0.0,
              "rms_deviation": 0.0, "slack_fraction": 0.0}
     assert "| kv | 1 | PI | 9.99 |" in paper.sweep_table({"kv": [(1.0, "pi", entry)]})
+
+
+def test_findings_without_a_step_index_and_the_fuzzy_finding_either_way(monkeypatch):
+    """A controller whose metrics lack overshoot or settling reads "—"; Table 1 found
+    antisymmetric says so, and several broken pairs are listed with semicolons."""
+    runs = _paper_runs()
+    for key in ("overshoot_pct", "settling_time_s"):
+        runs["step"]["kinematic"]["fuzzy_smc"].pop(key, None)
+    last = paper.findings(runs, ASSUMPTIONS, {"pi": SimpleNamespace(kp=10.0)})[-1]
+    assert last.endswith("overshoot PI 12.3 %, SMC 0.0 %, Fuzzy-SMC — %; 2 % settling time PI 1.23 s, SMC 2.00 s, "
+                         "Fuzzy-SMC — s.")
+    dip = f"{paper.surface_dip():.4f}"
+    monkeypatch.setattr(paper, "rule_table_asymmetries", lambda: [])
+    assert paper.fuzzy_findings() == [f"Finding on the fuzzy system itself: Table 1 is antisymmetric; with max aggregation "
+                                      f"the centroid surface departs from the lines through its peak values by up to "
+                                      f"{dip} along ∫e = 0."]
+    monkeypatch.setattr(paper, "rule_table_asymmetries", lambda: [("NB", "PS", "NS", "PB", "NS", "PM"),
+                                                                  ("Z", "Z", "PS", "Z", "Z", "PS")])
+    assert paper.fuzzy_findings()[0].startswith(
+        "Finding on the fuzzy system itself: Table 1 breaks antisymmetry in 2 cell pair(s), (∫e = NB, e = PS) → NS "
+        "against (∫e = PB, e = NS) → PM; (∫e = Z, e = Z) → PS against (∫e = Z, e = Z) → PS, so s_F(−e, −∫e) = "
+        "−s_F(e, ∫e) fails where those cells fire; with max aggregation")
