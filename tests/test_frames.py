@@ -73,6 +73,19 @@ def test_the_moving_parts_are_where_and_of_the_colour_they_belong(results, no_gl
             length = 9 / max(abs(d[0]), abs(d[1])) * np.linalg.norm(d)
             want = width * length * (floor - colour)
             assert (floor - win).sum(axis=0) == pytest.approx(want, rel=0.2), (t, (floor - win).sum(axis=0), want)
+        # a slack cable (its tension zeroed here): 45 % of the colour over the floor, 1 px
+        slack = SimpleNamespace(**{k: getattr(tr, k) for k in ("position_dense", "reference_dense", "controller",
+                                                                "t_max")}, tension_dense=np.zeros_like(tr.tension_dense))
+        comp.runs = [slack]
+        f_slack = comp.render(J).astype(float)
+        a = comp.anchors[1]
+        pa = px(comp, a)
+        mid, d = (pa + p) / 2, p - pa
+        cx, cy = (int(round(v)) for v in mid)
+        win = f_slack[cy - 4: cy + 5, cx - 4: cx + 5].reshape(-1, 3)
+        want = 1.3 * 9 / max(abs(d[0]), abs(d[1])) * np.linalg.norm(d) * (floor - (0.45 * rgb("pi") + 0.55 * floor))
+        assert (floor - win).sum(axis=0) == pytest.approx(want, rel=0.25)
+        comp.runs = [tr]
         style = [comp._cable_style(tr, t) for t in (0.0, 10.0, 40.0, 100.0)]
         assert style[0] == (1.0, pytest.approx(comp.rgba["pi"][:3]), 0.45)  # slack: thin and faint
         assert [s[0] for s in style[1:]] == pytest.approx([1.5 + 2.0 * 0.2, 1.5 + 2.0 * 0.8, 3.5])
@@ -93,6 +106,11 @@ def test_the_trail_and_the_ghost_follow_their_runs(results, no_gl):
         trail = 0.8 * rgb("pi") + 0.2 * floor
         near = frame[int(round(back[1])) - 1: int(round(back[1])) + 2, int(round(back[0])) - 1: int(round(back[0])) + 2]
         assert np.linalg.norm(near.reshape(-1, 3) - trail, axis=1).min() < 25
+        d = px(comp, tr.position_dense[j - 99]) - px(comp, tr.position_dense[j - 101])  # the trail's direction there
+        u, v = (int(round(x)) for x in back)
+        win = frame[v - 3: v + 4, u - 3: u + 4].reshape(-1, 3)
+        ink = (floor - win).sum(axis=0) / (floor - trail) / (7 / max(abs(d[0]), abs(d[1])) * np.linalg.norm(d))
+        assert np.all(np.abs(ink - 2.0) < 1.1), ink  # about 2 px wide
         alpha = comp._px["ghost_alpha"]
         assert alpha == pytest.approx(1 - (1 - rendering.GHOST_ALPHA) ** 2)  # a sphere's two faces, blended
         # the ghost moved 5 cm aside (its own record is what the frame reads): a disc of the blend there
@@ -209,6 +227,26 @@ def test_a_robot_files_cables_shade_by_tension():
     want_rgb = np.array([0.5, 0.25, 1.0]) * np.array([[1.0], [0.85], [0.4], [0.4]])
     assert out[:, :3] == pytest.approx(want_rgb) and out[:, 3].tolist() == [0.25, 1.0, 1.0, 1.0]
     assert comp.cable_rgba("pi", np.array([SLACK_TENSION * 0.99, SLACK_TENSION]))[:, 3].tolist() == [0.25, 1.0]
+    assert comp.cable_rgba("pi", np.array([-5.0]))[0, :3] == pytest.approx([0.5, 0.25, 1.0])  # clipped at 0
+    comp.t_high = 0.5  # a small band: the fraction is of t_high itself
+    assert comp.cable_rgba("pi", np.array([0.25]))[0, :3] == pytest.approx(np.array([0.5, 0.25, 1.0]) * 0.7)
+
+
+def test_a_grid_of_mujoco_panels_renders_with_mujoco(results, requires_gl):
+    with GridComposer(results, ["pi", "smc"], 320, 240, renderer="mujoco") as grid:
+        assert [p.renderer_kind for p in grid.panels] == ["mujoco", "mujoco"]
+        assert grid.render(J).shape == (240, 640, 3)
+
+
+def test_the_gl_backdrop_hides_the_models_own_effector_and_cables(results, requires_gl):
+    """MuJoCo's backdrop shows the frame and anchors only: where the model's own effector
+    sits (the origin) and along its cables, the floor."""
+    with Composer(results, ["pi"], W, H, renderer="raster") as comp:
+        img = comp._backdrop().astype(float)
+        o = px(comp, (0.0, 0.0))
+        mid = (o + px(comp, comp.anchors[0])) / 2
+        for q in (o, mid):
+            assert np.abs(at(img, q) - comp.floor).max() <= 6, q
 
 
 def test_the_overlays_texts_by_hand(results, no_gl):
@@ -281,7 +319,7 @@ def test_mujocos_scene_holds_each_moving_part_as_drawn_by_hand(results, requires
     import mujoco
 
     sq = run_all(cddr_mj.config("square", duration=1.0, controllers=("pi",), figures=False))
-    for res, j in ((results, 60), (sq, 700)):
+    for res, j in ((results, 60), (results, 0), (sq, 700)):
         with Composer(res, ["pi"], 320, 240, renderer="mujoco") as comp:
             comp.renderer.update_scene(comp.data, camera="top", scene_option=comp.opt)
             n0 = comp.renderer.scene.ngeom
@@ -345,6 +383,14 @@ def test_the_2d_backdrop_by_hand(no_gl):
             drawn = (c["floor"] - prof).sum(axis=0) / (c["floor"] - c["frame"])  # px of full colour across the line
             assert np.all(np.abs(drawn - edge) < 1.0), (drawn, edge)  # OpenCV's nearest anti-aliased width
         purple = np.array(REFERENCE_RGBA[:3]) * 255
+        two = Composer(sq, ["pi"], W, H)
+        two.path = to3(np.array([[-0.1, 0.1], [0.1, 0.1]]), 0.001)  # a path of two points is a segment
+        mid = px(two, (0.0, 0.1, 0.001)) - 0.5
+        u, v = int(round(mid[0])), int(round(mid[1]))
+        column = two._backdrop_2d()[v - 1: v + 2, u].astype(float)  # the 1.35 px line, across its rows
+        assert np.linalg.norm(column - purple, axis=1).min() < 60
+        two.path = two.path[:1]  # one point: no line
+        assert two._backdrop_2d()[v - 1: v + 2, u] == pytest.approx(np.tile(c["floor"], (3, 1)))
         side = px(comp, (0.2, 0.0, 0.001)) - 0.5  # the square's right side, x = 0.2
         u, v = int(round(side[0])), int(round(side[1]))
         drawn = (c["floor"] - img[v, u - 6: u + 7]).sum(axis=0) / (c["floor"] - purple)

@@ -274,6 +274,14 @@ def test_a_printed_delta_off_by_more_than_a_hundredth_is_named(monkeypatch):
     text = paper.build_report(runs, ASSUMPTIONS, {}, {}, {}, {"pi": SimpleNamespace(kp=10.0)}, "")
     assert "Table 4: printed Δ1 = 78.00 does not follow from its own ISE values, which give 78.57." in text
     assert "Δ2 = 129.89" not in text
+    monkeypatch.setattr(paper, "PAPER_DELTA", {**paper.PAPER_DELTA, "step": (78.0, 130.5)})
+    tuning = {"pi": {"reproduce": {"best_value": paper.MATCH, "best": {"kp": 12.5, "ki": 0.1}, "ise_x": 0.0081,
+                                   "evaluations": 7},
+                     "minimise": {"best_value": 0.0012, "best": {"kp": 40.0, "ki": 0.5}, "evaluations": 9}}}
+    text = paper.build_report(runs, ASSUMPTIONS, {}, tuning, {}, {"pi": SimpleNamespace(kp=10.0)}, "")
+    assert ("Table 4: printed Δ1 = 78.00 does not follow from its own ISE values, which give 78.57; printed Δ2 = 130.50 "
+            "does not follow from its own ISE values, which give 129.90.") in text
+    assert "| PI | kp 40, ki 0.5 | 0.001200 | 9 | kp 12.5, ki 0.1 (not matched) | 0.008100 | 0.0080 | 7 |" in text
 
 
 def test_the_reports_comparisons_at_their_edges(monkeypatch):
@@ -291,12 +299,12 @@ def test_the_reports_comparisons_at_their_edges(monkeypatch):
     assert "the closest point was ISE x 0.008500 at kp 1: the search budget (5 runs) ran out" in lines[1]
     assert lines[2].endswith("within 10 % for: PI, Fuzzy-SMC (table below).")
     m_ = lambda d, s: {"rms_deviation": d, "slack_fraction": s}  # noqa: E731
-    sweep = {"mass": [(v, c, m_(d, s)) for v, d, s in ((0.02, 0.002, 0.004), (0.1, 0.002, 0.01), (0.5, 0.001, 0.03))
+    sweep = {"mass": [(v, c, m_(d, s)) for v, d, s in ((0.02, 0.002, 0.01), (0.1, 0.002, 0.02), (0.5, 0.001, 0.03))
                       for c in paper.CONTROLLERS]}
     text, slack = paper.sweep_findings(sweep)
     one = "RMS deviation 2.000 → 1.000 mm from 0.02 to 0.5, smallest at 0.5"
     assert text == f"- PI, mass: {one}; SMC, mass: {one}; Fuzzy-SMC, mass: {one}."
-    assert slack == ("- Slack: a cable is slack during 0.40–3.00 % of these physics runs (with the tension distribution "
+    assert slack == ("- Slack: a cable is slack during 1.00–3.00 % of these physics runs (with the tension distribution "
                      "keeping t_min = 0.5 N by closed_form; the kinematic model has no tension at all).")
     real = paper.base_config
     monkeypatch.setattr(paper, "base_config", lambda kind, *a, **k: real(kind, *a, **k).with_physics(pretension=0.0))
