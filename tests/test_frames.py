@@ -414,3 +414,70 @@ def test_raster_lines_are_about_as_wide_as_asked():
         raster.polyline(pl, np.array([[10.0, 20.0], [90.0, 20.0]]), (255, 255, 255), width)
         assert abs(pl[..., 0].sum(dtype=float) / 255 / 80 - width) < 1.1
     assert [raster.thickness(w) for w in (0.5, 1, 2, 2.5, 3, 4, 5, 6, 8)] == [1, 1, 1, 2, 2, 2, 4, 4, 6]
+
+
+def test_the_magnifier_and_the_panels_pixel_by_pixel(results, no_gl):
+    """One frame of hand-made runs (errors and tensions chosen here), read pixel by pixel:
+    the inset's 1-px grey border and the cross of ±6 px at its centre; an error inside the
+    inset ends in its 5 × 5 dot, one beyond it is cut at the box 1 px inside the border and
+    has no dot; the ghost's 4-px ring, drawn only inside; the bars 5 px wide every 6 px from
+    x = 6 (30 px per run), clipped at the force limit; the band's lines from x − 1 to x + 24."""
+    with Composer(results, ["pi", "smc"], W, H) as comp:
+        n = len(comp.runs[0].t_dense)
+        ref = np.zeros((n, 2))
+        k = comp.px_per_m * comp.magnify
+        s, (ix, iy) = comp.inset, comp.inset_xy
+        inside = np.array([0.25 * s / k, 0.0])  # a quarter of the inset to the right
+        t = np.tile([10.0, 25.0, 100.0, 0.0], (n, 1))
+        run = lambda c, err: SimpleNamespace(controller=c, t_max=comp.force_limit, reference_dense=ref,  # noqa: E731
+                                             position_dense=ref + err, tension_dense=t)
+        comp.runs = [run("pi", inside), run("smc", np.array([0.0, -2.0 * s / k]))]  # smc: far below the inset
+        comp.ghosts = [run("pi", np.array([0.0, 0.3 * s / k])), run("smc", np.array([5.0 * s / k, 0.0]))]
+        comp.ise = [np.zeros((n, 2))] * 2
+        frame = comp.render(J).astype(float)
+        grey, floor = np.array([90.0] * 3), np.array(comp.floor)
+        white = 0.85 * 255 + 0.15 * floor
+        near = lambda y, x, colour, tol=3: np.abs(frame[y, x] - colour).max() <= tol  # noqa: E731
+        for y, x in ((iy, ix + s // 3), (iy + s - 1, ix + s // 3), (iy + s // 3, ix), (iy + s // 3, ix + s - 1)):
+            assert near(y, x, grey), (y, x)
+        for y, x in ((iy + 1, ix + s // 3), (iy + s - 2, ix + s // 3), (iy + s // 3, ix + 1), (iy + s // 3, ix + s - 2)):
+            assert near(y, x, white), (y, x)
+        cx, cy = ix + s / 2, iy + s / 2
+        purple = np.array(REFERENCE_RGBA[:3]) * 255
+        u, v = int(round(cx)), int(round(cy))
+        def cover(x, y, horizontal, colour=purple):  # ink of a colour across a line at (x, y), in pixels
+            strip = frame[int(y) - 1: int(y) + 3, int(x)] if horizontal else frame[int(y), int(x) - 1: int(x) + 3]
+            return float(((white - strip) @ (white - colour)).sum() / ((white - colour) @ (white - colour)))
+
+        # the cross's arms reach 6 px left and up of the centre (the vectors run right and down)
+        assert cover(cx - 5, cy, True) > 0.7 and cover(cx - 8.5, cy, True) < 0.1
+        assert cover(cx, cy - 5, False) > 0.7 and cover(cx, cy - 8.5, False) < 0.1
+        pi = rgb("pi")
+        q = np.array([cx + k * inside[0], cy])
+        qx, qy = int(q[0]), int(q[1])
+        assert np.abs(frame[qy - 2: qy + 3, qx - 2: qx + 3] - pi).max() <= 1  # the dot, 5 × 5
+        assert near(qy, qx + 3, white) and near(qy - 3, qx, white) and near(qy + 3, qx, white)
+        smc = rgb("smc")
+        assert cover(cx, iy + s - 3, False, smc) > 0.7  # cut at the box's bottom row, iy + s − 2 (exclusive)
+        assert near(iy + s - 1, u, grey, 6)  # the border untouched
+        g = np.array([cx, cy - k * 0.3 * s / k])  # the pi ghost: up, inside
+        assert np.linalg.norm(frame[int(round(g[1])), int(round(g[0])) + 4] - pi) < 120  # its ring, 4 px out
+        assert near(int(round(g[1])), int(round(g[0])), white, 6)  # hollow
+        assert near(int(round(cy)), ix + s - 6, white, 6)  # the smc ghost far right: not drawn at the edge
+        top, hb = iy, s - comp.small.height
+        for b, colour in enumerate((pi, smc)):
+            x0 = 6 + 30 * b
+            for i, tension in enumerate((10.0, 25.0, 100.0)):
+                y = top + hb - int(round(hb * min(1.0, tension / comp.force_limit)))
+                mid = (y + top + hb) // 2
+                assert np.abs(frame[mid, x0 + 6 * i: x0 + 6 * i + 5] - colour).max() <= 1, (b, i)
+                assert not np.abs(frame[mid, x0 + 6 * i + 5] - colour).max() <= 1  # the 1-px gap
+            assert np.abs(frame[top + 2, x0 + 12] - colour).max() <= 1  # 100 N: the whole bar, not above the panel
+            assert np.abs(frame[top - 3, x0 + 12] - colour).max() > 40
+            assert not np.abs(frame[top + hb - 5, x0 - 1] - colour).max() <= 1  # nothing left of x0
+            for tb in comp.t_band:
+                y = top + hb - int(round(hb * min(1.0, tb / comp.force_limit)))
+                panel, green = 0.7 * 255 + 0.3 * floor, np.array([40.0, 140.0, 40.0])
+                ink = lambda x: float((panel - frame[y, x]) @ (panel - green) / ((panel - green) @ (panel - green)))  # noqa: E731
+                assert ink(x0 + 12) > 0.9 and ink(x0 - 1) > 0.3 and ink(x0 + 24) > 0.3, (b, tb)  # to its ends
+                assert abs(ink(x0 - 3)) < 0.1 and abs(ink(x0 + 26)) < 0.1, (b, tb)
