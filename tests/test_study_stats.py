@@ -268,3 +268,62 @@ def test_the_study_report_from_a_hand_made_table(tmp_path):
     for name in ("summary.csv", "rank_first.csv", "drivers.csv", "study_ise.png"):
         assert (tmp_path / name).stat().st_size > 0
     assert pd.read_csv(tmp_path / "summary.csv")["ise_p95"].tolist() == pytest.approx(s["ise_p95"].tolist())
+
+
+def test_the_study_reports_header_and_a_study_in_which_nothing_ran(tmp_path):
+    """The header lines word for word (a grid of two fields listed with commas, no
+    uncertainty: 'none'); a table without one completed run: the counts and the three most
+    frequent reasons, nothing else."""
+    spec = {"name": "g", "scenarios": ["step"], "controllers": ["pi"], "plants": ["kinematic"], "duration": 2.0,
+            "grid": {"controller.pi.kp": [5.0, 10.0], "controller.pi.ki": [0.0, 0.1]}}
+    (tmp_path / "rows").mkdir()
+    (tmp_path / "spec.json").write_text(study.json.dumps({"spec": study.parse_spec(spec).to_dict()}))
+    reasons = ["diverged"] * 3 + ["left the frame"] * 2 + ["nan"] * 1 + ["refused: slack"] * 1
+    table = [{"sample": i, "scenario": "step", "plant": "kinematic", "controller": "pi",
+              "status": "refused" if r.startswith("refused") else "failed", "message": r, "ise": np.nan}
+             for i, r in enumerate(reasons)]
+    study.write_part(table, tmp_path / "rows" / "part-00000.parquet")
+    assert study.report(tmp_path) == (
+        "# Study g: 4 samples × 1 scenarios × 1 controllers × 1 plants\n\n"
+        "Rows: 7 (0 ok, 6 failed, 1 refused before simulating). Seed 0. Uncertain: none; grid: controller.pi.kp, "
+        "controller.pi.ki.\n\n"
+        "No run completed, so there is no statistic to report. The most frequent reasons:\n\n"
+        "- 3 rows: diverged\n- 2 rows: left the frame\n- 1 rows: nan\n")
+
+
+def test_the_study_reports_section_heads_and_table_headers(tmp_path):
+    test_the_study_report_from_a_hand_made_table(tmp_path)  # writes the hand-made study there
+    lines = study.report(tmp_path).splitlines()
+    assert lines[1] == lines[3] == "" and lines[4] == (
+        "## ISE (x + y), max deviation after 10 s (m), min tension after 10 s (N): mean / p5 / p50 / p95")
+    assert lines[5] == "" and lines[6] == (
+        "| scenario | plant | controller | runs | ISE mean | ISE p5 | ISE p50 | ISE p95 | max dev mean | max dev p5 | "
+        "max dev p50 | max dev p95 | min T mean | min T p5 | min T p50 | min T p95 |")
+    heads = [ln for ln in lines if ln.startswith("## ")]
+    assert heads[1:] == ["## Probability of the lowest ISE", "## What the numbers show",
+                         "## Which uncertainty drives ISE (Spearman rank correlation of the applied values)",
+                         "## Linear analysis at the delays the study applied (sampled kinematic plant, nominal gains)"]
+    assert "| scenario | plant | controller | P(first) | 95 % interval | samples |" in lines
+    assert "| scenario | plant | controller | strongest parameter | ρ | p (permutation) |" in lines
+    assert ("ISE p50 and p95 with their percentile-bootstrap 95% intervals (1000 resamples of the samples); P(first) "
+            "likewise.") in lines
+    assert ("ρ against ISE x + y, p from 999 permutations; a plant without forces is not correlated with the mass, the "
+            "servo or the push, which it does not use.") in lines
+    assert "All correlations: drivers.csv. Figures: study_ise.png (ECDF of ISE per controller)." in lines
+
+
+def test_the_run_reports_tables_at_their_edges():
+    """No controller: the ISE table still has its X and Y rows and the plants table its axis
+    columns; the tension range after the first second where the metrics give it."""
+    from cddr_mj.outputs import tables
+
+    assert tables.ise_table({}).splitlines()[2:] == ["| X | — | — |", "| Y | — | — |"]  # Δ of no pair: —
+    assert tables.plants_table({"kinematic": {}, "physics": {}}, "kinematic", "physics", {}).splitlines()[0] == (
+        "| controller | ISE x kinematic | ISE y kinematic | ISE x physics | ISE y physics | max dev mm | RMS dev mm | "
+        "tension N after 1 s | slack % |")
+    k = {"ise": {"x": 0.001, "y": 0.002}}
+    p = {"ise": {"x": 0.003, "y": 0.004}, "tension_min": 0.1, "tension_max": 9.0, "tension_min_after_1s": 0.5,
+         "tension_max_after_1s": 4.25, "slack_fraction": 0.125}
+    row = tables.plants_table({"kinematic": {"pi": k}, "physics": {"pi": p}}, "kinematic", "physics",
+                              {"pi": {"max_deviation": 0.0012345, "rms_deviation": 0.0005}}).splitlines()[2]
+    assert row == "| PI | 0.001000 | 0.002000 | 0.003000 | 0.004000 | 1.234 | 0.500 | 0.50 … 4.25 | 12.5 |"
