@@ -649,3 +649,29 @@ def test_one_loop_many_runs_equal_alone_through_the_array_tension_path(robot, me
                            tension_method=method, lam=lam) for lam in (0.5, 0.5, 0.8)]
     for cfg, rec in zip(cfgs, simulate_many(cfgs, "smc", "physics")):
         _same_record(rec, simulate(cfg, "smc", "physics"))
+
+
+def test_simulate_many_checks_its_runs_share_the_grid_and_reports_progress():
+    """Runs of one loop share Ts and the number of samples (any run after the first that
+    differs is refused); given references are the ones followed; progress hears the count
+    of live runs each sample; what a run senses is recorded only where it senses (noise or
+    delay), and then it is the noisy or delayed position."""
+    from cddr_mj.control.references import run_reference
+    from cddr_mj.sim.simulation import simulate_many
+
+    base = dict(duration=1.0, controllers=("pi",), plants=("kinematic",))
+    a, b = cddr_mj.config("step", **base), cddr_mj.config("step", **{**base, "duration": 2.0})
+    c = cddr_mj.config("step", ts=0.05, **base)
+    for cfgs in ([a, b], [a, a, b], [a, c]):
+        with pytest.raises(ValueError, match="share the sample period and the number of samples"):
+            simulate_many(cfgs, "pi", "kinematic")
+    heard = []
+    other = cddr_mj.config("step", target=(0.1, 0.1), **base)
+    rec, = simulate_many([a], "pi", "kinematic", progress=heard.append, references=[run_reference(other)])
+    assert heard == [1] * a.n_samples
+    np.testing.assert_array_equal(rec.reference_dense, simulate(other, "pi", "kinematic").reference_dense)
+    plain, noisy, late = (simulate(cddr_mj.config("step", **base, **x), "pi", "kinematic")
+                          for x in ({}, {"sensor_noise": 1e-3}, {"delay": 1}))
+    assert plain.measured is None and noisy.measured is not None and late.measured is not None
+    assert np.abs(noisy.measured - noisy.position).max() > 1e-4
+    np.testing.assert_array_equal(late.measured[1:], late.position[:-1])  # one sample late, no noise
