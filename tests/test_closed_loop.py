@@ -675,3 +675,47 @@ def test_simulate_many_checks_its_runs_share_the_grid_and_reports_progress():
     assert plain.measured is None and noisy.measured is not None and late.measured is not None
     assert np.abs(noisy.measured - noisy.position).max() > 1e-4
     np.testing.assert_array_equal(late.measured[1:], late.position[:-1])  # one sample late, no noise
+
+
+@pytest.mark.parametrize("plant", ["kinematic", "physics"])
+def test_a_batch_runs_as_one_loop_with_one_controller_per_group_of_equal_gains(plant, monkeypatch):
+    """Numbers alone cannot show that a batch ran as a batch (a fault in the group path falls
+    back to each run alone, with equal numbers): five runs of two gain groups and a lone one
+    go through one loop, never the per-run fallback; three controllers, each stepped once a
+    sample with the observations of its runs stacked (k, t, Ts, positions, references, errors,
+    anchors, coords, cable count); the physics plant's runs held in one call a sample."""
+    from cddr_mj.sim import simulation
+
+    cfgs = [cddr_mj.config("step", duration=0.5, controllers=("pi",), plants=(plant,), kp=kp, sensor_noise=1e-4 * i)
+            for i, kp in enumerate((3.0, 3.0, 4.0, 4.0, 2.0))]
+    loops, steps = [], []
+    real_loop, real_make = simulation._loop, simulation.make_controller
+    monkeypatch.setattr(simulation, "_loop", lambda cfgs, *a: loops.append(len(cfgs)) or real_loop(cfgs, *a))
+
+    def make(name, params):
+        obj = real_make(name, params)
+        step = obj.step
+
+        def spy(obs):
+            steps.append((id(obj), obs))
+            return step(obs)
+        obj.step = spy
+        return obj
+
+    monkeypatch.setattr(simulation, "make_controller", make)
+    held = []
+    if plant == "physics":
+        cls = type(simulation._Run(cfgs[0], "pi", plant, simulation.run_reference(cfgs[0])).plant)
+        real_hold = cls.hold_many
+        monkeypatch.setattr(cls, "hold_many", staticmethod(lambda ps, ls: held.append(len(ps)) or real_hold(ps, ls)))
+    out = simulation.simulate_many(cfgs, "pi", plant)
+    assert loops == [5] and all(not isinstance(r, Exception) for r in out)
+    n = cfgs[0].n_samples
+    assert len(steps) == 3 * n and len({i for i, _ in steps}) == 3
+    first = [obs for _, obs in steps[:3]]
+    assert sorted(o.position.shape for o in first) == [(2,), (2, 2), (2, 2)]  # the lone run: its own observation
+    for o in first:
+        assert o.k == 0 and o.t == 0.0 and o.ts == cfgs[0].timing.ts and o.n_cables == 4 and o.coords == ("x", "y")
+        assert o.reference.shape == o.error.shape == o.reference_rate.shape == o.position.shape
+        np.testing.assert_array_equal(o.anchors, np.asarray(cfgs[0].robot.anchors, dtype=float))
+    assert held == ([5] * n if plant == "physics" else [])
