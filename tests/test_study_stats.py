@@ -327,3 +327,24 @@ def test_the_run_reports_tables_at_their_edges():
     row = tables.plants_table({"kinematic": {"pi": k}, "physics": {"pi": p}}, "kinematic", "physics",
                               {"pi": {"max_deviation": 0.0012345, "rms_deviation": 0.0005}}).splitlines()[2]
     assert row == "| PI | 0.001000 | 0.002000 | 0.003000 | 0.004000 | 1.234 | 0.500 | 0.50 … 4.25 | 12.5 |"
+
+
+def test_the_intervals_use_their_documented_seeds():
+    """With enough distinct values the percentile bootstrap depends on its seed: summary's
+    intervals are those of seed [group, q] and rank_first's of seed [column, row], not of a
+    default seed (nor of an unseeded generator: the same table twice gives the same numbers)."""
+    rng = np.random.default_rng(11)
+    a, b = rng.lognormal(0.0, 0.5, 40), rng.lognormal(0.1, 0.5, 40)
+    df = pd.DataFrame(rows({("step", "physics", "pi"): list(a), ("step", "physics", "smc"): list(b)}))
+    s = study.summary(df)
+    for k, v in enumerate((a, b)):
+        for q in (50, 95):
+            want = boot_by_hand(v, lambda x, q=q: np.percentile(x, q), [k, q])
+            assert want != pytest.approx(boot_by_hand(v, lambda x, q=q: np.percentile(x, q), 0), rel=1e-9)
+            assert (s.iloc[k][f"ise_p{q}_lo"], s.iloc[k][f"ise_p{q}_hi"]) == pytest.approx(want, rel=1e-12)
+    r = study.rank_first(df)
+    for j, x in enumerate(r.itertuples()):
+        wins = (a < b) if x.controller == "pi" else (b < a)
+        want = boot_by_hand(wins.astype(float), np.mean, [j, j])
+        assert (x.p_first_lo, x.p_first_hi) == pytest.approx(want, rel=1e-12)
+    assert study.summary(df).equals(s) and study.rank_first(df).equals(r)
