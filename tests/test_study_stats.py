@@ -215,17 +215,19 @@ def test_a_distribution_parameter_it_does_not_take_is_refused_in_one_line():
         study.parse_spec(spec)
 
 
-def test_the_study_report_from_a_hand_made_table(tmp_path):
-    """report() on a study directory written here (one scenario, two controllers, two plants,
-    four samples; a failed and a refused row): its counts, each table's cells from their own
-    columns, the spread sentence (p95 − p5)/p50, the strongest driver per group with its
-    significance, the linear analysis at the delays applied, and the CSVs beside it."""
+def write_study(study_dir, spec, table):
+    """A study directory as `study.execute` leaves it: spec.json and one part of rows."""
+    (study_dir / "rows").mkdir()
+    (study_dir / "spec.json").write_text(study.json.dumps({"spec": study.parse_spec(spec).to_dict()}))
+    study.write_part(table, study_dir / "rows" / "part-00000.parquet")
+
+
+def write_hand_study(study_dir):
+    """One scenario, two controllers, two plants, four samples; a failed and a refused row."""
     spec = {"name": "hand", "scenarios": ["step"], "controllers": ["pi", "smc"], "plants": ["kinematic", "physics"],
             "duration": 2.0, "samples": 4, "seed": 3,
             "uncertain": {"robot.mass": {"dist": "uniform", "low": 0.1, "high": 0.4},
                           "scenario.delay": {"dist": "uniform", "low": 0.0, "high": 1.999}}}
-    (tmp_path / "rows").mkdir()
-    (tmp_path / "spec.json").write_text(study.json.dumps({"spec": study.parse_spec(spec).to_dict()}))
     ise = {("kinematic", "pi"): [1.0, 2.0, 3.0, 4.0], ("kinematic", "smc"): [2.0, 3.0, 4.0, None],
            ("physics", "pi"): [1.0, 2.0, 4.0, 8.0], ("physics", "smc"): [3.0, 3.0, 3.0, None]}
     table = []
@@ -236,7 +238,15 @@ def test_the_study_report_from_a_hand_made_table(tmp_path):
                           "message": "" if v is not None else "why", "ise": np.nan if v is None else v,
                           "max_deviation": 0.001 * (v or 0), "tension_min": np.nan if pl == "kinematic" else 0.5,
                           "applied.mass": 0.1 * (i + 1), "applied.delay": i // 2, "applied.seed": 7 + i})
-    study.write_part(table, tmp_path / "rows" / "part-00000.parquet")
+    write_study(study_dir, spec, table)
+
+
+def test_the_study_report_from_a_hand_made_table(tmp_path):
+    """report() on a study directory written here (one scenario, two controllers, two plants,
+    four samples; a failed and a refused row): its counts, each table's cells from their own
+    columns, the spread sentence (p95 − p5)/p50, the strongest driver per group with its
+    significance, the linear analysis at the delays applied, and the CSVs beside it."""
+    write_hand_study(tmp_path)
     text = study.report(tmp_path)
     lines = text.splitlines()
     assert lines[0] == "# Study hand: 4 samples × 1 scenarios × 2 controllers × 2 plants"
@@ -276,13 +286,11 @@ def test_the_study_reports_header_and_a_study_in_which_nothing_ran(tmp_path):
     frequent reasons, nothing else."""
     spec = {"name": "g", "scenarios": ["step"], "controllers": ["pi"], "plants": ["kinematic"], "duration": 2.0,
             "grid": {"controller.pi.kp": [5.0, 10.0], "controller.pi.ki": [0.0, 0.1]}}
-    (tmp_path / "rows").mkdir()
-    (tmp_path / "spec.json").write_text(study.json.dumps({"spec": study.parse_spec(spec).to_dict()}))
     reasons = ["diverged"] * 3 + ["left the frame"] * 2 + ["nan"] * 1 + ["refused: slack"] * 1
     table = [{"sample": i, "scenario": "step", "plant": "kinematic", "controller": "pi",
               "status": "refused" if r.startswith("refused") else "failed", "message": r, "ise": np.nan}
              for i, r in enumerate(reasons)]
-    study.write_part(table, tmp_path / "rows" / "part-00000.parquet")
+    write_study(tmp_path, spec, table)
     assert study.report(tmp_path) == (
         "# Study g: 4 samples × 1 scenarios × 1 controllers × 1 plants\n\n"
         "Rows: 7 (0 ok, 6 failed, 1 refused before simulating). Seed 0. Uncertain: none; grid: controller.pi.kp, "
@@ -292,7 +300,7 @@ def test_the_study_reports_header_and_a_study_in_which_nothing_ran(tmp_path):
 
 
 def test_the_study_reports_section_heads_and_table_headers(tmp_path):
-    test_the_study_report_from_a_hand_made_table(tmp_path)  # writes the hand-made study there
+    write_hand_study(tmp_path)
     lines = study.report(tmp_path).splitlines()
     assert lines[1] == lines[3] == "" and lines[4] == (
         "## ISE (x + y), max deviation after 10 s (m), min tension after 10 s (N): mean / p5 / p50 / p95")

@@ -45,6 +45,10 @@ from cddr_mj.core.errors import ConfigError
 
 PROG = "python -m cddr_mj.study"
 DISTS = ("uniform", "normal", "lognormal")
+# each distribution's parameters: (required, accepted)
+DIST_PARAMS = {"uniform": (("low", "high"), ("low", "high")),
+               "normal": (("std",), ("mean", "std", "low", "high")),
+               "lognormal": (("mean", "sigma"), ("mean", "sigma", "low", "high"))}
 METRIC_COLUMNS = ("ise_x", "ise_y", "ise", "iae_x", "iae_y", "max_deviation", "final_error", "rate_cmd_rms",
                   "tension_min", "tension_max", "slack_fraction", "push_peak_deviation", "push_recovery_time_s")
 
@@ -161,12 +165,10 @@ def parse_spec(d: dict) -> Spec:
         dist = u.get("dist")
         if dist not in DISTS:
             raise ConfigError(f"uncertain field {k!r}: dist must be one of {', '.join(DISTS)}, got {dist!r}")
-        need = {"uniform": ("low", "high"), "normal": ("std",), "lognormal": ("mean", "sigma")}[dist]
+        need, takes = DIST_PARAMS[dist]
         for n in need:
             if n not in u:
                 raise ConfigError(f"uncertain field {k!r}: a {dist} distribution needs {', '.join(need)}")
-        takes = {"uniform": ("low", "high"), "normal": ("mean", "std", "low", "high"),
-                 "lognormal": ("mean", "sigma", "low", "high")}[dist]
         extra = sorted(set(u) - {"dist", *takes})
         if extra:
             raise ConfigError(f"uncertain field {k!r}: a {dist} distribution takes {', '.join(takes)}, not {extra[0]!r}")
