@@ -305,7 +305,9 @@ def test_improved_closed_form_fixes_the_worst_cable_and_redistributes():
         return t
 
     W0 = structure_matrix(SQ, [0.05, -0.25])
-    np.testing.assert_array_equal(improved(W0, w, lo, hi), closed_form(W0, w, lo, hi))  # feasible already
+    # feasible already: the closed form's answer, up to rounding (the improved form computes it pose by
+    # pose, the closed form batched; numpy 2.4.6 differs from 2.3 there in the last bit, 3.6e-15 N)
+    np.testing.assert_allclose(improved(W0, w, lo, hi), closed_form(W0, w, lo, hi), rtol=1e-14, atol=0)
     np.testing.assert_allclose(improved(W0, w, lo, hi), redistributed(W0, {}), rtol=0, atol=1e-12)
     for p, fixed in (((-0.35, -0.4), {3: hi}),  # cable 4 would need 25.7 N
                      ((-0.25, -0.2), {3: hi, 1: lo})):  # then cable 2 drops below t_min
@@ -322,7 +324,7 @@ def test_improved_closed_form_fixes_the_worst_cable_and_redistributes():
     cf = closed_form(W, w, lo, hi)
     assert not bool(d.feasible) and int(d.cable) == 1 and d.bound == "t_min"
     assert float(d.violation) == pytest.approx(lo - cf[1]) and float(d.violation) > 4.5
-    np.testing.assert_array_equal(d.t, cf)
+    np.testing.assert_allclose(d.t, cf, rtol=1e-14, atol=0)  # the closed form's tensions, up to rounding
     # any batch shape, one pose at a time
     P = np.random.default_rng(5).uniform(-0.4, 0.4, (3, 5, 2))
     Wb = structure_matrix(SQ, P)

@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
                 doc = json.loads(m.read_text(encoding="utf-8"))
                 if isinstance(doc, dict) and "runs" in doc:  # sorted keys: restore the config's order of plants, controllers
 
-                    cfg = RunConfig.from_dict(json.loads((d / "config.json").read_text(encoding="utf-8"))["config"])
+                    cfg = RunConfig.from_record(json.loads((d / "config.json").read_text(encoding="utf-8")), d)
                     runs = {p: {c: doc["runs"][p][c] for c in cfg.controller_names if c in doc["runs"][p]}
                             for p in cfg.plant_names if p in doc["runs"]}
                     comparisons = {tuple(k.split("_vs_")): {c: doc[k][c] for c in cfg.controller_names if c in doc[k]}

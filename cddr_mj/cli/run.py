@@ -25,8 +25,8 @@ from cddr_mj.model.config import (
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.core.registry import controllers, plants, references
 from cddr_mj.pipeline.api import config as build_config
-from cddr_mj.outputs.rendering import GLUnavailable, select_backend
-from cddr_mj.core.rundir import check_writable
+from cddr_mj.outputs.rendering import GLUnavailable, check_mujoco_gl, select_backend
+from cddr_mj.core.rundir import check_writable, failure_dir, utc_stamp
 from cddr_mj.core.signals import EXIT, Interrupted, exit_now, install, interrupt_in
 from cddr_mj.sim.simulation import SimulationError
 from cddr_mj.pipeline.experiment import execute, has_video_plant, validate, video_without_gl, warm_controllers
@@ -261,6 +261,11 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        check_mujoco_gl()
+    except ConfigError as exc:
+        flags.print_error(PROG, "error", str(exc))
+        return 2
     if argv and argv[0] == "tune":
 
         return tune_main(argv[1:], prog=f"{PROG} tune")
@@ -306,7 +311,9 @@ def _main(argv: list[str] | None = None) -> int:
         signalled = interrupt_in(exc)
         if signalled is not None:  # a signal raised inside something that wrapped it
             raise signalled from None
-        flags.print_error(PROG, "internal error", f"{type(exc).__name__}: {exc} (traceback in the run's .failed/error.txt)")
+        where = failure_dir(exc, Path(a.out), f"{a.command}-{utc_stamp()}")
+        flags.print_error(PROG, "internal error", f"{type(exc).__name__}: {exc} " +
+                          (f"(traceback in {where / 'error.txt'})" if where else "(no traceback kept: --out is not writable)"))
         return 1
     # --quiet drops the tables, not where the run went
     flags.safe_print(*([] if a.quiet else [results.report()]), f"wrote {path}")

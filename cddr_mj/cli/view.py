@@ -103,7 +103,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--controller", default=None)
     p.add_argument("--speed", type=flags.finite_float("--speed"), default=1.0)
     p.add_argument("-h", "--help", action="store_true")
-    a, rest = p.parse_known_args(argv)
+    try:
+        a, rest = p.parse_known_args(argv)
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    except ConfigError as exc:  # a bad --speed: one line, exit 2
+        flags.print_error(PROG, "error", str(exc))
+        return 2
     if a.help or not (a.replay or rest):
         p.print_help()
         return 0

@@ -62,8 +62,10 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 at = dict(kv.split("=", 1) for kv in a.at.split(",")) if a.at else {}
                 at = {k.strip(): float(v) for k, v in at.items()}
+                if not all(np.isfinite(v) for v in at.values()):
+                    raise ValueError
             except ValueError:
-                flags.print_error(prog, "error", f"--at must be COORD=V,... with numbers, got {a.at!r}")
+                flags.print_error(prog, "error", f"--at must be COORD=V,... with finite numbers, got {a.at!r}")
                 return 2
             ws = robot_map(robot, a.grid, at)
         with run_directory(a.out, f"workspace-{utc_stamp()}") as rd:

@@ -113,7 +113,13 @@ class Registry:
         bad = sorted(set(values) - known)
         if bad:
             raise ConfigError(f"{self.kind} {name!r} has no parameter {bad[0]!r}; it has {', '.join(sorted(known)) or 'none'}")
-        return cls(**values)
+        try:
+            return cls(**values)
+        except ConfigError:
+            raise
+        except (ValueError, TypeError) as exc:  # a user's Params refusing a value is bad input, not a bug
+            raise ConfigError(f"{self.kind} {name!r}: {', '.join(f'{k}={v!r}' for k, v in values.items())}: "
+                              f"{exc}") from None
 
     def tunable(self, name: str) -> dict[str, tuple[float, float]]:
         return {k: (float(a), float(b)) for k, (a, b) in dict(getattr(self.get(name), "tunable", {}) or {}).items()}

@@ -77,6 +77,10 @@ class RunDir:
         return self.final
 
     def fail(self, exc: BaseException) -> Path:
+        try:
+            exc.failed_dir = self.failed  # where its traceback went (failure_dir reads it)
+        except AttributeError:
+            pass
         err = "".join(traceback.format_exception_only(type(exc), exc)).strip()
         if type(exc).__name__ in ("Interrupted", "KeyboardInterrupt"):
             err = f"interrupted: {exc or 'KeyboardInterrupt'}"
@@ -99,3 +103,16 @@ def run_directory(out: Path, name: str):
         rd.fail(exc)
         raise
     rd.complete()
+
+
+def failure_dir(exc: BaseException, out: Path, name: str) -> Path | None:
+    """The .failed directory that holds `exc`'s traceback: the run's own, or, when the error
+    came before any run directory existed, `<out>/<name>.failed/` made for it now (call it
+    from the `except` block that caught `exc`). None if nothing can be written there."""
+    d = getattr(exc, "failed_dir", None)
+    if d is not None and Path(d).is_dir():
+        return Path(d)
+    try:
+        return RunDir(out, name).fail(exc)
+    except OSError:
+        return None

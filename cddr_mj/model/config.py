@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import dataclasses as dc
 import math
+from pathlib import Path
 import dataclasses
 from dataclasses import dataclass, field, fields
 from typing import Any, Callable
@@ -18,7 +19,7 @@ import numpy as np
 from cddr_mj.core.errors import ConfigError, check_number
 from cddr_mj.core.paperdata import PAPER_ANCHORS  # Table 2 (its home: the paper's data)
 from cddr_mj.core import registry
-from cddr_mj.model.robot import DEFAULT_ROBOT, default_bounds, load_robot
+from cddr_mj.model.robot import DEFAULT_ROBOT, check_geometry, default_bounds, load_robot, robot_of_copy
 from cddr_mj.model.tension import METHODS
 
 __all__ = ["ConfigError", "RobotConfig", "PhysicsParams", "Physics", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
@@ -165,6 +166,11 @@ class RobotConfig:
             for v in o:
                 check_number("anchor offset", v)
         check_choices(self)  # --plane
+        if self.anchors != tuple(tuple(a[:dim]) for a in rob.anchors):
+            check_geometry(self.geometry, f"robot {rob.name}: anchors {list(map(list, self.anchors))}")
+        if self.anchor_offsets:
+            check_geometry(self.plant_geometry, f"robot {rob.name}: --anchor-offsets (the plant's anchors "
+                           f"{[[round(v, 6) for v in a] for a in self.plant_anchors]})")
 
     @property
     def plant_anchors(self) -> tuple[tuple[float, ...], ...]:
@@ -615,9 +621,27 @@ class RunConfig:
         return dataclasses.asdict(self)
 
     @classmethod
+    def from_record(cls, doc: dict[str, Any], directory: Path) -> "RunConfig":
+        """The config of a run directory's config.json (`doc`), on the robot file's copy
+        the directory keeps (robot.robot_of_copy), never on the file the user gave."""
+        if not isinstance(doc, dict) or not isinstance(doc.get("config"), dict):
+            raise ConfigError(f"{directory}: config.json has no config")
+        d = dict(doc["config"])
+        rob = dict(d.get("robot") or {})
+        rob["name"] = robot_of_copy(str(rob.get("name", DEFAULT_ROBOT)), directory, doc.get("robot_file"))
+        d["robot"] = rob
+        return cls.from_dict(d)
+
+    @classmethod
     def from_dict(cls, d: dict[str, Any]) -> "RunConfig":
         """Inverse of to_dict; also reads round 1's layout (`gains`, top-level video)."""
+        if not isinstance(d, dict):
+            raise ConfigError(f"a run's config is a table of sections, got {type(d).__name__}")
         d = _physics_into_plant_params(_migrate(dict(d)))
+        unknown = sorted(set(d) - {f.name for f in fields(cls)})
+        if unknown:
+            raise ConfigError(f"config: unknown section {unknown[0]!r}; sections are "
+                              f"{', '.join(f.name for f in fields(cls))}")
 
         def tup(x):
             if isinstance(x, list):
@@ -626,14 +650,23 @@ class RunConfig:
                 return {k: tup(v) for k, v in x.items()}
             return x
 
+        def part(kind, section, value):
+            if not isinstance(value, dict):
+                raise ConfigError(f"config: {section} is a table of fields, got {value!r}")
+            unknown = sorted(set(value) - {f.name for f in fields(kind)})
+            if unknown:
+                raise ConfigError(f"config: {section} has no field {unknown[0]!r}; its fields are "
+                                  f"{', '.join(f.name for f in fields(kind))}")
+            return kind(**value)
+
         sc = tup(d.get("scenario", {}))
         out = tup(d.get("output", {}))
-        video = VideoConfig(**out.pop("video", {}))
+        video = part(VideoConfig, "output.video", out.pop("video", {}) if isinstance(out, dict) else {})
         return cls(
-            scenario=ScenarioConfig(**sc),
-            robot=RobotConfig(**tup(d.get("robot", {}))),
-            timing=TimingConfig(**tup(d.get("timing", {}))),
-            output=OutputConfig(video=video, **out),
+            scenario=part(ScenarioConfig, "scenario", sc),
+            robot=part(RobotConfig, "robot", tup(d.get("robot", {}))),
+            timing=part(TimingConfig, "timing", tup(d.get("timing", {}))),
+            output=part(OutputConfig, "output", {"video": video, **out} if isinstance(out, dict) else out),
             controllers=tup(d.get("controllers", DEFAULT_CONTROLLERS)),
             plants=tup(d.get("plants", DEFAULT_PLANTS)),
             controller_params=tup(d.get("controller_params", {})),

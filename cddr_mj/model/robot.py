@@ -13,6 +13,7 @@ restricted to the motion's coordinates, and L̇ = J ẋ with J = −Wᵀ.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
@@ -356,78 +357,126 @@ def rotvec_to_quat(r) -> np.ndarray:
 
 # --- files ----------------------------------------------------------------------------------
 def _from_dict(d: dict, name: str, path: str = "") -> Robot:
+    where = f"robot file {path or name}"  # every refusal names the file, the key and the cause
     if not isinstance(d, dict):
-        raise ConfigError(f"robot file {path or name}: expected a table of keys")
+        raise ConfigError(f"{where}: expected a table of keys")
     unknown = sorted(set(d) - ROBOT_KEYS)
     if unknown:
-        raise ConfigError(f"robot file {path or name}: unknown key {unknown[0]!r}; keys are {', '.join(sorted(ROBOT_KEYS))}")
+        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; keys are {', '.join(sorted(ROBOT_KEYS))}")
     motion = d.get("motion")
     if motion not in MOTIONS:
-        raise ConfigError(f"robot file {path or name}: motion must be one of {', '.join(MOTIONS)}, got {motion!r}")
+        raise ConfigError(f"{where}: motion must be one of {', '.join(MOTIONS)}, got {motion!r}")
     planar, rigid = motion.startswith("planar"), motion.endswith("rigid")
     mass = d.get("mass")
-    check_number(f"robot {name}: mass", mass, positive=True)
+    check_number(f"{where}: mass", mass, positive=True)
     inertia = ()
     if rigid:
-        inertia = _vec(f"robot {name}: inertia", d.get("inertia"), 1 if planar else 3)
+        inertia = _vec(f"{where}: inertia", d.get("inertia"), 1 if planar else 3)
         for v in inertia:
-            check_number(f"robot {name}: inertia", v, positive=True)
+            check_number(f"{where}: inertia", v, positive=True)
+        if not planar:
+            _check_triangle(where, inertia)
     elif "inertia" in d:
-        raise ConfigError(f"robot file {path or name}: a point mass has no inertia; remove it or choose a rigid motion")
-    gravity = _vec(f"robot {name}: gravity", d.get("gravity", [0.0, 0.0, 0.0]), 3)
+        raise ConfigError(f"{where}: inertia: a point mass has none; remove it or choose a rigid motion")
+    gravity = _vec(f"{where}: gravity", d.get("gravity", [0.0, 0.0, 0.0]), 3)
     if planar and gravity[2] != 0.0:
-        raise ConfigError(f"robot file {path or name}: a planar robot moves in the x-y plane; its gravity has no z")
+        raise ConfigError(f"{where}: gravity: a planar robot moves in the x-y plane; its gravity has no z")
     t_min, t_max = d.get("t_min", 0.5), d.get("t_max", 50.0)
-    check_number(f"robot {name}: t_min", t_min, nonnegative=True)
-    check_number(f"robot {name}: t_max", t_max, positive=True)
+    check_number(f"{where}: t_min", t_min, nonnegative=True)
+    check_number(f"{where}: t_max", t_max, positive=True)
     if not t_min < t_max:
-        raise ConfigError(f"robot file {path or name}: t_min ({t_min:g} N) must be below t_max ({t_max:g} N)")
+        raise ConfigError(f"{where}: t_min ({t_min:g} N) must be below t_max ({t_max:g} N)")
     kv = d.get("kv")
     if kv is not None:
-        check_number(f"robot {name}: kv", kv, positive=True)
+        check_number(f"{where}: kv", kv, positive=True)
     cables = d.get("cables")
     if not isinstance(cables, list) or not cables or not all(isinstance(c, dict) for c in cables):
-        raise ConfigError(f"robot file {path or name}: needs [[cables]] tables, each with an anchor")
+        raise ConfigError(f"{where}: cables: needs [[cables]] tables, each with an anchor")
     anchors, attach = [], []
+    dims = (2, 3) if planar else 3  # a planar robot's z may be left out (it is 0); a spatial one's may not
     for i, c in enumerate(cables, start=1):
         extra = sorted(set(c) - {"anchor", "attachment", "name"})
         if extra:
-            raise ConfigError(f"robot file {path or name}: cable {i} has unknown key {extra[0]!r} (anchor, attachment)")
-        a = _vec(f"robot {name}: cable {i} anchor", c.get("anchor"), (2, 3))
-        b = _vec(f"robot {name}: cable {i} attachment", c.get("attachment", [0.0, 0.0, 0.0]), (2, 3))
+            raise ConfigError(f"{where}: cable {i} has unknown key {extra[0]!r} (anchor, attachment)")
+        a = _vec(f"{where}: cable {i} anchor", c.get("anchor"), dims)
+        b = _vec(f"{where}: cable {i} attachment", c.get("attachment", [0.0, 0.0, 0.0]), dims)
         a, b = a + (0.0,) * (3 - len(a)), b + (0.0,) * (3 - len(b))
         if planar and (a[2] != 0.0 or b[2] != 0.0):
-            raise ConfigError(f"robot file {path or name}: cable {i} leaves the x-y plane of a planar robot (z != 0)")
+            raise ConfigError(f"{where}: cable {i} leaves the x-y plane of a planar robot (z != 0)")
         if not rigid and any(b):
-            raise ConfigError(f"robot file {path or name}: cable {i}: a point mass has no attachment offsets")
+            raise ConfigError(f"{where}: cable {i} attachment: a point mass has no attachment offsets")
         anchors.append(a)
         attach.append(b)
     m = len(MOTIONS[motion])
     if len(anchors) < m + 1:
-        raise ConfigError(f"robot file {path or name}: {motion} needs at least {m + 1} cables (n >= m + 1), "
+        raise ConfigError(f"{where}: cables: {motion} needs at least {m + 1} cables (n >= m + 1), "
                           f"got {len(anchors)}")
     A = np.asarray(anchors)
     npos = 2 if planar else 3
     home = d.get("home")
     if home is None:
         home = tuple(A.mean(axis=0)[:npos]) + (0.0,) * (m - npos)
-    home = _vec(f"robot {name}: home", home, m)
+    home = _vec(f"{where}: home", home, m)
     if "bounds" in d:
         b = d["bounds"]
         if not isinstance(b, list) or len(b) != 2:
-            raise ConfigError(f"robot file {path or name}: bounds is [[lo...], [hi...]] of the position coordinates")
-        bounds = (_vec(f"robot {name}: bounds", b[0], npos), _vec(f"robot {name}: bounds", b[1], npos))
+            raise ConfigError(f"{where}: bounds is [[lo...], [hi...]] of the position coordinates")
+        bounds = (_vec(f"{where}: bounds", b[0], npos), _vec(f"{where}: bounds", b[1], npos))
     else:
         bounds = default_bounds(A, npos)
     if not all(a < b for a, b in zip(*bounds)):
-        raise ConfigError(f"robot file {path or name}: bounds must have lo < hi in every coordinate")
+        raise ConfigError(f"{where}: bounds must have lo < hi in every coordinate")
     scen = d.get("scenarios", {})
     if not isinstance(scen, dict) or not all(isinstance(v, dict) for v in scen.values()):
-        raise ConfigError(f"robot file {path or name}: [scenarios.NAME] tables hold a reference's parameters")
-    return Robot(name=str(d.get("name", name)), motion=motion, mass=float(mass), anchors=tuple(anchors),
-                 attachments=tuple(attach), inertia=inertia, gravity=gravity, t_min=float(t_min), t_max=float(t_max),
-                 kv=None if kv is None else float(kv), home=home, bounds=bounds, scenarios=scen, bounds_given="bounds" in d,
-                 source=str(d.get("source", "")), path=path)
+        raise ConfigError(f"{where}: [scenarios.NAME] tables hold a reference's parameters")
+    rob = Robot(name=str(d.get("name", name)), motion=motion, mass=float(mass), anchors=tuple(anchors),
+                attachments=tuple(attach), inertia=inertia, gravity=gravity, t_min=float(t_min), t_max=float(t_max),
+                kv=None if kv is None else float(kv), home=home, bounds=bounds, scenarios=scen, bounds_given="bounds" in d,
+                source=str(d.get("source", "")), path=path)
+    msg = rob.bounds_error(rob.home)
+    if msg:
+        raise ConfigError(f"{where}: home: {msg.replace('pose', 'the home pose', 1)}")
+    check_geometry(rob, where)
+    weight = rob.mass * float(np.linalg.norm(rob.gravity))
+    if weight > rob.n * rob.t_max:
+        raise ConfigError(f"{where}: mass: its weight {weight:.4g} N exceeds what all {rob.n} cables pull at t_max "
+                          f"({rob.n} x {rob.t_max:g} N): check the units of mass (kg) and t_max (N)")
+    return rob
+
+
+def _check_triangle(where: str, inertia) -> None:
+    """Principal moments of a rigid body: each at most the sum of the other two."""
+    ixx, iyy, izz = inertia
+    for a, b, c, k in ((ixx, iyy, izz, "Izz"), (iyy, izz, ixx, "Ixx"), (izz, ixx, iyy, "Iyy")):
+        if c > (a + b) * (1 + 1e-12):
+            raise ConfigError(f"{where}: inertia {list(inertia)} is not a rigid body's: {k} ({c:g}) exceeds the sum of "
+                              f"the other two ({a + b:g}; the triangle inequality of principal moments)")
+
+
+def check_geometry(rob: Robot, where: str, pose=None) -> None:
+    """Refuse a robot its cables cannot move, at `pose` (default: home): coincident cables,
+    a cable of zero length, or a structure matrix of rank below m (coincident, collinear or
+    coplanar anchors)."""
+    pose = np.asarray(rob.home if pose is None else pose, dtype=float)
+    A, B = rob.A, rob.B
+    for i in range(rob.n):
+        for j in range(i):
+            if np.allclose(A[i], A[j], rtol=0, atol=1e-9) and np.allclose(B[i], B[j], rtol=0, atol=1e-9):
+                raise ConfigError(f"{where}: cables {j + 1} and {i + 1} have the same anchor"
+                                  + (" and attachment" if rob.rigid else "") + ": they are one cable")
+    L = np.linalg.norm(rob.cable_vectors(pose), axis=-1)
+    scale = max(float(np.ptp(A, axis=0).max()), 1e-9)
+    short = np.flatnonzero(L < 1e-6 * scale)
+    if len(short):
+        raise ConfigError(f"{where}: cable {int(short[0]) + 1} has zero length at the pose "
+                          f"{tuple(round(float(v), 6) for v in pose)} (its anchor is where its attachment is)")
+    W = rob.structure_matrix(pose)
+    sv = np.linalg.svd(W, compute_uv=False)
+    rank = int(np.sum(sv > 1e-9 * max(1.0, float(sv[0]))))
+    if rank < rob.m:
+        raise ConfigError(f"{where}: cables: the structure matrix at the pose {tuple(round(float(v), 6) for v in pose)} "
+                          f"has rank {rank} < {rob.m}: the anchors are coincident, collinear or coplanar, so the cables "
+                          f"cannot move the platform in every coordinate {rob.coords}")
 
 
 def default_bounds(anchors, npos: int) -> tuple:
@@ -458,3 +507,36 @@ def load_robot(spec: str = DEFAULT_ROBOT) -> Robot:
     if not p.is_file():
         raise ConfigError(f"--robot {spec!r} is not in the library ({', '.join(library())}); or give a FILE.toml")
     return _load_file(str(p), p.stat().st_mtime)
+
+
+# --- a run's own copy ---------------------------------------------------------------------
+COPY_DIR = "robot"  # a run or study directory keeps the robot file it ran in this folder
+
+
+def copy_robot_file(spec: str, directory: Path) -> dict:
+    """Copy the robot file that `spec` names into `directory`/robot/ (its own file name, so
+    its name is unchanged) and return config.json's record of it: the copy, what was given,
+    and the copy's SHA-256."""
+    src = Path(load_robot(spec).path)
+    data = src.read_bytes()
+    dest = Path(directory) / COPY_DIR
+    dest.mkdir(exist_ok=True)
+    (dest / src.name).write_bytes(data)
+    return {"copy": f"{COPY_DIR}/{src.name}", "given": spec, "sha256": hashlib.sha256(data).hexdigest()}
+
+
+def robot_of_copy(spec: str, directory: Path, record: dict | None) -> str:
+    """The robot a run directory ran, as a spec for load_robot: the library name when the
+    library's file is still its copy byte for byte, else the copy itself (never the file
+    the user gave, which may have changed or gone). Directories without a copy (before
+    version 0.4) keep `spec`."""
+    if not record:
+        return spec
+    copy = Path(directory) / str(record.get("copy", ""))
+    if not copy.is_file() or copy.suffix != ".toml":
+        raise ConfigError(f"{directory}: its copy of the robot file ({record.get('copy')!r}) is missing; "
+                          "the run directory is incomplete")
+    lib = robots_dir() / f"{spec}.toml"
+    if "/" not in spec and not spec.endswith(".toml") and lib.is_file() and lib.read_bytes() == copy.read_bytes():
+        return spec
+    return str(copy.resolve())

@@ -13,6 +13,7 @@ import sys
 import numpy as np
 from cddr_mj.core.lazy import mujoco
 from cddr_mj.core.lazy import gl_context
+from cddr_mj.core.errors import ConfigError
 
 # MuJoCo's MUJOCO_GL values by platform, in the order tried
 PLATFORM_GL = {"linux": ("egl", "osmesa"), "darwin": ("cgl", "glfw"), "win32": ("glfw",)}
@@ -26,6 +27,23 @@ _HINTS = {
     "win32": "MuJoCo renders with GLFW on Windows (MUJOCO_GL=glfw): update the graphics driver, or pass --no-video",
 }
 DEBIAN_HINT = next((v for k, v in _HINTS.items() if sys.platform.startswith(k)), _HINTS["linux"])
+
+
+# what MuJoCo's import accepts in MUJOCO_GL besides these platforms' own (its gl_context.py)
+_MUJOCO_GL_ANY = ("", "glfw", "enable", "enabled", "on", "true", "1", "disable", "disabled", "off", "false", "0")
+_MUJOCO_GL_OWN = {"linux": ("egl", "osmesa", "glx"), "darwin": ("cgl",), "win32": ("wgl",)}
+
+
+def check_mujoco_gl() -> None:
+    """Refuse, in one line, a MUJOCO_GL that MuJoCo's import would reject (before any
+    command imports MuJoCo)."""
+    v = os.environ.get("MUJOCO_GL")
+    if v is None:
+        return
+    own = next((o for k, o in _MUJOCO_GL_OWN.items() if sys.platform.startswith(k)), ())
+    if v.lower().strip() not in _MUJOCO_GL_ANY + own:
+        raise ConfigError(f"MUJOCO_GL={v} is not a value MuJoCo takes here ({', '.join(own + ('glfw', 'disable'))}); "
+                          "unset it and cddr_mj chooses a backend")
 
 
 def default_backend() -> None:

@@ -213,7 +213,7 @@ def load_run(path: str | Path):
             raise ValueError("metrics.json has no runs, or config.json no config")
     except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
         raise ConfigError(f"{d} is not a complete run directory: {exc}") from None
-    cfg = RunConfig.from_dict(cfg_doc["config"])
+    cfg = RunConfig.from_record(cfg_doc, d)
     every = cfg.output.dense_every
     records: dict[str, dict[str, RunRecord]] = {}
     for plant, runs in met["runs"].items():

@@ -17,6 +17,7 @@ import numpy as np
 from cddr_mj.core.version import __version__
 from cddr_mj.analysis.metrics import compare_plants, metrics
 from cddr_mj.model.config import RunConfig
+from cddr_mj.model.robot import copy_robot_file
 from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
 from cddr_mj.control.references import check_reference, dense_path
 from cddr_mj.outputs.tables import comparison_key, comparison_pairs, run_report
@@ -140,12 +141,12 @@ def validate(cfg: RunConfig, out: Path | None = None) -> None:
 def _check(cfg: RunConfig) -> None:
     if not cfg.robot.paper_robot:  # any robot: its bounds, and where its cables can hold it
 
-        check_robot_points(dense_path(cfg), cfg.robot, taut=cfg.physics.taut and has_video_plant(cfg))
+        check_robot_points(dense_path(cfg), cfg.physics, taut=cfg.physics.taut and has_video_plant(cfg))
         return
     check_reference(cfg.scenario, cfg.timing.ts, cfg.robot.anchors, cfg.robot.anchor_margin)
-    if cfg.physics.taut and has_video_plant(cfg):
+    if cfg.physics.taut and has_video_plant(cfg):  # the band this run's flags give, not the robot file's
 
-        check_points(dense_path(cfg), cfg.robot)
+        check_points(dense_path(cfg), cfg.physics)
 
 
 def _progress(total: int, desc: str, quiet: bool):
@@ -306,13 +307,24 @@ def config_record(cfg: RunConfig) -> dict:
     """config.json: the config (None in the physics plant's Params: the robot's value), those
     values as this robot resolved them, and the versions the numbers depend on."""
     resolved = {f.name: getattr(cfg.physics, f.name) for f in dataclasses.fields(cfg.physics) if f.name != "robot"}
+    # the physics step the run used (substeps 0 in the config: the resolving count, chosen here)
+    resolved["substeps"] = cfg.physics.physics_substeps
+    resolved["physics_step"] = cfg.physics.physics_step
     return {"config": cfg.to_dict(), "physics_resolved": resolved, "versions": versions()}
+
+
+def write_config(cfg: RunConfig, path: Path) -> None:
+    """config.json and the robot file's copy (robot/NAME.toml): the directory needs nothing
+    outside it to be read again."""
+    rec = config_record(cfg)
+    rec["robot_file"] = copy_robot_file(cfg.robot.name, path)
+    write_json(path / "config.json", rec)
 
 
 def save_results(results: Results, out: Path, name: str | None = None, workers: int | None = None) -> Path:
     workers = workers if workers is not None else (os.cpu_count() or 1)
     with run_directory(out, name or f"{results.config.scenario.name}-{utc_stamp()}") as rd:
-        write_json(rd.path / "config.json", config_record(results.config))
+        write_config(results.config, rd.path)
         write_outputs(results, rd.path, workers)
     return rd.final
 
@@ -324,7 +336,7 @@ def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = No
     validate(cfg)
     workers = workers if workers is not None else (os.cpu_count() or 1)
     with run_directory(out, name or f"{cfg.scenario.name}-{utc_stamp()}") as rd:
-        write_json(rd.path / "config.json", config_record(cfg))
+        write_config(cfg, rd.path)
         results = run_all(cfg, quiet, workers=workers)
         write_outputs(results, rd.path, workers)
     return rd.final, results

@@ -51,6 +51,32 @@ def _config(robot, scenario, plant, duration, config):
                       video=False, figures=False, **kw)
 
 
+def _weights(w) -> tuple[float, float]:
+    try:
+        w_e, w_t = (float(x) for x in w)
+    except (TypeError, ValueError):
+        raise ConfigError(f"reward_weights must be two numbers (w_e, w_t), got {w!r}") from None
+    if not (np.isfinite(w_e) and np.isfinite(w_t)):
+        raise ConfigError(f"reward_weights must be finite, got ({w_e!r}, {w_t!r})")
+    return w_e, w_t
+
+
+def _positive(name: str, v) -> float:
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name} must be a number > 0, got {v!r}") from None
+    if not (np.isfinite(x) and x > 0):
+        raise ConfigError(f"{name} must be a finite number > 0, got {v!r}")
+    return x
+
+
+def _size(name: str, v) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 1 <= v <= 8192:
+        raise ConfigError(f"{name} must be a whole number of pixels in 1..8192, got {v!r}")
+    return int(v)
+
+
 class _Episode:
     """One run's plant, reference and grid, driven a sample period at a time."""
 
@@ -82,13 +108,14 @@ class CableRobotEnv(gym.Env):
                  render_mode: str | None = None, width: int = 480, height: int = 360, config: dict | None = None):
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        self.w_e, self.w_t = _weights(reward_weights)
+        self.max_rate = _positive("max_rate", max_rate)
+        width, height = _size("width", width), _size("height", height)
         if render_mode == "rgb_array":
 
             select_backend()  # before MuJoCo is imported
         self.cfg = _config(robot, scenario, plant, duration, config)
         self.render_mode = render_mode
-        self.w_e, self.w_t = (float(w) for w in reward_weights)
-        self.max_rate = float(max_rate)
         self._ep = _Episode(self.cfg, self.cfg.plant_names[0])
         geo = self._ep.geo
         self.m, self.n = geo.m, geo.n
@@ -125,13 +152,38 @@ class CableRobotEnv(gym.Env):
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         p = self._ep.reset()
+        self._terminated = False
         self._p, self._v = p, np.zeros(self.m)
         return self._obs(p, self._v), {"layout": dict(self.layout), "coords": self.coords, "t": 0.0}
 
+    def _check_running(self) -> None:
+        ep = self._ep
+        if ep.plant is None:
+            raise gym.error.ResetNeeded("CableRobotEnv: call reset() before step()")
+        if ep.k >= self.cfg.n_samples:
+            raise gym.error.ResetNeeded(f"CableRobotEnv: the episode ended at t = {ep.k * self.cfg.timing.ts:g} s "
+                                        "(truncated); call reset() before step()")
+
+    def _action(self, action) -> np.ndarray:
+        """The action as n finite cable rates, clipped to ±max_rate."""
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be {self.n} cable rates (m/s), got {action!r}") from None
+        if a.size != self.n:
+            raise ValueError(f"action must be {self.n} cable rates (m/s), got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite cable rates (m/s), got {a.reshape(-1).tolist()}")
+        return np.clip(a.reshape(self.n), -self.max_rate, self.max_rate)
+
     def step(self, action):
 
+        self._check_running()
         ep = self._ep
-        a = np.clip(np.asarray(action, dtype=float).reshape(self.n), -self.max_rate, self.max_rate)
+        a = self._action(action)
+        if self._terminated:
+            raise gym.error.ResetNeeded("CableRobotEnv: the episode ended (terminated: the plant stopped); "
+                                        "call reset() before step()")
         try:
             ep.plant.hold(a)
         except PlantError as exc:
@@ -141,6 +193,7 @@ class CableRobotEnv(gym.Env):
     def _stopped(self, exc):
         """The plant stopped inside the period: the episode ends (terminated) with a penalty."""
         self._ep.k += 1
+        self._terminated = True
         return self._obs(self._p, self._v), -1e3, True, False, {"error": str(exc), "t": self._ep.k * self.cfg.timing.ts}
 
     def _after_hold(self):
@@ -199,6 +252,8 @@ class CableRobotVectorEnv(gym.vector.VectorEnv):
     def __init__(self, num_envs: int = 2, robot: str = "cddr4", scenario: str = DEFAULT_SCENARIO,
                  plant: str | None = None, duration: float | None = 20.0, reward_weights=(1.0, 1.0),
                  max_rate: float = 1.0, config: dict | None = None, render_mode=None):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
+            raise ConfigError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
         plant = plant or force_plant()
         if plant != force_plant():
             raise ConfigError("the vectorised environment steps the physics plant (mujoco.rollout); "
@@ -221,7 +276,16 @@ class CableRobotVectorEnv(gym.vector.VectorEnv):
 
     def step(self, actions):
 
-        actions = np.asarray(actions, dtype=float).reshape(self.num_envs, -1)
+        if any(e._ep.plant is None for e in self.envs):
+            raise gym.error.ResetNeeded("CableRobotVectorEnv: call reset() before step()")
+        actions = np.asarray(actions, dtype=float)
+        n = self.envs[0].n
+        if actions.size != self.num_envs * n:
+            raise ValueError(f"actions must be ({self.num_envs}, {n}): {n} cable rates per environment, "
+                             f"got shape {actions.shape}")
+        if not np.all(np.isfinite(actions)):
+            raise ValueError("actions must be finite cable rates (m/s)")
+        actions = actions.reshape(self.num_envs, n)
         obs, rew = [], np.zeros(self.num_envs)
         term, trunc = np.zeros(self.num_envs, dtype=bool), np.zeros(self.num_envs, dtype=bool)
         live = [i for i in range(self.num_envs) if not self._done[i]]

@@ -58,8 +58,8 @@ from cddr_mj.pipeline.experiment import execute as run_execute, validate
 from cddr_mj.core.figstyle import PAGE, pyplot, save_figure
 from cddr_mj.core.registry import controllers, has_forces, plants
 from cddr_mj.outputs.tables import markdown_table, poles_findings, poles_markdown
-from cddr_mj.model.robot import load_robot
-from cddr_mj.core.rundir import check_writable, utc_stamp
+from cddr_mj.model.robot import copy_robot_file, load_robot, robot_of_copy
+from cddr_mj.core.rundir import check_writable, failure_dir, utc_stamp
 from cddr_mj.core.signals import Interrupted, install
 from cddr_mj.sim.simulation import SimulationError, simulate_many
 from cddr_mj.pipeline import api
@@ -111,8 +111,9 @@ def _number(x, what):
     return float(x)
 
 
-def parse_spec(d: dict) -> Spec:
-    """Validate a spec dictionary: field names, distributions, values — before anything runs."""
+def parse_spec(d: dict, build: bool = True) -> Spec:
+    """Validate a spec dictionary: field names, distributions, values — before anything runs
+    (`build`: also every sample's config; a rerun builds only its row's)."""
     known = {"name", "scenarios", "controllers", "plants", "duration", "samples", "seed", "base", "grid", "uncertain",
              "robot"}
     if not isinstance(d, dict):
@@ -182,6 +183,11 @@ def parse_spec(d: dict) -> Spec:
                 raise ConfigError(f"uncertain field {k!r}: {n} must be >= 0, got {u[n]:g}")
         if dist == "lognormal" and u["mean"] <= 0:
             raise ConfigError(f"uncertain field {k!r}: a lognormal's mean (its median) must be > 0, got {u['mean']:g}")
+    if not spec.scenarios or not spec.controllers or not spec.plants:
+        empty = next(k for k in ("scenarios", "controllers", "plants") if not getattr(spec, k))
+        raise ConfigError(f"study spec: {empty} is empty; name at least one")
+    if not build:
+        return spec
     # every field must name something real and every sample must be a valid config: build
     # them all before anything runs (cheap: no simulation)
     for scenario in spec.scenarios:
@@ -433,6 +439,23 @@ def read_table(study_dir: Path):
         return pd.DataFrame()
     df = pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True)
     return df.sort_values(["sample", "scenario", "controller", "plant"], kind="stable").reset_index(drop=True)
+
+
+SCHEDULER_SCHEMES = ("tcp", "tls", "inproc", "ucx", "ws", "wss")  # Dask's comms
+
+
+def check_scheduler_address(address: str) -> None:
+    """Refuse, in one line, what cannot be a Dask scheduler's address: SCHEME://HOST:PORT with
+    one of Dask's comm schemes, or HOST:PORT (tcp)."""
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    host, colon, port = rest.rpartition(":")
+    ok = scheme in SCHEDULER_SCHEMES and (scheme == "inproc" or (colon and host and port.isdigit()
+                                                                   and 0 < int(port) < 65536 and "/" not in host))
+    if not ok:
+        raise ConfigError(f"--scheduler {address!r} is not a Dask scheduler address: give tcp://HOST:PORT "
+                          f"(schemes {', '.join(SCHEDULER_SCHEMES)}), e.g. tcp://127.0.0.1:8786")
 
 
 def dask_client(workers: int | None, scheduler: str | None, timeout: float):
@@ -789,15 +812,34 @@ def _grid_arg(text: str) -> tuple[str, list]:
     return k.strip(), vals
 
 
+def saved_spec(study_dir: Path, what: str, build: bool = False) -> tuple[dict, Spec]:
+    """A study directory's spec.json, checked as a new spec is (an edited or damaged one is
+    refused in one line), on the robot file's copy the directory keeps."""
+    study_dir = Path(study_dir)
+    try:
+        saved = json.loads((study_dir / "spec.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError):
+        raise ConfigError(f"{what} {study_dir}: not a study directory (no readable spec.json)") from None
+    if not isinstance(saved, dict) or not isinstance(saved.get("spec"), dict):
+        raise ConfigError(f"{what} {study_dir}: its spec.json holds no study spec (a table with a 'spec' table)")
+    d = dict(saved["spec"])
+    if isinstance(d.get("robot", "cddr4"), str):
+        d["robot"] = robot_of_copy(d.get("robot", "cddr4"), study_dir, saved.get("robot_file"))
+    try:
+        spec = parse_spec(d, build=build)
+    except ConfigError as exc:
+        raise ConfigError(f"{what} {study_dir}: its spec.json: {exc}") from None
+    batch = saved.get("batch", 4)
+    if isinstance(batch, bool) or not isinstance(batch, int) or batch < 1:
+        raise ConfigError(f"{what} {study_dir}: its spec.json: batch must be a whole number >= 1, got {batch!r}")
+    return saved, spec
+
+
 def rerun_config(study_dir: Path, row: int):
     """The RunConfig of one row of a study directory: its sample's config with only the
     row's controller and plant (the numbers of a run depend on nothing else)."""
 
-    try:
-        saved = json.loads((Path(study_dir) / "spec.json").read_text())
-    except (OSError, ValueError):
-        raise ConfigError(f"{study_dir}: not a study directory (no readable spec.json)") from None
-    spec = parse_spec_light(saved["spec"])
+    _, spec = saved_spec(study_dir, "rerun")
     sample, scenario, controller, plant = row_of(spec, row)
     cfg = sample_config(spec, scenario, sample)
     return dc.replace(cfg, controllers=(controller,), plants=(plant,),
@@ -805,7 +847,7 @@ def rerun_config(study_dir: Path, row: int):
                       plant_params={plant: cfg.plant_params[plant]})
 
 
-def rerun_main(argv: list[str]) -> int:
+def rerun_main(argv: list[str], command_line: bool = False) -> int:
     """python -m cddr_mj.study rerun STUDY_DIR ROW [--out DIR]: an ordinary run directory of
     one row (its config.json holds every applied value; its ISE equals the row's)."""
 
@@ -815,6 +857,9 @@ def rerun_main(argv: list[str]) -> int:
     p.add_argument("row", type=flags.integer, help="the row's id (the `row` column)")
     p.add_argument("--out", type=flags.out_dir, default=Path("runs"))
     p.add_argument("--no-video", action="store_true")
+    if command_line:
+        install()  # SIGINT, SIGTERM, SIGHUP -> Interrupted, as `study` and `run` handle them
+        flags.tolerant_stdout()
     try:
         a = p.parse_args(argv)
         cfg = rerun_config(a.study_dir, a.row)
@@ -829,6 +874,18 @@ def rerun_main(argv: list[str]) -> int:
     except (ConfigError, OSError) as exc:
         flags.print_error(prog, "error", str(exc))
         return 2
+    except SimulationError as exc:
+        where = getattr(exc, "failed_dir", None)
+        flags.print_error(prog, "run failed", f"{exc}" + (f" ({where} is kept)" if where else ""))
+        return 1
+    except (KeyboardInterrupt, Interrupted) as exc:
+        flags.print_error(prog, "interrupted", "any run directory is marked .failed")
+        return getattr(exc, "code", 130)
+    except Exception as exc:  # a bug, not bad input: one line here, the traceback in the .failed directory
+        where = failure_dir(exc, Path(a.out), f"{Path(a.study_dir).name}-row{a.row}")
+        flags.print_error(prog, "internal error", f"{type(exc).__name__}: {exc} " +
+                          (f"(traceback in {where / 'error.txt'})" if where else "(no traceback kept)"))
+        return 1
     (plant, runs), = results.metrics.items()
     (c, m), = runs.items()
     ise = m["ise"]
@@ -856,15 +913,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--timeout", type=flags.finite_float("--timeout"), default=10.0, help="seconds to reach --scheduler")
     p.add_argument("--quiet", action="store_true")
     if argv and argv[0] == "rerun":
-        return rerun_main(argv[1:])
+        return rerun_main(argv[1:], command_line)
     try:
         a = p.parse_args(flags.join_negative_values(argv, p))
+        if not a.timeout > 0:
+            raise ConfigError(f"--timeout must be > 0 s, got {a.timeout:g}")
+        if a.scheduler is not None:
+            check_scheduler_address(a.scheduler)
+        if a.workers is not None and a.workers < 1:
+            raise ConfigError("--workers must be >= 1")
+        if a.batch < 1:
+            raise ConfigError("--batch must be >= 1")
         if a.resume is not None:
-            try:
-                saved = json.loads((a.resume / "spec.json").read_text())
-            except (OSError, ValueError):
-                raise ConfigError(f"--resume {a.resume}: not a study directory (no readable spec.json)") from None
-            spec = parse_spec(saved["spec"])
+            saved, spec = saved_spec(a.resume, "--resume", build=True)
             a.batch = int(saved.get("batch", a.batch))  # the part files are numbered by the study's own batches
             study_dir = a.resume
         else:
@@ -891,8 +952,9 @@ def main(argv: list[str] | None = None) -> int:
                 study_dir = a.out / f"study-{spec.name}-{utc_stamp()}-{n}"
                 n += 1
             study_dir.mkdir()
-            (study_dir / "spec.json").write_text(json.dumps({"spec": spec.to_dict(), "hash": spec_hash(spec), "batch": a.batch}, indent=2,
-                                                            sort_keys=True) + "\n")
+            robot_file = copy_robot_file(spec.robot, study_dir)  # rerun and --resume read the copy
+            (study_dir / "spec.json").write_text(json.dumps({"spec": spec.to_dict(), "hash": spec_hash(spec), "batch": a.batch,
+                                                             "robot_file": robot_file}, indent=2, sort_keys=True) + "\n")
     except SystemExit as exc:
         return int(exc.code or 0)
     except (ConfigError, OSError) as exc:
