@@ -99,7 +99,11 @@ def test_a_killed_worker_loses_and_duplicates_no_row(tmp_path):
                     line = " ".join(p.cmdline())
                 except psutil.Error:
                     continue
-                if "dask" in line.lower() or "multiprocessing" in line:
+                # a Dask worker: spawned by its nanny (multiprocessing's spawn_main) or named
+                # dask; never Python's resource tracker, which is a multiprocessing child too
+                if "resource_tracker" in line or "semaphore_tracker" in line:
+                    continue
+                if "dask" in line.lower() or "spawn_main" in line:
                     workers.append(p)
             parts = list((tmp_path / "k").glob("*/rows/part-*.parquet"))
             if parts and workers:

@@ -407,7 +407,8 @@ BENCHES = {"physics": bench_physics, "convergence": bench_convergence, "tension"
 def main(argv: list[str] | None = None) -> int:
     names = (argv if argv is not None else sys.argv[1:]) or list(BENCHES)
     if any(n in ("-h", "--help") for n in names):
-        print(__doc__.strip() + "\n\nbenches: " + ", ".join(BENCHES))
+        print(f"usage: python -m cddr_mj.bench [{'] ['.join(BENCHES)}]\n\n" + __doc__.strip() + "\n\nbenches: "
+              + ", ".join(BENCHES))
         return 0
     for n in names:
         if n not in BENCHES:
