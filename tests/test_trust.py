@@ -25,7 +25,9 @@ def _only_runs(out: Path) -> list[Path]:
 
 # --- the documented surface ------------------------------------------------------------------
 def _readme_names() -> list[str]:
-    names = set(re.findall(r"`[^`]*?\b(cddr_mj(?:\.[A-Za-z_]\w*)+)", README))
+    # the table of moved modules names the old ones on purpose (the left column)
+    text = re.sub(r"^\| `cddr_mj\.[^|]*\|", "|", README, flags=re.M)
+    names = set(re.findall(r"`[^`]*?\b(cddr_mj(?:\.[A-Za-z_]\w*)+)", text))
     # the mutation-testing examples name mutmut's mutants, not the package's API
     return sorted(n for n in names if "mutmut" not in n and not n.endswith("__"))
 
@@ -45,7 +47,8 @@ def _resolve(dotted: str):
 
 def test_readme_names_enough_of_the_package_to_test():
     found = _readme_names()
-    assert {"cddr_mj.tension", "cddr_mj.robot", "cddr_mj.linear", "cddr_mj.config", "cddr_mj.envs"} <= set(found), found
+    assert {"cddr_mj.tension", "cddr_mj.robot", "cddr_mj.linear", "cddr_mj.config", "cddr_mj.envs",
+            "cddr_mj.model.config", "cddr_mj.core.flags", "cddr_mj.sim.simulation"} <= set(found), found
 
 
 @pytest.mark.parametrize("dotted", _readme_names())

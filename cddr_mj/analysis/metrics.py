@@ -84,7 +84,7 @@ def is_step(tr: RunRecord) -> bool:
 
 def slack(tension: np.ndarray) -> np.ndarray:
     """Per cable and time: pulling less than SLACK_TENSION."""
-    return np.asarray(tension) > SLACK_TENSION
+    return np.asarray(tension) < SLACK_TENSION
 
 
 def metrics(tr: RunRecord) -> dict:
