@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from cddr_mj.model.config import PAPER_ANCHORS, Physics, RobotConfig
-from cddr_mj.model.mjcf import ROBOT_XML, SCENE_XML, build_model
+from cddr_mj.model.mjcf import ROBOT_XML, SCENE_XML, build_model, scene_model
 
 
 @pytest.fixture(scope="module")
@@ -39,9 +39,34 @@ def test_anchors_cables_winches(model):
         np.testing.assert_array_equal(m.site(f"anchor_{i}").pos, [x, y, 0.0])
         assert m.actuator(f"winch_{i}").trnid[0] == m.tendon(f"cable_{i}").id
         np.testing.assert_array_equal(m.actuator(f"winch_{i}").forcerange, [-50.0, 0.0])
-    assert m.body("effector").mass[0] == pytest.approx(0.1)
+    assert m.body("platform").mass[0] == pytest.approx(0.1)
     assert [m.joint(j).type for j in ("x", "y")] == [mujoco.mjtJoint.mjJNT_SLIDE] * 2
-    assert m.site("attach").bodyid[0] == m.body("effector").id
+    assert all(m.site(f"attach_{i}").bodyid[0] == m.body("platform").id for i in range(1, 5))
+
+
+def test_the_paper_s_files_are_the_generated_model_s_physics():
+    """models/scene.xml + cddr4.xml (the video's backdrop, and the robot a Menagerie user
+    reads) and robot_spec's model of models/robots/cddr4.toml (what every run steps): the same
+    anchors, mass, servos and options, and the same states bitwise after 2 s of random rates."""
+    gen, paper = build_model(), scene_model()
+    for attr in ("nq", "nv", "nu", "ntendon"):
+        assert getattr(gen, attr) == getattr(paper, attr)
+    for attr in ("actuator_gainprm", "actuator_biasprm", "actuator_forcerange", "tendon_armature",
+                 "tendon_frictionloss"):
+        np.testing.assert_array_equal(getattr(gen, attr), getattr(paper, attr))
+    assert (gen.opt.timestep, gen.opt.integrator) == (paper.opt.timestep, paper.opt.integrator)
+    for i in range(1, 5):
+        np.testing.assert_array_equal(gen.site(f"anchor_{i}").pos, paper.site(f"anchor_{i}").pos)
+    assert gen.body("platform").mass[0] == paper.body("effector").mass[0]
+    rng = np.random.default_rng(3)
+    dg, dp = mujoco.MjData(gen), mujoco.MjData(paper)
+    for _ in range(200):  # 2 s in 10 ms chunks
+        dg.ctrl[:] = dp.ctrl[:] = rng.uniform(-0.05, 0.05, size=4)
+        mujoco.mj_step(gen, dg, nstep=20)
+        mujoco.mj_step(paper, dp, nstep=20)
+    np.testing.assert_array_equal(dg.qpos, dp.qpos)
+    np.testing.assert_array_equal(dg.qvel, dp.qvel)
+    np.testing.assert_array_equal(dg.actuator_force, dp.actuator_force)
 
 
 def test_mjspec_changes_parameters():
@@ -50,7 +75,7 @@ def test_mjspec_changes_parameters():
     m = build_model(robot)
     assert robot.physics_substeps == 6  # m/kv = 1.56 ms: implicit steps at most 0.389 ms, 2 ms / 6
     assert m.opt.timestep == 0.002 / 6 and m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICIT
-    assert m.body("effector").mass[0] == pytest.approx(0.5)
+    assert m.body("platform").mass[0] == pytest.approx(0.5)
     np.testing.assert_array_equal(m.actuator_gainprm[:, 0], 321.0)
     np.testing.assert_array_equal(m.actuator_biasprm[:, 2], -321.0)
     np.testing.assert_array_equal(m.actuator_forcerange, [[-12.5, 0.0]] * 4)

@@ -56,7 +56,8 @@ def test_model_values():
     assert (r.mass, r.kv, r.force_limit, r.timestep, r.anchor_margin) == (0.1, 100.0, 50.0, 0.001, 0.02)
     for m in (mujoco.MjModel.from_xml_path(str(ROBOT_XML).replace("cddr4", "scene")), build_model()):
         assert m.opt.timestep == 0.0005 and m.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
-        assert abs(m.body("effector").mass[0] - 0.1) < 1e-12
+        assert abs(m.body("effector" if m.nbody and "effector" in [m.body(i).name for i in range(m.nbody)]
+                          else "platform").mass[0] - 0.1) < 1e-12
         for i in range(1, 5):
             a = m.actuator(f"winch_{i}")
             assert a.gainprm[0] == 100.0 and a.biasprm[2] == -100.0

@@ -75,10 +75,10 @@ def _nearest_controller(colour, controllers=("smc",)):
 def test_effector_moves_between_first_and_last_frame(short_run):
     import mujoco
 
-    from cddr_mj.model.mjcf import build_model
+    from cddr_mj.model.mjcf import scene_model
 
     v = read_video(short_run / "video_smc.mp4").astype(float)  # one robot: no overlaps
-    m = build_model()
+    m = scene_model()  # the model the video's backdrop is drawn from
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     start = (0.0, 0.0)

@@ -261,11 +261,6 @@ def main(argv: list[str] | None = None) -> int:
 def _main(argv: list[str] | None = None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    try:
-        check_mujoco_gl()
-    except ConfigError as exc:
-        flags.print_error(PROG, "error", str(exc))
-        return 2
     if argv and argv[0] == "tune":
 
         return tune_main(argv[1:], prog=f"{PROG} tune")
@@ -290,6 +285,7 @@ def _main(argv: list[str] | None = None) -> int:
         if a.workers is not None and a.workers < 1:
             raise ConfigError(f"--workers must be >= 1, got {a.workers}")
         if video:
+            check_mujoco_gl()  # a MUJOCO_GL MuJoCo would refuse: one line (without video it is dropped)
             check_ffmpeg()
 
             try:

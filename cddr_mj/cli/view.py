@@ -47,7 +47,7 @@ def play(cfg, record, viewer, m, d, speed: float = 1.0, fps: float = 60.0, clock
     and is_running(), as launch_passive's handle has); returns the frames shown."""
 
     geo = cfg.robot.plant_geometry
-    qpos = record.position_dense if cfg.robot.paper_robot else pose_to_qpos(geo, record.position_dense)
+    qpos = pose_to_qpos(geo, record.position_dense)
     ten = record.tension_dense
     hi = max(cfg.physics.t_high, 1e-9)
     shown = 0

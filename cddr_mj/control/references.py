@@ -283,6 +283,11 @@ class Lifted:
         if hasattr(ref, "knots_t"):
             self.knots_t = ref.knots_t
 
+    def __getattr__(self, name: str):
+        if name == "ref" or name.startswith("__"):  # copying, unpickling: no reference yet
+            raise AttributeError(name)
+        return getattr(self.ref, name)  # the reference's own attributes (name, point_name, ...)
+
     def _lift(self, a: np.ndarray) -> np.ndarray:
         k = a.shape[-1]
         if k == self.m:
@@ -302,12 +307,9 @@ class Lifted:
 
 
 def run_reference(cfg):
-    """The reference of a run in its robot's coordinates (the paper's robot: the reference
-    itself, unchanged)."""
-    ref = make_reference(cfg.scenario)
-    if cfg.robot.paper_robot:
-        return ref
-    return Lifted(ref, cfg.scenario.start, cfg.robot.geometry.m)
+    """The reference of a run in its robot's coordinates (x, y drawn, the others held at
+    the start's; a reference of every coordinate, such as the paper robot's x, y, as it is)."""
+    return Lifted(make_reference(cfg.scenario), cfg.scenario.start, cfg.robot.geometry.m)
 
 
 def path_points(ref, duration: float, ts: float) -> np.ndarray:

@@ -243,6 +243,7 @@ class PhysicsParams:
                                     "(with --winch intvelocity; 0: the winch stiffness alone)")
     winch_armature: float = option(0.0, "--winch-armature", "winch inertia as tendon armature J/r², kg")
     winch_friction: float = option(0.0, "--winch-friction", "winch dry friction (tendon frictionloss), N")
+    winch_damping: float = option(0.0, "--winch-damping", "winch viscous damping b·(G/r)² as tendon damping, N s/m")
 
     def __post_init__(self) -> None:
         for n in ("kv", "force_limit", "t_max"):
@@ -253,7 +254,7 @@ class PhysicsParams:
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 0:
             raise ConfigError(f"--substeps must be a whole number >= 0, got {self.substeps!r}")
         check_choices(self)  # --tension-method, --integrator, --winch
-        for n in ("winch_kp", "cable_stiffness", "winch_armature", "winch_friction"):
+        for n in ("winch_kp", "cable_stiffness", "winch_armature", "winch_friction", "winch_damping"):
             check_number("--" + n.replace("_", "-"), getattr(self, n), nonnegative=True)
         if self.cable_stiffness > 0 and self.winch != "intvelocity":
             raise ConfigError("--cable-stiffness needs --winch intvelocity: the elastic cable is the spring between "
@@ -295,6 +296,7 @@ class Physics:
     cable_stiffness: float
     winch_armature: float
     winch_friction: float
+    winch_damping: float
 
     def __post_init__(self) -> None:
         if self.pretension > 0 and not self.pretension < self.t_high:
@@ -331,8 +333,6 @@ class Physics:
     def servo_time_constant(self) -> float:
         """m/kv, s: the winch servos' time constant on the effector (a rigid platform: its
         effective mass, robot.Robot.effective_mass)."""
-        if self.paper_robot:
-            return self.robot.mass / self.kv
         return self.robot.geometry.effective_mass / self.kv
 
     @property

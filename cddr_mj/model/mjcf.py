@@ -63,22 +63,32 @@ def apply_robot(spec, robot: RobotConfig | Physics, start=(0.0, 0.0)):
             act.biasprm = bias
         act.forcelimited = True
         act.forcerange = [-robot.force_limit, 0.0]
-        if robot.winch_armature or robot.winch_friction:
+        if robot.winch_armature or robot.winch_friction or robot.winch_damping:
             cable = spec.tendon(f"cable_{i}")
             cable.armature = robot.winch_armature
             cable.frictionloss = robot.winch_friction
+            cable.damping = [robot.winch_damping, 0.0, 0.0]
     return spec
 
 
-def build_model(robot: RobotConfig | Physics | None = None, path: Path = SCENE_XML, start=None, offscreen=None):
-    """Compile the scene with `robot`'s parameters (the paper's robot: models/scene.xml;
-    any other: `robot_spec`); returns an MjModel. `offscreen` (w, h): an offscreen buffer at
-    least that large (video frames)."""
+def build_model(robot: RobotConfig | Physics | None = None, start=None, offscreen=None):
+    """Compile `robot_spec` of `robot`, every robot's model (the paper's too: the physics of
+    models/scene.xml, bitwise, tests/test_model.py); returns an MjModel. `offscreen` (w, h):
+    an offscreen buffer at least that large (video frames)."""
+    return _compiled(robot_spec(as_physics(robot or RobotConfig()), start), offscreen)
+
+
+def scene_model(robot: RobotConfig | Physics | None = None, offscreen=None, path: Path = SCENE_XML):
+    """The model the video's backdrop is drawn from: models/scene.xml with `robot`'s
+    parameters for the paper's planar point robot (its look: floor, frame, camera), the
+    generated model for any other."""
     robot = as_physics(robot or RobotConfig())
-    if robot.paper_robot:
-        spec = apply_robot(load_spec(path), robot, (0.0, 0.0) if start is None else start)
-    else:
-        spec = robot_spec(robot, start)
+    if robot.robot.name != "cddr4":
+        return build_model(robot, offscreen=offscreen)
+    return _compiled(apply_robot(load_spec(path), robot, (0.0, 0.0)), offscreen)
+
+
+def _compiled(spec, offscreen):
     if offscreen is not None:
         g = spec.visual.global_
         g.offwidth, g.offheight = max(g.offwidth, int(offscreen[0])), max(g.offheight, int(offscreen[1]))
@@ -184,9 +194,10 @@ def robot_spec(robot: RobotConfig | Physics, start=None):
         t = spec.add_tendon(name=f"cable_{i}", width=r / 4, rgba=[0.9, 0.55, 0.1, 1])
         t.wrap_site(f"anchor_{i}")
         t.wrap_site(f"attach_{i}")
-        if robot.winch_armature or robot.winch_friction:
+        if robot.winch_armature or robot.winch_friction or robot.winch_damping:
             t.armature = robot.winch_armature
             t.frictionloss = robot.winch_friction
+            t.damping = [robot.winch_damping, 0.0, 0.0]
         act = spec.add_actuator(name=f"winch_{i}", target=f"cable_{i}", trntype=mujoco.mjtTrn.mjTRN_TENDON)
         if robot.winch == "intvelocity":
             act.set_to_intvelocity(kp=kp[i - 1], kv=robot.kv)

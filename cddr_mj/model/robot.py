@@ -34,7 +34,7 @@ MOTIONS: dict[str, tuple[str, ...]] = {
     "spatial_rigid": ("x", "y", "z", "rx", "ry", "rz"),
 }
 # rows of the full 6-D wrench (fx, fy, fz, mx, my, mz) each motion keeps
-_ROWS = {"planar_point": (0, 1), "planar_rigid": (0, 1, 5), "spatial_point": (0, 1, 2),
+WRENCH_ROWS = {"planar_point": (0, 1), "planar_rigid": (0, 1, 5), "spatial_point": (0, 1, 2),
          "spatial_rigid": (0, 1, 2, 3, 4, 5)}
 DEFAULT_ROBOT = "cddr4"
 ROBOT_KEYS = {"name", "source", "motion", "mass", "inertia", "gravity", "t_min", "t_max", "kv", "home", "bounds",
@@ -156,7 +156,7 @@ class Robot:
         """w (m,): what the cables must exert to hold the platform against gravity."""
         full = np.zeros(6)
         full[:3] = -self.mass * np.asarray(self.gravity, dtype=float)
-        return full[list(_ROWS[self.motion])]
+        return full[list(WRENCH_ROWS[self.motion])]
 
     # --- kinematics ----------------------------------------------------------------------
     def _split(self, pose):
@@ -206,7 +206,7 @@ class Robot:
         r0, r1, r2, u0, u1, u2 = rb[..., 0], rb[..., 1], rb[..., 2], u[..., 0], u[..., 1], u[..., 2]
         moment = np.stack([r1 * u2 - r2 * u1, r2 * u0 - r0 * u2, r0 * u1 - r1 * u0], axis=-1)  # (R b_i) × u_i
         full = np.concatenate([u, moment], axis=-1)  # (..., n, 6)
-        return np.swapaxes(full[..., list(_ROWS[self.motion])], -1, -2)
+        return np.swapaxes(full[..., list(WRENCH_ROWS[self.motion])], -1, -2)
 
     def jacobian(self, pose) -> np.ndarray:
         """J (..., n, m) with L̇ = J ẋ (ẋ the twist): J = −Wᵀ."""

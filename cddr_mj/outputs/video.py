@@ -33,7 +33,7 @@ from cddr_mj.outputs.rendering import (
 )
 from cddr_mj.outputs.tables import label
 from cddr_mj.core.jobs import run_jobs
-from cddr_mj.model.mjcf import build_model, pose_to_qpos
+from cddr_mj.model.mjcf import build_model, pose_to_qpos, scene_model
 from cddr_mj.control.references import make_reference, path_points, run_reference
 from PIL import Image, ImageDraw, ImageFont
 from cddr_mj.core.lazy import mujoco
@@ -176,7 +176,7 @@ class Composer:
             raise ValueError(f"renderer must be one of {', '.join(RENDERERS)}, got {renderer!r}")
         self.renderer_kind = renderer
         cfg = results.config
-        self.model = build_model(cfg.robot, offscreen=(width, height))
+        self.model = scene_model(cfg.robot, offscreen=(width, height))
         self.data = mujoco.MjData(self.model)
         mujoco.mj_forward(self.model, self.data)
         if no_gl():  # no GL here: the 2-D path draws the backdrop too (raster renderer only)

@@ -249,7 +249,7 @@ class PhysicsPlant(Plant, _Grid):
         self.known = robot.geometry  # the robot the feed-forward knows (nominal anchors)
         self.t_min, self.t_max = robot.pretension, robot.t_high
         # the cables hold the platform against gravity
-        self.w_ff = robot.mass * -np.asarray(robot.gravity) if robot.paper_robot else self.known.gravity_wrench()
+        self.w_ff = self.known.gravity_wrench()
         self.infeasible = 0
         # the paper's kind of robot with the closed form: the setpoint in scalar code
         self._scalar_tension = self.known.motion == "planar_point" and robot.tension_method == "closed_form"
@@ -298,8 +298,7 @@ class PhysicsPlant(Plant, _Grid):
         if self._pushes and self._control_spec == int(mj.mjtState.mjSTATE_CTRL):
             self._control_spec = int(mj.mjtState.mjSTATE_CTRL) | int(mj.mjtState.mjSTATE_XFRC_APPLIED)
             self._ctrl = np.zeros((1, self.nstep, self.model.nu + 6 * self.model.nbody))
-            body = "effector" if self.robot.paper_robot else "platform"
-            self._fx = self.model.nu + 6 * self.model.body(body).id
+            self._fx = self.model.nu + 6 * self.model.body("platform").id
 
     def tension_setpoint(self, p) -> np.ndarray:
         """t_des at pose p: the distribution of the gravity-compensating wrench within

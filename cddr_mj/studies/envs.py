@@ -230,7 +230,7 @@ class CableRobotEnv(gym.Env):
             self._renderer = mujoco.Renderer(self._model, height=h, width=w)
             self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
         geo = self._ep.geo
-        self._data.qpos[:] = pose_to_qpos(geo, self._p) if not self.cfg.robot.paper_robot else self._p
+        self._data.qpos[:] = pose_to_qpos(geo, self._p)
         mujoco.mj_fwdPosition(self._model, self._data)
         camera = "top" if geo.planar else "view"
         self._renderer.update_scene(self._data, camera=camera)

@@ -1,0 +1,162 @@
+"""The dynamics of any robot file, pure numpy, in its pose coordinates and twists.
+
+A platform of mass m and inertia I (about its centre of mass, the platform frame's origin)
+moved by the cable tensions t (N) obeys
+
+    M(q) ẍ + h(q, ẋ) = W(q) t,
+
+ẋ the twist (a spatial body's angular part its world-frame angular velocity ω, so ẍ's is
+the world-frame angular acceleration), M = diag(m·1, R I Rᵀ) restricted to the motion's
+coordinates and h = (−m g, ω × (R I Rᵀ) ω) the velocity terms and gravity. A winch of
+reflected inertia A_i (the drum's and motor's inertia J seen at the cable, J·(G/r)²),
+viscous damping D_i and dry friction F_i passes the platform the tension
+
+    t_i = τ_i + A_i l̈_i + D_i l̇_i + F_i sign(l̇_i)
+
+for a motor pull τ_i: MuJoCo's tendon armature adds JᵀAJ to the mass matrix and Jᵀ A J̇ẋ to
+the bias, tendon damping −D l̇ and frictionloss F. `inverse_dynamics` turns a motion into
+the wrench, the tensions (any tension method) and the motor pulls. Tested against MuJoCo's
+`mj_fullM`, `qfrc_bias` and `mj_inverse` at random states of every library robot."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cddr_mj.model import tension
+from cddr_mj.model.robot import WRENCH_ROWS, Robot
+
+
+@dataclass(frozen=True)
+class Drive:
+    """One winch drive as the cable sees it: reflected inertia A (kg), viscous damping D
+    (N s/m) and dry friction F (N), from the motor-side values of a robot file's [winch]
+    table: A = J (G/r)², D = b (G/r)², F = c G/r."""
+
+    armature: float = 0.0  # kg
+    damping: float = 0.0  # N s/m
+    friction: float = 0.0  # N
+
+    @classmethod
+    def of_winch(cls, inertia: float, gear: float, radius: float, viscous: float = 0.0, coulomb: float = 0.0) -> "Drive":
+        k = gear / radius  # motor rad per cable metre
+        return cls(armature=inertia * k * k, damping=viscous * k * k, friction=coulomb * k)
+
+
+def _full_inertia(geo: Robot, pose) -> np.ndarray:
+    """The world-frame inertia (..., 3, 3) of a rigid platform about its centre of mass."""
+    if geo.motion == "planar_rigid":
+        I = np.diag([0.0, 0.0, geo.inertia[0]])
+        return np.broadcast_to(I, np.shape(pose)[:-1] + (3, 3))
+    R = geo.rotation(pose)
+    return R @ np.diag(geo.inertia) @ np.swapaxes(R, -1, -2)
+
+
+def mass_matrix(geo: Robot, pose, drive: Drive | None = None) -> np.ndarray:
+    """M (..., m, m), with the drives' reflected inertia JᵀAJ when `drive` is given."""
+    pose = np.asarray(pose, dtype=float)
+    M6 = np.zeros(pose.shape[:-1] + (6, 6))
+    M6[..., 0, 0] = M6[..., 1, 1] = M6[..., 2, 2] = geo.mass
+    if geo.rigid:
+        M6[..., 3:, 3:] = _full_inertia(geo, pose)
+    rows = list(WRENCH_ROWS[geo.motion])
+    M = M6[..., rows, :][..., :, rows]
+    if drive is not None and drive.armature:
+        J = geo.jacobian(pose)
+        M = M + drive.armature * np.swapaxes(J, -1, -2) @ J
+    return M
+
+
+def cable_velocity_terms(geo: Robot, pose, twist) -> np.ndarray:
+    """J̇ẋ (..., n): the cable accelerations l̈ of a platform moving with `twist` and no
+    acceleration (the velocity-product part of l̈ = J ẍ + J̇ ẋ)."""
+    return cable_accelerations(geo, pose, twist, np.zeros(np.shape(twist)))
+
+
+def cable_accelerations(geo: Robot, pose, twist, accel) -> np.ndarray:
+    """l̈ (..., n) for a twist and its rate: with d the vector from attachment to anchor,
+    l = |d|, l̇ = d·ḋ / l and l̈ = (ḋ·ḋ + d·d̈ − l̇²) / l, where ḋ = −(v + ω × Rb) and
+    d̈ = −(a + α × Rb + ω × (ω × Rb))."""
+    pose, twist, accel = (np.asarray(a, dtype=float) for a in (pose, twist, accel))
+    v, w = _split6(geo, twist)
+    a, al = _split6(geo, accel)
+    rb = geo.attachment_points(pose) - _position3(geo, pose)[..., None, :]
+    d = geo.cable_vectors(pose)
+    wrb = np.cross(w[..., None, :], rb)
+    dd = -(v[..., None, :] + wrb)
+    ddd = -(a[..., None, :] + np.cross(al[..., None, :], rb) + np.cross(w[..., None, :], wrb))
+    L = np.linalg.norm(d, axis=-1)
+    ld = np.sum(d * dd, axis=-1) / L
+    return (np.sum(dd * dd, axis=-1) + np.sum(d * ddd, axis=-1) - ld * ld) / L
+
+
+def bias(geo: Robot, pose, twist, drive: Drive | None = None) -> np.ndarray:
+    """h (..., m): the velocity terms and gravity, so that M ẍ + h = W t; with `drive`, its
+    inertia's share of the velocity terms, Jᵀ A J̇ẋ (as MuJoCo's qfrc_bias has it)."""
+    pose, twist = np.asarray(pose, dtype=float), np.asarray(twist, dtype=float)
+    h6 = np.zeros(np.broadcast_shapes(pose.shape[:-1], twist.shape[:-1]) + (6,))
+    h6[..., :3] = -geo.mass * np.asarray(geo.gravity, dtype=float)
+    if geo.motion == "spatial_rigid":
+        w = twist[..., 3:6]
+        Iw = np.einsum("...ij,...j->...i", _full_inertia(geo, pose), w)
+        h6[..., 3:] = np.cross(w, Iw)
+    h = h6[..., list(WRENCH_ROWS[geo.motion])]
+    if drive is not None and drive.armature:
+        J = geo.jacobian(pose)
+        h = h + drive.armature * np.einsum("...ji,...j->...i", J, cable_velocity_terms(geo, pose, twist))
+    return h
+
+
+def forward_dynamics(geo: Robot, pose, twist, tensions) -> np.ndarray:
+    """ẍ = M⁻¹ (W t − h): the platform's acceleration under the cable tensions."""
+    M = mass_matrix(geo, pose)
+    rhs = np.einsum("...ij,...j->...i", geo.structure_matrix(pose), np.asarray(tensions, dtype=float)) - bias(
+        geo, pose, twist)
+    return np.linalg.solve(M, rhs[..., None])[..., 0]
+
+
+@dataclass(frozen=True)
+class InverseDynamics:
+    """A motion's wrench w = M ẍ + h (..., m), the cable tensions t that hold it (..., n; the
+    tension method's, within [t_min, t_max] where `feasible`), and the motor pulls
+    τ = t − A l̈ − D l̇ − F sign(l̇) (..., n)."""
+
+    wrench: np.ndarray
+    tensions: np.ndarray
+    torques: np.ndarray
+    feasible: np.ndarray
+    distribution: tension.Distribution
+
+
+def inverse_dynamics(geo: Robot, pose, twist, accel, t_min: float, t_max: float, method: str = "closed_form",
+                     drive: Drive | None = None) -> InverseDynamics:
+    """The tensions and motor pulls that move the platform along (pose, twist, accel)."""
+    pose, twist, accel = (np.asarray(a, dtype=float) for a in (pose, twist, accel))
+    M = mass_matrix(geo, pose)
+    w = np.einsum("...ij,...j->...i", M, accel) + bias(geo, pose, twist)
+    d = tension.distribute(geo.structure_matrix(pose), w, t_min, t_max, method)
+    t = np.asarray(d.t, dtype=float)
+    tau = t.copy()
+    if drive is not None and (drive.armature or drive.damping or drive.friction):
+        J = geo.jacobian(pose)
+        ld = np.einsum("...ij,...j->...i", J, twist)
+        ldd = cable_accelerations(geo, pose, twist, accel)
+        tau = t - drive.armature * ldd - drive.damping * ld - drive.friction * np.sign(ld)
+    return InverseDynamics(w, t, tau, np.asarray(d.feasible), d)
+
+
+# --- helpers ---------------------------------------------------------------------------------
+def _position3(geo: Robot, pose) -> np.ndarray:
+    pose = np.asarray(pose, dtype=float)
+    out = np.zeros(pose.shape[:-1] + (3,))
+    out[..., : geo.npos] = pose[..., : geo.npos]
+    return out
+
+
+def _split6(geo: Robot, x) -> tuple[np.ndarray, np.ndarray]:
+    """A twist (or its rate) in the motion's coordinates as (linear (..., 3), angular (..., 3))."""
+    x = np.asarray(x, dtype=float)
+    full = np.zeros(x.shape[:-1] + (6,))
+    full[..., list(WRENCH_ROWS[geo.motion])] = x
+    return full[..., :3], full[..., 3:]

@@ -1,0 +1,122 @@
+"""The dynamics of every library robot against MuJoCo's own numbers: M against mj_fullM,
+h against qfrc_bias, the inverse dynamics against mj_inverse, at random states, with and
+without the winches' reflected inertia and damping (tendon armature and damping)."""
+
+import mujoco
+import numpy as np
+import pytest
+
+import cddr_mj
+from cddr_mj.model import dynamics as dyn
+from cddr_mj.model.mjcf import build_model, pose_to_qpos
+from cddr_mj.model.robot import library, rotvec_to_matrix
+
+ROBOTS = library()
+DRIVES = [dyn.Drive(), dyn.Drive(armature=1.7, damping=3.0)]
+
+
+def _states(geo, k=4, seed=0):
+    """Poses near home (inside the bounds, tilted up to 0.3 rad), twists and accelerations."""
+    rng = np.random.default_rng(seed)
+    home = np.asarray(geo.home, dtype=float)
+    span = 0.15 * np.ptp(np.asarray(geo.bounds, dtype=float), axis=0)
+    for _ in range(k):
+        p = home.copy()
+        p[: geo.npos] += rng.uniform(-1, 1, geo.npos) * span
+        p[geo.npos:] += rng.uniform(-0.3, 0.3, geo.m - geo.npos)
+        yield p, rng.normal(0, 0.5, geo.m), rng.normal(0, 2.0, geo.m)
+
+
+def _mujoco(cfg, geo, pose, twist, accel=None):
+    """MuJoCo's M, bias, qfrc_inverse (when accel is given) and T with qvel = T·twist."""
+    m = build_model(cfg.physics)
+    d = mujoco.MjData(m)
+    d.qpos[:] = pose_to_qpos(geo, pose)
+    T = np.eye(geo.m)
+    if geo.motion == "spatial_rigid":  # the free joint's ω is in the body frame
+        T[3:, 3:] = rotvec_to_matrix(pose[3:6]).T
+    d.qvel[:] = T @ twist
+    mujoco.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    out = {"M": M, "bias": d.qfrc_bias.copy(), "T": T}
+    if accel is not None:
+        d.qacc[:] = T @ accel
+        mujoco.mj_inverse(m, d)
+        out["inverse"] = d.qfrc_inverse.copy()
+    return out
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("drive", DRIVES, ids=["no drive", "armature and damping"])
+def test_mass_matrix_bias_and_inverse_dynamics_equal_mujoco_s(name, drive):
+    cfg = cddr_mj.config("step", robot=name, winch_armature=drive.armature, winch_damping=drive.damping)
+    geo = cfg.robot.geometry
+    for pose, twist, accel in _states(geo, seed=len(name)):
+        mj = _mujoco(cfg, geo, pose, twist, accel)
+        T = mj["T"]
+        M = dyn.mass_matrix(geo, pose, drive)
+        np.testing.assert_allclose(M, T.T @ mj["M"] @ T, rtol=0, atol=1e-9)
+        h = dyn.bias(geo, pose, twist, drive)
+        np.testing.assert_allclose(h, T.T @ mj["bias"], rtol=0, atol=1e-9)
+        # mj_inverse: M qacc + bias - passive (the tendons' damping -Jᵀ D l̇)
+        W = geo.structure_matrix(pose)
+        ldot = geo.cable_rates(pose, twist)
+        want = M @ accel + h - W @ (drive.damping * ldot)
+        np.testing.assert_allclose(want, T.T @ mj["inverse"], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_cable_accelerations_are_the_lengths_second_derivative(name):
+    """l̈ by its closed form against a central difference of the lengths along a motion
+    with constant twist rate (the pose moved by pose_rate, second order)."""
+    geo = cddr_mj.config("step", robot=name).robot.geometry
+    for pose, twist, accel in _states(geo, k=2, seed=7):
+        h = 1e-4
+
+        def at(s):  # the pose and twist at time s, integrated in small steps from 0
+            p, v = pose.copy(), twist.copy()
+            n = 50
+            dt = s / n
+            for _ in range(n):
+                vm = v + 0.5 * dt * accel
+                p = p + dt * geo.pose_rate(p + 0.5 * dt * geo.pose_rate(p, vm), vm)
+                v = v + dt * accel
+            return p
+
+        L = [geo.lengths(at(s)) for s in (-h, 0.0, h)]
+        fd = (L[0] - 2 * L[1] + L[2]) / h ** 2
+        np.testing.assert_allclose(dyn.cable_accelerations(geo, pose, twist, accel), fd, rtol=0, atol=2e-4)
+
+
+def test_the_drive_table_reflects_to_the_cable():
+    """IPAnema's Rexroth MSK050B: J 1.527e-3 kg m², gear 3, drum 0.05 m: A = J (G/r)² = 5.497 kg."""
+    d = dyn.Drive.of_winch(inertia=1.527e-3, gear=3.0, radius=0.05, viscous=0.01, coulomb=0.2)
+    assert d.armature == pytest.approx(1.527e-3 * 60 ** 2) and d.armature == pytest.approx(5.4972)
+    assert d.damping == pytest.approx(0.01 * 3600) and d.friction == pytest.approx(0.2 * 60)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_inverse_dynamics_holds_the_motion_and_the_motor_pulls_subtract_the_drive(name):
+    cfg = cddr_mj.config("step", robot=name)
+    geo = cfg.robot.geometry
+    drive = dyn.Drive(armature=2.0, damping=1.5, friction=0.3)
+    held = 0
+    home = (np.asarray(geo.home, dtype=float), np.full(geo.m, 0.2), np.full(geo.m, 1.0))
+    for pose, twist, accel in [home, *_states(geo, k=2, seed=3)]:
+        acc = 0.05 * accel  # gentle, so that the band holds it
+        out = dyn.inverse_dynamics(geo, pose, 0.05 * twist, acc, geo.t_min, geo.t_max, drive=drive)
+        W = geo.structure_matrix(pose)
+        np.testing.assert_allclose(out.wrench, dyn.mass_matrix(geo, pose) @ acc + dyn.bias(geo, pose, 0.05 * twist),
+                                   rtol=1e-12, atol=1e-12)
+        if bool(out.feasible):
+            np.testing.assert_allclose(W @ out.tensions, out.wrench, rtol=0, atol=1e-8)
+        ld = geo.cable_rates(pose, 0.05 * twist)
+        ldd = dyn.cable_accelerations(geo, pose, 0.05 * twist, acc)
+        np.testing.assert_allclose(out.torques, out.tensions - 2.0 * ldd - 1.5 * ld - 0.3 * np.sign(ld), rtol=0,
+                                   atol=1e-12)
+        if bool(out.feasible):  # the forward dynamics of those tensions gives the acceleration back
+            np.testing.assert_allclose(dyn.forward_dynamics(geo, pose, 0.05 * twist, out.tensions), acc, rtol=0,
+                                       atol=1e-8)
+            held += 1
+    assert held >= 1  # the gentle motions are held somewhere near home
