@@ -57,6 +57,14 @@ class Observation:
     tensions: np.ndarray | None = None  # N
     coords: tuple = ("x", "y")  # the pose's coordinates
     n_cables: int = 4
+    # for model-based control: the measured twist (plants that have it: the physics plant),
+    # the reference's acceleration (zero between a piecewise-linear path's corners), the
+    # robot the controller knows (robot.Robot: its nominal anchors, mass, inertia, band) and
+    # the drive seen at each cable, (reflected inertia kg, damping N s/m, friction N)
+    velocity: np.ndarray | None = None  # m/s and rad/s
+    reference_acceleration: np.ndarray | None = None  # m/s², rad/s²
+    robot: object = None
+    drive: tuple = (0.0, 0.0, 0.0)
 
 
 class Controller:

@@ -253,6 +253,248 @@ class TimedPoints(Reference):
         super().__init__(t, xy)
 
 
+@dataclass(frozen=True)
+class CircleParams:
+    radius: float = option(0.1, "--radius", "circle radius, m")
+    center: tuple[float, float] = option((0.0, 0.0), "--circle-center", "circle centre, m", parse=pair, metavar="X,Y")
+    period: float = option(10.0, "--period", "time of one lap at full speed, s")
+    ramp: float = option(2.0, "--ramp", "ramp-in, s: the radius grows from 0 and the angular speed from rest, "
+                         "both as the quintic 10τ³ − 15τ⁴ + 6τ⁵ (smooth in position, velocity and acceleration)")
+    direction: str = option("ccw", "--circle-direction", "circle direction", choices=("ccw", "cw"))
+
+    def __post_init__(self):
+        check_number("radius", self.radius, positive=True)
+        _check_pair("circle centre", self.center)
+        check_number("period", self.period, positive=True)
+        check_number("ramp", self.ramp, nonnegative=True)
+        check_choices(self)
+
+
+def _smooth(tau):
+    """The quintic rest-to-rest blend s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ on [0, 1] (0 before, 1 after)
+    and its first and second derivatives in τ."""
+    tau = np.clip(np.asarray(tau, dtype=float), 0.0, 1.0)
+    s = tau ** 3 * (10 - 15 * tau + 6 * tau ** 2)
+    ds = 30 * tau ** 2 * (1 - tau) ** 2
+    dds = 60 * tau * (1 - tau) * (1 - 2 * tau)
+    return s, ds, dds
+
+
+@references.register
+class Circle:
+    """A circle about `center`: from the centre, the radius and the angular speed 2π/period
+    ramp in together over `ramp` s (quintic blends), then laps at constant speed. Gives
+    the acceleration too (`acceleration`), for model-based controllers."""
+
+    kind = "reference"
+    name = "circle"
+    label = "circle"
+    Params = CircleParams
+    help = "circle: laps of a circle, ramped in from its centre"
+    point_name = "circle point"
+
+    def __init__(self, params: CircleParams, duration: float):
+        self.p = params
+        n = 361
+        t = np.linspace(0.0, duration, max(n, int(duration / params.period * 90) + 2))
+        self.points = self(t)[0]  # the path, drawn and checked against the workspace
+
+    def _polar(self, t):
+        p = self.p
+        t = np.asarray(t, dtype=float)
+        om = 2 * np.pi / p.period * (1.0 if p.direction == "ccw" else -1.0)
+        if p.ramp > 0:
+            s, ds, dds = _smooth(t / p.ramp)
+            # φ = Ω ∫ s dt: ∫ over the ramp of s(τ) T dτ = T (2.5τ⁴ − 3τ⁵ + τ⁶), then Ω (t − T/2)
+            tau = np.clip(t / p.ramp, 0.0, 1.0)
+            integ = p.ramp * tau ** 4 * (2.5 - 3 * tau + tau ** 2) + np.maximum(t - p.ramp, 0.0)
+            phi, dphi, ddphi = om * integ, om * s, om * ds / p.ramp
+            rho, drho, ddrho = p.radius * s, p.radius * ds / p.ramp, p.radius * dds / p.ramp ** 2
+        else:
+            phi, dphi, ddphi = om * t, np.full_like(t, om), np.zeros_like(t)
+            rho, drho, ddrho = np.full_like(t, p.radius), np.zeros_like(t), np.zeros_like(t)
+        return phi, dphi, ddphi, rho, drho, ddrho
+
+    def _all(self, t):
+        phi, dphi, ddphi, rho, drho, ddrho = self._polar(t)
+        u = np.stack([np.cos(phi), np.sin(phi)], axis=-1)
+        v = np.stack([-np.sin(phi), np.cos(phi)], axis=-1)
+        c = np.asarray(self.p.center, dtype=float)
+        pos = c + rho[..., None] * u
+        vel = drho[..., None] * u + (rho * dphi)[..., None] * v
+        acc = (ddrho - rho * dphi ** 2)[..., None] * u + (2 * drho * dphi + rho * ddphi)[..., None] * v
+        return pos, vel, acc
+
+    def __call__(self, t):
+        pos, vel, _ = self._all(t)
+        return pos, vel
+
+    def acceleration(self, t):
+        return self._all(t)[2]
+
+
+# --- profiles: how a piecewise-linear reference moves along its segments -------------------------
+PROFILES = ("linear", "quintic", "scurve")
+
+
+def _double_s(D: float, v: float, a: float, j: float) -> list[tuple[float, float]]:
+    """The time-optimal rest-to-rest motion over a distance D under |ṡ| <= v, |s̈| <= a,
+    |s⃛| <= j: its phases as (duration, jerk). The peak speed is v, or the largest that fits
+    in D (found by bisection: the distance of the acceleration and deceleration phases
+    grows with the peak speed)."""
+
+    def ramp(vp):  # (jerk time, constant-acceleration time) of reaching vp from rest
+        tj = min(a / j, np.sqrt(vp / j))
+        ap = j * tj
+        return tj, max(vp / ap - tj, 0.0)
+
+    def dist(vp):
+        tj, tc = ramp(vp)
+        return vp * (2 * tj + tc)  # accelerate and decelerate: vp times the ramp's duration
+
+    if D <= 0:
+        return []
+    if dist(v) <= D:
+        vp, cruise = v, (D - dist(v)) / v
+    else:
+        lo, hi = 0.0, v
+        for _ in range(200):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if dist(mid) < D else (lo, mid)
+        vp, cruise = 0.5 * (lo + hi), 0.0
+    tj, tc = ramp(vp)
+    acc = [(tj, j), (tc, 0.0), (tj, -j)]
+    return acc + [(cruise, 0.0)] + [(d, -jj) for d, jj in acc]
+
+
+class _JerkPath:
+    """s(t) of piecewise-constant jerk phases, from rest at s = 0."""
+
+    def __init__(self, phases):
+        self.t0, self.state, self.jerk = [], [], []
+        t, s, v, a = 0.0, 0.0, 0.0, 0.0
+        for d, jj in phases:
+            if d <= 0:
+                continue
+            self.t0.append(t)
+            self.state.append((s, v, a))
+            self.jerk.append(jj)
+            s, v, a = s + v * d + a * d * d / 2 + jj * d ** 3 / 6, v + a * d + jj * d * d / 2, a + jj * d
+            t += d
+        self.T, self.end = t, s
+
+    def __call__(self, t):
+        t = np.clip(np.asarray(t, dtype=float), 0.0, self.T)
+        out = np.zeros((3,) + t.shape)
+        if not self.t0:
+            return out
+        k = np.clip(np.searchsorted(np.asarray(self.t0), t, side="right") - 1, 0, len(self.t0) - 1)
+        s0, v0, a0 = (np.asarray(x)[k] for x in zip(*self.state))
+        jj = np.asarray(self.jerk)[k]
+        d = t - np.asarray(self.t0)[k]
+        out[0] = s0 + v0 * d + a0 * d * d / 2 + jj * d ** 3 / 6
+        out[1] = v0 + a0 * d + jj * d * d / 2
+        out[2] = a0 + jj * d
+        return out
+
+
+class Profiled:
+    """A piecewise-linear reference moved along each segment rest to rest: `quintic`, the
+    blend 10τ³ − 15τ⁴ + 6τ⁵ over the segment's time (`move_time` each when given), or
+    `scurve`, the time-optimal jerk-limited motion under v_max, a_max, j_max (the segment
+    then takes its own time). The motion starts where the robot starts: a lead-in segment of
+    move_time (default 2 s) to the path's first point (a step: its whole motion).
+    Gives position, velocity and acceleration; `linear` is not wrapped at all (today's
+    reference, bit for bit)."""
+
+    def __init__(self, ref, profile: str, start, move_time=None, limits=None, duration=None):
+        pts = np.asarray(ref.points, dtype=float)
+        knots = np.asarray(ref.knots_t, dtype=float)
+        if move_time is not None:
+            knots = knots[0] + np.arange(len(pts)) * float(move_time)
+        lead = 2.0 if move_time is None else float(move_time)
+        s0 = np.asarray(start, dtype=float)[: pts.shape[1]]
+        if len(pts) == 1 or not np.allclose(s0, pts[0], rtol=0, atol=1e-12):
+            # from where the robot starts: a lead-in segment to the path's first point (a
+            # step: the whole motion), the path's own segments after it
+            pts = np.vstack([s0, pts])
+            span = knots[-1] - knots[0]
+            if duration is not None and len(knots) > 1 and abs(knots[-1] - duration) < 1e-9 and duration > lead:
+                # a path timed to the run (the square's lap): its segments share what the lead-in leaves
+                knots = lead + (knots - knots[0]) * ((duration - lead) / span)
+            else:
+                knots = knots + lead - knots[0]
+            knots = np.concatenate([[0.0], knots])
+        self.ref, self.profile = ref, profile
+        self.segments = []  # (t0, T, p0, dp, path or None)
+        t0 = float(knots[0])
+        for i in range(len(pts) - 1):
+            dp = pts[i + 1] - pts[i]
+            if profile == "scurve":
+                v, a, j = limits
+                D = float(np.linalg.norm(dp[:2])) or float(np.linalg.norm(dp))
+                path = _JerkPath(_double_s(D, v, a, j))
+                T = path.T
+                self.segments.append((t0, T, pts[i], dp / D if D > 0 else dp * 0, path))
+            else:
+                T = float(knots[i + 1] - knots[i])
+                self.segments.append((t0, T, pts[i], dp, None))
+            t0 += T
+        self.points = pts
+        self.knots_t = np.array([s[0] for s in self.segments] + [t0])
+        self.end = pts[-1]
+
+    def __getattr__(self, name: str):
+        if name == "ref" or name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self.ref, name)
+
+    def _all(self, t):
+        t = np.asarray(t, dtype=float)
+        k = self.points.shape[1]
+        pos = np.broadcast_to(self.points[0], t.shape + (k,)).copy()
+        vel, acc = np.zeros_like(pos), np.zeros_like(pos)
+        for t0, T, p0, dp, path in self.segments:
+            sel = t >= t0
+            if path is None:
+                s, ds, dds = _smooth((t - t0) / T) if T > 0 else (np.ones_like(t), np.zeros_like(t), np.zeros_like(t))
+                ds, dds = (ds / T, dds / T ** 2) if T > 0 else (ds, dds)
+            else:
+                s, ds, dds = path(t - t0)
+            pos = np.where(sel[..., None], p0 + s[..., None] * dp, pos)
+            vel = np.where(sel[..., None], ds[..., None] * dp, vel)
+            acc = np.where(sel[..., None], dds[..., None] * dp, acc)
+        return pos, vel, acc
+
+    def __call__(self, t):
+        pos, vel, _ = self._all(t)
+        return pos, vel
+
+    def acceleration(self, t):
+        return self._all(t)[2]
+
+
+def profiled(ref, sc):
+    """The reference of a scenario with its profile applied (linear: `ref` itself)."""
+    prof = getattr(sc, "profile", "linear")
+    if prof == "linear":
+        return ref
+    if not (hasattr(ref, "points") and hasattr(ref, "knots_t")):
+        raise ConfigError(f"--profile {prof}: the {sc.name} reference is not a path of segments (step, square, "
+                          "waypoints, timed take a profile)")
+    return Profiled(ref, prof, sc.start if sc.start is not None else np.zeros(2), sc.move_time,
+                    (sc.v_max, sc.a_max, sc.j_max), sc.duration)
+
+
+def reference_acceleration(ref, t) -> np.ndarray:
+    """q̈_d at the times t: the reference's `acceleration` where it has one, else zero (a
+    piecewise-linear path's acceleration is zero between its corners)."""
+    acc = getattr(ref, "acceleration", None)
+    if acc is not None:
+        return np.asarray(acc(t), dtype=float)
+    return np.zeros_like(np.asarray(ref(t)[1], dtype=float))
+
+
 _BUILT: list[tuple] = []  # (scenario, class, reference) of late: one build per scenario object
 
 
@@ -266,6 +508,7 @@ def make_reference(sc):
         if s is sc and c is cls:
             return obj
     obj = cls(sc.params, sc.duration) if getattr(cls, "Params", None) is not None else cls(sc.duration)
+    obj = profiled(obj, sc)
     _BUILT.append((sc, cls, obj))
     del _BUILT[:-16]
     return obj
@@ -296,6 +539,12 @@ class Lifted:
             raise ConfigError(f"the reference has {k} coordinates; this robot has {self.m}")
         rest = np.broadcast_to(self.start[k:], a.shape[:-1] + (self.m - k,))
         return np.concatenate([a, rest], axis=-1)
+
+    def acceleration(self, t):
+        acc = reference_acceleration(self.ref, t)
+        if acc.shape[-1] == self.m:
+            return acc
+        return np.concatenate([acc, np.zeros(acc.shape[:-1] + (self.m - acc.shape[-1],))], axis=-1)
 
     def __call__(self, t):
         pd, pd_dot = self.ref(t)

@@ -19,8 +19,8 @@ from typing import Any
 
 from cddr_mj.core.errors import ConfigError
 
-_BUILTIN_MODULES = {"controller": "cddr_mj.control.controllers", "reference": "cddr_mj.control.references",
-                    "plant": "cddr_mj.sim.plants"}
+_BUILTIN_MODULES = {"controller": ("cddr_mj.control.controllers", "cddr_mj.control.model_based"),
+                    "reference": ("cddr_mj.control.references",), "plant": ("cddr_mj.sim.plants",)}
 _DEFAULT_RGBA = ((0.58, 0.40, 0.74, 1.0), (0.55, 0.34, 0.29, 1.0), (0.89, 0.47, 0.76, 1.0),
                  (0.50, 0.50, 0.50, 1.0), (0.74, 0.74, 0.13, 1.0), (0.09, 0.75, 0.81, 1.0))
 
@@ -37,7 +37,8 @@ class Registry:
     def _builtins(self) -> None:
         if not self._builtins_loaded:
             self._builtins_loaded = True
-            importlib.import_module(_BUILTIN_MODULES[self.kind])
+            for module in _BUILTIN_MODULES[self.kind]:
+                importlib.import_module(module)
 
     def register(self, cls: type, *, replace: bool = False) -> type:
         """Add `cls` under `cls.name`; also usable as a class decorator."""

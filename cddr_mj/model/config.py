@@ -30,7 +30,7 @@ DEFAULT_PLANTS: tuple[str, ...] = ("kinematic", "physics")
 DEFAULT_SCENARIO = "square"
 PLANES = ("horizontal", "vertical")
 TENSION_METHODS = METHODS  # tension.py is their home
-WINCHES = ("velocity", "intvelocity")
+WINCHES = ("velocity", "intvelocity", "torque")
 INTEGRATORS = ("RK4", "implicit", "implicitfast")
 # The physics step that resolves the winch servos, as a fraction of their time constant
 # m/kv (python -m cddr_mj.bench convergence, README "Converged physics"): the servo damping
@@ -236,14 +236,21 @@ class PhysicsParams:
     t_max: float | None = option(None, "--t-max", "t_max, N: the most the distribution asks of a cable (<= "
                                  "--force-limit; default: the robot's, cddr4 50)", parse=float, metavar="T_MAX")
     tension_method: str = option("closed_form", "--tension-method", "tension distribution", choices=TENSION_METHODS)
-    winch: str = option("velocity", "--winch", "velocity servo on the cable rate, or intvelocity: the rate integrated "
-                        "into a length setpoint held by a stiffness", choices=WINCHES)
+    winch: str = option("velocity", "--winch", "velocity servo on the cable rate; intvelocity: the rate integrated "
+                        "into a length setpoint held by a stiffness; torque: a force source on the cable, its drive's "
+                        "inertia, damping and friction (the robot file's [winch]) acting, commanded in tension by a "
+                        "model-based controller or through the drive's velocity loop (gain --kv) by a rate controller",
+                        choices=WINCHES)
     winch_kp: float = option(2000.0, "--winch-kp", "intvelocity winch stiffness, N/m (when --cable-stiffness is 0)")
     cable_stiffness: float = option(0.0, "--cable-stiffness", "EA, N: elastic cables of stiffness EA/L0 "
                                     "(with --winch intvelocity; 0: the winch stiffness alone)")
-    winch_armature: float = option(0.0, "--winch-armature", "winch inertia as tendon armature J/r², kg")
-    winch_friction: float = option(0.0, "--winch-friction", "winch dry friction (tendon frictionloss), N")
-    winch_damping: float = option(0.0, "--winch-damping", "winch viscous damping b·(G/r)² as tendon damping, N s/m")
+    winch_armature: float | None = option(None, "--winch-armature", "winch inertia seen at the cable, J·(G/r)², kg, as "
+                                          "tendon armature (default: --winch torque, the robot file's [winch]; else 0)",
+                                          parse=float, metavar="KG")
+    winch_friction: float | None = option(None, "--winch-friction", "winch dry friction at the cable, c·G/r, N, as tendon "
+                                          "frictionloss (default: as --winch-armature)", parse=float, metavar="N")
+    winch_damping: float | None = option(None, "--winch-damping", "winch viscous damping at the cable, b·(G/r)², N s/m, "
+                                         "as tendon damping (default: as --winch-armature)", parse=float, metavar="NS_M")
 
     def __post_init__(self) -> None:
         for n in ("kv", "force_limit", "t_max"):
@@ -255,7 +262,8 @@ class PhysicsParams:
             raise ConfigError(f"--substeps must be a whole number >= 0, got {self.substeps!r}")
         check_choices(self)  # --tension-method, --integrator, --winch
         for n in ("winch_kp", "cable_stiffness", "winch_armature", "winch_friction", "winch_damping"):
-            check_number("--" + n.replace("_", "-"), getattr(self, n), nonnegative=True)
+            if getattr(self, n) is not None:
+                check_number("--" + n.replace("_", "-"), getattr(self, n), nonnegative=True)
         if self.cable_stiffness > 0 and self.winch != "intvelocity":
             raise ConfigError("--cable-stiffness needs --winch intvelocity: the elastic cable is the spring between "
                               "the winch's paid-out length and the cable's length")
@@ -265,8 +273,11 @@ class PhysicsParams:
     def resolve(self, robot: RobotConfig) -> "Physics":
         """These parameters on `robot`, the robot's own values where they are None."""
         rob = load_robot(robot.name)
+        # the drive's inertia, damping and friction act on torque winches; a velocity servo is
+        # the ideal one of earlier versions unless they are given
+        drive = rob.drive if self.winch == "torque" else (0.0, 0.0, 0.0)
         own = {"kv": rob.kv if rob.kv is not None else 100.0, "force_limit": rob.t_max, "pretension": rob.t_min,
-               "t_max": rob.t_max}
+               "t_max": rob.t_max, "winch_armature": drive[0], "winch_damping": drive[1], "winch_friction": drive[2]}
         vals = {f.name: getattr(self, f.name) for f in fields(self)}
         vals.update({k: v for k, v in own.items() if vals[k] is None})
         return Physics(robot=robot, **vals)
@@ -398,6 +409,14 @@ class ScenarioConfig:
     disturbances: tuple | None = option(None, "--disturbance", "a push on the effector, T0,DURATION,FX,FY in s, s, N, N "
                                         "(repeatable; plants with forces)", parse=disturbance, metavar="T0,DUR,FX,FY",
                                         repeat=True)
+    profile: str = option("linear", "--profile", "how step, square, waypoints and timed move along each segment: "
+                          "linear (constant speed, today's references), quintic (rest to rest, 10τ³ − 15τ⁴ + 6τ⁵), "
+                          "scurve (time-optimal under --v-max --a-max --j-max)", choices=("linear", "quintic", "scurve"))
+    move_time: float | None = option(None, "--move-time", "quintic: seconds per segment (default: the segment's own "
+                                     "time; a step's 2 s)", parse=float, metavar="S")
+    v_max: float = option(0.1, "--v-max", "scurve: the largest speed along the path, m/s")
+    a_max: float = option(0.5, "--a-max", "scurve: the largest acceleration, m/s²")
+    j_max: float = option(5.0, "--j-max", "scurve: the largest jerk, m/s³")
     sensor_noise: float = option(0.0, "--sensor-noise", "std of the measured position, m (seeded by --seed)")
     delay: int = option(0, "--delay", "measurement delay, whole samples")
     seed: int = option(0, "--seed", "seed of the sensor noise")
@@ -410,6 +429,13 @@ class ScenarioConfig:
             for v in self.start:
                 check_number("start", v)
             object.__setattr__(self, "start", tuple(float(v) for v in self.start))
+        check_choices(self)  # --profile
+        if self.move_time is not None:
+            check_number("--move-time", self.move_time, positive=True)
+            if self.profile != "quintic":
+                raise ConfigError("--move-time is the quintic profile's; add --profile quintic or drop it")
+        for n in ("v_max", "a_max", "j_max"):
+            check_number("--" + n.replace("_", "-"), getattr(self, n), positive=True)
         check_number("--sensor-noise", self.sensor_noise, nonnegative=True)
         if isinstance(self.delay, bool) or not isinstance(self.delay, int) or self.delay < 0:
             raise ConfigError(f"--delay must be a whole number of samples >= 0, got {self.delay!r}")
@@ -509,6 +535,8 @@ def robot_reference_defaults(robot: str, reference: str) -> dict:
         return {"target": tuple(float(v) for v in home + (0.25 * half[0], -0.25 * half[1]))}
     if reference == "square":
         return {"side": float(0.5 * min(half)), "center": tuple(float(v) for v in home)}
+    if reference == "circle":
+        return {"radius": float(0.25 * min(half)), "center": tuple(float(v) for v in home)}
     return {}
 
 
@@ -555,6 +583,17 @@ class RunConfig:
         # `physics` reads it, so the outputs and the environment's step pay no robot-file lookup
         prm = next((v for v in self.plant_params.values() if isinstance(v, PhysicsParams)), None)
         object.__setattr__(self, "_physics", (prm or PhysicsParams()).resolve(self.robot))
+        for c in cn:  # a controller that commands tensions needs winches that take them
+            if getattr(registry.controllers.get(c), "output", "velocity") != "tensions":
+                continue
+            for p in pn:
+                pp = self.plant_params[p]
+                if not isinstance(pp, PhysicsParams):
+                    raise ConfigError(f"controller {c} commands cable tensions; the {p} plant takes cable rates: "
+                                      "choose --plant physics --winch torque")
+                if pp.winch != "torque":
+                    raise ConfigError(f"controller {c} commands cable tensions; --winch {pp.winch} winches take cable "
+                                      "rates: add --winch torque")
         steps = self.timing.ts / self.robot.timestep
         if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
             raise ConfigError(

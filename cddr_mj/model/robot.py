@@ -38,7 +38,9 @@ WRENCH_ROWS = {"planar_point": (0, 1), "planar_rigid": (0, 1, 5), "spatial_point
          "spatial_rigid": (0, 1, 2, 3, 4, 5)}
 DEFAULT_ROBOT = "cddr4"
 ROBOT_KEYS = {"name", "source", "motion", "mass", "inertia", "gravity", "t_min", "t_max", "kv", "home", "bounds",
-              "cables", "scenarios"}
+              "cables", "scenarios", "winch"}
+# a robot file's [winch] table: one drive, applied to every cable (motor-side values)
+WINCH_KEYS = ("inertia", "gear", "radius", "viscous", "coulomb")  # kg m², motor turns per drum turn, m, N m s/rad, N m
 
 
 def models_dir() -> Path:
@@ -92,6 +94,7 @@ class Robot:
     bounds_given: bool = False  # the file states its bounds (else: the anchors' box, see default_bounds)
     source: str = ""
     path: str = ""
+    winch: tuple = ()  # the [winch] table: (inertia, gear, radius, viscous, coulomb), or () for none
 
     def __post_init__(self):
         if self.motion not in MOTIONS:
@@ -142,6 +145,16 @@ class Robot:
     @property
     def _point2(self) -> bool:  # planar point masses use kinematics.py, the paper's own equations
         return self.motion == "planar_point"
+
+    @property
+    def drive(self) -> tuple[float, float, float]:
+        """The [winch] table seen at the cable: (reflected inertia J (G/r)² kg, viscous
+        damping b (G/r)² N s/m, dry friction c G/r N); zeros without a table."""
+        if not self.winch:
+            return (0.0, 0.0, 0.0)
+        inertia, gear, radius, viscous, coulomb = self.winch
+        k = gear / radius
+        return (inertia * k * k, viscous * k * k, coulomb * k)
 
     @property
     def effective_mass(self) -> float:
@@ -426,13 +439,29 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
         bounds = default_bounds(A, npos)
     if not all(a < b for a, b in zip(*bounds)):
         raise ConfigError(f"{where}: bounds must have lo < hi in every coordinate")
+    winch = ()
+    if "winch" in d:
+        wt = d["winch"]
+        if not isinstance(wt, dict):
+            raise ConfigError(f"{where}: winch is a table ({', '.join(WINCH_KEYS)})")
+        bad = sorted(set(wt) - set(WINCH_KEYS))
+        if bad:
+            raise ConfigError(f"{where}: winch has no key {bad[0]!r}; it has {', '.join(WINCH_KEYS)}")
+        for k in ("inertia", "gear", "radius"):
+            if k not in wt:
+                raise ConfigError(f"{where}: winch needs {k} (inertia kg m², gear, radius m; viscous and coulomb "
+                                  "are optional)")
+            check_number(f"{where}: winch {k}", wt[k], positive=True)
+        for k in ("viscous", "coulomb"):
+            check_number(f"{where}: winch {k}", wt.get(k, 0.0), nonnegative=True)
+        winch = tuple(float(wt.get(k, 0.0)) for k in WINCH_KEYS)
     scen = d.get("scenarios", {})
     if not isinstance(scen, dict) or not all(isinstance(v, dict) for v in scen.values()):
         raise ConfigError(f"{where}: [scenarios.NAME] tables hold a reference's parameters")
     rob = Robot(name=str(d.get("name", name)), motion=motion, mass=float(mass), anchors=tuple(anchors),
                 attachments=tuple(attach), inertia=inertia, gravity=gravity, t_min=float(t_min), t_max=float(t_max),
                 kv=None if kv is None else float(kv), home=home, bounds=bounds, scenarios=scen, bounds_given="bounds" in d,
-                source=str(d.get("source", "")), path=path)
+                source=str(d.get("source", "")), path=path, winch=winch)
     msg = rob.bounds_error(rob.home)
     if msg:
         raise ConfigError(f"{where}: home: {msg.replace('pose', 'the home pose', 1)}")

@@ -281,6 +281,21 @@ class PhysicsPlant(Plant, _Grid):
         self._control_spec = int(mujoco.mjtState.mjSTATE_CTRL)
         self._force = self.model.sensor("force_1").adr[0]
         self._out = np.zeros((self.size, 2 * self.m + n))  # pose (m), twist (m), force (n)
+        self.tension_input = False  # torque winches commanded in tension (set_input), else in rate
+
+    def set_input(self, kind: str) -> None:
+        """What the controller commands: "rates" (the default: every winch kind; torque winches
+        through their drive's velocity loop, gain kv) or "tensions" (torque winches only: each
+        winch pulls the commanded tension, within [0, force limit], its drive's inertia and
+        friction acting). Called before reset."""
+        if kind == "rates":
+            return
+        if kind != "tensions" or self.robot.winch != "torque":
+            raise PlantError(f"a controller that commands {kind} needs --winch torque on the physics plant "
+                             f"(this one has --winch {self.robot.winch})")
+        self.tension_input = True
+        self.model.actuator_gainprm[:, 0] = 1.0  # force = ctrl, clamped to [-F, 0]: a pull
+        self.model.actuator_biasprm[:, :3] = 0.0
 
     def _warnings(self) -> list[str]:
         if not self.data.warning.number.any():
@@ -362,7 +377,11 @@ class PhysicsPlant(Plant, _Grid):
         tension feed-forward (t_des: given by a batch, else computed here) and the pushes;
         also moves intvelocity setpoints in the state."""
         k, s, n = self.k, self.steps, self.n
-        if self.taut:
+        if self.tension_input:  # `ldot` is the commanded pulls
+            pull = np.clip(np.asarray(ldot, dtype=float), 0.0, self.robot.force_limit)
+            self._setpoints[k] = pull
+            self._ctrl[0, :, :n] = -pull
+        elif self.taut:
             if t_des is None:
                 t_des = self.tension_setpoint(self._out[k * s, : self.m])
             self._setpoints[k] = t_des
@@ -424,9 +443,11 @@ class PhysicsPlant(Plant, _Grid):
         t_des: list = [None] * len(plants)
         same: dict = {}
         for i, pl in enumerate(plants):
-            if pl.taut and pl.robot.tension_method == "closed_form":  # per plant: scalar or lean code
+            if pl.tension_input or not pl.taut:  # commanded tensions, or no feed-forward
+                continue
+            if pl.robot.tension_method == "closed_form":  # per plant: scalar or lean code
                 t_des[i] = pl.tension_setpoint(pl._out[pl.k * pl.steps, : pl.m])
-            elif pl.taut:
+            else:
                 same.setdefault((pl.robot.tension_method, pl.m, pl.n), []).append(i)
         for (method, _, _), idx in same.items():
             ps = [plants[i] for i in idx]
@@ -474,7 +495,7 @@ class PhysicsPlant(Plant, _Grid):
     def observe(self):
         row = self._out[self.k * self.steps]
         m = self.m
-        return {"lengths": self.geo.lengths(row[0:m]), "tensions": 0.0 - row[2 * m :]}
+        return {"lengths": self.geo.lengths(row[0:m]), "tensions": 0.0 - row[2 * m :], "velocity": row[m : 2 * m].copy()}
 
     def held(self) -> dict:
         """The last sample period on the dense grid: position (steps + 1, m) and tension

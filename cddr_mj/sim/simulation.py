@@ -4,6 +4,7 @@ pose. The controller owns its state (∫e among it); the loop owns time and the 
 
 from __future__ import annotations
 
+import dataclasses
 import zlib
 from typing import Callable
 
@@ -14,7 +15,7 @@ from cddr_mj.control.controllers import Observation, make_controller
 from cddr_mj.model.kinematics import cable_lengths, cable_rates
 from cddr_mj.sim.plants import PlantError, make_plant
 from cddr_mj.model.record import RunRecord
-from cddr_mj.control.references import make_reference, run_reference
+from cddr_mj.control.references import make_reference, reference_acceleration, run_reference
 from cddr_mj.core.registry import controllers as controller_registry, ideal_plant, plants as plant_registry
 from cddr_mj.core.lazy import integrate
 
@@ -83,6 +84,9 @@ class _Run:
         self.t = np.arange(n) * ts
         pd, pd_dot = ref(self.t)
         self.pd, self.pd_dot = np.asarray(pd, dtype=float), np.asarray(pd_dot, dtype=float)
+        self.pd_ddot = reference_acceleration(ref, self.t)
+        phys = cfg.physics
+        self.drive = (float(phys.winch_armature), float(phys.winch_damping), float(phys.winch_friction))
         self.rec = {k: np.zeros((n, m)) for k in ("position", "error", "command")}
         self.rec["integral"] = np.full((n, m), np.nan)
         self.rates_cmd = np.zeros((n, nc))
@@ -105,12 +109,26 @@ class _Run:
         return Observation(k=k, t=float(self.t[k]), ts=self.cfg.timing.ts, position=seen, reference=self.pd[k],
                            reference_rate=self.pd_dot[k], error=e, anchors=self.anchors,
                            lengths=extra.get("lengths"), tensions=extra.get("tensions"), coords=geo.coords,
-                           n_cables=geo.n)
+                           n_cables=geo.n, velocity=extra.get("velocity"), reference_acceleration=self.pd_ddot[k],
+                           robot=geo, drive=self.drive)
 
-    def command(self, k: int, seen, out, cable_out: bool, integral) -> np.ndarray:
-        """Record sample k (the command `out` of the controller) and return the cable rates to hold."""
+    def command(self, k: int, seen, out, cable_out: bool, integral, tensions_out: bool = False) -> np.ndarray:
+        """Record sample k (the command `out` of the controller) and return what the plant
+        holds: the cable rates, or (a tension controller) the tensions, its `command` the
+        wrench W·t they exert at the measured pose."""
         geo = self.geo
         out = np.asarray(out, dtype=float)
+        if tensions_out:
+            if out.shape != (geo.n,):
+                raise PlantError(f"controller returned shape {out.shape}, expected {(geo.n,)} tensions")
+            if not np.isfinite(out).all():
+                raise PlantError(f"controller output is not finite at t={self.t[k]:.3f} s")
+            rec = self.rec
+            rec["position"][k], rec["command"][k] = self.p, geo.structure_matrix(seen) @ out
+            rec["error"][k] = geo.pose_error(self.pd[k], self.p)
+            if integral is not None:
+                rec["integral"][k] = integral
+            return out
         want = (geo.n,) if cable_out else (geo.m,)
         if out.shape != want:
             raise PlantError(f"controller returned shape {out.shape}, expected {want}")
@@ -138,12 +156,17 @@ class _Run:
             position_dense=dense["position"], reference_dense=np.asarray(self.ref(t_dense)[0], dtype=float),
             lengths_dense=dense["lengths"], rates_dense=dense["rates"], tension_dense=dense.get("tension"),
             t_min=float(dense.get("t_min", 0.0)), t_max=float(dense.get("t_max", 0.0)),
-            infeasible_samples=int(dense.get("infeasible_samples", 0)),
+            infeasible_samples=int(dense.get("infeasible_samples", 0)) + getattr(self, "controller_infeasible", 0),
             tension_setpoint=dense.get("tension_setpoint"),
             disturbances=tuple(cfg.scenario.disturbances) if dense.get("tension") is not None else (),
             measured=self.measured if self.sensing else None, coords=geo.coords, motion=geo.motion,
             **self.rec,
         )
+
+
+def _no_tensions(pname: str):
+    raise PlantError(f"the {pname} plant takes cable rates, not tensions: a tension controller needs --plant physics "
+                     "--winch torque")
 
 
 class _GroupFault(Exception):
@@ -181,6 +204,7 @@ def simulate_many(
     if not cfgs:
         return []
     cname, pname = controller_registry.resolve(controller), plant_registry.resolve(plant)
+    cfgs = [at_own_period(c, cname) for c in cfgs]
     c0 = cfgs[0]
     ts, n = c0.timing.ts, c0.n_samples
     for c in cfgs[1:]:
@@ -193,6 +217,15 @@ def simulate_many(
         return [_loop([c], cname, pname, progress, [r])[0] for c, r in zip(cfgs, refs)]
 
 
+def at_own_period(cfg: RunConfig, cname: str) -> RunConfig:
+    """The config a controller runs with: at its own sample period where its Params has a
+    `sample_period` (the model-based controllers: 1 ms), else the run's --ts."""
+    period = getattr(cfg.controller_params.get(cname), "sample_period", None)
+    if period is None or period == cfg.timing.ts:
+        return cfg
+    return dataclasses.replace(cfg, timing=dataclasses.replace(cfg.timing, ts=float(period)))
+
+
 def _loop(cfgs, cname, pname, progress, refs):
     n = cfgs[0].n_samples
     runs = []
@@ -200,6 +233,13 @@ def _loop(cfgs, cname, pname, progress, refs):
         runs.append(_Run(c, cname, pname, r))
     cls = controller_registry.get(cname)
     cable_out = getattr(cls, "output", "velocity") == "cable_rates"
+    tensions_out = getattr(cls, "output", "velocity") == "tensions"
+    if tensions_out:
+        for b, r in enumerate(runs):
+            try:
+                r.plant.set_input("tensions") if hasattr(r.plant, "set_input") else _no_tensions(pname)
+            except PlantError as exc:
+                raise SimulationError(f"{cname} on the {pname} plant: {exc}") from None
     # the controllers: one object per group of runs with equal parameters where the class is
     # batched, else one per run
     groups: dict = {}
@@ -207,6 +247,8 @@ def _loop(cfgs, cname, pname, progress, refs):
         # equal parameters and an equal robot as the controller knows it (its observation's anchors)
         key = ((repr(c.controller_params[cname]), c.robot.name, c.robot.anchors)
                if getattr(cls, "batched", False) and len(cfgs) > 1 else b)
+        if tensions_out and key != b:  # a model-based controller knows the robot's mass and drive too
+            key = (*key, c.robot.mass, runs[b].drive)
         groups.setdefault(key, []).append(b)
     ctrls = [(idx, make_controller(cname, cfgs[idx[0]].controller_params[cname])) for idx in groups.values()]
     hold_many = getattr(type(runs[0].plant), "hold_many", None) if len(runs) > 1 else None
@@ -232,7 +274,8 @@ def _loop(cfgs, cname, pname, progress, refs):
                         if k == 0:
                             call(obj.reset, obs)
                         out = call(obj.step, obs)
-                        ldots[b] = run.command(k, seen, out, cable_out, getattr(obj, "last_integral", None))
+                        ldots[b] = run.command(k, seen, out, cable_out, getattr(obj, "last_integral", None),
+                                               tensions_out)
                     except _STOPS as exc:
                         stop(b, exc)
                     continue
@@ -246,11 +289,16 @@ def _loop(cfgs, cname, pname, progress, refs):
                             runs[b].seen = runs[b].sense(k)
                     seen = np.array([runs[b].seen[0] for b in idx])
                     r0 = runs[idx[0]]
+                    extras = [runs[b].observe() if runs[b].observe is not None else {} for b in idx]
+                    vel = [x.get("velocity") for x in extras]
                     obs = Observation(k=k, t=float(r0.t[k]), ts=r0.cfg.timing.ts, position=seen,
                                       reference=np.array([runs[b].pd[k] for b in idx]),
                                       reference_rate=np.array([runs[b].pd_dot[k] for b in idx]),
                                       error=np.array([runs[b].seen[1] for b in idx]), anchors=r0.anchors,
-                                      coords=r0.geo.coords, n_cables=r0.geo.n)
+                                      coords=r0.geo.coords, n_cables=r0.geo.n,
+                                      velocity=None if any(v is None for v in vel) else np.array(vel),
+                                      reference_acceleration=np.array([runs[b].pd_ddot[k] for b in idx]),
+                                      robot=r0.geo, drive=r0.drive)
                     if k == 0:
                         call(obj.reset, obs)
                     out = np.asarray(call(obj.step, obs), dtype=float)
@@ -263,7 +311,8 @@ def _loop(cfgs, cname, pname, progress, refs):
                     if runs[b].error is not None:
                         continue
                     try:
-                        ldots[b] = runs[b].command(k, seen[j], out[j], cable_out, None if used is None else used[j])
+                        ldots[b] = runs[b].command(k, seen[j], out[j], cable_out, None if used is None else used[j],
+                                                   tensions_out)
                     except _STOPS as exc:
                         stop(b, exc)
             held = [b for b in live if b in ldots]
@@ -288,6 +337,11 @@ def _loop(cfgs, cname, pname, progress, refs):
                 break
     finally:
         np.seterr(**err)
+    for idx, obj in ctrls:  # a tension controller's own count of samples with no distribution
+        counts = getattr(obj, "infeasible_counts", None)
+        if counts is not None:
+            for b, c in zip(idx, counts(len(idx))):
+                runs[b].controller_infeasible = int(c)
     return [r.error if r.error is not None else r.record(cname, pname) for r in runs]
 
 

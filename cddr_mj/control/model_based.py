@@ -1,0 +1,259 @@
+"""Model-based controllers: they command the cable tensions (`output = "tensions"`), for
+torque-driven winches (`--winch torque`), from the robot's dynamics (model.dynamics) and a
+tension distribution (model.tension), at their own sample period (1 ms by default).
+
+- `ctc`: computed torque in task space, q̈_cmd = q̈_d + Kd ė + Kp e, w = M̂ q̈_cmd + ĥ;
+- `pdg`: PD with gravity compensation, w = M̂ (ωn² e + 2ζωn ė) + ĝ: its gains are a natural
+  frequency and a damping ratio, scaled by the platform's mass matrix, so one setting suits
+  a 0.1 kg point mass and a 25 kg rigid body alike (raw N/m gains do not: what is stiff for
+  the one is unstable or sluggish for the other);
+- `lqr`: a discrete LQR of the dynamics linearised at the pose, x = (q − q_d, ẋ − ẋ_d),
+  input the wrench w (B = B₀ M̂⁻¹); R weighs M̂⁻¹w, so the optimal gain is K_w = M̂ K_a with
+  K_a that of the double integrator, the same at every pose (scipy's solve_discrete_are).
+
+Each then distributes w over the cables within [t_min, t_max] (its `tension_method`) and
+compensates the drive it believes (reflected inertia and viscous damping): the motor pull is
+τ = t − Â l̈_cmd − D̂ l̇. Where no distribution exists it holds the last feasible tensions and
+counts the sample (`infeasible_samples` in its metrics). The model it believes can differ
+from the plant: `mass_scale`, `inertia_scale`, `winch_inertia_scale` (and the plant's anchor
+offsets, which no controller knows). With ė and q̈_d, an angular part is the world-frame ω
+(a rotation vector's rate turned into ω by J_l(r)); the reference's angular acceleration is
+J_l(r_d) r̈_d, without the J̇_l ṙ_d term (second order in the rotation's rate)."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from cddr_mj.control.controllers import Controller
+from cddr_mj.core.errors import ConfigError, check_number
+from cddr_mj.core.lazy import linalg
+from cddr_mj.core.registry import controllers
+from cddr_mj.model import dynamics
+from cddr_mj.model.config import check_choices, option
+from cddr_mj.model.robot import skew
+from cddr_mj.model.tension import METHODS, distribute
+
+
+def _gain(name: str, v):
+    vals = v if isinstance(v, (tuple, list)) else (v,)
+    for x in vals:
+        check_number(name, x, nonnegative=True)
+    return tuple(float(x) for x in vals) if isinstance(v, (tuple, list)) else float(v)
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """What a model-based controller believes and how it distributes the tensions."""
+
+    mass_scale: float = 1.0  # the model's mass over the robot's
+    inertia_scale: float = 1.0  # the model's inertia over the robot's
+    winch_inertia_scale: float = 1.0  # the model's drive inertia and damping over the plant's
+    tension_method: str = option("closed_form", None, "tension distribution", choices=METHODS)
+    t_min: float | None = None  # N (None: the run's band)
+    t_max: float | None = None
+    sample_period: float = 0.001  # s: model-based control runs at 1 ms, not the paper's 0.1 s
+    predict: bool = True  # distribute with W half a sample ahead (the hold's mean), else W at the sample
+
+    def __post_init__(self):
+        for n in ("mass_scale", "inertia_scale", "sample_period"):
+            check_number(n, getattr(self, n), positive=True)
+        check_number("winch_inertia_scale", self.winch_inertia_scale, nonnegative=True)
+        for n in ("t_min", "t_max"):
+            if getattr(self, n) is not None:
+                check_number(n, getattr(self, n), nonnegative=True)
+        check_choices(self)
+
+
+def rotvec_omega(r, rdot) -> np.ndarray:
+    """ω = J_l(r) ṙ, the world-frame angular velocity of a rotation vector's rate (the inverse
+    of robot.rotvec_rate): J_l = I + (1 − cos θ)/θ² [r]× + (θ − sin θ)/θ³ [r]×²."""
+    r, rdot = np.asarray(r, dtype=float), np.asarray(rdot, dtype=float)
+    th = np.linalg.norm(r, axis=-1)[..., None, None]
+    small = th < 1e-6
+    ts = np.where(small, 1.0, th)
+    a = np.where(small, 0.5 - th ** 2 / 24, (1 - np.cos(ts)) / ts ** 2)
+    b = np.where(small, 1.0 / 6 - th ** 2 / 120, (ts - np.sin(ts)) / ts ** 3)
+    K = skew(r)
+    J = np.eye(3) + a * K + b * (K @ K)
+    return np.einsum("...ij,...j->...i", J, rdot)
+
+
+class ModelBased(Controller):
+    """The shared part: the believed robot and drive, the reference's twist and its rate,
+    the tension distribution with its hold, the drive compensation."""
+
+    output = "tensions"
+    batched = True
+
+    def __init__(self, params):
+        self.params = params
+        self.infeasible = 0
+        self._last = None
+        self._model_of = None
+
+    def reset(self, obs):
+        self.infeasible = 0
+        self._last = None
+
+    def model(self, robot):
+        """The robot the controller believes (cached per robot object)."""
+        if self._model_of is not robot:
+            p = self.params
+            self._model = dataclasses.replace(robot, mass=robot.mass * p.mass_scale,
+                                              inertia=tuple(i * p.inertia_scale for i in robot.inertia))
+            self._model_of = robot
+        return self._model
+
+    def _reference_twist(self, geo, obs):
+        vd = np.array(obs.reference_rate, dtype=float)
+        ad = np.array(obs.reference_acceleration if obs.reference_acceleration is not None else np.zeros_like(vd),
+                      dtype=float)
+        if geo.motion == "spatial_rigid":
+            rd = np.asarray(obs.reference, dtype=float)[..., 3:6]
+            vd[..., 3:6] = rotvec_omega(rd, vd[..., 3:6])
+            ad[..., 3:6] = rotvec_omega(rd, ad[..., 3:6])
+        return vd, ad
+
+    def _state(self, obs):
+        if obs.velocity is None:
+            raise ConfigError(f"{self.name} needs the measured velocity: run it on the physics plant (--plant physics "
+                              "--winch torque)")
+        geo = self.model(obs.robot)
+        q, v = np.asarray(obs.position, dtype=float), np.asarray(obs.velocity, dtype=float)
+        vd, ad = self._reference_twist(geo, obs)
+        return geo, q, v, np.asarray(obs.error, dtype=float), vd - v, vd, ad
+
+    def tensions(self, obs, geo, q, v, w, acc):
+        """Distribute w within the band, hold the last feasible tensions where none exists,
+        and compensate the believed drive for the commanded motion `acc`."""
+        p = self.params
+        lo = geo.t_min if p.t_min is None else p.t_min
+        hi = geo.t_max if p.t_max is None else p.t_max
+        # the tensions are held for one sample while the cables turn: they are distributed with
+        # the structure matrix of the pose half a sample ahead (q + ½ Ts ẋ, to first order)
+        ts = float(getattr(obs, "ts", 0.0))
+        ahead = q + 0.5 * ts * geo.pose_rate(q, v) if p.predict else q
+        d = distribute(geo.structure_matrix(ahead), w, lo, hi, p.tension_method)
+        t = np.asarray(d.t, dtype=float)
+        ok = np.asarray(d.feasible, dtype=bool) & np.all(np.isfinite(t), axis=-1)
+        if not np.all(ok):
+            self.infeasible = self.infeasible + (~ok).astype(int)  # per run of a batch
+            last = self._last if self._last is not None else np.clip(np.nan_to_num(t, nan=lo), lo, hi)
+            t = np.where(ok[..., None], t, last)
+        self._last = t
+        A, D, _ = (x * s for x, s in zip(obs.drive, (p.winch_inertia_scale, p.winch_inertia_scale, 1.0)))
+        if A or D:
+            ldot = geo.cable_rates(q, v)
+            lddot = dynamics.cable_accelerations(geo, q, v, acc)
+            t = t - A * lddot - D * ldot
+        return t
+
+    def infeasible_counts(self, rows: int) -> np.ndarray:
+        """Per run of the batch (rows of the observation): the samples it held the last
+        feasible tensions (the record's infeasible_samples)."""
+        return np.broadcast_to(np.asarray(self.infeasible), (rows,)).astype(int)
+
+
+@dataclass(frozen=True)
+class CTCParams(ModelParams):
+    kp: float | tuple = 400.0  # 1/s², per coordinate (a number: every coordinate)
+    kd: float | tuple = 40.0  # 1/s
+
+    def __post_init__(self):
+        super().__post_init__()
+        object.__setattr__(self, "kp", _gain("kp", self.kp))
+        object.__setattr__(self, "kd", _gain("kd", self.kd))
+
+
+@controllers.register
+class CTC(ModelBased):
+    """Computed torque in task space."""
+
+    name = "ctc"
+    label = "CTC"
+    color = (0.09, 0.75, 0.81, 1.0)
+    Params = CTCParams
+    tunable = {"kp": (1.0, 4000.0), "kd": (0.1, 400.0)}
+
+    def step(self, obs):
+        geo, q, v, e, edot, vd, ad = self._state(obs)
+        p = self.params
+        acc = ad + np.asarray(p.kd) * edot + np.asarray(p.kp) * e
+        w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + dynamics.bias(geo, q, v)
+        return self.tensions(obs, geo, q, v, w, acc)
+
+
+@dataclass(frozen=True)
+class PDGParams(ModelParams):
+    wn: float = 20.0  # rad/s: the closed loop's natural frequency, Kp = M̂ ωn²
+    zeta: float = 1.0  # damping ratio, Kd = 2 ζ ωn M̂
+
+    def __post_init__(self):
+        super().__post_init__()
+        check_number("wn", self.wn, positive=True)
+        check_number("zeta", self.zeta, nonnegative=True)
+
+
+@controllers.register
+class PDG(ModelBased):
+    """PD with gravity compensation, its gains scaled by the mass matrix."""
+
+    name = "pdg"
+    label = "PD+G"
+    color = (0.74, 0.74, 0.13, 1.0)
+    Params = PDGParams
+    tunable = {"wn": (1.0, 100.0), "zeta": (0.1, 3.0)}
+
+    def step(self, obs):
+        geo, q, v, e, edot, vd, ad = self._state(obs)
+        p = self.params
+        acc = p.wn ** 2 * e + 2 * p.zeta * p.wn * edot
+        g = dynamics.bias(geo, q, np.zeros_like(v))  # −(gravity's wrench): what holds the platform still
+        w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + g
+        return self.tensions(obs, geo, q, v, w, acc)
+
+
+@dataclass(frozen=True)
+class LQRParams(ModelParams):
+    q_pos: float = 1.6e5  # weight of the pose error (per coordinate, 1/m² or 1/rad²)
+    q_vel: float = 800.0  # weight of the velocity error
+    r: float = 1.0  # weight of M̂⁻¹ w, the acceleration the wrench gives
+    # with these, the continuous-time limit is Kp 400, Kd 40 (ctc's defaults)
+
+    def __post_init__(self):
+        super().__post_init__()
+        for n in ("q_pos", "q_vel", "r"):
+            check_number(n, getattr(self, n), positive=True)
+
+
+@controllers.register
+class LQR(ModelBased):
+    """A discrete LQR on the dynamics linearised at the pose (see the module)."""
+
+    name = "lqr"
+    label = "LQR"
+    color = (0.50, 0.50, 0.50, 1.0)
+    Params = LQRParams
+    tunable = {"q_pos": (1e2, 1e7), "q_vel": (1.0, 1e5)}
+
+    def gains(self, ts: float) -> np.ndarray:
+        """(k_pos, k_vel) of the double integrator's discrete LQR at the sample period `ts`."""
+        p = self.params
+        A = np.array([[1.0, ts], [0.0, 1.0]])
+        B = np.array([[ts * ts / 2], [ts]])
+        Q, R = np.diag([p.q_pos, p.q_vel]), np.array([[p.r]])
+        P = linalg.solve_discrete_are(A, B, Q, R)
+        return (np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A))[0]
+
+    def reset(self, obs):
+        super().reset(obs)
+        self.k = self.gains(obs.ts)
+
+    def step(self, obs):
+        geo, q, v, e, edot, vd, ad = self._state(obs)
+        acc = ad + self.k[0] * e + self.k[1] * edot  # −K x with x = (q − q_d, ẋ − ẋ_d)
+        w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + dynamics.bias(geo, q, v)
+        return self.tensions(obs, geo, q, v, w, acc)
