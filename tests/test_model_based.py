@@ -1,0 +1,181 @@
+"""Model-based control on torque winches: computed torque follows a quintic step of every
+library robot to a fraction of a millimetre; a 20 % mass error leaves the steady error the
+closed loop predicts; the refusals; PI through the drive's velocity loop; the profiles and
+the circle by their derivatives; the LQR gains' continuous limit; batches equal to runs alone."""
+
+import numpy as np
+import pytest
+
+import cddr_mj
+from cddr_mj.control.model_based import LQR, LQRParams, rotvec_omega
+from cddr_mj.control.references import reference_acceleration, run_reference
+from cddr_mj.core.errors import ConfigError
+from cddr_mj.model.robot import library, rotvec_rate
+from cddr_mj.sim.simulation import simulate, simulate_many
+
+TORQUE = dict(plants=("physics",), winch="torque", video=False, figures=False)
+NO_DRIVE = dict(winch_armature=0.0, winch_damping=0.0, winch_friction=0.0)
+
+
+@pytest.mark.parametrize("robot", library())
+def test_ctc_follows_a_quintic_step_of_every_robot_with_taut_cables(robot):
+    """An exact model and no winch inertia: within 0.05 mm RMS and 0.1 mrad RMS per
+    coordinate over a 2 s quintic step and 0.5 s of holding, every cable above t_min."""
+    cfg = cddr_mj.config("step", robot=robot, profile="quintic", duration=2.5, controllers=("ctc",), **TORQUE,
+                         **NO_DRIVE)
+    r = simulate(cfg, "ctc", "physics")
+    assert r.ts == 0.001 and len(r.t) == 2500  # its own sample period
+    err = cfg.robot.geometry.pose_error(r.reference_dense, r.position_dense)
+    rms = np.sqrt(np.mean(err ** 2, axis=0))
+    geo = cfg.robot.geometry
+    assert np.all(rms[: geo.npos] < 0.05e-3), rms
+    assert np.all(rms[geo.npos:] < 0.1e-3), rms
+    moved = np.abs(r.reference_dense[-1] - r.reference_dense[0])
+    assert moved[:2].max() > 0.01  # the step moved
+    assert r.tension_dense[1:].min() >= cfg.physics.pretension - 1e-6 and r.infeasible_samples == 0
+
+
+def test_a_20_percent_mass_error_leaves_the_predicted_steady_error():
+    """The model's mass 1.2 m: at rest 1.2 m kp e = 0.2 m g, so e = 0.2 g / (1.2 kp) along
+    gravity (suspended4: −z, 4.09 mm with kp 400), the other coordinates ~0."""
+    cfg = cddr_mj.config("step", robot="suspended4", profile="quintic", duration=4.0, controllers=("ctc",), **TORQUE,
+                         **NO_DRIVE, params={"ctc": {"mass_scale": 1.2}})
+    r = simulate(cfg, "ctc", "physics")
+    e = r.reference_dense[-1] - r.position_dense[-1]
+    want = 0.2 * -9.81 / (1.2 * 400.0)
+    assert e[2] == pytest.approx(want, rel=0.01) and abs(e[0]) < 1e-5 and abs(e[1]) < 1e-5
+
+
+@pytest.mark.parametrize("kw, words", [
+    (dict(plants=("kinematic",)), "the kinematic plant takes cable rates: choose --plant physics --winch torque"),
+    (dict(plants=("physics",)), "--winch velocity winches take cable rates: add --winch torque"),
+    (dict(plants=("physics",), winch="intvelocity"), "--winch intvelocity winches take cable rates"),
+])
+def test_a_tension_controller_on_rate_winches_is_refused_in_one_line(kw, words, tmp_path, capsys):
+    with pytest.raises(ConfigError, match=words.replace("(", r"\(").replace(")", r"\)")):
+        cddr_mj.config("step", controllers=("pi", "ctc"), **kw)
+    from cddr_mj.cli.run import main
+
+    argv = ["step", "--controllers", "pi,ctc", "--plant", kw["plants"][0], "--no-video", "--out", str(tmp_path)]
+    if "winch" in kw:
+        argv += ["--winch", kw["winch"]]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert words in err and len(err.splitlines()) == 1
+
+
+def test_pi_runs_through_the_drive_s_velocity_loop_with_its_inertia_acting():
+    """The paper's PI on torque winches: the drive's velocity loop (gain kv) with the drive's
+    inertia and friction; without a drive it is the velocity servo, bit for bit."""
+    base = dict(robot="kntu", duration=3.0, profile="quintic", controllers=("pi",), plants=("physics",), video=False,
+                figures=False)
+    servo = simulate(cddr_mj.config("step", **base), "pi", "physics")
+    bare = simulate(cddr_mj.config("step", winch="torque", **NO_DRIVE, **base), "pi", "physics")
+    np.testing.assert_array_equal(bare.position_dense, servo.position_dense)
+    cfg = cddr_mj.config("step", winch="torque", **base)
+    assert cfg.physics.winch_armature == pytest.approx(1.25) and cfg.physics.winch_friction == pytest.approx(0.5)
+    driven = simulate(cfg, "pi", "physics")
+    dev = np.abs(driven.position_dense - servo.position_dense).max()
+    assert 1e-5 < dev < 1e-3  # the drive's inertia and friction show (50 µm here), and the loop still follows
+
+
+def test_model_based_batches_equal_runs_alone():
+    """A mass sweep of ctc in one loop (one controller object per mass), each run bitwise
+    equal to itself alone."""
+    cfgs = [cddr_mj.config("step", robot="kntu", profile="quintic", duration=0.3, controllers=("ctc",), mass=m,
+                           **TORQUE) for m in (4.0, 5.0, 6.0)]
+    together = simulate_many(cfgs, "ctc", "physics")
+    for c, r in zip(cfgs, together):
+        alone = simulate(c, "ctc", "physics")
+        np.testing.assert_array_equal(r.position_dense, alone.position_dense)
+        np.testing.assert_array_equal(r.tension_dense, alone.tension_dense)
+
+
+def test_pdg_and_lqr_hold_a_step_on_a_light_and_a_heavy_robot():
+    """Gains scaled by the mass matrix: the same defaults settle on a 0.1 kg point mass and on
+    IPAnema's 25 kg body."""
+    for robot in ("cddr4", "ipanema1"):
+        for c in ("pdg", "lqr"):
+            cfg = cddr_mj.config("step", robot=robot, profile="quintic", duration=2.5, controllers=(c,), **TORQUE,
+                                 **NO_DRIVE)
+            r = simulate(cfg, c, "physics")
+            e = np.abs(cfg.robot.geometry.pose_error(r.reference_dense[-1], r.position_dense[-1]))
+            assert e.max() < 2e-4, (robot, c, e)
+
+
+def test_lqr_gains_tend_to_the_continuous_double_integrator_s():
+    """K → (sqrt(q/r), sqrt(q_v/r + 2 sqrt(q/r))) as Ts → 0: (400, 40) with the defaults."""
+    k = LQR(LQRParams()).gains(1e-5)
+    assert k[0] == pytest.approx(400.0, rel=1e-3) and k[1] == pytest.approx(40.0, rel=1e-3)
+
+
+def test_rotvec_omega_inverts_rotvec_rate():
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        r, w = rng.normal(0, 0.8, 3), rng.normal(0, 1, 3)
+        np.testing.assert_allclose(rotvec_omega(r, rotvec_rate(r, w)), w, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(rotvec_omega(np.zeros(3), [1.0, 2.0, 3.0]), [1.0, 2.0, 3.0], atol=1e-15)
+
+
+# --- profiles --------------------------------------------------------------------------------------
+def _derivatives(ref, t):
+    p, v = (np.asarray(x) for x in ref(t))
+    return p, v, reference_acceleration(ref, t)
+
+
+@pytest.mark.parametrize("kind, kw", [
+    ("square", dict(profile="quintic", duration=12.0)),
+    ("step", dict(profile="quintic", move_time=1.5, duration=3.0)),
+    ("waypoints", dict(profile="scurve", points=((0.1, 0.0), (0.1, 0.1), (-0.05, 0.05)), duration=8.0)),
+    ("circle", dict(duration=12.0, radius=0.1, period=4.0, ramp=2.0)),
+])
+def test_a_profiled_reference_s_velocity_and_acceleration_are_its_derivatives(kind, kw):
+    cfg = cddr_mj.config(kind, **kw)
+    ref = run_reference(cfg)
+    t = np.linspace(0.0, cfg.scenario.duration, 24001)
+    p, v, a = _derivatives(ref, t)
+    dt = t[1] - t[0]
+    np.testing.assert_allclose(np.gradient(p, dt, axis=0)[1:-1], v[1:-1], rtol=0, atol=2e-4)
+    smooth = np.ones(len(t), dtype=bool)  # the s-curve's acceleration has corners where the jerk switches
+    np.testing.assert_allclose(np.gradient(v, dt, axis=0)[1:-1][smooth[1:-1]], a[1:-1][smooth[1:-1]], rtol=0,
+                               atol=3e-2 if kw.get("profile") == "scurve" else 2e-3)
+    np.testing.assert_allclose(p[0], cfg.scenario.start[:2], atol=1e-12)  # it starts where the robot starts
+    np.testing.assert_allclose(v[0], 0.0, atol=1e-12)  # at rest
+    if kw.get("profile") == "scurve":
+        sc = cfg.scenario
+        speed = np.linalg.norm(v, axis=1)
+        assert speed.max() <= sc.v_max * (1 + 1e-9) and np.linalg.norm(a, axis=1).max() <= sc.a_max * (1 + 1e-9)
+
+
+def test_the_linear_profile_is_today_s_reference_bit_for_bit():
+    from cddr_mj.control.references import Profiled, Square, Step
+
+    t = np.linspace(0, 20, 2001)
+    for kind, cls in (("step", Step), ("square", Square)):
+        cfg = cddr_mj.config(kind, duration=20.0, profile="linear")
+        ref = run_reference(cfg)
+        assert not isinstance(ref.ref, Profiled) and type(ref.ref) is cls
+        own = cls(cfg.scenario.params, 20.0)  # the reference class itself, as earlier versions ran it
+        for got, want in zip(ref(t), own(t)):
+            np.testing.assert_array_equal(got, want)
+
+
+def test_a_quintic_segment_by_hand():
+    """10τ³ − 15τ⁴ + 6τ⁵ from (0, 0) to (0.2, −0.2) over 2 s: at 1 s half way at 1.875 × the
+    mean speed; at 0.5 s s = 0.103515625 and s̈ = 60·0.25·0.75·0.5/4 per m of the move."""
+    cfg = cddr_mj.config("step", profile="quintic", duration=3.0)
+    ref = run_reference(cfg)
+    p, v, a = _derivatives(ref, np.array([0.5, 1.0, 2.5]))
+    np.testing.assert_allclose(p[1], (0.1, -0.1), atol=1e-15)
+    np.testing.assert_allclose(v[1], (1.875 * 0.1, -1.875 * 0.1), atol=1e-15)
+    np.testing.assert_allclose(p[0], (0.2 * 0.103515625, -0.2 * 0.103515625), atol=1e-15)
+    np.testing.assert_allclose(a[0], (0.2 * 60 * 0.25 * 0.75 * 0.5 / 4, -0.2 * 60 * 0.25 * 0.75 * 0.5 / 4), atol=1e-14)
+    np.testing.assert_allclose(p[2], (0.2, -0.2), atol=1e-15)
+    np.testing.assert_allclose(v[2], 0.0, atol=1e-15)
+
+
+def test_profile_flags_are_refused_where_they_mean_nothing():
+    with pytest.raises(ConfigError, match="--move-time is the quintic profile's"):
+        cddr_mj.config("step", move_time=1.0)
+    with pytest.raises(ConfigError, match="--profile quintic: the circle reference is not a path of segments"):
+        run_reference(cddr_mj.config("circle", profile="quintic", duration=5.0))
