@@ -14,9 +14,11 @@ from cddr_mj.outputs.rendering import default_backend as _default_backend  # noq
 _default_backend()  # MUJOCO_GL before MuJoCo's first import: the API renders as the CLI does
 
 from cddr_mj.pipeline.api import SimulationResult, config, load_run, run, simulate  # noqa: E402
+from cddr_mj.analysis.inverse import inverse_dynamics  # noqa: E402
 from cddr_mj.control.controllers import Controller, Observation  # noqa: E402
 from cddr_mj.core.errors import ConfigError  # noqa: E402
 from cddr_mj.core.registry import controllers, plants, references, register  # noqa: E402
 
-__all__ = ["config", "simulate", "run", "load_run", "SimulationResult", "Controller", "Observation", "ConfigError",
+__all__ = ["config", "simulate", "run", "load_run", "SimulationResult", "inverse_dynamics", "Controller", "Observation",
+           "ConfigError",
            "controllers", "references", "plants", "register", "__version__"]

@@ -120,3 +120,52 @@ def test_inverse_dynamics_holds_the_motion_and_the_motor_pulls_subtract_the_driv
                                        atol=1e-8)
             held += 1
     assert held >= 1  # the gentle motions are held somewhere near home
+
+
+def test_the_inverse_dynamics_of_a_reference_agrees_with_mj_inverse():
+    """kntu on a circle with its drive (armature and damping; no dry friction, which
+    mj_inverse gives as a constraint force): W·τ, the motor pulls' wrench, is MuJoCo's
+    qfrc_inverse of the reference's motion, at grid points along it."""
+    cfg = cddr_mj.config("circle", robot="kntu", winch="torque", winch_friction=0.0, duration=6.0)
+    res = cddr_mj.inverse_dynamics(cfg)
+    geo = cfg.robot.geometry
+    assert res.feasible.all() and res.torque_unit.startswith("N m")
+    for i in range(0, len(res.t), 750):
+        q, v, a = res.pose[i], res.twist[i], res.accel[i]
+        mj = _mujoco(cfg, geo, q, v, a)
+        W = geo.structure_matrix(q)
+        np.testing.assert_allclose(W @ res.pulls[i], mj["T"].T @ mj["inverse"], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(W @ res.tensions[i], res.wrench[i], rtol=0, atol=1e-9)
+    _, gear, radius, _, _ = geo.winch
+    np.testing.assert_allclose(res.torques, res.pulls * radius / gear, rtol=1e-15)
+
+
+def test_the_dynamics_command_writes_its_run_directory(tmp_path, capsys):
+    from cddr_mj.cli.dynamics import main
+
+    assert main(["circle", "--robot", "ipanema1", "--winch", "torque", "--duration", "3", "--out", str(tmp_path)]) == 0
+    (d,) = [p for p in tmp_path.iterdir() if p.is_dir()]
+    lines = (d / "tensions.csv").read_text().splitlines()
+    n = 8
+    assert lines[0] == "t," + ",".join(f"tension_{i}" for i in range(1, n + 1)) + "," + ",".join(
+        f"torque_{i}" for i in range(1, n + 1)) + ",feasible"
+    assert len(lines) == 1 + 3001 and lines[-1].endswith(",1")
+    assert {"config.json", "report.md", "inverse_dynamics.png", "index.html"} <= {p.name for p in d.iterdir()}
+    assert "exists at every one of the 3001 grid points" in capsys.readouterr().out
+    # an infeasible reference: a 0.1 kg effector hung vertically from a band that cannot hold it
+    assert main(["step", "--plane", "vertical", "--pretension", "20", "--t-max", "21", "--out", str(tmp_path / "b"),
+                 "--duration", "1"]) == 0
+    (b,) = [p for p in (tmp_path / "b").iterdir() if p.is_dir()]
+    text = (b / "report.md").read_text()
+    assert "no tension distribution within [20, 21] N" in text and "| from s | to s |" in text
+
+
+def test_a_model_based_run_on_an_infeasible_reference_is_refused_with_the_times(tmp_path, capsys):
+    from cddr_mj.cli.run import main
+
+    argv = ["step", "--robot", "kntu", "--profile", "quintic", "--move-time", "0.2", "--controllers", "ctc",
+            "--plant", "physics", "--winch", "torque", "--duration", "1", "--no-video", "--out", str(tmp_path)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "dynamically infeasible on robot kntu" in err and " s" in err and len(err.splitlines()) == 1
+    assert not any(tmp_path.iterdir())

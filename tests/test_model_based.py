@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import cddr_mj
-from cddr_mj.control.model_based import LQR, LQRParams, rotvec_omega
+from cddr_mj.control.model_based import LQR, LQRParams
+from cddr_mj.model.robot import rotvec_omega
 from cddr_mj.control.references import reference_acceleration, run_reference
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.model.robot import library, rotvec_rate
@@ -179,3 +180,24 @@ def test_profile_flags_are_refused_where_they_mean_nothing():
         cddr_mj.config("step", move_time=1.0)
     with pytest.raises(ConfigError, match="--profile quintic: the circle reference is not a path of segments"):
         run_reference(cddr_mj.config("circle", profile="quintic", duration=5.0))
+
+
+def test_the_environment_on_torque_winches_takes_tensions():
+    gym = pytest.importorskip("gymnasium")
+    import cddr_mj.envs  # noqa: F401
+    from gymnasium.utils.env_checker import check_env
+
+    from cddr_mj.model.tension import distribute
+
+    env = gym.make("cddr_mj/CableRobot-v0", robot="kntu", winch="torque", duration=1.0)
+    assert env.action_space.low.tolist() == [0.0] * 4 and env.action_space.high.tolist() == [60.0] * 4
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=0)
+    geo = env.unwrapped.cfg.robot.geometry
+    home = np.asarray(geo.home, dtype=float)
+    t = distribute(geo.structure_matrix(home), geo.gravity_wrench(), 1.0, 59.0).t  # W t = 0: at rest
+    for _ in range(5):
+        obs, *_ = env.step(t)
+    np.testing.assert_allclose(obs[info["layout"]["pose"]], home, rtol=0, atol=1e-9)
+    obs, *_ = env.step(t + np.array([5.0, 5.0, 0.0, 0.0]))  # the left cables pull harder: it moves left
+    assert obs[info["layout"]["pose"]][0] < -1e-6

@@ -33,7 +33,7 @@ from cddr_mj.core.lazy import linalg
 from cddr_mj.core.registry import controllers
 from cddr_mj.model import dynamics
 from cddr_mj.model.config import check_choices, option
-from cddr_mj.model.robot import skew
+from cddr_mj.model.robot import rotvec_omega  # noqa: F401  (re-exported: the controllers' ω of a reference)
 from cddr_mj.model.tension import METHODS, distribute
 
 
@@ -65,20 +65,6 @@ class ModelParams:
             if getattr(self, n) is not None:
                 check_number(n, getattr(self, n), nonnegative=True)
         check_choices(self)
-
-
-def rotvec_omega(r, rdot) -> np.ndarray:
-    """ω = J_l(r) ṙ, the world-frame angular velocity of a rotation vector's rate (the inverse
-    of robot.rotvec_rate): J_l = I + (1 − cos θ)/θ² [r]× + (θ − sin θ)/θ³ [r]×²."""
-    r, rdot = np.asarray(r, dtype=float), np.asarray(rdot, dtype=float)
-    th = np.linalg.norm(r, axis=-1)[..., None, None]
-    small = th < 1e-6
-    ts = np.where(small, 1.0, th)
-    a = np.where(small, 0.5 - th ** 2 / 24, (1 - np.cos(ts)) / ts ** 2)
-    b = np.where(small, 1.0 / 6 - th ** 2 / 120, (ts - np.sin(ts)) / ts ** 3)
-    K = skew(r)
-    J = np.eye(3) + a * K + b * (K @ K)
-    return np.einsum("...ij,...j->...i", J, rdot)
 
 
 class ModelBased(Controller):

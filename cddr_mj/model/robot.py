@@ -350,6 +350,20 @@ def rotvec_rate(r, w) -> np.ndarray:
     return w - 0.5 * rw + c * np.cross(r, rw)
 
 
+def rotvec_omega(r, rdot) -> np.ndarray:
+    """ω = J_l(r) ṙ, the world-frame angular velocity of a rotation vector's rate (the inverse
+    of robot.rotvec_rate): J_l = I + (1 − cos θ)/θ² [r]× + (θ − sin θ)/θ³ [r]×²."""
+    r, rdot = np.asarray(r, dtype=float), np.asarray(rdot, dtype=float)
+    th = np.linalg.norm(r, axis=-1)[..., None, None]
+    small = th < 1e-6
+    ts = np.where(small, 1.0, th)
+    a = np.where(small, 0.5 - th ** 2 / 24, (1 - np.cos(ts)) / ts ** 2)
+    b = np.where(small, 1.0 / 6 - th ** 2 / 120, (ts - np.sin(ts)) / ts ** 3)
+    K = skew(r)
+    J = np.eye(3) + a * K + b * (K @ K)
+    return np.einsum("...ij,...j->...i", J, rdot)
+
+
 def quat_to_rotvec(q) -> np.ndarray:
     """MuJoCo's (w, x, y, z) unit quaternion -> rotation vector."""
     q = np.asarray(q, dtype=float)

@@ -306,3 +306,28 @@ def figure(results, kind: str = "xy"):
             raise ConfigError("no plant of this run records tensions")
         return fig
     raise ConfigError(f"unknown plot {kind!r}; choose xy, time, error or tensions")
+
+
+def inverse_dynamics_figure(res):
+    """The inverse dynamics of a reference (analysis.inverse): the tensions against the
+    band, intervals without a distribution shaded, and the wrench the cables exert."""
+    plt = pyplot()
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(PAGE, PAGE * 0.62), sharex=True)
+    for i in range(res.tensions.shape[1]):
+        ax.plot(res.t, res.tensions[:, i], lw=0.8, label=f"cable {i + 1}")
+    lo, hi = res.band
+    ax.axhline(lo, color="k", ls="--", lw=0.7)
+    ax.axhline(hi, color="k", ls="--", lw=0.7)
+    for a, b in res.intervals:
+        ax.axvspan(a, b, color="r", alpha=0.15, lw=0)
+    ax.set_ylabel("tension [N]")
+    ax.set_title(f"{res.config.robot.geometry.name}, {res.config.scenario.name}: tensions in [{lo:g}, {hi:g}] N "
+                 f"({res.config.physics.tension_method}); no distribution shaded", fontsize=7)
+    ax.legend(ncol=min(8, res.tensions.shape[1]), fontsize=6, loc="upper right")
+    coords = res.config.robot.geometry.coords
+    for j, c in enumerate(coords):
+        bx.plot(res.t, res.wrench[:, j], lw=0.8, label=c)
+    bx.set_ylabel("wrench [N, N m]")
+    bx.set_xlabel("t [s]")
+    bx.legend(ncol=len(coords), fontsize=6, loc="upper right")
+    return fig

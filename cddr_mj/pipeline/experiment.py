@@ -28,7 +28,9 @@ from cddr_mj.control.controllers import make_controller
 from cddr_mj.outputs.html import write_index
 from cddr_mj.sim.plants import make_plant
 from cddr_mj.outputs.plots import figure, figure_jobs
-from cddr_mj.core.registry import has_forces
+from cddr_mj.core.registry import controllers as controller_registry, has_forces
+from cddr_mj.analysis.inverse import inverse_dynamics
+from cddr_mj.core.errors import ConfigError
 from cddr_mj.outputs.rendering import DEBIAN_HINT, GLUnavailable, mujoco_gl_error, no_gl, set_no_gl
 from cddr_mj.core.resources import check
 from cddr_mj.outputs.video import gl_jobs, video_plant, close_composers, video_jobs, video_plans
@@ -139,6 +141,12 @@ def validate(cfg: RunConfig, out: Path | None = None) -> None:
 
 
 def _check(cfg: RunConfig) -> None:
+    if any(getattr(controller_registry.get(c), "output", "") == "tensions" for c in cfg.controller_names):
+        # a model-based controller: where its reference needs tensions no distribution gives
+        res = inverse_dynamics(cfg)
+        if res.intervals:
+            raise ConfigError(f"the {cfg.scenario.name} reference is dynamically infeasible on robot "
+                              f"{cfg.robot.geometry.name}: {res.describe()}; see python -m cddr_mj.dynamics")
     if not cfg.robot.paper_robot:  # any robot: its bounds, and where its cables can hold it
 
         check_robot_points(dense_path(cfg), cfg.physics, taut=cfg.physics.taut and has_video_plant(cfg))

@@ -41,11 +41,13 @@ from cddr_mj.core.lazy import mujoco
 ENV_ID = "cddr_mj/CableRobot-v0"
 
 
-def _config(robot, scenario, plant, duration, config):
+def _config(robot, scenario, plant, duration, config, winch=None):
 
     kw = dict(config or {})
     if duration is not None:
         kw["duration"] = duration
+    if winch is not None:
+        kw["winch"] = winch
     # the controllers do not run (the agent is the controller); the config needs one
     return api.config(scenario, robot=robot, plants=(plant or force_plant(),), controllers=DEFAULT_CONTROLLERS[:1],
                       video=False, figures=False, **kw)
@@ -90,9 +92,12 @@ class _Episode:
         self.steps = cfg.steps_per_sample
         self.dt = cfg.robot.timestep
         self.plant = None
+        self.tensions = cfg.physics.winch == "torque" and force_plant() == plant_name  # the action: tensions
 
     def reset(self):
         self.plant = self.make()
+        if self.tensions:
+            self.plant.set_input("tensions")
         p = self.plant.reset(np.asarray(self.cfg.scenario.start, dtype=float))
         self.k = 0
         return p
@@ -105,7 +110,8 @@ class CableRobotEnv(gym.Env):
 
     def __init__(self, robot: str = "cddr4", scenario: str = DEFAULT_SCENARIO, plant: str | None = None,
                  duration: float | None = 20.0, reward_weights=(1.0, 1.0), max_rate: float = 1.0,
-                 render_mode: str | None = None, width: int = 480, height: int = 360, config: dict | None = None):
+                 render_mode: str | None = None, width: int = 480, height: int = 360, config: dict | None = None,
+                 winch: str | None = None):
         if render_mode not in (None, "rgb_array"):
             raise ConfigError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.w_e, self.w_t = _weights(reward_weights)
@@ -114,12 +120,16 @@ class CableRobotEnv(gym.Env):
         if render_mode == "rgb_array":
 
             select_backend()  # before MuJoCo is imported
-        self.cfg = _config(robot, scenario, plant, duration, config)
+        self.cfg = _config(robot, scenario, plant, duration, config, winch)
         self.render_mode = render_mode
         self._ep = _Episode(self.cfg, self.cfg.plant_names[0])
         geo = self._ep.geo
         self.m, self.n = geo.m, geo.n
-        self.action_space = spaces.Box(-self.max_rate, self.max_rate, (self.n,), dtype=np.float64)
+        if self._ep.tensions:  # torque winches: the action is the n cable tensions, N, within [0, force limit]
+            self.action_lo, self.action_hi = 0.0, float(self.cfg.physics.force_limit)
+        else:
+            self.action_lo, self.action_hi = -self.max_rate, self.max_rate
+        self.action_space = spaces.Box(self.action_lo, self.action_hi, (self.n,), dtype=np.float64)
         # finite bounds: the robot's box (1 m beyond it), angles to ±4π, 100 m/s, the frame's
         # diagonal twice, the winch force limit
         lo, hi = (np.asarray(b, dtype=float) for b in geo.bounds)
@@ -170,11 +180,12 @@ class CableRobotEnv(gym.Env):
             a = np.asarray(action, dtype=float)
         except (TypeError, ValueError):
             raise ValueError(f"action must be {self.n} cable rates (m/s), got {action!r}") from None
+        what = "tensions (N)" if self._ep.tensions else "rates (m/s)"
         if a.size != self.n:
-            raise ValueError(f"action must be {self.n} cable rates (m/s), got shape {a.shape}")
+            raise ValueError(f"action must be {self.n} cable {what}, got shape {a.shape}")
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite cable rates (m/s), got {a.reshape(-1).tolist()}")
-        return np.clip(a.reshape(self.n), -self.max_rate, self.max_rate)
+            raise ValueError(f"action must be finite cable {what}, got {a.reshape(-1).tolist()}")
+        return np.clip(a.reshape(self.n), self.action_lo, self.action_hi)
 
     def step(self, action):
 
@@ -251,15 +262,15 @@ class CableRobotVectorEnv(gym.vector.VectorEnv):
 
     def __init__(self, num_envs: int = 2, robot: str = "cddr4", scenario: str = DEFAULT_SCENARIO,
                  plant: str | None = None, duration: float | None = 20.0, reward_weights=(1.0, 1.0),
-                 max_rate: float = 1.0, config: dict | None = None, render_mode=None):
+                 max_rate: float = 1.0, config: dict | None = None, render_mode=None, winch: str | None = None):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ConfigError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
         plant = plant or force_plant()
         if plant != force_plant():
             raise ConfigError("the vectorised environment steps the physics plant (mujoco.rollout); "
                               "use gymnasium.make_vec(..., vectorization_mode='sync') for others")
-        self.envs = [CableRobotEnv(robot, scenario, plant, duration, reward_weights, max_rate, None, config=config)
-                     for _ in range(num_envs)]
+        self.envs = [CableRobotEnv(robot, scenario, plant, duration, reward_weights, max_rate, None, config=config,
+                                   winch=winch) for _ in range(num_envs)]
         e0 = self.envs[0]
         self.num_envs = num_envs
         self.single_action_space, self.single_observation_space = e0.action_space, e0.observation_space
@@ -293,7 +304,7 @@ class CableRobotVectorEnv(gym.vector.VectorEnv):
             if self._done[i]:
                 self.envs[i].reset()
         plants = [self.envs[i]._ep.plant for i in live]
-        held = type(plants[0]).hold_many(plants, [np.clip(actions[i], -self.envs[i].max_rate, self.envs[i].max_rate)
+        held = type(plants[0]).hold_many(plants, [np.clip(actions[i], self.envs[i].action_lo, self.envs[i].action_hi)
                                                   for i in live]) if plants else []
         results = {}
         for i, p in zip(live, held):
