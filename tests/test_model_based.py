@@ -191,7 +191,11 @@ def test_the_environment_on_torque_winches_takes_tensions():
 
     env = gym.make("cddr_mj/CableRobot-v0", robot="kntu", winch="torque", duration=1.0)
     assert env.action_space.low.tolist() == [0.0] * 4 and env.action_space.high.tolist() == [60.0] * 4
-    check_env(env.unwrapped, skip_render_check=True)
+    import warnings
+
+    with warnings.catch_warnings():  # its advice to normalise a Box action: tensions stay in newtons here
+        warnings.filterwarnings("ignore", message=".*symmetric and normalized space", category=UserWarning)
+        check_env(env.unwrapped, skip_render_check=True)
     obs, info = env.reset(seed=0)
     geo = env.unwrapped.cfg.robot.geometry
     home = np.asarray(geo.home, dtype=float)
