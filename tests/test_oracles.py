@@ -774,3 +774,17 @@ def test_index_html_lists_itself_never_and_keeps_the_config_sorted(tmp_path):
     text = write_index(d).read_text()  # again, with index.html there
     assert text == first.read_text() and "index.html<" not in text
     assert text.index("&quot;a&quot;: 2") < text.index("&quot;z&quot;: 1") and text.index("&quot;config&quot;") < text.index("&quot;versions&quot;")
+
+
+def test_rms_error_and_the_winches_work_by_hand():
+    """e = (-1, -0.5, 0) on x: RMS sqrt((1 + 0.25 + 0)/3); work ∫ Σ|t l̇| dt with |t l̇| summed
+    over the cables (1·1 + 1·2, 0 + 0 + 1·1, 0) = (3, 1, 0) on t = (0, 0.5, 1): 0.5·(3 + 1)/2
+    + 0.5·(1 + 0)/2 = 1.25 J; the tracking table gives them in mm."""
+    from cddr_mj.outputs.tables import tracking_table
+
+    rates = np.array([[1.0, 2.0, 0.0, 0.0], [0.0, 0.0, -1.0, 0.0], [5.0, 5.0, 5.0, 5.0]])
+    m = analysis.metrics(_record(rates_dense=rates))
+    assert m["rms_error"]["x"] == pytest.approx(np.sqrt(1.25 / 3), rel=1e-15) and m["rms_error"]["y"] == 0.0
+    assert m["energy"] == pytest.approx(1.25, rel=1e-15)
+    row = tracking_table({"pi": m}).splitlines()[2]
+    assert row.startswith(f"| PI | {1000 * np.sqrt(1.25 / 3):.4g} | 0 | 1000 | 0 | 0.375000 |") and row.endswith("| 1.25 |")

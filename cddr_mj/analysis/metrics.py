@@ -100,6 +100,7 @@ def metrics(tr: RunRecord) -> dict:
         "iae": _axes(integral(t, np.abs(e)), names),
         "itae": _axes(integral(t, t[:, None] * np.abs(e)), names),
         "max_abs_error": _axes(np.max(np.abs(e), axis=0), names),
+        "rms_error": _axes(np.sqrt(np.mean(e ** 2, axis=0)), names),
         "final_error": _axes(e[-1], names),
         "rate_cmd_rms": float(np.sqrt(np.mean(rates**2))),
         "rate_cmd_total_variation": float(np.sum(np.abs(np.diff(rates, axis=0)))),
@@ -116,6 +117,8 @@ def metrics(tr: RunRecord) -> dict:
             out["tension_min_after_1s"] = float(ten[late].min())
             out["tension_max_after_1s"] = float(ten[late].max())
         out["slack_fraction"] = float(np.mean(slack(ten).any(axis=1)))
+        if tr.rates_dense is not None and len(t) > 1:  # the winches' work: ∫ Σ|t_i l̇_i| dt, J
+            out["energy"] = float(integral(t, np.sum(np.abs(ten * tr.rates_dense), axis=1)[:, None])[0])
         out["all_slack_fraction"] = float(np.mean(slack(ten).all(axis=1)))
     if tr.tension_dense is not None and tr.t_min > 0:
         out.update(band_metrics(tr))

@@ -67,11 +67,40 @@ def plants_table(runs: dict[str, dict[str, dict]], ideal: str, other: str, compa
     return markdown_table(header, rows)
 
 
+ANGLES = ("theta", "rx", "ry", "rz")  # coordinates in rad: the tables give mrad
+
+
+def tracking_table(plant_metrics: dict[str, dict]) -> str:
+    """As the field reports a run: per controller, RMS and max error per coordinate (mm,
+    mrad), ISE (summed over the coordinates), the tension range after 1 s, slack %, the
+    samples with no tension distribution, and the winches' work ∫ Σ|t·l̇| dt."""
+    ctrls = list(plant_metrics)
+    coords = list(plant_metrics[ctrls[0]]["rms_error"])
+    unit = {c: ("mrad" if c in ANGLES else "mm") for c in coords}
+    rows = []
+    for c in ctrls:
+        m = plant_metrics[c]
+        row = [label(c)] + [fmt(1000 * m["rms_error"][a], ".4g") for a in coords]
+        row += [fmt(1000 * m["max_abs_error"][a], ".4g") for a in coords] + [fmt(sum(m["ise"].values()))]
+        if "tension_min" in m:
+            lo, hi = m.get("tension_min_after_1s", m["tension_min"]), m.get("tension_max_after_1s", m["tension_max"])
+            row += [fmt(lo, ".2f") + " … " + fmt(hi, ".2f"), fmt(100 * m["slack_fraction"], ".2f"),
+                    str(m.get("infeasible_samples", 0)), fmt(m.get("energy"), ".4g")]
+        else:
+            row += ["—", "—", "—", "—"]
+        rows.append(row)
+    header = (["controller"] + [f"RMS {a} {unit[a]}" for a in coords] + [f"max {a} {unit[a]}" for a in coords]
+              + ["ISE (sum)", "tension N after 1 s", "slack %", "infeasible samples", "energy J"])
+    return markdown_table(header, rows)
+
+
 def run_report(scenario: str, runs: dict[str, dict[str, dict]], comparisons: dict[tuple[str, str], dict]) -> str:
     parts = [f"# {scenario}: ISE by plant and controller", ""]
     for plant, pm in runs.items():
         parts += [f"## {plant} plant: ISE (dense trajectory)", "", ise_table(pm), ""]
         parts += [f"{plant} plant: ISE of the samples (Ts·Σe²)", "", ise_table(pm, "ise_sampled"), ""]
+        if pm and all("rms_error" in m for m in pm.values()):
+            parts += [f"{plant} plant: tracking, tensions and energy", "", tracking_table(pm), ""]
     for (ideal, other), cmp in comparisons.items():
         parts += [f"## {ideal} vs {other}", "", plants_table(runs, ideal, other, cmp), ""]
     parts += ["Δ1 = SMC vs Fuzzy-SMC, Δ2 = PI vs Fuzzy-SMC, (a − b)/((a + b)/2)·100 (Eq. 26-27)."]
