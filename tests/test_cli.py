@@ -87,7 +87,7 @@ BAD = [
     (["step", "--kp", "-1"], "kp must be >= 0"),
     (["step", "--ki", "nan"], "--ki must be a finite number"),
     (["step", "--k1", "inf"], "--k1 must be a finite number"),
-    (["step", "--controllers", "pi,lqr"], "unknown controller 'lqr'"),
+    (["step", "--controllers", "pi,mpc"], "unknown controller 'mpc'"),
     (["step", "--mass", "0"], "mass must be > 0"),
     (["step", "--size", "640by480"], "WxH"),
     (["step", "--duration", "0.04"], "at least one sample period"),

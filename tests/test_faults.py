@@ -59,7 +59,7 @@ BAD_RUN = [
     (["paper", "--duration", "nan"], "--duration must be a finite number"),
     (["paper", "--tune-evals", "-1"], "--tune-evals must be >= 0"),
     (["paper", "--controllers", "bogus"], "unrecognized arguments"),
-    (["tune", "step", "--controller", "lqr"], "unknown controller 'lqr'"),
+    (["tune", "step", "--controller", "mpc"], "unknown controller 'mpc'"),
     (["tune", "step", "--controller", "pi", "--gains", "kp,zz"], "no tunable gain 'zz'"),
     (["tune", "step", "--controller", "pi", "--grid", "1"], "--grid must be >= 2"),
     (["tune", "spiral", "--controller", "pi"], "invalid choice"),
