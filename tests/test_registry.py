@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import cddr_mj
+from cddr_mj.sim.simulation import at_own_period
 from cddr_mj.core import flags
 from cddr_mj.core.registry import controllers, plants, references
 from cddr_mj.cli.run import main, parse, run_options
@@ -47,15 +48,25 @@ def _ref_args(name, timed_file):
 @pytest.mark.parametrize("reference", references.names())
 @pytest.mark.parametrize("controller", controllers.names())
 def test_every_registered_part_conforms(controller, reference, plant, timed_file):
-    """Finite, deterministic, no warning, well-shaped record, metrics and labels."""
+    """Finite, deterministic, no warning, well-shaped record, metrics and labels. A controller
+    that commands tensions runs on torque winches, and is refused by a plant that takes rates."""
+    extra = {}
+    if getattr(controllers.get(controller), "output", "") == "tensions":
+        if not getattr(plants.get(plant), "forces", False):
+            with pytest.raises(cddr_mj.ConfigError, match="takes cable rates"):
+                cddr_mj.config(reference, duration=1.0, controllers=(controller,), plants=(plant,),
+                               **_ref_args(reference, timed_file))
+            return
+        extra = {"winch": "torque"}
     cfg = cddr_mj.config(reference, duration=1.0, controllers=(controller,), plants=(plant,),
-                         **_ref_args(reference, timed_file))
+                         **_ref_args(reference, timed_file), **extra)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         a = cddr_mj.simulate(cfg, controller, plant)
         b = cddr_mj.simulate(cfg, controller, plant)
     r = a.record
-    n, m = cfg.n_samples, cfg.n_samples * cfg.steps_per_sample + 1
+    own = at_own_period(cfg, controller)  # the model-based controllers sample at 1 ms
+    n, m = own.n_samples, cfg.n_samples * cfg.steps_per_sample + 1
     assert r.position.shape == (n, 2) and r.rates_cmd.shape == (n, 4) and r.position_dense.shape == (m, 2)
     for f in ("position", "error", "command", "rates_cmd", "position_dense", "lengths_dense", "rates_dense"):
         assert np.all(np.isfinite(getattr(r, f))), f

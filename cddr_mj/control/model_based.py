@@ -32,7 +32,6 @@ from cddr_mj.core.errors import ConfigError, check_number
 from cddr_mj.core.lazy import linalg
 from cddr_mj.core.registry import controllers
 from cddr_mj.model import dynamics
-from cddr_mj.model.config import check_choices, option
 from cddr_mj.model.robot import rotvec_omega  # noqa: F401  (re-exported: the controllers' ω of a reference)
 from cddr_mj.model.tension import METHODS, distribute
 
@@ -51,7 +50,7 @@ class ModelParams:
     mass_scale: float = 1.0  # the model's mass over the robot's
     inertia_scale: float = 1.0  # the model's inertia over the robot's
     winch_inertia_scale: float = 1.0  # the model's drive inertia and damping over the plant's
-    tension_method: str = option("closed_form", None, "tension distribution", choices=METHODS)
+    tension_method: str = "closed_form"  # one of tension.METHODS
     t_min: float | None = None  # N (None: the run's band)
     t_max: float | None = None
     sample_period: float = 0.001  # s: model-based control runs at 1 ms, not the paper's 0.1 s
@@ -64,7 +63,8 @@ class ModelParams:
         for n in ("t_min", "t_max"):
             if getattr(self, n) is not None:
                 check_number(n, getattr(self, n), nonnegative=True)
-        check_choices(self)
+        if self.tension_method not in METHODS:
+            raise ConfigError(f"tension_method must be one of {', '.join(METHODS)}, got {self.tension_method!r}")
 
 
 class ModelBased(Controller):

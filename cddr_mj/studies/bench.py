@@ -1,6 +1,6 @@
 """Benchmarks: each prints a ratio against a baseline run side by side in this process.
 
-    python -m cddr_mj.bench [physics] [convergence] [fuzzy] [video] [pipeline] [study] [memory]
+    python -m cddr_mj.bench [physics] [model_based] [convergence] [fuzzy] [video] [pipeline] [study] [memory]
                                                                      (default: all)
 """
 
@@ -400,7 +400,35 @@ def bench_memory() -> None:
           f"(before: {before / 1024:.0f} MiB); {wall:.1f} s")
 
 
-BENCHES = {"physics": bench_physics, "convergence": bench_convergence, "tension": bench_tension, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
+def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
+    """ctc on kntu's torque winches (a 2 s quintic step, 1 ms samples): one run, and a batch of
+    `batch` runs of a mass sweep in one loop, against raw mj_step of the same physics steps
+    (one plain loop per model, ctrl held at a pull)."""
+    masses = np.linspace(4.0, 6.0, batch)
+    cfgs = [api.config("step", robot="kntu", profile="quintic", duration=duration, controllers=("ctc",),
+                       plants=("physics",), winch="torque", mass=float(m), video=False, figures=False) for m in masses]
+    r = cfgs[0].physics
+    steps = int(round(duration / r.physics_step))
+    models = [build_model(c.physics) for c in cfgs]
+    q0 = pose_to_qpos(r.plant_geometry, cfgs[0].scenario.start)
+
+    def raw(ms):
+        for m in ms:
+            d = mujoco.MjData(m)
+            d.qpos[:] = q0
+            d.ctrl[:] = -10.0
+            mujoco.mj_step(m, d, nstep=steps)
+
+    t1, t_one = _best(lambda: raw(models[:1])), _best(lambda: simulate(cfgs[0], "ctc", "physics"))
+    print(f"model_based ctc on kntu, torque winches, {duration:g} s at 1 ms ({steps} physics steps a run):")
+    print(f"  one run: raw mj_step {t1:.3f} s, closed loop {t_one:.3f} s  ratio {t_one / t1:.2f}x")
+    tb = _best(lambda: raw(models), repeat=2)
+    t_batch = _best(lambda: simulate_many(cfgs, "ctc", "physics"), repeat=2)
+    print(f"  a batch of {batch} (mass {masses[0]:g}-{masses[-1]:g} kg): raw mj_step {tb:.3f} s, closed loop "
+          f"{t_batch:.3f} s  ratio {t_batch / tb:.2f}x  (goal <= 1.3x)")
+
+
+BENCHES = {"physics": bench_physics, "model_based": bench_model_based, "convergence": bench_convergence, "tension": bench_tension, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
            "study": bench_study, "memory": bench_memory}
 
 
