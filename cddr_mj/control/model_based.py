@@ -49,17 +49,19 @@ class ModelParams:
 
     mass_scale: float = 1.0  # the model's mass over the robot's
     inertia_scale: float = 1.0  # the model's inertia over the robot's
-    winch_inertia_scale: float = 1.0  # the model's drive inertia and damping over the plant's
+    winch_inertia_scale: float = 1.0  # the model's drive (inertia, damping, friction) over the plant's
     tension_method: str = "closed_form"  # one of tension.METHODS
     t_min: float | None = None  # N (None: the run's band)
     t_max: float | None = None
     sample_period: float = 0.001  # s: model-based control runs at 1 ms, not the paper's 0.1 s
     predict: bool = True  # distribute with W half a sample ahead (the hold's mean), else W at the sample
+    friction_band: float = 1e-3  # m/s: dry friction compensated as F tanh(l̇_d / band) (0: not compensated)
 
     def __post_init__(self):
         for n in ("mass_scale", "inertia_scale", "sample_period"):
             check_number(n, getattr(self, n), positive=True)
         check_number("winch_inertia_scale", self.winch_inertia_scale, nonnegative=True)
+        check_number("friction_band", self.friction_band, nonnegative=True)
         for n in ("t_min", "t_max"):
             if getattr(self, n) is not None:
                 check_number(n, getattr(self, n), nonnegative=True)
@@ -112,9 +114,11 @@ class ModelBased(Controller):
         vd, ad = self._reference_twist(geo, obs)
         return geo, q, v, np.asarray(obs.error, dtype=float), vd - v, vd, ad
 
-    def tensions(self, obs, geo, q, v, w, acc):
+    def tensions(self, obs, geo, q, v, w, acc, vd=None):
         """Distribute w within the band, hold the last feasible tensions where none exists,
-        and compensate the believed drive for the commanded motion `acc`."""
+        and compensate the believed drive for the commanded motion `acc`: its inertia and
+        damping, and its dry friction as F tanh(l̇_d / friction_band) with l̇_d the reference's
+        cable rates (smooth through l̇_d = 0, where the measured rate would chatter)."""
         p = self.params
         lo = geo.t_min if p.t_min is None else p.t_min
         hi = geo.t_max if p.t_max is None else p.t_max
@@ -130,11 +134,13 @@ class ModelBased(Controller):
             last = self._last if self._last is not None else np.clip(np.nan_to_num(t, nan=lo), lo, hi)
             t = np.where(ok[..., None], t, last)
         self._last = t
-        A, D, _ = (x * s for x, s in zip(obs.drive, (p.winch_inertia_scale, p.winch_inertia_scale, 1.0)))
+        A, D, F = (x * p.winch_inertia_scale for x in obs.drive)
         if A or D:
             ldot = geo.cable_rates(q, v)
             lddot = dynamics.cable_accelerations(geo, q, v, acc)
             t = t - A * lddot - D * ldot
+        if F and p.friction_band > 0 and vd is not None:
+            t = t - F * np.tanh(geo.cable_rates(q, vd) / p.friction_band)
         return t
 
     def infeasible_counts(self, rows: int) -> np.ndarray:
@@ -169,7 +175,7 @@ class CTC(ModelBased):
         p = self.params
         acc = ad + np.asarray(p.kd) * edot + np.asarray(p.kp) * e
         w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + dynamics.bias(geo, q, v)
-        return self.tensions(obs, geo, q, v, w, acc)
+        return self.tensions(obs, geo, q, v, w, acc, vd)
 
 
 @dataclass(frozen=True)
@@ -199,7 +205,7 @@ class PDG(ModelBased):
         acc = p.wn ** 2 * e + 2 * p.zeta * p.wn * edot
         g = dynamics.bias(geo, q, np.zeros_like(v))  # −(gravity's wrench): what holds the platform still
         w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + g
-        return self.tensions(obs, geo, q, v, w, acc)
+        return self.tensions(obs, geo, q, v, w, acc, vd)
 
 
 @dataclass(frozen=True)
@@ -242,4 +248,4 @@ class LQR(ModelBased):
         geo, q, v, e, edot, vd, ad = self._state(obs)
         acc = ad + self.k[0] * e + self.k[1] * edot  # −K x with x = (q − q_d, ẋ − ẋ_d)
         w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + dynamics.bias(geo, q, v)
-        return self.tensions(obs, geo, q, v, w, acc)
+        return self.tensions(obs, geo, q, v, w, acc, vd)

@@ -268,6 +268,9 @@ def sample_config(spec: Spec, scenario: str, sample: int):
 
     kw = {"controllers": spec.controllers, "plants": spec.plants, "enabled": False, "figures": False,
           "robot": spec.robot}
+    for key in ("plant.physics.winch", "robot.winch"):  # the winch kind decides which controllers a config takes
+        if key in spec.base:
+            kw["winch"] = spec.base[key]
     if spec.duration is not None:
         kw["duration"] = spec.duration
     base = api.config(scenario, **kw).to_dict()
