@@ -114,6 +114,13 @@ class ModelBased(Controller):
         vd, ad = self._reference_twist(geo, obs)
         return geo, q, v, np.asarray(obs.error, dtype=float), vd - v, vd, ad
 
+    def through_model(self, obs, geo, q, v, acc, vd, v_bias=None):
+        """The tensions of the commanded acceleration: w = M̂ acc + ĥ(q, v_bias; default the
+        measured twist), then `tensions`."""
+        h = dynamics.bias(geo, q, v if v_bias is None else v_bias)
+        w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + h
+        return self.tensions(obs, geo, q, v, w, acc, vd)
+
     def tensions(self, obs, geo, q, v, w, acc, vd=None):
         """Distribute w within the band, hold the last feasible tensions where none exists,
         and compensate the believed drive for the commanded motion `acc`: its inertia and
@@ -173,9 +180,7 @@ class CTC(ModelBased):
     def step(self, obs):
         geo, q, v, e, edot, vd, ad = self._state(obs)
         p = self.params
-        acc = ad + np.asarray(p.kd) * edot + np.asarray(p.kp) * e
-        w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + dynamics.bias(geo, q, v)
-        return self.tensions(obs, geo, q, v, w, acc, vd)
+        return self.through_model(obs, geo, q, v, ad + np.asarray(p.kd) * edot + np.asarray(p.kp) * e, vd)
 
 
 @dataclass(frozen=True)
@@ -202,10 +207,8 @@ class PDG(ModelBased):
     def step(self, obs):
         geo, q, v, e, edot, vd, ad = self._state(obs)
         p = self.params
-        acc = p.wn ** 2 * e + 2 * p.zeta * p.wn * edot
-        g = dynamics.bias(geo, q, np.zeros_like(v))  # −(gravity's wrench): what holds the platform still
-        w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + g
-        return self.tensions(obs, geo, q, v, w, acc, vd)
+        # gravity alone, not the velocity terms: h at rest is −(gravity's wrench)
+        return self.through_model(obs, geo, q, v, p.wn ** 2 * e + 2 * p.zeta * p.wn * edot, vd, np.zeros_like(v))
 
 
 @dataclass(frozen=True)
@@ -246,6 +249,5 @@ class LQR(ModelBased):
 
     def step(self, obs):
         geo, q, v, e, edot, vd, ad = self._state(obs)
-        acc = ad + self.k[0] * e + self.k[1] * edot  # −K x with x = (q − q_d, ẋ − ẋ_d)
-        w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + dynamics.bias(geo, q, v)
-        return self.tensions(obs, geo, q, v, w, acc, vd)
+        # −K x with x = (q − q_d, ẋ − ẋ_d)
+        return self.through_model(obs, geo, q, v, ad + self.k[0] * e + self.k[1] * edot, vd)

@@ -280,8 +280,19 @@ def _smooth(tau):
     return s, ds, dds
 
 
+class Smooth:
+    """A reference that knows its acceleration: `_all(t) -> (pos, vel, acc)` gives both calls."""
+
+    def __call__(self, t):
+        pos, vel, _ = self._all(t)
+        return pos, vel
+
+    def acceleration(self, t):
+        return self._all(t)[2]
+
+
 @references.register
-class Circle:
+class Circle(Smooth):
     """A circle about `center`: from the centre, the radius and the angular speed 2π/period
     ramp in together over `ramp` s (quintic blends), then laps at constant speed. Gives
     the acceleration too (`acceleration`), for model-based controllers."""
@@ -325,12 +336,6 @@ class Circle:
         acc = (ddrho - rho * dphi ** 2)[..., None] * u + (2 * drho * dphi + rho * ddphi)[..., None] * v
         return pos, vel, acc
 
-    def __call__(self, t):
-        pos, vel, _ = self._all(t)
-        return pos, vel
-
-    def acceleration(self, t):
-        return self._all(t)[2]
 
 
 # --- profiles: how a piecewise-linear reference moves along its segments -------------------------
@@ -398,7 +403,7 @@ class _JerkPath:
         return out
 
 
-class Profiled:
+class Profiled(Smooth):
     """A piecewise-linear reference moved along each segment rest to rest: `quintic`, the
     blend 10τ³ − 15τ⁴ + 6τ⁵ over the segment's time (`move_time` each when given), or
     `scurve`, the time-optimal jerk-limited motion under v_max, a_max, j_max (the segment
@@ -466,12 +471,6 @@ class Profiled:
             acc = np.where(sel[..., None], dds[..., None] * dp, acc)
         return pos, vel, acc
 
-    def __call__(self, t):
-        pos, vel, _ = self._all(t)
-        return pos, vel
-
-    def acceleration(self, t):
-        return self._all(t)[2]
 
 
 def profiled(ref, sc):
