@@ -248,8 +248,8 @@ def test_a_timed_reference_file_is_read_once_per_run(tmp_path, monkeypatch):
     f = tmp_path / "pts.csv"
     f.write_text("t,x,y\n0,0,0\n1,0.1,0\n2,0.1,0.1\n")
     reads = []
-    real = references.read_timed_points
-    monkeypatch.setattr(references, "read_timed_points", lambda p: reads.append(p) or real(p))
+    real = references.read_timed_rows
+    monkeypatch.setattr(references, "read_timed_rows", lambda p: reads.append(p) or real(p))
     assert main(["timed", "--reference-file", str(f), "--duration", "3", "--no-video", "--no-figures", "--quiet",
                  "--workers", "1", "--out", str(tmp_path / "o")]) == 0
     assert reads == [str(f)]

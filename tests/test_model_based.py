@@ -205,3 +205,27 @@ def test_the_environment_on_torque_winches_takes_tensions():
     np.testing.assert_allclose(obs[info["layout"]["pose"]], home, rtol=0, atol=1e-9)
     obs, *_ = env.step(t + np.array([5.0, 5.0, 0.0, 0.0]))  # the left cables pull harder: it moves left
     assert obs[info["layout"]["pose"]][0] < -1e-6
+
+
+def test_timed_rows_with_velocities_and_accelerations_are_followed_as_given(tmp_path):
+    """Rows t, x, y, vx, vy, ax, ay: a quintic per segment through them (position, velocity
+    and acceleration as the file defines them at its times); rows t, x, y stay straight
+    segments; a profile on top of given velocities is refused."""
+    f = tmp_path / "tr.csv"
+    f.write_text("t,x,y,vx,vy,ax,ay\n0,0,0,0,0,0,0\n1,0.1,0.05,0.1,0,0.2,0\n2,0.15,0.1,0,0,0,0\n")
+    ref = run_reference(cddr_mj.config("timed", file=str(f), duration=3.0))
+    p, v, a = _derivatives(ref, np.array([0.0, 1.0, 2.0, 2.5]))
+    np.testing.assert_allclose(p[:3], [[0, 0], [0.1, 0.05], [0.15, 0.1]], atol=1e-15)
+    np.testing.assert_allclose(v[1], [0.1, 0.0], atol=1e-14)
+    np.testing.assert_allclose(a[1], [0.2, 0.0], atol=1e-12)
+    np.testing.assert_allclose(p[3], [0.15, 0.1], atol=1e-15)  # held after the last row
+    t = np.linspace(0.0, 2.0, 20001)
+    pp, vv, aa = _derivatives(ref, t)
+    np.testing.assert_allclose(np.gradient(pp, t, axis=0)[1:-1], vv[1:-1], rtol=0, atol=1e-7)
+    np.testing.assert_allclose(np.gradient(vv, t, axis=0)[1:-1], aa[1:-1], rtol=0, atol=2e-4)
+    with pytest.raises(ConfigError, match="give their own velocities; drop --profile"):
+        run_reference(cddr_mj.config("timed", file=str(f), duration=3.0, profile="quintic"))
+    g = tmp_path / "plain.csv"
+    g.write_text("0,0,0\n1,0.1,0.05\n")
+    p, v = run_reference(cddr_mj.config("timed", file=str(g), duration=2.0))(np.array([0.5]))
+    np.testing.assert_allclose(p[0], (0.05, 0.025), atol=1e-15) and np.testing.assert_allclose(v[0], (0.1, 0.05))

@@ -200,22 +200,32 @@ class Disturbance(Reference):
 
 @dataclass(frozen=True)
 class TimedPointsParams:
-    file: str = option("", "--reference-file", "CSV (t,x,y) or JSON ([[t, x, y], ...]) of timed points")
+    file: str = option("", "--reference-file", "CSV (t,x,y[,vx,vy[,ax,ay]]) or JSON ([[t, x, y, ...], ...]) of timed "
+                       "points, with velocities and accelerations where the rows carry them")
 
     def __post_init__(self):
         if not self.file:
             raise ConfigError("the timed-points reference needs --reference-file F.csv or F.json")
 
 
+TIMED_COLUMNS = ("t", "x", "y", "vx", "vy", "ax", "ay")  # rows of 3, 5 or 7 of these
+
+
 def read_timed_points(path: str) -> tuple[np.ndarray, np.ndarray]:
-    """(t, xy) from a CSV with columns t, x, y (a header line is allowed) or a JSON list of
-    [t, x, y] or {"t", "x", "y"} rows."""
+    """(t, xy) of a timed-points file (read_timed_rows), the positions alone."""
+    data = read_timed_rows(path)
+    return data[:, 0], data[:, 1:3]
+
+
+def read_timed_rows(path: str) -> np.ndarray:
+    """(N, 3 | 5 | 7) rows t, x, y[, vx, vy[, ax, ay]] from a CSV (a header line is allowed)
+    or a JSON list of lists or of {"t", "x", "y"[, "vx", "vy"[, "ax", "ay"]]} rows."""
     p = Path(path)
     json_file = p.suffix.lower() == ".json"
     doc = read_document(p, "--reference-file", "json" if json_file else "text")
     try:
         if json_file:
-            rows = [(r["t"], r["x"], r["y"]) if isinstance(r, dict) else tuple(r) for r in doc]
+            rows = [tuple(r[k] for k in TIMED_COLUMNS if k in r) if isinstance(r, dict) else tuple(r) for r in doc]
         else:
             rows = [r for r in csv.reader(doc.splitlines()) if r and r[0].strip()]
             if rows and not _is_number(rows[0][0]):
@@ -223,11 +233,20 @@ def read_timed_points(path: str) -> tuple[np.ndarray, np.ndarray]:
         data = np.array([[float(v) for v in r] for r in rows], dtype=float)
     except (ValueError, TypeError, KeyError, csv.Error):  # csv.Error: e.g. a field beyond csv's size limit
         raise ConfigError(f"--reference-file {path} must hold rows of t, x, y numbers") from None
-    if data.ndim != 2 or data.shape[1] != 3 or len(data) < 1 or not np.all(np.isfinite(data)):
-        raise ConfigError(f"--reference-file {path} must hold at least one row of three finite numbers t, x, y")
+    if data.ndim != 2 or data.shape[1] not in (3, 5, 7) or len(data) < 1 or not np.all(np.isfinite(data)):
+        raise ConfigError(f"--reference-file {path} must hold at least one row of 3, 5 or 7 finite numbers: t, x, y "
+                          "[, vx, vy [, ax, ay]], every row alike")
     if np.any(np.diff(data[:, 0]) <= 0):
         raise ConfigError(f"--reference-file {path}: the times must increase")
-    return data[:, 0], data[:, 1:]
+    return data
+
+
+def _hermite_coefficients(T: float, p0, v0, a0, p1, v1, a1) -> np.ndarray:
+    """(6, k): the quintic p(s) = Σ c_j s^j on [0, T] with p, ṗ, p̈ given at both ends."""
+    c0, c1, c2 = p0, v0, a0 / 2
+    A = np.array([[T ** 3, T ** 4, T ** 5], [3 * T ** 2, 4 * T ** 3, 5 * T ** 4], [6 * T, 12 * T ** 2, 20 * T ** 3]])
+    rhs = np.stack([p1 - (c0 + c1 * T + c2 * T * T), v1 - (c1 + 2 * c2 * T), a1 - 2 * c2])
+    return np.vstack([c0, c1, c2, np.linalg.solve(A, rhs)])
 
 
 def _is_number(s: str) -> bool:
@@ -249,8 +268,42 @@ class TimedPoints(Reference):
     point_name = "timed point"
 
     def __init__(self, params: TimedPointsParams, duration: float):
-        t, xy = read_timed_points(params.file)
-        super().__init__(t, xy)
+        data = read_timed_rows(params.file)
+        super().__init__(data[:, 0], data[:, 1:3])
+        self.given_rates = data.shape[1] > 3  # rows with velocities (and accelerations): a quintic through them
+        if self.given_rates:
+            v = data[:, 3:5]
+            a = data[:, 5:7] if data.shape[1] == 7 else np.zeros_like(v)
+            t = self.knots_t
+            self._coef = [_hermite_coefficients(t[i + 1] - t[i], self.points[i], v[i], a[i], self.points[i + 1], v[i + 1],
+                                                a[i + 1]) for i in range(len(t) - 1)]
+
+    def _all(self, t):
+        t = np.asarray(t, dtype=float)
+        pos = np.broadcast_to(self.points[0], t.shape + (2,)).copy()
+        vel, acc = np.zeros_like(pos), np.zeros_like(pos)
+        for i, c in enumerate(self._coef):
+            t0, t1 = self.knots_t[i], self.knots_t[i + 1]
+            s = np.clip(t - t0, 0.0, t1 - t0)[..., None]
+            sel = (t >= t0)[..., None]
+            inside = (t < t1)[..., None] if i < len(self._coef) - 1 else (t <= t1)[..., None]
+            p = sum(c[j] * s ** j for j in range(6))
+            pos = np.where(sel, p, pos)
+            vel = np.where(sel & inside, sum(j * c[j] * s ** (j - 1) for j in range(1, 6)), np.where(sel, 0.0, vel))
+            acc = np.where(sel & inside, sum(j * (j - 1) * c[j] * s ** (j - 2) for j in range(2, 6)),
+                           np.where(sel, 0.0, acc))
+        return pos, vel, acc
+
+    def __call__(self, t):
+        if not self.given_rates:
+            return super().__call__(t)
+        pos, vel, _ = self._all(t)
+        return pos, vel
+
+    def acceleration(self, t):
+        if not self.given_rates:
+            return np.zeros_like(np.asarray(super().__call__(t)[1]))
+        return self._all(t)[2]
 
 
 @dataclass(frozen=True)
@@ -478,6 +531,8 @@ def profiled(ref, sc):
     prof = getattr(sc, "profile", "linear")
     if prof == "linear":
         return ref
+    if getattr(ref, "given_rates", False):
+        raise ConfigError(f"--profile {prof}: the --reference-file rows give their own velocities; drop --profile")
     if not (hasattr(ref, "points") and hasattr(ref, "knots_t")):
         raise ConfigError(f"--profile {prof}: the {sc.name} reference is not a path of segments (step, square, "
                           "waypoints, timed take a profile)")
