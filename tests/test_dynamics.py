@@ -169,3 +169,49 @@ def test_a_model_based_run_on_an_infeasible_reference_is_refused_with_the_times(
     err = capsys.readouterr().err.strip()
     assert "dynamically infeasible on robot kntu" in err and " s" in err and len(err.splitlines()) == 1
     assert not any(tmp_path.iterdir())
+
+
+OFFSET_ROBOTS = {
+    "planar_com": 'motion = "planar_rigid"\nmass = 2.0\ninertia = [0.05]\ncom = [0.03, -0.02]\nt_min = 1.0\nt_max = 80.0\n'
+                  + "".join(f"[[cables]]\nanchor = [{x}, {y}, 0.0]\nattachment = [{bx}, 0.0, 0.0]\n"
+                            for x, y, bx in ((-1, -1, -0.1), (-1, 1, -0.1), (1, -1, 0.1), (1, 1, 0.1))),
+    # IPAnema 1 with its centre of mass 4 cm off the joint frame and products of inertia
+    "spatial_com": "ipanema1",
+}
+
+
+@pytest.mark.parametrize("name", sorted(OFFSET_ROBOTS))
+def test_a_centre_of_mass_off_the_origin_and_products_of_inertia_equal_mujoco_s(name, tmp_path):
+    """`com` and a full inertia tensor: M (with its coupling of force and moment), h (the
+    centre of mass swinging about the origin, gravity's moment) and mj_inverse, with a drive."""
+    f = tmp_path / f"{name}.toml"
+    text = OFFSET_ROBOTS[name]
+    if text == "ipanema1":
+        from cddr_mj.model.robot import robots_dir
+
+        text = (robots_dir() / "ipanema1.toml").read_text().replace("inertia = [14.0, 14.0, 14.0]",
+                                                                     "inertia = [14.0, 14.0, 14.0, 0.5, -0.3, 0.2]\n"
+                                                                     "com = [0.01, -0.02, 0.03]")
+        assert "com = " in text
+    f.write_text(text)
+    drive = dyn.Drive(armature=0.8, damping=2.0)
+    cfg = cddr_mj.config("step", robot=str(f), winch_armature=drive.armature, winch_damping=drive.damping)
+    geo = cfg.robot.geometry
+    assert any(geo.com)
+    for pose, twist, accel in _states(geo, seed=11):
+        mj = _mujoco(cfg, geo, pose, twist, accel)
+        T = mj["T"]
+        M = dyn.mass_matrix(geo, pose, drive)
+        np.testing.assert_allclose(M, T.T @ mj["M"] @ T, rtol=0, atol=1e-9)
+        h = dyn.bias(geo, pose, twist, drive)
+        np.testing.assert_allclose(h, T.T @ mj["bias"], rtol=0, atol=1e-9)
+        want = M @ accel + h - geo.structure_matrix(pose) @ (drive.damping * geo.cable_rates(pose, twist))
+        np.testing.assert_allclose(want, T.T @ mj["inverse"], rtol=0, atol=1e-9)
+    # at rest the feed-forward holds gravity's moment about the origin too: the platform stays
+    if any(geo.gravity):
+        from cddr_mj.sim.simulation import simulate
+
+        still = cddr_mj.config("step", robot=str(f), target=tuple(geo.home), duration=0.5, controllers=("pi",),
+                               plants=("physics",), video=False, figures=False)
+        r = simulate(still, "pi", "physics")
+        assert np.abs(r.position_dense - np.asarray(geo.home)).max() < 1e-4

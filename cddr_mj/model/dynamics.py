@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cddr_mj.model import tension
-from cddr_mj.model.robot import WRENCH_ROWS, Robot
+from cddr_mj.model.robot import WRENCH_ROWS, Robot, skew
 
 
 @dataclass(frozen=True)
@@ -46,20 +46,29 @@ class Drive:
 
 def _full_inertia(geo: Robot, pose) -> np.ndarray:
     """The world-frame inertia (..., 3, 3) of a rigid platform about its centre of mass."""
-    if geo.motion == "planar_rigid":
-        I = np.diag([0.0, 0.0, geo.inertia[0]])
-        return np.broadcast_to(I, np.shape(pose)[:-1] + (3, 3))
     R = geo.rotation(pose)
-    return R @ np.diag(geo.inertia) @ np.swapaxes(R, -1, -2)
+    return R @ geo.inertia_matrix @ np.swapaxes(R, -1, -2)
+
+
+def _com_offset(geo: Robot, pose) -> np.ndarray:
+    """R c (..., 3): from the platform frame's origin to the centre of mass, world frame."""
+    return np.einsum("...ij,j->...i", geo.rotation(pose), np.asarray(geo.com, dtype=float))
 
 
 def mass_matrix(geo: Robot, pose, drive: Drive | None = None) -> np.ndarray:
-    """M (..., m, m), with the drives' reflected inertia JᵀAJ when `drive` is given."""
+    """M (..., m, m), with the drives' reflected inertia JᵀAJ when `drive` is given. With the
+    centre of mass at R c from the origin: M = [[m 1, −m [Rc]×], [m [Rc]×, I_c − m [Rc]×²]]
+    (the twist is the origin's velocity and ω)."""
     pose = np.asarray(pose, dtype=float)
     M6 = np.zeros(pose.shape[:-1] + (6, 6))
     M6[..., 0, 0] = M6[..., 1, 1] = M6[..., 2, 2] = geo.mass
     if geo.rigid:
         M6[..., 3:, 3:] = _full_inertia(geo, pose)
+        if any(geo.com):
+            S = skew(_com_offset(geo, pose))
+            M6[..., :3, 3:] = -geo.mass * S
+            M6[..., 3:, :3] = geo.mass * S
+            M6[..., 3:, 3:] -= geo.mass * S @ S
     rows = list(WRENCH_ROWS[geo.motion])
     M = M6[..., rows, :][..., :, rows]
     if drive is not None and drive.armature:
@@ -96,11 +105,17 @@ def bias(geo: Robot, pose, twist, drive: Drive | None = None) -> np.ndarray:
     inertia's share of the velocity terms, Jᵀ A J̇ẋ (as MuJoCo's qfrc_bias has it)."""
     pose, twist = np.asarray(pose, dtype=float), np.asarray(twist, dtype=float)
     h6 = np.zeros(np.broadcast_shapes(pose.shape[:-1], twist.shape[:-1]) + (6,))
-    h6[..., :3] = -geo.mass * np.asarray(geo.gravity, dtype=float)
-    if geo.motion == "spatial_rigid":
-        w = twist[..., 3:6]
+    mg = geo.mass * np.asarray(geo.gravity, dtype=float)
+    h6[..., :3] = -mg
+    if geo.rigid:
+        _, w = _split6(geo, twist)
         Iw = np.einsum("...ij,...j->...i", _full_inertia(geo, pose), w)
         h6[..., 3:] = np.cross(w, Iw)
+        if any(geo.com):  # the centre of mass swings about the origin: m ω×(ω×Rc), and gravity's moment
+            rc = _com_offset(geo, pose)
+            cen = geo.mass * np.cross(w, np.cross(w, rc))
+            h6[..., :3] += cen
+            h6[..., 3:] += np.cross(rc, cen) - np.cross(rc, mg)
     h = h6[..., list(WRENCH_ROWS[geo.motion])]
     if drive is not None and drive.armature:
         J = geo.jacobian(pose)

@@ -74,7 +74,7 @@ def robot_map(robot: RobotConfig | Physics, n: int = 61, at: dict | None = None,
     near = L.min(axis=-1) <= robot.anchor_margin
     P = np.where(near[..., None], pose, P)  # placeholder away from the singular anchors
     W = geo.structure_matrix(P)
-    d = distribute(W, geo.gravity_wrench(), robot.pretension, robot.t_high, robot.tension_method)
+    d = distribute(W, geo.gravity_wrench(P), robot.pretension, robot.t_high, robot.tension_method)
     wc = wrench_closure(W) & ~near if closure else None
     return WorkspaceMap(x, y, d.feasible & ~near, np.where(near, np.nan, d.margin), robot, wc,
                         tuple((c, float(v)) for c, v in zip(geo.coords[2:], pose[2:])))
@@ -112,7 +112,7 @@ def check_robot_points(points, robot: RobotConfig | Physics, taut: bool = True, 
             raise ConfigError(f"{what}: {msg}")
     if not taut:
         return
-    d = distribute(geo.structure_matrix(pts), geo.gravity_wrench(), robot.pretension, robot.t_high,
+    d = distribute(geo.structure_matrix(pts), geo.gravity_wrench(pts), robot.pretension, robot.t_high,
                    robot.tension_method)
     bad = np.flatnonzero(~d.feasible)
     if len(bad):

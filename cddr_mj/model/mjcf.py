@@ -174,7 +174,11 @@ def robot_spec(robot: RobotConfig | Physics, start=None):
     body.explicitinertial = True
     body.mass = geo.mass
     if geo.rigid:
-        body.inertia = list(geo.inertia) * 3 if len(geo.inertia) == 1 else list(geo.inertia)
+        body.ipos = list(geo.com)
+        if len(geo.inertia) == 6:  # with products of inertia: MuJoCo's fullinertia (xx, yy, zz, xy, xz, yz)
+            body.fullinertia = list(geo.inertia)
+        else:
+            body.inertia = list(geo.inertia) * 3 if len(geo.inertia) == 1 else list(geo.inertia)
     else:
         body.inertia = [0.4 * geo.mass * r * r] * 3
     vis = {"contype": 0, "conaffinity": 0, "group": 1, "rgba": [0.1, 0.35, 0.8, 1], "mass": 0.0}

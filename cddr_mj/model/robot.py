@@ -38,7 +38,7 @@ WRENCH_ROWS = {"planar_point": (0, 1), "planar_rigid": (0, 1, 5), "spatial_point
          "spatial_rigid": (0, 1, 2, 3, 4, 5)}
 DEFAULT_ROBOT = "cddr4"
 ROBOT_KEYS = {"name", "source", "motion", "mass", "inertia", "gravity", "t_min", "t_max", "kv", "home", "bounds",
-              "cables", "scenarios", "winch"}
+              "cables", "scenarios", "winch", "com"}
 # a robot file's [winch] table: one drive, applied to every cable (motor-side values)
 WINCH_KEYS = ("inertia", "gear", "radius", "viscous", "coulomb")  # kg m², motor turns per drum turn, m, N m s/rad, N m
 
@@ -83,7 +83,7 @@ class Robot:
     mass: float
     anchors: tuple  # (n, 3) world frame
     attachments: tuple  # (n, 3) platform frame
-    inertia: tuple = ()  # planar_rigid (Izz,), spatial_rigid (Ixx, Iyy, Izz), about the centre of mass
+    inertia: tuple = ()  # planar_rigid (Izz,), spatial_rigid (Ixx, Iyy, Izz[, Ixy, Ixz, Iyz]), about the centre of mass
     gravity: tuple = (0.0, 0.0, 0.0)
     t_min: float = 0.5
     t_max: float = 50.0
@@ -95,6 +95,7 @@ class Robot:
     source: str = ""
     path: str = ""
     winch: tuple = ()  # the [winch] table: (inertia, gear, radius, viscous, coulomb), or () for none
+    com: tuple = (0.0, 0.0, 0.0)  # the centre of mass in the platform frame, m (rigid platforms)
 
     def __post_init__(self):
         if self.motion not in MOTIONS:
@@ -147,6 +148,17 @@ class Robot:
         return self.motion == "planar_point"
 
     @property
+    def inertia_matrix(self) -> np.ndarray:
+        """The inertia tensor (3, 3) about the centre of mass in the platform frame (planar:
+        Izz alone)."""
+        if not self.inertia:
+            return np.zeros((3, 3))
+        if len(self.inertia) == 1:
+            return np.diag([0.0, 0.0, self.inertia[0]])
+        ixx, iyy, izz, ixy, ixz, iyz = (tuple(self.inertia) + (0.0, 0.0, 0.0))[:6]
+        return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=float)
+
+    @property
     def drive(self) -> tuple[float, float, float]:
         """The [winch] table seen at the cable: (reflected inertia J (G/r)² kg, viscous
         damping b (G/r)² N s/m, dry friction c G/r N); zeros without a table."""
@@ -162,14 +174,28 @@ class Robot:
         largest attachment radius (m itself for point masses)."""
         if not self.rigid:
             return self.mass
-        r2 = float((self.B ** 2).sum(axis=1).max())
-        return 1.0 / (1.0 / self.mass + r2 / min(self.inertia))
+        r2 = float(((self.B - np.asarray(self.com)) ** 2).sum(axis=1).max())
+        i_min = self.inertia[0] if len(self.inertia) == 1 else float(np.linalg.eigvalsh(self.inertia_matrix).min())
+        return 1.0 / (1.0 / self.mass + r2 / i_min)
 
-    def gravity_wrench(self) -> np.ndarray:
-        """w (m,): what the cables must exert to hold the platform against gravity."""
-        full = np.zeros(6)
-        full[:3] = -self.mass * np.asarray(self.gravity, dtype=float)
-        return full[list(WRENCH_ROWS[self.motion])]
+    def gravity_wrench(self, pose=None) -> np.ndarray:
+        """w (m,), or (..., m) at poses: what the cables must exert to hold the platform
+        against gravity, its moment about the platform frame's origin where the centre of
+        mass lies elsewhere (R c × −m g: then it depends on the pose, which must be given)."""
+        f = -self.mass * np.asarray(self.gravity, dtype=float)
+        if not any(self.com) or not self.rigid:
+            full = np.zeros(6)
+            full[:3] = f
+            return full[list(WRENCH_ROWS[self.motion])] if pose is None else np.broadcast_to(
+                full[list(WRENCH_ROWS[self.motion])], np.shape(pose)[:-1] + (self.m,)).copy()
+        if pose is None:
+            raise ValueError(f"robot {self.name}: its centre of mass is off the platform frame's origin; "
+                             "gravity_wrench needs the pose")
+        rc = np.einsum("...ij,j->...i", self.rotation(pose), np.asarray(self.com, dtype=float))
+        full = np.zeros(np.shape(pose)[:-1] + (6,))
+        full[..., :3] = f
+        full[..., 3:] = np.cross(rc, f)
+        return full[..., list(WRENCH_ROWS[self.motion])]
 
     # --- kinematics ----------------------------------------------------------------------
     def _split(self, pose):
@@ -398,13 +424,21 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
     check_number(f"{where}: mass", mass, positive=True)
     inertia = ()
     if rigid:
-        inertia = _vec(f"{where}: inertia", d.get("inertia"), 1 if planar else 3)
-        for v in inertia:
+        inertia = _vec(f"{where}: inertia", d.get("inertia"), 1 if planar else (3, 6))
+        for v in inertia[:3]:
             check_number(f"{where}: inertia", v, positive=True)
         if not planar:
             _check_triangle(where, inertia)
     elif "inertia" in d:
         raise ConfigError(f"{where}: inertia: a point mass has none; remove it or choose a rigid motion")
+    com = (0.0, 0.0, 0.0)
+    if "com" in d:
+        if not rigid:
+            raise ConfigError(f"{where}: com: a point mass is its centre of mass; remove it or choose a rigid motion")
+        com = _vec(f"{where}: com", d["com"], (2, 3) if planar else 3)
+        com = com + (0.0,) * (3 - len(com))
+        if planar and com[2] != 0.0:
+            raise ConfigError(f"{where}: com: a planar platform's centre of mass lies in the x-y plane (z = 0)")
     gravity = _vec(f"{where}: gravity", d.get("gravity", [0.0, 0.0, 0.0]), 3)
     if planar and gravity[2] != 0.0:
         raise ConfigError(f"{where}: gravity: a planar robot moves in the x-y plane; its gravity has no z")
@@ -475,7 +509,7 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
     rob = Robot(name=str(d.get("name", name)), motion=motion, mass=float(mass), anchors=tuple(anchors),
                 attachments=tuple(attach), inertia=inertia, gravity=gravity, t_min=float(t_min), t_max=float(t_max),
                 kv=None if kv is None else float(kv), home=home, bounds=bounds, scenarios=scen, bounds_given="bounds" in d,
-                source=str(d.get("source", "")), path=path, winch=winch)
+                source=str(d.get("source", "")), path=path, winch=winch, com=com)
     msg = rob.bounds_error(rob.home)
     if msg:
         raise ConfigError(f"{where}: home: {msg.replace('pose', 'the home pose', 1)}")
@@ -488,7 +522,15 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
 
 
 def _check_triangle(where: str, inertia) -> None:
-    """Principal moments of a rigid body: each at most the sum of the other two."""
+    """A rigid body's inertia tensor: positive definite, its principal moments each at most
+    the sum of the other two."""
+    if len(inertia) == 6:
+        ixx, iyy, izz, ixy, ixz, iyz = inertia
+        ev = np.linalg.eigvalsh(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
+        if ev[0] <= 0:
+            raise ConfigError(f"{where}: inertia {list(inertia)} is not positive definite (principal moments "
+                              f"{', '.join(f'{v:.4g}' for v in ev)})")
+        inertia = tuple(float(v) for v in ev)
     ixx, iyy, izz = inertia
     for a, b, c, k in ((ixx, iyy, izz, "Izz"), (iyy, izz, ixx, "Ixx"), (izz, ixx, iyy, "Iyy")):
         if c > (a + b) * (1 + 1e-12):

@@ -249,7 +249,9 @@ class PhysicsPlant(Plant, _Grid):
         self.known = robot.geometry  # the robot the feed-forward knows (nominal anchors)
         self.t_min, self.t_max = robot.pretension, robot.t_high
         # the cables hold the platform against gravity
-        self.w_ff = self.known.gravity_wrench()
+        # (a centre of mass off the platform frame's origin: gravity's moment depends on the pose)
+        self._com = self.known.rigid and any(self.known.com)
+        self.w_ff = self.known.gravity_wrench(np.asarray(self.known.home, dtype=float))
         self.infeasible = 0
         # the paper's kind of robot with the closed form: the setpoint in scalar code
         self._scalar_tension = self.known.motion == "planar_point" and robot.tension_method == "closed_form"
@@ -315,6 +317,11 @@ class PhysicsPlant(Plant, _Grid):
             self._ctrl = np.zeros((1, self.nstep, self.model.nu + 6 * self.model.nbody))
             self._fx = self.model.nu + 6 * self.model.body("platform").id
 
+    def wrench_ff(self, p) -> np.ndarray:
+        """The wrench the feed-forward holds at pose p: the platform's weight (and its moment
+        about the origin where the centre of mass lies elsewhere)."""
+        return self.known.gravity_wrench(p) if self._com else self.w_ff
+
     def tension_setpoint(self, p) -> np.ndarray:
         """t_des at pose p: the distribution of the gravity-compensating wrench within
         [t_min, t_max]; where infeasible, the method's tensions clipped to the band (counted)."""
@@ -324,9 +331,10 @@ class PhysicsPlant(Plant, _Grid):
                                              self.t_min, self.t_max)
             return self._setpoint(ok, np.array(t))
         if self.robot.tension_method == "closed_form":  # any robot, one pose: the lean form
-            t, ok = closed_form_one(self.known.structure_matrix(p), self.w_ff, self.t_min, self.t_max)
+            t, ok = closed_form_one(self.known.structure_matrix(p), self.wrench_ff(p), self.t_min, self.t_max)
             return self._setpoint(ok, t)
-        d = distribute(self.known.structure_matrix(p), self.w_ff, self.t_min, self.t_max, self.robot.tension_method)
+        d = distribute(self.known.structure_matrix(p), self.wrench_ff(p), self.t_min, self.t_max,
+                       self.robot.tension_method)
         return self._setpoint(bool(d.feasible), d.t)
 
     def _setpoint(self, feasible: bool, t: np.ndarray) -> np.ndarray:
@@ -452,7 +460,8 @@ class PhysicsPlant(Plant, _Grid):
         for (method, _, _), idx in same.items():
             ps = [plants[i] for i in idx]
             W = np.stack([pl.known.structure_matrix(pl._out[pl.k * pl.steps, : pl.m]) for pl in ps])
-            d = distribute(W, np.stack([pl.w_ff for pl in ps]), np.array([[pl.t_min] for pl in ps]),
+            d = distribute(W, np.stack([pl.wrench_ff(pl._out[pl.k * pl.steps, : pl.m]) for pl in ps]),
+                           np.array([[pl.t_min] for pl in ps]),
                            np.array([[pl.t_max] for pl in ps]), method)
             for j, (i, pl) in enumerate(zip(idx, ps)):
                 t_des[i] = pl._setpoint(bool(d.feasible[j]), d.t[j])
