@@ -23,7 +23,7 @@ import numpy as np
 
 from cddr_mj.model import kinematics as kin
 
-from cddr_mj.model import tension
+from cddr_mj.model import formats, tension
 from cddr_mj.core.documents import read_document
 from cddr_mj.core.errors import ConfigError, check_number
 
@@ -38,7 +38,7 @@ WRENCH_ROWS = {"planar_point": (0, 1), "planar_rigid": (0, 1, 5), "spatial_point
          "spatial_rigid": (0, 1, 2, 3, 4, 5)}
 DEFAULT_ROBOT = "cddr4"
 ROBOT_KEYS = {"name", "source", "motion", "mass", "inertia", "gravity", "t_min", "t_max", "kv", "home", "bounds",
-              "cables", "scenarios", "winch", "com"}
+              "cables", "scenarios", "winch", "com", "unmapped"}
 # a robot file's [winch] table: one drive, applied to every cable (motor-side values)
 WINCH_KEYS = ("inertia", "gear", "radius", "viscous", "coulomb")  # kg m², motor turns per drum turn, m, N m s/rad, N m
 
@@ -503,6 +503,9 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
         for k in ("viscous", "coulomb"):
             check_number(f"{where}: winch {k}", wt.get(k, 0.0), nonnegative=True)
         winch = tuple(float(wt.get(k, 0.0)) for k in WINCH_KEYS)
+    unmapped = d.get("unmapped", [])
+    if not isinstance(unmapped, list) or not all(isinstance(u, str) for u in unmapped):
+        raise ConfigError(f"{where}: unmapped is a list of strings (what a converted file could not map)")
     scen = d.get("scenarios", {})
     if not isinstance(scen, dict) or not all(isinstance(v, dict) for v in scen.values()):
         raise ConfigError(f"{where}: [scenarios.NAME] tables hold a reference's parameters")
@@ -579,10 +582,30 @@ def _load_file(path: str, mtime: float) -> Robot:
     return _from_dict(read_document(p, "robot file", "toml"), p.stem, path)
 
 
+@lru_cache(maxsize=32)
+def _load_foreign(spec: str, stamp: tuple) -> Robot:
+    d = formats.read_foreign(spec)
+    return _from_dict(d, str(d.get("name", "robot")), spec)
+
+
+def foreign_stamp(spec: str) -> tuple:
+    """The mtimes of the files a caspr:/wirex: spec reads (a changed file is read again)."""
+    kind, _, rest = spec.partition(":")
+    if kind == "caspr":
+        files = formats.caspr_files(rest)[:2]
+    else:
+        files = (Path(rest),)
+    return tuple((str(Path(f).resolve()), Path(f).stat().st_mtime if Path(f).is_file() else -1.0) for f in files)
+
+
 def load_robot(spec: str = DEFAULT_ROBOT) -> Robot:
-    """A library robot by name, or a robot file (path ending in .toml)."""
+    """A library robot by name, a robot file (path ending in .toml), or another tool's model
+    as it is: caspr:PATH[#CABLE_SET] (a CASPR model folder or its bodies/cables pair),
+    wirex:FILE.wcrfx (model.formats)."""
     if not isinstance(spec, str) or not spec:
         raise ConfigError(f"--robot must be a library name ({', '.join(library())}) or a FILE.toml, got {spec!r}")
+    if spec.startswith(("caspr:", "wirex:")):
+        return _load_foreign(spec, foreign_stamp(spec))
     if spec.endswith(".toml") or "/" in spec:
         p = Path(spec)
         if not p.is_file():
@@ -602,12 +625,16 @@ def copy_robot_file(spec: str, directory: Path) -> dict:
     """Copy the robot file that `spec` names into `directory`/robot/ (its own file name, so
     its name is unchanged) and return config.json's record of it: the copy, what was given,
     and the copy's SHA-256."""
-    src = Path(load_robot(spec).path)
-    data = src.read_bytes()
+    rob = load_robot(spec)
+    if spec.startswith(("caspr:", "wirex:")):  # another tool's files: the copy is our TOML of them
+        name, data = f"{rob.name}.toml", formats.to_toml(formats.read_foreign(spec)).encode()
+    else:
+        src = Path(rob.path)
+        name, data = src.name, src.read_bytes()
     dest = Path(directory) / COPY_DIR
     dest.mkdir(exist_ok=True)
-    (dest / src.name).write_bytes(data)
-    return {"copy": f"{COPY_DIR}/{src.name}", "given": spec, "sha256": hashlib.sha256(data).hexdigest()}
+    (dest / name).write_bytes(data)
+    return {"copy": f"{COPY_DIR}/{name}", "given": spec, "sha256": hashlib.sha256(data).hexdigest()}
 
 
 def robot_of_copy(spec: str, directory: Path, record: dict | None) -> str:

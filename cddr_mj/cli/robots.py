@@ -1,0 +1,126 @@
+"""`python -m cddr_mj.robots {list,show,convert}`: the robot library and the field's files.
+
+    python -m cddr_mj.robots list                         the library: motion, n, mass, band, statics at home
+    python -m cddr_mj.robots show NAME|SPEC [--out DIR]    a picture of the robot at home and its statics
+    python -m cddr_mj.robots convert SOURCE --out NAME.toml
+                                                          caspr:PATH[#SET] or wirex:FILE.wcrfx as our TOML
+
+SOURCE and NAME|SPEC take whatever --robot takes: a library name, FILE.toml, caspr:PATH[#CABLE_SET]
+(a CASPR model folder or its bodies/cables pair), wirex:FILE.wcrfx."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from cddr_mj.core import flags
+from cddr_mj.core.errors import ConfigError
+from cddr_mj.core.figstyle import COLUMN, pyplot, save_figure
+from cddr_mj.core.rundir import check_writable, run_directory, utc_stamp
+from cddr_mj.model import formats
+from cddr_mj.model.config import RobotConfig
+from cddr_mj.model.feasibility import robot_map
+from cddr_mj.model.robot import library, load_robot
+from cddr_mj.model.tension import closed_form
+
+PROG = "python -m cddr_mj.robots"
+
+
+def statics(rob) -> dict:
+    """The closed-form statics at home: the tensions, whether they lie in the band, the margin."""
+    home = np.asarray(rob.home, dtype=float)
+    W = rob.structure_matrix(home)
+    t = closed_form(W, rob.gravity_wrench(home), rob.t_min, rob.t_max)
+    margin = float(np.min(np.minimum(t - rob.t_min, rob.t_max - t)))
+    return {"tensions": t, "taut": bool(margin >= -1e-9), "margin": margin}
+
+
+def summary_rows(names) -> list[list[str]]:
+    rows = []
+    for name in names:
+        rob = load_robot(name)
+        s = statics(rob)
+        ws = robot_map(RobotConfig(name=name), 21)
+        rows.append([name, rob.motion, str(rob.n), f"{rob.mass:g}", f"[{rob.t_min:g}, {rob.t_max:g}]",
+                     "yes" if s["taut"] else "no", f"{s['margin']:.3g}", f"{100 * ws.feasible_fraction:.1f}",
+                     f"{100 * float(np.mean(ws.closure)):.1f}"])
+    return rows
+
+
+def show(spec: str, out: Path) -> Path:
+    rob = load_robot(spec)
+    s = statics(rob)
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(COLUMN * 1.3, COLUMN * 1.1))
+    A = rob.A
+    P = rob.attachment_points(np.asarray(rob.home, dtype=float))
+    ws = robot_map(RobotConfig(name=spec), 41)
+    ax.contourf(ws.x, ws.y, ws.feasible.astype(float), levels=[0.5, 1.5], colors=["#cfe8cf"])
+    for a, p, t in zip(A, P, s["tensions"]):
+        ax.plot([a[0], p[0]], [a[1], p[1]], color="0.2" if rob.t_min <= t <= rob.t_max else "r", lw=0.8)
+    ax.plot(A[:, 0], A[:, 1], "s", color="0.4", ms=3)
+    ax.fill(*P[np.argsort(np.arctan2(*(P[:, :2] - P[:, :2].mean(0)).T[::-1]))][:, :2].T, color="tab:blue", alpha=0.6)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{rob.name}: {rob.motion}, {rob.n} cables, {rob.mass:g} kg; home tensions "
+                 f"{s['tensions'].min():.3g} … {s['tensions'].max():.3g} N in [{rob.t_min:g}, {rob.t_max:g}]\n"
+                 f"(x-y view; green: the wrench-feasible slice at home, {100 * ws.feasible_fraction:.1f} %)", fontsize=6)
+    with run_directory(out, f"robot-{rob.name}-{utc_stamp()}") as rd:
+        save_figure(fig, rd.path / "robot.png")
+        lines = [f"# {rob.name}", "", rob.describe(), "", f"source: {rob.source}", "",
+                 "| cable | anchor | attachment | tension at home N |", "|---|---|---|---|"]
+        lines += [f"| {i + 1} | {tuple(round(float(v), 4) for v in a)} | {tuple(round(float(v), 4) for v in b)} | "
+                  f"{t:.4g} |" for i, (a, b, t) in enumerate(zip(rob.A, rob.B, s["tensions"]))]
+        lines += ["", f"closed-form statics at home: {'within' if s['taut'] else 'outside'} the band, margin "
+                  f"{s['margin']:.4g} N", ""]
+        (rd.path / "report.md").write_text("\n".join(lines))
+    return rd.final
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    p = flags.Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                     epilog="exit codes: 0 done, 2 bad input")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{list,show,convert}")
+    sub.add_parser("list", help="the library's robots and their statics at home")
+    sp = sub.add_parser("show", help="a picture of a robot and its statics at home")
+    sp.add_argument("robot")
+    sp.add_argument("--out", type=flags.out_dir, default=Path("runs"))
+    cp = sub.add_parser("convert", help="a CASPR model or a WireX file as our robot file")
+    cp.add_argument("source")
+    cp.add_argument("--out", type=Path, required=True, metavar="NAME.toml")
+    try:
+        a = p.parse_args(argv)
+        if a.command == "list":
+            header = ["robot", "motion", "n", "mass kg", "band N", "home taut (closed form)", "margin N",
+                      "wrench-feasible % (home slice)", "wrench closure %"]
+            rows = summary_rows(library())
+            flags.safe_print("| " + " | ".join(header) + " |\n|" + "---|" * len(header) + "\n"
+                             + "\n".join("| " + " | ".join(r) + " |" for r in rows))
+            return 0
+        if a.command == "show":
+            check_writable(a.out)
+            flags.safe_print(f"wrote {show(a.robot, a.out)}")
+            return 0
+        if not a.source.startswith(("caspr:", "wirex:")):
+            raise ConfigError(f"convert {a.source}: give caspr:PATH[#SET] or wirex:FILE.wcrfx")
+        load_robot(a.source)  # every check a robot file gets, before anything is written
+        text = formats.to_toml(formats.read_foreign(a.source))
+        if a.out.suffix != ".toml":
+            raise ConfigError(f"--out {a.out}: name a NAME.toml")
+        a.out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = a.out.with_name(f".{a.out.name}.partial")
+        tmp.write_text(text)
+        tmp.replace(a.out)
+        load_robot(str(a.out))  # the file written reads back as the same robot
+    except SystemExit as exc:
+        return int(exc.code or 0)
+    except (ConfigError, OSError) as exc:
+        flags.print_error(PROG, "error", str(exc))
+        return 2
+    flags.safe_print(f"wrote {a.out}")
+    return 0

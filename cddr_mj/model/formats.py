@@ -1,0 +1,307 @@
+"""The field's robot files as they are: CASPR's single-body models (a `*_bodies.xml` and
+`*_cables.xml` pair) and WireX's robot files (`*.wcrfx`), read into a robot file's table
+(robot._from_dict) with every field of theirs that has no place in ours listed in
+`unmapped`; `to_toml` writes that table as our TOML.
+
+Frames. CASPR: the pose is the joint frame's (its `q`: x, y[, z] and, for
+SPATIAL_EULER_XYZ, the angles a, b, c of R = Rx(a) Ry(b) Rz(c), which become our rotation
+vector); a link-1 attachment is in the joint frame, or (`attachment_reference="com"`) at the
+centre of mass plus its location; the centre of mass is `com_location`; the inertia is about
+the centre of mass (`ref="com"`); gravity is CASPR's −9.81 m/s² along the world's −z (out of
+the plane of a planar robot). WireX: the platform frame is the pose's; `base` is the anchor,
+`platform` the attachment, `centerofgravity` the centre of mass; WireLib reads its inertia
+tensor only when all nine entries are given, else it keeps its default diag(2, 3, 4) kg m²,
+and so does this reader; the drive is the chain's winch (motor inertia, gear, drum radius,
+friction). Refused, each in one line that says why: several links, pulleys (more than two
+attachments, or entry vectors), cables on link 0 alone, springs or muscles as cables, and
+joints we do not model (spherical, a plane other than x-y)."""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+
+from cddr_mj.core.errors import ConfigError
+
+GRAVITY = 9.81
+CASPR_JOINTS = {"P_XY": "planar_point", "PLANAR_XY": "planar_rigid", "SPATIAL_EULER_XYZ": "spatial_rigid",
+                "T_XYZ": "spatial_point", "TRANSLATIONAL_XYZ": "spatial_point"}
+WIREX_MOTIONS = {"3R3T": "spatial_rigid", "1R2T": "planar_rigid", "2T": "planar_point", "3T": "spatial_point"}
+
+
+def _floats(text: str | None, what: str, where: str, n: int | None = None) -> list[float]:
+    try:
+        vals = [float(v) for v in (text or "").split()]
+    except ValueError:
+        raise ConfigError(f"{where}: {what} must be numbers, got {text!r}") from None
+    if n is not None and len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise ConfigError(f"{where}: {what} must be {n} finite numbers, got {text!r}")
+    return vals
+
+
+def _parse(path: Path, what: str) -> ET.Element:
+    try:
+        return ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise ConfigError(f"{what} {path}: cannot be read as XML ({exc})") from None
+
+
+def euler_xyz_to_rotvec(a: float, b: float, c: float) -> list[float]:
+    """Our rotation vector of CASPR's SPATIAL_EULER_XYZ angles, R = Rx(a) Ry(b) Rz(c) (the
+    logarithm of R, for rotations below π)."""
+
+    def rx(t):
+        return np.array([[1, 0, 0], [0, math.cos(t), -math.sin(t)], [0, math.sin(t), math.cos(t)]])
+
+    def ry(t):
+        return np.array([[math.cos(t), 0, math.sin(t)], [0, 1, 0], [-math.sin(t), 0, math.cos(t)]])
+
+    def rz(t):
+        return np.array([[math.cos(t), -math.sin(t), 0], [math.sin(t), math.cos(t), 0], [0, 0, 1]])
+
+    R = rx(a) @ ry(b) @ rz(c)
+    th = math.acos(max(-1.0, min(1.0, (np.trace(R) - 1) / 2)))
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    f = 0.5 + th * th / 12 if math.sin(th) < 1e-8 else th / (2 * math.sin(th))
+    return [float(x) for x in f * v]
+
+
+# --- CASPR ---------------------------------------------------------------------------------------
+def caspr_files(spec: str) -> tuple[Path, Path, str | None]:
+    """(bodies, cables, cable set or None) of `PATH[#SET]`: a model folder, or either file of
+    its pair."""
+    path, _, cable_set = spec.partition("#")
+    p = Path(path)
+    if p.is_dir():
+        bodies = sorted(p.glob("*_bodies.xml"))
+        cables = sorted(p.glob("*_cables.xml"))
+        if len(bodies) != 1 or len(cables) != 1:
+            raise ConfigError(f"caspr:{path}: a CASPR model folder holds one *_bodies.xml and one *_cables.xml "
+                              f"(found {len(bodies)} and {len(cables)})")
+        return bodies[0], cables[0], cable_set or None
+    if p.name.endswith("_bodies.xml"):
+        return p, p.with_name(p.name[: -len("_bodies.xml")] + "_cables.xml"), cable_set or None
+    if p.name.endswith("_cables.xml"):
+        return p.with_name(p.name[: -len("_cables.xml")] + "_bodies.xml"), p, cable_set or None
+    raise ConfigError(f"caspr:{path}: give a CASPR model folder or its NAME_bodies.xml / NAME_cables.xml")
+
+
+def read_caspr(spec: str) -> dict:
+    """A robot file's table of a CASPR single-body model (`PATH[#CABLE_SET]`)."""
+    bodies_path, cables_path, cable_set = caspr_files(spec)
+    for f in (bodies_path, cables_path):
+        if not f.is_file():
+            raise ConfigError(f"caspr:{spec}: no such file {f}")
+    where = f"caspr:{bodies_path.parent}"
+    unmapped: list[str] = []
+    root = _parse(bodies_path, "CASPR bodies file")
+    links = root.findall(".//link_rigid")
+    if len(links) != 1:
+        raise ConfigError(f"{where}: {len(links)} links; only single-body models (one link_rigid) are mapped")
+    link = links[0]
+    joint = link.find("joint")
+    jtype = joint.get("type") if joint is not None else None
+    if jtype not in CASPR_JOINTS:
+        raise ConfigError(f"{where}: joint type {jtype!r} is not modelled (mapped: {', '.join(CASPR_JOINTS)}; "
+                          "planar robots move in the x-y plane, and a spherical joint has no translation)")
+    motion = CASPR_JOINTS[jtype]
+    phys = link.find("physical")
+    mass = _floats(phys.findtext("mass"), "mass", where, 1)[0]
+    com = _floats(phys.findtext("com_location"), "com_location", where, 3)
+    end = _floats(phys.findtext("end_location"), "end_location", where, 3)
+    if any(end):
+        unmapped.append(f"end_location {end} (an end effector point; not modelled)")
+    parent = link.find("parent")
+    loc = _floats(parent.findtext("location"), "parent location", where, 3) if parent is not None else [0, 0, 0]
+    if any(loc):
+        raise ConfigError(f"{where}: the joint sits at {loc} in link 0; only joints at the world origin are mapped")
+    inertia_el = phys.find("inertia")
+    I = {k: float(inertia_el.findtext(k) or 0.0) for k in ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")}
+    if inertia_el.get("ref", "com") != "com":
+        raise ConfigError(f"{where}: inertia ref={inertia_el.get('ref')!r}; only inertia about the centre of mass is "
+                          "mapped")
+    q0 = _floats(joint.get("q_initial"), "q_initial", where)
+    qmin, qmax = _floats(joint.get("q_min"), "q_min", where), _floats(joint.get("q_max"), "q_max", where)
+    planar = motion.startswith("planar")
+    npos = 2 if planar else 3
+    d: dict = {"name": bodies_path.name[: -len("_bodies.xml")], "motion": motion, "mass": mass}
+    if motion.endswith("rigid"):
+        if planar:
+            d["inertia"] = [I["Izz"]]
+            if any(I[k] for k in ("Ixy", "Ixz", "Iyz")) or I["Ixx"] or I["Iyy"]:
+                unmapped.append("Ixx, Iyy and the products of inertia (a planar body turns about z alone)")
+            if com[2]:
+                unmapped.append(f"com_location z {com[2]} (out of the plane)")
+            d["com"] = com[:2]
+        else:
+            d["inertia"] = [I["Ixx"], I["Iyy"], I["Izz"]] + (
+                [I["Ixy"], I["Ixz"], I["Iyz"]] if any(I[k] for k in ("Ixy", "Ixz", "Iyz")) else [])
+            d["com"] = com
+    elif any(com):
+        unmapped.append(f"com_location {com} (a point mass)")
+    if not planar:
+        d["gravity"] = [0.0, 0.0, -GRAVITY]
+    home = q0[:npos]
+    if motion == "spatial_rigid":
+        home = home + euler_xyz_to_rotvec(*q0[3:6])
+    elif motion == "planar_rigid":
+        home = home + [q0[2]]
+    d["home"] = home
+    d["bounds"] = [qmin[:npos], qmax[:npos]]
+    # the cables
+    croot = _parse(cables_path, "CASPR cables file")
+    sets = {s.get("id"): s for s in croot.findall("cable_set")}
+    chosen = cable_set or croot.get("default_cable_set")
+    if chosen not in sets:
+        raise ConfigError(f"{where}: no cable set {chosen!r} (sets: {', '.join(sets)})")
+    cables, fmin, fmax = [], [], []
+    for c in sets[chosen]:
+        if c.tag != "cable_ideal":
+            raise ConfigError(f"{where}: cable set {chosen!r} has a {c.tag} ({c.get('name')}): springs, muscles and "
+                              "pulleys are not cables this project models")
+        atts = c.findall("attachments/attachment")
+        if len(atts) != 2:
+            raise ConfigError(f"{where}: cable {c.get('name')!r} has {len(atts)} attachments: pulleys are not modelled")
+        by_link = {int(a.findtext("link")): _floats(a.findtext("location"), "attachment location", where, 3)
+                   for a in atts}
+        if set(by_link) != {0, 1}:
+            raise ConfigError(f"{where}: cable {c.get('name')!r} runs between links {sorted(by_link)}; a cable goes "
+                              "from link 0 (the frame) to link 1 (the platform)")
+        b = by_link[1]
+        if c.get("attachment_reference", "joint") == "com":
+            b = [bi + ci for bi, ci in zip(b, com)]
+        cab = {"anchor": by_link[0]}
+        if motion.endswith("rigid"):
+            cab["attachment"] = b
+        elif any(b):
+            raise ConfigError(f"{where}: cable {c.get('name')!r} attaches off the point mass")
+        cables.append(cab)
+        fmin.append(float(c.findtext("properties/force_min") or 0.0))
+        fmax.append(float(c.findtext("properties/force_max") or 0.0))
+    if len(set(fmin)) > 1 or len(set(fmax)) > 1:
+        unmapped.append(f"per-cable force limits {fmin} .. {fmax} (one band for all: the tightest)")
+    d["t_min"], d["t_max"] = max(fmin), min(fmax)
+    d["cables"] = cables
+    d["source"] = f"CASPR {bodies_path.parent.name} ({bodies_path.name}, {cables_path.name}, cable set {chosen})"
+    if unmapped:
+        d["unmapped"] = unmapped
+    return d
+
+
+# --- WireX ---------------------------------------------------------------------------------------
+def read_wirex(path: str) -> dict:
+    """A robot file's table of a WireX robot file (.wcrfx)."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(f"wirex:{path}: no such file")
+    where = f"wirex:{path}"
+    root = _parse(p, "WireX robot file")
+    robot = root.find("robot")
+    if robot is None:
+        raise ConfigError(f"{where}: no <robot> element")
+    pattern = robot.get("motionpattern")
+    if pattern not in WIREX_MOTIONS:
+        raise ConfigError(f"{where}: motion pattern {pattern!r} is not modelled (mapped: {', '.join(WIREX_MOTIONS)})")
+    motion = WIREX_MOTIONS[pattern]
+    planar = motion.startswith("planar")
+    unmapped: list[str] = []
+    plat = robot.find("platform")
+    mass = float(plat.get("mass")) if plat is not None and plat.get("mass") else 25.0  # WireLib's default
+    d: dict = {"name": p.stem, "motion": motion, "mass": mass}
+    it = plat.find("inertiatensor") if plat is not None else None
+    keys = ("Ixx", "Iyx", "Izx", "Ixy", "Iyy", "Izy", "Ixz", "Iyz", "Izz")
+    if it is not None and all(it.get(k) is not None for k in keys):
+        I = {k: float(it.get(k)) for k in keys}
+    else:  # WireLib keeps its default unless all nine are given
+        I = {"Ixx": 2.0, "Iyy": 3.0, "Izz": 4.0, "Ixy": 0.0, "Ixz": 0.0, "Iyz": 0.0}
+        if it is not None and it.attrib:
+            unmapped.append(f"inertiatensor {dict(it.attrib)} (incomplete: WireLib uses its default diag(2, 3, 4))")
+    cog = plat.find("centerofgravity") if plat is not None else None
+    com = [float(cog.get(k, 0.0)) for k in "xyz"] if cog is not None else [0.0, 1.0, 0.2]
+    if motion.endswith("rigid"):
+        if planar:
+            d["inertia"] = [I["Izz"]]
+            d["com"] = com[:2]
+        else:
+            prod = [I["Ixy"], I["Ixz"], I["Iyz"]]
+            d["inertia"] = [I["Ixx"], I["Iyy"], I["Izz"]] + (prod if any(prod) else [])
+            d["com"] = com
+    if not planar:
+        d["gravity"] = [0.0, 0.0, -GRAVITY]
+    winches = {w.get("name"): w for w in root.findall("winch")}
+    cables, kinds = [], set()
+    for ch in robot.findall("geometry/chain"):
+        base, pl = ch.find("base"), ch.find("platform")
+        if base is None or pl is None:
+            raise ConfigError(f"{where}: chain {ch.get('id')} lacks its base or platform point")
+        a = [float(base.get(k, 0.0)) for k in "xyz"]
+        b = [float(pl.get(k, 0.0)) for k in "xyz"]
+        cab = {"anchor": a[:2] + [0.0] if planar else a}
+        if motion.endswith("rigid"):
+            cab["attachment"] = b
+        cables.append(cab)
+        kinds.add(ch.get("winchtype"))
+    d["cables"] = cables
+    if len(kinds) == 1 and next(iter(kinds)) in winches:
+        w = winches[next(iter(kinds))]
+        cable, motor, drum = w.find("cable"), w.find("motor"), w.find("drum")
+        if cable is not None and float(cable.get("f_max", 0.0)) > 0:
+            d["t_max"] = float(cable.get("f_max"))
+        wc = root.find("cable")
+        d["t_min"] = float(wc.get("minimum_load", 0.0)) if wc is not None else 0.0
+        if motor is not None and drum is not None and float(drum.get("r_drum", 0.0)) > 0 and float(
+                motor.get("inertia", 0.0)) > 0:
+            d["winch"] = {"inertia": float(motor.get("inertia")), "gear": float(motor.get("gear_ratio", 1.0)) or 1.0,
+                          "radius": float(drum.get("r_drum")), "viscous": float(drum.get("dfriction", 0.0)),
+                          "coulomb": float(drum.get("sfriction", 0.0))}
+    else:
+        unmapped.append(f"winch types {sorted(map(str, kinds))} (none, or not one for every chain)")
+    if "t_max" not in d:
+        unmapped.append("f_max (none given: our default band)")
+    if robot.get("description"):
+        unmapped.append(f"description: {robot.get('description')}")
+    d["source"] = f"WireX {p.name} ({robot.get('name') or p.stem}, {robot.get('author') or 'no author'})"
+    if unmapped:
+        d["unmapped"] = unmapped
+    return d
+
+
+# --- our TOML -------------------------------------------------------------------------------------
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v))
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def to_toml(d: dict) -> str:
+    """A robot file's table as TOML: its keys, then [winch], [scenarios.*] and [[cables]]."""
+    lines = []
+    for k, v in d.items():
+        if k not in ("cables", "winch", "scenarios"):
+            lines.append(f"{k} = {_value(v)}")
+    if "winch" in d:
+        lines += ["", "[winch]"] + [f"{k} = {_value(v)}" for k, v in d["winch"].items()]
+    for name, table in d.get("scenarios", {}).items():
+        lines += ["", f"[scenarios.{name}]"] + [f"{k} = {_value(v)}" for k, v in table.items()]
+    for c in d.get("cables", []):
+        lines += ["", "[[cables]]"] + [f"{k} = {_value(v)}" for k, v in c.items()]
+    return "\n".join(lines) + "\n"
+
+
+def read_foreign(spec: str) -> dict:
+    """`caspr:PATH[#SET]` or `wirex:FILE.wcrfx` as a robot file's table."""
+    kind, _, rest = spec.partition(":")
+    if kind == "caspr":
+        return read_caspr(rest)
+    if kind == "wirex":
+        return read_wirex(rest)
+    raise ConfigError(f"--robot {spec}: caspr:PATH or wirex:FILE.wcrfx")
