@@ -225,7 +225,8 @@ def read_timed_rows(path: str) -> np.ndarray:
     doc = read_document(p, "--reference-file", "json" if json_file else "text")
     try:
         if json_file:
-            rows = [tuple(r[k] for k in TIMED_COLUMNS if k in r) if isinstance(r, dict) else tuple(r) for r in doc]
+            rows = [(r["t"], r["x"], r["y"], *(r[k] for k in TIMED_COLUMNS[3:] if k in r)) if isinstance(r, dict)
+                    else tuple(r) for r in doc]
         else:
             rows = [r for r in csv.reader(doc.splitlines()) if r and r[0].strip()]
             if rows and not _is_number(rows[0][0]):
