@@ -196,3 +196,29 @@ def test_a_run_on_a_foreign_file_keeps_our_toml_of_it(tmp_path):
     (d / "MINI_bodies.xml").unlink()  # the run reads its copy, not the files
     again = cddr_mj.load_run(path)
     assert again.config.robot.geometry.com == (0.02, -0.01, 0.0)
+
+
+def test_a_file_whose_band_starts_at_zero_still_holds_its_weight_with_the_closed_form(tmp_path):
+    """CASPR's force_min 0 (most of its files): the band is [0, t_max] as written, and the
+    platform hanging under gravity still gets its distribution; at rest its cables carry
+    the closed-form statics of the file. An explicit --pretension 0 stays untensioned."""
+    from cddr_mj.model.tension import closed_form
+    from cddr_mj.sim.simulation import simulate
+
+    # the shape of IPAnema 1 (anchors on a 4 x 3 x 2 m box, attachments on a small square), our numbers
+    cab = "".join(_cable(f"c{i}", "joint", f"{2 * x} {1.5 * y} {z}", f"{0.05 * x} {0.05 * y} 0.0", fmin=0.0, fmax=300.0)
+                  for i, (x, y, z) in enumerate([(-1, 1, 2), (1, 1, 2), (1, -1, 2), (-1, -1, 2), (-1, 1, 0),
+                                                 (1, 1, 0), (1, -1, 0), (-1, -1, 0)]))
+    d = _caspr(tmp_path, joint="SPATIAL_EULER_XYZ", q0="0 0 1.0 0 0 0", com="0 0 0", sets={"original": cab})
+    spec = f"caspr:{d}"
+    cfg = cddr_mj.config("step", robot=spec, target=(0.0, 0.0, 1.0, 0.0, 0.0, 0.0), duration=0.5, controllers=("pi",),
+                         plants=("physics",), video=False, figures=False)
+    assert cfg.physics.pretension == 0.0 and cfg.physics.taut
+    r = simulate(cfg, "pi", "physics")
+    geo = cfg.robot.geometry
+    home = np.asarray(geo.home, dtype=float)
+    want = closed_form(geo.structure_matrix(home), geo.gravity_wrench(home), 0.0, 300.0)
+    np.testing.assert_allclose(r.tension_dense[-1], want, rtol=1e-6)
+    assert np.abs(r.position_dense[-1] - home).max() < 1e-6
+    loose = cddr_mj.config("step", robot=spec, pretension=0.0, duration=0.5, controllers=("pi",), plants=("physics",))
+    assert not loose.physics.taut

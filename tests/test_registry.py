@@ -474,7 +474,9 @@ def test_the_physics_plant_owns_its_params_and_old_flags_and_configs_keep_workin
     # a version 0.3.0 config.json kept them in robot: read into the physics plant's Params
     new = cddr_mj.config("step", kv=150.0, pretension=0.8, duration=2.0)
     old = json.loads(json.dumps(new.to_dict()))
-    old["robot"].update({k: v for k, v in dataclasses.asdict(new.physics).items() if k != "robot"})
+    from cddr_mj.model.config import PHYSICS_FIELDS
+
+    old["robot"].update({k: v for k, v in dataclasses.asdict(new.physics).items() if k in PHYSICS_FIELDS})
     del old["plant_params"]["physics"]
     again = RunConfig.from_dict(old)
     assert again.physics == new.physics and again.plant_params["physics"].kv == 150.0

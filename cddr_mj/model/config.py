@@ -279,8 +279,12 @@ class PhysicsParams:
         own = {"kv": rob.kv if rob.kv is not None else 100.0, "force_limit": rob.t_max, "pretension": rob.t_min,
                "t_max": rob.t_max, "winch_armature": drive[0], "winch_damping": drive[1], "winch_friction": drive[2]}
         vals = {f.name: getattr(self, f.name) for f in fields(self)}
+        # a robot file whose band starts at 0 (CASPR's force_min 0) but that hangs under gravity:
+        # its cables still hold the weight, with a distribution in [0, t_max] (an explicit
+        # --pretension 0 is version 0.1's untensioned plant)
+        holds = self.pretension is None and rob.t_min == 0 and any(rob.gravity)
         vals.update({k: v for k, v in own.items() if vals[k] is None})
-        return Physics(robot=robot, **vals)
+        return Physics(robot=robot, **vals, holds_weight=holds)
 
 
 def as_physics(robot: "RobotConfig | Physics") -> "Physics":
@@ -308,6 +312,7 @@ class Physics:
     winch_armature: float
     winch_friction: float
     winch_damping: float
+    holds_weight: bool = False  # a band from 0 that still distributes the weight (PhysicsParams.resolve)
 
     def __post_init__(self) -> None:
         if self.pretension > 0 and not self.pretension < self.t_high:
@@ -379,8 +384,9 @@ class Physics:
 
     @property
     def taut(self) -> bool:
-        """Whether the physics plant adds a tension feed-forward (pretension > 0)."""
-        return self.pretension > 0
+        """Whether the physics plant adds a tension feed-forward (pretension > 0, or a file's
+        band from 0 on a robot that hangs under gravity)."""
+        return self.pretension > 0 or self.holds_weight
 
 
 @dataclass(frozen=True)
