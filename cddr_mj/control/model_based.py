@@ -142,12 +142,13 @@ class ModelBased(Controller):
             t = np.where(ok[..., None], t, last)
         self._last = t
         A, D, F = (x * p.winch_inertia_scale for x in obs.drive)
-        if A or D:
-            ldot = geo.cable_rates(q, v)
-            lddot = dynamics.cable_accelerations(geo, q, v, acc)
-            t = t - A * lddot - D * ldot
-        if F and p.friction_band > 0 and vd is not None:
-            t = t - F * np.tanh(geo.cable_rates(q, vd) / p.friction_band)
+        if A or D or F:
+            J = -np.swapaxes(geo.structure_matrix(q), -1, -2)  # L̇ = J ẋ, once for both rates
+            if A or D:
+                ldot = np.einsum("...ij,...j->...i", J, v)
+                t = t - A * dynamics.cable_accelerations(geo, q, v, acc) - D * ldot
+            if F and p.friction_band > 0 and vd is not None:
+                t = t - F * np.tanh(np.einsum("...ij,...j->...i", J, vd) / p.friction_band)
         return t
 
     def infeasible_counts(self, rows: int) -> np.ndarray:

@@ -92,9 +92,9 @@ def cable_accelerations(geo: Robot, pose, twist, accel) -> np.ndarray:
     a, al = _split6(geo, accel)
     rb = geo.attachment_points(pose) - _position3(geo, pose)[..., None, :]
     d = geo.cable_vectors(pose)
-    wrb = np.cross(w[..., None, :], rb)
+    wrb = _cross(w[..., None, :], rb)
     dd = -(v[..., None, :] + wrb)
-    ddd = -(a[..., None, :] + np.cross(al[..., None, :], rb) + np.cross(w[..., None, :], wrb))
+    ddd = -(a[..., None, :] + _cross(al[..., None, :], rb) + _cross(w[..., None, :], wrb))
     L = np.linalg.norm(d, axis=-1)
     ld = np.sum(d * dd, axis=-1) / L
     return (np.sum(dd * dd, axis=-1) + np.sum(d * ddd, axis=-1) - ld * ld) / L
@@ -110,12 +110,12 @@ def bias(geo: Robot, pose, twist, drive: Drive | None = None) -> np.ndarray:
     if geo.rigid:
         _, w = _split6(geo, twist)
         Iw = np.einsum("...ij,...j->...i", _full_inertia(geo, pose), w)
-        h6[..., 3:] = np.cross(w, Iw)
+        h6[..., 3:] = _cross(w, Iw)
         if any(geo.com):  # the centre of mass swings about the origin: m ω×(ω×Rc), and gravity's moment
             rc = _com_offset(geo, pose)
-            cen = geo.mass * np.cross(w, np.cross(w, rc))
+            cen = geo.mass * _cross(w, _cross(w, rc))
             h6[..., :3] += cen
-            h6[..., 3:] += np.cross(rc, cen) - np.cross(rc, mg)
+            h6[..., 3:] += _cross(rc, cen) - _cross(rc, mg)
     h = h6[..., list(WRENCH_ROWS[geo.motion])]
     if drive is not None and drive.armature:
         J = geo.jacobian(pose)
@@ -162,6 +162,13 @@ def inverse_dynamics(geo: Robot, pose, twist, accel, t_min: float, t_max: float,
 
 
 # --- helpers ---------------------------------------------------------------------------------
+def _cross(a, b) -> np.ndarray:
+    """a × b over the last axis, broadcast (numpy's cross costs more than the arithmetic here)."""
+    a, b = np.asarray(a), np.asarray(b)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
 def _position3(geo: Robot, pose) -> np.ndarray:
     pose = np.asarray(pose, dtype=float)
     out = np.zeros(pose.shape[:-1] + (3,))
