@@ -51,8 +51,13 @@ def _mujoco(cfg, geo, pose, twist, accel=None):
 @pytest.mark.parametrize("drive", DRIVES, ids=["no drive", "armature and damping"])
 def test_mass_matrix_bias_and_inverse_dynamics_equal_mujoco_s(name, drive):
     cfg = cddr_mj.config("step", robot=name, winch_armature=drive.armature, winch_damping=drive.damping)
+    _equal_mujoco(cfg, drive, seed=len(name))
+
+
+def _equal_mujoco(cfg, drive, seed):
+    """M, h and the inverse dynamics at random states against MuJoCo's, to 1e-9."""
     geo = cfg.robot.geometry
-    for pose, twist, accel in _states(geo, seed=len(name)):
+    for pose, twist, accel in _states(geo, seed=seed):
         mj = _mujoco(cfg, geo, pose, twist, accel)
         T = mj["T"]
         M = dyn.mass_matrix(geo, pose, drive)
@@ -60,9 +65,7 @@ def test_mass_matrix_bias_and_inverse_dynamics_equal_mujoco_s(name, drive):
         h = dyn.bias(geo, pose, twist, drive)
         np.testing.assert_allclose(h, T.T @ mj["bias"], rtol=0, atol=1e-9)
         # mj_inverse: M qacc + bias - passive (the tendons' damping -Jᵀ D l̇)
-        W = geo.structure_matrix(pose)
-        ldot = geo.cable_rates(pose, twist)
-        want = M @ accel + h - W @ (drive.damping * ldot)
+        want = M @ accel + h - geo.structure_matrix(pose) @ (drive.damping * geo.cable_rates(pose, twist))
         np.testing.assert_allclose(want, T.T @ mj["inverse"], rtol=0, atol=1e-9)
 
 
@@ -198,15 +201,7 @@ def test_a_centre_of_mass_off_the_origin_and_products_of_inertia_equal_mujoco_s(
     cfg = cddr_mj.config("step", robot=str(f), winch_armature=drive.armature, winch_damping=drive.damping)
     geo = cfg.robot.geometry
     assert any(geo.com)
-    for pose, twist, accel in _states(geo, seed=11):
-        mj = _mujoco(cfg, geo, pose, twist, accel)
-        T = mj["T"]
-        M = dyn.mass_matrix(geo, pose, drive)
-        np.testing.assert_allclose(M, T.T @ mj["M"] @ T, rtol=0, atol=1e-9)
-        h = dyn.bias(geo, pose, twist, drive)
-        np.testing.assert_allclose(h, T.T @ mj["bias"], rtol=0, atol=1e-9)
-        want = M @ accel + h - geo.structure_matrix(pose) @ (drive.damping * geo.cable_rates(pose, twist))
-        np.testing.assert_allclose(want, T.T @ mj["inverse"], rtol=0, atol=1e-9)
+    _equal_mujoco(cfg, drive, seed=11)
     # at rest the feed-forward holds gravity's moment about the origin too: the platform stays
     if any(geo.gravity):
         from cddr_mj.sim.simulation import simulate
