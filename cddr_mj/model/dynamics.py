@@ -61,14 +61,15 @@ def mass_matrix(geo: Robot, pose, drive: Drive | None = None) -> np.ndarray:
     (the twist is the origin's velocity and ω)."""
     pose = np.asarray(pose, dtype=float)
     M6 = np.zeros(pose.shape[:-1] + (6, 6))
-    M6[..., 0, 0] = M6[..., 1, 1] = M6[..., 2, 2] = geo.mass
+    m = np.asarray(geo.mass, dtype=float)  # a batch's robot may carry one mass per row
+    M6[..., 0, 0] = M6[..., 1, 1] = M6[..., 2, 2] = m
     if geo.rigid:
         M6[..., 3:, 3:] = _full_inertia(geo, pose)
         if any(geo.com):
             S = skew(_com_offset(geo, pose))
-            M6[..., :3, 3:] = -geo.mass * S
-            M6[..., 3:, :3] = geo.mass * S
-            M6[..., 3:, 3:] -= geo.mass * S @ S
+            M6[..., :3, 3:] = -m[..., None, None] * S
+            M6[..., 3:, :3] = m[..., None, None] * S
+            M6[..., 3:, 3:] -= m[..., None, None] * S @ S
     rows = list(WRENCH_ROWS[geo.motion])
     M = M6[..., rows, :][..., :, rows]
     if drive is not None and drive.armature:
@@ -105,7 +106,8 @@ def bias(geo: Robot, pose, twist, drive: Drive | None = None) -> np.ndarray:
     inertia's share of the velocity terms, Jᵀ A J̇ẋ (as MuJoCo's qfrc_bias has it)."""
     pose, twist = np.asarray(pose, dtype=float), np.asarray(twist, dtype=float)
     h6 = np.zeros(np.broadcast_shapes(pose.shape[:-1], twist.shape[:-1]) + (6,))
-    mg = geo.mass * np.asarray(geo.gravity, dtype=float)
+    m = np.asarray(geo.mass, dtype=float)[..., None]  # a batch's robot may carry one mass per row
+    mg = m * np.asarray(geo.gravity, dtype=float)
     h6[..., :3] = -mg
     if geo.rigid:
         _, w = _split6(geo, twist)
@@ -113,7 +115,7 @@ def bias(geo: Robot, pose, twist, drive: Drive | None = None) -> np.ndarray:
         h6[..., 3:] = _cross(w, Iw)
         if any(geo.com):  # the centre of mass swings about the origin: m ω×(ω×Rc), and gravity's moment
             rc = _com_offset(geo, pose)
-            cen = geo.mass * _cross(w, _cross(w, rc))
+            cen = m * _cross(w, _cross(w, rc))
             h6[..., :3] += cen
             h6[..., 3:] += _cross(rc, cen) - _cross(rc, mg)
     h = h6[..., list(WRENCH_ROWS[geo.motion])]

@@ -164,6 +164,15 @@ class _Run:
         )
 
 
+def _batch_robot(geos):
+    """The robot of a batch's rows (equal but for the mass): the first, with one mass per row
+    where the masses differ."""
+    masses = [g.mass for g in geos]
+    if all(m == masses[0] for m in masses):
+        return geos[0]
+    return dataclasses.replace(geos[0], mass=np.array(masses, dtype=float))
+
+
 def _no_tensions(pname: str):
     raise PlantError(f"the {pname} plant takes cable rates, not tensions: a tension controller needs --plant physics "
                      "--winch torque")
@@ -247,10 +256,12 @@ def _loop(cfgs, cname, pname, progress, refs):
         # equal parameters and an equal robot as the controller knows it (its observation's anchors)
         key = ((repr(c.controller_params[cname]), c.robot.name, c.robot.anchors)
                if getattr(cls, "batched", False) and len(cfgs) > 1 else b)
-        if tensions_out and key != b:  # a model-based controller knows the robot's mass and drive too
-            key = (*key, c.robot.mass, runs[b].drive)
+        if tensions_out and key != b:  # a model-based controller knows the drive too (and each row's mass)
+            key = (*key, runs[b].drive)
         groups.setdefault(key, []).append(b)
     ctrls = [(idx, make_controller(cname, cfgs[idx[0]].controller_params[cname])) for idx in groups.values()]
+    # the robot a batched group's controller knows: one mass per row where the rows' masses differ
+    known = {tuple(idx): _batch_robot([runs[b].geo for b in idx]) for idx, _ in ctrls if len(idx) > 1}
     hold_many = getattr(type(runs[0].plant), "hold_many", None) if len(runs) > 1 else None
     live = list(range(len(runs)))
     k = 0
@@ -298,7 +309,7 @@ def _loop(cfgs, cname, pname, progress, refs):
                                       coords=r0.geo.coords, n_cables=r0.geo.n,
                                       velocity=None if any(v is None for v in vel) else np.array(vel),
                                       reference_acceleration=np.array([runs[b].pd_ddot[k] for b in idx]),
-                                      robot=r0.geo, drive=r0.drive)
+                                      robot=known[tuple(idx)], drive=r0.drive)
                     if k == 0:
                         call(obj.reset, obs)
                     out = np.asarray(call(obj.step, obs), dtype=float)
