@@ -12,7 +12,6 @@ from cddr_mj.control.references import reference_acceleration, run_reference
 from cddr_mj.core.lazy import pandas as pd
 from cddr_mj.model import dynamics
 from cddr_mj.model.config import RunConfig
-from cddr_mj.model.robot import rotvec_omega
 
 
 @dataclass(frozen=True)
@@ -81,11 +80,7 @@ def reference_motion(cfg: RunConfig, t=None):
     pose, rate = (np.asarray(a, dtype=float) for a in ref(t))
     acc = reference_acceleration(ref, t)
     geo = cfg.robot.geometry
-    twist, accel = rate.copy(), acc.copy()
-    if geo.motion == "spatial_rigid":
-        twist[:, 3:6] = rotvec_omega(pose[:, 3:6], rate[:, 3:6])
-        accel[:, 3:6] = rotvec_omega(pose[:, 3:6], acc[:, 3:6])  # without J̇_l ṙ (second order)
-    return np.asarray(t, dtype=float), pose, twist, accel
+    return np.asarray(t, dtype=float), pose, geo.twist_of_pose_rate(pose, rate), geo.twist_of_pose_rate(pose, acc)
 
 
 def inverse_dynamics(cfg: RunConfig) -> InverseDynamicsResult:
@@ -94,12 +89,10 @@ def inverse_dynamics(cfg: RunConfig) -> InverseDynamicsResult:
     phys = cfg.physics
     geo = phys.geometry
     t, pose, twist, accel = reference_motion(cfg)
-    drive = dynamics.Drive(phys.winch_armature, phys.winch_damping, phys.winch_friction)
     lo, hi = phys.pretension, phys.t_high
-    out = dynamics.inverse_dynamics(geo, pose, twist, accel, lo, hi, phys.tension_method, drive)
-    rob = geo
-    if rob.winch:  # the motor's torque: the pull times r/G
-        _, gear, radius, _, _ = rob.winch
+    out = dynamics.inverse_dynamics(geo, pose, twist, accel, lo, hi, phys.tension_method, phys.drive)
+    if geo.winch:  # the motor's torque: the pull times r/G
+        _, gear, radius, _, _ = geo.winch
         torques, unit = out.torques * (radius / gear), "N m (motor)"
     else:
         torques, unit = out.torques, "N (motor-side pull at the cable; the robot file has no [winch] table)"

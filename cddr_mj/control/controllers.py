@@ -28,6 +28,7 @@ import numpy as np
 from cddr_mj.model.config import check_choices, option
 from cddr_mj.core.errors import ConfigError, check_number
 from cddr_mj.core.registry import controllers
+from cddr_mj.model.robot import Drive
 from cddr_mj.control.fuzzy import make_surface, saturated
 from cddr_mj.control.fuzzy_plots import write_fuzzy_figures
 
@@ -60,11 +61,11 @@ class Observation:
     # for model-based control: the measured twist (plants that have it: the physics plant),
     # the reference's acceleration (zero between a piecewise-linear path's corners), the
     # robot the controller knows (robot.Robot: its nominal anchors, mass, inertia, band) and
-    # the drive seen at each cable, (reflected inertia kg, damping N s/m, friction N)
+    # the drive seen at each cable (robot.Drive: reflected inertia kg, damping N s/m, friction N)
     velocity: np.ndarray | None = None  # m/s and rad/s
     reference_acceleration: np.ndarray | None = None  # m/s², rad/s²
     robot: object = None
-    drive: tuple = (0.0, 0.0, 0.0)
+    drive: Drive = Drive()
 
 
 class Controller:

@@ -32,7 +32,6 @@ from cddr_mj.core.errors import ConfigError, check_number
 from cddr_mj.core.lazy import linalg
 from cddr_mj.core.registry import controllers
 from cddr_mj.model import dynamics
-from cddr_mj.model.robot import rotvec_omega  # noqa: F401  (re-exported: the controllers' ω of a reference)
 from cddr_mj.model.tension import METHODS, distribute
 
 
@@ -96,14 +95,9 @@ class ModelBased(Controller):
         return self._model
 
     def _reference_twist(self, geo, obs):
-        vd = np.array(obs.reference_rate, dtype=float)
-        ad = np.array(obs.reference_acceleration if obs.reference_acceleration is not None else np.zeros_like(vd),
-                      dtype=float)
-        if geo.motion == "spatial_rigid":
-            rd = np.asarray(obs.reference, dtype=float)[..., 3:6]
-            vd[..., 3:6] = rotvec_omega(rd, vd[..., 3:6])
-            ad[..., 3:6] = rotvec_omega(rd, ad[..., 3:6])
-        return vd, ad
+        rate = np.asarray(obs.reference_rate, dtype=float)
+        acc = rate * 0.0 if obs.reference_acceleration is None else obs.reference_acceleration
+        return geo.twist_of_pose_rate(obs.reference, rate), geo.twist_of_pose_rate(obs.reference, acc)
 
     def _state(self, obs):
         if obs.velocity is None:

@@ -250,6 +250,17 @@ def _hermite_coefficients(T: float, p0, v0, a0, p1, v1, a1) -> np.ndarray:
     return np.vstack([c0, c1, c2, np.linalg.solve(A, rhs)])
 
 
+def _polynomial(c):
+    """s -> (p, ṗ, p̈) of the polynomial Σ c_j s^j (c (6, k))."""
+
+    def f(s):
+        s = s[..., None]
+        return (sum(c[j] * s ** j for j in range(6)), sum(j * c[j] * s ** (j - 1) for j in range(1, 6)),
+                sum(j * (j - 1) * c[j] * s ** (j - 2) for j in range(2, 6)))
+
+    return f
+
+
 def _is_number(s: str) -> bool:
     try:
         float(s)
@@ -276,24 +287,12 @@ class TimedPoints(Reference):
             v = data[:, 3:5]
             a = data[:, 5:7] if data.shape[1] == 7 else np.zeros_like(v)
             t = self.knots_t
-            self._coef = [_hermite_coefficients(t[i + 1] - t[i], self.points[i], v[i], a[i], self.points[i + 1], v[i + 1],
-                                                a[i + 1]) for i in range(len(t) - 1)]
+            self._segments = [(t[i], t[i + 1], _polynomial(_hermite_coefficients(
+                t[i + 1] - t[i], self.points[i], v[i], a[i], self.points[i + 1], v[i + 1], a[i + 1])))
+                for i in range(len(t) - 1)]
 
     def _all(self, t):
-        t = np.asarray(t, dtype=float)
-        pos = np.broadcast_to(self.points[0], t.shape + (2,)).copy()
-        vel, acc = np.zeros_like(pos), np.zeros_like(pos)
-        for i, c in enumerate(self._coef):
-            t0, t1 = self.knots_t[i], self.knots_t[i + 1]
-            s = np.clip(t - t0, 0.0, t1 - t0)[..., None]
-            sel = (t >= t0)[..., None]
-            inside = (t < t1)[..., None] if i < len(self._coef) - 1 else (t <= t1)[..., None]
-            p = sum(c[j] * s ** j for j in range(6))
-            pos = np.where(sel, p, pos)
-            vel = np.where(sel & inside, sum(j * c[j] * s ** (j - 1) for j in range(1, 6)), np.where(sel, 0.0, vel))
-            acc = np.where(sel & inside, sum(j * (j - 1) * c[j] * s ** (j - 2) for j in range(2, 6)),
-                           np.where(sel, 0.0, acc))
-        return pos, vel, acc
+        return piecewise(t, self.points[0], self._segments)
 
     def __call__(self, t):
         if not self.given_rates:
@@ -332,6 +331,24 @@ def _smooth(tau):
     ds = 30 * tau ** 2 * (1 - tau) ** 2
     dds = 60 * tau * (1 - tau) * (1 - 2 * tau)
     return s, ds, dds
+
+
+def piecewise(t, first, segments):
+    """(pos, vel, acc) at the times t of a path of segments (t0, t1, f), f(s) -> (pos, vel,
+    acc) for s in [0, t1 − t0]: before the first segment it holds `first` at rest; a segment
+    governs from its t0 on (a later one from its own), its end is held at rest after t1."""
+    t = np.asarray(t, dtype=float)
+    first = np.asarray(first, dtype=float)
+    pos = np.broadcast_to(first, t.shape + first.shape).copy()
+    vel, acc = np.zeros_like(pos), np.zeros_like(pos)
+    for i, (t0, t1, f) in enumerate(segments):
+        p, v, a = f(np.clip(t - t0, 0.0, t1 - t0))
+        sel = (t >= t0)[..., None]
+        moving = sel & ((t < t1) if i < len(segments) - 1 else (t <= t1))[..., None]
+        pos = np.where(sel, p, pos)
+        vel = np.where(moving, v, np.where(sel, 0.0, vel))
+        acc = np.where(moving, a, np.where(sel, 0.0, acc))
+    return pos, vel, acc
 
 
 class Smooth:
@@ -392,8 +409,7 @@ class Circle(Smooth):
 
 
 
-# --- profiles: how a piecewise-linear reference moves along its segments -------------------------
-PROFILES = ("linear", "quintic", "scurve")
+# --- profiles: how a piecewise-linear reference moves along its segments (config.PROFILES) -------
 
 
 def _double_s(D: float, v: float, a: float, j: float) -> list[tuple[float, float]]:
@@ -440,7 +456,7 @@ class _JerkPath:
             self.jerk.append(jj)
             s, v, a = s + v * d + a * d * d / 2 + jj * d ** 3 / 6, v + a * d + jj * d * d / 2, a + jj * d
             t += d
-        self.T, self.end = t, s
+        self.T = t
 
     def __call__(self, t):
         t = np.clip(np.asarray(t, dtype=float), 0.0, self.T)
@@ -457,7 +473,17 @@ class _JerkPath:
         return out
 
 
-class Profiled(Smooth):
+class Wrapping:
+    """A reference built on another (`self.ref`): the other's own attributes (name,
+    point_name, a user's) read through."""
+
+    def __getattr__(self, name: str):
+        if name == "ref" or name.startswith("__"):  # copying, unpickling: no reference yet
+            raise AttributeError(name)
+        return getattr(self.ref, name)
+
+
+class Profiled(Smooth, Wrapping):
     """A piecewise-linear reference moved along each segment rest to rest: `quintic`, the
     blend 10τ³ − 15τ⁴ + 6τ⁵ over the segment's time (`move_time` each when given), or
     `scurve`, the time-optimal jerk-limited motion under v_max, a_max, j_max (the segment
@@ -485,7 +511,7 @@ class Profiled(Smooth):
                 knots = knots + lead - knots[0]
             knots = np.concatenate([[0.0], knots])
         self.ref, self.profile = ref, profile
-        self.segments = []  # (t0, T, p0, dp, path or None)
+        self.segments = []  # (t0, t1, s -> (pos, vel, acc))
         t0 = float(knots[0])
         for i in range(len(pts) - 1):
             dp = pts[i + 1] - pts[i]
@@ -493,38 +519,27 @@ class Profiled(Smooth):
                 v, a, j = limits
                 D = float(np.linalg.norm(dp[:2])) or float(np.linalg.norm(dp))
                 path = _JerkPath(_double_s(D, v, a, j))
-                T = path.T
-                self.segments.append((t0, T, pts[i], dp / D if D > 0 else dp * 0, path))
+                T, f = path.T, _along(pts[i], dp / D if D > 0 else dp * 0, path)
             else:
                 T = float(knots[i + 1] - knots[i])
-                self.segments.append((t0, T, pts[i], dp, None))
+                f = _along(pts[i], dp, lambda s, T=T: (lambda b: (b[0], b[1] / T, b[2] / T ** 2))(_smooth(s / T)))
+            self.segments.append((t0, t0 + T, f))
             t0 += T
         self.points = pts
         self.knots_t = np.array([s[0] for s in self.segments] + [t0])
-        self.end = pts[-1]
-
-    def __getattr__(self, name: str):
-        if name == "ref" or name.startswith("__"):
-            raise AttributeError(name)
-        return getattr(self.ref, name)
 
     def _all(self, t):
-        t = np.asarray(t, dtype=float)
-        k = self.points.shape[1]
-        pos = np.broadcast_to(self.points[0], t.shape + (k,)).copy()
-        vel, acc = np.zeros_like(pos), np.zeros_like(pos)
-        for t0, T, p0, dp, path in self.segments:
-            sel = t >= t0
-            if path is None:
-                s, ds, dds = _smooth((t - t0) / T) if T > 0 else (np.ones_like(t), np.zeros_like(t), np.zeros_like(t))
-                ds, dds = (ds / T, dds / T ** 2) if T > 0 else (ds, dds)
-            else:
-                s, ds, dds = path(t - t0)
-            pos = np.where(sel[..., None], p0 + s[..., None] * dp, pos)
-            vel = np.where(sel[..., None], ds[..., None] * dp, vel)
-            acc = np.where(sel[..., None], dds[..., None] * dp, acc)
-        return pos, vel, acc
+        return piecewise(t, self.points[0], self.segments)
 
+
+def _along(p0, dp, path):
+    """s -> (pos, vel, acc) of a straight segment p0 + σ(s) dp, path(s) -> (σ, σ̇, σ̈)."""
+
+    def f(s):
+        sg, dsg, ddsg = path(s)
+        return p0 + sg[..., None] * dp, dsg[..., None] * dp, ddsg[..., None] * dp
+
+    return f
 
 
 def profiled(ref, sc):
@@ -569,7 +584,7 @@ def make_reference(sc):
     return obj
 
 
-class Lifted:
+class Lifted(Wrapping):
     """A reference in the robot's m coordinates: a reference that gives fewer (x, y: the
     built-ins on any robot) holds the others at the start pose's, their rate 0."""
 
@@ -580,11 +595,6 @@ class Lifted:
             self.points = self._lift(np.asarray(pts, dtype=float))
         if hasattr(ref, "knots_t"):
             self.knots_t = ref.knots_t
-
-    def __getattr__(self, name: str):
-        if name == "ref" or name.startswith("__"):  # copying, unpickling: no reference yet
-            raise AttributeError(name)
-        return getattr(self.ref, name)  # the reference's own attributes (name, point_name, ...)
 
     def _lift(self, a: np.ndarray) -> np.ndarray:
         k = a.shape[-1]

@@ -188,6 +188,12 @@ def has_forces(plant: str) -> bool:
     return bool(getattr(plants.get(plant), "forces", False))
 
 
+def commands_tensions(controller: str) -> bool:
+    """Whether the registered controller commands cable tensions (`output = "tensions"`: the
+    model-based ones), which only torque winches take."""
+    return getattr(controllers.get(controller), "output", "velocity") == "tensions"
+
+
 def ideal_plant() -> str:
     """The registered plant that is the ideal model (the kinematic one)."""
     for n in plants.names():

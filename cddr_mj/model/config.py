@@ -19,7 +19,7 @@ import numpy as np
 from cddr_mj.core.errors import ConfigError, check_number
 from cddr_mj.core.paperdata import PAPER_ANCHORS  # Table 2 (its home: the paper's data)
 from cddr_mj.core import registry
-from cddr_mj.model.robot import DEFAULT_ROBOT, check_geometry, default_bounds, load_robot, robot_of_copy
+from cddr_mj.model.robot import DEFAULT_ROBOT, Drive, check_geometry, default_bounds, load_robot, robot_of_copy
 from cddr_mj.model.tension import METHODS
 
 __all__ = ["ConfigError", "RobotConfig", "PhysicsParams", "Physics", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
@@ -32,6 +32,7 @@ PLANES = ("horizontal", "vertical")
 TENSION_METHODS = METHODS  # tension.py is their home
 WINCHES = ("velocity", "intvelocity", "torque")
 INTEGRATORS = ("RK4", "implicit", "implicitfast")
+PROFILES = ("linear", "quintic", "scurve")  # how a reference moves along its segments (references.Profiled)
 # The physics step that resolves the winch servos, as a fraction of their time constant
 # m/kv (python -m cddr_mj.bench convergence, README "Converged physics"): the servo damping
 # kv·JᵀJ/m has its fastest rate at most n·kv/m (JᵀJ's trace is n for unit rows), RK4 is
@@ -275,9 +276,10 @@ class PhysicsParams:
         rob = load_robot(robot.name)
         # the drive's inertia, damping and friction act on torque winches; a velocity servo is
         # the ideal one of earlier versions unless they are given
-        drive = rob.drive if self.winch == "torque" else (0.0, 0.0, 0.0)
+        drive = rob.drive if self.winch == "torque" else Drive()
         own = {"kv": rob.kv if rob.kv is not None else 100.0, "force_limit": rob.t_max, "pretension": rob.t_min,
-               "t_max": rob.t_max, "winch_armature": drive[0], "winch_damping": drive[1], "winch_friction": drive[2]}
+               "t_max": rob.t_max, "winch_armature": drive.armature, "winch_damping": drive.damping,
+               "winch_friction": drive.friction}
         vals = {f.name: getattr(self, f.name) for f in fields(self)}
         # a robot file whose band starts at 0 (CASPR's force_min 0) but that hangs under gravity:
         # its cables still hold the weight, with a distribution in [0, t_max] (an explicit
@@ -383,6 +385,12 @@ class Physics:
         return min(self.t_max, self.force_limit)
 
     @property
+    def drive(self) -> Drive:
+        """The winches' drive as the cable sees it (--winch-armature, --winch-damping,
+        --winch-friction as resolved)."""
+        return Drive(float(self.winch_armature), float(self.winch_damping), float(self.winch_friction))
+
+    @property
     def taut(self) -> bool:
         """Whether the physics plant adds a tension feed-forward (pretension > 0, or a file's
         band from 0 on a robot that hangs under gravity)."""
@@ -417,7 +425,7 @@ class ScenarioConfig:
                                         repeat=True)
     profile: str = option("linear", "--profile", "how step, square, waypoints and timed move along each segment: "
                           "linear (constant speed, today's references), quintic (rest to rest, 10τ³ − 15τ⁴ + 6τ⁵), "
-                          "scurve (time-optimal under --v-max --a-max --j-max)", choices=("linear", "quintic", "scurve"))
+                          "scurve (time-optimal under --v-max --a-max --j-max)", choices=PROFILES)
     move_time: float | None = option(None, "--move-time", "quintic: seconds per segment (default: the segment's own "
                                      "time; a step's 2 s)", parse=float, metavar="S")
     v_max: float = option(0.1, "--v-max", "scurve: the largest speed along the path, m/s")
@@ -590,7 +598,7 @@ class RunConfig:
         prm = next((v for v in self.plant_params.values() if isinstance(v, PhysicsParams)), None)
         object.__setattr__(self, "_physics", (prm or PhysicsParams()).resolve(self.robot))
         for c in cn:  # a controller that commands tensions needs winches that take them
-            if getattr(registry.controllers.get(c), "output", "velocity") != "tensions":
+            if not registry.commands_tensions(c):
                 continue
             for p in pn:
                 pp = self.plant_params[p]

@@ -25,23 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cddr_mj.model import tension
-from cddr_mj.model.robot import WRENCH_ROWS, Robot, skew
-
-
-@dataclass(frozen=True)
-class Drive:
-    """One winch drive as the cable sees it: reflected inertia A (kg), viscous damping D
-    (N s/m) and dry friction F (N), from the motor-side values of a robot file's [winch]
-    table: A = J (G/r)², D = b (G/r)², F = c G/r."""
-
-    armature: float = 0.0  # kg
-    damping: float = 0.0  # N s/m
-    friction: float = 0.0  # N
-
-    @classmethod
-    def of_winch(cls, inertia: float, gear: float, radius: float, viscous: float = 0.0, coulomb: float = 0.0) -> "Drive":
-        k = gear / radius  # motor rad per cable metre
-        return cls(armature=inertia * k * k, damping=viscous * k * k, friction=coulomb * k)
+from cddr_mj.model.robot import WRENCH_ROWS, Drive, Robot, skew  # noqa: F401  (Drive: the drive these take)
 
 
 def _full_inertia(geo: Robot, pose) -> np.ndarray:

@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass, field
 from functools import cached_property, lru_cache
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -72,6 +73,21 @@ def _vec(name: str, v, size: int | tuple[int, ...]) -> tuple[float, ...]:
     for x in v:
         check_number(name, x)
     return tuple(float(x) for x in v)
+
+
+class Drive(NamedTuple):
+    """One winch drive as the cable sees it: reflected inertia A (kg), viscous damping D
+    (N s/m) and dry friction F (N), from the motor-side values of a robot file's [winch]
+    table: A = J (G/r)², D = b (G/r)², F = c G/r."""
+
+    armature: float = 0.0  # kg
+    damping: float = 0.0  # N s/m
+    friction: float = 0.0  # N
+
+    @classmethod
+    def of_winch(cls, inertia: float, gear: float, radius: float, viscous: float = 0.0, coulomb: float = 0.0) -> "Drive":
+        k = gear / radius  # motor rad per cable metre
+        return cls(armature=inertia * k * k, damping=viscous * k * k, friction=coulomb * k)
 
 
 @dataclass(frozen=True)
@@ -151,22 +167,12 @@ class Robot:
     def inertia_matrix(self) -> np.ndarray:
         """The inertia tensor (3, 3) about the centre of mass in the platform frame (planar:
         Izz alone)."""
-        if not self.inertia:
-            return np.zeros((3, 3))
-        if len(self.inertia) == 1:
-            return np.diag([0.0, 0.0, self.inertia[0]])
-        ixx, iyy, izz, ixy, ixz, iyz = (tuple(self.inertia) + (0.0, 0.0, 0.0))[:6]
-        return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=float)
+        return inertia_tensor(self.inertia)
 
     @property
-    def drive(self) -> tuple[float, float, float]:
-        """The [winch] table seen at the cable: (reflected inertia J (G/r)² kg, viscous
-        damping b (G/r)² N s/m, dry friction c G/r N); zeros without a table."""
-        if not self.winch:
-            return (0.0, 0.0, 0.0)
-        inertia, gear, radius, viscous, coulomb = self.winch
-        k = gear / radius
-        return (inertia * k * k, viscous * k * k, coulomb * k)
+    def drive(self) -> "Drive":
+        """The [winch] table seen at the cable (Drive.of_winch); no drive without a table."""
+        return Drive.of_winch(*self.winch) if self.winch else Drive()
 
     @property
     def effective_mass(self) -> float:
@@ -275,6 +281,15 @@ class Robot:
             return twist
         pose = np.asarray(pose, dtype=float)
         return np.concatenate([twist[..., :3], rotvec_rate(pose[..., 3:6], twist[..., 3:6])], axis=-1)
+
+    def twist_of_pose_rate(self, pose, rate) -> np.ndarray:
+        """The inverse of pose_rate: the twist of a pose's rate (a rotation vector's rate
+        turned into the world-frame ω = J_l(r) ṙ). Applied to a pose's second derivative it
+        gives ω̇ without the J̇_l ṙ term (second order in the rotation's rate)."""
+        rate = np.array(rate, dtype=float)
+        if self.motion == "spatial_rigid":
+            rate[..., 3:6] = rotvec_omega(np.asarray(pose, dtype=float)[..., 3:6], rate[..., 3:6])
+        return rate
 
     def pose_error(self, pd, p) -> np.ndarray:
         """e = pd ⊖ p: the difference, the angle wrapped to (−π, π] (planar rigid), the
@@ -524,12 +539,22 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
     return rob
 
 
+def inertia_tensor(inertia) -> np.ndarray:
+    """(3, 3) of a robot file's inertia: (Izz,) of a planar body, (Ixx, Iyy, Izz) or with
+    (Ixy, Ixz, Iyz) of a spatial one; zeros for none."""
+    if not inertia:
+        return np.zeros((3, 3))
+    if len(inertia) == 1:
+        return np.diag([0.0, 0.0, inertia[0]])
+    ixx, iyy, izz, ixy, ixz, iyz = (tuple(inertia) + (0.0, 0.0, 0.0))[:6]
+    return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]], dtype=float)
+
+
 def _check_triangle(where: str, inertia) -> None:
     """A rigid body's inertia tensor: positive definite, its principal moments each at most
     the sum of the other two."""
     if len(inertia) == 6:
-        ixx, iyy, izz, ixy, ixz, iyz = inertia
-        ev = np.linalg.eigvalsh(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
+        ev = np.linalg.eigvalsh(inertia_tensor(inertia))
         if ev[0] <= 0:
             raise ConfigError(f"{where}: inertia {list(inertia)} is not positive definite (principal moments "
                               f"{', '.join(f'{v:.4g}' for v in ev)})")

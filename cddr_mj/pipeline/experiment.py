@@ -28,7 +28,7 @@ from cddr_mj.control.controllers import make_controller
 from cddr_mj.outputs.html import write_index
 from cddr_mj.sim.plants import make_plant
 from cddr_mj.outputs.plots import figure, figure_jobs
-from cddr_mj.core.registry import controllers as controller_registry, has_forces
+from cddr_mj.core.registry import commands_tensions, has_forces
 from cddr_mj.analysis.inverse import inverse_dynamics
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.outputs.rendering import DEBIAN_HINT, GLUnavailable, mujoco_gl_error, no_gl, set_no_gl
@@ -141,7 +141,7 @@ def validate(cfg: RunConfig, out: Path | None = None) -> None:
 
 
 def _check(cfg: RunConfig) -> None:
-    if any(getattr(controller_registry.get(c), "output", "") == "tensions" for c in cfg.controller_names):
+    if any(commands_tensions(c) for c in cfg.controller_names):
         # a model-based controller: where its reference needs tensions no distribution gives
         res = inverse_dynamics(cfg)
         if res.intervals:

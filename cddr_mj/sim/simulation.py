@@ -16,7 +16,7 @@ from cddr_mj.model.kinematics import cable_lengths, cable_rates
 from cddr_mj.sim.plants import PlantError, make_plant
 from cddr_mj.model.record import RunRecord
 from cddr_mj.control.references import make_reference, reference_acceleration, run_reference
-from cddr_mj.core.registry import controllers as controller_registry, ideal_plant, plants as plant_registry
+from cddr_mj.core.registry import commands_tensions, controllers as controller_registry, ideal_plant, plants as plant_registry
 from cddr_mj.core.lazy import integrate
 
 
@@ -85,8 +85,7 @@ class _Run:
         pd, pd_dot = ref(self.t)
         self.pd, self.pd_dot = np.asarray(pd, dtype=float), np.asarray(pd_dot, dtype=float)
         self.pd_ddot = reference_acceleration(ref, self.t)
-        phys = cfg.physics
-        self.drive = (float(phys.winch_armature), float(phys.winch_damping), float(phys.winch_friction))
+        self.drive = cfg.physics.drive
         self.rec = {k: np.zeros((n, m)) for k in ("position", "error", "command")}
         self.rec["integral"] = np.full((n, m), np.nan)
         self.rates_cmd = np.zeros((n, nc))
@@ -118,33 +117,26 @@ class _Run:
         wrench W·t they exert at the measured pose."""
         geo = self.geo
         out = np.asarray(out, dtype=float)
-        if tensions_out:
-            if out.shape != (geo.n,):
-                raise PlantError(f"controller returned shape {out.shape}, expected {(geo.n,)} tensions")
-            if not np.isfinite(out).all():
-                raise PlantError(f"controller output is not finite at t={self.t[k]:.3f} s")
-            rec = self.rec
-            rec["position"][k], rec["command"][k] = self.p, geo.structure_matrix(seen) @ out
-            rec["error"][k] = geo.pose_error(self.pd[k], self.p)
-            if integral is not None:
-                rec["integral"][k] = integral
-            return out
-        want = (geo.n,) if cable_out else (geo.m,)
+        want = (geo.n,) if cable_out or tensions_out else (geo.m,)
         if out.shape != want:
-            raise PlantError(f"controller returned shape {out.shape}, expected {want}")
+            raise PlantError(f"controller returned shape {out.shape}, expected {want}" + (" tensions" if tensions_out
+                                                                                           else ""))
         if not np.isfinite(out).all():
             raise PlantError(f"controller output is not finite at t={self.t[k]:.3f} s")
-        if cable_out:
-            ldot, v = out, geo.twist_of_rates(seen, out)
+        if tensions_out:  # held as they are; no cable rates commanded
+            held, v = out, geo.structure_matrix(seen) @ out
+        elif cable_out:
+            held, v = out, geo.twist_of_rates(seen, out)
         else:
-            v, ldot = out, geo.cable_rates(seen, out)  # J(P_k) v, at the measured pose
+            v, held = out, geo.cable_rates(seen, out)  # J(P_k) v, at the measured pose
         rec = self.rec
         rec["position"][k], rec["command"][k] = self.p, v
         rec["error"][k] = geo.pose_error(self.pd[k], self.p)  # the true error (the controller's is pd - measured)
         if integral is not None:
             rec["integral"][k] = integral
-        self.rates_cmd[k] = ldot
-        return ldot
+        if not tensions_out:
+            self.rates_cmd[k] = held
+        return held
 
     def record(self, cname: str, pname: str) -> RunRecord:
         cfg, geo = self.cfg, self.geo
@@ -171,11 +163,6 @@ def _batch_robot(geos):
     if all(m == masses[0] for m in masses):
         return geos[0]
     return dataclasses.replace(geos[0], mass=np.array(masses, dtype=float))
-
-
-def _no_tensions(pname: str):
-    raise PlantError(f"the {pname} plant takes cable rates, not tensions: a tension controller needs --plant physics "
-                     "--winch torque")
 
 
 class _GroupFault(Exception):
@@ -242,11 +229,14 @@ def _loop(cfgs, cname, pname, progress, refs):
         runs.append(_Run(c, cname, pname, r))
     cls = controller_registry.get(cname)
     cable_out = getattr(cls, "output", "velocity") == "cable_rates"
-    tensions_out = getattr(cls, "output", "velocity") == "tensions"
-    if tensions_out:
-        for b, r in enumerate(runs):
+    tensions_out = commands_tensions(cname)
+    if tensions_out:  # the plant's winches take the controller's tensions
+        for r in runs:
             try:
-                r.plant.set_input("tensions") if hasattr(r.plant, "set_input") else _no_tensions(pname)
+                if not hasattr(r.plant, "set_input"):
+                    raise PlantError(f"the {pname} plant takes cable rates, not tensions: a tension controller needs "
+                                     "--plant physics --winch torque")
+                r.plant.set_input("tensions")
             except PlantError as exc:
                 raise SimulationError(f"{cname} on the {pname} plant: {exc}") from None
     # the controllers: one object per group of runs with equal parameters where the class is
@@ -300,8 +290,9 @@ def _loop(cfgs, cname, pname, progress, refs):
                             runs[b].seen = runs[b].sense(k)
                     seen = np.array([runs[b].seen[0] for b in idx])
                     r0 = runs[idx[0]]
-                    extras = [runs[b].observe() if runs[b].observe is not None else {} for b in idx]
-                    vel = [x.get("velocity") for x in extras]
+                    # the measured twist a model-based law needs (the law controllers' batches skip it)
+                    vel = [runs[b].observe().get("velocity") if tensions_out and runs[b].observe is not None else None
+                           for b in idx]
                     obs = Observation(k=k, t=float(r0.t[k]), ts=r0.cfg.timing.ts, position=seen,
                                       reference=np.array([runs[b].pd[k] for b in idx]),
                                       reference_rate=np.array([runs[b].pd_dot[k] for b in idx]),

@@ -173,14 +173,18 @@ class CableRobotEnv(gym.Env):
         if ep.k >= self.cfg.n_samples:
             raise gym.error.ResetNeeded(f"CableRobotEnv: the episode ended at t = {ep.k * self.cfg.timing.ts:g} s "
                                         "(truncated); call reset() before step()")
+        if self._terminated:
+            raise gym.error.ResetNeeded("CableRobotEnv: the episode ended (terminated: the plant stopped); "
+                                        "call reset() before step()")
 
     def _action(self, action) -> np.ndarray:
-        """The action as n finite cable rates, clipped to ±max_rate."""
+        """The action as n finite cable rates (or, on torque winches, tensions), clipped to the
+        action space."""
+        what = "tensions (N)" if self._ep.tensions else "rates (m/s)"
         try:
             a = np.asarray(action, dtype=float)
         except (TypeError, ValueError):
-            raise ValueError(f"action must be {self.n} cable rates (m/s), got {action!r}") from None
-        what = "tensions (N)" if self._ep.tensions else "rates (m/s)"
+            raise ValueError(f"action must be {self.n} cable {what}, got {action!r}") from None
         if a.size != self.n:
             raise ValueError(f"action must be {self.n} cable {what}, got shape {a.shape}")
         if not np.all(np.isfinite(a)):
@@ -192,9 +196,6 @@ class CableRobotEnv(gym.Env):
         self._check_running()
         ep = self._ep
         a = self._action(action)
-        if self._terminated:
-            raise gym.error.ResetNeeded("CableRobotEnv: the episode ended (terminated: the plant stopped); "
-                                        "call reset() before step()")
         try:
             ep.plant.hold(a)
         except PlantError as exc:
