@@ -1,6 +1,9 @@
 """A user reference: a circle traced at constant speed, Pd(t) and Pd_dot(t) in closed form.
 
-    python -m cddr_mj.run custom --reference examples/circle.py:Circle --set circle.radius=0.15
+    python -m cddr_mj.run custom --reference examples/circle.py:Circle --set user_circle.radius=0.15
+
+(The built-in `circle` scenario ramps in from the centre and gives accelerations; this one is
+the user's own, named `user_circle` beside it.)
 """
 
 from dataclasses import dataclass
@@ -16,8 +19,8 @@ class CircleParams:
 
 
 class Circle:
-    name = "circle"
-    label = "circle"
+    name = "user_circle"
+    label = "user circle"
     Params = CircleParams
 
     def __init__(self, params: CircleParams, duration: float):

@@ -210,12 +210,12 @@ def test_tune_a_user_controller(tmp_path, capsys):
 
 
 def test_user_reference_and_plant(tmp_path):
-    code = main(["custom", "--reference", f"{EXAMPLES / 'circle.py'}:Circle", "--set", "circle.radius=0.15",
+    code = main(["custom", "--reference", f"{EXAMPLES / 'circle.py'}:Circle", "--set", "user_circle.radius=0.15",
                  "--plant", f"kinematic,{EXAMPLES / 'winch_lag.py'}:WinchLag", *FAST, "--out", str(tmp_path)])
     assert code == 0
     (d,) = run_dirs(tmp_path)
     m = json.loads((d / "metrics.json").read_text())
-    assert m["scenario"] == "circle" and set(m["runs"]) == {"kinematic", "winch_lag"}
+    assert m["scenario"] == "user_circle" and set(m["runs"]) == {"kinematic", "winch_lag"}
     assert "kinematic_vs_winch_lag" in m
     # the lagged winch strays from the ideal model, and more with a longer lag
     dev = []
@@ -515,3 +515,13 @@ def test_code_the_package_hands_to_child_processes_names_real_modules():
                     assert hasattr(importlib.import_module(mod), attr), (path.name, mod, attr)
                     seen += 1
     assert seen >= 3  # bench's memory child, the Gymnasium entry points
+
+
+def test_a_user_s_class_may_not_shadow_a_built_in(tmp_path, capsys):
+    """A user's reference named like a built-in (`circle`) would replace it for the rest of
+    the process: refused in one line, and the built-in stays."""
+    f = tmp_path / "mine.py"
+    f.write_text((EXAMPLES / "circle.py").read_text().replace('name = "user_circle"', 'name = "circle"'))
+    assert main(["custom", "--reference", f"{f}:Circle", *FAST, "--out", str(tmp_path / "o")]) == 2
+    assert "the name of a built-in reference" in capsys.readouterr().err
+    assert references.get("circle").__module__ == "cddr_mj.control.references"

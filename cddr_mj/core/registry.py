@@ -47,6 +47,11 @@ class Registry:
             raise ConfigError(f"a {self.kind} class needs a `name` that is an identifier, got {name!r} on {cls.__name__}")
         if name in ("both",) or (name in self._entries and self._entries[name] is not cls and not replace):
             raise ConfigError(f"a {self.kind} named {name!r} is already registered ({self._entries.get(name)})")
+        old = self._entries.get(name)
+        if old is not None and old is not cls and old.__module__ in _BUILTIN_MODULES[self.kind]:
+            # a user's class may not shadow a built-in for the rest of the process
+            raise ConfigError(f"{cls.__name__} is named {name!r}, the name of a built-in {self.kind}; give it "
+                              "another `name`")
         params = getattr(cls, "Params", None)
         if params is not None and not dataclasses.is_dataclass(params):
             raise ConfigError(f"{cls.__name__}.Params must be a dataclass")

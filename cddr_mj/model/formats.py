@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from cddr_mj.core.errors import ConfigError
+from cddr_mj.model.rotations import matrix_to_rotvec
 
 GRAVITY = 9.81
 CASPR_JOINTS = {"P_XY": "planar_point", "PLANAR_XY": "planar_rigid", "SPATIAL_EULER_XYZ": "spatial_rigid",
@@ -50,8 +51,7 @@ def _parse(path: Path, what: str) -> ET.Element:
 
 
 def euler_xyz_to_rotvec(a: float, b: float, c: float) -> list[float]:
-    """Our rotation vector of CASPR's SPATIAL_EULER_XYZ angles, R = Rx(a) Ry(b) Rz(c) (the
-    logarithm of R, for rotations below π)."""
+    """Our rotation vector of CASPR's SPATIAL_EULER_XYZ angles, R = Rx(a) Ry(b) Rz(c)."""
 
     def rx(t):
         return np.array([[1, 0, 0], [0, math.cos(t), -math.sin(t)], [0, math.sin(t), math.cos(t)]])
@@ -62,11 +62,7 @@ def euler_xyz_to_rotvec(a: float, b: float, c: float) -> list[float]:
     def rz(t):
         return np.array([[math.cos(t), -math.sin(t), 0], [math.sin(t), math.cos(t), 0], [0, 0, 1]])
 
-    R = rx(a) @ ry(b) @ rz(c)
-    th = math.acos(max(-1.0, min(1.0, (np.trace(R) - 1) / 2)))
-    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    f = 0.5 + th * th / 12 if math.sin(th) < 1e-8 else th / (2 * math.sin(th))
-    return [float(x) for x in f * v]
+    return [float(x) for x in matrix_to_rotvec(rx(a) @ ry(b) @ rz(c))]
 
 
 # --- CASPR ---------------------------------------------------------------------------------------

@@ -25,6 +25,8 @@ import numpy as np
 from cddr_mj.model import kinematics as kin
 
 from cddr_mj.model import formats, tension
+from cddr_mj.model.rotations import (matrix_to_rotvec, quat_to_rotvec, rot_z, rotvec_omega, rotvec_rate,  # noqa: F401
+                                     rotvec_to_matrix, rotvec_to_quat, skew)  # (the robot maths' rotations, read from here too)
 from cddr_mj.core.documents import read_document
 from cddr_mj.core.errors import ConfigError, check_number
 
@@ -338,89 +340,6 @@ def pose_error(motion: str, pd, p) -> np.ndarray:
         rd, r = rotvec_to_matrix(pd[..., 3:6]), rotvec_to_matrix(p[..., 3:6])
         e[..., 3:6] = matrix_to_rotvec(rd @ np.swapaxes(r, -1, -2))
     return e
-
-
-# --- rotations ------------------------------------------------------------------------------
-def rot_z(theta) -> np.ndarray:
-    theta = np.asarray(theta, dtype=float)
-    c, s = np.cos(theta), np.sin(theta)
-    out = np.zeros(theta.shape + (3, 3))
-    out[..., 0, 0], out[..., 0, 1], out[..., 1, 0], out[..., 1, 1], out[..., 2, 2] = c, -s, s, c, 1.0
-    return out
-
-
-def skew(v) -> np.ndarray:
-    v = np.asarray(v, dtype=float)
-    out = np.zeros(v.shape[:-1] + (3, 3))
-    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
-    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = v[..., 2], -v[..., 1], v[..., 0]
-    return out
-
-
-def rotvec_to_matrix(r) -> np.ndarray:
-    """Rodrigues: exp([r]×), (..., 3, 3)."""
-    r = np.asarray(r, dtype=float)
-    th = np.linalg.norm(r, axis=-1)[..., None, None]
-    k = skew(r)
-    small = th < 1e-8
-    a = np.where(small, 1.0 - th ** 2 / 6, np.sin(th) / np.where(small, 1.0, th))
-    b = np.where(small, 0.5 - th ** 2 / 24, (1 - np.cos(th)) / np.where(small, 1.0, th) ** 2)
-    return np.eye(3) + a * k + b * (k @ k)
-
-
-def matrix_to_rotvec(R) -> np.ndarray:
-    """log(R) as a rotation vector, (..., 3), for rotations below π."""
-    R = np.asarray(R, dtype=float)
-    c = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1) / 2, -1.0, 1.0)
-    th = np.arccos(c)
-    v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
-    s = np.sin(th)
-    small = s < 1e-8
-    f = np.where(small, 0.5 + th ** 2 / 12, th / (2 * np.where(small, 1.0, s)))
-    return f[..., None] * v
-
-
-def rotvec_rate(r, w) -> np.ndarray:
-    """ṙ for Ṙ = [ω]× R, R = exp([r]×): ṙ = ω − ½ r × ω + (1/θ² − (1 + cos θ)/(2 θ sin θ)) r × (r × ω)."""
-    r, w = np.asarray(r, dtype=float), np.asarray(w, dtype=float)
-    th = np.linalg.norm(r, axis=-1)[..., None]
-    small = th < 1e-6
-    ts = np.where(small, 1.0, th)
-    c = np.where(small, 1.0 / 12, 1 / ts ** 2 - (1 + np.cos(ts)) / (2 * ts * np.sin(ts)))
-    rw = np.cross(r, w)
-    return w - 0.5 * rw + c * np.cross(r, rw)
-
-
-def rotvec_omega(r, rdot) -> np.ndarray:
-    """ω = J_l(r) ṙ, the world-frame angular velocity of a rotation vector's rate (the inverse
-    of robot.rotvec_rate): J_l = I + (1 − cos θ)/θ² [r]× + (θ − sin θ)/θ³ [r]×²."""
-    r, rdot = np.asarray(r, dtype=float), np.asarray(rdot, dtype=float)
-    th = np.linalg.norm(r, axis=-1)[..., None, None]
-    small = th < 1e-6
-    ts = np.where(small, 1.0, th)
-    a = np.where(small, 0.5 - th ** 2 / 24, (1 - np.cos(ts)) / ts ** 2)
-    b = np.where(small, 1.0 / 6 - th ** 2 / 120, (ts - np.sin(ts)) / ts ** 3)
-    K = skew(r)
-    J = np.eye(3) + a * K + b * (K @ K)
-    return np.einsum("...ij,...j->...i", J, rdot)
-
-
-def quat_to_rotvec(q) -> np.ndarray:
-    """MuJoCo's (w, x, y, z) unit quaternion -> rotation vector."""
-    q = np.asarray(q, dtype=float)
-    q = np.where(q[..., :1] < 0, -q, q)
-    v = q[..., 1:]
-    s = np.linalg.norm(v, axis=-1, keepdims=True)
-    th = 2 * np.arctan2(s, q[..., :1])
-    return np.where(s < 1e-12, 2 * v, th * v / np.where(s < 1e-12, 1.0, s))
-
-
-def rotvec_to_quat(r) -> np.ndarray:
-    r = np.asarray(r, dtype=float)
-    th = np.linalg.norm(r, axis=-1, keepdims=True)
-    half = th / 2
-    k = np.where(th < 1e-12, 0.5, np.sin(half) / np.where(th < 1e-12, 1.0, th))
-    return np.concatenate([np.cos(half), k * r], axis=-1)
 
 
 # --- files ----------------------------------------------------------------------------------
