@@ -92,3 +92,46 @@ def test_render_gives_the_frame_of_the_current_state(requires_gl):
     b = env.render()
     assert a.shape == (120, 160, 3) and a.dtype == np.uint8 and (a != b).any()
     env.close()
+
+
+@pytest.mark.parametrize("robot", ["cddr4", "kntu", "ipanema1"])
+def test_without_gl_the_checker_passes_with_rgb_array_frames_drawn_as_the_videos_are(robot):
+    """On a machine without GL, gymnasium's checker (which re-makes the env with
+    render_mode="rgb_array") passes, rendering included; the frame is the video painter's:
+    the platform in the env's colour where the camera projects it, each cable's middle
+    darker than the floor, and the frame changes as the platform moves."""
+    from gymnasium.utils.env_checker import check_env
+
+    from cddr_mj.outputs import rendering
+    from cddr_mj.outputs.rendering import world_to_pixel
+    from cddr_mj.studies.envs import COLOUR
+
+    before = rendering.no_gl()
+    rendering.set_no_gl("a test without GL")
+    try:
+        env = gym.make("cddr_mj/CableRobot-v0", robot=robot, scenario="step", duration=1.0, render_mode="rgb_array",
+                       width=480, height=360)
+        check_env(env.unwrapped)
+        env.reset(seed=0)
+        u = env.unwrapped
+        a = env.render()
+        view = u._renderer
+        assert view.renderer is None and a.shape == (360, 480, 3) and a.dtype == np.uint8
+        pose = u._p
+        cam = view.camera_name
+        centre = np.array(world_to_pixel(view.model, view.data, cam, 480, 360, view.world(pose)))
+        if view.shape == "box":  # off the axis line drawn from the centre along the platform's x
+            side = view.world(pose) + view.geo.rotation(pose)[:, 0] * -0.5 * view.half[0]
+            centre = np.array(world_to_pixel(view.model, view.data, cam, 480, 360, side))
+        u_, v_ = (int(round(x - 0.5)) for x in centre)
+        assert np.abs(a[v_, u_].astype(float) - np.array(COLOUR) * 255).max() < 40
+        floor = np.array(view.BACKDROP_2D["floor"], dtype=float)
+        for anchor, b in zip(view.anchors, view.attachments(pose)):
+            m = np.array(world_to_pixel(view.model, view.data, cam, 480, 360, (anchor + b) / 2)) - 0.5
+            win = a[int(m[1]) - 1: int(m[1]) + 2, int(m[0]) - 1: int(m[0]) + 2].reshape(-1, 3).astype(float)
+            assert (floor - win).sum() > 30  # a cable passes there
+        env.step(env.action_space.high * 0.5)
+        assert (env.render() != a).any()
+        env.close()
+    finally:
+        rendering.set_no_gl(before)

@@ -11,7 +11,7 @@ import cddr_mj
 from cddr_mj.core.registry import controllers
 from cddr_mj.outputs import rendering
 from cddr_mj.outputs.rendering import REFERENCE_RGBA, to3, world_to_pixel
-from cddr_mj.outputs.video import SLACK_TENSION, Composer, GridComposer, RobotComposer, nice
+from cddr_mj.outputs.video import SLACK_TENSION, Composer, GridComposer, clip_segment, nice
 from cddr_mj.pipeline.experiment import run_all
 
 W, H = 480, 360
@@ -217,21 +217,6 @@ def test_a_grid_gives_each_controller_a_panel_with_one_magnification(results, no
         assert (wide.width, wide.height) == (5 * 384, 288)  # 1920 // 5 = 384 px wide each, 481·384/641 → 288
 
 
-def test_a_robot_files_cables_shade_by_tension():
-    """RobotComposer.cable_rgba: the colour times 1 − 0.6·t/t_high (clipped to [0, 1]),
-    opaque when taut, alpha 0.25 below the slack tension."""
-    comp = object.__new__(RobotComposer)
-    comp.rgba = {"pi": np.array([0.5, 0.25, 1.0, 1.0])}
-    comp.t_high = 40.0
-    out = comp.cable_rgba("pi", np.array([0.0, 10.0, 40.0, 80.0]))
-    want_rgb = np.array([0.5, 0.25, 1.0]) * np.array([[1.0], [0.85], [0.4], [0.4]])
-    assert out[:, :3] == pytest.approx(want_rgb) and out[:, 3].tolist() == [0.25, 1.0, 1.0, 1.0]
-    assert comp.cable_rgba("pi", np.array([SLACK_TENSION * 0.99, SLACK_TENSION]))[:, 3].tolist() == [0.25, 1.0]
-    assert comp.cable_rgba("pi", np.array([-5.0]))[0, :3] == pytest.approx([0.5, 0.25, 1.0])  # clipped at 0
-    comp.t_high = 0.5  # a small band: the fraction is of t_high itself
-    assert comp.cable_rgba("pi", np.array([0.25]))[0, :3] == pytest.approx(np.array([0.5, 0.25, 1.0]) * 0.7)
-
-
 def test_a_grid_of_mujoco_panels_renders_with_mujoco(results, requires_gl):
     with GridComposer(results, ["pi", "smc"], 320, 240, renderer="mujoco") as grid:
         assert [p.renderer_kind for p in grid.panels] == ["mujoco", "mujoco"]
@@ -263,6 +248,10 @@ def test_the_overlays_texts_by_hand(results, no_gl):
         lh, sh, tw = comp.text.height, comp.small.height, comp.text.width
         ix, iy, s = *comp.inset_xy, comp.inset
         bar = comp.bar_m * comp.px_per_m * comp.magnify
+        (dx, dy), ds = comp.dev_xy, comp.dev_size
+        dbar = comp.dev_bar_m * comp.px_per_m * comp.dev_magnify
+        assert (dx, dy) == (W - ds - 6, 4 + 3 * sh + 4) and ds == min(s, iy - 4 - dy)
+        assert comp.dev_bar_m == nice(0.25 * ds / (comp.px_per_m * comp.dev_magnify))
         dark, ink, grey = (30, 30, 30), (20, 20, 20), (40, 40, 40)
         xb = 8 + 6 * lh + tw("ISE x ") + tw("0.000e+00   y ")
         col = {c: tuple(int(255 * v) for v in controllers.color(c)[:3]) for c in ("pi", "smc")}
@@ -277,11 +266,13 @@ def test_the_overlays_texts_by_hand(results, no_gl):
             ("text", xb - tw("y "), 4 + 2 * lh, "y", col["smc"]),
             ("small", ix + 4, iy + 2, "error x5", dark),
             ("small", ix + 8 + int(bar), iy + s - 8 - sh // 2, "10 mm", dark),
+            ("small", dx + 4, dy + 2, f"physics - ideal x{comp.dev_magnify:g}", dark),
+            ("small", dx + 8 + int(dbar), dy + ds - 8 - sh // 2, f"{comp.dev_bar_m * 1000:g} mm", dark),
             ("small", 4, iy + s - sh + 1, "tension 0-50 N", dark),
             ("small", W - 170, 4, "purple: reference path, dot: Pd(t)", purple),
             ("small", W - 170, 4 + sh, "rings: kinematic-ideal ghost", grey),
             ("small", W - 170, 4 + 2 * sh, "dark cable: high tension", grey),
-            ("small", 4, H - 2 * sh - 2, "step, physics: 0.1 kg, kv 100, horizontal, velocity winch, t in [0.5, 50] N "
+            ("small", 4, H - 2 * sh - 2, "cddr4 (4 cables), step, physics: 0.1 kg, kv 100, horizontal, velocity winch, t in [0.5, 50] N "
                                          "(closed_form)", dark),
             ("small", 4, H - sh - 2, "PI: kp 10, ki 0.08; SMC: lam 0.5, k1 1, delta 0.1", dark),
         ]
@@ -481,3 +472,102 @@ def test_the_magnifier_and_the_panels_pixel_by_pixel(results, no_gl):
                 ink = lambda x: float((panel - frame[y, x]) @ (panel - green) / ((panel - green) @ (panel - green)))  # noqa: E731
                 assert ink(x0 + 12) > 0.9 and ink(x0 - 1) > 0.3 and ink(x0 + 24) > 0.3, (b, tb)  # to its ends
                 assert abs(ink(x0 - 3)) < 0.1 and abs(ink(x0 + 26)) < 0.1, (b, tb)
+
+
+@pytest.fixture(scope="module")
+def library_runs():
+    from cddr_mj.model.robot import library
+
+    return {name: run_all(cddr_mj.config("square", robot=name, duration=1.5, controllers=("pi", "smc"),
+                                         figures=False)) for name in library()}
+
+
+def test_every_library_robots_frame_at_its_largest_deviation_shows_ghost_magnifier_and_bars(library_runs, no_gl):
+    """For each library robot, the frame at the largest kinematic-vs-physics deviation of PI,
+    read back: the platform in its colour where the camera projects it; the ghost's inset
+    ring and the run's inset dot apart by the deviation × px/m × magnify (the magnifier
+    shows it); each cable's middle darker than the floor; n tension bars per run of the
+    colour, each as tall as its tension; a rigid platform's orientation panel with its bar."""
+    for name, res in library_runs.items():
+        with Composer(res, ["pi", "smc"], W, H) as comp:
+            geo, k = comp.geo, comp.geo.npos
+            tr, ghost = comp.runs[0], comp.ghosts[0]
+            dev = np.linalg.norm((tr.position_dense - ghost.position_dense)[:, :k], axis=1)
+            j = int(np.argmax(dev))
+            frame = comp.render(j).astype(float)
+            cam = comp.camera_name
+            wp = lambda p: np.array(world_to_pixel(comp.model, comp.data, cam, W, H, p))  # noqa: E731
+            pose = comp.runs[1].position_dense[j]  # smc: drawn last, on top
+            inside = comp.world(pose)
+            if comp.shape == "box":  # off the axis line from the centre along the platform's x
+                inside = inside - comp.geo.rotation(pose)[:, 0] * 0.5 * comp.half[0]
+            assert at(frame, wp(inside)) == pytest.approx(rgb("smc"), abs=40), name
+            # the magnifier: the ghost's ring and the run's dot, apart by the deviation as the camera shows it
+            e_run = tr.position_dense[j][:k] - tr.reference_dense[j][:k]
+            e_ghost = ghost.position_dense[j][:k] - ghost.reference_dense[j][:k]
+            q, g = np.array(comp.inset_point(e_run)), np.array(comp.inset_point(e_ghost))
+            kpx = comp.px_per_m * comp.magnify
+            assert np.linalg.norm(q - g) == pytest.approx(kpx * np.linalg.norm(comp.screen(e_run - e_ghost)), rel=1e-9)
+            # the deviation inset: P - P_ghost, magnified from its own 95th percentile, shows it plainly
+            d = tr.position_dense[j][:k] - ghost.position_dense[j][:k]
+            dq, dc = np.array(comp.dev_point(d)), np.array(comp.dev_point(np.zeros(k)))
+            assert np.linalg.norm(dq - dc) == pytest.approx(comp.px_per_m * comp.dev_magnify
+                                                            * np.linalg.norm(comp.screen(d)), rel=1e-9)
+            assert np.linalg.norm(dq - dc) > 8, (name, np.linalg.norm(dq - dc))
+            dx, dy, ds = *comp.dev_xy, comp.dev_size
+            end = np.array(clip_segment(dc, dq, (dx + 1, dy + 1, dx + ds - 2, dy + ds - 2)))
+            mid = (dc + 0.75 * (end - dc)).round().astype(int)  # along PI's vector, off the cross
+            near_pi = frame[mid[1] - 1: mid[1] + 2, mid[0] - 1: mid[0] + 2].reshape(-1, 3)
+            assert np.linalg.norm(near_pi - rgb("pi"), axis=1).min() < 60 or \
+                np.linalg.norm(near_pi - rgb("smc"), axis=1).min() < 60, name
+            ix, iy, s = *comp.inset_xy, comp.inset
+            if ix + 3 < q[0] < ix + s - 3 and iy + 3 < q[1] < iy + s - 3:
+                assert at(frame, q) == pytest.approx(rgb("pi"), abs=60) or at(frame, q) == pytest.approx(rgb("smc"),
+                                                                                                        abs=60), name
+            floor = np.array(comp.floor)
+            for anchor, b in zip(comp.anchors, comp.attachments(tr.position_dense[j])):
+                m = wp((anchor + b) / 2) - 0.5
+                win = frame[int(m[1]) - 1: int(m[1]) + 2, int(m[0]) - 1: int(m[0]) + 2].reshape(-1, 3)
+                assert (floor - win).sum() > 30, name
+            top, hb = comp.inset_xy[1], comp.inset - comp.small.height
+            for b, c in enumerate(("pi", "smc")):
+                for i, t in enumerate(comp.runs[b].tension_dense[j]):
+                    x = 6 + 30 * b + comp.bar_step * i + comp.bar_step // 2 - 1
+                    y = top + hb - int(round(hb * min(1.0, t / comp.force_limit)))
+                    band = [top + hb - int(round(hb * min(1.0, b_ / comp.force_limit))) for b_ in comp.t_band]
+                    for row in (y + 2, (y + top + hb) // 2):
+                        if row < top + hb - 1 and min(abs(row - r_) for r_ in band) > 1:  # off the band's lines
+                            assert frame[row, x] == pytest.approx(rgb(c), abs=1), (name, i, row)
+            assert comp.geo.n * comp.bar_step <= 24
+            if geo.rigid:
+                rx0, ry0, rx1, ry1 = comp.rot_box
+                err = np.linalg.norm(tr.error_dense[j][k:])
+                end = comp._rot_x(err)
+                assert end == pytest.approx(rx0 + 4 + (rx1 - rx0 - 8) * min(1.0, err / comp.rot_full))
+                y = ry0 + comp.small.height + 2 + 2
+                if end > rx0 + 6:
+                    assert frame[y, rx0 + 5] == pytest.approx(rgb("pi"), abs=1), name
+            else:
+                assert comp.rot_box is None
+
+
+def test_a_rigid_platforms_box_is_drawn_where_its_corners_project(library_runs, no_gl):
+    """kntu's box: its projected corners bound the pixels of its colour (the outline's hull),
+    and a translucent ghost box of the same colour blends over the floor by ghost_alpha."""
+    res = library_runs["kntu"]
+    with Composer(res, ["pi"], W, H) as comp:
+        j = 800
+        comp.ghosts = [SimpleNamespace(position_dense=comp.runs[0].position_dense + np.array([0.3, 0.0, 0.4]),
+                                       reference_dense=comp.runs[0].reference_dense, error_dense=comp.runs[0].error_dense)]
+        frame = comp.render(j).astype(float)
+        pose = comp.runs[0].position_dense[j]
+        corners = comp.camera.pixels(comp.corners(pose))
+        lo, hi = corners.min(axis=0), corners.max(axis=0)
+        mask = np.all(np.abs(frame - rgb("pi")) <= 2, axis=2)
+        ys, xs = np.nonzero(mask[int(lo[1]) - 8: int(hi[1]) + 9, int(lo[0]) - 8: int(hi[0]) + 9])
+        assert len(xs) > 20
+        assert xs.min() + int(lo[0]) - 8 >= lo[0] - 1 and xs.max() + int(lo[0]) - 8 <= hi[0] + 1
+        g = comp.ghosts[0].position_dense[j]
+        gc = comp.camera.pixels(comp.world(g) - comp.geo.rotation(g)[:, 0] * 0.5 * comp.half[0])
+        alpha = comp._px["ghost_alpha"]
+        assert at(frame, gc + 0.5) == pytest.approx(alpha * rgb("pi") + (1 - alpha) * np.array(comp.floor), abs=3)

@@ -146,25 +146,29 @@ def test_frame_indices_cover_the_run():
     assert len(fast) == 331 and fast[-1] == 110_000
 
 
-def test_no_gl_backend_the_2d_path_draws_the_paper_robot_and_a_robot_file_stops_before_simulating(tmp_path):
-    """MUJOCO_GL=glx without an X display cannot render: the paper robot's run still writes
-    its video through the 2-D path (and says so); a robot file's video, which MuJoCo draws,
-    is refused in one line naming what to install, before anything is written."""
+def test_no_gl_backend_the_2d_path_draws_every_robot_and_the_mujoco_renderer_stops_before_simulating(tmp_path):
+    """MUJOCO_GL=glx without an X display cannot render: the paper robot's run and a robot
+    file's (a rigid platform) still write their videos through the 2-D path (and say so);
+    --video-renderer mujoco is refused in one line naming what to install, before anything
+    is written."""
     env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
     env["MUJOCO_GL"] = "glx"  # no X display here: GLX cannot work
-    r = subprocess.run([sys.executable, "-m", "cddr_mj.run", "step", "--duration", "2", "--no-figures",
-                        "--out", str(tmp_path / "a")], env=env, capture_output=True, text=True, timeout=300)
-    assert r.returncode == 0, r.stderr
-    assert "[video] no GL backend: the 2-D path (OpenCV) draws the backdrop too" in r.stderr
-    (run,) = (tmp_path / "a").iterdir()
-    assert (run / "video.mp4").stat().st_size > 5_000
-    r = subprocess.run([sys.executable, "-m", "cddr_mj.run", "step", "--robot", "kntu", "--quiet", "--out",
-                        str(tmp_path / "b")], env=env, capture_output=True, text=True, timeout=300)
+    for robot, name in (("cddr4", "a"), ("kntu", "b")):
+        r = subprocess.run([sys.executable, "-m", "cddr_mj.run", "step", "--robot", robot, "--duration", "1",
+                            "--no-figures", "--out", str(tmp_path / name)], env=env, capture_output=True, text=True,
+                           timeout=300)
+        assert r.returncode == 0, r.stderr
+        assert "[video] no GL backend: the 2-D path (OpenCV) draws the backdrop too" in r.stderr
+        (run,) = (tmp_path / name).iterdir()
+        assert (run / "video.mp4").stat().st_size > 5_000
+    r = subprocess.run([sys.executable, "-m", "cddr_mj.run", "step", "--robot", "kntu", "--video-renderer", "mujoco",
+                        "--quiet", "--out", str(tmp_path / "c")], env=env, capture_output=True, text=True, timeout=300)
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1, r.stderr
-    assert "robot kntu is drawn by MuJoCo's renderer" in lines[0] and "libegl1" in lines[0] and "--no-video" in lines[0]
-    assert not (tmp_path / "b").exists() or list((tmp_path / "b").iterdir()) == []
+    assert "--video-renderer mujoco is drawn by MuJoCo's renderer" in lines[0] and "libegl1" in lines[0]
+    assert "--no-video" in lines[0]
+    assert not (tmp_path / "c").exists() or list((tmp_path / "c").iterdir()) == []
 
 
 @pytest.mark.parametrize("renderer", ["raster", "mujoco"])
@@ -275,8 +279,8 @@ def test_encode_keeps_colours_and_frame_count(tmp_path):
 
 def test_without_gl_the_2d_path_draws_the_backdrop_and_the_run_writes_its_video(tmp_path, monkeypatch, capsys):
     """No GL backend (select_backend refusing, as on a machine with pip alone): the paper
-    robot's video is still written, the log says which path drew it, and no GL context is
-    made; a robot file, which MuJoCo draws, is refused in one line naming the fix."""
+    robot's video and a robot file's are still written, the log says which path drew them, and
+    no GL context is made; --video-renderer mujoco is refused in one line naming the fix."""
     from cddr_mj.outputs import rendering
     from cddr_mj.outputs.rendering import GLUnavailable
     from cddr_mj.cli.run import main
@@ -302,9 +306,15 @@ def test_without_gl_the_2d_path_draws_the_backdrop_and_the_run_writes_its_video(
     (run,) = [p for p in tmp_path.iterdir() if p.is_dir()]
     assert (run / "video.mp4").stat().st_size > 5_000 and made == []
     monkeypatch.setattr(rendering, "_NO_GL", None)
-    assert main(["square", "--robot", "kntu", "--duration", "1", "--quiet", "--out", str(tmp_path / "k")]) == 2
+    assert main(["square", "--robot", "ipanema1", "--duration", "1", "--controllers", "pi", "--no-figures",
+                 "--workers", "1", "--quiet", "--out", str(tmp_path / "s")]) == 0
+    (run,) = [p for p in (tmp_path / "s").iterdir() if p.is_dir()]
+    assert (run / "video.mp4").stat().st_size > 5_000 and made == []
+    monkeypatch.setattr(rendering, "_NO_GL", None)
+    assert main(["square", "--robot", "kntu", "--duration", "1", "--video-renderer", "mujoco", "--quiet",
+                 "--out", str(tmp_path / "k")]) == 2
     line = capsys.readouterr().err.strip().splitlines()
-    assert len(line) == 1 and "the video of robot kntu is drawn by MuJoCo's renderer, and no OpenGL" in line[0]
+    assert len(line) == 1 and "--video-renderer mujoco is drawn by MuJoCo's renderer, and no OpenGL" in line[0]
     rendering.set_no_gl(None)
 
 
@@ -327,7 +337,8 @@ def test_the_magnifiers_vectors_end_at_the_insets_edge():
 def test_the_api_without_a_gl_library_saves_its_video_through_the_2d_path(tmp_path, monkeypatch):
     """MuJoCo imported without its GL library (a fresh root with pip alone: its placeholder
     context): results.save still writes the paper robot's video, drawn by the 2-D path and
-    making no GL context; a robot file's video is refused in one line."""
+    making no GL context, and so is a robot file's; --video-renderer mujoco is refused in one
+    line."""
     import mujoco
 
     from cddr_mj.pipeline import experiment
@@ -343,8 +354,12 @@ def test_the_api_without_a_gl_library_saves_its_video_through_the_2d_path(tmp_pa
     assert (path / "video.mp4").stat().st_size > 3_000 and made == [] and rendering.no_gl()
     monkeypatch.setattr(rendering, "_NO_GL", None)
     kntu = cddr_mj.run(cddr_mj.config("step", robot="kntu", duration=0.5, controllers=("pi",), figures=False))
-    with pytest.raises(rendering.GLUnavailable, match="the video of robot kntu is drawn by MuJoCo's renderer"):
-        kntu.save(tmp_path / "k", workers=1)
+    assert (kntu.save(tmp_path / "k", workers=1) / "video.mp4").stat().st_size > 3_000 and made == []
+    monkeypatch.setattr(rendering, "_NO_GL", None)
+    gl = cddr_mj.run(cddr_mj.config("step", robot="kntu", duration=0.5, controllers=("pi",), figures=False,
+                                    renderer="mujoco"))
+    with pytest.raises(rendering.GLUnavailable, match="--video-renderer mujoco is drawn by MuJoCo's renderer"):
+        gl.save(tmp_path / "g", workers=1)
     rendering.set_no_gl(None)
 
 

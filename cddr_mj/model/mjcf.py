@@ -215,10 +215,9 @@ def robot_spec(robot: RobotConfig | Physics, start=None):
         spec.add_sensor(name=f"force_{i}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
                         objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"winch_{i}")
     fovy = 30.0
-    if geo.planar:
-        half_view = 1.15 * max((hi[0] - lo[0]) / 2 / (4 / 3), (hi[1] - lo[1]) / 2)
-        h = half_view / np.tan(np.radians(fovy / 2))
-        w.add_camera(name="top", pos=[centre[0], centre[1], h], xyaxes=[1, 0, 0, 0, 1, 0], fovy=fovy)
+    if geo.planar:  # models/scene.xml's framing of the paper's frame (0.35 m: 1.9 m up, 0.06 m north), scaled
+        s = max((hi[1] - lo[1]) / 2, 0.75 * (hi[0] - lo[0]) / 2) / 0.35
+        w.add_camera(name="top", pos=[centre[0], centre[1] + 0.06 * s, 1.9 * s], xyaxes=[1, 0, 0, 0, 1, 0], fovy=fovy)
     else:
         rad = 0.5 * float(np.linalg.norm(hi - lo))
         eye = centre + np.array([0.55, -1.0, 0.55]) / np.linalg.norm([0.55, -1.0, 0.55]) * 1.1 * rad / np.sin(

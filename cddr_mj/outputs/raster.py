@@ -121,3 +121,26 @@ def fill(frame: np.ndarray, x0: int, y0: int, x1: int, y1: int, rgb, alpha: floa
     solid = np.empty_like(region)
     solid[:] = np.asarray(rgb, dtype=np.float64).round().astype(frame.dtype)
     cv2.addWeighted(solid, alpha, region, 1.0 - alpha, 0.0, dst=region)
+
+
+def polygon(frame: np.ndarray, pts, rgb, alpha: float = 1.0, outline=None, width: float = 1.0) -> None:
+    """The convex hull of the pixels pts, filled and anti-aliased; with alpha < 1 blended
+    into what is under it; `outline`: its edges in that colour, about `width` px."""
+    cv2 = opencv()
+    p = np.rint(np.asarray(pts, dtype=float) * _ONE).astype(np.int32).reshape(-1, 1, 2)
+    hull = cv2.convexHull(p)
+    if alpha >= 1.0:
+        cv2.fillConvexPoly(frame, hull, _bgr(rgb), cv2.LINE_AA, SHIFT)
+    else:
+        h, w = frame.shape[:2]
+        q = np.asarray(pts, dtype=float).reshape(-1, 2)
+        x0, y0 = max(0, int(q[:, 0].min()) - 2), max(0, int(q[:, 1].min()) - 2)
+        x1, y1 = min(w, int(q[:, 0].max()) + 3), min(h, int(q[:, 1].max()) + 3)
+        if x1 > x0 and y1 > y0:
+            roi = frame[y0:y1, x0:x1]
+            top = roi.copy()
+            cv2.fillConvexPoly(top, hull - np.array([x0 * _ONE, y0 * _ONE], dtype=np.int32), _bgr(rgb), cv2.LINE_AA,
+                               SHIFT)
+            cv2.addWeighted(top, alpha, roi, 1.0 - alpha, 0.0, dst=roi)
+    if outline is not None:
+        cv2.polylines(frame, [hull], True, _bgr(outline), thickness(width), cv2.LINE_AA, SHIFT)

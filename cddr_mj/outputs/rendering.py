@@ -229,6 +229,14 @@ class SceneDrawer:
             self._mj.mjv_initGeom(g, self._mj.mjtGeom.mjGEOM_SPHERE, np.array([radius, 0, 0]),
                                   np.asarray(pos, dtype=float), self._eye, np.asarray(rgba, dtype=np.float32))
 
+    def box(self, pos, half, mat, rgba):
+        """A box of half sizes `half` (m) at pos, oriented by the rotation matrix mat."""
+        g = self._next()
+        if g is not None:
+            self._mj.mjv_initGeom(g, self._mj.mjtGeom.mjGEOM_BOX, np.asarray(half, dtype=float),
+                                  np.asarray(pos, dtype=float), np.asarray(mat, dtype=float).ravel(),
+                                  np.asarray(rgba, dtype=np.float32))
+
     def segment(self, a, b, width, rgba, line: bool = False):
         """A capsule of radius `width` (m) from a to b, or a GL line `width` pixels wide."""
         g = self._next()

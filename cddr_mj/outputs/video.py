@@ -1,7 +1,9 @@
-"""Videos of the physics runs: every controller's robot in one scene, each in its colour
-with its own four cables and trail, a translucent ghost at the kinematic-ideal run's
-position at the same instant, the reference path, and a caption with time and running
-ISE. Frames are rendered once each and streamed to ffmpeg, so memory stays flat."""
+"""Videos of the physics runs of any robot: every controller's platform in one scene, each
+in its colour with its own cables and trail, a translucent ghost at the kinematic-ideal
+run's pose at the same instant, the reference path, the magnifier of the errors (and of
+the orientation errors of rigid platforms), n tension bars with the band, and a caption
+with time and running ISE. The scene is drawn by RobotView (outputs/painter.py), with or
+without GL. Frames are rendered once each and streamed to ffmpeg, so memory stays flat."""
 
 from __future__ import annotations
 
@@ -17,26 +19,19 @@ import numpy as np
 from cddr_mj.analysis.metrics import SLACK_TENSION, ghost_plant, video_plant  # noqa: F401  (video_plant: part of this module's API)
 from cddr_mj.analysis.metrics import running_ise as _running_ise
 from cddr_mj.core.resources import find_ffmpeg
-from cddr_mj.outputs.raster import Camera, disc, fill, line, polyline, ring, opencv
+from cddr_mj.outputs.raster import fill, line, polyline, ring, opencv
 from cddr_mj.core.registry import controllers as controller_registry
+from cddr_mj.outputs.painter import RENDERERS, RobotView  # noqa: F401  (RENDERERS: part of this module's API)
 from cddr_mj.outputs.rendering import (
-    GHOST_ALPHA,
     REFERENCE_RGBA,
-    GLUnavailable,
+    GLUnavailable,  # noqa: F401  (raised by RobotView; callers catch it from here)
     SceneDrawer,
-    mark_gl_used,
-    no_gl,
-    scene_option,
-    to3,
     gl_in_process,
-    world_to_pixel,
 )
 from cddr_mj.outputs.tables import label
 from cddr_mj.core.jobs import run_jobs
-from cddr_mj.model.mjcf import build_model, pose_to_qpos, scene_model
-from cddr_mj.control.references import make_reference, path_points, run_reference
+from cddr_mj.control.references import path_points, run_reference
 from PIL import Image, ImageDraw, ImageFont
-from cddr_mj.core.lazy import mujoco
 
 
 def frame_indices(t_end: float, dt: float, fps: int, speed: float) -> np.ndarray:
@@ -124,9 +119,6 @@ class GlyphText:
         frame[ys, xs] = px + (np.asarray(rgb, dtype=np.float32) - px) * a
 
 
-RENDERERS = ("raster", "mujoco")
-
-
 def nice(x: float) -> float:
     """The largest of 1, 2, 5 × 10^k not above x."""
     if not np.isfinite(x) or x <= 0:
@@ -165,30 +157,17 @@ def clip_segment(c, q, box) -> tuple[float, float]:
     return (qx, qy) if t >= 1.0 else (cx + t * (qx - cx), cy + t * (qy - cy))
 
 
-class Composer:
-    """Renders frames of a set of physics runs (and their kinematic ghosts), with the error
-    magnifier, the tension bars, a legend and a caption drawn over the scene."""
+class Composer(RobotView):
+    """Renders frames of a set of physics runs of any robot (and their kinematic ghosts),
+    with the error magnifier (and for rigid platforms the orientation error), the tension
+    bars with the band, a legend and a caption drawn over the scene (RobotView's)."""
 
     def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0,
                  renderer: str = "raster"):
 
-        if renderer not in RENDERERS:
-            raise ValueError(f"renderer must be one of {', '.join(RENDERERS)}, got {renderer!r}")
-        self.renderer_kind = renderer
         cfg = results.config
-        self.model = scene_model(cfg.robot, offscreen=(width, height))
-        self.data = mujoco.MjData(self.model)
-        mujoco.mj_forward(self.model, self.data)
-        if no_gl():  # no GL here: the 2-D path draws the backdrop too (raster renderer only)
-            if renderer != "raster":
-                raise GLUnavailable(f"--video-renderer {renderer} needs GL ({no_gl()})")
-            self.renderer = None
-        else:
-            mark_gl_used()
-            self.renderer = mujoco.Renderer(self.model, height=height, width=width)
-            self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        self.opt = scene_option()
-        self.width, self.height = width, height
+        super().__init__(cfg.robot, width, height, renderer)
+        geo = self.geo
         self.controllers = list(controllers)
         phys = results.records[video_plant(results)]
         ghost = ghost_plant(results)
@@ -197,63 +176,62 @@ class Composer:
         self.runs = [phys[c] for c in self.controllers]
         self.ghosts = [kin.get(c) for c in self.controllers]
         self.ise = [running_ise(tr) for tr in self.runs]
-        self.anchors = to3(np.asarray(cfg.robot.plant_anchors, dtype=float))
+        if geo.m <= 3:  # the running ISE per coordinate, else of the position and of the orientation
+            self.ise_columns = [(c, [i]) for i, c in enumerate(geo.coords)]
+        else:
+            self.ise_columns = [("pos", list(range(geo.npos))), ("rot", list(range(geo.npos, geo.m)))]
         self.dt = cfg.robot.timestep
         self.force_limit = cfg.physics.force_limit
         self.trail = max(2, int(round(trail_seconds / self.dt)))
-        ref = make_reference(cfg.scenario)
-        self.path = to3(path_points(ref, cfg.scenario.duration, cfg.timing.ts), 0.001)
+        self.path = self.world(path_points(run_reference(cfg), cfg.scenario.duration, cfg.timing.ts), 0.001)
         self.ref_dense = phys[self.controllers[0]].reference_dense
         self.rgba = {c: np.array(controller_registry.color(c)) for c in self.controllers}
         self.text = GlyphText(max(10, height // 36))
         self.small = GlyphText(max(9, height // 44))
-        self.radius = 0.015
         r = cfg.physics
         self.t_band = (r.pretension, r.t_high) if r.taut else None
-        self.caption = (f"{cfg.scenario.name}, {self.plant}: {r.mass:g} kg, kv {r.kv:g}, {r.plane}, {r.winch} winch, "
+        self.caption = (f"{geo.name} ({geo.n} cables), {cfg.scenario.name}, {self.plant}: {r.mass:g} kg, kv {r.kv:g}, "
+                        f"{r.plane}, {r.winch} winch, "
                         + (f"t in [{r.pretension:g}, {r.t_high:g}] N ({r.tension_method})" if r.taut else "no pretension"))
         self.gains = params_text(results)
         # the magnifier: P - Pd of every run, scaled so that the runs' 95th percentile after the first
         # second fills 40 % of the inset's half-width
         self.inset = max(60, min(width, height) // 3)
-        self.camera = Camera(self.model, self.data, "top", width, height)
+        self.rotation = geo.rigid
         self._layout()
-        mm = []
+        k = geo.npos
+        mm, rot = [], []
         for tr in self.runs:
-            d = np.hypot(*(tr.position_dense - tr.reference_dense).T)
-            late = d[tr.t_dense > min(1.0, 0.5 * tr.t_dense[-1])]
-            mm.append(np.percentile(late if len(late) else d, 95))
-        self.px_per_m = self._px_per_m()
+            late = tr.t_dense > min(1.0, 0.5 * tr.t_dense[-1])
+            d = np.linalg.norm((tr.position_dense - tr.reference_dense)[:, :k], axis=1)
+            mm.append(np.percentile(d[late] if late.any() else d, 95))
+            if self.rotation:
+                a = np.linalg.norm(tr.error_dense[:, k:], axis=1)
+                rot.append(np.percentile(a[late] if late.any() else a, 95))
+        self.px_per_m = self.scale_at_home()
         want = 0.4 * (self.inset / 2) / max(max(mm), 1e-6) / self.px_per_m
         self.magnify = max(1.0, nice(want))
-        bar_m = nice(0.25 * self.inset / (self.px_per_m * self.magnify))
-        self.bar_m = bar_m
+        self.bar_m = nice(0.25 * self.inset / (self.px_per_m * self.magnify))
+        # the deviation inset: P - P_ghost (physics against its kinematic-ideal run), its 95th percentile
+        # over the run at 40 % of the inset's half-width
+        dev = [np.linalg.norm((tr.position_dense - g.position_dense)[:, :k], axis=1)
+               for tr, g in zip(self.runs, self.ghosts) if g is not None]
+        d95 = max((np.percentile(d, 95) for d in dev), default=0.0)
+        self.dev_magnify = max(1.0, nice(0.4 * (self.dev_size / 2) / max(d95, 1e-6) / self.px_per_m)) if dev else 1.0
+        self.dev_bar_m = nice(0.25 * self.dev_size / (self.px_per_m * self.dev_magnify))
+        # the orientation bars' full width: the runs' 95th percentile at 40 % of it, a round number of mrad
+        self.rot_full = nice(max(rot) / 0.4 * 1000) / 1000 if rot and max(rot) > 0 else 0.01
         self.backdrop = None  # the raster renderer's, made at the first frame (after a grid sets magnify)
-        self._px_cache = None
-
-    def _px_per_m(self) -> float:
-
-        a = world_to_pixel(self.model, self.data, "top", self.width, self.height, (0.0, 0.0, 0.0))
-        b = world_to_pixel(self.model, self.data, "top", self.width, self.height, (0.1, 0.0, 0.0))
-        return float(np.hypot(b[0] - a[0], b[1] - a[1]) / 0.1)
-
-    def close(self) -> None:
-        if self.renderer is not None:
-            self.renderer.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
 
     def _layout(self) -> None:
         """Where the panels go: the magnifier in the free margin right of the frame when
         there is room for one at least 60 pixels wide (else over the scene, bottom right),
-        the tension bars bottom left. `static_clear` says whether every fixed part of the
-        overlay lies outside the region the moving parts can reach (the anchors' hull)."""
+        above it the orientation panel (rigid platforms), the tension bars bottom left.
+        `static_clear` says whether every fixed part of the overlay lies outside the region
+        the moving parts can reach (the hull of the anchors and the frame)."""
         cam = self.camera
-        a = cam.pixels(self.anchors)
+        edges = self.frame_edges().reshape(-1, 3)
+        a = cam.pixels(np.vstack([self.anchors, edges]) if len(edges) else self.anchors)
         pad = cam.radius(self.anchors[0], 1.25 * self.radius) + 3
         self.hull = (a[:, 0].min() - pad, a[:, 1].min() - pad, a[:, 0].max() + pad, a[:, 1].max() + pad)
         free = self.width - 6 - int(np.ceil(self.hull[2]))
@@ -261,52 +239,49 @@ class Composer:
             self.inset = free
         s, h = self.inset, self.small.height
         self.inset_xy = (self.width - s - 6, self.height - s - 8 - 2 * h)  # above the two caption lines
+        n = self.geo.n
+        self.bar_step = 6 if n <= 4 else max(2, 24 // n)  # n bars of a run in 24 px, 30 px per run
         bars_w = 6 + len(self.runs) * 30 + 4
         self.bars_box = (2, self.inset_xy[1] - 2, bars_w, self.inset_xy[1] + s + 2)
+        self.rot_box = None
+        if self.rotation:
+            oh = h + 7 * len(self.runs) + 4
+            self.rot_box = (self.inset_xy[0], self.inset_xy[1] - oh - 3, self.inset_xy[0] + s, self.inset_xy[1] - 3)
+        # the deviation inset, under the legend at the right: as large as the magnifier where there is room
+        top = 4 + 3 * h + 4
+        bottom = (self.rot_box[1] if self.rot_box else self.inset_xy[1]) - 4
+        self.dev_size = int(min(s, bottom - top))
+        self.dev_xy = (self.width - self.dev_size - 6, top) if (self.dev_size >= 40 and
+                                                                 any(g is not None for g in self.ghosts)) else None
         lines = 1 + len(self.runs)
+        cols = self._ise_cols()
         boxes = [
             (self.inset_xy[0], self.inset_xy[1], self.inset_xy[0] + s, self.inset_xy[1] + s), self.bars_box,
-            (0, 0, 8 + 6 * self.text.height + self.text.width("ISE x 0.000e+00   y 0.000e+00"), 4 + lines * self.text.height),
+            (0, 0, cols[-1] + self.text.width("0.000e+00"), 4 + lines * self.text.height),
             (max(0, self.width - 170), 0, self.width, 4 + 3 * h), (0, self.height - 2 * h - 2, self.width, self.height),
-        ]
+        ] + ([self.rot_box] if self.rot_box else []) + (
+            [(*self.dev_xy, self.dev_xy[0] + self.dev_size, self.dev_xy[1] + self.dev_size)] if self.dev_xy else [])
         hx0, hy0, hx1, hy1 = self.hull
         self.static_clear = all(x1 <= hx0 or x0 >= hx1 or y1 <= hy0 or y0 >= hy1 for x0, y0, x1, y1 in boxes)
 
+    def _ise_cols(self) -> list[int]:
+        """Columns of the running-ISE numbers of a caption line, one per ise column."""
+        w = self.text.width
+        x = [8 + 6 * self.text.height + w(f"ISE {self.ise_columns[0][0]} ")]
+        for name, _ in self.ise_columns[1:]:
+            x.append(x[-1] + w("0.000e+00   ") + w(f"{name} "))
+        return x
+
     def _backdrop(self) -> np.ndarray:
-        """The static scene (floor, frame, anchors, reference path) rendered once by MuJoCo,
-        with the fixed part of the overlay on it when nothing that moves can pass under it;
-        without GL, drawn by the same 2-D path as the moving parts."""
-        if self.renderer is None:
-            img = self._backdrop_2d()
-        else:
-            self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)
-            self._draw_path(SceneDrawer(self.renderer.scene))
-            img = self.renderer.render()
-        self.floor = np.median(np.concatenate([img[:4, :4], img[-4:, -4:]]).reshape(-1, 3), axis=0)
+        """The static scene with the reference path, and the fixed part of the overlay on
+        it when nothing that moves can pass under it."""
+        img = self.backdrop_image(self.path)
         if self.static_clear:
             self._static_overlay(img)
         return img
 
-    BACKDROP_2D = {"floor": (240, 240, 235), "frame": (115, 115, 128), "anchor": (191, 38, 38)}
-
     def _backdrop_2d(self) -> np.ndarray:
-        """The static scene without GL: the floor's colour, the frame's edges, the anchors
-        and the reference path, through the camera's projection (the model's sizes)."""
-        cam, c = self.camera, self.BACKDROP_2D
-        img = np.empty((self.height, self.width, 3), dtype=np.uint8)
-        img[:] = c["floor"]
-        a = cam.pixels(self.anchors)
-        edge = max(1.0, 2 * cam.radius(self.anchors[0], 0.004))
-        polyline(img, np.vstack([a, a[:1]]), c["frame"], edge)
-        for p in a:
-            disc(img, p, cam.radius(self.anchors[0], 0.012), c["anchor"])
-        if len(self.path) > 1:
-            polyline(img, cam.pixels(self.path), np.array(REFERENCE_RGBA[:3]) * 255, 2.0)
-        return img
-
-    def _draw_path(self, draw) -> None:
-        if len(self.path) > 1:
-            draw.polyline(self.path, 2.0, np.array(REFERENCE_RGBA))
+        return self.backdrop_2d(self.path)
 
     def _trail(self, tr, j: int) -> np.ndarray:
         """World points of the last trail_seconds of a run, about 20 of them, ending at j."""
@@ -314,84 +289,56 @@ class Composer:
         step = max(1, (j - lo) // 20)
         return np.vstack([tr.position_dense[lo : j + 1 : step], tr.position_dense[j]])
 
+    def _t_high(self, tr) -> float:
+        return max(tr.t_max, 1e-9) if tr.t_max > 0 else self.force_limit
+
     def _cable_style(self, tr, t: float) -> tuple[float, np.ndarray, float]:
-        """Width (pixels), rgb (0-1) and opacity of a cable at tension t: slack cables thin
-        and faint, taut ones darker and wider the more they pull."""
-        hi = max(tr.t_max, 1e-9) if tr.t_max > 0 else self.force_limit
-        rgb = self.rgba[tr.controller][:3]
-        if t < SLACK_TENSION:
-            return 1.0, rgb, 0.45
-        k = min(1.0, float(t) / hi)
-        return 1.5 + 2.0 * k, rgb * (1.0 - 0.6 * k), 1.0
+        """Width (pixels), rgb (0-1) and opacity of a run's cable at tension t."""
+        return self.cable_style(t, self.rgba[tr.controller][:3], self._t_high(tr))
 
     def _raster(self, j: int, out: np.ndarray | None = None) -> np.ndarray:
         """The backdrop with the moving parts drawn on it, in the order MuJoCo's depth
-        test gives them: ghosts (below), trails, cables, the reference point, effectors."""
+        test gives them: ghosts (below), trails, cables, the reference point, platforms."""
         if out is None:
             frame = self.backdrop.copy()
         else:
             frame = out
             np.copyto(frame, self.backdrop)
-        cam, floor, px = self.camera, self.floor, self._px
+        cam, floor = self.camera, self.floor
         for tr, ghost in zip(self.runs, self.ghosts):
             if ghost is not None:
-                g = cam.pixels(to3(ghost.position_dense[j], -0.4 * self.radius))
-                disc(frame, g, px["ghost"], self.rgba[tr.controller][:3] * 255, px["ghost_alpha"])
+                self.draw_ghost(frame, ghost.position_dense[j], self.rgba[tr.controller][:3] * 255)
         for tr in self.runs:
             rgb = self.rgba[tr.controller][:3] * 255
-            trail = cam.pixels(to3(self._trail(tr, j), 0.0005))
-            polyline(frame, trail, 0.8 * rgb + 0.2 * floor, 2.0)
-        here = cam.pixels(to3(np.array([tr.position_dense[j] for tr in self.runs])))
-        for tr, p in zip(self.runs, here):
-            for a, t in zip(px["anchors"], tr.tension_dense[j]):
-                width, rgb, alpha = self._cable_style(tr, float(t))
-                # MuJoCo draws a GL line of width w about w / 2 pixels wide here
-                line(frame, a, p, alpha * rgb * 255 + (1 - alpha) * floor, width / 2)
-        disc(frame, cam.pixels(to3(self.ref_dense[j], 0.001)), px["ref"], np.array(REFERENCE_RGBA[:3]) * 255)
-        for tr, p in zip(self.runs, here):
-            rgb = self.rgba[tr.controller][:3] * 255
-            disc(frame, p, px["effector"], rgb, outline=0.6 * rgb)
+            polyline(frame, cam.pixels(self.world(self._trail(tr, j), 0.0005)), 0.8 * rgb + 0.2 * floor, 2.0)
+        for tr in self.runs:
+            self.draw_cables(frame, tr.position_dense[j], tr.tension_dense[j], self.rgba[tr.controller][:3],
+                             self._t_high(tr))
+        self.draw_point(frame, self.ref_dense[j])
+        for tr in self.runs:
+            self.draw_platform(frame, tr.position_dense[j], self.rgba[tr.controller][:3] * 255)
         return frame
 
-    @property
-    def _px(self) -> dict:
-        """Pixel sizes and positions that do not change: anchors, radii."""
-        if self._px_cache is None:
-            cam, o = self.camera, np.zeros(3)
-            self._px_cache = {
-                "anchors": cam.pixels(self.anchors),
-                "ghost": cam.radius(to3(o[:2], -0.4 * self.radius), 1.25 * self.radius),
-                "ghost_alpha": 1 - (1 - GHOST_ALPHA) ** 2,  # as MuJoCo shows it: a sphere's two faces blend
-                "ref": cam.radius(to3(o[:2], 0.001), 0.006),
-                "effector": cam.radius(o, self.radius),
-            }
-        return self._px_cache
-
     def _mujoco(self, j: int) -> np.ndarray:
-        self.renderer.update_scene(self.data, camera="top", scene_option=self.opt)
+        self.renderer.update_scene(self.data, camera=self.camera_name, scene_option=self.opt)
         self._draw(j)
         return self.renderer.render()
 
     def _draw(self, j: int) -> None:
         draw = SceneDrawer(self.renderer.scene)
-        ref_rgba = np.array(REFERENCE_RGBA)
-        self._draw_path(draw)
-        draw.sphere(to3(self.ref_dense[j], 0.001), 0.006, ref_rgba)  # where the reference is now
+        if len(self.path) > 1:
+            draw.polyline(self.path, 2.0, np.array(REFERENCE_RGBA))
+        draw.sphere(self.world(self.ref_dense[j], 0.001), 0.006, np.array(REFERENCE_RGBA))  # where the reference is now
         for tr, ghost in zip(self.runs, self.ghosts):
-            rgba = self.rgba[tr.controller]
-            if ghost is not None:  # larger and lower: a ring around the effector when they coincide
-                draw.sphere(to3(ghost.position_dense[j], -0.4 * self.radius), 1.25 * self.radius,
-                            np.r_[rgba[:3], GHOST_ALPHA])
+            if ghost is not None:
+                self.add_ghost(draw, ghost.position_dense[j], self.rgba[tr.controller])
         for tr in self.runs:
             rgba = self.rgba[tr.controller]
-            p = to3(tr.position_dense[j])
-            trail = to3(self._trail(tr, j), 0.0005)
+            trail = self.world(self._trail(tr, j), 0.0005)
             if len(trail) > 1:
                 draw.polyline(trail, 2.0, np.r_[rgba[:3], 0.8])
-            for a, t in zip(self.anchors, tr.tension_dense[j]):
-                width, rgb, alpha = self._cable_style(tr, float(t))
-                draw.segment(a, p, width, np.r_[rgb, alpha], line=True)
-            draw.sphere(p, self.radius, rgba)
+            self.add_cables(draw, tr.position_dense[j], tr.tension_dense[j], rgba, self._t_high(tr))
+            self.add_platform(draw, tr.position_dense[j], rgba)
 
     def _static_overlay(self, frame: np.ndarray) -> None:
         """What does not change from frame to frame: texts, the panels' backgrounds, the
@@ -402,12 +349,14 @@ class Composer:
         self.text.draw(frame, x0, y0, "t = ", (20, 20, 20))
         self.text.draw(frame, x0 + t_w + self.text.width("000.00"),
                        y0, f" s   {self.plant} runs, ghosts: {self.ghost or 'none'}", (20, 20, 20))
+        cols = self._ise_cols()
         for i, tr in enumerate(self.runs):
             col = tuple(int(255 * c) for c in self.rgba[tr.controller][:3])
             y = y0 + lh * (i + 1)
             self.text.draw(frame, x0, y, label(tr.controller), col)
-            self.text.draw(frame, x0 + 6 * lh, y, "ISE x", col)
-            self.text.draw(frame, self._ise_x()[1] - self.text.width("y "), y, "y", col)
+            self.text.draw(frame, x0 + 6 * lh, y, f"ISE {self.ise_columns[0][0]}", col)
+            for (name, _), x in zip(self.ise_columns[1:], cols[1:]):
+                self.text.draw(frame, x - self.text.width(f"{name} "), y, name, col)
         # magnifier
         ix, iy = self.inset_xy
         s = self.inset
@@ -415,7 +364,7 @@ class Composer:
         for e in ((ix, iy, ix + s, iy + 1), (ix, iy + s - 1, ix + s, iy + s), (ix, iy, ix + 1, iy + s),
                   (ix + s - 1, iy, ix + s, iy + s)):
             fill(frame, *e, (90, 90, 90))
-        c = self.inset_point((0.0, 0.0))
+        c = self.inset_point((0.0, 0.0, 0.0)[: self.geo.npos])
         purple = np.array(REFERENCE_RGBA[:3]) * 255
         line(frame, (c[0] - 6, c[1]), (c[0] + 6, c[1]), purple, 1)
         line(frame, (c[0], c[1] - 6), (c[0], c[1] + 6), purple, 1)
@@ -423,6 +372,26 @@ class Composer:
         line(frame, (ix + 6, iy + s - 8), (ix + 6 + bar, iy + s - 8), dark, 2)
         self.small.draw(frame, ix + 4, iy + 2, f"error x{self.magnify:g}", dark)
         self.small.draw(frame, ix + 8 + int(bar), iy + s - 8 - self.small.height // 2, f"{self.bar_m * 1000:g} mm", dark)
+        if self.dev_xy:  # the deviation inset: its frame, cross, scale bar and title
+            dx, dy, ds = *self.dev_xy, self.dev_size
+            fill(frame, dx, dy, dx + ds, dy + ds, (255, 255, 255), 0.85)
+            for e in ((dx, dy, dx + ds, dy + 1), (dx, dy + ds - 1, dx + ds, dy + ds), (dx, dy, dx + 1, dy + ds),
+                      (dx + ds - 1, dy, dx + ds, dy + ds)):
+                fill(frame, *e, (90, 90, 90))
+            c = self.dev_point(np.zeros(self.geo.npos))
+            line(frame, (c[0] - 6, c[1]), (c[0] + 6, c[1]), (40, 40, 40), 1)
+            line(frame, (c[0], c[1] - 6), (c[0], c[1] + 6), (40, 40, 40), 1)
+            bar = self.dev_bar_m * self.px_per_m * self.dev_magnify
+            line(frame, (dx + 6, dy + ds - 8), (dx + 6 + bar, dy + ds - 8), dark, 2)
+            self.small.draw(frame, dx + 4, dy + 2, f"physics - ideal x{self.dev_magnify:g}", dark)
+            self.small.draw(frame, dx + 8 + int(bar), dy + ds - 8 - self.small.height // 2,
+                            f"{self.dev_bar_m * 1000:g} mm", dark)
+        if self.rot_box:  # the orientation error: one bar per run, the panel's width = rot_full
+            rx0, ry0, rx1, ry1 = self.rot_box
+            fill(frame, rx0, ry0, rx1, ry1, (255, 255, 255), 0.85)
+            fill(frame, rx0, ry0, rx1, ry0 + 1, (90, 90, 90))
+            fill(frame, rx0, ry1 - 1, rx1, ry1, (90, 90, 90))
+            self.small.draw(frame, rx0 + 4, ry0 + 1, f"rotation 0-{self.rot_full * 1000:g} mrad", dark)
         # tension panel
         fill(frame, *self.bars_box, (255, 255, 255), 0.7)
         self.small.draw(frame, 4, iy + s - self.small.height + 1, f"tension 0-{self.force_limit:g} N", dark)
@@ -430,52 +399,76 @@ class Composer:
         x = max(0, self.width - 170)
         purple_t = tuple(int(255 * c) for c in REFERENCE_RGBA[:3])
         self.small.draw(frame, x, 4, "purple: reference path, dot: Pd(t)", purple_t)
-        self.small.draw(frame, x, 4 + self.small.height, "rings: kinematic-ideal ghost", (40, 40, 40))
+        ghost_is = "rings" if self.shape == "sphere" else "faint boxes"
+        self.small.draw(frame, x, 4 + self.small.height, f"{ghost_is}: kinematic-ideal ghost", (40, 40, 40))
         self.small.draw(frame, x, 4 + 2 * self.small.height, "dark cable: high tension", (40, 40, 40))
         y = self.height - self.small.height - 2
         self.small.draw(frame, 4, y - self.small.height, self.caption, dark)
         self.small.draw(frame, 4, y, self.gains[: 2 * self.width // max(1, self.small.height // 2)], dark)
 
-    def _ise_x(self) -> tuple[int, int]:
-        """Columns of the two running-ISE numbers of a caption line."""
-        x = 8 + 6 * self.text.height + self.text.width("ISE x ")
-        return x, x + self.text.width("0.000e+00   y ")
+    def _rot_x(self, angle: float) -> float:
+        """The orientation panel's column of an error angle (rad), clipped to the panel."""
+        rx0, _, rx1, _ = self.rot_box
+        return rx0 + 4 + (rx1 - rx0 - 8) * min(1.0, max(0.0, float(angle) / self.rot_full))
 
     def _dynamic_overlay(self, frame: np.ndarray, j: int) -> None:
         """What changes: the time, each controller's running ISE, the error vectors, the
-        tension bars."""
+        orientation errors, the tension bars."""
         x0, y0, lh = 8, 4, self.text.height
         t = f"{j * self.dt:.2f}"  # right-aligned in its field
         self.text.draw(frame, x0 + self.text.width("t = 000.00") - self.text.width(t), y0, t, (20, 20, 20))
-        xa, xb = self._ise_x()
+        cols = self._ise_cols()
         for i, (tr, ise) in enumerate(zip(self.runs, self.ise)):
             col = tuple(int(255 * c) for c in self.rgba[tr.controller][:3])
             y = y0 + lh * (i + 1)
-            self.text.draw(frame, xa, y, f"{ise[j, 0]:.3e}", col)
-            self.text.draw(frame, xb, y, f"{ise[j, 1]:.3e}", col)
-        c = self.inset_point((0.0, 0.0))
+            for (_, idx), x in zip(self.ise_columns, cols):
+                self.text.draw(frame, x, y, f"{ise[j, idx].sum():.3e}", col)
+        k = self.geo.npos
+        c = self.inset_point(np.zeros(k))
         box = (self.inset_xy[0] + 1, self.inset_xy[1] + 1, self.inset_xy[0] + self.inset - 2,
                self.inset_xy[1] + self.inset - 2)
         for tr, ghost in zip(self.runs, self.ghosts):
             col = self.rgba[tr.controller][:3] * 255
             if ghost is not None:
-                g = self.inset_point(ghost.position_dense[j] - ghost.reference_dense[j])
+                g = self.inset_point(ghost.position_dense[j][:k] - ghost.reference_dense[j][:k])
                 if clip_segment(c, g, box) == g:  # a ghost beyond the inset is not drawn
                     ring(frame, g, 4, col, 1)
-            q = self.inset_point(tr.position_dense[j] - tr.reference_dense[j])
+            q = self.inset_point(tr.position_dense[j][:k] - tr.reference_dense[j][:k])
             end = clip_segment(c, q, box)  # an error larger than the inset ends at its edge, unmarked
             line(frame, c, end, col, 2)
             if end == q:
                 fill(frame, int(q[0]) - 2, int(q[1]) - 2, int(q[0]) + 3, int(q[1]) + 3, col)
+        if self.dev_xy:
+            c = self.dev_point(np.zeros(k))
+            dx, dy, ds = *self.dev_xy, self.dev_size
+            box = (dx + 1, dy + 1, dx + ds - 2, dy + ds - 2)
+            for tr, ghost in zip(self.runs, self.ghosts):
+                if ghost is None:
+                    continue
+                col = self.rgba[tr.controller][:3] * 255
+                q = self.dev_point(tr.position_dense[j][:k] - ghost.position_dense[j][:k])
+                end = clip_segment(c, q, box)
+                line(frame, c, end, col, 2)
+                if end == q:
+                    fill(frame, int(q[0]) - 2, int(q[1]) - 2, int(q[0]) + 3, int(q[1]) + 3, col)
+        if self.rot_box:
+            rx0, ry0 = self.rot_box[0], self.rot_box[1] + self.small.height + 2
+            for i, (tr, ghost) in enumerate(zip(self.runs, self.ghosts)):
+                col = self.rgba[tr.controller][:3] * 255
+                y = ry0 + 7 * i
+                fill(frame, rx0 + 4, y, int(round(self._rot_x(np.linalg.norm(tr.error_dense[j][k:])))), y + 5, col)
+                if ghost is not None:  # the ghost's: a tick
+                    gx = int(round(self._rot_x(np.linalg.norm(ghost.error_dense[j][k:]))))
+                    fill(frame, gx, y - 1, gx + 2, y + 6, 0.5 * col)
         top = self.inset_xy[1]
         hb = self.inset - self.small.height
         fmax = self.force_limit
         y_of = lambda t: top + hb - int(round(hb * min(1.0, max(0.0, t / fmax))))  # noqa: E731
-        x = 6
+        x, step = 6, self.bar_step
         for tr in self.runs:
             col = self.rgba[tr.controller][:3] * 255
             for i, t in enumerate(tr.tension_dense[j]):
-                fill(frame, x + 6 * i, y_of(float(t)), x + 6 * i + 5, top + hb, col)
+                fill(frame, x + step * i, y_of(float(t)), x + step * i + step - 1, top + hb, col)
             if self.t_band:
                 for t in self.t_band:
                     line(frame, (x - 1, y_of(t)), (x + 24, y_of(t)), (40, 140, 40), 1)
@@ -487,11 +480,22 @@ class Composer:
         return self.inset_xy
 
     def inset_point(self, d) -> tuple[float, float]:
-        """Pixel in the inset of an offset d = P - Pd (m, world x right, y up)."""
+        """Pixel in the inset of an offset d = P - Pd (m, the position coordinates), as the
+        camera sees it: along the image's right and up."""
         x0, y0 = self.inset_origin()
         c = (x0 + self.inset / 2, y0 + self.inset / 2)
         k = self.px_per_m * self.magnify
-        return (c[0] + k * float(d[0]), c[1] - k * float(d[1]))
+        u, v = self.screen(d)
+        return (c[0] + k * float(u), c[1] - k * float(v))
+
+    def dev_point(self, d) -> tuple[float, float]:
+        """Pixel in the deviation inset of an offset d = P - P_ghost (m, the position
+        coordinates), along the image's right and up."""
+        x0, y0 = self.dev_xy
+        c = (x0 + self.dev_size / 2, y0 + self.dev_size / 2)
+        k = self.px_per_m * self.dev_magnify
+        u, v = self.screen(d)
+        return (c[0] + k * float(u), c[1] - k * float(v))
 
     def render(self, j: int, out: np.ndarray | None = None) -> np.ndarray:
         """Frame j (an index of the dense grid); with the raster renderer drawn into `out`
@@ -522,9 +526,11 @@ class GridComposer:
         self.panels = [Composer(results, [c], pw, ph, trail_seconds, renderer) for c in controllers]
         self.width, self.height = pw * n, ph
         mag = min(p.magnify for p in self.panels)  # one magnification, so that the panels compare
+        dev = min(p.dev_magnify for p in self.panels)
         for p in self.panels:
-            p.magnify = mag
+            p.magnify, p.dev_magnify = mag, dev
             p.bar_m = nice(0.25 * p.inset / (p.px_per_m * mag))
+            p.dev_bar_m = nice(0.25 * p.dev_size / (p.px_per_m * dev))
 
     def render(self, j: int, out: np.ndarray | None = None) -> np.ndarray:
         return np.concatenate([p.render(j) for p in self.panels], axis=1)
@@ -596,10 +602,7 @@ def _composer(results, controllers: tuple[str, ...]):
     comp = _COMPOSERS.get(key)
     if comp is None:
         vc = results.config.output.video
-        if not results.config.robot.paper_robot:
-            kind = RobotComposer  # any robot: MuJoCo renders each frame
-        else:
-            kind = GridComposer if (vc.layout == "grid" and len(controllers) > 1) else Composer
+        kind = GridComposer if (vc.layout == "grid" and len(controllers) > 1) else Composer
         comp = _COMPOSERS[key] = kind(results, list(controllers), vc.width, vc.height, vc.trail_seconds, vc.renderer)
     return comp
 
@@ -702,94 +705,3 @@ def write_video(results, path: Path, controllers, workers: int = 1) -> int:
              what="a video chunk")
     plan.finish()
     return plan.frames
-
-
-class RobotComposer:
-    """Frames of any robot (robot files): MuJoCo renders every frame from the robot's camera
-    ("top" for planar robots, "view" for spatial ones): each controller's platform and cables
-    in its colour, each cable shaded by its tension (faint when slack), the reference path,
-    time and running ISE per controller. Several controllers share one scene."""
-
-    def __init__(self, results, controllers, width: int, height: int, trail_seconds: float = 3.0,
-                 renderer: str = "mujoco"):
-
-        cfg = results.config
-        self._mj = mujoco
-        self.geo = cfg.robot.plant_geometry
-        self.model = build_model(cfg.robot, offscreen=(width, height))
-        self.datas = {c: mujoco.MjData(self.model) for c in controllers}
-        mark_gl_used()
-        self.renderer = mujoco.Renderer(self.model, height=height, width=width)
-        self.renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        self.opt = mujoco.MjvOption()  # the model's own platform and cables, drawn by MuJoCo
-        self.pert = mujoco.MjvPerturb()
-        self.camera = "top" if self.geo.planar else "view"
-        self.width, self.height = width, height
-        self.controllers = list(controllers)
-        self.plant = video_plant(results)
-        phys = results.records[self.plant]
-        self.runs = [phys[c] for c in self.controllers]
-        self.qpos = [pose_to_qpos(self.geo, tr.position_dense) for tr in self.runs]
-        self.ise = [running_ise(tr) for tr in self.runs]
-        self.rgba = {c: np.array(controller_registry.color(c)) for c in self.controllers}
-        self.t_high = cfg.physics.t_high
-        pts = np.asarray(path_points(run_reference(cfg), cfg.scenario.duration, cfg.timing.ts), dtype=float)
-        self.path = np.zeros((len(pts), 3))
-        self.path[:, : self.geo.npos] = pts[:, : self.geo.npos]
-        self.text = GlyphText(max(10, height // 36))
-        self.small = GlyphText(max(9, height // 44))
-        r = cfg.physics
-        self.caption = (f"{self.geo.name} ({self.geo.motion}, {self.geo.n} cables), {cfg.scenario.name}, {self.plant}: "
-                        f"{r.mass:g} kg, kv {r.kv:g}, t in [{r.pretension:g}, {r.t_high:g}] N")
-        self.gains = params_text(results)
-        self.size = float(np.max(np.ptp(self.geo.A[:, :2], axis=0)))
-
-    def close(self) -> None:
-        self.renderer.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    def cable_rgba(self, c: str, tension: np.ndarray) -> np.ndarray:
-        """(n, 4): the controller's colour, darker with tension, faint where slack."""
-        base = self.rgba[c][:3]
-        frac = np.clip(tension / max(self.t_high, 1e-9), 0.0, 1.0)[:, None]
-        rgb = base * (1.0 - 0.6 * frac)
-        alpha = np.where(tension < SLACK_TENSION, 0.25, 1.0)[:, None]
-        return np.hstack([rgb, alpha])
-
-    def render(self, j: int, out: np.ndarray | None = None) -> np.ndarray:
-        mj, m = self._mj, self.model
-        scn = self.renderer.scene
-        first = True
-        for c, tr, q in zip(self.controllers, self.runs, self.qpos):
-            d = self.datas[c]
-            d.qpos[:] = q[j]
-            mj.mj_fwdPosition(m, d)  # bodies, cameras, lights and tendons at this pose
-            m.tendon_rgba[:] = self.cable_rgba(c, tr.tension_dense[j] if tr.tension_dense is not None else
-                                               np.full(self.geo.n, self.t_high / 2))
-            m.geom_rgba[m.geom("platform").id] = self.rgba[c]
-            if first:
-                self.renderer.update_scene(d, camera=self.camera, scene_option=self.opt)
-                first = False
-            else:
-                mj.mjv_addGeoms(m, d, self.opt, self.pert, mj.mjtCatBit.mjCAT_DYNAMIC, scn)
-        drawer = SceneDrawer(scn)
-        drawer.polyline(self.path, 2, REFERENCE_RGBA)
-        frame = self.renderer.render()
-        if out is not None:
-            out[...] = frame
-            frame = out
-        t = self.runs[0].t_dense[j]
-        y = 6
-        self.text.draw(frame, 8, y, f"t = {t:6.2f} s", (20, 20, 20))
-        for c, ise in zip(self.controllers, self.ise):
-            y += self.text.height + 2
-            rgb = tuple(int(255 * v) for v in self.rgba[c][:3])
-            self.text.draw(frame, 8, y, f"{label(c)}  ISE {float(ise[j].sum()):.3g}", rgb)
-        self.small.draw(frame, 8, self.height - 2 * (self.small.height + 2), self.caption, (40, 40, 40))
-        self.small.draw(frame, 8, self.height - (self.small.height + 2), self.gains, (40, 40, 40))
-        return frame

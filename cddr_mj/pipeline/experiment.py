@@ -271,8 +271,8 @@ def has_video(results: Results) -> bool:
 
 def check_video_gl(cfg: RunConfig) -> None:
     """Before a video (the API's path; the CLI chose its backend up front): if MuJoCo could not
-    load its GL library, the paper robot's video is drawn by the 2-D path alone, and a robot
-    file's (which MuJoCo draws) is refused in one line."""
+    load its GL library, the raster video is drawn by the 2-D path alone, and
+    --video-renderer mujoco is refused in one line."""
     if no_gl():
         return
     err = mujoco_gl_error()
@@ -281,12 +281,12 @@ def check_video_gl(cfg: RunConfig) -> None:
 
 
 def video_without_gl(cfg: RunConfig, reason: str) -> None:
-    """No GL (`reason` says why): the paper robot's raster video is drawn by the 2-D path
-    alone from now on in this process and its workers; any other video (a robot file's, or
-    --video-renderer mujoco) needs MuJoCo's renderer and is refused in one line."""
-    if not cfg.robot.paper_robot or cfg.output.video.renderer != "raster":
-        what = f"robot {cfg.robot.name}" if not cfg.robot.paper_robot else "--video-renderer mujoco"
-        raise GLUnavailable(f"the video of {what} is drawn by MuJoCo's renderer, and {reason}")
+    """No GL (`reason` says why): every robot's raster video is drawn by the 2-D path alone
+    from now on in this process and its workers; --video-renderer mujoco needs MuJoCo's
+    renderer and is refused in one line."""
+    if cfg.output.video.renderer != "raster":
+        raise GLUnavailable(f"the video of --video-renderer {cfg.output.video.renderer} is drawn by MuJoCo's renderer, "
+                            f"and {reason}")
     set_no_gl(reason)
 
 

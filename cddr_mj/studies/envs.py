@@ -13,7 +13,9 @@ and its rate (m each); `info["layout"]` names its slices. The reward of a step i
 fraction of the period's grid points with a cable outside [t_min, t_max]); summed over an
 episode, the first term is −w_e times the run's ISE. An episode is the scenario's
 duration (truncated), ended early (terminated) when the plant stops (runaway, NaN).
-`render_mode="rgb_array"` gives MuJoCo's frame of the current state from the robot's camera.
+`render_mode="rgb_array"` gives a frame of the current state from the robot's camera, drawn
+as the videos are (outputs/painter.py): the platform, its cables shaded by tension and the
+reference's position; without GL it is drawn by the 2-D path.
 `gymnasium.make_vec(..., vectorization_mode="vector_entry_point")` gives
 `CableRobotVectorEnv`: B physics plants stepped together by one `mujoco.rollout` call per
 sample period (the batched physics of the studies)."""
@@ -31,12 +33,11 @@ except ImportError as exc:  # pragma: no cover - the message is the point
 from cddr_mj.model.config import DEFAULT_CONTROLLERS, DEFAULT_SCENARIO
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.core.registry import force_plant
-from cddr_mj.model.mjcf import build_model, pose_to_qpos
 from cddr_mj.sim.plants import PlantError, make_plant
 from cddr_mj.control.references import run_reference
 from cddr_mj.pipeline import api
-from cddr_mj.outputs.rendering import select_backend
-from cddr_mj.core.lazy import mujoco
+from cddr_mj.outputs.painter import RobotView
+from cddr_mj.outputs.rendering import GLUnavailable, select_backend, set_no_gl
 
 ENV_ID = "cddr_mj/CableRobot-v0"
 
@@ -103,6 +104,9 @@ class _Episode:
         return p
 
 
+COLOUR = (0.1, 0.35, 0.8)  # the platform in the env's frames: the model's own colour
+
+
 class CableRobotEnv(gym.Env):
     """Any robot (library name or robot file), any scenario, the kinematic or the physics plant."""
 
@@ -118,8 +122,10 @@ class CableRobotEnv(gym.Env):
         self.max_rate = _positive("max_rate", max_rate)
         width, height = _size("width", width), _size("height", height)
         if render_mode == "rgb_array":
-
-            select_backend()  # before MuJoCo is imported
+            try:
+                select_backend()  # before MuJoCo is imported
+            except GLUnavailable as exc:  # no GL: the frames' 2-D path draws the backdrop too
+                set_no_gl(str(exc))
         self.cfg = _config(robot, scenario, plant, duration, config, winch)
         self.render_mode = render_mode
         self._ep = _Episode(self.cfg, self.cfg.plant_names[0])
@@ -235,18 +241,15 @@ class CableRobotEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
 
-        if self._renderer is None:
+        if self._renderer is None:  # the video's painter: with GL its backdrop is MuJoCo's, without it 2-D
             w, h = self._size
-            self._model = build_model(self.cfg.robot, offscreen=(w, h))
-            self._data = mujoco.MjData(self._model)
-            self._renderer = mujoco.Renderer(self._model, height=h, width=w)
-            self._renderer.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = False
-        geo = self._ep.geo
-        self._data.qpos[:] = pose_to_qpos(geo, self._p)
-        mujoco.mj_fwdPosition(self._model, self._data)
-        camera = "top" if geo.planar else "view"
-        self._renderer.update_scene(self._data, camera=camera)
-        return self._renderer.render()
+            self._renderer = RobotView(self.cfg.robot, w, h)
+        ten = self._ep.plant.observe().get("tensions") if self._ep.plant is not None else None
+        t = self._ep.k * self.cfg.timing.ts
+        pd = np.asarray(self._ep.ref(np.array([t]))[0], dtype=float)[0]
+        tensions = np.zeros(self.n) if ten is None else np.asarray(ten, dtype=float)
+        return self._renderer.snapshot([self._p], [tensions], [COLOUR], reference=pd,
+                                       t_high=float(self.cfg.physics.t_high))
 
     def close(self):
         if self._renderer is not None:
