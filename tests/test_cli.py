@@ -233,10 +233,10 @@ def test_a_run_validates_its_config_once(tmp_path, monkeypatch):
     """The CLI, execute and run_all each ask for validation; the workspace check runs once."""
     from cddr_mj.pipeline import experiment
     calls = []
-    real = experiment.check_reference
-    monkeypatch.setattr(experiment, "check_reference", lambda *a, **k: calls.append(1) or real(*a, **k))
+    real = experiment.check_robot_points
+    monkeypatch.setattr(experiment, "check_robot_points", lambda *a, **k: calls.append(1) or real(*a, **k))
     assert main(["step", "--duration", "1", "--no-video", "--no-figures", "--quiet", "--out", str(tmp_path)]) == 0
-    assert len(calls) == 1
+    assert len(calls) == 2  # the start, then the reference's path
 
 
 def test_a_timed_reference_file_is_read_once_per_run(tmp_path, monkeypatch):

@@ -393,13 +393,13 @@ def test_each_documented_module_runs_once_under_python_m(module):
 def test_workspace_at_on_the_paper_robot_and_an_interrupt_are_one_line(tmp_path, capsys, monkeypatch):
     out = tmp_path / "out"
     assert ws_main(["--at", "z=1", "--out", str(out)]) == 2
-    assert "--at is for robot files" in one_line(capsys.readouterr().err) and left(out) == []
+    assert "slices x-y at its other coordinates (none)" in one_line(capsys.readouterr().err) and left(out) == []
     import cddr_mj.cli.workspace as ws
 
     def interrupted(*a, **k):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(ws, "feasibility_map", interrupted)
+    monkeypatch.setattr(ws, "robot_map", interrupted)
     assert ws_main(["--grid", "11", "--out", str(out)]) == 130
     assert "interrupted" in one_line(capsys.readouterr().err)
     assert not [n for n in left(out) if not n.endswith(".failed")]

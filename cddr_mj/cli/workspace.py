@@ -19,7 +19,7 @@ import numpy as np
 from cddr_mj.core import flags
 from cddr_mj.model.config import PhysicsParams, RobotConfig
 from cddr_mj.core.errors import ConfigError
-from cddr_mj.model.feasibility import feasibility_map, robot_map, write
+from cddr_mj.model.feasibility import robot_map, write
 from cddr_mj.core.rundir import check_writable, run_directory, utc_stamp
 from cddr_mj.core.signals import Interrupted, install
 
@@ -34,21 +34,19 @@ def main(argv: list[str] | None = None) -> int:
     p = flags.Parser(prog=prog, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                    epilog="exit codes: 0 done, 2 bad input")
     flags.add_flags(p, [RobotConfig, PhysicsParams], set())
-    p.add_argument("--grid", type=flags.integer, default=None, help="grid points per axis (default: 121; robot files: 61)")
-    p.add_argument("--at", default=None, metavar="COORD=V,...", help="robot files: the slice's other coordinates "
+    p.add_argument("--grid", type=flags.integer, default=None, help="grid points per axis (default: 121 for a robot of x, y only; 61 for a slice)")
+    p.add_argument("--at", default=None, metavar="COORD=V,...", help="the slice's other coordinates "
                    "(e.g. z=1.2,rz=0.1; default: the robot's home)")
     p.add_argument("--out", type=flags.out_dir, default=Path("runs"), help="where the map's directory goes")
     try:
         a = p.parse_args(flags.join_negative_values(argv, p))
-        if a.grid is None:
-            a.grid = 121 if flags.given(a, RobotConfig).get("name", "cddr4") == "cddr4" else 61
+        robot = PhysicsParams(**flags.given(a, PhysicsParams)).resolve(RobotConfig(**flags.given(a, RobotConfig)))
+        if a.grid is None:  # a plane (x, y only): 121 per axis; a slice of more coordinates: 61
+            a.grid = 121 if robot.geometry.m == 2 else 61
         if not 5 <= a.grid <= 2001:
             raise ConfigError(f"--grid must be in 5..2001, got {a.grid}")
-        robot = PhysicsParams(**flags.given(a, PhysicsParams)).resolve(RobotConfig(**flags.given(a, RobotConfig)))
         if robot.pretension <= 0:
             raise ConfigError("the workspace map needs --pretension > 0 (with none, no tension is distributed)")
-        if robot.paper_robot and a.at:
-            raise ConfigError("--at is for robot files (the paper's robot is planar: x, y only)")
         check_writable(a.out)
     except SystemExit as exc:
         return int(exc.code or 0)
@@ -56,18 +54,15 @@ def main(argv: list[str] | None = None) -> int:
         flags.print_error(prog, "error", str(exc))
         return 2
     try:
-        if robot.paper_robot:
-            ws = feasibility_map(robot, a.grid)
-        else:
-            try:
-                at = dict(kv.split("=", 1) for kv in a.at.split(",")) if a.at else {}
-                at = {k.strip(): float(v) for k, v in at.items()}
-                if not all(np.isfinite(v) for v in at.values()):
-                    raise ValueError
-            except ValueError:
-                flags.print_error(prog, "error", f"--at must be COORD=V,... with finite numbers, got {a.at!r}")
-                return 2
-            ws = robot_map(robot, a.grid, at)
+        try:
+            at = dict(kv.split("=", 1) for kv in a.at.split(",")) if a.at else {}
+            at = {k.strip(): float(v) for k, v in at.items()}
+            if not all(np.isfinite(v) for v in at.values()):
+                raise ValueError
+        except ValueError:
+            flags.print_error(prog, "error", f"--at must be COORD=V,... with finite numbers, got {a.at!r}")
+            return 2
+        ws = robot_map(robot, a.grid, at)
         with run_directory(a.out, f"workspace-{utc_stamp()}") as rd:
             write(ws, rd.path)
     except ConfigError as exc:

@@ -143,26 +143,24 @@ class RobotConfig:
 
         rob = load_robot(self.name)
         if self.anchors is None:
-            object.__setattr__(self, "anchors", PAPER_ANCHORS if self.name == DEFAULT_ROBOT else
-                               tuple(tuple(a[: 2 if rob.planar else 3]) for a in rob.anchors))
+            object.__setattr__(self, "anchors", tuple(tuple(a[: 2 if rob.planar else 3]) for a in rob.anchors))
         if self.mass is None:
             object.__setattr__(self, "mass", rob.mass)
         dim = 2 if rob.planar else 3
         object.__setattr__(self, "anchors", tuple(tuple(a) for a in self.anchors))
         if len(self.anchors) != rob.n or any(len(a) != dim for a in self.anchors):
-            raise ConfigError(f"anchors must be {rob.n} ({', '.join('xyz'[:dim])}) tuples for robot {rob.name}"
-                              if self.name != DEFAULT_ROBOT else "anchors must be four (x, y) pairs")
+            raise ConfigError(f"anchors must be {rob.n} ({', '.join('xyz'[:dim])}) tuples for robot {rob.name}")
         for i, a in enumerate(self.anchors):
             for v in a:
                 check_number(f"anchor_{i + 1} coordinate", v)
-        if self.name != DEFAULT_ROBOT and self.plane != "horizontal":
-            raise ConfigError(f"--plane is the paper robot's; robot {rob.name} has its gravity in its file")
+        if self.plane != "horizontal" and (not rob.planar or any(rob.gravity)):
+            raise ConfigError(f"--plane vertical turns a planar robot without gravity upright; robot {rob.name} "
+                              f"has its gravity in its file ({', '.join(f'{v:g}' for v in rob.gravity)} m/s²)")
         check_number("mass", self.mass, positive=True)
         check_number("timestep", self.timestep, positive=True)
         check_number("anchor_margin", self.anchor_margin, nonnegative=True)
         if self.anchor_offsets and (len(self.anchor_offsets) != rob.n or any(len(o) != dim for o in self.anchor_offsets)):
-            raise ConfigError("anchor_offsets must be four (dx, dy) pairs" if self.name == DEFAULT_ROBOT else
-                              f"anchor_offsets must be {rob.n} ({', '.join('xyz'[:dim])}) offsets for robot {rob.name}")
+            raise ConfigError(f"anchor_offsets must be {rob.n} ({', '.join('xyz'[:dim])}) offsets for robot {rob.name}")
         for o in self.anchor_offsets:
             for v in o:
                 check_number("anchor offset", v)
@@ -179,12 +177,6 @@ class RobotConfig:
         if not self.anchor_offsets:
             return self.anchors
         return tuple(tuple(x + d for x, d in zip(a, o)) for a, o in zip(self.anchors, self.anchor_offsets))
-
-    @property
-    def paper_robot(self) -> bool:
-        """Whether this is the paper's robot (models/cddr4.xml, the 2-D video path)."""
-
-        return self.name == DEFAULT_ROBOT
 
     @property
     def geometry(self):

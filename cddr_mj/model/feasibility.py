@@ -110,6 +110,13 @@ def check_robot_points(points, robot: RobotConfig | Physics, taut: bool = True, 
         msg = geo.bounds_error(p)
         if msg:
             raise ConfigError(f"{what}: {msg}")
+    L = geo.lengths(pts)
+    near = np.flatnonzero(L.min(axis=-1) <= robot.anchor_margin)
+    if len(near):  # a cable of (almost) no length: the structure matrix is singular there
+        p, i = pts[near[0]], int(np.argmin(L[near[0]]))
+        pose = ", ".join(f"{v:g}" for v in p)
+        raise ConfigError(f"{what}: pose ({pose}) is within {robot.anchor_margin:g} m of anchor_{i + 1}; "
+                          "keep it farther away")
     if not taut:
         return
     d = distribute(geo.structure_matrix(pts), geo.gravity_wrench(pts), robot.pretension, robot.t_high,
@@ -118,22 +125,13 @@ def check_robot_points(points, robot: RobotConfig | Physics, taut: bool = True, 
     if len(bad):
         i = int(bad[0])
         pose = ", ".join(f"{v:.4g}" for v in pts[i])
-        raise ConfigError(f"{what} ({pose}) of robot {geo.name} is outside its wrench-feasible workspace: "
+        raise ConfigError(f"{what} ({pose}) of robot {geo.name} is outside the wrench-feasible workspace: "
                           f"{d.describe((i,))} (t in [{robot.pretension:g}, {robot.t_high:g}] N)")
 
 
 def feasibility_map(robot: RobotConfig | Physics, n: int = 121) -> WorkspaceMap:
-    robot = as_physics(robot)
-    a = np.asarray(robot.anchors, dtype=float)
-    lo, hi = a.min(0), a.max(0)
-    x = np.linspace(lo[0], hi[0], n)[1:-1]
-    y = np.linspace(lo[1], hi[1], n)[1:-1]
-    X, Y = np.meshgrid(x, y)
-    P = np.stack([X, Y], axis=-1)
-    near = np.min(np.linalg.norm(P[..., None, :] - a, axis=-1), axis=-1) <= robot.anchor_margin
-    P = np.where(near[..., None], 0.0, P)  # placeholder away from the singular anchors
-    d = distribute(structure_matrix(a, P), wrench(robot), robot.pretension, robot.t_high, robot.tension_method)
-    return WorkspaceMap(x, y, d.feasible & ~near, np.where(near, np.nan, d.margin), robot)
+    """The map of `robot_map` at its home slice (kept for the API of earlier releases)."""
+    return robot_map(robot, n)
 
 
 def figure(ws: WorkspaceMap, path_points=None):
@@ -155,14 +153,10 @@ def figure(ws: WorkspaceMap, path_points=None):
     ax.set_xlabel("x [m]")
     r = ws.robot
     ax.set_ylabel("y [m]" if r.plane == "horizontal" else "y (up) [m]")
-    if r.paper_robot:
-        ax.set_title(f"wrench-feasible workspace: {r.plane}, {r.mass:g} kg, t in [{r.pretension:g}, {r.t_high:g}] N,\n"
-                     f"{r.tension_method}; feasible {100 * ws.feasible_fraction:.1f} %", fontsize=7)
-    else:
-        at = ", ".join(f"{k} = {v:g}" for k, v in ws.at)
-        wc = f", wrench closure (dotted) {100 * float(np.mean(ws.closure)):.1f} %" if ws.closure is not None else ""
-        ax.set_title(f"{r.geometry.name}{(' at ' + at) if at else ''}: {r.mass:g} kg, [{r.pretension:g}, {r.t_high:g}] N, "
-                     f"{r.tension_method}\nwrench-feasible (red) {100 * ws.feasible_fraction:.1f} %{wc}", fontsize=6)
+    at = ", ".join(f"{k} = {v:g}" for k, v in ws.at)
+    wc = f", wrench closure (dotted) {100 * float(np.mean(ws.closure)):.1f} %" if ws.closure is not None else ""
+    ax.set_title(f"{r.geometry.name}{(' at ' + at) if at else ''}: {r.mass:g} kg, [{r.pretension:g}, {r.t_high:g}] N, "
+                 f"{r.tension_method}\nwrench-feasible (red) {100 * ws.feasible_fraction:.1f} %{wc}", fontsize=6)
     return fig
 
 

@@ -79,12 +79,10 @@ def build_model(robot: RobotConfig | Physics | None = None, start=None, offscree
 
 
 def scene_model(robot: RobotConfig | Physics | None = None, offscreen=None, path: Path = SCENE_XML):
-    """The model the video's backdrop is drawn from: models/scene.xml with `robot`'s
-    parameters for the paper's planar point robot (its look: floor, frame, camera), the
-    generated model for any other."""
+    """models/scene.xml (the paper's robot in hand-written MJCF, for MuJoCo's own viewer)
+    with `robot`'s parameters: tests/test_model.py checks that it steps bitwise as the
+    generated model of cddr4.toml, which every run and video uses."""
     robot = as_physics(robot or RobotConfig())
-    if robot.robot.name != "cddr4":
-        return build_model(robot, offscreen=offscreen)
     return _compiled(apply_robot(load_spec(path), robot, (0.0, 0.0)), offscreen)
 
 

@@ -321,7 +321,7 @@ class Robot:
         if np.all(q > lo) and np.all(q < hi):
             return None
         box = ", ".join(f"{c} in ({a:g}, {b:g})" for c, a, b in zip(self.coords, lo, hi))
-        return f"pose {tuple(float(f'{v:.6g}') for v in pose)} is outside the robot's bounds {box} m"
+        return f"pose {tuple(float(f'{v:.6g}') for v in pose)} is outside the workspace (the robot's bounds) {box} m"
 
     def describe(self) -> str:
         return (f"{self.name}: {self.motion} {self.coords}, {self.n} cables, {self.mass:g} kg"

@@ -15,7 +15,7 @@ from cddr_mj.outputs.rendering import REFERENCE_RGBA
 from cddr_mj.outputs.tables import comparison_pairs, label
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.control.references import dense_path, path_points, run_reference
-from cddr_mj.model.feasibility import feasibility_map, robot_map, write
+from cddr_mj.model.feasibility import robot_map, write
 
 def _col(c):
     return controller_registry.color(c)[:3]
@@ -266,8 +266,8 @@ def figure_builders(results) -> list:
     if cfg.physics.taut and any(r.tension_dense is not None for d in results.records.values() for r in d.values()):
         def workspace(out, plt):
 
-            ws = feasibility_map(cfg.robot) if cfg.robot.paper_robot else robot_map(cfg.robot, 61, dict(
-                zip(cfg.robot.geometry.coords[2:], cfg.scenario.start[2:])))
+            geo = cfg.robot.geometry
+            ws = robot_map(cfg.robot, 121 if geo.m == 2 else 61, dict(zip(geo.coords[2:], cfg.scenario.start[2:])))
             return write(ws, out, dense_path(cfg))
 
         builders.append(workspace)

@@ -19,7 +19,7 @@ from cddr_mj.analysis.metrics import compare_plants, metrics
 from cddr_mj.model.config import RunConfig
 from cddr_mj.model.robot import copy_robot_file
 from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
-from cddr_mj.control.references import check_reference, dense_path
+from cddr_mj.control.references import dense_path
 from cddr_mj.outputs.tables import comparison_key, comparison_pairs, run_report
 from cddr_mj.core.rundir import run_directory, utc_stamp, write_json
 from cddr_mj.core.jobs import fork_context, run_jobs
@@ -28,14 +28,14 @@ from cddr_mj.control.controllers import make_controller
 from cddr_mj.outputs.html import write_index
 from cddr_mj.sim.plants import make_plant
 from cddr_mj.outputs.plots import figure, figure_jobs
-from cddr_mj.core.registry import commands_tensions, has_forces
+from cddr_mj.core.registry import commands_tensions, has_forces, references
 from cddr_mj.analysis.inverse import inverse_dynamics
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.outputs.rendering import DEBIAN_HINT, GLUnavailable, mujoco_gl_error, no_gl, set_no_gl
 from cddr_mj.core.resources import check
 from cddr_mj.outputs.video import gl_jobs, video_plant, close_composers, video_jobs, video_plans
 from cddr_mj.core.signals import child_init, terminate_pool
-from cddr_mj.model.feasibility import check_points, check_robot_points
+from cddr_mj.model.feasibility import check_robot_points
 from cddr_mj.core.lazy import pandas as pd
 from tqdm import tqdm
 
@@ -147,14 +147,13 @@ def _check(cfg: RunConfig) -> None:
         if res.intervals:
             raise ConfigError(f"the {cfg.scenario.name} reference is dynamically infeasible on robot "
                               f"{cfg.robot.geometry.name}: {res.describe()}; see python -m cddr_mj.dynamics")
-    if not cfg.robot.paper_robot:  # any robot: its bounds, and where its cables can hold it
-
-        check_robot_points(dense_path(cfg), cfg.physics, taut=cfg.physics.taut and has_video_plant(cfg))
-        return
-    check_reference(cfg.scenario, cfg.timing.ts, cfg.robot.anchors, cfg.robot.anchor_margin)
-    if cfg.physics.taut and has_video_plant(cfg):  # the band this run's flags give, not the robot file's
-
-        check_points(dense_path(cfg), cfg.physics)
+    # every robot: its bounds, its anchors' margin, and where its cables can hold it (the band
+    # this run's flags give, not the robot file's)
+    taut = cfg.physics.taut and has_video_plant(cfg)
+    check_robot_points(np.atleast_2d(cfg.scenario.start), cfg.physics, taut=taut, what="start")
+    name = references.resolve(cfg.scenario.kind)
+    what = getattr(references.get(name), "point_name", None) or f"{name} reference point"
+    check_robot_points(dense_path(cfg), cfg.physics, taut=taut, what=what)
 
 
 def _progress(total: int, desc: str, quiet: bool):
