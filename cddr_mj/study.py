@@ -1,6 +1,6 @@
-"""`python -m cddr_mj.study`: studies (Monte Carlo, grids; rerun a row); the command lives in cddr_mj.studies.study."""
+"""`python -m cddr_mj.study`: studies (Monte Carlo, grids; rerun a row); the command lives in cddr_mj.cli.study."""
 
-from cddr_mj.studies.study import main
+from cddr_mj.cli.study import main
 from cddr_mj.core.signals import finish
 
 __all__ = ["main"]

@@ -20,7 +20,7 @@ bugs = [
  # round 3 (tests/test_regressions.py)
  ("body-frame omega", "cddr_mj/sim/plants.py", 'np.einsum("...ij,...j->...i", R, qvel[..., 3:6])], axis=-1)', 'qvel[..., 3:6]], axis=-1)'),
  ("home: the box centre", "cddr_mj/model/robot.py", "home = tuple(A.mean(axis=0)[:npos])", "home = tuple(((A.min(axis=0) + A.max(axis=0)) / 2)[:npos])"),
- ("one noise seed", "cddr_mj/studies/study.py", "np.random.default_rng([spec.seed, sample, 1])", "np.random.default_rng([spec.seed, 0, 1])"),
+ ("one noise seed", "cddr_mj/studies/draws.py", "np.random.default_rng([spec.seed, sample, 1])", "np.random.default_rng([spec.seed, 0, 1])"),
  ("band per cable", "cddr_mj/studies/envs.py", "band = float(np.mean(out[1:].any(axis=1)))", "band = float(np.mean(out[1:]))"),
  ("sampled Δ from dense", "cddr_mj/outputs/tables.py", '[fmt(d, ".2f") for d in deltas(vals)]', '[fmt(d, ".2f") for d in deltas({c: plant_metrics[c]["ise"][a] for c in ctrls})]'),
  ("batch infeasible", "cddr_mj/sim/plants.py", "t_des[i] = pl._setpoint(bool(d.feasible[j]), d.t[j])", "t_des[i] = pl._setpoint(True, d.t[j])"),

@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 from cddr_mj.cli.run import main as run_main
-from cddr_mj.studies.study import main as study_main
+from cddr_mj.cli.study import main as study_main
 from cddr_mj.cli.workspace import main as ws_main
 
 FAST = ["--duration", "1", "--no-video", "--no-figures", "--quiet"]

@@ -80,10 +80,10 @@ def test_a_robot_file_without_home_starts_at_its_anchors_centre(tmp_path, motion
 
 
 def test_every_study_sample_draws_its_own_noise_seed(tmp_path):
-    """The noise seed of sample s is default_rng([seed, s, 1]).integers(2**31) (study.py),
+    """The noise seed of sample s is default_rng([seed, s, 1]).integers(2**31) (studies/draws.py),
     distinct per sample: the same seed everywhere would make every sample's noise one draw."""
     from cddr_mj.core.lazy import pandas as pd
-    from cddr_mj.studies.study import main
+    from cddr_mj.cli.study import main
 
     spec = tmp_path / "noise.json"
     spec.write_text(json.dumps({"name": "noise", "scenarios": ["step"], "controllers": ["pi"], "plants": ["kinematic"],

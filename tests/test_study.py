@@ -11,6 +11,7 @@ import pytest
 
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.studies import study
+from cddr_mj.cli import study as study_cli
 SPEC = {
     "name": "t", "scenarios": ["step"], "controllers": ["pi", "smc"], "plants": ["kinematic", "physics"],
     "duration": 2.0, "samples": 6, "seed": 3,
@@ -25,7 +26,7 @@ def run(tmp_path, name, argv):
     f = tmp_path / f"{name}.json"
     f.write_text(json.dumps(SPEC))
     out = tmp_path / name
-    assert study.main([str(f), "--quiet", "--out", str(out), "--batch", "2", *argv]) == 0
+    assert study_cli.main([str(f), "--quiet", "--out", str(out), "--batch", "2", *argv]) == 0
     (d,) = out.iterdir()
     return d
 
@@ -59,7 +60,7 @@ def test_resume_redoes_only_what_is_missing(tmp_path):
     parts = sorted((d / "rows").glob("part-*.parquet"))
     keep = {p.name: p.stat().st_mtime_ns for p in parts[1:]}
     parts[0].unlink()
-    assert study.main(["--resume", str(d), "--quiet", "--workers", "1"]) == 0
+    assert study_cli.main(["--resume", str(d), "--quiet", "--workers", "1"]) == 0
     pd.testing.assert_frame_equal(study.read_table(d), full)
     assert {p.name: p.stat().st_mtime_ns for p in sorted((d / "rows").glob("part-*.parquet"))[1:]} == keep
     assert (d / "report.md").read_text().startswith("# Study t")
@@ -75,7 +76,7 @@ def test_resume_redoes_damaged_parts(tmp_path, capsys):
     parts[0].write_bytes(b"PAR1 not a parquet file")
     parts[1].write_bytes(b"")
     parts[2].write_bytes(parts[2].read_bytes()[:-20])
-    assert study.main(["--resume", str(d), "--workers", "1"]) == 0
+    assert study_cli.main(["--resume", str(d), "--workers", "1"]) == 0
     err = capsys.readouterr().err
     assert all(f"{p.name} was damaged; it is redone" in err for p in parts[:3]) and "Traceback" not in err
     pd.testing.assert_frame_equal(study.read_table(d), full)
@@ -116,7 +117,7 @@ def test_a_killed_worker_loses_and_duplicates_no_row(tmp_path):
 
     th = threading.Thread(target=killer)
     th.start()
-    assert study.main([str(f), "--quiet", "--out", str(tmp_path / "k"), "--batch", "1", "--workers", "2"]) == 0
+    assert study_cli.main([str(f), "--quiet", "--out", str(tmp_path / "k"), "--batch", "1", "--workers", "2"]) == 0
     th.join()
     assert killed, "no worker was killed"
     (d,) = (tmp_path / "k").iterdir()
@@ -135,7 +136,7 @@ def test_a_killed_worker_loses_and_duplicates_no_row(tmp_path):
 def test_bad_specs_are_one_line_and_write_nothing(tmp_path, capsys, patch, words):
     f = tmp_path / "bad.json"
     f.write_text(json.dumps({**SPEC, **patch}))
-    assert study.main([str(f), "--out", str(tmp_path / "o")]) == 2
+    assert study_cli.main([str(f), "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     assert words in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert not (tmp_path / "o").exists() or list((tmp_path / "o").iterdir()) == []
@@ -143,7 +144,7 @@ def test_bad_specs_are_one_line_and_write_nothing(tmp_path, capsys, patch, words
 
 def test_unreachable_scheduler_is_one_line_within_the_timeout(tmp_path, capsys):
     t = time.perf_counter()
-    assert study.main(["robustness", "--samples", "1", "--scheduler", "tcp://127.0.0.1:9", "--timeout", "2",
+    assert study_cli.main(["robustness", "--samples", "1", "--scheduler", "tcp://127.0.0.1:9", "--timeout", "2",
                        "--out", str(tmp_path / "o")]) == 2
     assert time.perf_counter() - t < 30
     err = capsys.readouterr().err
@@ -162,7 +163,7 @@ def test_draws_follow_their_distributions():
 
 
 def test_study_help():
-    assert study.main(["--help"]) == 0
+    assert study_cli.main(["--help"]) == 0
 
 
 def test_rerun_reproduces_rows_bitwise_and_rows_hold_what_was_applied(tmp_path, capsys):
@@ -173,7 +174,7 @@ def test_rerun_reproduces_rows_bitwise_and_rows_hold_what_was_applied(tmp_path, 
                                                  "scenario.delay": {"dist": "uniform", "low": 0.0, "high": 2.0}}}
     f = tmp_path / "s.json"
     f.write_text(json.dumps(spec))
-    assert study.main([str(f), "--quiet", "--out", str(tmp_path / "o"), "--batch", "3", "--workers", "1"]) == 0
+    assert study_cli.main([str(f), "--quiet", "--out", str(tmp_path / "o"), "--batch", "3", "--workers", "1"]) == 0
     (d,) = (tmp_path / "o").iterdir()
     t = study.read_table(d).set_index("row")
     parsed = study.parse_spec(spec)
@@ -186,7 +187,7 @@ def test_rerun_reproduces_rows_bitwise_and_rows_hold_what_was_applied(tmp_path, 
             v for o in cfg.robot.anchor_offsets for v in o]
         assert r["applied.seed"] == cfg.scenario.seed and r["applied.push.fx"] == cfg.scenario.disturbances[0][2]
     for row in (1, 3, 10):  # kinematic, physics (batched with its sample's siblings), physics
-        assert study.main(["rerun", str(d), str(row), "--no-video", "--out", str(tmp_path / "re")]) == 0
+        assert study_cli.main(["rerun", str(d), str(row), "--no-video", "--out", str(tmp_path / "re")]) == 0
         (run_dir,) = [p for p in (tmp_path / "re").iterdir() if p.name.endswith(f"row{row}")]
         m = json.loads((run_dir / "metrics.json").read_text())["runs"]
         (plant, runs), = m.items()
@@ -195,7 +196,7 @@ def test_rerun_reproduces_rows_bitwise_and_rows_hold_what_was_applied(tmp_path, 
         assert got["ise"]["x"] == t.loc[row, "ise_x"] and got["ise"]["y"] == t.loc[row, "ise_y"]
         assert json.loads((run_dir / "config.json").read_text())["config"]["robot"]["anchor_offsets"]
     capsys.readouterr()
-    assert study.main(["rerun", str(d), "99", "--out", str(tmp_path / "re")]) == 2
+    assert study_cli.main(["rerun", str(d), "99", "--out", str(tmp_path / "re")]) == 2
     assert "row 99 is not in this study (rows 0..11)" in capsys.readouterr().err
 
 
@@ -273,7 +274,7 @@ def test_hostile_specs_are_one_line_and_write_nothing(tmp_path, capsys, content,
     f = tmp_path / "spec.json"
     f.write_bytes(content)
     out = tmp_path / "o"
-    assert study.main([str(f), "--out", str(out), *argv]) == 2
+    assert study_cli.main([str(f), "--out", str(out), *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0], err
     assert not out.exists() or list(out.iterdir()) == []
@@ -285,7 +286,7 @@ def test_a_study_in_which_no_run_completes_reports_why(tmp_path, capsys):
     f = tmp_path / "allfail.json"
     f.write_text(json.dumps({"name": "allfail", "scenarios": ["step"], "controllers": ["pi"], "plants": ["kinematic"],
                              "duration": 3, "base": {"controller.pi.kp": 300.0}}))
-    assert study.main([str(f), "--workers", "1", "--quiet", "--out", str(tmp_path / "o")]) == 0
+    assert study_cli.main([str(f), "--workers", "1", "--quiet", "--out", str(tmp_path / "o")]) == 0
     (d,) = (tmp_path / "o").iterdir()
     text = (d / "report.md").read_text()
     assert "0 ok, 1 failed" in text and "No run completed" in text and "left the anchor frame" in text

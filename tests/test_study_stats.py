@@ -2,6 +2,8 @@
 here: the percentile bootstrap as a loop of single draws with the documented seeds, the
 permutation p-value where its count is known exactly, the finding sentence word for word."""
 
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -218,7 +220,7 @@ def test_a_distribution_parameter_it_does_not_take_is_refused_in_one_line():
 def write_study(study_dir, spec, table):
     """A study directory as `study.execute` leaves it: spec.json and one part of rows."""
     (study_dir / "rows").mkdir()
-    (study_dir / "spec.json").write_text(study.json.dumps({"spec": study.parse_spec(spec).to_dict()}))
+    (study_dir / "spec.json").write_text(json.dumps({"spec": study.parse_spec(spec).to_dict()}))
     study.write_part(table, study_dir / "rows" / "part-00000.parquet")
 
 

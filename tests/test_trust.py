@@ -267,7 +267,7 @@ def test_from_dict_refuses_unknown_keys():
 
 # --- every entry point as strict as run -------------------------------------------------------
 def _study_dir(tmp_path: Path) -> Path:
-    from cddr_mj.studies.study import main
+    from cddr_mj.cli.study import main
 
     spec = tmp_path / "tiny.json"
     spec.write_text(json.dumps({"name": "tiny", "scenarios": ["step"], "controllers": ["pi"], "plants": ["kinematic"],
@@ -294,7 +294,7 @@ def study_dir(tmp_path_factory):
     ("not json", "no readable spec.json"),
 ])
 def test_an_edited_or_damaged_spec_is_one_line(study_dir, tmp_path, capsys, damage, words):
-    from cddr_mj.studies.study import main
+    from cddr_mj.cli.study import main
 
     d = tmp_path / "edited"
     shutil.copytree(study_dir, d)
@@ -312,7 +312,7 @@ def test_an_edited_or_damaged_spec_is_one_line(study_dir, tmp_path, capsys, dama
 def test_study_rerun_reads_the_study_s_robot_copy_and_ends_a_failing_row_in_one_line(study_dir, tmp_path, capsys,
                                                                                      monkeypatch):
     from cddr_mj.sim import simulation
-    from cddr_mj.studies.study import main
+    from cddr_mj.cli.study import main
 
     assert (study_dir / "robot" / "cddr4.toml").is_file()
     assert main(["rerun", str(study_dir), "1", "--no-video", "--out", str(tmp_path / "ok")]) == 0
@@ -337,7 +337,7 @@ def test_study_rerun_reads_the_study_s_robot_copy_and_ends_a_failing_row_in_one_
     (["robustness", "--workers", "0"], "--workers must be >= 1"),
 ])
 def test_study_flags_are_checked_before_dask(argv, words, tmp_path, capsys):
-    from cddr_mj.studies.study import main
+    from cddr_mj.cli.study import main
 
     assert main([*argv, "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip()

@@ -1,6 +1,6 @@
 """Benchmarks: each prints a ratio against a baseline run side by side in this process.
 
-    python -m cddr_mj.bench [physics] [model_based] [convergence] [fuzzy] [video] [pipeline] [study] [memory]
+    python -m cddr_mj.bench [physics] [robots] [model_based] [convergence] [fuzzy] [video] [pipeline] [study] [memory]
                                                                      (default: all)
 """
 
@@ -282,10 +282,13 @@ def bench_pipeline(repeat: int = 3) -> None:
           f"whole run {w / b:.2f}x raw (goal <= 0.8x); our video alone in one process {alone[0]:.1f} s")
 
 
-def _bare_render_encode(n: int, vc, path: Path) -> float:
-    """The baseline: render the bare scene n times in one process and encode it, same settings."""
+def _bare_render_encode(n: int, vc, path: Path, robot=None) -> float:
+    """The baseline: render the bare scene of `robot` (default: the paper's) n times from its
+    camera in one process and encode it, same settings."""
 
-    m = build_model(offscreen=(vc.width, vc.height))
+    cfg = api.config("square", robot=robot) if robot else RunConfig()
+    m = build_model(cfg.robot, offscreen=(vc.width, vc.height))
+    camera = "top" if cfg.robot.geometry.planar else "view"
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     t = time.perf_counter()
@@ -294,7 +297,7 @@ def _bare_render_encode(n: int, vc, path: Path) -> float:
 
         def frames():
             for _ in range(n):
-                r.update_scene(d, camera="top")
+                r.update_scene(d, camera=camera)
                 yield r.render()
 
         encode(path, frames(), (vc.height, vc.width), vc.fps, vc.crf, vc.preset)
@@ -386,6 +389,41 @@ def bench_study(batch: int = 64, seconds: float = 40.0, repeat: int = 3) -> None
           f"{ceil / 1e6:.3f} M steps/s = {ceil / raw:.2f}x raw")
 
 
+_PEAK = ("import resource, subprocess, sys; subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL); "
+         "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)")
+
+
+def _run_peak(argv: list[str]) -> tuple[float, float]:
+    """Wall time (s) and peak resident memory (MiB, the largest process) of a command run in a
+    fresh process (ru_maxrss is a high-water mark)."""
+    t = time.perf_counter()
+    r = subprocess.run([sys.executable, "-c", _PEAK, *argv], capture_output=True, text=True, check=True)
+    return time.perf_counter() - t, int(r.stdout.split()[-1]) / 1024
+
+
+def bench_robots() -> None:
+    """Every library robot, in one run: a whole default `run square --robot NAME` against a raw
+    render + encode of its bare scene with the same frame count (goal <= 0.6x); its peak
+    memory at half and at the full default length (flat: goal <= 1.1x); and the kinematic
+    plant against raw mj_step of the same run (`bench physics`, per robot)."""
+
+    select_backend()
+    for name in library():
+        cfg = api.config("square", robot=name)
+        vc = cfg.output.video
+        n = len(frame_indices(cfg.scenario.duration, cfg.robot.timestep, vc.fps, vc.speed))
+        with tempfile.TemporaryDirectory() as tmp:
+            whole, peak = _run_peak([sys.executable, "-m", "cddr_mj.run", "square", "--robot", name, "--quiet",
+                                     "--out", tmp])
+            bare = _bare_render_encode(n, vc, Path(tmp) / "bare.mp4", name)
+            _, half = _run_peak([sys.executable, "-m", "cddr_mj.run", "square", "--robot", name, "--quiet",
+                                 "--duration", f"{cfg.scenario.duration / 2:g}", "--out", tmp])
+        print(f"robot {name}: whole default square ({cfg.scenario.duration:g} s, {n} frames) {whole:.1f} s; raw "
+              f"render+encode of its bare scene {bare:.1f} s: {whole / bare:.2f}x (goal <= 0.6x); peak memory "
+              f"{half:.0f} MiB at half length, {peak:.0f} MiB at full: {peak / half:.2f}x (goal <= 1.1x)", flush=True)
+    bench_physics()
+
+
 def bench_memory() -> None:
     """Peak resident memory of the default `python -m cddr_mj.run square` (the largest of its
     processes: the CLI, its pool workers and video segment processes), from getrusage."""
@@ -428,7 +466,7 @@ def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
           f"{t_batch:.3f} s  ratio {t_batch / tb:.2f}x  (goal <= 1.3x)")
 
 
-BENCHES = {"physics": bench_physics, "model_based": bench_model_based, "convergence": bench_convergence, "tension": bench_tension, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
+BENCHES = {"physics": bench_physics, "robots": bench_robots, "model_based": bench_model_based, "convergence": bench_convergence, "tension": bench_tension, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
            "study": bench_study, "memory": bench_memory}
 
 
