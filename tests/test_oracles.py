@@ -662,6 +662,7 @@ def test_video_helpers_by_hand():
     assert video.clip_segment((10, 5), (20, 5), box) == (10.0, 5.0)  # on the edge, going out: stays
     c = types.SimpleNamespace(inset_xy=(100, 40), inset=60, px_per_m=200.0, magnify=5.0)
     c.inset_origin = lambda: video.Composer.inset_origin(c)
+    c.screen = lambda d: np.asarray(d, dtype=float)  # a top view: the image's right and up are world x and y
     assert video.Composer.inset_point(c, (0.0, 0.0)) == (130.0, 70.0)  # the inset's centre
     assert video.Composer.inset_point(c, (0.01, 0.02)) == (140.0, 50.0)  # pixel offset = px/m · magnify · error, y up
     cfg = cddr_mj.config("step", controllers=("pi", "smc"), kp=3.0)

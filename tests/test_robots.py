@@ -50,7 +50,7 @@ def test_the_cddr4_file_is_the_default_robot():
     rc = cddr_mj.config("step").physics
     assert tuple(a[:2] for a in geo.anchors) == PAPER_ANCHORS == rc.anchors
     assert (geo.mass, geo.t_min, geo.t_max, geo.kv) == (rc.mass, rc.pretension, rc.t_max, rc.kv)
-    assert rc.paper_robot and rc.name == "cddr4"
+    assert rc.name == "cddr4"
 
 
 def test_kntu_is_caspr_s_robot():
@@ -258,7 +258,7 @@ def test_start_and_target_take_the_motion_s_coordinates():
 
 
 def test_a_reference_outside_a_robot_s_workspace_is_refused_before_running():
-    with pytest.raises(ConfigError, match="outside the robot's bounds"):
+    with pytest.raises(ConfigError, match="outside the workspace \\(the robot's bounds\\)"):
         cddr_mj.run(cddr_mj.config("step", robot="kntu", target=(1.5, 0.0, 0.0), duration=1.0))
     with pytest.raises(ConfigError, match="wrench-feasible workspace"):
         cddr_mj.run(cddr_mj.config("step", robot="ipanema1", target=(0.3, -0.3, 1.2, 0.0, 0.0, 0.4), duration=1.0))
