@@ -222,3 +222,136 @@ def test_a_file_whose_band_starts_at_zero_still_holds_its_weight_with_the_closed
     assert np.abs(r.position_dense[-1] - home).max() < 1e-6
     loose = cddr_mj.config("step", robot=spec, pretension=0.0, duration=0.5, controllers=("pi",), plants=("physics",))
     assert not loose.physics.taut
+
+
+TRAJ = """<?xml version="1.0" encoding="utf-8"?>
+<trajectories>
+  <joint_trajectories>
+    <linear_spline_trajectory id="lin" time_definition="absolute" time_step="0.05">
+      <points><point><q>0.0 0.1 0.0</q></point><point time="2.0"><q>0.2 -0.1 0.4</q></point></points>
+    </linear_spline_trajectory>
+    <cubic_spline_trajectory id="cub" time_definition="relative" time_step="0.05">
+      <points>
+        <point><q>0.0 0.0 0.0</q><q_dot>0.0 0.0 0.0</q_dot></point>
+        <point time="2.0"><q>0.2 0.1 0.3</q><q_dot>0.0 0.0 0.0</q_dot></point>
+      </points>
+    </cubic_spline_trajectory>
+    <quintic_spline_trajectory id="quin" time_definition="relative" time_step="0.01">
+      <points>
+        <point><q>0.0 0.0 0.0</q><q_dot>0.0 0.0 0.0</q_dot><q_ddot>0.0 0.0 0.0</q_ddot></point>
+        <point time="1.0"><q>0.1 0.0 0.2</q><q_dot>0.0 0.0 0.0</q_dot><q_ddot>0.0 0.0 0.0</q_ddot></point>
+        <point time="1.0"><q>0.1 -0.1 0.2</q><q_dot>0.0 0.0 0.0</q_dot><q_ddot>0.0 0.0 0.0</q_ddot></point>
+      </points>
+    </quintic_spline_trajectory>
+    <cubic_spline_average_velocity_trajectory id="avg" time_definition="absolute" time_step="0.01">
+      <points>
+        <point><q>0.0 0.0 0.0</q><q_dot>0.0 0.0 0.0</q_dot></point>
+        <point time="1.0"><q>0.1 0.1 0.0</q></point>
+        <point time="3.0"><q>0.5 0.0 0.0</q><q_dot>0.0 0.0 0.0</q_dot></point>
+      </points>
+    </cubic_spline_average_velocity_trajectory>
+    <quintic_spline_trajectory id="roll" time_definition="relative" time_step="0.01">
+      <points>
+        <point><q>0.0 0.0 1.0 0.0 0.0 0.0</q><q_dot>0 0 0 0 0 0</q_dot><q_ddot>0 0 0 0 0 0</q_ddot></point>
+        <point time="1.0"><q>0.0 0.0 1.0 0.3 0.2 -0.1</q><q_dot>0 0 0 0 0 0</q_dot><q_ddot>0 0 0 0 0 0</q_ddot></point>
+      </points>
+    </quintic_spline_trajectory>
+    <parabolic_blend_trajectory id="blend" time_definition="absolute" time_step="0.01">
+      <points><point><q>0 0 0</q></point><point time="1.0"><q>0.1 0 0</q></point></points>
+    </parabolic_blend_trajectory>
+  </joint_trajectories>
+</trajectories>
+"""
+
+
+def _timed(tmp_path, tid):
+    from cddr_mj.control.references import TimedPoints, TimedPointsParams
+
+    f = tmp_path / "MINI_trajectories.xml"
+    f.write_text(TRAJ)
+    return TimedPoints(TimedPointsParams(file=f"{f}#{tid}"), 10.0)
+
+
+def test_caspr_trajectories_give_q_and_its_rates_as_the_file_defines_them(tmp_path):
+    """Each spline kind at times of known value: linear (straight, constant rate), cubic
+    (3s² − 2s³ rest to rest), quintic (10s³ − 15s⁴ + 6s⁵, two relative segments), the cubic
+    of average velocities (an interior knot's rate the mean of its two slopes, 0 where they
+    differ in sign); every end held at rest."""
+    lin = _timed(tmp_path, "lin")
+    p, v = lin(np.array([1.0, 3.0]))
+    np.testing.assert_allclose(p, [[0.1, 0.0, 0.2], [0.2, -0.1, 0.4]], atol=1e-15)
+    np.testing.assert_allclose(v, [[0.1, -0.1, 0.2], [0.0, 0.0, 0.0]], atol=1e-15)
+    cub = _timed(tmp_path, "cub")
+    s = 0.25
+    np.testing.assert_allclose(cub(np.array([0.5]))[0][0], np.array([0.2, 0.1, 0.3]) * (3 * s ** 2 - 2 * s ** 3),
+                               atol=1e-15)
+    np.testing.assert_allclose(cub.acceleration(np.array([0.0]))[0], np.array([0.2, 0.1, 0.3]) * 6 / 4, atol=1e-14)
+    quin = _timed(tmp_path, "quin")
+    s = 0.3
+    blend = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+    np.testing.assert_allclose(quin(np.array([0.3]))[0][0], np.array([0.1, 0.0, 0.2]) * blend, atol=1e-15)
+    np.testing.assert_allclose(quin(np.array([1.3]))[0][0], [0.1, -0.1 * blend, 0.2], atol=1e-15)  # relative times
+    avg = _timed(tmp_path, "avg")
+    # interior knot at t = 1: slopes (0.1, 0.1, 0) then (0.2, -0.05, 0): x averages, y changes sign
+    np.testing.assert_allclose(avg(np.array([1.0]))[1][0], [0.15, 0.0, 0.0], atol=1e-14)
+    np.testing.assert_allclose(avg(np.array([1.0, 3.0, 4.0]))[0], [[0.1, 0.1, 0.0], [0.5, 0.0, 0.0], [0.5, 0, 0]],
+                               atol=1e-15)
+
+
+def test_a_caspr_euler_trajectory_becomes_our_rotation_vector_with_its_rates(tmp_path):
+    """Six coordinates: the angles as our rotation vector (equal to converting each sample),
+    the rate whose ω is the Euler angles' (rotvec_omega), and the acceleration the derivative
+    of that rate (a central difference of its own, checked against one of the poses)."""
+    from cddr_mj.model.rotations import euler_xyz_matrix, euler_xyz_omega, rotvec_omega
+
+    roll = _timed(tmp_path, "roll")
+    t = np.array([0.2, 0.5, 0.8])
+    pose, rate = roll(t)
+    acc = roll.acceleration(t)
+    s = t / 1.0
+    blend = 10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5
+    dblend = 30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4
+    ang = np.outer(blend, [0.3, 0.2, -0.1])
+    for k in range(3):
+        np.testing.assert_allclose(pose[k, 3:], formats.euler_xyz_to_rotvec(*ang[k]), atol=1e-14)
+        R = rotvec_to_matrix(pose[k, 3:])
+        np.testing.assert_allclose(R, euler_xyz_matrix(ang[k]), atol=1e-14)
+        w = euler_xyz_omega(ang[k], np.array([0.3, 0.2, -0.1]) * dblend[k])
+        np.testing.assert_allclose(rotvec_omega(pose[k, 3:], rate[k, 3:]), w, atol=1e-12)
+    np.testing.assert_allclose(pose[:, :3], [[0.0, 0.0, 1.0]] * 3, atol=0)
+    h = 1e-4
+    fd = (roll(t + h)[1] - roll(t - h)[1]) / (2 * h)
+    np.testing.assert_allclose(acc, fd, atol=1e-6)
+
+
+@pytest.mark.parametrize("spec, words", [
+    ("#nope", "no trajectory 'nope'; the file has lin, cub, quin, avg, roll, blend"),
+    ("#blend", "a parabolic_blend_trajectory is not read"),
+    ("", "name the trajectory, FILE.xml#ID"),
+])
+def test_a_caspr_trajectory_we_do_not_read_is_refused_in_one_line(tmp_path, capsys, spec, words):
+    from cddr_mj.cli.run import main
+
+    f = tmp_path / "MINI_trajectories.xml"
+    f.write_text(TRAJ)
+    assert main(["timed", "--robot", "kntu", "--reference-file", f"{f}{spec}", "--no-video", "--quiet",
+                 "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0], err
+
+
+def test_ctc_follows_a_caspr_trajectory_from_its_first_point(tmp_path):
+    """timed --reference-file FILE.xml#ID on kntu: the run starts at the trajectory's first
+    point (CASPR's q at t = 0), and ctc on torque winches follows the quintic within 0.05 mm
+    and 0.1 mrad RMS, taut."""
+    f = tmp_path / "MINI_trajectories.xml"
+    f.write_text(TRAJ)
+    cfg = cddr_mj.config("timed", robot="kntu", file=f"{f}#quin", controllers=("ctc",), plants=("physics",),
+                         winch="torque", duration=2.5, video=False, figures=False)
+    assert cfg.scenario.start == (0.0, 0.0, 0.0)
+    tr = cddr_mj.run(cfg).records["physics"]["ctc"]
+    late = tr.t_dense > 0.0
+    e = tr.error_dense[late]
+    rms = np.sqrt(np.mean(e ** 2, axis=0))
+    assert rms[0] < 5e-5 and rms[1] < 5e-5 and rms[2] < 1e-4, rms
+    assert tr.tension_dense.min() >= cfg.physics.pretension - 1e-6

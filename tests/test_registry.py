@@ -307,10 +307,13 @@ def test_a_wheel_without_the_checkout_runs_the_physics_plant(tmp_path):
                        cwd=work, env=env, capture_output=True, text=True, timeout=120)
     where, scene = r.stdout.split()
     assert where.startswith(str(target)) and scene.startswith(str(target)), r.stdout
-    r = subprocess.run([sys.executable, "-c", "from cddr_mj.model.robot import library, robots_dir; print(robots_dir()); "
-                        "print(','.join(library()))"], cwd=work, env=env, capture_output=True, text=True, timeout=120)
-    lib_dir, names = r.stdout.split()
+    r = subprocess.run([sys.executable, "-c", "from cddr_mj.model.robot import field_library, library, robots_dir; "
+                        "print(robots_dir()); print(','.join(library())); print(len(field_library()))"],
+                       cwd=work, env=env, capture_output=True, text=True, timeout=120)
+    lib_dir, names, field = r.stdout.split()
     assert lib_dir.startswith(str(target)) and {"cddr4", "kntu", "tri3", "suspended4", "ipanema1"} <= set(names.split(","))
+    from cddr_mj.model.robot import field_library
+    assert int(field) == len(field_library()) == 24  # the field's robots ship in the wheel too
     r = subprocess.run([sys.executable, "-m", "cddr_mj.run", "step", "--plant", "physics", "--duration", "1",
                         "--no-video", "--no-figures", "--quiet", "--out", "runs"], cwd=work, env=env,
                        capture_output=True, text=True, timeout=300)

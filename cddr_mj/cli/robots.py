@@ -1,6 +1,7 @@
 """`python -m cddr_mj.robots {list,show,convert}`: the robot library and the field's files.
 
-    python -m cddr_mj.robots list                         the library: motion, n, mass, band, statics at home
+    python -m cddr_mj.robots list [--runs]                the library (ours, then the field's): motion, n, mass,
+                                                          band, statics at home (--runs: the default square too)
     python -m cddr_mj.robots show NAME|SPEC [--out DIR]    a picture of the robot at home and its statics
     python -m cddr_mj.robots convert SOURCE --out NAME.toml
                                                           caspr:PATH[#SET] or wirex:FILE.wcrfx as our TOML
@@ -23,8 +24,10 @@ from cddr_mj.core.rundir import check_writable, run_directory, utc_stamp
 from cddr_mj.model import formats
 from cddr_mj.model.config import RobotConfig
 from cddr_mj.model.feasibility import robot_map
-from cddr_mj.model.robot import library, load_robot
+from cddr_mj.model.robot import field_library, library, load_robot
 from cddr_mj.model.tension import closed_form
+from cddr_mj.pipeline import api
+from cddr_mj.sim.simulation import SimulationError
 
 PROG = "python -m cddr_mj.robots"
 
@@ -48,6 +51,23 @@ def summary_rows(names) -> list[list[str]]:
                      "yes" if s["taut"] else "no", f"{s['margin']:.3g}", f"{100 * ws.feasible_fraction:.1f}",
                      f"{100 * float(np.mean(ws.closure)):.1f}"])
     return rows
+
+
+def square_row(name: str, duration: float | None = None) -> list[str]:
+    """Whether the robot's default square runs taut (or the one line that refuses it), and
+    PI's ISE (all coordinates summed) on the kinematic and the physics plant."""
+    kw = {} if duration is None else {"duration": duration}
+    try:
+        cfg = api.config("square", robot=name, controllers=("pi",), video=False, figures=False, **kw)
+        res = api.run(cfg)
+    except ConfigError as exc:
+        return ["refused: " + str(exc).split(": ", 1)[-1].replace("|", "/")[:140], "", ""]
+    except SimulationError as exc:  # the run stopped (the plant ran away): the finding, in its own words
+        return ["stopped: " + str(exc).split(": ", 1)[-1].replace("|", "/")[:140], "", ""]
+    ise = {p: sum(res.metrics[p]["pi"]["ise"].values()) for p in ("kinematic", "physics")}
+    slack = res.metrics["physics"]["pi"].get("slack_after_1s_fraction", 0.0)
+    return [f"taut ({100 * slack:.1f} % slack after 1 s)" if cfg.physics.taut else "yes (no band)",
+            f"{ise['kinematic']:.3g}", f"{ise['physics']:.3g}"]
 
 
 def show(spec: str, out: Path) -> Path:
@@ -86,19 +106,29 @@ def main(argv: list[str] | None = None) -> int:
     p = flags.Parser(prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                      epilog="exit codes: 0 done, 2 bad input")
     sub = p.add_subparsers(dest="command", required=True, metavar="{list,show,convert}")
-    sub.add_parser("list", help="the library's robots and their statics at home")
+    lp = sub.add_parser("list", help="the library's robots and their statics at home")
+    lp.add_argument("--runs", action="store_true", help="also run each robot's default square (PI, both plants): "
+                    "whether it runs taut, and its ISE")
+    lp.add_argument("--duration", type=flags.finite_float("--duration"), default=None, help="with --runs: the square's duration, s (default: the scenario's)")
     sp = sub.add_parser("show", help="a picture of a robot and its statics at home")
     sp.add_argument("robot")
     sp.add_argument("--out", type=flags.out_dir, default=Path("runs"))
     cp = sub.add_parser("convert", help="a CASPR model or a WireX file as our robot file")
     cp.add_argument("source")
     cp.add_argument("--out", type=Path, required=True, metavar="NAME.toml")
+    cp.add_argument("--name", default=None, help="the robot's name (default: the file's stem, NAME)")
+    cp.add_argument("--source", dest="source_text", default=None, metavar="TEXT",
+                    help="where the files come from, for the file's `source` (default: the files' own names)")
     try:
         a = p.parse_args(argv)
         if a.command == "list":
             header = ["robot", "motion", "n", "mass kg", "band N", "home taut (closed form)", "margin N",
                       "wrench-feasible % (home slice)", "wrench closure %"]
-            rows = summary_rows(library())
+            names = library() + field_library()
+            rows = summary_rows(names)
+            if a.runs:
+                header += ["default square (physics)", "PI ISE kinematic", "PI ISE physics"]
+                rows = [r + square_row(n, a.duration) for r, n in zip(rows, names)]
             flags.safe_print("| " + " | ".join(header) + " |\n|" + "---|" * len(header) + "\n"
                              + "\n".join("| " + " | ".join(r) + " |" for r in rows))
             return 0
@@ -109,9 +139,13 @@ def main(argv: list[str] | None = None) -> int:
         if not a.source.startswith(("caspr:", "wirex:")):
             raise ConfigError(f"convert {a.source}: give caspr:PATH[#SET] or wirex:FILE.wcrfx")
         load_robot(a.source)  # every check a robot file gets, before anything is written
-        text = formats.to_toml(formats.read_foreign(a.source))
         if a.out.suffix != ".toml":
             raise ConfigError(f"--out {a.out}: name a NAME.toml")
+        table = formats.read_foreign(a.source)
+        table["name"] = a.name or a.out.stem
+        if a.source_text:
+            table["source"] = a.source_text
+        text = formats.to_toml(table)
         a.out.parent.mkdir(parents=True, exist_ok=True)
         tmp = a.out.with_name(f".{a.out.name}.partial")
         tmp.write_text(text)

@@ -20,7 +20,9 @@ import numpy as np
 from cddr_mj.model.config import check_choices, coords, option, pair, points
 from cddr_mj.core.documents import read_document
 from cddr_mj.core.errors import ConfigError, check_number
+from cddr_mj.model.formats import read_caspr_trajectory
 from cddr_mj.model.kinematics import check_workspace
+from cddr_mj.model.rotations import euler_xyz_matrix, euler_xyz_omega, matrix_to_rotvec, rotvec_rate
 from cddr_mj.core.registry import references
 
 
@@ -201,7 +203,8 @@ class Disturbance(Reference):
 @dataclass(frozen=True)
 class TimedPointsParams:
     file: str = option("", "--reference-file", "CSV (t,x,y[,vx,vy[,ax,ay]]) or JSON ([[t, x, y, ...], ...]) of timed "
-                       "points, with velocities and accelerations where the rows carry them")
+                       "points, with velocities and accelerations where the rows carry them; or a CASPR "
+                       "trajectories file, FILE.xml#ID (its joint space: the robot's every coordinate)")
 
     def __post_init__(self):
         if not self.file:
@@ -269,9 +272,82 @@ def _is_number(s: str) -> bool:
         return False
 
 
+def _cubic_coefficients(T: float, p0, v0, p1, v1) -> np.ndarray:
+    """(6, k): the cubic with p and ṗ given at both ends of [0, T] (zeros above s³)."""
+    c2 = (3 * (p1 - p0) / T - 2 * v0 - v1) / T
+    c3 = (2 * (p0 - p1) / T + v0 + v1) / T ** 2
+    z = np.zeros_like(p0)
+    return np.vstack([p0, v0, c2, c3, z, z])
+
+
+def caspr_segments(tr: dict) -> list:
+    """The segments (t0, t1, f) of a CASPR trajectory (formats.read_caspr_trajectory) in its
+    own coordinates: linear, cubic (q, q̇ at the knots), quintic (q, q̇, q̈ at the knots), or
+    cubic with the average velocity (an interior knot's q̇ the mean of its two segments'
+    slopes, 0 where they differ in sign; its ends' q̇ as given). Zero-length segments drop."""
+    t, q, kind = tr["t"], tr["q"], tr["kind"]
+    slopes = [(q[i + 1] - q[i]) / (t[i + 1] - t[i]) if t[i + 1] > t[i] else np.zeros_like(q[i]) for i in range(len(t) - 1)]
+    if kind == "cubic_spline_average_velocity_trajectory":
+        v = [np.asarray(tr["q_dot"][0], dtype=float)]
+        for a, b in zip(slopes[:-1], slopes[1:]):
+            v.append(np.where(np.sign(a) == np.sign(b), (a + b) / 2, 0.0))
+        v.append(np.asarray(tr["q_dot"][-1], dtype=float))
+    segments = []
+    for i in range(len(t) - 1):
+        T = t[i + 1] - t[i]
+        if T <= 0:
+            continue
+        if kind == "linear_spline_trajectory":
+            z = np.zeros_like(q[i])
+            c = np.vstack([q[i], slopes[i], z, z, z, z])
+        elif kind == "quintic_spline_trajectory":
+            c = _hermite_coefficients(T, q[i], np.asarray(tr["q_dot"][i]), np.asarray(tr["q_ddot"][i]), q[i + 1],
+                                      np.asarray(tr["q_dot"][i + 1]), np.asarray(tr["q_ddot"][i + 1]))
+        elif kind == "cubic_spline_trajectory":
+            c = _cubic_coefficients(T, q[i], np.asarray(tr["q_dot"][i]), q[i + 1], np.asarray(tr["q_dot"][i + 1]))
+        else:
+            c = _cubic_coefficients(T, q[i], v[i], q[i + 1], v[i + 1])
+        segments.append((t[i], t[i + 1], _polynomial(c)))
+    return segments
+
+
+class CasprPath:
+    """A CASPR joint trajectory as our pose: q, q̇, q̈ as the file defines them, mapped to the
+    robot's coordinates (positions as they are; a spatial body's Euler XYZ angles as our
+    rotation vector, its rate ṙ from the angles' ω, r̈ by central differences of ṙ)."""
+
+    H = 1e-6  # s: the central difference of ṙ
+
+    def __init__(self, tr: dict):
+        self.tr, self.k = tr, tr["q"].shape[1]
+        self.segments = caspr_segments(tr)
+
+    def _q(self, t):
+        return piecewise(t, self.tr["q"][0], self.segments)
+
+    def _rates(self, t):
+        q, qd, qdd = self._q(t)
+        if self.k != 6:
+            return q, qd, qdd
+        r = matrix_to_rotvec(euler_xyz_matrix(q[..., 3:6]))
+        rdot = rotvec_rate(r, euler_xyz_omega(q[..., 3:6], qd[..., 3:6]))
+        return np.concatenate([q[..., :3], r], axis=-1), np.concatenate([qd[..., :3], rdot], axis=-1), qdd
+
+    def __call__(self, t):
+        """(pose, pose rate, pose acceleration) at the times t."""
+        pose, rate, qdd = self._rates(t)
+        if self.k != 6:
+            return pose, rate, qdd
+        t = np.asarray(t, dtype=float)
+        hi, lo = self._rates(t + self.H)[1], self._rates(np.maximum(t - self.H, 0.0))[1]
+        rddot = (hi[..., 3:6] - lo[..., 3:6]) / ((t + self.H) - np.maximum(t - self.H, 0.0))[..., None]
+        return pose, rate, np.concatenate([qdd[..., :3], rddot], axis=-1)
+
+
 @references.register
 class TimedPoints(Reference):
-    """Straight segments through timed points read from a file; holds the ends."""
+    """Straight segments through timed points read from a file; holds the ends. Or a CASPR
+    trajectory, FILE.xml#ID: its splines as the file defines them."""
 
     name = "timed"
     label = "timed points"
@@ -280,6 +356,14 @@ class TimedPoints(Reference):
     point_name = "timed point"
 
     def __init__(self, params: TimedPointsParams, duration: float):
+        self.caspr = None
+        if ".xml" in params.file.lower():
+            self.caspr = CasprPath(read_caspr_trajectory(params.file))
+            step = self.caspr.tr["time_step"]  # the path's points: the curve at the file's own step
+            ts = np.append(np.arange(0.0, self.caspr.tr["t"][-1], step), self.caspr.tr["t"][-1])
+            super().__init__(ts, self.caspr(ts)[0])
+            self.given_rates = True
+            return
         data = read_timed_rows(params.file)
         super().__init__(data[:, 0], data[:, 1:3])
         self.given_rates = data.shape[1] > 3  # rows with velocities (and accelerations): a quintic through them
@@ -291,7 +375,17 @@ class TimedPoints(Reference):
                 t[i + 1] - t[i], self.points[i], v[i], a[i], self.points[i + 1], v[i + 1], a[i + 1])))
                 for i in range(len(t) - 1)]
 
+    @staticmethod
+    def start_pose(params: TimedPointsParams):
+        """A CASPR trajectory starts where its first point is (as CASPR's runs do); a file of
+        rows starts at the run's start (the robot's home unless --start)."""
+        if ".xml" not in params.file.lower():
+            return None
+        return CasprPath(read_caspr_trajectory(params.file))(np.zeros(1))[0][0]
+
     def _all(self, t):
+        if self.caspr is not None:
+            return self.caspr(t)
         return piecewise(t, self.points[0], self._segments)
 
     def __call__(self, t):

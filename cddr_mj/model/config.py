@@ -569,8 +569,12 @@ class RunConfig:
             raise ConfigError("choose at least one plant")
         geo = self.robot.geometry
         start = self.scenario.start
-        if start is None:
-            object.__setattr__(self, "scenario", dataclasses.replace(self.scenario, start=tuple(geo.home)))
+        if start is None:  # the reference's own start where it has one (a CASPR trajectory's first point), else home
+            ref = registry.references.get(registry.references.resolve(self.scenario.kind))
+            own = getattr(ref, "start_pose", None)
+            own = own(self.scenario.params) if own is not None else None
+            start = tuple(float(v) for v in own) if own is not None and len(own) == geo.m else tuple(geo.home)
+            object.__setattr__(self, "scenario", dataclasses.replace(self.scenario, start=start))
         elif len(start) != geo.m:
             if not (len(start) == 2 and geo.m > 2):
                 raise ConfigError(f"--start has {len(start)} coordinates; robot {geo.name} has {geo.m} "

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from cddr_mj.core.errors import ConfigError
-from cddr_mj.model.rotations import matrix_to_rotvec
+from cddr_mj.model.rotations import euler_xyz_matrix, matrix_to_rotvec
 
 GRAVITY = 9.81
 CASPR_JOINTS = {"P_XY": "planar_point", "PLANAR_XY": "planar_rigid", "SPATIAL_EULER_XYZ": "spatial_rigid",
@@ -52,17 +52,7 @@ def _parse(path: Path, what: str) -> ET.Element:
 
 def euler_xyz_to_rotvec(a: float, b: float, c: float) -> list[float]:
     """Our rotation vector of CASPR's SPATIAL_EULER_XYZ angles, R = Rx(a) Ry(b) Rz(c)."""
-
-    def rx(t):
-        return np.array([[1, 0, 0], [0, math.cos(t), -math.sin(t)], [0, math.sin(t), math.cos(t)]])
-
-    def ry(t):
-        return np.array([[math.cos(t), 0, math.sin(t)], [0, 1, 0], [-math.sin(t), 0, math.cos(t)]])
-
-    def rz(t):
-        return np.array([[math.cos(t), -math.sin(t), 0], [math.sin(t), math.cos(t), 0], [0, 0, 1]])
-
-    return [float(x) for x in matrix_to_rotvec(rx(a) @ ry(b) @ rz(c))]
+    return [float(x) for x in matrix_to_rotvec(euler_xyz_matrix([a, b, c]))]
 
 
 # --- CASPR ---------------------------------------------------------------------------------------
@@ -301,3 +291,53 @@ def read_foreign(spec: str) -> dict:
     if kind == "wirex":
         return read_wirex(rest)
     raise ConfigError(f"--robot {spec}: caspr:PATH or wirex:FILE.wcrfx")
+
+
+# --- CASPR trajectories --------------------------------------------------------------------------
+CASPR_TRAJECTORIES = ("linear_spline_trajectory", "cubic_spline_trajectory", "quintic_spline_trajectory",
+                      "cubic_spline_average_velocity_trajectory")
+
+
+def read_caspr_trajectory(spec: str) -> dict:
+    """CASPR's trajectory `FILE.xml#ID` (its joint_trajectories): the kind, the knot times (s,
+    absolute), and per knot q and, where the file gives them, q_dot and q_ddot (CASPR's joint
+    coordinates: positions, and for a spatial body Euler XYZ angles), plus the file's time_step."""
+    path, _, tid = spec.partition("#")
+    where = f"--reference-file {spec}"
+    if not tid:
+        raise ConfigError(f"{where}: name the trajectory, FILE.xml#ID")
+    root = _parse(Path(path), "--reference-file")
+    el = next((e for e in root.iter() if e.get("id") == tid), None)
+    if el is None:
+        ids = [e.get("id") for e in root.iter() if e.get("id")]
+        raise ConfigError(f"{where}: no trajectory {tid!r}; the file has {', '.join(ids) or 'none'}")
+    parent = next((p for p in root.iter() if el in list(p)), None)
+    if parent is not None and parent.tag != "joint_trajectories":
+        raise ConfigError(f"{where}: {parent.tag} are not read (joint_trajectories are: their q is our pose)")
+    if el.tag not in CASPR_TRAJECTORIES:
+        raise ConfigError(f"{where}: a {el.tag} is not read (read: {', '.join(CASPR_TRAJECTORIES)})")
+    relative = el.get("time_definition", "relative") == "relative"
+    times, q, qd, qdd = [], [], [], []
+    for i, pt in enumerate(el.iter("point")):
+        at = f"{where} point {i + 1}"
+        t = float(pt.get("time", "0")) if pt.get("time") is not None else 0.0
+        if i == 0 and pt.get("time") not in (None, "0", "0.0"):
+            raise ConfigError(f"{at}: the first point is at time 0")
+        times.append(t if not relative or i == 0 else times[-1] + t)
+        q.append(_floats(pt.findtext("q"), "q", at))
+        qd.append(_floats(pt.findtext("q_dot"), "q_dot", at) if pt.find("q_dot") is not None else None)
+        qdd.append(_floats(pt.findtext("q_ddot"), "q_ddot", at) if pt.find("q_ddot") is not None else None)
+    if len(q) < 2:
+        raise ConfigError(f"{where}: a trajectory needs at least two points")
+    if len({len(v) for v in q}) != 1:
+        raise ConfigError(f"{where}: every point's q must have the same length")
+    if any(b < a for a, b in zip(times, times[1:])):
+        raise ConfigError(f"{where}: the points' times must not decrease")
+    need = {"cubic_spline_trajectory": (qd,), "quintic_spline_trajectory": (qd, qdd)}.get(el.tag, ())
+    for arr, what in zip(need, ("q_dot", "q_ddot")):
+        if any(v is None for v in arr):
+            raise ConfigError(f"{where}: a {el.tag} gives {what} at every point")
+    if el.tag == "cubic_spline_average_velocity_trajectory" and (qd[0] is None or qd[-1] is None):
+        raise ConfigError(f"{where}: a {el.tag} gives q_dot at its first and last points")
+    return {"kind": el.tag, "id": tid, "t": np.array(times), "q": np.array(q, dtype=float),
+            "q_dot": qd, "q_ddot": qdd, "time_step": float(el.get("time_step", "0.01"))}

@@ -63,9 +63,26 @@ def robots_dir() -> Path:
     return models_dir() / "robots"
 
 
+FIELD_DIR = "field"  # models/robots/field/: the field's robots, converted from CASPR and WireX as published
+
+
 def library() -> tuple[str, ...]:
-    """The names of the library's robots."""
+    """The names of the project's own robots (models/robots/*.toml)."""
     return tuple(sorted(p.stem for p in robots_dir().glob("*.toml")))
+
+
+def field_library() -> tuple[str, ...]:
+    """The names of the field's robots (models/robots/field/*.toml): every single-body model of
+    CASPR's and WireX's repositories that converts, as published (each names its source)."""
+    return tuple(sorted(p.stem for p in (robots_dir() / FIELD_DIR).glob("*.toml")))
+
+
+def library_file(name: str) -> Path | None:
+    """The file of a library robot (the project's own, then the field's), or None."""
+    for p in (robots_dir() / f"{name}.toml", robots_dir() / FIELD_DIR / f"{name}.toml"):
+        if p.is_file():
+            return p
+    return None
 
 
 def _vec(name: str, v, size: int | tuple[int, ...]) -> tuple[float, ...]:
@@ -555,9 +572,10 @@ def load_robot(spec: str = DEFAULT_ROBOT) -> Robot:
         if not p.is_file():
             raise ConfigError(f"--robot {spec}: no such robot file")
         return _load_file(str(p.resolve()), p.stat().st_mtime)
-    p = robots_dir() / f"{spec}.toml"
-    if not p.is_file():
-        raise ConfigError(f"--robot {spec!r} is not in the library ({', '.join(library())}); or give a FILE.toml")
+    p = library_file(spec)
+    if p is None:
+        raise ConfigError(f"--robot {spec!r} is not in the library ({', '.join(library())}, and the field's robots "
+                          "that python -m cddr_mj.robots list shows); or give a FILE.toml")
     return _load_file(str(p), p.stat().st_mtime)
 
 
@@ -592,7 +610,7 @@ def robot_of_copy(spec: str, directory: Path, record: dict | None) -> str:
     if not copy.is_file() or copy.suffix != ".toml":
         raise ConfigError(f"{directory}: its copy of the robot file ({record.get('copy')!r}) is missing; "
                           "the run directory is incomplete")
-    lib = robots_dir() / f"{spec}.toml"
-    if "/" not in spec and not spec.endswith(".toml") and lib.is_file() and lib.read_bytes() == copy.read_bytes():
+    lib = library_file(spec) if "/" not in spec and not spec.endswith(".toml") and ":" not in spec else None
+    if lib is not None and lib.read_bytes() == copy.read_bytes():
         return spec
     return str(copy.resolve())

@@ -88,3 +88,22 @@ def rotvec_to_quat(r) -> np.ndarray:
     half = th / 2
     k = np.where(th < 1e-12, 0.5, np.sin(half) / np.where(th < 1e-12, 1.0, th))
     return np.concatenate([np.cos(half), k * r], axis=-1)
+
+
+def euler_xyz_matrix(angles) -> np.ndarray:
+    """R = Rx(a) Ry(b) Rz(c) of Euler XYZ angles (..., 3) (CASPR's SPATIAL_EULER_XYZ), (..., 3, 3)."""
+    a = np.asarray(angles, dtype=float)
+    ca, sa, cb, sb, cc, sc = (f(a[..., i]) for i in range(3) for f in (np.cos, np.sin))
+    R = np.empty(a.shape[:-1] + (3, 3))
+    R[..., 0, 0], R[..., 0, 1], R[..., 0, 2] = cb * cc, -cb * sc, sb
+    R[..., 1, 0], R[..., 1, 1], R[..., 1, 2] = sa * sb * cc + ca * sc, -sa * sb * sc + ca * cc, -sa * cb
+    R[..., 2, 0], R[..., 2, 1], R[..., 2, 2] = -ca * sb * cc + sa * sc, ca * sb * sc + sa * cc, ca * cb
+    return R
+
+
+def euler_xyz_omega(angles, rates) -> np.ndarray:
+    """The world-frame angular velocity of Euler XYZ angles' rates: ω = ȧ x + ḃ Rx(a) y + ċ Rx(a) Ry(b) z."""
+    a, d = np.asarray(angles, dtype=float), np.asarray(rates, dtype=float)
+    ca, sa, cb, sb = np.cos(a[..., 0]), np.sin(a[..., 0]), np.cos(a[..., 1]), np.sin(a[..., 1])
+    return np.stack([d[..., 0] + d[..., 2] * sb, d[..., 1] * ca - d[..., 2] * sa * cb,
+                     d[..., 1] * sa + d[..., 2] * ca * cb], axis=-1)

@@ -1,0 +1,77 @@
+"""The field's robots (models/robots/field/: CASPR's and WireX's single-body models, converted
+as published), held in one loop: each loads with its source named, its statics at home are
+finite, and a short run of each either is refused before simulating in one line that names
+the cause, or runs finite, deterministic, with its tensions inside the winches' range."""
+
+import numpy as np
+import pytest
+
+import cddr_mj
+from cddr_mj.cli.robots import statics, summary_rows
+from cddr_mj.core.errors import ConfigError
+from cddr_mj.model.robot import field_library, library, load_robot
+from cddr_mj.sim.simulation import SimulationError
+
+# what the public repositories hold and what converts (tests/test_formats.py reads their formats)
+CASPR = {"caspr_acrobot", "caspr_caroca", "caspr_cogiro", "caspr_ipanema_1", "caspr_ipanema_2", "caspr_kntu_planar",
+         "caspr_macarm", "caspr_segesta", "caspr_the_cable_robot_simulator"}
+WIREX = {"wirex_cablemasterrobot", "wirex_cogiro", "wirex_copacabana_handling", "wirex_copacabana_inspection",
+         "wirex_endlessz_paperiak2013", "wirex_expo2015_lucia", "wirex_expo2015_roberto", "wirex_expoleft",
+         "wirex_exporight", "wirex_hrpcables", "wirex_ipanema", "wirex_ipanema2", "wirex_macarm", "wirex_segesta",
+         "wirex_wdpss"}
+
+
+def test_the_field_library_holds_every_model_that_converts_each_naming_its_source():
+    assert set(field_library()) == CASPR | WIREX and not set(field_library()) & set(library())
+    for name in field_library():
+        rob = load_robot(name)
+        repo = "darwinlau/CASPR data/model_config/models/SCDM/" if name.startswith("caspr_") else \
+            "gldkhoward/WireX wirex-master/config/robots/"
+        assert rob.name == name and rob.source.startswith(repo), (name, rob.source)
+
+
+def test_every_field_robot_runs_or_is_refused_in_one_line():
+    """A 1 s step of PI on both plants: refused (the home pose or the target outside the
+    wrench-feasible workspace, or outside the bounds: one line), stopped by the plant in one
+    line (a runaway: a finding of the robot as published), or finite and the same twice, its
+    tensions in [0, the force limit]. The statics row of every robot is finite where it holds."""
+    rows = {r[0]: r for r in summary_rows(field_library())}
+    ran, refused = [], []
+    for name in field_library():
+        rob = load_robot(name)
+        s = statics(rob)
+        assert np.all(np.isfinite(s["tensions"])) and rows[name][5] == ("yes" if s["taut"] else "no")
+        try:
+            cfg = cddr_mj.config("step", robot=name, duration=1.0, controllers=("pi",), video=False, figures=False)
+            a = cddr_mj.run(cfg)
+        except ConfigError as exc:
+            msg = str(exc)
+            assert len(msg.splitlines()) == 1 and ("wrench-feasible" in msg or "bounds" in msg), (name, msg)
+            assert s["taut"] or "start" in msg, (name, msg)  # a home that cannot be held is named as the start
+            refused.append(name)
+            continue
+        except SimulationError as exc:
+            assert len(str(exc).splitlines()) == 1 and "stopped" in str(exc), (name, str(exc))
+            continue
+        b = cddr_mj.run(cfg)
+        for plant in ("kinematic", "physics"):
+            ta, tb = a.records[plant]["pi"], b.records[plant]["pi"]
+            assert np.all(np.isfinite(ta.position_dense)) and np.array_equal(ta.position_dense, tb.position_dense)
+        ten = a.records["physics"]["pi"].tension_dense
+        assert np.all(ten >= 0.0) and np.all(ten <= cfg.physics.force_limit + 1e-9), name
+        ran.append(name)
+    # the home poses WireX's files cannot hold (their platforms' centre of gravity as written) are refused
+    assert {n for n in WIREX if not statics(load_robot(n))["taut"]} <= set(refused)
+    assert len(ran) >= 8, ran
+
+
+@pytest.mark.parametrize("name", ["caspr_kntu_planar", "caspr_ipanema_1"])
+def test_the_field_copies_of_our_caspr_robots_agree_with_the_library(name):
+    """kntu and ipanema1 came from the same CASPR files: the converted ones have the same
+    anchors, attachments, mass and inertia (ipanema1's t_min is ours: CASPR's is 0)."""
+    ours = load_robot({"caspr_kntu_planar": "kntu", "caspr_ipanema_1": "ipanema1"}[name])
+    theirs = load_robot(name)
+    np.testing.assert_allclose(theirs.A, ours.A, atol=1e-12)
+    np.testing.assert_allclose(theirs.B, ours.B, atol=1e-12)
+    assert theirs.mass == ours.mass and theirs.t_max == ours.t_max
+    np.testing.assert_allclose(theirs.inertia_matrix, ours.inertia_matrix, atol=1e-12)
