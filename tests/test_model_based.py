@@ -229,3 +229,25 @@ def test_timed_rows_with_velocities_and_accelerations_are_followed_as_given(tmp_
     g.write_text("0,0,0\n1,0.1,0.05\n")
     p, v = run_reference(cddr_mj.config("timed", file=str(g), duration=2.0))(np.array([0.5]))
     np.testing.assert_allclose(p[0], (0.05, 0.025), atol=1e-15) and np.testing.assert_allclose(v[0], (0.1, 0.05))
+
+
+def test_the_tension_sensors_read_the_cable_not_the_winchs_pull():
+    """Torque winches with a reflected inertia A and damping D: the recorded tensions t are
+    the cables' (t = τ + A l̈ + D l̇), so that W t balances the platform's m p̈ − m g from the
+    record's own positions (to the grid's differences, 0.1 N of 11 N); the winches' pull τ
+    alone misses A l̈ + D l̇ by newtons."""
+    cfg = cddr_mj.config("step", robot="suspended4", controllers=("ctc",), plants=("physics",), winch="torque",
+                         winch_armature=2.0, winch_damping=5.0, duration=1.0, video=False, figures=False,
+                         profile="quintic", move_time=0.5)
+    tr = cddr_mj.run(cfg).records["physics"]["ctc"]
+    geo = cfg.physics.plant_geometry
+    dt = tr.t_dense[1] - tr.t_dense[0]
+    p = tr.position_dense
+    rhs = geo.mass * np.gradient(np.gradient(p, dt, axis=0), dt, axis=0) - geo.mass * np.asarray(geo.gravity)
+    W = geo.structure_matrix(p)
+    ldot = tr.rates_dense
+    pull = tr.tension_dense - 2.0 * np.diff(ldot, axis=0, prepend=ldot[:1]) / dt - 5.0 * ldot
+    inner = slice(5, -5)
+    cable = np.abs(np.einsum("kij,kj->ki", W, tr.tension_dense) - rhs)[inner].max()
+    winch = np.abs(np.einsum("kij,kj->ki", W, pull) - rhs)[inner].max()
+    assert cable < 0.1 and winch > 1.0, (cable, winch)

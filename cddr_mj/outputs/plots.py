@@ -118,6 +118,7 @@ def _time_plot(results, out: Path, plt, name: str, title: str, fn, ylabels, t_ma
     rows = len(first.coords)
     if rows != len(ylabels):  # any robot: one row per coordinate
         ylabels = _ylabels(first, "error " if name.startswith("error") else "")
+        title = title.replace("x and y", ", ".join(first.coords)).replace(" (paper Fig. 7)", "")
     fig, axes = plt.subplots(rows, len(plants), figsize=(PAGE, COLUMN * 0.55 * max(rows, 2)), sharex=True,
                              squeeze=False)
     for col, plant in enumerate(plants):

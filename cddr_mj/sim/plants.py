@@ -501,17 +501,38 @@ class PhysicsPlant(Plant, _Grid):
         )
         return self.absorb(self._states[0], self._sens[0])
 
-    def observe(self):
-        row = self._out[self.k * self.steps]
+    def _tension(self, lo: int, hi: int) -> np.ndarray:
+        """The cables' tension on the grid rows lo..hi−1, as a sensor on the cable reads it: the
+        winch's pull (its actuator force sensor) plus what the drive's reflected inertia and
+        viscous damping pass between winch and platform, t = τ + A l̈ + D l̇ (MuJoCo's tendon
+        armature and damping; l̈ over each grid step, backward, 0 at the start). The drive's
+        dry friction (a constraint force) is not in it."""
         m = self.m
-        return {"lengths": self.geo.lengths(row[0:m]), "tensions": 0.0 - row[2 * m :], "velocity": row[m : 2 * m].copy()}
+        t = 0.0 - self._out[lo:hi, 2 * m :]
+        A, D = self.robot.winch_armature, self.robot.winch_damping
+        if not (A or D):
+            return t
+        first = max(lo - 1, 0)
+        rows = self._out[first:hi]
+        ldot = self.geo.cable_rates(rows[:, :m], rows[:, m : 2 * m])
+        lddot = np.diff(ldot, axis=0, prepend=ldot[:1]) / self.dt
+        k = lo - first
+        return t + A * lddot[k:] + D * ldot[k:]
+
+    def observe(self):
+        k = self.k * self.steps
+        row = self._out[k]
+        m = self.m
+        return {"lengths": self.geo.lengths(row[0:m]), "tensions": self._tension(k, k + 1)[0],
+                "velocity": row[m : 2 * m].copy()}
 
     def held(self) -> dict:
         """The last sample period on the dense grid: position (steps + 1, m) and tension
         (steps + 1, n) from its start to its end, and the twist at its end."""
         base, m = (self.k - 1) * self.steps, self.m
         rows = self._out[base : base + self.steps + 1]
-        return {"position": rows[:, :m].copy(), "velocity": rows[-1, m : 2 * m].copy(), "tension": 0.0 - rows[:, 2 * m :]}
+        return {"position": rows[:, :m].copy(), "velocity": rows[-1, m : 2 * m].copy(),
+                "tension": self._tension(base, base + self.steps + 1)}
 
     def dense(self):
         out = self._out[: self.k * self.steps + 1]
@@ -521,7 +542,7 @@ class PhysicsPlant(Plant, _Grid):
             "position": p.copy(),
             "lengths": self.geo.lengths(p),
             "rates": self.geo.cable_rates(p, v),
-            "tension": 0.0 - out[:, 2 * m :],  # +0.0 where slack
+            "tension": self._tension(0, len(out)),  # +0.0 where slack
             "t_min": self.t_min if self.taut else 0.0,
             "t_max": self.t_max,
             "infeasible_samples": self.infeasible,
