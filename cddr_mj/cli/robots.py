@@ -66,7 +66,7 @@ def square_row(name: str, duration: float | None = None) -> list[str]:
         return ["stopped: " + str(exc).split(": ", 1)[-1].replace("|", "/")[:140], "", ""]
     ise = {p: sum(res.metrics[p]["pi"]["ise"].values()) for p in ("kinematic", "physics")}
     slack = res.metrics["physics"]["pi"].get("slack_after_1s_fraction", 0.0)
-    return [f"taut ({100 * slack:.1f} % slack after 1 s)" if cfg.physics.taut else "yes (no band)",
+    return [f"runs, {100 * slack:.1f} % slack after 1 s" if cfg.physics.taut else "runs (no band)",
             f"{ise['kinematic']:.3g}", f"{ise['physics']:.3g}"]
 
 

@@ -124,7 +124,8 @@ class RobotConfig:
     # the robot: "cddr4" (the paper's, models/cddr4.xml), another library robot or a robot
     # file; the fields left None take the robot's own values (its file's)
     name: str = option("cddr4", "--robot", "the robot: a library name (models/robots: cddr4, kntu, tri3, suspended4, "
-                       "ipanema1) or a robot file FILE.toml", metavar="NAME|FILE.toml")
+                       "ipanema1; the field's caspr_* and wirex_*: python -m cddr_mj.robots list), a robot file "
+                       "FILE.toml, caspr:PATH[#SET] or wirex:FILE.wcrfx", metavar="NAME|FILE.toml")
     anchors: tuple | None = None  # cddr4: the paper's Table 2, (x, y) pairs; other robots: their file's (x, y, z)
     mass: float | None = option(None, "--mass", "effector (platform) mass, kg (default: the robot's; cddr4 0.1)",
                                 parse=float, metavar="MASS")
