@@ -256,6 +256,9 @@ def test_the_overlays_texts_by_hand(results, no_gl):
         xb = 8 + 6 * lh + tw("ISE x ") + tw("0.000e+00   y ")
         col = {c: tuple(int(255 * v) for v in controllers.color(c)[:3]) for c in ("pi", "smc")}
         purple = tuple(int(255 * v) for v in REFERENCE_RGBA[:3])
+        # the legend right-aligned, its longest line ending 4 px inside the frame
+        lx = W - 4 - comp.small.width("purple: reference path, dot: Pd(t)")
+        assert lx > W // 2
         assert comp.magnify == 5.0 and comp.bar_m == 0.01
         assert calls == [
             ("text", 8, 4, "t = ", ink),
@@ -269,9 +272,9 @@ def test_the_overlays_texts_by_hand(results, no_gl):
             ("small", dx + 4, dy + 2, f"physics - ideal x{comp.dev_magnify:g}", dark),
             ("small", dx + 8 + int(dbar), dy + ds - 8 - sh // 2, f"{comp.dev_bar_m * 1000:g} mm", dark),
             ("small", 4, iy + s - sh + 1, "tension 0-50 N", dark),
-            ("small", W - 170, 4, "purple: reference path, dot: Pd(t)", purple),
-            ("small", W - 170, 4 + sh, "rings: kinematic-ideal ghost", grey),
-            ("small", W - 170, 4 + 2 * sh, "dark cable: high tension", grey),
+            ("small", lx, 4, "purple: reference path, dot: Pd(t)", purple),
+            ("small", lx, 4 + sh, "rings: kinematic-ideal ghost", grey),
+            ("small", lx, 4 + 2 * sh, "dark cable: high tension", grey),
             ("small", 4, H - 2 * sh - 2, "cddr4 (4 cables), step, physics: 0.1 kg, kv 100, horizontal, velocity winch, t in [0.5, 50] N "
                                          "(closed_form)", dark),
             ("small", 4, H - sh - 2, "PI: kp 10, ki 0.08; SMC: lam 0.5, k1 1, delta 0.1", dark),
@@ -290,8 +293,9 @@ def test_the_overlays_texts_by_hand(results, no_gl):
                                                    ("text", xb, y, f"{ise[1]:.3e}", col[c])]
         assert len(texts) == 5
     full = "PI: kp 10, ki 0.08; SMC: lam 0.5, k1 1, delta 0.1"  # every controller of the results
-    for w, x, shown in ((320, 150, full), (120, 0, full[:2 * 120 // 5])):  # small text 11 px high: 2·W/5 characters
+    for w, shown in ((320, full), (120, full[:2 * 120 // 5])):  # small text 11 px high: 2·W/5 characters
         with Composer(results, ["pi"], w, 240) as narrow:
+            x = max(0, w - 4 - narrow.small.width("purple: reference path, dot: Pd(t)"))
             calls = []
             narrow.small.draw = lambda frame, x, y, text, colour: calls.append((x, y, text))
             narrow.text.draw = lambda *a: None
@@ -299,6 +303,9 @@ def test_the_overlays_texts_by_hand(results, no_gl):
             assert narrow.small.height // 2 == 5 and (x, 4, "purple: reference path, dot: Pd(t)") in calls
             assert [t for x, y, t in calls if y == 240 - narrow.small.height - 2] == [shown]
     assert len(full) > 2 * 120 // 5
+    with Composer(results, ["pi"], 1280, 720) as hd:  # a larger font: the legend still ends inside the frame
+        widest = max(hd.small.width(t) for t in hd.legend)
+        assert widest > 170 and hd.legend_x == 1280 - 4 - widest
 
 
 def test_mujocos_scene_holds_each_moving_part_as_drawn_by_hand(results, requires_gl):

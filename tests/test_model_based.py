@@ -90,6 +90,7 @@ def test_model_based_batches_equal_runs_alone():
         alone = simulate(c, "ctc", "physics")
         np.testing.assert_array_equal(r.position_dense, alone.position_dense)
         np.testing.assert_array_equal(r.tension_dense, alone.tension_dense)
+        np.testing.assert_array_equal(r.command, alone.command)  # the wrench W t, the batch's W in one call
 
 
 def test_pdg_and_lqr_hold_a_step_on_a_light_and_a_heavy_robot():

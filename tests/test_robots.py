@@ -307,3 +307,22 @@ def test_workspace_maps_of_any_robot_by_their_known_shapes(tmp_path):
     (d,) = tmp_path.iterdir()
     z = np.load(d / "workspace.npz")
     assert z["closure"].shape == z["feasible"].shape == (19, 19) and (d / "workspace.png").is_file()
+
+
+def test_the_paper_robot_gets_the_references_own_defaults_from_its_file():
+    """cddr4.toml names the paper's scenarios with the references' own defaults (the step of
+    Fig. 6, the square of Fig. 8, the disturbance's hold point, the circle): through the one
+    rule every robot file follows, every reference's parameters are its Params' defaults."""
+    from cddr_mj.core.registry import references
+    from cddr_mj.model.config import robot_reference_defaults
+
+    for name in references.names():
+        if not references.get(name).__module__.startswith("cddr_mj."):  # a user's reference an earlier test loaded
+            continue
+        cls = references.get(name).Params
+        got = robot_reference_defaults("cddr4", name)
+        if cls is None or name in ("timed", "waypoints"):  # no defaults of their own: a file or points
+            assert got == {}, (name, got)
+            continue
+        want = cls()
+        assert got and all(getattr(want, k) == v for k, v in got.items()), (name, got)

@@ -526,7 +526,8 @@ def _params_map(reg: registry.Registry, names: tuple[str, ...], given) -> dict:
 
 
 def robot_reference_defaults(robot: str, reference: str) -> dict:
-    """The reference parameters a robot file gives (its [scenarios.NAME] table), as tuples."""
+    """The reference parameters a robot file gives (its [scenarios.NAME] table), as tuples; for a
+    reference the file does not name, the step, square and circle sized to its bounds."""
 
     def tup(x):
         return tuple(tup(v) for v in x) if isinstance(x, list) else x
@@ -534,8 +535,6 @@ def robot_reference_defaults(robot: str, reference: str) -> dict:
     rob = load_robot(robot)
     if reference in rob.scenarios:
         return {k: tup(v) for k, v in rob.scenarios[reference].items()}
-    if robot == "cddr4":  # the paper's robot: the references' own defaults
-        return {}
     lo, hi = (np.asarray(b, dtype=float)[:2] for b in rob.bounds)
     half, home = (hi - lo) / 2, np.asarray(rob.home, dtype=float)[:2]
     if reference in ("step", "disturbance"):  # a file without its own: sized to the robot's bounds

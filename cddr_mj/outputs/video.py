@@ -253,12 +253,16 @@ class Composer(RobotView):
         self.dev_size = int(min(s, bottom - top))
         self.dev_xy = (self.width - self.dev_size - 6, top) if (self.dev_size >= 40 and
                                                                  any(g is not None for g in self.ghosts)) else None
+        ghost_is = "rings" if self.shape == "sphere" else "faint boxes"
+        self.legend = ("purple: reference path, dot: Pd(t)", f"{ghost_is}: kinematic-ideal ghost",
+                       "dark cable: high tension")
+        self.legend_x = max(0, self.width - 4 - max(self.small.width(t) for t in self.legend))  # right-aligned, whole
         lines = 1 + len(self.runs)
         cols = self._ise_cols()
         boxes = [
             (self.inset_xy[0], self.inset_xy[1], self.inset_xy[0] + s, self.inset_xy[1] + s), self.bars_box,
             (0, 0, cols[-1] + self.text.width("0.000e+00"), 4 + lines * self.text.height),
-            (max(0, self.width - 170), 0, self.width, 4 + 3 * h), (0, self.height - 2 * h - 2, self.width, self.height),
+            (self.legend_x, 0, self.width, 4 + 3 * h), (0, self.height - 2 * h - 2, self.width, self.height),
         ] + ([self.rot_box] if self.rot_box else []) + (
             [(*self.dev_xy, self.dev_xy[0] + self.dev_size, self.dev_xy[1] + self.dev_size)] if self.dev_xy else [])
         hx0, hy0, hx1, hy1 = self.hull
@@ -396,12 +400,9 @@ class Composer(RobotView):
         fill(frame, *self.bars_box, (255, 255, 255), 0.7)
         self.small.draw(frame, 4, iy + s - self.small.height + 1, f"tension 0-{self.force_limit:g} N", dark)
         # legend, caption
-        x = max(0, self.width - 170)
         purple_t = tuple(int(255 * c) for c in REFERENCE_RGBA[:3])
-        self.small.draw(frame, x, 4, "purple: reference path, dot: Pd(t)", purple_t)
-        ghost_is = "rings" if self.shape == "sphere" else "faint boxes"
-        self.small.draw(frame, x, 4 + self.small.height, f"{ghost_is}: kinematic-ideal ghost", (40, 40, 40))
-        self.small.draw(frame, x, 4 + 2 * self.small.height, "dark cable: high tension", (40, 40, 40))
+        for i, (words, rgb) in enumerate(zip(self.legend, (purple_t, (40, 40, 40), (40, 40, 40)))):
+            self.small.draw(frame, self.legend_x, 4 + i * self.small.height, words, rgb)
         y = self.height - self.small.height - 2
         self.small.draw(frame, 4, y - self.small.height, self.caption, dark)
         self.small.draw(frame, 4, y, self.gains[: 2 * self.width // max(1, self.small.height // 2)], dark)

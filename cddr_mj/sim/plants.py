@@ -526,6 +526,11 @@ class PhysicsPlant(Plant, _Grid):
         return {"lengths": self.geo.lengths(row[0:m]), "tensions": self._tension(k, k + 1)[0],
                 "velocity": row[m : 2 * m].copy()}
 
+    def velocity(self) -> np.ndarray:
+        """The twist now: observe()'s "velocity" alone (what a batched model-based law reads)."""
+        row = self._out[self.k * self.steps]
+        return row[self.m : 2 * self.m].copy()
+
     def held(self) -> dict:
         """The last sample period on the dense grid: position (steps + 1, m) and tension
         (steps + 1, n) from its start to its end, and the twist at its end."""

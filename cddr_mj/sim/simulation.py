@@ -71,6 +71,9 @@ class _Run:
         self.anchors = np.asarray(cfg.robot.anchors, dtype=float)
         self.plant = make_plant(pname, cfg.robot, ts, n, cfg.plant_params[pname])
         self.observe = getattr(self.plant, "observe", None)
+        # the twist alone where the plant gives it without the rest of its observation
+        self.velocity = getattr(self.plant, "velocity", None) or (
+            (lambda: self.observe().get("velocity")) if self.observe is not None else (lambda: None))
         sc = cfg.scenario
         if sc.disturbances and hasattr(self.plant, "set_disturbances"):
             self.plant.set_disturbances(sc.disturbances)
@@ -111,10 +114,12 @@ class _Run:
                            n_cables=geo.n, velocity=extra.get("velocity"), reference_acceleration=self.pd_ddot[k],
                            robot=geo, drive=self.drive)
 
-    def command(self, k: int, seen, out, cable_out: bool, integral, tensions_out: bool = False) -> np.ndarray:
+    def command(self, k: int, seen, out, cable_out: bool, integral, tensions_out: bool = False,
+                W=None) -> np.ndarray:
         """Record sample k (the command `out` of the controller) and return what the plant
         holds: the cable rates, or (a tension controller) the tensions, its `command` the
-        wrench W·t they exert at the measured pose."""
+        wrench W·t they exert at the measured pose (W: the structure matrix there, where a
+        batch computed it)."""
         geo = self.geo
         out = np.asarray(out, dtype=float)
         want = (geo.n,) if cable_out or tensions_out else (geo.m,)
@@ -124,7 +129,7 @@ class _Run:
         if not np.isfinite(out).all():
             raise PlantError(f"controller output is not finite at t={self.t[k]:.3f} s")
         if tensions_out:  # held as they are; no cable rates commanded
-            held, v = out, geo.structure_matrix(seen) @ out
+            held, v = out, (geo.structure_matrix(seen) if W is None else W) @ out
         elif cable_out:
             held, v = out, geo.twist_of_rates(seen, out)
         else:
@@ -252,6 +257,9 @@ def _loop(cfgs, cname, pname, progress, refs):
     ctrls = [(idx, make_controller(cname, cfgs[idx[0]].controller_params[cname])) for idx in groups.values()]
     # the robot a batched group's controller knows: one mass per row where the rows' masses differ
     known = {tuple(idx): _batch_robot([runs[b].geo for b in idx]) for idx, _ in ctrls if len(idx) > 1}
+    # groups whose rows share one geometry (the cables' ends): their structure matrices in one call
+    one_geometry = {i for i in known if all((runs[b].geo.anchors, runs[b].geo.attachments)
+                                            == (runs[i[0]].geo.anchors, runs[i[0]].geo.attachments) for b in i)}
     hold_many = getattr(type(runs[0].plant), "hold_many", None) if len(runs) > 1 else None
     live = list(range(len(runs)))
     k = 0
@@ -291,8 +299,7 @@ def _loop(cfgs, cname, pname, progress, refs):
                     seen = np.array([runs[b].seen[0] for b in idx])
                     r0 = runs[idx[0]]
                     # the measured twist a model-based law needs (the law controllers' batches skip it)
-                    vel = [runs[b].observe().get("velocity") if tensions_out and runs[b].observe is not None else None
-                           for b in idx]
+                    vel = [runs[b].velocity() if tensions_out else None for b in idx]
                     obs = Observation(k=k, t=float(r0.t[k]), ts=r0.cfg.timing.ts, position=seen,
                                       reference=np.array([runs[b].pd[k] for b in idx]),
                                       reference_rate=np.array([runs[b].pd_dot[k] for b in idx]),
@@ -309,12 +316,14 @@ def _loop(cfgs, cname, pname, progress, refs):
                     raise _GroupFault from exc
                 if out.shape[:1] != (len(idx),):
                     raise _GroupFault
+                # the group's structure matrices in one call (one geometry: the rows differ in mass)
+                Ws = r0.geo.structure_matrix(seen) if tensions_out and tuple(idx) in one_geometry else None
                 for j, b in enumerate(idx):
                     if runs[b].error is not None:
                         continue
                     try:
                         ldots[b] = runs[b].command(k, seen[j], out[j], cable_out, None if used is None else used[j],
-                                                   tensions_out)
+                                                   tensions_out, None if Ws is None else Ws[j])
                     except _STOPS as exc:
                         stop(b, exc)
             held = [b for b in live if b in ldots]

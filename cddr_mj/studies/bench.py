@@ -446,19 +446,21 @@ def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
     cfgs = [api.config("step", robot="kntu", profile="quintic", duration=duration, controllers=("ctc",),
                        plants=("physics",), winch="torque", mass=float(m), video=False, figures=False) for m in masses]
     r = cfgs[0].physics
-    steps = int(round(duration / r.physics_step))
     models = [build_model(c.physics) for c in cfgs]
+    # each model's own physics steps (the converged step depends on the mass)
+    steps = [int(round(duration / m.opt.timestep)) for m in models]
     q0 = pose_to_qpos(r.plant_geometry, cfgs[0].scenario.start)
 
     def raw(ms):
-        for m in ms:
+        for m, s in zip(ms, steps):
             d = mujoco.MjData(m)
             d.qpos[:] = q0
             d.ctrl[:] = -10.0
-            mujoco.mj_step(m, d, nstep=steps)
+            mujoco.mj_step(m, d, nstep=s)
 
     t1, t_one = _best(lambda: raw(models[:1])), _best(lambda: simulate(cfgs[0], "ctc", "physics"))
-    print(f"model_based ctc on kntu, torque winches, {duration:g} s at 1 ms ({steps} physics steps a run):")
+    print(f"model_based ctc on kntu, torque winches, {duration:g} s at 1 ms ({min(steps)}-{max(steps)} physics steps "
+          "a run):")
     print(f"  one run: raw mj_step {t1:.3f} s, closed loop {t_one:.3f} s  ratio {t_one / t1:.2f}x")
     tb = _best(lambda: raw(models), repeat=2)
     t_batch = _best(lambda: simulate_many(cfgs, "ctc", "physics"), repeat=2)

@@ -24,6 +24,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from cddr_mj.model.config import ConfigError, RunConfig, ScenarioConfig
+from cddr_mj.model.robot import DEFAULT_ROBOT
 from cddr_mj.core.registry import controllers, ideal_plant, plants, references
 from cddr_mj.analysis.metrics import ise, metrics
 from cddr_mj.core.figstyle import COLUMN, pyplot, save_figure
@@ -243,8 +244,9 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
     p.add_argument("scenario", choices=_ready_references(), help="a reference that runs with its default parameters")
     p.add_argument("--controller", required=True, help=f"{', '.join(controllers.names())} or path/to/file.py:ClassName")
     p.add_argument("--plant", default=ideal_plant(), help=f"{', '.join(plants.names())} or your plant class")
-    p.add_argument("--robot", default="cddr4", metavar="NAME|FILE.toml",
-                   help="the robot: a library name (models/robots) or a robot file")
+    p.add_argument("--robot", default=None, metavar="NAME|FILE.toml",
+                   help="the robot: a library name (models/robots) or a robot file (default: the robust spec's, "
+                        "else cddr4)")
     p.add_argument("--gains", default=None, help="comma-separated gains to search (first two are gridded)")
     p.add_argument("--grid", type=flags.integer, default=5, help="grid points per gridded gain")
     p.add_argument("--max-evals", type=flags.integer, default=40, help="runs allowed to the Powell search")
@@ -276,7 +278,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
             raise ConfigError("--workers must be >= 1")
         name = controllers.resolve(a.controller)
         # the one builder: a robot file's reference defaults come with it
-        cfg = api_config(a.scenario, robot=a.robot, duration=a.duration, ts=a.ts, controllers=(a.controller,),
+        cfg = api_config(a.scenario, robot=a.robot or DEFAULT_ROBOT, duration=a.duration, ts=a.ts, controllers=(a.controller,),
                          plants=(a.plant,), video=False, figures=False)
         names = tuple(n.strip() for n in a.gains.split(",")) if a.gains else None
         bounds = controllers.tunable(name)
@@ -294,7 +296,7 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
                 raise ConfigError("--samples must be >= 1")
             d = study.load_spec(a.robust)
             d.update(samples=a.samples, duration=a.duration)
-            if a.robot != "cddr4":
+            if a.robot is not None:
                 d["robot"] = a.robot
             robust = study.parse_spec(d)
             if a.timeout <= 0:
