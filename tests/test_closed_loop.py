@@ -638,7 +638,8 @@ def test_hold_many_finds_whose_mujoco_warning_it_was():
         np.testing.assert_array_equal(got[i], alone[i])
 
 
-@pytest.mark.parametrize("robot, method", [("cddr4", "improved"), ("kntu", "closed_form"), ("suspended4", "closed_form")])
+@pytest.mark.parametrize("robot, method", [("cddr4", "improved"), ("kntu", "closed_form"), ("suspended4", "closed_form"),
+                                           ("ipanema1", "closed_form")])  # ipanema1: a free joint's poses in one array
 def test_one_loop_many_runs_equal_alone_through_the_array_tension_path(robot, method):
     """The runs whose setpoint goes through `distribute` (not the scalar closed form): one
     call for the batch, each run's record equal to its lone run's, bitwise."""

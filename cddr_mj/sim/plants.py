@@ -486,11 +486,45 @@ class PhysicsPlant(Plant, _Grid):
                     pl._rollout.rollout([pl.model], [pl.data], state0[j : j + 1], ctrl[j : j + 1], control_spec=spec,
                                         nstep=nstep, skip_checks=True, state=states[j : j + 1],
                                         sensordata=sens[j : j + 1])
-            for j, (i, pl) in enumerate(zip(idx, ps)):
+            for i, p in zip(idx, cls._absorb_group(ps, states, sens)):
+                out[i] = p
+        return out
+
+    @classmethod
+    def _absorb_group(cls, ps: list, states: np.ndarray, sens: np.ndarray) -> list:
+        """`absorb` for a group's runs (states (B, nstep, nstate)): the poses, twists and checks
+        of all in one array where their layouts agree, each run's rows then as `absorb` writes
+        them (the same operations on the same numbers); a run whose rows fail a check, and
+        every run of a group whose layouts differ, goes through `absorb` itself, for its error.
+        Each entry is the run's new position or the PlantError that stopped it."""
+        p0 = ps[0]
+        key = lambda pl: (pl.sub, pl.steps, pl.k, pl.m, pl.n, pl.npos, pl._free, pl._qpos, pl._qvel, pl._force)
+        fast = len(ps) > 1 and all(key(pl) == key(p0) for pl in ps)
+        if fast:
+            sub, s, m, n = p0.sub, p0.steps, p0.m, p0.n
+            st, se = (states[:, sub - 1 :: sub], sens[:, sub - 1 :: sub]) if sub > 1 else (states, sens)
+            nq, nv = p0.model.nq, p0.model.nv
+            qpos, qvel = st[..., p0._qpos : p0._qpos + nq], st[..., p0._qvel : p0._qvel + nv]
+            block = np.empty((len(ps), s, 2 * m + n))
+            block[..., 0:m] = p0._pose(qpos)
+            block[..., m : 2 * m] = p0._twist(qpos, qvel)
+            block[..., 2 * m :] = se[..., p0._force : p0._force + n]
+            pos = block[..., : p0.npos]
+            lo, hi = np.array([pl.lo for pl in ps])[:, None, :], np.array([pl.hi for pl in ps])[:, None, :]
+            ok = np.isfinite(block).all(axis=(1, 2)) & ((pos > lo) & (pos < hi)).all(axis=(1, 2))
+        out: list = []
+        for j, pl in enumerate(ps):
+            if not fast or not ok[j] or pl.data.warning.number.any():
                 try:
-                    out[i] = pl.absorb(states[j], sens[j])
+                    out.append(pl.absorb(states[j], sens[j]))
                 except PlantError as exc:
-                    out[i] = exc
+                    out.append(exc)
+                continue
+            base = pl.k * s
+            pl._state0[0] = states[j, -1]
+            pl._out[base + 1 : base + 1 + s] = block[j]
+            pl.k += 1
+            out.append(pl._out[base + s, :m].copy())
         return out
 
     def hold(self, ldot):

@@ -115,11 +115,11 @@ class _Run:
                            robot=geo, drive=self.drive)
 
     def command(self, k: int, seen, out, cable_out: bool, integral, tensions_out: bool = False,
-                W=None) -> np.ndarray:
+                W=None, error=None) -> np.ndarray:
         """Record sample k (the command `out` of the controller) and return what the plant
         holds: the cable rates, or (a tension controller) the tensions, its `command` the
-        wrench W·t they exert at the measured pose (W: the structure matrix there, where a
-        batch computed it)."""
+        wrench W·t they exert at the measured pose (W: the structure matrix there, and
+        `error` the true error pd − p, where a batch computed them)."""
         geo = self.geo
         out = np.asarray(out, dtype=float)
         want = (geo.n,) if cable_out or tensions_out else (geo.m,)
@@ -136,7 +136,8 @@ class _Run:
             v, held = out, geo.cable_rates(seen, out)  # J(P_k) v, at the measured pose
         rec = self.rec
         rec["position"][k], rec["command"][k] = self.p, v
-        rec["error"][k] = geo.pose_error(self.pd[k], self.p)  # the true error (the controller's is pd - measured)
+        # the true error (the controller's is pd - measured)
+        rec["error"][k] = geo.pose_error(self.pd[k], self.p) if error is None else error
         if integral is not None:
             rec["integral"][k] = integral
         if not tensions_out:
@@ -293,17 +294,26 @@ def _loop(cfgs, cname, pname, progress, refs):
                 # a batched group: the runs' observations stacked (a stopped run keeps its last
                 # row, which the law handles row by row and the loop then ignores)
                 try:
-                    for b in idx:
-                        if runs[b].error is None:
-                            runs[b].seen = runs[b].sense(k)
-                    seen = np.array([runs[b].seen[0] for b in idx])
                     r0 = runs[idx[0]]
+                    if all(runs[b].error is None and not runs[b].sensing for b in idx):
+                        # every row sees its pose as it is: the errors of all in one call
+                        seen = np.array([runs[b].p for b in idx])
+                        errors = r0.geo.pose_error(np.array([runs[b].pd[k] for b in idx]), seen)
+                        for j, b in enumerate(idx):
+                            runs[b].seen = (seen[j], errors[j])
+                    else:
+                        errors = None
+                        for b in idx:
+                            if runs[b].error is None:
+                                runs[b].seen = runs[b].sense(k)
+                        seen = np.array([runs[b].seen[0] for b in idx])
                     # the measured twist a model-based law needs (the law controllers' batches skip it)
                     vel = [runs[b].velocity() if tensions_out else None for b in idx]
                     obs = Observation(k=k, t=float(r0.t[k]), ts=r0.cfg.timing.ts, position=seen,
                                       reference=np.array([runs[b].pd[k] for b in idx]),
                                       reference_rate=np.array([runs[b].pd_dot[k] for b in idx]),
-                                      error=np.array([runs[b].seen[1] for b in idx]), anchors=r0.anchors,
+                                      error=errors if errors is not None else np.array([runs[b].seen[1] for b in idx]),
+                                      anchors=r0.anchors,
                                       coords=r0.geo.coords, n_cables=r0.geo.n,
                                       velocity=None if any(v is None for v in vel) else np.array(vel),
                                       reference_acceleration=np.array([runs[b].pd_ddot[k] for b in idx]),
@@ -323,7 +333,8 @@ def _loop(cfgs, cname, pname, progress, refs):
                         continue
                     try:
                         ldots[b] = runs[b].command(k, seen[j], out[j], cable_out, None if used is None else used[j],
-                                                   tensions_out, None if Ws is None else Ws[j])
+                                                   tensions_out, None if Ws is None else Ws[j],
+                                                   None if errors is None else errors[j])
                     except _STOPS as exc:
                         stop(b, exc)
             held = [b for b in live if b in ldots]
