@@ -75,3 +75,24 @@ def test_the_field_copies_of_our_caspr_robots_agree_with_the_library(name):
     np.testing.assert_allclose(theirs.B, ours.B, atol=1e-12)
     assert theirs.mass == ours.mass and theirs.t_max == ours.t_max
     np.testing.assert_allclose(theirs.inertia_matrix, ours.inertia_matrix, atol=1e-12)
+
+
+def test_the_published_ipanema_1_at_rest_carries_its_closed_form_statics():
+    """CASPR's IPAnema 1 as published (the library's copy, `caspr:` of the same folder): held
+    at its home on the physics plant, its cables carry the closed-form distribution of its
+    weight within its own band [0, 720] N, and W t balances the weight."""
+    from cddr_mj.model.tension import closed_form
+    from cddr_mj.sim.simulation import simulate
+
+    rob = load_robot("caspr_ipanema_1")
+    home = tuple(float(v) for v in rob.home)
+    cfg = cddr_mj.config("step", robot="caspr_ipanema_1", target=home, duration=0.5, controllers=("pi",),
+                         plants=("physics",), video=False, figures=False)
+    r = simulate(cfg, "pi", "physics")
+    geo = cfg.robot.geometry
+    W, g = geo.structure_matrix(np.asarray(home)), geo.gravity_wrench(np.asarray(home))
+    want = closed_form(W, g, rob.t_min, rob.t_max)
+    assert want.min() > 100.0  # taut, well inside the band
+    np.testing.assert_allclose(r.tension_dense[-1], want, rtol=1e-6)
+    np.testing.assert_allclose(W @ r.tension_dense[-1], g, atol=1e-6 * np.abs(g).max())
+    assert np.abs(r.position_dense[-1] - np.asarray(home)).max() < 1e-6

@@ -181,3 +181,22 @@ def test_workspace_in_another_frame_by_hand():
     with pytest.raises(ConfigError, match=r"^target: point \(0\.5, 0\) is outside the workspace x in \(-0\.45, 0\.45\)"):
         kin.check_workspace((0.5, 0.0), frame, what="target")
     kin.check_workspace((0.44, 0.29), frame, margin=0.01)
+
+
+def test_the_papers_equations_are_the_planar_point_case_of_the_general_robot_code(monkeypatch):
+    """cddr4 through kinematics.py (eqs. 1-4, what a planar point robot uses) and through the
+    general code every robot runs (its planar-point shortcut switched off): the structure
+    matrix bitwise (the same arithmetic), lengths, Jacobian and cable rates within 2 ulp of
+    their size (np.hypot there, a norm here)."""
+    from cddr_mj.model.robot import Robot, load_robot
+
+    rng = np.random.default_rng(0)
+    P, V = rng.uniform(-0.3, 0.3, (200, 2)), rng.normal(size=(200, 2))
+    geo = load_robot("cddr4")
+    paper = [geo.lengths(P), geo.jacobian(P), geo.structure_matrix(P), geo.cable_rates(P, V)]
+    monkeypatch.setattr(Robot, "_point2", property(lambda self: False))
+    general = [geo.lengths(P), geo.jacobian(P), geo.structure_matrix(P), geo.cable_rates(P, V)]
+    np.testing.assert_array_equal(paper[2], general[2])
+    for a, b in zip(paper, general):
+        assert a.shape == b.shape
+        np.testing.assert_allclose(a, b, rtol=0, atol=4.5e-16 * max(1.0, np.abs(a).max()))
