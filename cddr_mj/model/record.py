@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from cddr_mj.model.robot import pose_error
@@ -46,8 +47,9 @@ class RunRecord:
     coords: tuple = ("x", "y")
     motion: str = "planar_point"
 
-    @property
+    @cached_property
     def error_dense(self) -> np.ndarray:
+        """pd ⊖ p on the dense grid, computed once (a video reads it every frame)."""
         if self.motion in ("planar_point", "spatial_point"):
             return self.reference_dense - self.position_dense
 
