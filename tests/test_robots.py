@@ -326,3 +326,25 @@ def test_the_paper_robot_gets_the_references_own_defaults_from_its_file():
             continue
         want = cls()
         assert got and all(getattr(want, k) == v for k, v in got.items()), (name, got)
+
+
+def test_wrench_closure_in_the_plane_agrees_with_the_linear_program():
+    """m = 2: the angular-gap rule (no gap of π between the cables' directions) against the
+    linear program t >= 1, W t = 0 it replaces, on random unit columns (n = 3..6, some poses
+    with every cable in a half-plane) and on cddr4's and tri3's maps."""
+    from scipy import optimize
+
+    from cddr_mj.model.feasibility import robot_map, wrench_closure
+
+    rng = np.random.default_rng(3)
+    for n in (3, 4, 5, 6):
+        ang = rng.uniform(-np.pi, np.pi, (300, n))
+        ang[:100] = rng.uniform(0.0, 0.95 * np.pi, (100, n))  # all in one half-plane: no closure
+        W = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        got = wrench_closure(W)
+        lp = [optimize.linprog(np.zeros(n), A_eq=w, b_eq=np.zeros(2), bounds=[(1.0, None)] * n,
+                               method="highs").status == 0 for w in W]
+        assert list(got) == lp and not got[:100].any() and got.any()
+    for name, share in (("cddr4", 1.0), ("tri3", 0.5)):
+        m = robot_map(cddr_mj.config("step", robot=name).robot, 41)
+        assert abs(float(np.mean(m.closure)) - share) < 0.05, name

@@ -35,11 +35,16 @@ class WorkspaceMap:
 def wrench_closure(W: np.ndarray) -> np.ndarray:
     """Per pose of W (..., m, n): whether the cables can produce any wrench (W has full rank
     and a strictly positive null vector: t >= 1 with W t = 0, a linear program; n = m + 1:
-    the null vector's components share one sign)."""
+    the null vector's components share one sign; m = 2: no angular gap of π or more between
+    the columns)."""
 
     W = np.asarray(W, dtype=float)
     m, n = W.shape[-2:]
     flat = W.reshape(-1, m, n)
+    if m == 2:  # in the plane: the columns positively span it iff no angular gap between them reaches π
+        a = np.sort(np.arctan2(flat[:, 1, :], flat[:, 0, :]), axis=-1)
+        gaps = np.concatenate([np.diff(a, axis=-1), (2 * np.pi - (a[:, -1] - a[:, 0]))[:, None]], axis=-1)
+        return (gaps.max(axis=-1) < np.pi - 1e-12).reshape(W.shape[:-2])
     out = np.zeros(len(flat), dtype=bool)
     for i, w in enumerate(flat):
         if np.linalg.matrix_rank(w) < m:
