@@ -37,9 +37,9 @@ def test_main_writes_a_complete_directory(tmp_path, capsys):
     cfg = json.loads((d / "config.json").read_text())
     assert cfg["versions"]["mujoco"] == "4.0.1"
     assert cfg["config"]["timing"]["ts"] == 0.1
-    npz = np.load(d / "trajectories.npz")
-    assert npz["physics__smc__tension_dense"].shape[1] == 4
-    assert npz["kinematic__pi__t"].shape == (30,)
+    with np.load(d / "trajectories.npz") as npz:
+        assert npz["physics__smc__tension_dense"].shape[1] == 4
+        assert npz["kinematic__pi__t"].shape == (30,)
     out = capsys.readouterr().out
     assert "| X |" in out and "Δ1 %" in out and "kinematic vs physics" in out
     assert (d / "report.md").read_text() in out

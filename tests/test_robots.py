@@ -305,8 +305,8 @@ def test_workspace_maps_of_any_robot_by_their_known_shapes(tmp_path):
         robot_map(cddr_mj.config("step", robot="kntu").robot, 11, {"z": 1.0})
     assert main(["--robot", "kntu", "--grid", "21", "--at", "theta=0.1", "--out", str(tmp_path)]) == 0
     (d,) = tmp_path.iterdir()
-    z = np.load(d / "workspace.npz")
-    assert z["closure"].shape == z["feasible"].shape == (19, 19) and (d / "workspace.png").is_file()
+    with np.load(d / "workspace.npz") as z:
+        assert z["closure"].shape == z["feasible"].shape == (19, 19) and (d / "workspace.png").is_file()
 
 
 def test_the_paper_robot_gets_the_references_own_defaults_from_its_file():

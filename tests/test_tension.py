@@ -219,8 +219,8 @@ def test_workspace_command(tmp_path, capsys):
     assert main_ws(["--plane", "vertical", "--mass", "2", "--grid", "41", "--out", str(tmp_path)]) == 0
     (d,) = tmp_path.iterdir()
     assert (d / "workspace.png").stat().st_size > 0
-    npz = np.load(d / "workspace.npz")
-    assert npz["feasible"].any() and not npz["feasible"].all()
+    with np.load(d / "workspace.npz") as npz:
+        assert npz["feasible"].any() and not npz["feasible"].all()
     assert "feasible" in capsys.readouterr().out
 
 

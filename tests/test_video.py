@@ -82,7 +82,8 @@ def test_effector_moves_between_first_and_last_frame(short_run):
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     start = (0.0, 0.0)
-    end = np.load(short_run / "trajectories.npz")["physics__smc__position_dense"][-1]
+    with np.load(short_run / "trajectories.npz") as z:
+        end = z["physics__smc__position_dense"][-1]
     assert np.linalg.norm(end - (0.1, 0.2)) < 0.01
     # frame 0: the effectors sit at the start; last frame: they are at the target
     assert _nearest_controller(_patch(v[0], m, d, start)) < 45
@@ -102,8 +103,8 @@ def test_every_figure_is_a_valid_png(short_run):
         with Image.open(p) as im:
             assert im.size[0] > 300 and im.size[1] > 200
             assert np.asarray(im.convert("L")).std() > 5  # not blank
-    s = np.load(short_run / "fuzzy_surface.npz")
-    assert s["s"].shape == (len(s["integral"]), len(s["e"]))
+    with np.load(short_run / "fuzzy_surface.npz") as s:
+        assert s["s"].shape == (len(s["integral"]), len(s["e"]))
 
 
 @pytest.mark.parametrize("renderer", ["raster", "mujoco"])
