@@ -268,6 +268,7 @@ def test_report_on_corrupted_files_is_one_line(tmp_path, capsys, damage, words):
     (("metrics.json", b'{"x": 1}'), "metrics.json has no runs"),
     (("trajectories.npz", b"PK\x03\x04broken"), "is not a complete run directory"),
     (("metrics.json", b"\xff"), "is not a complete run directory"),
+    (("trajectories.npz", "flip"), "is not a complete run directory"),  # a whole zip, a member damaged
 ])
 def test_load_run_on_damaged_directories_is_a_config_error(tmp_path, damage, words):
     import cddr_mj
@@ -276,6 +277,10 @@ def test_load_run_on_damaged_directories_is_a_config_error(tmp_path, damage, wor
     assert main(["step", "--duration", "1", "--no-video", "--no-figures", "--quiet", "--out", str(tmp_path)]) == 0
     (d,) = tmp_path.iterdir()
     name, content = damage
+    if content == "flip":
+        b = bytearray((d / name).read_bytes())
+        b[len(b) // 2 : len(b) // 2 + 200] = bytes(x ^ 0xFF for x in b[len(b) // 2 : len(b) // 2 + 200])
+        content = bytes(b)
     (d / name).write_bytes(content)
     with pytest.raises(cddr_mj.ConfigError, match=words):
         cddr_mj.load_run(d)

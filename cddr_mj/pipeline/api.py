@@ -13,6 +13,7 @@ the way) or "path/to/file.py:ClassName" strings."""
 from __future__ import annotations
 
 import zipfile
+import zlib
 import dataclasses
 import json
 from dataclasses import dataclass
@@ -208,10 +209,11 @@ def load_run(path: str | Path):
         met = json.loads((d / "metrics.json").read_text(encoding="utf-8"))
         if not zipfile.is_zipfile(d / "trajectories.npz"):  # truncated or foreign: np.load would leave it open
             raise ValueError("trajectories.npz is not a complete .npz file")
-        npz = np.load(d / "trajectories.npz")
         if not isinstance(met, dict) or "runs" not in met or not isinstance(cfg_doc, dict) or "config" not in cfg_doc:
             raise ValueError("metrics.json has no runs, or config.json no config")
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        with np.load(d / "trajectories.npz") as z:  # read whole, the file closed again
+            npz = {k: z[k] for k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error) as exc:
         raise ConfigError(f"{d} is not a complete run directory: {exc}") from None
     cfg = RunConfig.from_record(cfg_doc, d)
     every = cfg.output.dense_every
