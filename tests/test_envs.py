@@ -12,6 +12,7 @@ import cddr_mj.envs  # noqa: E402,F401  registers cddr_mj/CableRobot-v0
 from cddr_mj.analysis.metrics import ise  # noqa: E402
 from cddr_mj.control.controllers import Observation, make_controller  # noqa: E402
 from cddr_mj.sim.simulation import simulate  # noqa: E402
+from cddr_mj.model.robot import library  # noqa: E402
 
 
 def test_the_environment_passes_gymnasiums_checker():
@@ -94,7 +95,7 @@ def test_render_gives_the_frame_of_the_current_state(requires_gl):
     env.close()
 
 
-@pytest.mark.parametrize("robot", ["cddr4", "kntu", "ipanema1"])
+@pytest.mark.parametrize("robot", library())
 def test_without_gl_the_checker_passes_with_rgb_array_frames_drawn_as_the_videos_are(robot):
     """On a machine without GL, gymnasium's checker (which re-makes the env with
     render_mode="rgb_array") passes, rendering included; the frame is the video painter's:
