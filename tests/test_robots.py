@@ -348,3 +348,26 @@ def test_wrench_closure_in_the_plane_agrees_with_the_linear_program():
     for name, share in (("cddr4", 1.0), ("tri3", 0.5)):
         m = robot_map(cddr_mj.config("step", robot=name).robot, 41)
         assert abs(float(np.mean(m.closure)) - share) < 0.05, name
+
+
+def test_wrench_closure_off_the_plane_agrees_with_nonnegative_least_squares():
+    """m >= 3 (n = m + 1: the null vector's signs; more cables: the linear program) against
+    another criterion: the columns positively span R^m iff every ±e_k is a non-negative
+    combination of them (scipy's NNLS, residual 0). Random columns, a third of the poses
+    with every column in one half-space; a batch of any shape keeps its shape."""
+    from scipy import optimize
+
+    from cddr_mj.model.feasibility import wrench_closure
+
+    rng = np.random.default_rng(5)
+    for m, n in ((3, 4), (3, 5), (3, 6), (6, 7), (6, 8)):
+        W = rng.normal(size=(90, m, n))
+        W[:30, 0, :] = np.abs(W[:30, 0, :])  # all in the half-space x >= 0: no closure
+        got = wrench_closure(W)
+        E = np.vstack([np.eye(m), -np.eye(m)])
+        want = [all(optimize.nnls(w, e)[1] < 1e-9 for e in E) for w in W]
+        assert got.shape == (90,) and list(got) == want and not got[:30].any() and got.any(), (m, n)
+        assert wrench_closure(W[:12].reshape(3, 4, m, n)).shape == (3, 4)
+    # the plane's rule at its edge: a gap of exactly π is no closure
+    assert not wrench_closure(np.array([[1.0, -1.0, 0.0], [0.0, 0.0, 1.0]]))
+    assert wrench_closure(np.array([[1.0, -1.0, 0.0, 0.0], [0.0, 0.0, 1.0, -1.0]]))

@@ -552,3 +552,63 @@ def test_the_one_pose_closed_form_equals_the_array_one_for_every_library_robot()
             assert ok == bool(tension.distribute(W, w, lo, hi).feasible)
             seen.add(ok)
         assert True in seen, name
+
+
+def _feasible_set_centroid(W, w, lo, hi):
+    """The centroid of {t : W t = w, lo <= t <= hi} for n = m + 2, computed here another way:
+    scipy's null-space basis, every pair of bound lines intersected, the vertices that satisfy
+    all bounds ordered by angle, the shoelace centroid (an affine map keeps centroids)."""
+    from scipy.linalg import null_space
+
+    N = null_space(W)
+    tp = np.linalg.lstsq(W, w, rcond=None)[0]
+    A, b = np.vstack([N, -N]), np.concatenate([hi - tp, tp - lo])
+    pts = []
+    for i in range(len(A)):
+        for j in range(i + 1, len(A)):
+            M = A[[i, j]]
+            if abs(np.linalg.det(M)) > 1e-12:
+                lam = np.linalg.solve(M, b[[i, j]])
+                if np.all(A @ lam <= b + 1e-9):
+                    pts.append(lam)
+    if not pts:
+        return None
+    P = np.unique(np.round(np.array(pts), 10), axis=0)
+    c = P.mean(axis=0)
+    P = P[np.argsort(np.arctan2(P[:, 1] - c[1], P[:, 0] - c[0]))]
+    x, y = P[:, 0], P[:, 1]
+    xn, yn = np.roll(x, -1), np.roll(y, -1)
+    cr = x * yn - xn * y
+    area = cr.sum() / 2
+    if len(P) < 3 or abs(area) < 1e-14:
+        return tp + N @ c
+    return tp + N @ (np.array([((x + xn) * cr).sum(), ((y + yn) * cr).sum()]) / (6 * area))
+
+
+@pytest.mark.parametrize("m", [2, 3])
+def test_the_polygon_method_gives_the_centroid_of_the_feasible_set(m):
+    """Gouttefarde's polygon method against the centroid of the feasible set computed
+    independently, on random structure matrices (n = m + 2), wide and narrow bands (a
+    polygon of area below 1 N² too), offsets of the wrench that move the feasible set far
+    from the particular solution in every direction, and infeasible cases (NaN both)."""
+    from cddr_mj.model.tension import polygon
+
+    rng = np.random.default_rng(11)
+    n = m + 2
+    seen = {"feasible": 0, "small": 0, "empty": 0}
+    for _ in range(150):
+        W = rng.normal(size=(m, n))
+        t0 = rng.uniform(1.0, 20.0, n)
+        lo, hi = (np.full(n, 0.5), np.full(n, 30.0)) if rng.random() < 0.5 else (t0 - 0.4, t0 + 0.4)
+        w = W @ (t0 + (rng.normal(size=n) * 3.0 if rng.random() < 0.2 else 0.0))
+        want = _feasible_set_centroid(W, w, lo, hi)
+        got = polygon(W, w, lo, hi)
+        if want is None:
+            assert np.isnan(got).all()
+            seen["empty"] += 1
+            continue
+        np.testing.assert_allclose(got, want, rtol=1e-8, atol=1e-8)
+        np.testing.assert_allclose(W @ got, w, atol=1e-8)
+        seen["feasible"] += 1
+        seen["small"] += bool(hi[0] - lo[0] < 1.0)
+    assert seen["feasible"] > 50 and seen["small"] > 20 and seen["empty"] > 5, seen
