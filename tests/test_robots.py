@@ -368,6 +368,13 @@ def test_wrench_closure_off_the_plane_agrees_with_nonnegative_least_squares():
         want = [all(optimize.nnls(w, e)[1] < 1e-9 for e in E) for w in W]
         assert got.shape == (90,) and list(got) == want and not got[:30].any() and got.any(), (m, n)
         assert wrench_closure(W[:12].reshape(3, 4, m, n)).shape == (3, 4)
+    # n = m + 1 with a null vector that has a zero component (cable 4 idle): no closure, whichever
+    # sign the SVD gives the null vector (rotated and scaled copies give it both signs)
+    e = np.eye(3)
+    for _ in range(20):
+        R = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+        W = R @ (np.array([e[0], e[1], -(e[0] + e[1]), e[2]]).T * rng.uniform(0.5, 2.0, 4))
+        assert not wrench_closure(W)
     # the plane's rule at its edge: a gap of exactly π is no closure
     assert not wrench_closure(np.array([[1.0, -1.0, 0.0], [0.0, 0.0, 1.0]]))
     assert wrench_closure(np.array([[1.0, -1.0, 0.0, 0.0], [0.0, 0.0, 1.0, -1.0]]))

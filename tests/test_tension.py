@@ -600,6 +600,8 @@ def test_the_polygon_method_gives_the_centroid_of_the_feasible_set(m):
         W = rng.normal(size=(m, n))
         t0 = rng.uniform(1.0, 20.0, n)
         lo, hi = (np.full(n, 0.5), np.full(n, 30.0)) if rng.random() < 0.5 else (t0 - 0.4, t0 + 0.4)
+        if rng.random() < 0.2:  # tensions well under a newton: the search box's size must not depend on it
+            t0, lo, hi = t0 / 100, t0 / 100 - 0.004, t0 / 100 + 0.004
         w = W @ (t0 + (rng.normal(size=n) * 3.0 if rng.random() < 0.2 else 0.0))
         want = _feasible_set_centroid(W, w, lo, hi)
         got = polygon(W, w, lo, hi)
