@@ -284,6 +284,7 @@ class PhysicsPlant(Plant, _Grid):
         self._force = self.model.sensor("force_1").adr[0]
         self._out = np.zeros((self.size, 2 * self.m + n))  # pose (m), twist (m), force (n)
         self.tension_input = False  # torque winches commanded in tension (set_input), else in rate
+        self._layout_key = None  # see _layout
 
     def set_input(self, kind: str) -> None:
         """What the controller commands: "rates" (the default: every winch kind; torque winches
@@ -312,6 +313,7 @@ class PhysicsPlant(Plant, _Grid):
         """Pushes (t0, duration, fx, fy) on the effector, applied through xfrc_applied."""
         mj = self._mj
         self._pushes = tuple(pushes)
+        self._layout_key = None
         if self._pushes and self._control_spec == int(mj.mjtState.mjSTATE_CTRL):
             self._control_spec = int(mj.mjtState.mjSTATE_CTRL) | int(mj.mjtState.mjSTATE_XFRC_APPLIED)
             self._ctrl = np.zeros((1, self.nstep, self.model.nu + 6 * self.model.nbody))
@@ -386,7 +388,7 @@ class PhysicsPlant(Plant, _Grid):
         also moves intvelocity setpoints in the state."""
         k, s, n = self.k, self.steps, self.n
         if self.tension_input:  # `ldot` is the commanded pulls
-            pull = np.clip(np.asarray(ldot, dtype=float), 0.0, self.robot.force_limit)
+            pull = np.minimum(np.maximum(np.asarray(ldot, dtype=float), 0.0), self.robot.force_limit)  # a clip
             self._setpoints[k] = pull
             self._ctrl[0, :, :n] = -pull
         elif self.taut:
@@ -468,9 +470,7 @@ class PhysicsPlant(Plant, _Grid):
         out: list = [None] * len(plants)
         layouts: dict = {}
         for i, pl in enumerate(plants):
-            mdl = pl.model
-            layouts.setdefault((pl.nstep, pl._control_spec, pl._ctrl.shape[2], pl._state0.shape[1], mdl.nq, mdl.nv,
-                                mdl.na, mdl.nsensordata), []).append(i)
+            layouts.setdefault(pl._layout()[0], []).append(i)
         for (nstep, spec, *_), idx in layouts.items():
             ps = [plants[i] for i in idx]
             ctrl = np.stack([pl.prepare(ldots[i], t_des[i]) for i, pl in zip(idx, ps)])
@@ -498,8 +498,8 @@ class PhysicsPlant(Plant, _Grid):
         every run of a group whose layouts differ, goes through `absorb` itself, for its error.
         Each entry is the run's new position or the PlantError that stopped it."""
         p0 = ps[0]
-        key = lambda pl: (pl.sub, pl.steps, pl.k, pl.m, pl.n, pl.npos, pl._free, pl._qpos, pl._qvel, pl._force)
-        fast = len(ps) > 1 and all(key(pl) == key(p0) for pl in ps)
+        k0, rows = p0.k, p0._layout()[1]
+        fast = len(ps) > 1 and all(pl.k == k0 and pl._layout()[1] == rows for pl in ps)
         if fast:
             sub, s, m, n = p0.sub, p0.steps, p0.m, p0.n
             st, se = (states[:, sub - 1 :: sub], sens[:, sub - 1 :: sub]) if sub > 1 else (states, sens)
@@ -526,6 +526,19 @@ class PhysicsPlant(Plant, _Grid):
             pl.k += 1
             out.append(pl._out[base + s, :m].copy())
         return out
+
+    def _layout(self) -> tuple:
+        """What a group of plants must share: to step in one rollout call (the steps, the
+        control and state layout, the model's sizes), and to have their rows absorbed as one
+        array (the grid, the pose layout, the state's and sensors' offsets). Kept once made
+        (set_disturbances, which changes the control layout, clears it)."""
+        if self._layout_key is None:
+            mdl = self.model
+            self._layout_key = (
+                (self.nstep, self._control_spec, self._ctrl.shape[2], self._state0.shape[1], mdl.nq, mdl.nv, mdl.na,
+                 mdl.nsensordata),
+                (self.sub, self.steps, self.m, self.n, self.npos, self._free, self._qpos, self._qvel, self._force))
+        return self._layout_key
 
     def hold(self, ldot):
         self.prepare(ldot)
