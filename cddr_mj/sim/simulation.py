@@ -71,8 +71,9 @@ class _Run:
         self.anchors = np.asarray(cfg.robot.anchors, dtype=float)
         self.plant = make_plant(pname, cfg.robot, ts, n, cfg.plant_params[pname])
         self.observe = getattr(self.plant, "observe", None)
-        # the twist alone where the plant gives it without the rest of its observation
-        self.velocity = getattr(self.plant, "velocity", None) or (
+        # the twist alone where the plant gives it (a method) without the rest of its observation
+        given = getattr(self.plant, "velocity", None)
+        self.velocity = given if callable(given) else (
             (lambda: self.observe().get("velocity")) if self.observe is not None else (lambda: None))
         sc = cfg.scenario
         if sc.disturbances and hasattr(self.plant, "set_disturbances"):
