@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 from cddr_mj.model.rotations import (euler_xyz_matrix, euler_xyz_omega, matrix_to_rotvec, quat_to_rotvec, rot_z,
                                      rotvec_omega, rotvec_rate, rotvec_to_matrix, rotvec_to_quat, skew)
 
-ANGLES = (0.0, 1e-12, 3e-9, 2e-8, 4e-7, 3e-6, 1e-3, 0.4, 1.7, 3.0)
+ANGLES = (0.0, 1e-13, 1e-12, 3e-9, 2e-8, 4e-7, 3e-6, 1e-3, 0.4, 1.7, 3.0)
 
 
 def _vectors(seed=0):
@@ -61,3 +61,17 @@ def test_euler_xyz_angles_and_their_rates_agree_with_scipy(angles):
     Rp, Rm = (Rotation.from_euler("XYZ", a + s * h * rate).as_matrix() for s in (1, -1))
     W = (Rp - Rm) / (2 * h) @ Rotation.from_euler("XYZ", a).as_matrix().T
     np.testing.assert_allclose(euler_xyz_omega(a, rate), [W[2, 1], W[0, 2], W[1, 0]], atol=1e-8)
+
+
+def test_a_batch_is_row_by_row_and_rounding_past_the_identity_or_a_half_turn_stays_finite():
+    """Leading dimensions are rows (the norms per row), and matrices whose trace rounds just
+    past 3 or below −1 (products of rotations, as pose errors make) give finite vectors."""
+    r, rng = _vectors(2)
+    rdot, w = rng.normal(size=r.shape), rng.normal(size=r.shape)
+    np.testing.assert_array_equal(rotvec_omega(r, rdot), np.array([rotvec_omega(a, b) for a, b in zip(r, rdot)]))
+    np.testing.assert_array_equal(rotvec_rate(r, w), np.array([rotvec_rate(a, b) for a, b in zip(r, w)]))
+    np.testing.assert_array_equal(rotvec_to_matrix(r), np.array([rotvec_to_matrix(a) for a in r]))
+    e = 4.4e-16
+    near = np.array([np.diag([1 + e, 1 + e, 1 + e]), np.diag([1.0, -1 - e, -1 - e])])
+    assert np.isfinite(matrix_to_rotvec(near)).all()
+    np.testing.assert_allclose(matrix_to_rotvec(near[0]), 0.0, atol=1e-15)
