@@ -65,7 +65,7 @@ def rotvec_omega(r, rdot) -> np.ndarray:
     th = np.linalg.norm(r, axis=-1)[..., None, None]
     small = th < 1e-6
     ts = np.where(small, 1.0, th)
-    # (1 − cos θ)/θ² as 2 sin²(θ/2)/θ²: the difference lost 5 digits just above the series' range
+    # (1 − cos θ)/θ² as 2 sin²(θ/2)/θ²: the difference kept about five digits just above the series' range
     a = np.where(small, 0.5 - th ** 2 / 24, 2 * np.sin(ts / 2) ** 2 / ts ** 2)
     b = np.where(small, 1.0 / 6 - th ** 2 / 120, (ts - np.sin(ts)) / ts ** 3)
     K = skew(r)
