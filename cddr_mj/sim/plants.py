@@ -417,15 +417,10 @@ class PhysicsPlant(Plant, _Grid):
         returns the new position."""
         k, s = self.k, self.steps
         self._state0[0] = states[-1]
-        if self.sub > 1:  # the grid's points: the state after each sub-th step, the force over it
-            states, sens = states[self.sub - 1 :: self.sub], sens[self.sub - 1 :: self.sub]
         base = k * s
-        m, n, nq, nv = self.m, self.n, self.model.nq, self.model.nv
+        m = self.m
         rows = self._out[base + 1 : base + 1 + s]
-        qpos, qvel = states[:, self._qpos : self._qpos + nq], states[:, self._qvel : self._qvel + nv]
-        rows[:, 0:m] = self._pose(qpos)
-        rows[:, m : 2 * m] = self._twist(qpos, qvel)
-        rows[:, 2 * m :] = sens[:, self._force : self._force + n]
+        self._grid_rows(states, sens, rows)
         self.k += 1
         t = (base + s) * self.dt
         warn = self._warnings()
@@ -441,6 +436,19 @@ class PhysicsPlant(Plant, _Grid):
         p = self._out[base + s, :m]
         self.check(p, t)
         return p.copy()
+
+    def _grid_rows(self, states: np.ndarray, sens: np.ndarray, out: np.ndarray) -> None:
+        """The record's rows (..., steps, 2m + n) of one sample period's post-step states and
+        sensors (..., nstep, ·), written into `out`: the state after each sub-th step, the force
+        over it (leading axes: the runs of a group, which share this plant's layout)."""
+        sub, m, n = self.sub, self.m, self.n
+        if sub > 1:
+            states, sens = states[..., sub - 1 :: sub, :], sens[..., sub - 1 :: sub, :]
+        qpos = states[..., self._qpos : self._qpos + self.model.nq]
+        qvel = states[..., self._qvel : self._qvel + self.model.nv]
+        out[..., 0:m] = self._pose(qpos)
+        out[..., m : 2 * m] = self._twist(qpos, qvel)
+        out[..., 2 * m :] = sens[..., self._force : self._force + n]
 
     @classmethod
     def hold_many(cls, plants: list, ldots: list) -> list:
@@ -501,14 +509,9 @@ class PhysicsPlant(Plant, _Grid):
         k0, rows = p0.k, p0._layout()[1]
         fast = len(ps) > 1 and all(pl.k == k0 and pl._layout()[1] == rows for pl in ps)
         if fast:
-            sub, s, m, n = p0.sub, p0.steps, p0.m, p0.n
-            st, se = (states[:, sub - 1 :: sub], sens[:, sub - 1 :: sub]) if sub > 1 else (states, sens)
-            nq, nv = p0.model.nq, p0.model.nv
-            qpos, qvel = st[..., p0._qpos : p0._qpos + nq], st[..., p0._qvel : p0._qvel + nv]
-            block = np.empty((len(ps), s, 2 * m + n))
-            block[..., 0:m] = p0._pose(qpos)
-            block[..., m : 2 * m] = p0._twist(qpos, qvel)
-            block[..., 2 * m :] = se[..., p0._force : p0._force + n]
+            s, m = p0.steps, p0.m
+            block = np.empty((len(ps), s, 2 * m + p0.n))
+            p0._grid_rows(states, sens, block)
             pos = block[..., : p0.npos]
             lo, hi = np.array([pl.lo for pl in ps])[:, None, :], np.array([pl.hi for pl in ps])[:, None, :]
             ok = np.isfinite(block).all(axis=(1, 2)) & ((pos > lo) & (pos < hi)).all(axis=(1, 2))
