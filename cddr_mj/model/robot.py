@@ -88,7 +88,8 @@ def library_file(name: str) -> Path | None:
 def _vec(name: str, v, size: int | tuple[int, ...]) -> tuple[float, ...]:
     sizes = (size,) if isinstance(size, int) else size
     if not isinstance(v, (list, tuple)) or len(v) not in sizes:
-        raise ConfigError(f"{name} must be a list of {' or '.join(map(str, sizes))} numbers, got {v!r}")
+        raise ConfigError(f"{name} must be a list of {' or '.join(map(str, sizes))} number{'s' if sizes != (1,) else ''}, "
+                          f"got {v!r}")
     for x in v:
         check_number(name, x)
     return tuple(float(x) for x in v)
@@ -287,7 +288,8 @@ class Robot:
     def twist_of_rates(self, pose, ldot) -> np.ndarray:
         """The least-squares twist J⁺ L̇, (..., m)."""
         if self._point2:
-            return kin.pseudo_inverse(kin.jacobian(pose, self.A2)) @ np.asarray(ldot, dtype=float)
+            pinv, ldot = kin.pseudo_inverse(kin.jacobian(pose, self.A2)), np.asarray(ldot, dtype=float)
+            return pinv @ ldot if ldot.ndim == 1 else (pinv @ ldot[..., None])[..., 0]
         j = self.jacobian(pose)
         jt = np.swapaxes(j, -1, -2)
         return np.einsum("...ij,...j->...i", np.linalg.solve(jt @ j, jt), np.asarray(ldot, dtype=float))
