@@ -10,7 +10,8 @@ controller's command. The observation is one flat vector: the pose (m), its velo
 (m), the cable lengths (n), the tensions (n; zeros on the kinematic plant), the reference
 and its rate (m each); `info["layout"]` names its slices. The reward of a step is
 −w_e·∫ e² dt over the period (the ISE of its dense grid, every coordinate) − w_t·(the
-fraction of the period's grid points with a cable outside [t_min, t_max]); summed over an
+fraction of the period's grid points with a cable outside [t_min, t_max], a slack one
+included, by analysis.metrics' 1 mN rules); summed over an
 episode, the first term is −w_e times the run's ISE. An episode is the scenario's
 duration (truncated), ended early (terminated) when the plant stops (runaway, NaN).
 `render_mode="rgb_array"` gives a frame of the current state from the robot's camera, drawn
@@ -30,6 +31,7 @@ try:
 except ImportError as exc:  # pragma: no cover - the message is the point
     raise ImportError("cddr_mj.envs needs gymnasium: pip install 'cddr_mj[rl]' (or pip install gymnasium)") from exc
 
+from cddr_mj.analysis.metrics import SLACK_TENSION, slack
 from cddr_mj.model.config import DEFAULT_CONTROLLERS, DEFAULT_SCENARIO
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.core.registry import force_plant
@@ -228,7 +230,10 @@ class CableRobotEnv(gym.Env):
         band = 0.0
         ten = held.get("tension")
         if ten is not None and self.cfg.physics.taut:
-            out = (ten < self.cfg.physics.pretension - 1e-3) | (ten > self.cfg.physics.t_high + 1e-3)
+            # outside the band: below t_min (or slack, where t_min is within the 1 mN rule of 0, as
+            # kntu's 1 mN is) or above t_high, by metrics' rules
+            out = ((ten < self.cfg.physics.pretension - SLACK_TENSION) | slack(ten)
+                   | (ten > self.cfg.physics.t_high + SLACK_TENSION))
             band = float(np.mean(out[1:].any(axis=1)))
         self._p, self._v = held["position"][-1].copy(), held["velocity"]
         reward = -self.w_e * ise - self.w_t * band
@@ -244,7 +249,9 @@ class CableRobotEnv(gym.Env):
         if self._renderer is None:  # the video's painter: with GL its backdrop is MuJoCo's, without it 2-D
             w, h = self._size
             self._renderer = RobotView(self.cfg.robot, w, h)
-        ten = self._ep.plant.observe().get("tensions") if self._ep.plant is not None else None
+        if self._ep.plant is None:
+            raise gym.error.ResetNeeded("CableRobotEnv: call reset() before render()")
+        ten = self._ep.plant.observe().get("tensions")
         t = self._ep.k * self.cfg.timing.ts
         pd = np.asarray(self._ep.ref(np.array([t]))[0], dtype=float)[0]
         tensions = np.zeros(self.n) if ten is None else np.asarray(ten, dtype=float)
