@@ -18,6 +18,7 @@ def test_the_defaults_are_the_documented_ones():
     env = CableRobotEnv()
     cfg = env.cfg
     assert cfg.robot.name == "cddr4" and cfg.plants == ("physics",) and cfg.controllers == ("pi",)
+    assert cfg.scenario.kind == "square" and CableRobotEnv(scenario="step").cfg.scenario.kind == "step"
     assert cfg.scenario.duration == 20.0 and cfg.n_samples == 200
     assert (cfg.output.video.enabled, cfg.output.figures) == (False, False)
     assert (env.w_e, env.w_t, env.max_rate, env._size, env.render_mode) == (1.0, 1.0, 1.0, (480, 360), None)
@@ -98,11 +99,25 @@ def test_torque_winches_take_tensions_and_say_so():
     assert str(exc.value) == "action must be finite cable tensions (N), got [0.0, nan, 0.0, 0.0]"
     _, _, _, _, info = env.step(np.full(4, 2 * f))  # clipped to the force limit: the cables pull at it
     assert np.allclose(env._ep.plant.held()["tension"][-1], f, rtol=1e-9)
+    with pytest.raises(ValueError) as exc:
+        env.step(np.array([[0.0, np.nan, 0.0, 0.0]]))
+    assert str(exc.value) == "action must be finite cable tensions (N), got [0.0, nan, 0.0, 0.0]"
     vel = CableRobotEnv(robot="kntu", scenario="step", duration=1.0)
     vel.reset(seed=0)
     with pytest.raises(ValueError) as exc:
         vel.step(np.zeros(5))
     assert str(exc.value) == "action must be 4 cable rates (m/s), got shape (5,)"
+    row = CableRobotEnv(robot="kntu", scenario="step", duration=1.0)
+    row.reset(seed=0)
+    np.testing.assert_array_equal(row.step(np.full((1, 4), 0.01))[0], vel.step(np.full(4, 0.01))[0])  # (1, n) is n
+
+
+def test_a_torque_winch_at_t_min_is_inside_the_band():
+    env = CableRobotEnv(robot="kntu", scenario="step", duration=1.0, winch="torque", reward_weights=(0.0, 1.0))
+    env.reset(seed=0)
+    t_min = env.cfg.physics.pretension
+    _, r, _, _, info = env.step(np.full(4, t_min))
+    assert np.all(env._ep.plant.held()["tension"][1:] == t_min) and info["outside_band"] == 0.0 and r == 0.0
 
 
 def test_the_band_penalty_counts_slack_cables_and_not_cables_at_t_max():
@@ -119,6 +134,22 @@ def test_the_band_penalty_counts_slack_cables_and_not_cables_at_t_max():
     ten = env._ep.plant.held()["tension"]
     slack_share = float(np.mean((ten[1:] < 1e-3).any(axis=1)))  # the period's points after its start
     assert slack_share > 0.5 and info["outside_band"] == slack_share and r == -slack_share
+
+
+def test_the_band_penalty_is_the_share_of_the_period_s_points_after_its_start():
+    """suspended4 paid out at 5 cm/s: some of the period's points have a cable below t_min."""
+    env = CableRobotEnv(robot="suspended4", scenario="step", duration=1.0, reward_weights=(0.0, 1.0))
+    env.reset(seed=0)
+    _, r, _, _, info = env.step(np.full(4, 0.05))
+    ten, t_min = env._ep.plant.held()["tension"], env.cfg.physics.pretension
+    out = (ten < t_min - 1e-3).any(axis=1)
+    share = float(np.mean(out[1:]))
+    assert 0.0 < share < 1.0 and out[1:].sum() != out[2:].sum()
+    assert info["outside_band"] == share and r == -share
+    kin = CableRobotEnv(robot="suspended4", scenario="step", plant="kinematic", duration=1.0,
+                        reward_weights=(0.0, 1.0))
+    kin.reset(seed=0)
+    assert kin.step(np.full(4, 0.05))[1] == 0.0  # no tensions: no penalty
 
 
 def test_the_period_s_ise_is_integrated_at_the_period_s_own_times():
@@ -209,8 +240,54 @@ def test_the_vector_env_seeds_sizes_and_config():
         alone = CableRobotEnv(scenario="step", duration=0.2)
         alone.reset(seed=7 + i)
         assert env.np_random.bit_generator.state == alone.np_random.bit_generator.state
-    with pytest.raises(ConfigError, match="num_envs must be a whole number >= 1, got 0"):
-        CableRobotVectorEnv(num_envs=0)
+    for bad in (0, True, 1.0):
+        with pytest.raises(ConfigError) as exc:
+            CableRobotVectorEnv(num_envs=bad)
+        assert str(exc.value) == f"num_envs must be a whole number >= 1, got {bad!r}"
+    assert vec.action_space.shape == (3, 4) and vec.observation_space.shape == (3, 16)
+    assert vec.reset(seed=1)[1].keys() == {"t"} and np.array_equal(vec.reset(seed=1)[1]["t"], np.zeros(3))
+
+
+def test_a_vector_env_whose_plant_runs_away_ends_that_episode_with_the_penalty():
+    vec = CableRobotVectorEnv(num_envs=2, scenario="step", duration=2.0, max_rate=100.0)
+    vec.reset(seed=0)
+    for _ in range(5):
+        _, r, term, trunc, _ = vec.step(np.array([[-50.0, -50.0, 50.0, 50.0], [0.0] * 4]))
+        if term[0]:
+            break
+    assert term.tolist() == [True, False] and r[0] == -1e3 and not trunc.any()
+
+
+def test_order_errors_are_word_for_word(monkeypatch):
+    env = CableRobotEnv(duration=0.1)
+    for call, what in ((lambda: env.step(np.zeros(4)), "step"), (env.render, "render")):
+        env.render_mode = "rgb_array"
+        with pytest.raises(gym.error.ResetNeeded) as exc:
+            call()
+        assert str(exc.value) == f"CableRobotEnv: call reset() before {what}()"
+    vec = CableRobotVectorEnv(num_envs=1, duration=0.1)
+    with pytest.raises(gym.error.ResetNeeded) as exc:
+        vec.step(np.zeros((1, 4)))
+    assert str(exc.value) == "CableRobotVectorEnv: call reset() before step()"
+
+
+def test_only_an_env_that_renders_chooses_a_gl_backend_and_without_one_draws_in_2d(monkeypatch):
+    from cddr_mj.outputs import rendering
+    from cddr_mj.outputs.rendering import GLUnavailable
+    from cddr_mj.studies import envs
+
+    calls = []
+
+    def no_gl():
+        calls.append(1)
+        raise GLUnavailable("no GL in this test")
+
+    monkeypatch.setattr(envs, "select_backend", no_gl)
+    monkeypatch.setattr(rendering, "_NO_GL", None)
+    CableRobotEnv(duration=0.1)
+    assert calls == [] and rendering.no_gl() is None
+    CableRobotEnv(duration=0.1, render_mode="rgb_array")
+    assert calls == [1] and rendering.no_gl() == "no GL in this test"
 
 
 def test_the_vector_env_clips_and_autoresets_every_env_at_once():

@@ -5,6 +5,7 @@ of poses row by row: the cases that mutation testing of model/robot.py found unt
 import copy
 import dataclasses
 import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -140,6 +141,8 @@ REFUSED = [
      'bounds is [[lo...], [hi...]] of the position coordinates'),
     ("bounds-vec", w(TRI, bounds=[[0], [1, 1]]),
      'bounds must be a list of 2 numbers, got [0]'),
+    ("bounds-hi", w(TRI, bounds=[[0, 0], [1]]),
+     'bounds must be a list of 2 numbers, got [1]'),
     ("bounds-lohi", w(TRI, bounds=[[-1, 1], [1, 1]]),
      'bounds must have lo < hi in every coordinate'),
     ("winch-notdict", w(TRI, winch=3),
@@ -166,7 +169,7 @@ REFUSED = [
      'cables 1 and 4 have the same anchor: they are one cable'),
     ("same-cable-rigid", w(BOX, cables=BOX["cables"] + [{"anchor": [-1, 1], "attachment": [0.1, 0.1]}]),
      'cables 1 and 5 have the same anchor and attachment: they are one cable'),
-    ("zero-length", w(TRI, home=[0.4 - 1e-9, -0.25 + 1e-9]),
+    ("zero-length", w(TRI, home=[0.4 - 3e-7, -0.25 + 3e-7]),
      'cable 3 has zero length at the pose (0.4, -0.25) (its anchor is where its attachment is)'),
     ("collinear", w(TRI, cables=[{"anchor": [-1, 0]}, {"anchor": [1, 0]}, {"anchor": [0.5, 0]}], bounds=[[-2, -1], [2, 1]]),
      "cables: the structure matrix at the pose (0.166667, 0.0) has rank 1 < 2: the anchors are coincident, collinear or coplanar, so the cables cannot move the platform in every coordinate ('x', 'y')"),
@@ -199,6 +202,9 @@ def test_what_a_file_leaves_out_gets_the_documented_defaults():
     assert rob.bounds == ((-0.4, -0.25), (0.4, 0.5))  # the anchors' box
     named = _from_dict(w(TRI, name="other", source="here", kv=80, bounds=[[-1, -1], [1, 1]]), "tri", "p.toml")
     assert (named.name, named.source, named.path, named.kv, named.bounds_given) == ("other", "here", "p.toml", 80.0, True)
+    assert _from_dict(BOX, "box").home == (0.0, 0.0, 0.0)  # the anchors' centre, the angle 0
+    scen = {"step": {"target": [0.1, 0.0]}}
+    assert _from_dict(w(TRI, scenarios=scen), "tri").scenarios == scen
     box = _from_dict(w(BOX, com=[0.01, -0.02]), "box")
     assert box.com == (0.01, -0.02, 0.0) and _from_dict(BOX, "box").com == (0.0, 0.0, 0.0)
     cube = _from_dict(w(CUBE, winch={"inertia": 2e-3, "gear": 3, "radius": 0.05}), "cube")
@@ -220,9 +226,12 @@ def test_what_a_file_leaves_out_gets_the_documented_defaults():
     w(BOX, cables=BOX["cables"] + [{"anchor": [-1, 1], "attachment": [0.1, 0.1 + 1e-7]}]),
     w(BOX, cables=BOX["cables"] + [{"anchor": [-1, 1], "attachment": [0.1, 0.11]}]),  # one anchor, two eyelets
     w(TRI, cables=[{"anchor": [0.0, 100.0]}, {"anchor": [-86.6, -50.0]}, {"anchor": [86.6, -50.0]},
-                   {"anchor": [1e-4, 100.0]}]),  # 0.1 mm apart on a 200 m frame: two cables
+                   {"anchor": [0.0, 100.0001]}]),  # 0.1 mm apart on a 200 m frame: two cables
+    w(CUBE, inertia=[1.0, 1.0, 1.0, -0.1, 0.05, -0.02]),  # products of inertia may be negative
+    cab(TRI, 0, name="top"),  # a cable may be named
 ], ids=["triangle-edge", "triangle-edge-x", "t_min-0", "narrow-band", "weight-at-limit", "winch-zeros", "anchors-5nm",
-        "eyelets-5nm", "eyelets-100nm", "eyelets-1cm", "anchors-0.1mm-at-100m"])
+        "eyelets-5nm", "eyelets-100nm", "eyelets-1cm", "anchors-0.1mm-at-100m",
+        "negative-products", "named-cable"])
 def test_files_at_the_edge_of_each_check_are_accepted(d):
     rob = _from_dict(d, "t")
     assert rob.n == len(d["cables"])
@@ -276,6 +285,7 @@ def test_bounds_errors_and_descriptions_word_for_word():
     assert tri.bounds_error((-0.4, 0.0)) == f"pose (-0.4, 0.0) is outside the workspace (the robot's bounds) {box}"
     assert tri.bounds_error((0.0, 0.5)) == f"pose (0.0, 0.5) is outside the workspace (the robot's bounds) {box}"
     assert tri.bounds_error((0.0, float("nan"))) == "pose (0.0, nan) is not finite"
+    assert tri.bounds_error((0.1234567, float("inf"))) == "pose (0.123457, inf) is not finite"
     assert tri.describe() == "tri: planar_point ('x', 'y'), 3 cables, 0.1 kg, no gravity, tensions [0.5, 50] N"
     cube = _from_dict(CUBE, "cube")
     assert cube.describe() == ("cube: spatial_rigid ('x', 'y', 'z', 'rx', 'ry', 'rz'), 8 cables, 2 kg, inertia "
@@ -302,6 +312,33 @@ def test_pose_errors_wrap_angles_and_compose_rotations():
     assert e[2] == pytest.approx(5.0 - 2 * np.pi, abs=1e-15)
     assert pose_error("planar_rigid", [0.0, 0.0, -4.0], [0.0, 0.0, 0.0])[2] == pytest.approx(2 * np.pi - 4.0, abs=1e-15)
     assert np.array_equal(pose_error("planar_point", [1.0, 2.0], [0.5, 0.5]), [0.5, 1.5])
+    kntu = load_robot("kntu")
+    assert kntu.pose_error([0.0, 0.0, np.pi - 0.1], [0.0, 0.0, -np.pi + 0.1])[2] == pytest.approx(-0.2, abs=1e-14)
+
+
+def test_a_spatial_pose_error_is_the_rotation_vector_of_rd_times_r_transposed():
+    Rotation = pytest.importorskip("scipy.spatial.transform").Rotation
+    rng = np.random.default_rng(5)
+    cube = _from_dict(CUBE, "cube")
+    for _ in range(5):
+        pd, p = rng.normal(size=6) * 0.7, rng.normal(size=6) * 0.7
+        want = (Rotation.from_rotvec(pd[3:]) * Rotation.from_rotvec(p[3:]).inv()).as_rotvec()
+        e = cube.pose_error(pd, p)
+        np.testing.assert_allclose(e[:3], pd[:3] - p[:3], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(e[3:], want, rtol=0, atol=1e-12)
+        assert np.abs(e[3:] - (pd[3:] - p[3:])).max() > 1e-3  # not the difference of the vectors
+
+
+@pytest.mark.parametrize("name", ["ipanema1", "cube"])
+def test_a_pose_rate_and_its_twist_are_each_other_s_inverse(name):
+    """ṙ = J_l(r)⁻¹ ω and back: the rotation vector's rate is not ω where r is not 0."""
+    rob = load_robot(name) if name != "cube" else _from_dict(CUBE, "cube")
+    rng = np.random.default_rng(6)
+    pose = np.asarray(rob.home, dtype=float) + np.r_[0.0, 0.0, 0.0, rng.normal(size=3) * 0.4]
+    twist = rng.normal(size=6)
+    rate = rob.pose_rate(pose, twist)
+    assert np.abs(rate[3:] - twist[3:]).max() > 1e-2 and np.array_equal(rate[:3], twist[:3])
+    np.testing.assert_allclose(rob.twist_of_pose_rate(pose, rate), twist, rtol=0, atol=1e-13)
 
 
 SPATIAL_POINT = _from_dict(TET, "tet")
@@ -371,9 +408,15 @@ def test_a_robot_file_edited_between_loads_is_read_again(tmp_path, monkeypatch):
     assert load_robot(str(f)).mass == 0.2
     monkeypatch.chdir(tmp_path)
     assert load_robot("mine.toml").mass == 0.2  # a bare file name in the working directory
+    (tmp_path / "mine.robot").write_text(text)
+    assert load_robot(str(tmp_path / "mine.robot")).mass == 0.1  # a path is a file, whatever its suffix
     with pytest.raises(ConfigError) as exc:
         load_robot("")
     assert str(exc.value).startswith("--robot must be a library name (cddr4, ")
+    with pytest.raises(ConfigError) as exc:
+        load_robot("nope")
+    assert str(exc.value) == ("--robot 'nope' is not in the library (cddr4, ipanema1, kntu, suspended4, tri3, and the "
+                              "field's robots that python -m cddr_mj.robots list shows); or give a FILE.toml")
     with pytest.raises(ConfigError, match=r"--robot gone\.toml: no such robot file"):
         load_robot("gone.toml")
 
@@ -385,17 +428,44 @@ def test_foreign_stamps_name_each_file_and_mark_a_missing_one(tmp_path):
     assert foreign_stamp(f"wirex:{tmp_path}/gone.wcrfx") == ((str((tmp_path / "gone.wcrfx").resolve()), -1.0),)
 
 
+def test_another_tool_s_files_are_stamped_read_again_when_edited_and_copied_as_our_toml(tmp_path):
+    import hashlib
+
+    from test_formats import _caspr, _wirex
+
+    d = _caspr(tmp_path)
+    files = foreign_stamp(f"caspr:{d}")
+    assert [Path(f).name for f, _ in files] == ["MINI_bodies.xml", "MINI_cables.xml"] and all(t > 0 for _, t in files)
+    f = _wirex(tmp_path)
+    assert load_robot(f"wirex:{f}").mass == 3.0
+    f.write_text(f.read_text().replace('mass="3.0"', 'mass="4.0"'))
+    os.utime(f, (1e9, 1e9))
+    assert load_robot(f"wirex:{f}").mass == 4.0
+    run = tmp_path / "run"
+    run.mkdir()
+    rec = copy_robot_file(f"wirex:{f}", run)
+    copy = run / rec["copy"]
+    assert copy.suffix == ".toml" and rec["given"] == f"wirex:{f}"
+    assert rec["sha256"] == hashlib.sha256(copy.read_bytes()).hexdigest()
+    assert load_robot(str(copy)).mass == 4.0
+
+
 def test_a_run_directory_s_copy_of_its_robot(tmp_path):
+    import hashlib
+
     run = tmp_path / "run"
     run.mkdir()
     rec = copy_robot_file("tri3", run)
     assert copy_robot_file("tri3", run) == rec  # copied again into the same directory
     assert rec["copy"] == "robot/tri3.toml" and rec["given"] == "tri3"
+    assert rec["sha256"] == hashlib.sha256((run / rec["copy"]).read_bytes()).hexdigest()
     assert robot_of_copy("tri3", run, rec) == "tri3"  # the library's file is still the copy, byte for byte
     (run / rec["copy"]).write_text((run / rec["copy"]).read_text().replace("mass = 0.1", "mass = 0.2"))
     assert robot_of_copy("tri3", run, rec) == str((run / rec["copy"]).resolve())
     assert robot_of_copy("tri3", run, None) == "tri3"
     (run / "robot" / "tri3.txt").write_text("x")
     for bad in ({"copy": "robot/gone.toml"}, {"copy": "robot/tri3.txt"}, {}):
-        with pytest.raises(ConfigError, match="its copy of the robot file .* is missing"):
+        with pytest.raises(ConfigError) as exc:
             robot_of_copy("tri3", run, bad | {"given": "tri3"})
+        assert str(exc.value) == (f"{run}: its copy of the robot file ({bad.get('copy')!r}) is missing; the run "
+                                  "directory is incomplete")
