@@ -538,6 +538,22 @@ def test_physics_substeps_resolve_the_servo_time_constant():
         resources.check(cddr_mj.config("step", kv=1e5, duration=110.0))
 
 
+def test_the_physics_step_rule_by_hand():
+    """config.resolving_substeps, case by case: RK4 takes h <= 2·(m/kv)/n, implicit (m/kv)/4
+    and implicitfast (m/kv)/16 whatever n; intvelocity winches also 20 steps a period of
+    sqrt(m/k), k the stiffer of the servo and EA/5 cm; a ratio that rounding puts a hair
+    above a whole number is that number."""
+    from cddr_mj.model.config import resolving_substeps as rule
+
+    assert rule(0.001, 0.001, "RK4", 4) == 2 and rule(0.001, 0.001, "RK4", 3) == 2 and rule(0.001, 0.001, "RK4", 8) == 4
+    assert rule(0.001, 0.001, "implicit", 8) == 4 and rule(0.001, 0.001, "implicitfast", 4) == 16
+    assert rule(0.002, 0.001, "implicit", 4) == 8 and rule(0.001, 0.05, "RK4", 4) == 1
+    assert rule(0.001, 0.002, "RK4", 4, "intvelocity", 0.1, 1e3, 1e5) == 15  # k = EA/0.05 = 2e6 N/m: h 70.2 µs
+    assert rule(0.001, 0.002, "RK4", 4, "intvelocity", 0.1, 1e7, 1e5) == 32  # k = kp = 1e7 N/m: h 31.4 µs
+    assert rule(0.001, 0.002, "RK4", 4, "velocity", 0.1, 1e7, 1e5) == 1  # a velocity servo has no stiffness
+    assert 0.001 / (2 * (0.3 / 750) / 4) == 5.000000000000001 and rule(0.001, 0.3 / 750, "RK4", 4) == 5
+
+
 def test_explicit_substeps_more_are_allowed_fewer_refused():
     from cddr_mj.core import resources
     from cddr_mj.core.errors import ConfigError

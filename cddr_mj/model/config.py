@@ -43,6 +43,26 @@ PROFILES = ("linear", "quintic", "scurve")  # how a reference moves along its se
 # implicitfast (which drops the servo damping's cross terms on the two slide joints)
 # +0.76 % at m/kv / 10, so these take m/kv / 4 and m/kv / 16.
 SERVO_RESOLUTION = {"RK4": 2.0, "implicit": 0.25, "implicitfast": 1.0 / 16.0}  # RK4: times 1/n
+
+
+def resolving_substeps(timestep: float, time_constant: float, integrator: str, n_cables: int,
+                       winch: str = "velocity", mass: float = 0.0, winch_kp: float = 0.0,
+                       cable_stiffness: float = 0.0) -> int:
+    """The physics step rule: the fewest physics steps per record step (`timestep`, s) whose
+    step h resolves the servos' time constant m/kv (`time_constant`, s) for the integrator,
+    h <= SERVO_RESOLUTION[integrator]·m/kv (RK4: also over the n cables, each a stiff
+    servo), and with intvelocity winches 20 steps a period 2π·sqrt(m/k) of their stiffness
+    k = max(winch_kp, EA/0.05 m). A ratio within 1e-12 of a whole number rounds down (1 ms
+    over 0.5 ms is 2 steps, not 3)."""
+    h = SERVO_RESOLUTION[integrator] * time_constant
+    if integrator == "RK4":
+        h /= n_cables
+    if winch == "intvelocity":
+        k = max(winch_kp, cable_stiffness / 0.05)  # EA/L0 with L0 >= 5 cm
+        h = min(h, 2 * math.pi * math.sqrt(mass / k) / 20)
+    return max(1, math.ceil(timestep / h * (1 - 1e-12)))
+
+
 GRAVITY = 9.81  # m/s²
 
 
@@ -354,18 +374,10 @@ class Physics:
 
     @property
     def resolving_substeps(self) -> int:
-        """The fewest physics steps per record step that resolve the servos for the
-        integrator (SERVO_RESOLUTION) and, with intvelocity winches, their stiffness (20
-        steps a period of sqrt(m/k))."""
-
-        n = len(self.anchors)
-        h = SERVO_RESOLUTION[self.integrator] * self.servo_time_constant
-        if self.integrator == "RK4":
-            h /= n
-        if self.winch == "intvelocity":
-            k = max(self.winch_kp, self.cable_stiffness / 0.05)  # EA/L0 with L0 >= 5 cm
-            h = min(h, 2 * math.pi * math.sqrt(self.mass / k) / 20)
-        return max(1, math.ceil(self.timestep / h * (1 - 1e-12)))
+        """The fewest physics steps per record step that resolve the servos (the rule:
+        `resolving_substeps`)."""
+        return resolving_substeps(self.timestep, self.servo_time_constant, self.integrator, len(self.anchors),
+                                  self.winch, self.mass, self.winch_kp, self.cable_stiffness)
 
     @property
     def physics_step(self) -> float:
