@@ -73,3 +73,42 @@ def test_findings_sentences_from_hand_made_poles():
     assert pi.startswith("- PI: stable with 0 sample(s) of delay or fewer; with 1 the largest |z| is 1.0000")
     assert "period of 0.6 s" in pi
     assert smc == "- SMC: stable at every delay tabled (largest |z| 0.9700)."
+
+
+def test_every_rule_s_loop_matrix_by_hand_with_delay():
+    """d = 1 (x = P_k, P_{k−1}, A, E), e = −P_{k−1}: forward v = Kp e + Ki A, A' = A + Ts e;
+    backward v = Kp e + Ki (A + Ts e), A' = A + Ts e; trapezoid v = Kp e + Ki (A + Ts (E + e)/2),
+    A' = A + Ts (E + e)/2; E' = e. The default rule is forward."""
+    kp, ki, ts = 2.0, 3.0, 0.1
+    want = {
+        "forward": [[1, -ts * kp, ts * ki, 0], [1, 0, 0, 0], [0, -ts, 1, 0], [0, -1, 0, 0]],
+        "backward": [[1, -ts * (kp + ki * ts), ts * ki, 0], [1, 0, 0, 0], [0, -ts, 1, 0], [0, -1, 0, 0]],
+        "trapezoid": [[1, -ts * (kp + ki * ts / 2), ts * ki, ts * ki * ts / 2], [1, 0, 0, 0],
+                      [0, -ts / 2, 1, ts / 2], [0, -1, 0, 0]],
+    }
+    for rule, m in want.items():
+        np.testing.assert_allclose(loop_matrix(kp, ki, ts, 1, rule), m, rtol=0, atol=1e-15, err_msg=rule)
+    assert np.array_equal(loop_matrix(kp, ki, ts, 1), loop_matrix(kp, ki, ts, 1, "forward"))
+    np.testing.assert_allclose(loop_matrix(kp, ki, ts, 0, "trapezoid"),
+                               [[1 - ts * (kp + ki * ts / 2), ts * ki, ts * ki * ts / 2], [-ts / 2, 1, ts / 2],
+                                [-1, 0, 0]], rtol=0, atol=1e-15)
+
+
+def test_the_poles_are_of_the_params_given_sorted_by_radius():
+    """A PI of Kp 25, Ki 2 at 0.1 s without delay: its poles are those of the loop matrix of
+    these gains and the params' integral rule, largest |z| first (one is real and below −1)."""
+    cfg = cddr_mj.config("step", kp=25.0, ki=2.0, integral_rule="backward", controllers=("smc", "pi"),
+                         switch="sign")
+    params = cfg.params_of("pi")
+    p = closed_loop_poles("pi", params, 0.1)
+    assert p.delay == 0 and (p.kp, p.ki) == pytest.approx((25.0, 2.0))
+    ev = np.linalg.eigvals(loop_matrix(25.0, 2.0, 0.1, 0, "backward"))
+    ev = sorted(ev[np.abs(ev) > 1e-12], key=abs)[::-1]
+    np.testing.assert_allclose(p.poles, ev, rtol=0, atol=1e-15)
+    assert np.real(p.poles[0]) < -1 and abs(p.poles[0]) > abs(p.poles[-1])
+    assert [abs(z) for z in p.poles] == sorted((abs(z) for z in p.poles), reverse=True)
+    # the table: the sign-switched SMC is left out, the PI after it is not, with these gains
+    rows = poles_table(cfg, delays=(0, 2))
+    assert [(r.controller, r.delay) for r in rows] == [("pi", 0), ("pi", 2)] and rows[0] == p
+    smc = closed_loop_poles("smc", cddr_mj.config("step", lam=2.0).params_of("smc"), 0.1)
+    assert smc.kp == pytest.approx(2.0 + 1 / 0.1, rel=1e-6) and smc.radius == pytest.approx(0.8, abs=1e-6)  # its own lam

@@ -424,3 +424,53 @@ def test_the_env_checks_its_arguments_and_its_order():
         env.step(np.zeros(4))
     env.reset(seed=0)
     assert env.step(np.zeros(4))[3] is False  # a new episode
+
+
+def test_study_rerun_s_command_word_for_word(study_dir, tmp_path, capsys, monkeypatch):
+    """Its lines name `python -m cddr_mj.study rerun`, its help its arguments, its runs go to
+    ./runs by default holding the row's controller and plant alone, and called from Python it
+    leaves the process's signal handling alone."""
+    import signal
+
+    from cddr_mj.cli.study import main, rerun_main
+
+    assert main(["rerun", str(tmp_path / "nothing"), "0"]) == 2
+    assert capsys.readouterr().err.strip() == (f"python -m cddr_mj.study rerun: error: rerun {tmp_path / 'nothing'}: "
+                                               "not a study directory (no readable spec.json)")
+    assert main(["rerun", "--help"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("usage: python -m cddr_mj.study rerun [-h]") and "ROW [--out DIR]: an ordinary run" in out
+    assert "the row's id (the `row` column)" in out and "where the run directory goes (default: runs)" in out
+    before = signal.getsignal(signal.SIGINT)
+    monkeypatch.chdir(tmp_path)
+    assert rerun_main([str(study_dir), "1", "--no-video"]) == 0
+    assert signal.getsignal(signal.SIGINT) is before
+    (run,) = [p for p in (tmp_path / "runs").iterdir() if p.is_dir()]
+    assert run.name.startswith(f"{study_dir.name}-row1")
+    cfg = json.loads((run / "config.json").read_text())["config"]
+    assert list(cfg["controller_params"]) == ["pi"] and list(cfg["plant_params"]) == ["kinematic"]
+    assert capsys.readouterr().out.startswith("row 1: pi on kinematic, ISE x ")
+
+
+def test_a_rerun_row_holds_its_drawn_gains_and_plant_values(tmp_path, capsys):
+    """A row whose sample drew PI's kp and the servos' kv: its rerun's config holds both, and
+    its ISE is the row's."""
+    from cddr_mj.cli.study import main
+    from cddr_mj.studies.study import read_table
+
+    spec = tmp_path / "gains.json"
+    spec.write_text(json.dumps({"name": "gains", "scenarios": ["step"], "controllers": ["pi"], "plants": ["physics"],
+                                "duration": 0.3, "samples": 2,
+                                "uncertain": {"controller.pi.kp": {"dist": "uniform", "low": 0.5, "high": 2.0},
+                                              "robot.kv": {"dist": "uniform", "low": 50.0, "high": 200.0}}}))
+    assert main([str(spec), "--workers", "1", "--quiet", "--out", str(tmp_path / "studies")]) == 0
+    (d,) = [p for p in (tmp_path / "studies").iterdir() if p.is_dir()]
+    row = read_table(d).set_index("row").loc[1]
+    assert main(["rerun", str(d), "1", "--no-video", "--out", str(tmp_path / "re")]) == 0
+    capsys.readouterr()
+    (run,) = [p for p in (tmp_path / "re").iterdir() if p.is_dir()]
+    cfg = json.loads((run / "config.json").read_text())["config"]
+    assert cfg["controller_params"]["pi"]["kp"] == row["controller.pi.kp"] != 1.0
+    assert cfg["plant_params"]["physics"]["kv"] == row["robot.kv"] != 100.0
+    got = json.loads((run / "metrics.json").read_text())["runs"]["physics"]["pi"]["ise"]
+    assert got["x"] == row["ise_x"] and got["y"] == row["ise_y"]

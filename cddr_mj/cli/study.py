@@ -98,10 +98,10 @@ def rerun_main(argv: list[str], command_line: bool = False) -> int:
 
     prog = f"{PROG} rerun"
     p = flags.Parser(prog=prog, description=rerun_main.__doc__)
-    p.add_argument("study_dir", type=Path)
+    p.add_argument("study_dir", type=Path, help="a study directory (what python -m cddr_mj.study wrote)")
     p.add_argument("row", type=flags.integer, help="the row's id (the `row` column)")
-    p.add_argument("--out", type=flags.out_dir, default=Path("runs"))
-    p.add_argument("--no-video", action="store_true")
+    p.add_argument("--out", type=flags.out_dir, default=Path("runs"), help="where the run directory goes (default: runs)")
+    p.add_argument("--no-video", action="store_true", help="write no video")
     if command_line:
         install()  # SIGINT, SIGTERM, SIGHUP -> Interrupted, as `study` and `run` handle them
         flags.tolerant_stdout()
