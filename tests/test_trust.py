@@ -324,9 +324,9 @@ def test_study_rerun_reads_the_study_s_robot_copy_and_ends_a_failing_row_in_one_
     monkeypatch.setattr("cddr_mj.pipeline.experiment.simulate", broken)
     assert main(["rerun", str(study_dir), "0", "--no-video", "--out", str(tmp_path / "bad")]) == 1
     err = capsys.readouterr().err.strip()
-    assert "run failed" in err and "injected" in err and len(err.splitlines()) == 1
     (failed,) = list((tmp_path / "bad").iterdir())
     assert failed.name.endswith(".failed") and (failed / "error.txt").is_file()
+    assert err == f"python -m cddr_mj.study rerun: run failed: pi on kinematic stopped at t = 0.1 s: injected ({failed} is kept)"
 
 
 @pytest.mark.parametrize("argv, words", [
@@ -449,7 +449,11 @@ def test_study_rerun_s_command_word_for_word(study_dir, tmp_path, capsys, monkey
     assert run.name.startswith(f"{study_dir.name}-row1")
     cfg = json.loads((run / "config.json").read_text())["config"]
     assert list(cfg["controller_params"]) == ["pi"] and list(cfg["plant_params"]) == ["kinematic"]
-    assert capsys.readouterr().out.startswith("row 1: pi on kinematic, ISE x ")
+    assert cfg["output"]["video"]["enabled"] is False and not (run / "video.mp4").exists()
+    out = capsys.readouterr()
+    assert out.out.startswith("row 1: pi on kinematic, ISE x ") and len(out.out.splitlines()) == 1 and out.err == ""
+    assert main(["rerun", str(study_dir)]) == 2  # no row: argparse's own refusal, exit 2
+    assert capsys.readouterr().err.splitlines()[-1].startswith("python -m cddr_mj.study rerun: error: ")
 
 
 def test_a_rerun_row_holds_its_drawn_gains_and_plant_values(tmp_path, capsys):
