@@ -478,3 +478,54 @@ def test_a_rerun_row_holds_its_drawn_gains_and_plant_values(tmp_path, capsys):
     assert cfg["plant_params"]["physics"]["kv"] == row["robot.kv"] != 100.0
     got = json.loads((run / "metrics.json").read_text())["runs"]["physics"]["pi"]["ise"]
     assert got["x"] == row["ise_x"] and got["y"] == row["ise_y"]
+
+
+def test_a_saved_spec_s_batch_is_checked_and_defaults_to_4(study_dir, tmp_path):
+    from cddr_mj.cli.study import saved_spec
+
+    saved = json.loads((study_dir / "spec.json").read_text())
+    for batch, ok in ((None, True), (1, True), (7, True), (0, False), (True, False), ("x", False)):
+        d = tmp_path / f"b{batch}"
+        shutil.copytree(study_dir, d)
+        (d / "spec.json").write_text(json.dumps({k: v for k, v in saved.items() if k != "batch"} if batch is None
+                                                else {**saved, "batch": batch}))
+        if ok:
+            assert saved_spec(d, "rerun")[0].get("batch", 4) == (4 if batch is None else batch)
+        else:
+            with pytest.raises(ConfigError) as exc:
+                saved_spec(d, "rerun")
+            assert str(exc.value) == f"rerun {d}: its spec.json: batch must be a whole number >= 1, got {batch!r}"
+
+
+def test_a_rerun_runs_the_study_s_copy_of_a_user_s_robot_file(tmp_path, capsys):
+    """The user's file changes after the study: the rerun still runs the copy (its ISE is the
+    row's); a directory without a copy record (before 0.4) runs the file its spec names."""
+    from cddr_mj.cli.study import main
+    from cddr_mj.model.robot import library_file
+    from cddr_mj.studies.study import read_table
+
+    robot = tmp_path / "mytri.toml"
+    text = library_file("tri3").read_text()
+    robot.write_text(text)
+    spec = tmp_path / "mine.json"
+    spec.write_text(json.dumps({"name": "mine", "scenarios": ["step"], "controllers": ["pi"], "plants": ["kinematic"],
+                                "duration": 0.5, "samples": 1, "robot": str(robot)}))
+    assert main([str(spec), "--workers", "1", "--quiet", "--out", str(tmp_path / "studies")]) == 0
+    (d,) = [p for p in (tmp_path / "studies").iterdir() if p.is_dir()]
+    row = read_table(d).set_index("row").loc[0]
+
+    def rerun(out):
+        assert main(["rerun", str(d), "0", "--no-video", "--out", str(tmp_path / out)]) == 0
+        capsys.readouterr()
+        (run,) = [p for p in (tmp_path / out).iterdir() if p.is_dir()]
+        return json.loads((run / "metrics.json").read_text())["runs"]["kinematic"]["pi"]["ise"]
+
+    robot.write_text(text.replace("anchor = [0.0, 0.5, 0.0]", "anchor = [0.0, 0.6, 0.0]"))
+    assert rerun("edited") == {"x": row["ise_x"], "y": row["ise_y"]}
+    robot.write_text(text)
+    saved = json.loads((d / "spec.json").read_text())
+    saved.pop("robot_file")
+    (d / "spec.json").write_text(json.dumps(saved))
+    assert rerun("old") == {"x": row["ise_x"], "y": row["ise_y"]}
+    robot.write_text(text.replace("anchor = [0.0, 0.5, 0.0]", "anchor = [0.0, 0.6, 0.0]"))
+    assert rerun("old-edited") != {"x": row["ise_x"], "y": row["ise_y"]}  # no copy: the file as it is now
