@@ -12,7 +12,7 @@ import numpy as np
 
 from cddr_mj.model.config import Physics, RobotConfig, as_physics
 from cddr_mj.core.errors import ConfigError
-from cddr_mj.model.tension import distribute, structure_matrix
+from cddr_mj.model.tension import distribute
 from cddr_mj.core.figstyle import COLUMN, draw_frame, pyplot, save_figure
 from cddr_mj.core.lazy import optimize
 
@@ -83,26 +83,6 @@ def robot_map(robot: RobotConfig | Physics, n: int = 61, at: dict | None = None,
     wc = wrench_closure(W) & ~near if closure else None
     return WorkspaceMap(x, y, d.feasible & ~near, np.where(near, np.nan, d.margin), robot, wc,
                         tuple((c, float(v)) for c, v in zip(geo.coords[2:], pose[2:])))
-
-
-def wrench(robot: RobotConfig | Physics) -> np.ndarray:
-    """The force the cables must exert: the weight's opposite in the vertical plane."""
-    return robot.mass * -np.asarray(robot.gravity)
-
-
-def check_points(points, robot: RobotConfig | Physics, what: str = "reference point") -> None:
-    """Refuse a point where the distribution is infeasible, naming the point and the bound."""
-    robot = as_physics(robot)
-    pts = np.atleast_2d(np.asarray(points, dtype=float))
-    d = distribute(structure_matrix(robot.anchors, pts), wrench(robot), robot.pretension, robot.t_high,
-                   robot.tension_method)
-    bad = np.flatnonzero(~d.feasible)
-    if len(bad):
-        i = int(bad[0])
-        x, y = pts[i]
-        raise ConfigError(f"{what} ({x:.4g}, {y:.4g}) m is outside the wrench-feasible workspace: {d.describe((i,))} "
-                          f"(t in [{robot.pretension:g}, {robot.t_high:g}] N, {robot.plane} plane); "
-                          "see python -m cddr_mj.workspace")
 
 
 def check_robot_points(points, robot: RobotConfig | Physics, taut: bool = True, what: str = "reference pose") -> None:
