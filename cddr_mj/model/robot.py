@@ -46,10 +46,11 @@ ROBOT_KEYS = {"name", "source", "motion", "mass", "inertia", "gravity", "t_min",
 WINCH_KEYS = ("inertia", "gear", "radius", "viscous", "coulomb")  # kg m², motor turns per drum turn, m, N m s/rad, N m
 
 
+@lru_cache(maxsize=1)
 def models_dir() -> Path:
     """The MJCF files and the robot library: inside the installed package (the wheel ships
     the repository's top-level models/ as cddr_mj/models/, see pyproject.toml), or the
-    checkout's models/."""
+    checkout's models/ (found once: every robot's config asks for it)."""
     package = Path(__file__).resolve().parents[1]
     for d in (package / "models", package.parent / "models"):
         if (d / "scene.xml").is_file() and (d / "robots").is_dir():
