@@ -306,3 +306,19 @@ def test_the_vector_env_clips_and_autoresets_every_env_at_once():
     assert (r == 0).all() and not trunc.any() and not term.any()
     o, r, _, trunc, _ = vec.step(np.full((2, 4), 0.01))
     assert not trunc.any() and not np.array_equal(o, start)
+
+
+def test_a_plant_that_stops_ends_the_episode_terminated_with_the_penalty_and_its_line():
+    env = CableRobotEnv(scenario="step", duration=2.0, max_rate=100.0)
+    env.reset(seed=0)
+    env.step(np.zeros(4))  # one period at rest first: the stop comes at k = 2
+    k = 2
+    _, r, term, trunc, info = env.step(np.array([-50.0, -50.0, 50.0, 50.0]))
+    assert term and not trunc and r == -1e3
+    assert set(info) == {"error", "t"} and info["t"] == pytest.approx(0.1 * k, abs=1e-15) and env._ep.k == k
+    assert info["error"] == "runaway at t=0.134 s: effector at (0, -0.3553) m left the anchor frame"
+    with pytest.raises(gym.error.ResetNeeded) as exc:
+        env.step(np.zeros(4))
+    assert str(exc.value) == "CableRobotEnv: the episode ended (terminated: the plant stopped); call reset() before step()"
+    env.reset(seed=0)
+    assert env.step(np.zeros(4))[2] is False  # a new episode runs
