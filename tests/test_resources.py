@@ -34,6 +34,11 @@ def test_too_many_physics_steps_say_why_and_what_to_change(monkeypatch):
                               "the 2e+08 this tool accepts; shorten the run or lower --kv / raise --mass")
     monkeypatch.setattr(resources, "available_memory", lambda: 1 << 62)
     resources.check(cddr_mj.config("step", kv=50.0, duration=2e5))  # 2e8 physics steps: the limit itself
+    with pytest.raises(ConfigError) as exc:  # two substeps (the default): the servos are why
+        resources.check(cddr_mj.config("step", duration=2e5))
+    assert str(exc.value) == ("--duration 200000 s is 4e+08 physics steps per run (the physics step is --timestep / 2 "
+                              "= 0.0005 s, to resolve the servos' time constant m/kv = 0.001 s with RK4), more than the "
+                              "2e+08 this tool accepts; shorten the run or lower --kv / raise --mass")
 
 
 def test_the_memory_estimate_is_steps_times_runs_times_440_bytes(monkeypatch):
@@ -69,6 +74,12 @@ def test_the_disk_estimate_counts_the_records_and_the_frames(monkeypatch, tmp_pa
     monkeypatch.setattr(resources.shutil, "disk_usage", lambda p: types.SimpleNamespace(free=rec * 1.01))
     resources.check(no_video, tmp_path)  # without a video only the records count
     with pytest.raises(ConfigError, match="raise --dense-every or pass --no-video"):
+        resources.check(cfg, tmp_path)
+    fast = cddr_mj.config("step", duration=1.0, speed=2.0)  # twice the speed: half the frames
+    monkeypatch.setattr(resources.shutil, "disk_usage",
+                        lambda p: types.SimpleNamespace(free=(rec + 15 * 640 * 480 * 0.02) * 1.01))
+    resources.check(fast, tmp_path)
+    with pytest.raises(ConfigError):
         resources.check(cfg, tmp_path)
     twice = cddr_mj.config("step", duration=1.0, video=False, dense_every=20)  # half the records of 10
     monkeypatch.setattr(resources.shutil, "disk_usage", lambda p: types.SimpleNamespace(free=rec / 2 * 1.01))

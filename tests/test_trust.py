@@ -428,21 +428,35 @@ def test_the_env_checks_its_arguments_and_its_order():
 
 def test_study_rerun_s_command_word_for_word(study_dir, tmp_path, capsys, monkeypatch):
     """Its lines name `python -m cddr_mj.study rerun`, its help its arguments, its runs go to
-    ./runs by default holding the row's controller and plant alone, and called from Python it
-    leaves the process's signal handling alone."""
+    ./runs by default holding the row's controller and plant alone, with the figures and
+    (without --no-video) the video of an ordinary run; called from Python it leaves the
+    process's signal handling alone and draws no progress bars."""
     import signal
+    import sys
 
+    from cddr_mj.cli import study as study_cli
     from cddr_mj.cli.study import main, rerun_main
+    from cddr_mj.sim.simulation import SimulationError
 
     assert main(["rerun", str(tmp_path / "nothing"), "0"]) == 2
     assert capsys.readouterr().err.strip() == (f"python -m cddr_mj.study rerun: error: rerun {tmp_path / 'nothing'}: "
                                                "not a study directory (no readable spec.json)")
+    monkeypatch.setenv("COLUMNS", "100")
     assert main(["rerun", "--help"]) == 0
-    out = capsys.readouterr().out
-    assert out.startswith("usage: python -m cddr_mj.study rerun [-h]") and "ROW [--out DIR]: an ordinary run" in out
-    assert "the row's id (the `row` column)" in out and "where the run directory goes (default: runs)" in out
+    assert capsys.readouterr().out == (
+        "usage: python -m cddr_mj.study rerun [-h] [--out OUT] [--no-video] study_dir row\n\n"
+        "python -m cddr_mj.study rerun STUDY_DIR ROW [--out DIR]: an ordinary run directory of one row (its\n"
+        "config.json holds every applied value; its ISE equals the row's).\n\n"
+        "positional arguments:\n"
+        "  study_dir   a study directory (what python -m cddr_mj.study wrote)\n"
+        "  row         the row's id (the `row` column)\n\n"
+        "options:\n"
+        "  -h, --help  show this help message and exit\n"
+        "  --out OUT   where the run directory goes (default: runs)\n"
+        "  --no-video  write no video\n")
     before = signal.getsignal(signal.SIGINT)
     monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)  # a terminal: progress bars would show
     assert rerun_main([str(study_dir), "1", "--no-video"]) == 0
     assert signal.getsignal(signal.SIGINT) is before
     (run,) = [p for p in (tmp_path / "runs").iterdir() if p.is_dir()]
@@ -450,10 +464,18 @@ def test_study_rerun_s_command_word_for_word(study_dir, tmp_path, capsys, monkey
     cfg = json.loads((run / "config.json").read_text())["config"]
     assert list(cfg["controller_params"]) == ["pi"] and list(cfg["plant_params"]) == ["kinematic"]
     assert cfg["output"]["video"]["enabled"] is False and not (run / "video.mp4").exists()
+    assert cfg["output"]["figures"] is True and any(run.glob("*.png"))
     out = capsys.readouterr()
-    assert out.out.startswith("row 1: pi on kinematic, ISE x ") and len(out.out.splitlines()) == 1 and out.err == ""
+    assert re.fullmatch(r"row 1: pi on kinematic, ISE x \S+ \+ y \S+; wrote \S+\n", out.out) and out.err == ""
     assert main(["rerun", str(study_dir)]) == 2  # no row: argparse's own refusal, exit 2
     assert capsys.readouterr().err.splitlines()[-1].startswith("python -m cddr_mj.study rerun: error: ")
+
+    def fails(*a, **k):  # a run that stops before it has a directory
+        raise SimulationError("pi on kinematic: refused before the run")
+
+    monkeypatch.setattr(study_cli, "run_execute", fails)
+    assert main(["rerun", str(study_dir), "1", "--out", str(tmp_path / "none")]) == 1
+    assert capsys.readouterr().err.strip() == "python -m cddr_mj.study rerun: run failed: pi on kinematic: refused before the run"
 
 
 def test_a_rerun_row_holds_its_drawn_gains_and_plant_values(tmp_path, capsys):
@@ -470,9 +492,10 @@ def test_a_rerun_row_holds_its_drawn_gains_and_plant_values(tmp_path, capsys):
     assert main([str(spec), "--workers", "1", "--quiet", "--out", str(tmp_path / "studies")]) == 0
     (d,) = [p for p in (tmp_path / "studies").iterdir() if p.is_dir()]
     row = read_table(d).set_index("row").loc[1]
-    assert main(["rerun", str(d), "1", "--no-video", "--out", str(tmp_path / "re")]) == 0
+    assert main(["rerun", str(d), "1", "--out", str(tmp_path / "re")]) == 0
     capsys.readouterr()
     (run,) = [p for p in (tmp_path / "re").iterdir() if p.is_dir()]
+    assert (run / "video.mp4").is_file()  # a physics row's rerun: an ordinary run directory, its video too
     cfg = json.loads((run / "config.json").read_text())["config"]
     assert cfg["controller_params"]["pi"]["kp"] == row["controller.pi.kp"] != 1.0
     assert cfg["plant_params"]["physics"]["kv"] == row["robot.kv"] != 100.0
@@ -529,3 +552,19 @@ def test_a_rerun_runs_the_study_s_copy_of_a_user_s_robot_file(tmp_path, capsys):
     assert rerun("old") == {"x": row["ise_x"], "y": row["ise_y"]}
     robot.write_text(text.replace("anchor = [0.0, 0.5, 0.0]", "anchor = [0.0, 0.6, 0.0]"))
     assert rerun("old-edited") != {"x": row["ise_x"], "y": row["ise_y"]}  # no copy: the file as it is now
+
+
+def test_an_old_study_directory_without_a_robot_names_the_paper_s(study_dir, tmp_path, capsys):
+    """A spec.json with neither a robot nor a copy of its file (before 0.4): cddr4."""
+    from cddr_mj.cli.study import main
+
+    d = tmp_path / "old"
+    shutil.copytree(study_dir, d)
+    saved = json.loads((d / "spec.json").read_text())
+    saved.pop("robot_file", None)
+    saved["spec"].pop("robot", None)
+    (d / "spec.json").write_text(json.dumps(saved))
+    assert main(["rerun", str(d), "0", "--no-video", "--out", str(tmp_path / "re")]) == 0
+    capsys.readouterr()
+    (run,) = [p for p in (tmp_path / "re").iterdir() if p.is_dir()]
+    assert json.loads((run / "config.json").read_text())["config"]["robot"]["name"] == "cddr4"

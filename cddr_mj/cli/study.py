@@ -108,9 +108,10 @@ def rerun_main(argv: list[str], command_line: bool = False) -> int:
     try:
         a = p.parse_args(argv)
         cfg = rerun_config(a.study_dir, a.row)
-        if a.no_video:
-
-            cfg = dc.replace(cfg, output=dc.replace(cfg.output, video=dc.replace(cfg.output.video, enabled=False)))
+        # a study's rows write no outputs; the rerun is an ordinary run directory: figures, and
+        # the video unless --no-video
+        cfg = dc.replace(cfg, output=dc.replace(cfg.output, figures=True,
+                                                video=dc.replace(cfg.output.video, enabled=not a.no_video)))
 
         check_writable(a.out)
         path, results = run_execute(cfg, a.out, quiet=True, name=f"{Path(a.study_dir).name}-row{a.row}")
