@@ -292,6 +292,7 @@ def study_dir(tmp_path_factory):
     ({"spec": {"samples": "x"}}, "--samples must be a whole number"),
     ({"spec": {"uncertain": {"robot.mass": {"dist": "cauchy"}}}}, "dist must be one of"),
     ("not json", "no readable spec.json"),
+    ({"spec": {"uncertain": {"robot.mass": {"dist": "uniform", "low": -2.0, "high": -1.0}}}}, "mass must be > 0"),
 ])
 def test_an_edited_or_damaged_spec_is_one_line(study_dir, tmp_path, capsys, damage, words):
     from cddr_mj.cli.study import main
