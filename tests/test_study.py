@@ -334,3 +334,30 @@ def test_driver_parameters_by_hand():
         "applied.mass", "applied.delay", "anchor_error_rms", "push.force", "controller.pi.kp", "plant.physics.kv"]
     old = ["sample", "robot.mass", "scenario.delay", "controller.pi.kp", "ise"]
     assert study.driver_parameters(pd.DataFrame(columns=old)) == ["controller.pi.kp", "robot.mass", "scenario.delay"]
+
+
+def test_applied_values_by_hand():
+    """Every value a row's run applied, under its documented name: mass, kv, the integer
+    delay, the seed, the noise std, each anchor offset per coordinate (z too on a spatial
+    robot) and each push (the first `applied.push`, then `applied.push_2`, ...)."""
+    import cddr_mj
+    from cddr_mj.studies.draws import applied_values
+
+    cfg = cddr_mj.config("step", mass=0.12, kv=80.0, delay=1, seed=7, sensor_noise=1e-4,
+                         anchor_offsets=[[0.001, -0.002], [0, 0], [0, 0], [0, 0.003]],
+                         disturbances=[(1.0, 0.5, 2.0, -1.0), (3.0, 0.25, 0.0, 4.0)])
+    want = {"applied.mass": 0.12, "applied.kv": 80.0, "applied.delay": 1, "applied.seed": 7,
+            "applied.sensor_noise": 1e-4,
+            **{f"applied.anchor_{i}_d{c}": v for i, off in enumerate([(0.001, -0.002), (0, 0), (0, 0), (0, 0.003)], 1)
+               for c, v in zip("xy", off)},
+            "applied.push.t0": 1.0, "applied.push.duration": 0.5, "applied.push.fx": 2.0, "applied.push.fy": -1.0,
+            "applied.push_2.t0": 3.0, "applied.push_2.duration": 0.25, "applied.push_2.fx": 0.0,
+            "applied.push_2.fy": 4.0}
+    got = applied_values(cfg)
+    assert got == want and list(got) == list(want)
+    assert type(got["applied.delay"]) is int and type(got["applied.seed"]) is int
+    assert type(got["applied.anchor_2_dx"]) is float and type(got["applied.sensor_noise"]) is float
+    spatial = applied_values(cddr_mj.config("step", robot="ipanema1", anchor_offsets=[[0.001, 0.0, -0.002]] + [[0, 0, 0]] * 7))
+    assert (spatial["applied.anchor_1_dx"], spatial["applied.anchor_1_dy"], spatial["applied.anchor_1_dz"]) == (0.001, 0.0, -0.002)
+    plain = applied_values(cddr_mj.config("step"))
+    assert set(plain) == {"applied.mass", "applied.kv", "applied.delay", "applied.seed", "applied.sensor_noise"}
