@@ -181,6 +181,7 @@ def test_the_frame_is_the_painter_s_of_the_state_and_the_reference_now(monkeypat
                             width=160, height=120)
         with pytest.raises(gym.error.ResetNeeded, match=r"call reset\(\) before render\(\)"):
             env.render()
+        assert env._renderer is None  # refused before it made a renderer
         env.reset(seed=0)
         for _ in range(5):
             env.step(np.array([0.02, -0.02, 0.0]))

@@ -246,11 +246,11 @@ class CableRobotEnv(gym.Env):
         if self.render_mode != "rgb_array":
             return None
 
+        if self._ep.plant is None:
+            raise gym.error.ResetNeeded("CableRobotEnv: call reset() before render()")
         if self._renderer is None:  # the video's painter: with GL its backdrop is MuJoCo's, without it 2-D
             w, h = self._size
             self._renderer = RobotView(self.cfg.robot, w, h)
-        if self._ep.plant is None:
-            raise gym.error.ResetNeeded("CableRobotEnv: call reset() before render()")
         ten = self._ep.plant.observe().get("tensions")
         t = self._ep.k * self.cfg.timing.ts
         pd = np.asarray(self._ep.ref(np.array([t]))[0], dtype=float)[0]
