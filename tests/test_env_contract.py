@@ -246,7 +246,8 @@ def test_the_vector_env_seeds_sizes_and_config():
             CableRobotVectorEnv(num_envs=bad)
         assert str(exc.value) == f"num_envs must be a whole number >= 1, got {bad!r}"
     assert vec.action_space.shape == (3, 4) and vec.observation_space.shape == (3, 16)
-    assert vec.reset(seed=1)[1].keys() == {"t"} and np.array_equal(vec.reset(seed=1)[1]["t"], np.zeros(3))
+    info = vec.reset(seed=1)[1]
+    assert info.keys() == {"t"} and np.array_equal(info["t"], np.zeros(3))
 
 
 def test_a_vector_env_whose_plant_runs_away_ends_that_episode_with_the_penalty():
