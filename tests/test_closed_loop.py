@@ -622,10 +622,14 @@ def test_a_run_that_stops_inside_many_is_named_and_the_others_go_on():
         _same_record(out[i], simulate(cfgs[i], "pi", "physics"))
 
 
-def test_hold_many_finds_whose_mujoco_warning_it_was():
-    """hold_many steps a group on one MjData, so a MuJoCo warning there could be anyone's: it
-    steps each run again on its own data, and only the run whose data warns stops (here a
-    warning planted in run 1's data); the group's other poses equal those of hold."""
+@pytest.mark.parametrize("bad", [0, 1, 2])
+def test_hold_many_finds_whose_mujoco_warning_it_was(bad):
+    """hold_many steps a group in one batch: a MuJoCo warning is the run's whose simulation
+    warned, wherever it sits in the group (here a NaN velocity planted in one run's state:
+    MuJoCo warns mjWARN_BADQVEL). That run stops with the line it stops with alone; the
+    others' poses equal those of hold. (mujoco.rollout, stepping a group on one MjData,
+    counted only the group's last run's warnings: the first two cases went unnoticed, the
+    run reset to the model's origin.)"""
     import mujoco
 
     import cddr_mj
@@ -640,17 +644,20 @@ def test_hold_many_finds_whose_mujoco_warning_it_was():
             pl = make_plant("physics", c.robot, c.timing.ts, c.n_samples, c.plant_params["physics"])
             pl.reset(np.asarray(c.scenario.start, dtype=float))
             out.append(pl)
+        out[bad]._state0[0, out[bad]._qvel] = np.nan
         return out
 
     ldots = [np.array([0.01, -0.02, 0.01, 0.0])] * 3
-    alone = [pl.hold(ld) for pl, ld in zip(fresh(), ldots)]
-    plants = fresh()
-    bad = int(mujoco.mjtWarning.mjWARN_BADQACC)
-    plants[0].data.warning[bad].number = 1  # the shared data warns: whose is it?
-    plants[1].data.warning[bad].number = 1  # run 1's own data does
-    got = PhysicsPlant.hold_many(plants, ldots)
-    assert isinstance(got[1], PlantError) and "mjWARN_BADQACC" in str(got[1])
-    for i in (0, 2):
+    alone = []
+    for pl, ld in zip(fresh(), ldots):
+        try:
+            alone.append(pl.hold(ld))
+        except PlantError as exc:
+            alone.append(exc)
+    got = PhysicsPlant.hold_many(fresh(), ldots)
+    assert isinstance(got[bad], PlantError) and isinstance(alone[bad], PlantError)
+    assert str(got[bad]) == str(alone[bad]) == "MuJoCo warning by t=0.100 s: mjWARN_BADQVEL (1x)"
+    for i in {0, 1, 2} - {bad}:
         np.testing.assert_array_equal(got[i], alone[i])
 
 
@@ -736,3 +743,37 @@ def test_a_batch_runs_as_one_loop_with_one_controller_per_group_of_equal_gains(p
         assert o.reference.shape == o.error.shape == o.reference_rate.shape == o.position.shape
         np.testing.assert_array_equal(o.anchors, np.asarray(cfgs[0].robot.anchors, dtype=float))
     assert held == ([5] * n if plant == "physics" else [])
+
+
+@pytest.mark.parametrize("robot, controller, kw", [
+    ("kntu", "ctc", dict(profile="quintic", winch="torque")),  # tension input, 1 ms samples, 5 steps a sample
+    ("cddr4", "pi", dict()),  # velocity servos with the tension feed-forward, 0.1 s samples
+])
+def test_the_physics_plant_steps_as_one_mj_step_loop(robot, controller, kw):
+    """Held sample by sample, the physics is one unbroken mj_step loop under the same controls,
+    bitwise: the plant carries the solver's warm start from one hold to the next (mujoco.rollout
+    started each hold cold, and kntu's drive friction then took a different solver path)."""
+    import mujoco
+
+    from cddr_mj.sim.plants import make_plant
+
+    cfg = cddr_mj.config("step", robot=robot, duration=0.4, controllers=(controller,), plants=("physics",), **kw)
+    rec = simulate(cfg, controller, "physics")
+    ts = cfg.controller_params[controller].sample_period if controller == "ctc" else cfg.timing.ts
+    pl = make_plant("physics", cfg.robot, ts, len(rec.t), cfg.plant_params["physics"])
+    if controller == "ctc":
+        pl.set_input("tensions")
+    pl.reset(np.asarray(cfg.scenario.start, dtype=float))
+    m, d = pl.model, mujoco.MjData(pl.model)
+    mujoco.mj_setState(m, d, pl._state0[0], pl._spec)
+    kv = pl.robot.kv
+    got = [d.qpos[:3].copy()]
+    for k in range(len(rec.t)):
+        # the controls the plant holds: the pulls, or kv (L̇_cmd − L̇) − t_des as ctrl = L̇_cmd − t_des / kv
+        d.ctrl[:] = -rec.tension_setpoint[k] if controller == "ctc" else rec.rates_cmd[k] - rec.tension_setpoint[k] / kv
+        for _ in range(pl.steps):
+            mujoco.mj_step(m, d, nstep=pl.sub)
+            got.append(d.qpos[:3].copy())
+    got = np.array(got)[:, : rec.position_dense.shape[1]]
+    assert pl.steps * pl.sub > 1 and len(got) == len(rec.position_dense)
+    np.testing.assert_array_equal(got, rec.position_dense)

@@ -26,7 +26,7 @@ def _tilted_plant():
 
 def _mujoco_ten_velocity(pl) -> np.ndarray:
     d = mujoco.MjData(pl.model)
-    mujoco.mj_setState(pl.model, d, pl._state0[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    mujoco.mj_setState(pl.model, d, pl._state0[0], pl._spec)
     mujoco.mj_forward(pl.model, d)
     return d.ten_velocity.copy()
 

@@ -39,6 +39,7 @@ class LazyModule:
 
 mujoco = LazyModule("mujoco")
 rollout = LazyModule("mujoco.rollout")
+mujoco_batch = LazyModule("mujoco.batch")
 mujoco_viewer = LazyModule("mujoco.viewer")
 gl_context = LazyModule("mujoco.rendering.classic.gl_context")
 pandas = LazyModule("pandas")

@@ -18,13 +18,15 @@ The built-ins:
 - KinematicPlant: the paper's model, Pdot = J*(P) Ldot (Eq. 6), integrated with scipy's
   adaptive RK45 (ODE45's Dormand-Prince pair) and read on the grid from its dense output.
 - PhysicsPlant: MuJoCo, a velocity servo on each cable (ctrl = Ldot), one-sided forces,
-  an effector (any robot: a platform) with mass; stepped through mujoco.rollout and
+  an effector (any robot: a platform) with mass; stepped by mujoco.batch (one simulation per
+  run, its state the solver's warm start included: a held run steps as one mj_step loop) and
   recorded on the grid. Any robot: the KinematicPlant integrates the pose rate of J⁺ L̇.
 """
 
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 
@@ -40,7 +42,7 @@ from cddr_mj.model.robot import quat_to_rotvec, rotvec_to_matrix
 from cddr_mj.model.tension import closed_form_one, closed_form_planar_point, distribute
 from cddr_mj.core.lazy import integrate
 from cddr_mj.core.lazy import mujoco
-from cddr_mj.core.lazy import rollout
+from cddr_mj.core.lazy import mujoco_batch as mjbatch
 
 
 MAX_RK_STEPS = 20000  # per hold: far beyond any well-posed hold (tens of steps), well before a hang
@@ -262,18 +264,16 @@ class PhysicsPlant(Plant, _Grid):
         self._setpoints = np.zeros((n_samples, n))
         self._free = self.geo.motion == "spatial_rigid"  # a free joint: qpos (p, quaternion), local ω
         self._pushes: tuple = ()
-        self._spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        nstate = mujoco.mj_stateSize(self.model, self._spec)
-        self._state0 = np.zeros((1, nstate))
+        # the state a step needs (mjSTATE_INTEGRATION: the solver's warm start included, so that
+        # a run held sample by sample steps as one unbroken mj_step loop does)
+        self._spec = mujoco.mjtState.mjSTATE_INTEGRATION
+        self._state0 = np.zeros((1, mujoco.mj_stateSize(self.model, self._spec)))
         # the model steps `sub` times per grid step (robot.physics_substeps); the record keeps
         # the grid's points
         self.sub = robot.physics_substeps
         self.nstep = self.steps * self.sub
-        self._states = np.zeros((1, self.nstep, nstate))
         self._ctrl = np.zeros((1, self.nstep, self.model.nu))
-        self._sens = np.zeros((1, self.nstep, self.model.nsensordata))
-        self._rollout = rollout.Rollout(nthread=0)
-        # rollout's states are those after each step, its sensordata is computed inside each
+        # the recorded states are those after each step, the sensordata is computed inside each
         # step, before integration: positions come from the states, forces from the sensors
         # (the force that acted over the step ending at the grid point).
         self._qpos = mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_TIME)
@@ -285,6 +285,7 @@ class PhysicsPlant(Plant, _Grid):
         self._out = np.zeros((self.size, 2 * self.m + n))  # pose (m), twist (m), force (n)
         self.tension_input = False  # torque winches commanded in tension (set_input), else in rate
         self._layout_key = None  # see _layout
+        self._sims: tuple | None = None  # (_Sims, row): the batch that steps this plant, made at its first hold
 
     def set_input(self, kind: str) -> None:
         """What the controller commands: "rates" (the default: every winch kind; torque winches
@@ -301,12 +302,16 @@ class PhysicsPlant(Plant, _Grid):
         self.model.actuator_biasprm[:, :3] = 0.0
 
     def _warnings(self) -> list[str]:
-        if not self.data.warning.number.any():
+        """MuJoCo's warnings of this plant's simulation since its reset, each with its count."""
+        if self._sims is None:
+            return []
+        number = self._sims[0].warning[self._sims[1], :, 1]
+        if not number.any():
             return []
         return [
-            f"{name} ({self.data.warning[int(w)].number}x)"
+            f"{name} ({number[int(w)]}x)"
             for name, w in self._mj.mjtWarning.__members__.items()
-            if name != "mjNWARNING" and self.data.warning[int(w)].number > 0
+            if name != "mjNWARNING" and number[int(w)] > 0
         ]
 
     def set_disturbances(self, pushes) -> None:
@@ -361,6 +366,10 @@ class PhysicsPlant(Plant, _Grid):
 
     def reset(self, p0):
         mj = self._mj
+        if self._sims is not None:  # a fresh run: its own arrays again, and a batch of its own at its first hold
+            self._sims = None
+            self._state0, self._ctrl = np.zeros_like(self._state0), np.zeros_like(self._ctrl)
+            self._out, self._setpoints = np.zeros_like(self._out), np.zeros_like(self._setpoints)
         mj.mj_resetData(self.model, self.data)
         if self._free:
 
@@ -416,7 +425,6 @@ class PhysicsPlant(Plant, _Grid):
         """Record one sample period's post-step states and sensors (every physics step);
         returns the new position."""
         k, s = self.k, self.steps
-        self._state0[0] = states[-1]
         base = k * s
         m = self.m
         rows = self._out[base + 1 : base + 1 + s]
@@ -454,10 +462,11 @@ class PhysicsPlant(Plant, _Grid):
     def hold_many(cls, plants: list, ldots: list) -> list:
         """`hold` for several physics plants at once: their tension setpoints (the closed
         form per plant, other methods in one `distribute` call per group of equal method
-        and shape), their steps in one
-        `mujoco.rollout` call per group of equal layout. Each entry is the plant's new pose
-        or the PlantError that stopped it; the numbers equal those of `hold`, bitwise."""
-        mj = plants[0]._mj
+        and shape), their steps in one `mujoco.batch` rollout per group of equal layout
+        (`_Sims`: from a group's first call on, its plants' states, controls, setpoints and
+        records are rows of one array each, read and written in one operation each). Each
+        entry is the plant's new pose or the PlantError that stopped it; the numbers equal
+        those of `hold`, bitwise."""
         t_des: list = [None] * len(plants)
         same: dict = {}
         for i, pl in enumerate(plants):
@@ -476,55 +485,75 @@ class PhysicsPlant(Plant, _Grid):
             for j, (i, pl) in enumerate(zip(idx, ps)):
                 t_des[i] = pl._setpoint(bool(d.feasible[j]), d.t[j])
         out: list = [None] * len(plants)
-        layouts: dict = {}
-        for i, pl in enumerate(plants):
-            layouts.setdefault(pl._layout()[0], []).append(i)
-        for (nstep, spec, *_), idx in layouts.items():
-            ps = [plants[i] for i in idx]
-            ctrl = np.stack([pl.prepare(ldots[i], t_des[i]) for i, pl in zip(idx, ps)])
-            state0 = np.concatenate([pl._state0 for pl in ps])
-            states = np.empty((len(ps), nstep, state0.shape[1]))
-            sens = np.empty((len(ps), nstep, ps[0].model.nsensordata))
-            data = ps[0].data  # steps every run of the group; its warnings are then everyone's
-            ps[0]._rollout.rollout([pl.model for pl in ps], [data], state0, ctrl, control_spec=spec, nstep=nstep,
-                                   skip_checks=True, state=states, sensordata=sens)
-            if data.warning.number.any():  # whose? each run again alone, on its own data
-                mj.mj_resetData(ps[0].model, data)
-                for j, pl in enumerate(ps):
-                    pl._rollout.rollout([pl.model], [pl.data], state0[j : j + 1], ctrl[j : j + 1], control_spec=spec,
-                                        nstep=nstep, skip_checks=True, state=states[j : j + 1],
-                                        sensordata=sens[j : j + 1])
-            for i, p in zip(idx, cls._absorb_group(ps, states, sens)):
-                out[i] = p
+        for grp in _Plan.of(plants).groups:
+            ps, sims, rows = grp.ps, grp.sims, grp.rows
+            k0 = ps[0].k
+            if grp.pulls and all(pl.k == k0 for pl in ps):
+                # the commanded pulls of all in one clip (prepare's, row by row)
+                pull = np.minimum(np.maximum(np.array([ldots[i] for i in grp.idx], dtype=float), 0.0), grp.flim)
+                sims.setpoints[rows, k0] = pull
+                sims.ctrl[rows, :, : ps[0].n] = -pull[:, None, :]
+            else:
+                for i, pl in zip(grp.idx, ps):
+                    pl.prepare(ldots[i], t_des[i])
+            for nstep, spec, js, sub, at, bounds in grp.calls:
+                states, sens = sims.run(at, nstep, spec)
+                for j, p in zip(js, cls._absorb_group(sub, states, sens, sims, at, bounds)):
+                    out[grp.idx[j]] = p
         return out
 
     @classmethod
-    def _absorb_group(cls, ps: list, states: np.ndarray, sens: np.ndarray) -> list:
-        """`absorb` for a group's runs (states (B, nstep, nstate)): the poses, twists and checks
-        of all in one array where their layouts agree, each run's rows then as `absorb` writes
-        them (the same operations on the same numbers); a run whose rows fail a check, and
-        every run of a group whose layouts differ, goes through `absorb` itself, for its error.
-        Each entry is the run's new position or the PlantError that stopped it."""
+    def velocities(cls, plants: list):
+        """The twists now (B, m) of plants that are rows of one batch at one sample, in one
+        read (each row what `velocity()` gives); None where they are not."""
+        first = plants[0]._sims
+        if first is None:
+            return None
+        sims, k, steps, m = first[0], plants[0].k, plants[0].steps, plants[0].m
+        at = []
+        for pl in plants:
+            if pl._sims is None or pl._sims[0] is not sims or pl.k != k or pl.steps != steps or pl.m != m:
+                return None
+            at.append(pl._sims[1])
+        rows = slice(None) if at == list(range(sims.size)) else at
+        return sims.out[rows, k * steps, m : 2 * m].copy()
+
+    @classmethod
+    def _absorb_group(cls, ps: list, states: np.ndarray, sens: np.ndarray, sims: "_Sims", rows, bounds=None) -> list:
+        """`absorb` for a group's runs (states (B, nstep, nstate), the rows `rows` of `sims`):
+        the poses, twists and checks of all in one array where their layouts agree, written
+        into the group's record in one operation (the same operations on the same numbers as
+        `absorb`); a run whose rows fail a check or whose simulation warned, and every run of
+        a group whose layouts differ, goes through `absorb` itself, for its error. Each entry
+        is the run's new position or the PlantError that stopped it (`bounds`: the runs' lo
+        and hi (B, 1, npos) stacked, where their layouts agree)."""
         p0 = ps[0]
-        k0, rows = p0.k, p0._layout()[1]
-        fast = len(ps) > 1 and all(pl.k == k0 and pl._layout()[1] == rows for pl in ps)
+        k0, lay = p0.k, p0._layout()[1]
+        fast = (all(pl.k == k0 for pl in ps) if bounds is not None
+                else all(pl.k == k0 and pl._layout()[1] == lay for pl in ps))
         if fast:
             s, m = p0.steps, p0.m
             block = np.empty((len(ps), s, 2 * m + p0.n))
             p0._grid_rows(states, sens, block)
             pos = block[..., : p0.npos]
-            lo, hi = np.array([pl.lo for pl in ps])[:, None, :], np.array([pl.hi for pl in ps])[:, None, :]
-            ok = np.isfinite(block).all(axis=(1, 2)) & ((pos > lo) & (pos < hi)).all(axis=(1, 2))
+            lo, hi = bounds if bounds is not None else _bounds(ps)
+            ok = (np.isfinite(block).all(axis=(1, 2)) & ((pos > lo) & (pos < hi)).all(axis=(1, 2))
+                  & ~sims.warning[rows, :, 1].any(axis=1))
+            if ok.all():
+                base = k0 * s
+                sims.out[rows, base + 1 : base + 1 + s] = block
+                for pl in ps:
+                    pl.k += 1
+                return list(block[:, -1, :m].copy())
         out: list = []
         for j, pl in enumerate(ps):
-            if not fast or not ok[j] or pl.data.warning.number.any():
+            if not fast or not ok[j]:
                 try:
                     out.append(pl.absorb(states[j], sens[j]))
                 except PlantError as exc:
                     out.append(exc)
                 continue
             base = pl.k * s
-            pl._state0[0] = states[j, -1]
             pl._out[base + 1 : base + 1 + s] = block[j]
             pl.k += 1
             out.append(pl._out[base + s, :m].copy())
@@ -543,13 +572,19 @@ class PhysicsPlant(Plant, _Grid):
                 (self.sub, self.steps, self.m, self.n, self.npos, self._free, self._qpos, self._qvel, self._force))
         return self._layout_key
 
+    def _sims_key(self) -> tuple:
+        """What plants must share to be rows of one batch (`_Sims`): the model's sizes and the
+        shapes of the arrays stacked (the controls' width; the steps a sample may differ)."""
+        mdl = self.model
+        return (self._ctrl.shape[2], self._state0.shape[1], mdl.nq, mdl.nv, mdl.na, mdl.nu, mdl.nsensordata,
+                self._out.shape, self._setpoints.shape)
+
     def hold(self, ldot):
         self.prepare(ldot)
-        self._rollout.rollout(
-            [self.model], [self.data], self._state0, self._ctrl, control_spec=self._control_spec,
-            nstep=self.nstep, skip_checks=True, state=self._states, sensordata=self._sens,
-        )
-        return self.absorb(self._states[0], self._sens[0])
+        sims, j = self._sims if self._sims is not None else (_Sims([self]), 0)
+        states, sens = sims.run(np.array([j], dtype=np.int32) if sims.size > 1 else slice(None), self.nstep,
+                                self._control_spec)
+        return self.absorb(states[0], sens[0])
 
     def _tension(self, lo: int, hi: int) -> np.ndarray:
         """The cables' tension on the grid rows lo..hi−1, as a sensor on the cable reads it: the
@@ -603,6 +638,115 @@ class PhysicsPlant(Plant, _Grid):
             "infeasible_samples": self.infeasible,
             "tension_setpoint": self._setpoints[: self.k].copy(),
         }
+
+
+def _bounds(ps: list) -> tuple:
+    """The plants' position bounds stacked: lo and hi (B, 1, npos)."""
+    return np.array([pl.lo for pl in ps])[:, None, :], np.array([pl.hi for pl in ps])[:, None, :]
+
+
+class _Plan:
+    """How `hold_many` steps a list of plants: its groups of one batch each (`_Sims`; plants of
+    one `_sims_key`), each with the rollout calls of its rows (one per number of steps and
+    control layout). Made for a list of plants and kept on its first plant while the list
+    and their batches stay the same (a loop's every sample, until a run stops)."""
+
+    class Group:
+        def __init__(self, plants: list, idx: list):
+            self.idx, self.ps = idx, [plants[i] for i in idx]
+            self.sims, self.rows = _Sims.of(self.ps)
+            # commanded pulls, no pushes: prepare's clip for all in one operation
+            self.pulls = all(pl.tension_input and not pl._pushes for pl in self.ps)
+            self.flim = self.sims.flim[self.rows]
+            by: dict = {}
+            for j, pl in enumerate(self.ps):
+                by.setdefault(pl._layout()[0], []).append(j)
+            self.calls = []
+            for (nstep, spec, *_), js in by.items():
+                sub = self.ps if len(js) == len(self.ps) else [self.ps[j] for j in js]
+                at = self.rows if len(js) == len(self.ps) else np.array([pl._sims[1] for pl in sub], dtype=np.int32)
+                one = len({pl._layout()[1] for pl in sub}) == 1
+                self.calls.append((nstep, spec, js, sub, at, _bounds(sub) if one else None))
+
+    def __init__(self, plants: list):
+        groups: dict = {}
+        for i, pl in enumerate(plants):
+            groups.setdefault(pl._sims_key(), []).append(i)
+        self.groups = [_Plan.Group(plants, idx) for idx in groups.values()]
+        self.plants = list(plants)
+        self.sims = [pl._sims for pl in plants]
+        self.layouts = [pl._layout_key for pl in plants]
+
+    @staticmethod
+    def of(plants: list) -> "_Plan":
+        plan = getattr(plants[0], "_plan", None)
+        if (plan is None or len(plan.plants) != len(plants) or not all(map(operator.is_, plan.plants, plants))
+                or not all(map(operator.is_, plan.sims, (pl._sims for pl in plants)))
+                or not all(map(operator.is_, plan.layouts, (pl._layout_key for pl in plants)))):
+            plan = _Plan(plants)
+            plants[0]._plan = plan
+        return plan
+
+
+class _Sims:
+    """Physics plants stepped by one `mujoco.batch.Batch`, one simulation each, on the
+    calling thread. A plant's state is its simulation's row of the batch's states
+    (mjSTATE_INTEGRATION: the solver's warm start goes on from one hold to the next, as in
+    one mj_step loop), and its warnings are its own (the batch counts them per simulation).
+    Its controls (1, nstep, ncontrol), record (size, 2m + n) and setpoints (n_samples, n)
+    are views of a row of one array each, so that a group's call reads and writes each in
+    one operation; every method of a plant works on its views as on its own arrays."""
+
+    def __init__(self, ps: list):
+        mj = ps[0]._mj
+        self.batch = mjbatch.Batch(ps[0].model, len(ps), nthread=1)
+        self.batch.set_models([pl.model for pl in ps])
+        self.state, self.warning = self.batch.state, self.batch.warning
+        self.state[:] = np.concatenate([pl._state0 for pl in ps])
+        # the controls of the most steps a sample among them; each plant's view its own steps
+        self.ctrl = np.zeros((len(ps), max(pl.nstep for pl in ps), ps[0]._ctrl.shape[2]))
+        for j, pl in enumerate(ps):
+            self.ctrl[j, : pl.nstep] = pl._ctrl[0]
+        self.out = np.stack([pl._out for pl in ps])
+        self.setpoints = np.stack([pl._setpoints for pl in ps])
+        self.flim = np.array([[pl.robot.force_limit] for pl in ps], dtype=float)
+        self.size = len(ps)
+        self._record = int(mj.mjtState.mjSTATE_FULLPHYSICS)  # recorded after each step: the grid's poses
+        self._buffers: dict = {}
+        for j, pl in enumerate(ps):
+            pl._state0, pl._ctrl = self.state[j : j + 1], self.ctrl[j : j + 1, : pl.nstep]
+            pl._out, pl._setpoints = self.out[j], self.setpoints[j]
+            pl._sims = (self, j)
+
+    @staticmethod
+    def of(ps: list) -> tuple:
+        """(the _Sims of a group of plants of one `_sims_key`, the rows of `ps` in it: a slice
+        where they are all its rows in order, else the rows' indices). A group whose plants
+        are not rows of one _Sims in order (its first call, a plant reset since) gets a new
+        one, their states and records carried over."""
+        first = ps[0]._sims
+        if first is not None:
+            sims, at = first[0], []
+            for pl in ps:
+                if pl._sims is None or pl._sims[0] is not sims or (at and pl._sims[1] <= at[-1]):
+                    break
+                at.append(pl._sims[1])
+            else:
+                return sims, slice(None) if len(at) == sims.size else np.array(at, dtype=np.int32)
+        return _Sims(ps), slice(None)
+
+    def run(self, rows, nstep: int, spec: int) -> tuple:
+        """Step the simulations `rows` (a slice of all, or sorted indices) `nstep` times under
+        their controls; (states (B, nstep, nstate), sensordata (B, nstep, nsensordata)) after
+        each step (a simulation that warns stops stepping: its later rows repeat its last)."""
+        ids = None if isinstance(rows, slice) else rows
+        n = self.size if ids is None else len(ids)
+        buf = self._buffers.get((n, nstep))
+        ctrl = self.ctrl[:, :nstep] if ids is None else self.ctrl[ids, :nstep]
+        got = self.batch.rollout(nstep, ctrl, control_spec=spec,
+                                 record=(self._record, "sensordata"), ids=ids, out=buf)
+        self._buffers[(n, nstep)] = got
+        return got[self._record], got["sensordata"]
 
 
 def make_plant(spec: str, robot: RobotConfig, ts: float, n_samples: int, params=None):

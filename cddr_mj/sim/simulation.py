@@ -93,6 +93,7 @@ class _Run:
         self.rec = {k: np.zeros((n, m)) for k in ("position", "error", "command")}
         self.rec["integral"] = np.full((n, m), np.nan)
         self.rates_cmd = np.zeros((n, nc))
+        self.tensions_cmd = None  # a tension controller's commands (n, nc): its record's wrench W t comes of them
         self.p = self.plant.reset(np.asarray(sc.start, dtype=float))
         self.error: SimulationError | None = None
 
@@ -116,11 +117,11 @@ class _Run:
                            robot=geo, drive=self.drive)
 
     def command(self, k: int, seen, out, cable_out: bool, integral, tensions_out: bool = False,
-                W=None, error=None) -> np.ndarray:
+                error=None) -> np.ndarray:
         """Record sample k (the command `out` of the controller) and return what the plant
         holds: the cable rates, or (a tension controller) the tensions, its `command` the
-        wrench W·t they exert at the measured pose (W: the structure matrix there, and
-        `error` the true error pd − p, where a batch computed them)."""
+        wrench W·t they exert at the measured pose (made for all samples at once by `record`;
+        `error`: the true error pd − p, where a batch computed it)."""
         geo = self.geo
         out = np.asarray(out, dtype=float)
         want = (geo.n,) if cable_out or tensions_out else (geo.m,)
@@ -130,13 +131,18 @@ class _Run:
         if not np.isfinite(out).all():
             raise PlantError(f"controller output is not finite at t={self.t[k]:.3f} s")
         if tensions_out:  # held as they are; no cable rates commanded
-            held, v = out, (geo.structure_matrix(seen) if W is None else W) @ out
+            if self.tensions_cmd is None:
+                self.tensions_cmd = np.zeros_like(self.rates_cmd)
+            held, v = out, None
+            self.tensions_cmd[k] = out
         elif cable_out:
             held, v = out, geo.twist_of_rates(seen, out)
         else:
             v, held = out, geo.cable_rates(seen, out)  # J(P_k) v, at the measured pose
         rec = self.rec
-        rec["position"][k], rec["command"][k] = self.p, v
+        rec["position"][k] = self.p
+        if v is not None:
+            rec["command"][k] = v
         # the true error (the controller's is pd - measured)
         rec["error"][k] = geo.pose_error(self.pd[k], self.p) if error is None else error
         if integral is not None:
@@ -147,6 +153,9 @@ class _Run:
 
     def record(self, cname: str, pname: str) -> RunRecord:
         cfg, geo = self.cfg, self.geo
+        if self.tensions_cmd is not None:  # the wrench W t of each sample's tensions at its measured pose
+            seen = self.measured if self.sensing else self.rec["position"]
+            self.rec["command"][:] = wrench_of(geo.structure_matrix(seen), self.tensions_cmd)
         dense = self.plant.dense()
         t_dense = np.arange(len(dense["position"])) * cfg.robot.timestep
         return RunRecord(
@@ -161,6 +170,48 @@ class _Run:
             measured=self.measured if self.sensing else None, coords=geo.coords, motion=geo.motion,
             **self.rec,
         )
+
+
+def wrench_of(W, t) -> np.ndarray:
+    """W t (..., m) of structure matrices (..., m, n) and tensions (..., n): one stacked
+    product, the same for a run alone and for each row of a batch (bitwise)."""
+    return np.matmul(W, np.asarray(t)[..., None])[..., 0]
+
+
+class _Group:
+    """A batched controller's group of runs: their references and records stacked, each
+    run's arrays views of a row of these (so that a sample reads and writes them in one
+    operation each, and each run's record is what it would be alone)."""
+
+    def __init__(self, runs: list, tensions: bool):
+        self.runs = runs
+        if tensions:
+            for r in runs:
+                r.tensions_cmd = np.zeros_like(r.rates_cmd)
+        for name in ("pd", "pd_dot", "pd_ddot", "rates_cmd") + (("tensions_cmd",) if tensions else ()):
+            block = np.stack([getattr(r, name) for r in runs])
+            setattr(self, name, block)
+            for j, r in enumerate(runs):
+                setattr(r, name, block[j])
+        self.rec = {}
+        for key in runs[0].rec:
+            self.rec[key] = block = np.stack([r.rec[key] for r in runs])
+            for j, r in enumerate(runs):
+                r.rec[key] = block[j]
+        self.plant_type = type(runs[0].plant)
+        self.sensing = any(r.sensing for r in runs)
+
+
+def _velocities(rows: list, grp: _Group):
+    """The measured twists (B, m) of a group's runs: the plant class's `velocities(plants)`
+    where it has one (one read of the group's record; None where it cannot), else each
+    run's; None where a plant gives none."""
+    many = getattr(grp.plant_type, "velocities", None)
+    v = many([r.plant for r in rows]) if many is not None else None
+    if v is not None:
+        return v
+    vel = [r.velocity() for r in rows]
+    return None if any(x is None for x in vel) else np.array(vel)
 
 
 def _batch_robot(geos):
@@ -201,7 +252,7 @@ def simulate_many(
     Controllers whose class declares `batched = True` (step takes an Observation whose
     arrays have a leading batch axis; the built-in laws) step once per group of runs with
     equal parameters; a plant class with `hold_many(plants, ldots)` advances its runs in one
-    call (the physics plant: one `mujoco.rollout` for all). Each run's numbers equal those
+    call (the physics plant: one `mujoco.batch` rollout for all). Each run's numbers equal those
     of the same config run alone, bitwise (tested): batching changes the grouping of the
     work, not one operation on a run's numbers."""
     if not cfgs:
@@ -259,9 +310,7 @@ def _loop(cfgs, cname, pname, progress, refs):
     ctrls = [(idx, make_controller(cname, cfgs[idx[0]].controller_params[cname])) for idx in groups.values()]
     # the robot a batched group's controller knows: one mass per row where the rows' masses differ
     known = {tuple(idx): _batch_robot([runs[b].geo for b in idx]) for idx, _ in ctrls if len(idx) > 1}
-    # groups whose rows share one geometry (the cables' ends): their structure matrices in one call
-    one_geometry = {i for i in known if all((runs[b].geo.anchors, runs[b].geo.attachments)
-                                            == (runs[i[0]].geo.anchors, runs[i[0]].geo.attachments) for b in i)}
+    stacked = {tuple(idx): _Group([runs[b] for b in idx], tensions_out) for idx, _ in ctrls if len(idx) > 1}
     hold_many = getattr(type(runs[0].plant), "hold_many", None) if len(runs) > 1 else None
     live = list(range(len(runs)))
     k = 0
@@ -294,30 +343,31 @@ def _loop(cfgs, cname, pname, progress, refs):
                     continue
                 # a batched group: the runs' observations stacked (a stopped run keeps its last
                 # row, which the law handles row by row and the loop then ignores)
+                grp = stacked[tuple(idx)]
+                whole = all(runs[b].error is None for b in idx) and not grp.sensing
                 try:
                     r0 = runs[idx[0]]
-                    if all(runs[b].error is None and not runs[b].sensing for b in idx):
+                    if whole:
                         # every row sees its pose as it is: the errors of all in one call
                         seen = np.array([runs[b].p for b in idx])
-                        errors = r0.geo.pose_error(np.array([runs[b].pd[k] for b in idx]), seen)
-                        for j, b in enumerate(idx):
-                            runs[b].seen = (seen[j], errors[j])
+                        errors = r0.geo.pose_error(grp.pd[:, k], seen)
                     else:
                         errors = None
                         for b in idx:
-                            if runs[b].error is None:
-                                runs[b].seen = runs[b].sense(k)
+                            r = runs[b]
+                            if r.error is None:
+                                r.seen = r.sense(k)
+                            elif getattr(r, "seen", None) is None:  # stopped while its group ran whole
+                                r.seen = (r.p, r.geo.pose_error(r.pd[k], r.p))  # a row the loop ignores
                         seen = np.array([runs[b].seen[0] for b in idx])
                     # the measured twist a model-based law needs (the law controllers' batches skip it)
-                    vel = [runs[b].velocity() if tensions_out else None for b in idx]
+                    vel = _velocities([runs[b] for b in idx], grp) if tensions_out else None
                     obs = Observation(k=k, t=float(r0.t[k]), ts=r0.cfg.timing.ts, position=seen,
-                                      reference=np.array([runs[b].pd[k] for b in idx]),
-                                      reference_rate=np.array([runs[b].pd_dot[k] for b in idx]),
+                                      reference=grp.pd[:, k], reference_rate=grp.pd_dot[:, k],
                                       error=errors if errors is not None else np.array([runs[b].seen[1] for b in idx]),
                                       anchors=r0.anchors,
-                                      coords=r0.geo.coords, n_cables=r0.geo.n,
-                                      velocity=None if any(v is None for v in vel) else np.array(vel),
-                                      reference_acceleration=np.array([runs[b].pd_ddot[k] for b in idx]),
+                                      coords=r0.geo.coords, n_cables=r0.geo.n, velocity=vel,
+                                      reference_acceleration=grp.pd_ddot[:, k],
                                       robot=known[tuple(idx)], drive=r0.drive)
                     if k == 0:
                         call(obj.reset, obs)
@@ -327,15 +377,20 @@ def _loop(cfgs, cname, pname, progress, refs):
                     raise _GroupFault from exc
                 if out.shape[:1] != (len(idx),):
                     raise _GroupFault
-                # the group's structure matrices in one call (one geometry: the rows differ in mass)
-                Ws = r0.geo.structure_matrix(seen) if tensions_out and tuple(idx) in one_geometry else None
+                if (whole and tensions_out and used is None and out.shape == (len(idx), r0.geo.n)
+                        and np.isfinite(out).all()):
+                    # `command` for all rows at once: the record's rows in one write each
+                    grp.rec["position"][:, k], grp.rec["error"][:, k] = seen, errors
+                    grp.tensions_cmd[:, k] = out
+                    for j, b in enumerate(idx):
+                        ldots[b] = out[j]
+                    continue
                 for j, b in enumerate(idx):
                     if runs[b].error is not None:
                         continue
                     try:
                         ldots[b] = runs[b].command(k, seen[j], out[j], cable_out, None if used is None else used[j],
-                                                   tensions_out, None if Ws is None else Ws[j],
-                                                   None if errors is None else errors[j])
+                                                   tensions_out, None if errors is None else errors[j])
                     except _STOPS as exc:
                         stop(b, exc)
             held = [b for b in live if b in ldots]

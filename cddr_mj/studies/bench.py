@@ -27,6 +27,7 @@ from cddr_mj.model.mjcf import build_model, pose_to_qpos
 from cddr_mj.outputs.rendering import select_backend
 from cddr_mj.model.robot import library, load_robot
 from cddr_mj.sim.simulation import simulate
+from cddr_mj.sim.plants import make_plant
 from cddr_mj.model.tension import METHODS, distribute
 from cddr_mj.outputs.video import Composer, encode, frame_indices, write_video
 from cddr_mj.pipeline import api
@@ -438,10 +439,35 @@ def bench_memory() -> None:
           f"(before: {before / 1024:.0f} MiB); {wall:.1f} s")
 
 
+def _same_steps(cfg, rec):
+    """A plain loop of raw mj_step over the physics steps a tension-controlled run took: its
+    plant's model and start state, each sample's commanded pulls set as the controls and
+    mj_step(nstep) between (no controller, no record). Returns the function and a check
+    that it ends where the run ended, bitwise."""
+    period = cfg.controller_params["ctc"].sample_period
+    pl = make_plant("physics", cfg.robot, period, len(rec.t), cfg.plant_params["physics"])
+    pl.set_input("tensions")
+    pl.reset(np.asarray(cfg.scenario.start, dtype=float))
+    m, state0, nstep, pulls = pl.model, pl._state0[0].copy(), pl.nstep, -rec.tension_setpoint
+    spec, end = pl._spec, rec.position_dense[-1]
+
+    def loop():
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, state0, spec)
+        for u in pulls:
+            d.ctrl[:] = u
+            mujoco.mj_step(m, d, nstep=nstep)
+        return d
+
+    return loop, lambda: bool(np.array_equal(loop().qpos[: len(end)], end))
+
+
 def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
     """ctc on kntu's torque winches (a 2 s quintic step, 1 ms samples): one run, and a batch of
     `batch` runs of a mass sweep in one loop, against raw mj_step of the same physics steps
-    (one plain loop per model, ctrl held at a pull)."""
+    (each run's own start and commanded pulls, mj_step between its samples: what the loop
+    adds to the physics) and, as before, of as many steps of a constant pull (the platform at
+    rest, where kntu's drive friction needs no solver iterations: the cheapest steps)."""
     masses = np.linspace(4.0, 6.0, batch)
     cfgs = [api.config("step", robot="kntu", profile="quintic", duration=duration, controllers=("ctc",),
                        plants=("physics",), winch="torque", mass=float(m), video=False, figures=False) for m in masses]
@@ -458,14 +484,25 @@ def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
             d.ctrl[:] = -10.0
             mujoco.mj_step(m, d, nstep=s)
 
-    t1, t_one = _best(lambda: raw(models[:1])), _best(lambda: simulate(cfgs[0], "ctc", "physics"))
+    recs = simulate_many(cfgs, "ctc", "physics")
+    same = [_same_steps(c, rec) for c, rec in zip(cfgs, recs)]
+    exact = sum(check() for _, check in same)
+
+    def raw_same(k):
+        for loop, _ in same[:k]:
+            loop()
+
+    t1c, t1s = _best(lambda: raw(models[:1])), _best(lambda: raw_same(1))
+    t_one = _best(lambda: simulate(cfgs[0], "ctc", "physics"))
     print(f"model_based ctc on kntu, torque winches, {duration:g} s at 1 ms ({min(steps)}-{max(steps)} physics steps "
-          "a run):")
-    print(f"  one run: raw mj_step {t1:.3f} s, closed loop {t_one:.3f} s  ratio {t_one / t1:.2f}x")
-    tb = _best(lambda: raw(models), repeat=2)
+          f"a run; the same-steps loops end where the runs did, bitwise: {exact} of {batch}):")
+    print(f"  one run: closed loop {t_one:.3f} s; raw mj_step of the same steps {t1s:.3f} s  ratio {t_one / t1s:.2f}x; "
+          f"of a constant pull {t1c:.3f} s  ratio {t_one / t1c:.2f}x")
+    tbs, tbc = _best(lambda: raw_same(batch), repeat=2), _best(lambda: raw(models), repeat=2)
     t_batch = _best(lambda: simulate_many(cfgs, "ctc", "physics"), repeat=2)
-    print(f"  a batch of {batch} (mass {masses[0]:g}-{masses[-1]:g} kg): raw mj_step {tb:.3f} s, closed loop "
-          f"{t_batch:.3f} s  ratio {t_batch / tb:.2f}x  (goal <= 1.3x)")
+    print(f"  a batch of {batch} (mass {masses[0]:g}-{masses[-1]:g} kg): closed loop {t_batch:.3f} s; raw mj_step of "
+          f"the same steps {tbs:.3f} s  ratio {t_batch / tbs:.2f}x  (goal <= 1.3x); of a constant pull {tbc:.3f} s  "
+          f"ratio {t_batch / tbc:.2f}x")
 
 
 BENCHES = {"physics": bench_physics, "robots": bench_robots, "model_based": bench_model_based, "convergence": bench_convergence, "tension": bench_tension, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,

@@ -18,7 +18,7 @@ duration (truncated), ended early (terminated) when the plant stops (runaway, Na
 as the videos are (outputs/painter.py): the platform, its cables shaded by tension and the
 reference's position; without GL it is drawn by the 2-D path.
 `gymnasium.make_vec(..., vectorization_mode="vector_entry_point")` gives
-`CableRobotVectorEnv`: B physics plants stepped together by one `mujoco.rollout` call per
+`CableRobotVectorEnv`: B physics plants stepped together by one `mujoco.batch` rollout per
 sample period (the batched physics of the studies)."""
 
 from __future__ import annotations
@@ -266,7 +266,7 @@ class CableRobotEnv(gym.Env):
 
 class CableRobotVectorEnv(gym.vector.VectorEnv):
     """B copies of the physics environment stepped together: each step advances all B with
-    the physics plant's `hold_many` (one `mujoco.rollout` call, as in the studies' loop).
+    the physics plant's `hold_many` (one `mujoco.batch` rollout, as in the studies' loop).
     Autoreset: an episode that ends is reset at the next step (gymnasium's next-step mode)."""
 
     metadata = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
@@ -278,7 +278,7 @@ class CableRobotVectorEnv(gym.vector.VectorEnv):
             raise ConfigError(f"num_envs must be a whole number >= 1, got {num_envs!r}")
         plant = plant or force_plant()
         if plant != force_plant():
-            raise ConfigError("the vectorised environment steps the physics plant (mujoco.rollout); "
+            raise ConfigError("the vectorised environment steps the physics plant (mujoco.batch); "
                               "use gymnasium.make_vec(..., vectorization_mode='sync') for others")
         self.envs = [CableRobotEnv(robot, scenario, plant, duration, reward_weights, max_rate, None, config=config,
                                    winch=winch) for _ in range(num_envs)]
