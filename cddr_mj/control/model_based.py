@@ -32,7 +32,7 @@ from cddr_mj.core.errors import ConfigError, check_number
 from cddr_mj.core.lazy import linalg
 from cddr_mj.core.registry import controllers
 from cddr_mj.model import dynamics
-from cddr_mj.model.tension import METHODS, distribute
+from cddr_mj.model.tension import METHODS, TOL, closed_form, distribute
 
 
 def _gain(name: str, v):
@@ -126,18 +126,27 @@ class ModelBased(Controller):
         # the tensions are held for one sample while the cables turn: they are distributed with
         # the structure matrix of the pose half a sample ahead (q + ½ Ts ẋ, to first order)
         ts = float(getattr(obs, "ts", 0.0))
+        A, D, F = (x * p.winch_inertia_scale for x in obs.drive)
         ahead = q + 0.5 * ts * geo.pose_rate(q, v) if p.predict else q
-        d = distribute(geo.structure_matrix(ahead), w, lo, hi, p.tension_method)
-        t = np.asarray(d.t, dtype=float)
-        ok = np.asarray(d.feasible, dtype=bool) & np.all(np.isfinite(t), axis=-1)
+        if (A or D or F) and p.predict:  # W ahead and W at the pose (the drive's J = −Wᵀ) in one call
+            W_ahead, W_here = geo.structure_matrix(np.stack([ahead, q]))
+        else:
+            W_ahead = W_here = geo.structure_matrix(ahead)
+        if p.tension_method == "closed_form":  # distribute's tensions and verdict, without its report
+            t = np.asarray(closed_form(W_ahead, w, lo, hi), dtype=float)
+            ok = np.maximum(np.max(lo - t, axis=-1), np.max(t - hi, axis=-1)) <= TOL
+        else:
+            d = distribute(W_ahead, w, lo, hi, p.tension_method)
+            t = np.asarray(d.t, dtype=float)
+            ok = np.asarray(d.feasible, dtype=bool)
+        ok = ok & np.all(np.isfinite(t), axis=-1)
         if not np.all(ok):
             self.infeasible = self.infeasible + (~ok).astype(int)  # per run of a batch
             last = self._last if self._last is not None else np.clip(np.nan_to_num(t, nan=lo), lo, hi)
             t = np.where(ok[..., None], t, last)
         self._last = t
-        A, D, F = (x * p.winch_inertia_scale for x in obs.drive)
         if A or D or F:
-            J = -np.swapaxes(geo.structure_matrix(q), -1, -2)  # L̇ = J ẋ, once for both rates
+            J = -np.swapaxes(W_here, -1, -2)  # L̇ = J ẋ, once for both rates
             if A or D:
                 ldot = np.einsum("...ij,...j->...i", J, v)
                 t = t - A * dynamics.cable_accelerations(geo, q, v, acc) - D * ldot

@@ -48,7 +48,10 @@ def mass_matrix(geo: Robot, pose, drive: Drive | None = None) -> np.ndarray:
     m = np.asarray(geo.mass, dtype=float)  # a batch's robot may carry one mass per row
     M6[..., 0, 0] = M6[..., 1, 1] = M6[..., 2, 2] = m
     if geo.rigid:
-        M6[..., 3:, 3:] = _full_inertia(geo, pose)
+        if geo.planar:  # ω along z, a principal axis of I: the rotated inertia there is Izz at any angle
+            M6[..., 5, 5] = geo.inertia_matrix[2, 2]
+        else:
+            M6[..., 3:, 3:] = _full_inertia(geo, pose)
         if any(geo.com):
             S = skew(_com_offset(geo, pose))
             M6[..., :3, 3:] = -m[..., None, None] * S
@@ -75,8 +78,8 @@ def cable_accelerations(geo: Robot, pose, twist, accel) -> np.ndarray:
     pose, twist, accel = (np.asarray(a, dtype=float) for a in (pose, twist, accel))
     v, w = _split6(geo, twist)
     a, al = _split6(geo, accel)
-    rb = geo.attachment_points(pose) - _position3(geo, pose)[..., None, :]
-    d = geo.cable_vectors(pose)
+    rb = geo.rotated_attachments(pose)  # R b_i
+    d = geo.A - (_position3(geo, pose)[..., None, :] + rb)  # the cable vectors, as geo.cable_vectors
     wrb = _cross(w[..., None, :], rb)
     dd = -(v[..., None, :] + wrb)
     ddd = -(a[..., None, :] + _cross(al[..., None, :], rb) + _cross(w[..., None, :], wrb))
@@ -95,8 +98,9 @@ def bias(geo: Robot, pose, twist, drive: Drive | None = None) -> np.ndarray:
     h6[..., :3] = -mg
     if geo.rigid:
         _, w = _split6(geo, twist)
-        Iw = np.einsum("...ij,...j->...i", _full_inertia(geo, pose), w)
-        h6[..., 3:] = _cross(w, Iw)
+        if not geo.planar:  # planar: ω along z, a principal axis, so ω × (I ω) = 0
+            Iw = np.einsum("...ij,...j->...i", _full_inertia(geo, pose), w)
+            h6[..., 3:] = _cross(w, Iw)
         if any(geo.com):  # the centre of mass swings about the origin: m ω×(ω×Rc), and gravity's moment
             rc = _com_offset(geo, pose)
             cen = m * _cross(w, _cross(w, rc))

@@ -242,11 +242,14 @@ class Robot:
             return rotvec_to_matrix(pose[..., 3:6])
         return np.broadcast_to(np.eye(3), pose.shape[:-1] + (3, 3))
 
+    def rotated_attachments(self, pose) -> np.ndarray:
+        """R b_i (..., n, 3): the attachments turned with the platform, from its origin."""
+        return self.B @ np.swapaxes(self.rotation(pose), -1, -2)
+
     def attachment_points(self, pose) -> np.ndarray:
         """b_i in the world frame, (..., n, 3)."""
         pose, pos = self._split(pose)
-        rb = np.einsum("...ij,nj->...ni", self.rotation(pose), self.B)
-        return pos[..., None, :] + rb
+        return pos[..., None, :] + self.rotated_attachments(pose)
 
     def cable_vectors(self, pose) -> np.ndarray:
         """From each attachment to its anchor, world frame, (..., n, 3)."""
@@ -266,7 +269,7 @@ class Robot:
         if self.motion == "spatial_point":  # no attachment offsets: W's columns are the unit vectors
             d = self.A - pos[..., None, :]
             return np.swapaxes(d / np.linalg.norm(d, axis=-1, keepdims=True), -1, -2)
-        rb = np.einsum("...ij,nj->...ni", self.rotation(pose), self.B)  # R b_i, once for both uses
+        rb = self.rotated_attachments(pose)  # R b_i, once for both uses
         d = self.A - (pos[..., None, :] + rb)
         u = d / np.linalg.norm(d, axis=-1, keepdims=True)
         r0, r1, r2, u0, u1, u2 = rb[..., 0], rb[..., 1], rb[..., 2], u[..., 0], u[..., 1], u[..., 2]

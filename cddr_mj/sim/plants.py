@@ -699,7 +699,7 @@ class _Sims:
 
     def __init__(self, ps: list):
         mj = ps[0]._mj
-        self.batch = mjbatch.Batch(ps[0].model, len(ps), nthread=1)
+        self.batch = mjbatch.Batch(ps[0].model, len(ps), nthread=1, persistent=True)
         self.batch.set_models([pl.model for pl in ps])
         self.state, self.warning = self.batch.state, self.batch.warning
         self.state[:] = np.concatenate([pl._state0 for pl in ps])

@@ -34,7 +34,7 @@ from cddr_mj.pipeline import api
 from cddr_mj.control import fuzzy
 from cddr_mj.core.lazy import mujoco
 from cddr_mj.core.lazy import fuzzy_control as ctrl
-from cddr_mj.core.lazy import rollout
+from cddr_mj.core.lazy import mujoco_batch
 def _best(fn, repeat: int = 3) -> float:
     times = []
     for _ in range(repeat):
@@ -334,23 +334,18 @@ def _raw_part(args):
 
 
 def _ceiling_part(args):
-
+    """The batch stepping alone: the physics plant's `mujoco.batch` (one simulation per
+    model) under constant controls, in rollouts of 100 steps, nothing else."""
     n_models, nsteps = args
     models = [build_model(c.robot) for c in _study_cfgs(range(n_models), 1.0)]
-
-    d = mujoco.MjData(models[0])
-    state = np.zeros((n_models, mujoco.mj_stateSize(models[0], mujoco.mjtState.mjSTATE_FULLPHYSICS)))
-    for i, m in enumerate(models):
-        dd = mujoco.MjData(m)
-        mujoco.mj_getState(m, dd, state[i], mujoco.mjtState.mjSTATE_FULLPHYSICS)
+    b = mujoco_batch.Batch(models[0], n_models, nthread=1, persistent=True)
+    b.set_models(models)
     ctrl = np.full((n_models, 100, 4), -0.001)
-    out = np.zeros((n_models, 100, state.shape[1]))
-    sens = np.zeros((n_models, 100, models[0].nsensordata))
-    r = rollout.Rollout(nthread=0)
+    record = (int(mujoco.mjtState.mjSTATE_FULLPHYSICS), "sensordata")
+    out = None
     t = time.perf_counter()
     for _ in range(nsteps // 100):
-        r.rollout(models, [d], state, ctrl, nstep=100, skip_checks=True, state=out, sensordata=sens)
-        state = out[:, -1].copy()
+        out = b.rollout(100, ctrl, record=record, out=out)
     return time.perf_counter() - t
 
 
@@ -358,7 +353,7 @@ def bench_study(batch: int = 64, seconds: float = 40.0, repeat: int = 3) -> None
     """B physics runs of the square per controller through the loop together, spread over
     the cores, against one plain mj_step loop per core over the same number of physics steps
     (each run's record steps times its substeps: the masses differ, so do their substeps),
-    measured in turn `repeat` times; and rollout alone (the ceiling)."""
+    measured in turn `repeat` times; and the batch stepping alone (the ceiling)."""
 
     cores = os.cpu_count() or 1
     controllers = ("pi", "smc", "fuzzy_smc")
@@ -386,7 +381,7 @@ def bench_study(batch: int = 64, seconds: float = 40.0, repeat: int = 3) -> None
     print(f"study: {batch} square runs x {len(controllers)} controllers x {seconds:g} s on the physics plant "
           f"({total / 1e6:.1f} M physics steps), {cores} processes: {ours / 1e6:.3f} M steps/s; raw mj_step "
           f"{raw / 1e6:.3f} M steps/s; study throughput {best:.2f}x raw (goal >= 0.8x; repeats "
-          f"{', '.join(f'{r[0]:.2f}' for r in ratios)}); ceiling (rollout alone, constant controls) "
+          f"{', '.join(f'{r[0]:.2f}' for r in ratios)}); ceiling (mujoco.batch alone, constant controls) "
           f"{ceil / 1e6:.3f} M steps/s = {ceil / raw:.2f}x raw")
 
 
@@ -492,14 +487,23 @@ def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
         for loop, _ in same[:k]:
             loop()
 
-    t1c, t1s = _best(lambda: raw(models[:1])), _best(lambda: raw_same(1))
-    t_one = _best(lambda: simulate(cfgs[0], "ctc", "physics"))
+    def side_by_side(fns, repeat):
+        """The best of `repeat` rounds of each function, the rounds taken in turn (the
+        machine's drift then weighs on all alike)."""
+        best = [float("inf")] * len(fns)
+        for _ in range(repeat):
+            for i, fn in enumerate(fns):
+                best[i] = min(best[i], _best(fn, repeat=1))
+        return best
+
+    t_one, t1s, t1c = side_by_side([lambda: simulate(cfgs[0], "ctc", "physics"), lambda: raw_same(1),
+                                    lambda: raw(models[:1])], 5)
     print(f"model_based ctc on kntu, torque winches, {duration:g} s at 1 ms ({min(steps)}-{max(steps)} physics steps "
           f"a run; the same-steps loops end where the runs did, bitwise: {exact} of {batch}):")
     print(f"  one run: closed loop {t_one:.3f} s; raw mj_step of the same steps {t1s:.3f} s  ratio {t_one / t1s:.2f}x; "
           f"of a constant pull {t1c:.3f} s  ratio {t_one / t1c:.2f}x")
-    tbs, tbc = _best(lambda: raw_same(batch), repeat=2), _best(lambda: raw(models), repeat=2)
-    t_batch = _best(lambda: simulate_many(cfgs, "ctc", "physics"), repeat=2)
+    t_batch, tbs, tbc = side_by_side([lambda: simulate_many(cfgs, "ctc", "physics"), lambda: raw_same(batch),
+                                      lambda: raw(models)], 3)
     print(f"  a batch of {batch} (mass {masses[0]:g}-{masses[-1]:g} kg): closed loop {t_batch:.3f} s; raw mj_step of "
           f"the same steps {tbs:.3f} s  ratio {t_batch / tbs:.2f}x  (goal <= 1.3x); of a constant pull {tbc:.3f} s  "
           f"ratio {t_batch / tbc:.2f}x")

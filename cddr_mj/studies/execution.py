@@ -54,7 +54,7 @@ def row_metrics(m: dict, r=None) -> dict:
 def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
     """Every (scenario, controller, plant) of the given samples: the rows (runs on a worker).
     The runs of one scenario, controller and plant go through one loop together
-    (`simulation.simulate_many`; physics: one `mujoco.rollout` call per sample period)."""
+    (`simulation.simulate_many`; physics: one `mujoco.batch` rollout per sample period)."""
 
     spec = parse_spec_light(spec_dict)
     rows: dict[tuple, dict] = {}
@@ -73,7 +73,7 @@ def run_batch(spec_dict: dict, samples: list[int]) -> list[dict]:
         ok = [i for i in samples if i not in refused]
         for plant in c0.plant_names:
             for c in c0.controller_names:
-                # every run of the batch through one loop (the physics plant: one rollout call a sample)
+                # every run of the batch through one loop (the physics plant: one batch rollout a sample)
                 done = dict(zip(ok, simulate_many([cfgs[i] for i in ok], c, plant)))
                 for i in samples:
                     row = {"row": row_id(spec, i, scenario, c, plant), "sample": i, "scenario": scenario,
