@@ -252,3 +252,39 @@ def test_the_tension_sensors_read_the_cable_not_the_winchs_pull():
     cable = np.abs(np.einsum("kij,kj->ki", W, tr.tension_dense) - rhs)[inner].max()
     winch = np.abs(np.einsum("kij,kj->ki", W, pull) - rhs)[inner].max()
     assert cable < 0.1 and winch > 1.0, (cable, winch)
+
+
+def test_the_bench_s_baselines_step_what_they_say():
+    """bench model_based's raw loop of "the same steps" ends where the run ended, bitwise, and
+    its constant-pull baseline is cheaper physics than ctc's path: at rest kntu's drive
+    friction needs no solver iteration, on ctc's path about one a step."""
+    import mujoco
+
+    from cddr_mj.studies.bench import _same_steps
+
+    cfg = cddr_mj.config("step", robot="kntu", profile="quintic", duration=0.3, controllers=("ctc",), **TORQUE)
+    rec = simulate(cfg, "ctc", "physics")
+    loop, check = _same_steps(cfg, rec)
+    assert check()
+    d = loop()
+    np.testing.assert_array_equal(d.qpos, rec.position_dense[-1])
+    from cddr_mj.sim.plants import make_plant
+
+    pl = make_plant("physics", cfg.robot, 0.001, len(rec.t), cfg.plant_params["physics"])
+    pl.set_input("tensions")
+    pl.reset(np.asarray(cfg.scenario.start, dtype=float))
+
+    def iterations(pulls):
+        d = mujoco.MjData(pl.model)
+        mujoco.mj_setState(pl.model, d, pl._state0[0], pl._spec)
+        total = 0
+        for u in pulls:
+            d.ctrl[:] = u
+            for _ in range(pl.nstep):
+                mujoco.mj_step(pl.model, d)
+                total += int(d.solver_niter[0])
+        return total
+
+    steps = len(rec.t) * pl.nstep
+    assert iterations(np.full((len(rec.t), 4), -10.0)) == 0
+    assert 0.9 * steps < iterations(-rec.tension_setpoint) <= 2 * steps
