@@ -12,7 +12,8 @@ the controller), `label`, `Params`, `ideal = True` for a plant that is the ideal
 model the others are compared with (at most one per run; the kinematic plant), `forces =
 True` for a plant that records tensions, and a classmethod `hold_many(plants, ldots) ->
 list` (each plant's new pose, or the PlantError that stopped it) that advances several
-runs at once where that is faster than one `hold` each (the physics plant).
+runs at once where that is faster than one `hold` each, and a classmethod
+`velocities(plants) -> (B, m) or None` that reads their twists at once (the physics plant).
 The built-ins:
 
 - KinematicPlant: the paper's model, Pdot = J*(P) Ldot (Eq. 6), integrated with scipy's
