@@ -777,3 +777,74 @@ def test_the_physics_plant_steps_as_one_mj_step_loop(robot, controller, kw):
     got = np.array(got)[:, : rec.position_dense.shape[1]]
     assert pl.steps * pl.sub > 1 and len(got) == len(rec.position_dense)
     np.testing.assert_array_equal(got, rec.position_dense)
+
+
+def test_a_group_s_twists_in_one_read_and_its_arrays_rows_of_one():
+    """After hold_many, a group's plants are rows of one batch: `velocities` gives each
+    plant's `velocity()` in one read, in any order, and None for plants that are not rows of
+    one batch (a fresh plant among them); a plant reset leaves the group."""
+    from cddr_mj.sim.plants import PhysicsPlant, make_plant
+
+    cfgs = [cddr_mj.config("step", duration=1.0, controllers=("pi",), plants=("physics",), mass=m) for m in (0.1, 0.12, 0.1)]
+
+    def fresh(c):
+        pl = make_plant("physics", c.robot, c.timing.ts, c.n_samples, c.plant_params["physics"])
+        pl.reset(np.asarray(c.scenario.start, dtype=float))
+        return pl
+
+    plants = [fresh(c) for c in cfgs]
+    assert PhysicsPlant.velocities(plants) is None  # not stepped yet: no batch
+    for _ in range(2):
+        PhysicsPlant.hold_many(plants, [np.array([0.01, -0.02, 0.01, 0.0])] * 3)
+    v = PhysicsPlant.velocities(plants)
+    np.testing.assert_array_equal(v, np.array([pl.velocity() for pl in plants]))
+    assert np.abs(v).max() > 0
+    np.testing.assert_array_equal(PhysicsPlant.velocities(plants[1:]), v[1:])
+    np.testing.assert_array_equal(PhysicsPlant.velocities(plants[::-1]), v[::-1])
+    assert PhysicsPlant.velocities(plants[:2] + [fresh(cfgs[2])]) is None
+    sims = plants[0]._sims[0]
+    assert all(pl._sims[0] is sims for pl in plants) and sims.out.shape[0] == 3
+    plants[2].reset(np.asarray(cfgs[2].scenario.start, dtype=float))
+    assert plants[2]._sims is None and PhysicsPlant.velocities(plants) is None
+
+
+@pytest.mark.parametrize("tensions", [True, False])
+def test_hold_many_on_part_of_a_group_equals_each_held_alone(tensions):
+    """A group held together, then without its first run (a run that stopped): the rest are
+    rows 1 and 2 of the batch (the pulls' clip and the rollout by index), and every plant's
+    record equals that of the same holds one by one, bitwise (torque winches commanded in
+    tension on kntu, whose masses take 4 and 5 physics steps a sample: two rollouts a call)."""
+    from cddr_mj.sim.plants import PhysicsPlant, make_plant
+
+    kw = dict(robot="kntu", winch="torque") if tensions else dict(robot="cddr4")
+    cfgs = [cddr_mj.config("step", duration=1.0, controllers=("pi",), plants=("physics",), mass=m, **kw)
+            for m in ((4.0, 6.0, 5.0) if tensions else (0.1, 0.12, 0.1))]
+
+    def fresh():
+        out = []
+        for c in cfgs:
+            pl = make_plant("physics", c.robot, 0.001, 20, c.plant_params["physics"])
+            if tensions:
+                pl.set_input("tensions")
+            pl.reset(np.asarray(c.scenario.start, dtype=float))
+            out.append(pl)
+        return out
+
+    u = [np.array([12.0, 9.0, 11.0, 70.0]), np.array([10.0, -1.0, 10.0, 10.0]), np.array([8.0, 12.0, 9.0, 10.0])]
+    if not tensions:
+        u = [x * 1e-3 for x in u]
+    together, alone = fresh(), fresh()
+    if tensions:
+        assert len({pl.nstep for pl in together}) == 2
+    for k in range(2):
+        PhysicsPlant.hold_many(together, [u[(k + i) % 3] for i in range(3)])
+        for i, pl in enumerate(alone):
+            pl.hold(u[(k + i) % 3])
+    got = PhysicsPlant.hold_many(together[1:], [u[0], u[1]])
+    want = [pl.hold(x) for pl, x in zip(alone[1:], [u[0], u[1]])]
+    for g, w in zip(got, want):
+        np.testing.assert_array_equal(g, w)
+    for a, b in zip(together, alone):
+        da, db = a.dense(), b.dense()
+        for key in ("position", "tension", "tension_setpoint"):
+            np.testing.assert_array_equal(da[key], db[key])
