@@ -507,6 +507,10 @@ class PhysicsPlant(Plant, _Grid):
     def velocities(cls, plants: list):
         """The twists now (B, m) of plants that are rows of one batch at one sample, in one
         read (each row what `velocity()` gives); None where they are not."""
+        plan, p0 = _Plan.cached(plants), plants[0]
+        if plan is not None and len(plan.groups) == 1 and all(pl.k == p0.k for pl in plants):
+            g = plan.groups[0]  # the plants hold_many was last given, in its order: its rows
+            return g.sims.out[g.rows, p0.k * p0.steps, p0.m : 2 * p0.m].copy()
         first = plants[0]._sims
         if first is None:
             return None
@@ -530,7 +534,7 @@ class PhysicsPlant(Plant, _Grid):
         and hi (B, 1, npos) stacked, where their layouts agree)."""
         p0 = ps[0]
         k0, lay = p0.k, p0._layout()[1]
-        fast = (all(pl.k == k0 for pl in ps) if bounds is not None
+        fast = (all([pl.k == k0 for pl in ps]) if bounds is not None
                 else all(pl.k == k0 and pl._layout()[1] == lay for pl in ps))
         if fast:
             s, m = p0.steps, p0.m
@@ -578,7 +582,7 @@ class PhysicsPlant(Plant, _Grid):
         shapes of the arrays stacked (the controls' width; the steps a sample may differ)."""
         mdl = self.model
         return (self._ctrl.shape[2], self._state0.shape[1], mdl.nq, mdl.nv, mdl.na, mdl.nu, mdl.nsensordata,
-                self._out.shape, self._setpoints.shape)
+                self._out.shape, self._setpoints.shape, self.steps, self.m)
 
     def hold(self, ldot):
         self.prepare(ldot)
@@ -679,11 +683,20 @@ class _Plan:
         self.layouts = [pl._layout_key for pl in plants]
 
     @staticmethod
-    def of(plants: list) -> "_Plan":
+    def cached(plants: list) -> "_Plan | None":
+        """The plan made for this list of plants, if it still holds (the same plants in the
+        same order, their batches and layouts unchanged), else None."""
         plan = getattr(plants[0], "_plan", None)
         if (plan is None or len(plan.plants) != len(plants) or not all(map(operator.is_, plan.plants, plants))
                 or not all(map(operator.is_, plan.sims, (pl._sims for pl in plants)))
                 or not all(map(operator.is_, plan.layouts, (pl._layout_key for pl in plants)))):
+            return None
+        return plan
+
+    @staticmethod
+    def of(plants: list) -> "_Plan":
+        plan = _Plan.cached(plants)
+        if plan is None:
             plan = _Plan(plants)
             plants[0]._plan = plan
         return plan

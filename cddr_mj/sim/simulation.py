@@ -183,8 +183,10 @@ class _Group:
     run's arrays views of a row of these (so that a sample reads and writes them in one
     operation each, and each run's record is what it would be alone)."""
 
-    def __init__(self, runs: list, tensions: bool):
-        self.runs = runs
+    def __init__(self, idx: list, runs: list, tensions: bool):
+        self.idx, self.members, self.runs = idx, set(idx), runs
+        self.plants = [r.plant for r in runs]
+        self.key = tuple(idx)
         if tensions:
             for r in runs:
                 r.tensions_cmd = np.zeros_like(r.rates_cmd)
@@ -207,7 +209,7 @@ def _velocities(rows: list, grp: _Group):
     where it has one (one read of the group's record; None where it cannot), else each
     run's; None where a plant gives none."""
     many = getattr(grp.plant_type, "velocities", None)
-    v = many([r.plant for r in rows]) if many is not None else None
+    v = many(grp.plants if rows is grp.runs else [r.plant for r in rows]) if many is not None else None
     if v is not None:
         return v
     vel = [r.velocity() for r in rows]
@@ -307,10 +309,13 @@ def _loop(cfgs, cname, pname, progress, refs):
         if tensions_out and key != b:  # a model-based controller knows the drive too (and each row's mass)
             key = (*key, runs[b].drive)
         groups.setdefault(key, []).append(b)
-    ctrls = [(idx, make_controller(cname, cfgs[idx[0]].controller_params[cname])) for idx in groups.values()]
+    ctrls = [(tuple(idx), make_controller(cname, cfgs[idx[0]].controller_params[cname])) for idx in groups.values()]
     # the robot a batched group's controller knows: one mass per row where the rows' masses differ
     known = {tuple(idx): _batch_robot([runs[b].geo for b in idx]) for idx, _ in ctrls if len(idx) > 1}
-    stacked = {tuple(idx): _Group([runs[b] for b in idx], tensions_out) for idx, _ in ctrls if len(idx) > 1}
+    stacked = {tuple(idx): _Group(idx, [runs[b] for b in idx], tensions_out) for idx, _ in ctrls if len(idx) > 1}
+    for grp in stacked.values():
+        grp.robot = known[grp.key]
+    stopped: set = set()  # the runs that stopped
     hold_many = getattr(type(runs[0].plant), "hold_many", None) if len(runs) > 1 else None
     live = list(range(len(runs)))
     k = 0
@@ -318,6 +323,7 @@ def _loop(cfgs, cname, pname, progress, refs):
 
     def stop(b, exc):
         runs[b].error = _stopped(cname, pname, float(runs[b].t[k]), exc)
+        stopped.add(b)
 
     try:
         for k in range(n):
@@ -339,12 +345,12 @@ def _loop(cfgs, cname, pname, progress, refs):
                     except _STOPS as exc:
                         stop(b, exc)
                     continue
-                if all(runs[b].error is not None for b in idx):
+                grp = stacked[idx]
+                if grp.members <= stopped:
                     continue
                 # a batched group: the runs' observations stacked (a stopped run keeps its last
                 # row, which the law handles row by row and the loop then ignores)
-                grp = stacked[tuple(idx)]
-                whole = all(runs[b].error is None for b in idx) and not grp.sensing
+                whole = not (grp.members & stopped) and not grp.sensing
                 try:
                     r0 = runs[idx[0]]
                     if whole:
@@ -361,14 +367,14 @@ def _loop(cfgs, cname, pname, progress, refs):
                                 r.seen = (r.p, r.geo.pose_error(r.pd[k], r.p))  # a row the loop ignores
                         seen = np.array([runs[b].seen[0] for b in idx])
                     # the measured twist a model-based law needs (the law controllers' batches skip it)
-                    vel = _velocities([runs[b] for b in idx], grp) if tensions_out else None
+                    vel = _velocities(grp.runs, grp) if tensions_out else None
                     obs = Observation(k=k, t=float(r0.t[k]), ts=r0.cfg.timing.ts, position=seen,
                                       reference=grp.pd[:, k], reference_rate=grp.pd_dot[:, k],
                                       error=errors if errors is not None else np.array([runs[b].seen[1] for b in idx]),
                                       anchors=r0.anchors,
                                       coords=r0.geo.coords, n_cables=r0.geo.n, velocity=vel,
                                       reference_acceleration=grp.pd_ddot[:, k],
-                                      robot=known[tuple(idx)], drive=r0.drive)
+                                      robot=grp.robot, drive=r0.drive)
                     if k == 0:
                         call(obj.reset, obs)
                     out = np.asarray(call(obj.step, obs), dtype=float)
