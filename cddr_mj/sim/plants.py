@@ -704,7 +704,8 @@ class _Plan:
 
 class _Sims:
     """Physics plants stepped by one `mujoco.batch.Batch`, one simulation each, on the
-    calling thread. A plant's state is its simulation's row of the batch's states
+    calling thread, on one MjData (a persistent batch keeps one per simulation, 13 MB of
+    arena each for kntu, and was no faster). A plant's state is its simulation's row of the batch's states
     (mjSTATE_INTEGRATION: the solver's warm start goes on from one hold to the next, as in
     one mj_step loop), and its warnings are its own (the batch counts them per simulation).
     Its controls (1, nstep, ncontrol), record (size, 2m + n) and setpoints (n_samples, n)
@@ -713,7 +714,7 @@ class _Sims:
 
     def __init__(self, ps: list):
         mj = ps[0]._mj
-        self.batch = mjbatch.Batch(ps[0].model, len(ps), nthread=1, persistent=True)
+        self.batch = mjbatch.Batch(ps[0].model, len(ps), nthread=1)
         self.batch.set_models([pl.model for pl in ps])
         self.state, self.warning = self.batch.state, self.batch.warning
         self.state[:] = np.concatenate([pl._state0 for pl in ps])

@@ -338,7 +338,7 @@ def _ceiling_part(args):
     model) under constant controls, in rollouts of 100 steps, nothing else."""
     n_models, nsteps = args
     models = [build_model(c.robot) for c in _study_cfgs(range(n_models), 1.0)]
-    b = mujoco_batch.Batch(models[0], n_models, nthread=1, persistent=True)
+    b = mujoco_batch.Batch(models[0], n_models, nthread=1)
     b.set_models(models)
     ctrl = np.full((n_models, 100, 4), -0.001)
     record = (int(mujoco.mjtState.mjSTATE_FULLPHYSICS), "sensordata")
@@ -503,7 +503,7 @@ def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
     print(f"  one run: closed loop {t_one:.3f} s; raw mj_step of the same steps {t1s:.3f} s  ratio {t_one / t1s:.2f}x; "
           f"of a constant pull {t1c:.3f} s  ratio {t_one / t1c:.2f}x")
     t_batch, tbs, tbc = side_by_side([lambda: simulate_many(cfgs, "ctc", "physics"), lambda: raw_same(batch),
-                                      lambda: raw(models)], 3)
+                                      lambda: raw(models)], 5)
     print(f"  a batch of {batch} (mass {masses[0]:g}-{masses[-1]:g} kg): closed loop {t_batch:.3f} s; raw mj_step of "
           f"the same steps {tbs:.3f} s  ratio {t_batch / tbs:.2f}x  (goal <= 1.3x); of a constant pull {tbc:.3f} s  "
           f"ratio {t_batch / tbc:.2f}x")
