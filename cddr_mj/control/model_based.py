@@ -32,7 +32,7 @@ from cddr_mj.core.errors import ConfigError, check_number
 from cddr_mj.core.lazy import linalg
 from cddr_mj.core.registry import controllers
 from cddr_mj.model import dynamics
-from cddr_mj.model.tension import METHODS, TOL, closed_form, distribute
+from cddr_mj.model.tension import METHODS, closed_form, distribute, held_within
 
 
 def _gain(name: str, v):
@@ -134,7 +134,7 @@ class ModelBased(Controller):
             W_ahead = W_here = geo.structure_matrix(ahead)
         if p.tension_method == "closed_form":  # distribute's tensions and verdict, without its report
             t = np.asarray(closed_form(W_ahead, w, lo, hi), dtype=float)
-            ok = np.maximum(np.max(lo - t, axis=-1), np.max(t - hi, axis=-1)) <= TOL
+            ok = held_within(t, lo, hi)
         else:
             d = distribute(W_ahead, w, lo, hi, p.tension_method)
             t = np.asarray(d.t, dtype=float)

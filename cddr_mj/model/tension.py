@@ -107,13 +107,19 @@ def closed_form_planar_point(anchors, x: float, y: float, wx: float, wy: float, 
     return t, max(max(t_min - v, v - t_max) for v in t) <= TOL
 
 
+def held_within(t, t_min, t_max) -> np.ndarray:
+    """Whether tensions t (..., n) hold [t_min, t_max] within TOL (the verdict `distribute`
+    gives a method's tensions), per pose."""
+    return np.maximum(np.max(t_min - t, axis=-1), np.max(t - t_max, axis=-1)) <= TOL
+
+
 def closed_form_one(W: np.ndarray, w: np.ndarray, t_min: float, t_max: float) -> tuple[np.ndarray, bool]:
     """`closed_form` for one pose (W (m, n)) with scalar bounds, and whether its tensions
     hold [t_min, t_max] within TOL: the per-sample setpoint of any robot, without the
     array form's broadcasting (a quarter of its time). Equal to it to rounding (tested)."""
     tm = 0.5 * (t_min + t_max)
     t = tm + W.T @ np.linalg.solve(W @ W.T, w - tm * W.sum(axis=1))
-    return t, max(t_min - t.min(), t.max() - t_max) <= TOL
+    return t, held_within(t, t_min, t_max)
 
 
 def _improved_one(W, w, lo, hi) -> np.ndarray:

@@ -507,21 +507,11 @@ class PhysicsPlant(Plant, _Grid):
     def velocities(cls, plants: list):
         """The twists now (B, m) of plants that are rows of one batch at one sample, in one
         read (each row what `velocity()` gives); None where they are not."""
-        plan, p0 = _Plan.cached(plants), plants[0]
-        if plan is not None and len(plan.groups) == 1 and all(pl.k == p0.k for pl in plants):
-            g = plan.groups[0]  # the plants hold_many was last given, in its order: its rows
-            return g.sims.out[g.rows, p0.k * p0.steps, p0.m : 2 * p0.m].copy()
-        first = plants[0]._sims
-        if first is None:
+        sims, rows = _Sims.rows_of(plants, ordered=False)
+        p0 = plants[0]
+        if sims is None or not all(pl.k == p0.k for pl in plants):
             return None
-        sims, k, steps, m = first[0], plants[0].k, plants[0].steps, plants[0].m
-        at = []
-        for pl in plants:
-            if pl._sims is None or pl._sims[0] is not sims or pl.k != k or pl.steps != steps or pl.m != m:
-                return None
-            at.append(pl._sims[1])
-        rows = slice(None) if at == list(range(sims.size)) else at
-        return sims.out[rows, k * steps, m : 2 * m].copy()
+        return sims.out[rows, p0.k * p0.steps, p0.m : 2 * p0.m].copy()
 
     @classmethod
     def _absorb_group(cls, ps: list, states: np.ndarray, sens: np.ndarray, sims: "_Sims", rows, bounds=None) -> list:
@@ -683,20 +673,13 @@ class _Plan:
         self.layouts = [pl._layout_key for pl in plants]
 
     @staticmethod
-    def cached(plants: list) -> "_Plan | None":
-        """The plan made for this list of plants, if it still holds (the same plants in the
-        same order, their batches and layouts unchanged), else None."""
+    def of(plants: list) -> "_Plan":
+        """The plan made for this list of plants while it still holds (the same plants in the
+        same order, their batches and layouts unchanged), else a new one."""
         plan = getattr(plants[0], "_plan", None)
         if (plan is None or len(plan.plants) != len(plants) or not all(map(operator.is_, plan.plants, plants))
                 or not all(map(operator.is_, plan.sims, (pl._sims for pl in plants)))
                 or not all(map(operator.is_, plan.layouts, (pl._layout_key for pl in plants)))):
-            return None
-        return plan
-
-    @staticmethod
-    def of(plants: list) -> "_Plan":
-        plan = _Plan.cached(plants)
-        if plan is None:
             plan = _Plan(plants)
             plants[0]._plan = plan
         return plan
@@ -739,16 +722,24 @@ class _Sims:
         where they are all its rows in order, else the rows' indices). A group whose plants
         are not rows of one _Sims in order (its first call, a plant reset since) gets a new
         one, their states and records carried over."""
+        sims, rows = _Sims.rows_of(ps)
+        return (sims, rows) if sims is not None else (_Sims(ps), slice(None))
+
+    @staticmethod
+    def rows_of(ps: list, ordered: bool = True) -> tuple:
+        """(the _Sims whose rows `ps` are, their rows: a slice where they are all its rows in
+        order, else their indices), or (None, None) where they are not rows of one _Sims (in
+        increasing order, where `ordered`: a batch rollout's ids). One batch's plants share
+        their steps a sample and coordinates (`_sims_key`)."""
         first = ps[0]._sims
-        if first is not None:
-            sims, at = first[0], []
-            for pl in ps:
-                if pl._sims is None or pl._sims[0] is not sims or (at and pl._sims[1] <= at[-1]):
-                    break
-                at.append(pl._sims[1])
-            else:
-                return sims, slice(None) if len(at) == sims.size else np.array(at, dtype=np.int32)
-        return _Sims(ps), slice(None)
+        if first is None:
+            return None, None
+        sims, at = first[0], []
+        for pl in ps:
+            if pl._sims is None or pl._sims[0] is not sims or (ordered and at and pl._sims[1] <= at[-1]):
+                return None, None
+            at.append(pl._sims[1])
+        return sims, slice(None) if at == list(range(sims.size)) else np.array(at, dtype=np.int32)
 
     def run(self, rows, nstep: int, spec: int) -> tuple:
         """Step the simulations `rows` (a slice of all, or sorted indices) `nstep` times under

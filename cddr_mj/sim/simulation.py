@@ -183,10 +183,11 @@ class _Group:
     run's arrays views of a row of these (so that a sample reads and writes them in one
     operation each, and each run's record is what it would be alone)."""
 
-    def __init__(self, idx: list, runs: list, tensions: bool):
-        self.idx, self.members, self.runs = idx, set(idx), runs
+    def __init__(self, idx: tuple, runs: list, tensions: bool):
+        self.members, self.runs = set(idx), runs
         self.plants = [r.plant for r in runs]
-        self.key = tuple(idx)
+        # the robot the group's controller knows: one mass per row where the rows' masses differ
+        self.robot = _batch_robot([r.geo for r in runs])
         if tensions:
             for r in runs:
                 r.tensions_cmd = np.zeros_like(r.rates_cmd)
@@ -310,11 +311,7 @@ def _loop(cfgs, cname, pname, progress, refs):
             key = (*key, runs[b].drive)
         groups.setdefault(key, []).append(b)
     ctrls = [(tuple(idx), make_controller(cname, cfgs[idx[0]].controller_params[cname])) for idx in groups.values()]
-    # the robot a batched group's controller knows: one mass per row where the rows' masses differ
-    known = {tuple(idx): _batch_robot([runs[b].geo for b in idx]) for idx, _ in ctrls if len(idx) > 1}
-    stacked = {tuple(idx): _Group(idx, [runs[b] for b in idx], tensions_out) for idx, _ in ctrls if len(idx) > 1}
-    for grp in stacked.values():
-        grp.robot = known[grp.key]
+    stacked = {idx: _Group(idx, [runs[b] for b in idx], tensions_out) for idx, _ in ctrls if len(idx) > 1}
     stopped: set = set()  # the runs that stopped
     hold_many = getattr(type(runs[0].plant), "hold_many", None) if len(runs) > 1 else None
     live = list(range(len(runs)))
