@@ -15,6 +15,7 @@ AXES = ("x", "y")  # the paper's robot; a record names its own (RunRecord.coords
 SLACK_TENSION = 1e-3  # N: a cable pulling less than this counts as slack
 RECOVERY_BAND = 0.002  # m: back within 2 mm of the reference counts as recovered from a push
 SETTLING_BAND = 0.02  # fraction of the step size
+UNSERVED_SHARE = 0.05  # a run whose demanded wrench went unserved in more of its samples than this says so
 
 
 def _axes(v, names=AXES) -> dict[str, float]:
@@ -120,6 +121,11 @@ def metrics(tr: RunRecord) -> dict:
         if tr.rates_dense is not None and len(t) > 1:  # the winches' work: ∫ Σ|t_i l̇_i| dt, J
             out["energy"] = float(integral(t, np.sum(np.abs(ten * tr.rates_dense), axis=1)[:, None])[0])
         out["all_slack_fraction"] = float(np.mean(slack(ten).all(axis=1)))
+        # what the tension side could not do: samples with no distribution of the demanded
+        # wrench, and samples where a commanded pull left [0, force limit] and was clipped
+        out["infeasible_samples"] = int(tr.infeasible_samples)
+        out["infeasible_fraction"] = float(tr.infeasible_samples / max(len(tr.t), 1))
+        out["clipped_samples"] = int(tr.clipped_samples)
     if tr.tension_dense is not None and tr.t_min > 0:
         out.update(band_metrics(tr))
     if tr.disturbances:
@@ -128,6 +134,17 @@ def metrics(tr: RunRecord) -> dict:
     if hook is not None:
         out.update(hook(tr))
     return out
+
+
+def unserved_warning(plant: str, controller: str, m: dict) -> str | None:
+    """One line where a run's demanded wrench went unserved in more than UNSERVED_SHARE of
+    its samples (metrics `m`), naming what to change; else None."""
+    share = m.get("infeasible_fraction", 0.0)
+    if share <= UNSERVED_SHARE:
+        return None
+    return (f"{controller} on the {plant} plant: no tension distribution met the demanded wrench in "
+            f"{100 * share:.1f} % of the samples (over {100 * UNSERVED_SHARE:g} %): use a smooth --profile "
+            "(quintic), lower gains, or a wider tension band")
 
 
 def band_metrics(tr: RunRecord) -> dict:

@@ -311,6 +311,8 @@ def _main(argv: list[str] | None = None) -> int:
         flags.print_error(PROG, "internal error", f"{type(exc).__name__}: {exc} " +
                           (f"(traceback in {where / 'error.txt'})" if where else "(no traceback kept: --out is not writable)"))
         return 1
-    # --quiet drops the tables, not where the run went
+    # --quiet drops the tables, not where the run went, nor what a run could not serve
     flags.safe_print(*([] if a.quiet else [results.report()]), f"wrote {path}")
+    for line in results.warnings():
+        flags.safe_print_err(f"{PROG}: warning: {line}")
     return 0

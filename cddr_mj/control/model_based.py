@@ -13,8 +13,12 @@ tension distribution (model.tension), at their own sample period (1 ms by defaul
 
 Each then distributes w over the cables within [t_min, t_max] (its `tension_method`) and
 compensates the drive it believes (reflected inertia and viscous damping): the motor pull is
-τ = t − Â l̈_cmd − D̂ l̇. Where no distribution exists it holds the last feasible tensions and
-counts the sample (`infeasible_samples` in its metrics). The model it believes can differ
+τ = t − Â l̈_cmd − D̂ l̇. Where no distribution exists (the sample is counted:
+`infeasible_samples` in its metrics) its `unserved` policy acts: "nearest" (the default)
+commands the feasible tensions whose wrench is nearest to the demanded one in the inverse
+mass metric, (W t − w)ᵀ M̂⁻¹ (W t − w) (tension.nearest), so that the feedback keeps acting;
+"hold" holds the last feasible tensions (CASPR's choice), which freezes the loop while the
+demand stays out of reach. The model it believes can differ
 from the plant: `mass_scale`, `inertia_scale`, `winch_inertia_scale` (and the plant's anchor
 offsets, which no controller knows). With ė and q̈_d, an angular part is the world-frame ω
 (a rotation vector's rate turned into ω by J_l(r)); the reference's angular acceleration is
@@ -32,7 +36,9 @@ from cddr_mj.core.errors import ConfigError, check_number
 from cddr_mj.core.lazy import linalg
 from cddr_mj.core.registry import controllers
 from cddr_mj.model import dynamics
-from cddr_mj.model.tension import METHODS, closed_form, distribute, held_within
+from cddr_mj.model.tension import METHODS, closed_form, distribute, held_within, nearest
+
+UNSERVED = ("nearest", "hold")  # what a model-based controller commands where no distribution exists
 
 
 def _gain(name: str, v):
@@ -55,6 +61,7 @@ class ModelParams:
     sample_period: float = 0.001  # s: model-based control runs at 1 ms, not the paper's 0.1 s
     predict: bool = True  # distribute with W half a sample ahead (the hold's mean), else W at the sample
     friction_band: float = 1e-3  # m/s: dry friction compensated as F tanh(l̇_d / band) (0: not compensated)
+    unserved: str = "nearest"  # where no distribution exists: one of UNSERVED (see the module)
 
     def __post_init__(self):
         for n in ("mass_scale", "inertia_scale", "sample_period"):
@@ -66,6 +73,8 @@ class ModelParams:
                 check_number(n, getattr(self, n), nonnegative=True)
         if self.tension_method not in METHODS:
             raise ConfigError(f"tension_method must be one of {', '.join(METHODS)}, got {self.tension_method!r}")
+        if self.unserved not in UNSERVED:
+            raise ConfigError(f"unserved must be one of {', '.join(UNSERVED)}, got {self.unserved!r}")
 
 
 class ModelBased(Controller):
@@ -116,8 +125,8 @@ class ModelBased(Controller):
         return self.tensions(obs, geo, q, v, w, acc, vd)
 
     def tensions(self, obs, geo, q, v, w, acc, vd=None):
-        """Distribute w within the band, hold the last feasible tensions where none exists,
-        and compensate the believed drive for the commanded motion `acc`: its inertia and
+        """Distribute w within the band (where none exists: the nearest feasible wrench's
+        tensions, or the last feasible ones, by `unserved`), and compensate the believed drive for the commanded motion `acc`: its inertia and
         damping, and its dry friction as F tanh(l̇_d / friction_band) with l̇_d the reference's
         cable rates (smooth through l̇_d = 0, where the measured rate would chatter)."""
         p = self.params
@@ -142,8 +151,18 @@ class ModelBased(Controller):
         ok = ok & np.all(np.isfinite(t), axis=-1)
         if not np.all(ok):
             self.infeasible = self.infeasible + (~ok).astype(int)  # per run of a batch
-            last = self._last if self._last is not None else np.clip(np.nan_to_num(t, nan=lo), lo, hi)
-            t = np.where(ok[..., None], t, last)
+            if p.unserved == "nearest":
+                bad = ~ok
+                M = dynamics.mass_matrix(geo, q)
+                t = np.array(t, dtype=float)
+                if t.ndim == 1:
+                    t = nearest(W_ahead, w, lo, hi, M)
+                else:
+                    t[bad] = nearest(W_ahead[bad], np.broadcast_to(w, t.shape[:-1] + w.shape[-1:])[bad], lo, hi,
+                                     np.broadcast_to(M, t.shape[:-1] + M.shape[-2:])[bad])
+            else:
+                last = self._last if self._last is not None else np.clip(np.nan_to_num(t, nan=lo), lo, hi)
+                t = np.where(ok[..., None], t, last)
         self._last = t
         if A or D or F:
             J = -np.swapaxes(W_here, -1, -2)  # L̇ = J ẋ, once for both rates
@@ -155,8 +174,8 @@ class ModelBased(Controller):
         return t
 
     def infeasible_counts(self, rows: int) -> np.ndarray:
-        """Per run of the batch (rows of the observation): the samples it held the last
-        feasible tensions (the record's infeasible_samples)."""
+        """Per run of the batch (rows of the observation): the samples with no distribution
+        of the demanded wrench (the record's infeasible_samples)."""
         return np.broadcast_to(np.asarray(self.infeasible), (rows,)).astype(int)
 
 

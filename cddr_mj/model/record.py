@@ -39,6 +39,7 @@ class RunRecord:
     t_min: float = 0.0  # N, the tension band the plant kept (0: no tension distribution)
     t_max: float = 0.0
     infeasible_samples: int = 0  # samples whose tension distribution was infeasible
+    clipped_samples: int = 0  # samples where a commanded pull left [0, force limit] and was clipped
     tension_setpoint: np.ndarray | None = None  # (n, 4) t_des per sample, taut plants only
     disturbances: tuple = ()  # pushes (t0, duration, fx, fy) applied to the effector
     measured: np.ndarray | None = None  # (n, 2) the position the controller saw, when noise or delay

@@ -15,6 +15,12 @@ finds t with W·t = w and t_min <= t <= t_max, where w is the force the cables m
   into a convex polygon (empty: infeasible), and the tensions are those of its centroid,
   the point farthest inside on average from every bound.
 
+Where no distribution exists, `nearest` gives the feasible tensions whose wrench is nearest
+to the demanded one: min (W t − w)ᵀ M⁻¹ (W t − w) over t_min <= t <= t_max, the wrench error
+in the inverse mass metric (M the platform's mass matrix; the identity without one), i.e.
+the kinetic-energy norm of the acceleration it leaves unserved, which weighs forces and
+moments alike on any platform. Ties (n > m) go to the tensions nearest mid-band.
+
 Sources: Pott, Bruckmann, Mikelsons, "Closed-form force distribution for parallel wire
 robots", 2009; CASPR (id_cf_cfm.m, id_cf_icfm.m); Gouttefarde et al., IEEE T-RO 2015.
 """
@@ -120,6 +126,44 @@ def closed_form_one(W: np.ndarray, w: np.ndarray, t_min: float, t_max: float) ->
     tm = 0.5 * (t_min + t_max)
     t = tm + W.T @ np.linalg.solve(W @ W.T, w - tm * W.sum(axis=1))
     return t, held_within(t, t_min, t_max)
+
+
+NEAREST_TIE = 1e-6  # the mid-band tie-break's weight, relative to the wrench term's largest singular value
+
+
+def _nearest_one(A, b, lo, hi) -> np.ndarray:
+    n = A.shape[1]
+    if np.all(hi - lo <= 0):
+        return lo.copy()
+    eps = NEAREST_TIE * float(np.linalg.norm(A, 2)) + 1e-300
+    tm = 0.5 * (lo + hi)
+    A_aug = np.vstack([A, eps * np.eye(n)])
+    b_aug = np.concatenate([b, eps * tm])
+    res = optimize.lsq_linear(A_aug, b_aug, bounds=(lo, hi), method="bvls", tol=1e-12)
+    return np.clip(res.x, lo, hi)
+
+
+def nearest(W, w, t_min, t_max, M=None) -> np.ndarray:
+    """The feasible tensions (..., n) whose wrench W t is nearest to w in the inverse mass
+    metric of M (..., m, m) (None: the plain Euclidean norm of the wrench): a bounded
+    least-squares problem per pose (scipy's BVLS), see the module. Where w can be served
+    these are a distribution of it (the one nearest mid-band)."""
+    W = np.asarray(W, dtype=float)
+    m, n = W.shape[-2:]
+    shape = W.shape[:-2]
+    Wf = W.reshape((-1, m, n))
+    wf = np.broadcast_to(np.asarray(w, dtype=float), shape + (m,)).reshape(-1, m)
+    lo = np.broadcast_to(np.asarray(t_min, dtype=float), shape + (n,)).reshape(-1, n)
+    hi = np.broadcast_to(np.asarray(t_max, dtype=float), shape + (n,)).reshape(-1, n)
+    Mf = None if M is None else np.broadcast_to(np.asarray(M, dtype=float), shape + (m, m)).reshape(-1, m, m)
+    out = np.empty((len(Wf), n))
+    for i in range(len(Wf)):
+        A, b = Wf[i], wf[i]
+        if Mf is not None:  # ‖L⁻¹ r‖² = rᵀ M⁻¹ r with M = L Lᵀ
+            L = np.linalg.cholesky(Mf[i])
+            A, b = np.linalg.solve(L, A), np.linalg.solve(L, b)
+        out[i] = _nearest_one(A, b, lo[i], hi[i])
+    return out.reshape(shape + (n,))
 
 
 def _improved_one(W, w, lo, hi) -> np.ndarray:

@@ -73,7 +73,7 @@ ANGLES = ("theta", "rx", "ry", "rz")  # coordinates in rad: the tables give mrad
 def tracking_table(plant_metrics: dict[str, dict]) -> str:
     """As the field reports a run: per controller, RMS and max error per coordinate (mm,
     mrad), ISE (summed over the coordinates), the tension range after 1 s, slack %, the
-    samples with no tension distribution, and the winches' work ∫ Σ|t·l̇| dt."""
+    samples with no tension distribution, the samples with a clipped pull, and the winches' work ∫ Σ|t·l̇| dt."""
     ctrls = list(plant_metrics)
     coords = list(plant_metrics[ctrls[0]]["rms_error"])
     unit = {c: ("mrad" if c in ANGLES else "mm") for c in coords}
@@ -85,12 +85,12 @@ def tracking_table(plant_metrics: dict[str, dict]) -> str:
         if "tension_min" in m:
             lo, hi = m.get("tension_min_after_1s", m["tension_min"]), m.get("tension_max_after_1s", m["tension_max"])
             row += [fmt(lo, ".2f") + " … " + fmt(hi, ".2f"), fmt(100 * m["slack_fraction"], ".2f"),
-                    str(m.get("infeasible_samples", 0)), fmt(m.get("energy"), ".4g")]
+                    str(m.get("infeasible_samples", 0)), str(m.get("clipped_samples", 0)), fmt(m.get("energy"), ".4g")]
         else:
-            row += ["—", "—", "—", "—"]
+            row += ["—", "—", "—", "—", "—"]
         rows.append(row)
     header = (["controller"] + [f"RMS {a} {unit[a]}" for a in coords] + [f"max {a} {unit[a]}" for a in coords]
-              + ["ISE (sum)", "tension N after 1 s", "slack %", "infeasible samples", "energy J"])
+              + ["ISE (sum)", "tension N after 1 s", "slack %", "infeasible samples", "clipped samples", "energy J"])
     return markdown_table(header, rows)
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from cddr_mj.core.version import __version__
-from cddr_mj.analysis.metrics import compare_plants, metrics
+from cddr_mj.analysis.metrics import compare_plants, metrics, unserved_warning
 from cddr_mj.model.config import RunConfig
 from cddr_mj.model.robot import copy_robot_file
 from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
@@ -64,6 +64,12 @@ class Results:
 
     def report(self) -> str:
         return run_report(self.config.scenario.name, self.metrics, self.comparisons)
+
+    def warnings(self) -> list[str]:
+        """One line per run whose demanded wrench went unserved in more than
+        metrics.UNSERVED_SHARE of its samples."""
+        return [w for p, d in self.metrics.items() for c, m in d.items()
+                if (w := unserved_warning(p, c, m)) is not None]
 
     def to_dataframe(self):
         """One row per (plant, controller, sample time): the sample arrays, long format."""

@@ -256,6 +256,7 @@ class PhysicsPlant(Plant, _Grid):
         self._com = self.known.rigid and any(self.known.com)
         self.w_ff = self.known.gravity_wrench(np.asarray(self.known.home, dtype=float))
         self.infeasible = 0
+        self.clipped = 0  # samples where a commanded pull left [0, force limit] and was clipped
         # the paper's kind of robot with the closed form: the setpoint in scalar code
         self._scalar_tension = self.known.motion == "planar_point" and robot.tension_method == "closed_form"
         self._known_anchors = [tuple(map(float, a[:2])) for a in self.nominal]
@@ -390,6 +391,7 @@ class PhysicsPlant(Plant, _Grid):
             self._out[0, 2 * self.m :] = -self.tension_setpoint(np.asarray(p0, dtype=float))
         self.k = 0
         self.infeasible = 0
+        self.clipped = 0
         return self._out[0, : self.m].copy()
 
     def prepare(self, ldot, t_des=None) -> np.ndarray:
@@ -398,7 +400,9 @@ class PhysicsPlant(Plant, _Grid):
         also moves intvelocity setpoints in the state."""
         k, s, n = self.k, self.steps, self.n
         if self.tension_input:  # `ldot` is the commanded pulls
-            pull = np.minimum(np.maximum(np.asarray(ldot, dtype=float), 0.0), self.robot.force_limit)  # a clip
+            want = np.asarray(ldot, dtype=float)
+            pull = np.minimum(np.maximum(want, 0.0), self.robot.force_limit)  # a clip
+            self.clipped += bool((pull != want).any())
             self._setpoints[k] = pull
             self._ctrl[0, :, :n] = -pull
         elif self.taut:
@@ -491,7 +495,10 @@ class PhysicsPlant(Plant, _Grid):
             k0 = ps[0].k
             if grp.pulls and all(pl.k == k0 for pl in ps):
                 # the commanded pulls of all in one clip (prepare's, row by row)
-                pull = np.minimum(np.maximum(np.array([ldots[i] for i in grp.idx], dtype=float), 0.0), grp.flim)
+                want = np.array([ldots[i] for i in grp.idx], dtype=float)
+                pull = np.minimum(np.maximum(want, 0.0), grp.flim)
+                for pl, c in zip(ps, (pull != want).any(axis=1)):
+                    pl.clipped += bool(c)
                 sims.setpoints[rows, k0] = pull
                 sims.ctrl[rows, :, : ps[0].n] = -pull[:, None, :]
             else:
@@ -631,6 +638,7 @@ class PhysicsPlant(Plant, _Grid):
             "t_min": self.t_min if self.taut else 0.0,
             "t_max": self.t_max,
             "infeasible_samples": self.infeasible,
+            "clipped_samples": self.clipped,
             "tension_setpoint": self._setpoints[: self.k].copy(),
         }
 

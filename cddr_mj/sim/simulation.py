@@ -165,6 +165,7 @@ class _Run:
             lengths_dense=dense["lengths"], rates_dense=dense["rates"], tension_dense=dense.get("tension"),
             t_min=float(dense.get("t_min", 0.0)), t_max=float(dense.get("t_max", 0.0)),
             infeasible_samples=int(dense.get("infeasible_samples", 0)) + getattr(self, "controller_infeasible", 0),
+            clipped_samples=int(dense.get("clipped_samples", 0)),
             tension_setpoint=dense.get("tension_setpoint"),
             disturbances=tuple(cfg.scenario.disturbances) if dense.get("tension") is not None else (),
             measured=self.measured if self.sensing else None, coords=geo.coords, motion=geo.motion,
