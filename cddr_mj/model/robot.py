@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import math
 from dataclasses import dataclass, field
+import contextlib
 from functools import cached_property, lru_cache
 from pathlib import Path
 from typing import NamedTuple
@@ -565,12 +566,35 @@ def foreign_stamp(spec: str) -> tuple:
     return tuple((str(Path(f).resolve()), Path(f).stat().st_mtime if Path(f).is_file() else -1.0) for f in files)
 
 
+_PINNED: dict = {}  # spec -> [robot, the copy's (name, bytes), depth]: what a run in progress loaded
+
+
+@contextlib.contextmanager
+def pinned(spec: str):
+    """While inside, `load_robot(spec)` (in this process and the processes it forks) is the
+    robot loaded on entry and `copy_robot_file` copies the bytes read then: a run finishes
+    with the robot it began with, whatever happens to the user's file meanwhile. Nests."""
+    entry = _PINNED.get(spec)
+    if entry is None:
+        rob = load_robot(spec)
+        entry = _PINNED[spec] = [rob, _copy_bytes(spec, rob), 0]
+    entry[2] += 1
+    try:
+        yield entry[0]
+    finally:
+        entry[2] -= 1
+        if entry[2] == 0:
+            _PINNED.pop(spec, None)
+
+
 def load_robot(spec: str = DEFAULT_ROBOT) -> Robot:
     """A library robot by name, a robot file (path ending in .toml), or another tool's model
     as it is: caspr:PATH[#CABLE_SET] (a CASPR model folder or its bodies/cables pair),
     wirex:FILE.wcrfx (model.formats)."""
     if not isinstance(spec, str) or not spec:
         raise ConfigError(f"--robot must be a library name ({', '.join(library())}) or a FILE.toml, got {spec!r}")
+    if spec in _PINNED:
+        return _PINNED[spec][0]
     if spec.startswith(("caspr:", "wirex:")):
         return _load_foreign(spec, foreign_stamp(spec))
     if spec.endswith(".toml") or "/" in spec:
@@ -589,16 +613,19 @@ def load_robot(spec: str = DEFAULT_ROBOT) -> Robot:
 COPY_DIR = "robot"  # a run or study directory keeps the robot file it ran in this folder
 
 
+def _copy_bytes(spec: str, rob: Robot) -> tuple[str, bytes]:
+    """The robot file's copy: its name and bytes (another tool's files: our TOML of them)."""
+    if spec.startswith(("caspr:", "wirex:")):
+        return f"{rob.name}.toml", formats.to_toml(formats.read_foreign(spec)).encode()
+    src = Path(rob.path)
+    return src.name, src.read_bytes()
+
+
 def copy_robot_file(spec: str, directory: Path) -> dict:
     """Copy the robot file that `spec` names into `directory`/robot/ (its own file name, so
     its name is unchanged) and return config.json's record of it: the copy, what was given,
     and the copy's SHA-256."""
-    rob = load_robot(spec)
-    if spec.startswith(("caspr:", "wirex:")):  # another tool's files: the copy is our TOML of them
-        name, data = f"{rob.name}.toml", formats.to_toml(formats.read_foreign(spec)).encode()
-    else:
-        src = Path(rob.path)
-        name, data = src.name, src.read_bytes()
+    name, data = _PINNED[spec][1] if spec in _PINNED else _copy_bytes(spec, load_robot(spec))
     dest = Path(directory) / COPY_DIR
     dest.mkdir(exist_ok=True)
     (dest / name).write_bytes(data)

@@ -17,7 +17,7 @@ import numpy as np
 from cddr_mj.core.version import __version__
 from cddr_mj.analysis.metrics import compare_plants, metrics, unserved_warning
 from cddr_mj.model.config import RunConfig
-from cddr_mj.model.robot import copy_robot_file
+from cddr_mj.model.robot import copy_robot_file, pinned
 from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
 from cddr_mj.control.references import dense_path
 from cddr_mj.outputs.tables import comparison_key, comparison_pairs, run_report
@@ -202,6 +202,11 @@ def warm(cfg: RunConfig) -> None:
 def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1) -> Results:
     """Every controller on every plant; with workers > 1 the runs go to forked processes
     (each run is independent and deterministic, so the numbers are the same)."""
+    with pinned(cfg.robot.name):
+        return _run_all(cfg, quiet, workers)
+
+
+def _run_all(cfg: RunConfig, quiet: bool, workers: int) -> Results:
     validate(cfg)
     ctrls, plants = cfg.controller_names, cfg.plant_names
     pairs = [(plant, ctrl) for ctrl in ctrls for plant in plants]  # a controller's runs side by side: balanced loads
@@ -336,7 +341,7 @@ def write_config(cfg: RunConfig, path: Path) -> None:
 
 def save_results(results: Results, out: Path, name: str | None = None, workers: int | None = None) -> Path:
     workers = workers if workers is not None else (os.cpu_count() or 1)
-    with run_directory(out, name or f"{results.config.scenario.name}-{utc_stamp()}") as rd:
+    with pinned(results.config.robot.name), run_directory(out, name or f"{results.config.scenario.name}-{utc_stamp()}") as rd:
         write_config(results.config, rd.path)
         write_outputs(results, rd.path, workers)
     return rd.final
@@ -348,7 +353,7 @@ def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = No
     On failure the directory is renamed `<name>.failed/` and the exception re-raised."""
     validate(cfg)
     workers = workers if workers is not None else (os.cpu_count() or 1)
-    with run_directory(out, name or f"{cfg.scenario.name}-{utc_stamp()}") as rd:
+    with pinned(cfg.robot.name), run_directory(out, name or f"{cfg.scenario.name}-{utc_stamp()}") as rd:
         write_config(cfg, rd.path)
         results = run_all(cfg, quiet, workers=workers)
         write_outputs(results, rd.path, workers)
