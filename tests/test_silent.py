@@ -38,3 +38,54 @@ def test_a_run_finishes_with_the_robot_it_began_with(what, tmp_path, monkeypatch
     assert not run.name.endswith(".failed") and list(run.glob("*.png"))
     assert (run / "robot" / "mine.toml").read_text() == original
     assert json.loads((run / "config.json").read_text())["robot_file"]["given"] == str(mine)
+
+
+CAMERA = """name = "cam"
+motion = "spatial_point"
+mass = 1.0
+gravity = [0.0, 0.0, -9.81]
+t_min = 1.0
+t_max = 100.0
+kv = 1000.0
+""" + "".join(f"[[cables]]\nanchor = [{x}, {y}, 1.0]\n" for x, y in ((-1, -1), (1, -1), (1, 1), (-1, 1)))
+
+
+@pytest.mark.parametrize("start", [None, "0.1,0,0.4"])
+def test_a_computed_home_is_one_the_tool_accepts(start, tmp_path, capsys):
+    """Four anchors in one plane and no home: the anchors' centre lies on that plane, outside
+    the workspace; the home the tool computes is below it, where the cables hold the weight."""
+    import numpy as np
+
+    from cddr_mj.cli.run import main
+    from cddr_mj.model import tension
+    from cddr_mj.model.robot import load_robot
+
+    f = tmp_path / "cam.toml"
+    f.write_text(CAMERA)
+    rob = load_robot(str(f))
+    assert rob.home == (0.0, 0.0, 0.5) and rob.bounds_error(rob.home) is None
+    W = rob.structure_matrix(np.array(rob.home))
+    t = tension.closed_form(W, rob.gravity_wrench(np.array(rob.home)), rob.t_min, rob.t_max)
+    assert tension.held_within(t, rob.t_min, rob.t_max)
+    argv = ["step", "--robot", str(f), "--duration", "0.3", "--no-video", "--no-figures", "--out", str(tmp_path / "r")]
+    rc = main(argv + ([] if start is None else ["--start", start]))
+    assert rc == 0, capsys.readouterr().err
+
+
+def test_a_computed_home_moves_to_where_the_statics_hold(tmp_path):
+    """A platform too heavy for its band at mid-height (the cables there are too flat: 11 N
+    each against t_max 8 N): the default home is the point nearest the middle where the
+    cables hold it (below z = 0.27 m)."""
+    import numpy as np
+
+    from cddr_mj.model import tension
+    from cddr_mj.model.robot import load_robot
+
+    f = tmp_path / "heavy.toml"
+    f.write_text(CAMERA.replace("t_max = 100.0", "t_max = 8.0").replace("mass = 1.0", "mass = 1.5"))
+    rob = load_robot(str(f))
+    q = np.array(rob.home)
+    assert 0.0 < q[2] < 0.27 and q[2] > 0.2
+    W = rob.structure_matrix(q)
+    assert tension.held_within(tension.closed_form(W, rob.gravity_wrench(q), rob.t_min, rob.t_max),
+                               rob.t_min, rob.t_max)

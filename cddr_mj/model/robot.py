@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace as dc_replace
 import contextlib
 from functools import cached_property, lru_cache
 from pathlib import Path
@@ -471,6 +471,8 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
                 attachments=tuple(attach), inertia=inertia, gravity=gravity, t_min=float(t_min), t_max=float(t_max),
                 kv=None if kv is None else float(kv), home=home, bounds=bounds, scenarios=scen, bounds_given="bounds" in d,
                 source=str(d.get("source", "")), path=path, winch=winch, com=com)
+    if d.get("home") is None:
+        rob = dc_replace(rob, home=default_home(rob))
     msg = rob.bounds_error(rob.home)
     if msg:
         raise ConfigError(f"{where}: home: {msg.replace('pose', 'the home pose', 1)}")
@@ -480,6 +482,39 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
         raise ConfigError(f"{where}: mass: its weight {weight:.4g} N exceeds what all {rob.n} cables pull at t_max "
                           f"({rob.n} x {rob.t_max:g} N): check the units of mass (kg) and t_max (N)")
     return rob
+
+
+def default_home(rob: Robot) -> tuple:
+    """The home of a robot file that gives none: the anchors' centre, moved to the middle of
+    the bounds in a coordinate where the anchors lie flat (a suspended robot's anchors all at
+    one height: their centre is on the anchor plane, outside the workspace); where gravity
+    acts and the statics fail there, the point along that coordinate nearest the middle
+    whose weight the cables hold within [t_min, t_max]."""
+    q = np.array(rob.home, dtype=float)
+    lo, hi = (np.asarray(b, dtype=float) for b in rob.bounds)
+    flat = [i for i in range(rob.npos) if not lo[i] < q[i] < hi[i]]
+    if not flat:
+        return tuple(map(float, q))
+    for i in flat:
+        q[i] = 0.5 * (lo[i] + hi[i])
+
+    def held(pose) -> bool:
+        W = rob.structure_matrix(pose)
+        if np.linalg.matrix_rank(W) < rob.m:
+            return False
+        return bool(tension.held_within(tension.closed_form(W, rob.gravity_wrench(pose), rob.t_min, rob.t_max),
+                                        rob.t_min, rob.t_max))
+
+    if any(rob.gravity) and not held(q):
+        i = flat[0]
+        cands = sorted(np.linspace(lo[i], hi[i], 41)[1:-1], key=lambda v: abs(v - 0.5 * (lo[i] + hi[i])))
+        for v in cands:
+            p = q.copy()
+            p[i] = v
+            if held(p):
+                q = p
+                break
+    return tuple(map(float, q))
 
 
 def inertia_tensor(inertia) -> np.ndarray:
