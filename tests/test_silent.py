@@ -89,3 +89,30 @@ def test_a_computed_home_moves_to_where_the_statics_hold(tmp_path):
     W = rob.structure_matrix(q)
     assert tension.held_within(tension.closed_form(W, rob.gravity_wrench(q), rob.t_min, rob.t_max),
                                rob.t_min, rob.t_max)
+
+
+def test_a_gl_present_but_unusable_never_aborts_python(tmp_path):
+    """MUJOCO_GL=glx with no display (a pip-only Linux machine without a desktop): MuJoCo
+    imports, its renderer cannot open. Two envs that render, and gymnasium's check_env (which
+    makes the env twice), end normally, their frames drawn by the 2-D painter."""
+    import os
+    import subprocess
+    import sys
+
+    script = (
+        "import warnings; warnings.simplefilter('ignore')\n"
+        "import mujoco, gymnasium as gym, cddr_mj.studies.envs\n"
+        "from gymnasium.utils.env_checker import check_env\n"
+        "for robot in ('suspended4', 'suspended4', 'cddr4'):\n"
+        "    e = gym.make('cddr_mj/CableRobot-v0', render_mode='rgb_array', robot=robot, duration=1.0)\n"
+        "    e.reset(seed=0)\n"
+        "    f = e.render()\n"
+        "    assert f.shape == (360, 480, 3) and f.std() > 0, f.shape\n"
+        "    e.close()\n"
+        "check_env(gym.make('cddr_mj/CableRobot-v0', render_mode='rgb_array', duration=1.0).unwrapped)\n"
+        "print('done')\n")
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY", "PYOPENGL_PLATFORM")}
+    env.update(MUJOCO_GL="glx")
+    r = subprocess.run([sys.executable, "-c", script], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and r.stdout.strip().endswith("done"), (r.returncode, r.stderr[-2000:])
+    assert "recursive initialization" not in r.stderr

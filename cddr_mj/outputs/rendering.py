@@ -118,7 +118,7 @@ class GLUnavailable(RuntimeError):
 
 
 def _start_probe(backend: str):
-    env = dict(os.environ, MUJOCO_GL=backend)
+    env = dict(os.environ, MUJOCO_GL=backend) if backend else {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
     if backend == "osmesa":
         env.setdefault("PYOPENGL_PLATFORM", "osmesa")
     try:
@@ -157,13 +157,17 @@ def _probe(backend: str, meanwhile=None) -> str | None:
     return _finish_probe(proc)
 
 
+_HERE: list = []  # the one probe of this process's GL, once made: [None or why it failed]
+
+
 def _probe_here() -> str | None:
-    mark_gl_used()
-    try:
-        exec(_PROBE, {})
-    except Exception as exc:  # any failure means no usable context
-        return f"{type(exc).__name__}: {exc}"
-    return None
+    """Whether MuJoCo, imported already, renders with this process's MUJOCO_GL: probed once,
+    in a child process with the same environment (a renderer made here after a failed one
+    aborts the process in MuJoCo's C++), the answer kept for the process."""
+    if not _HERE:
+        err = mujoco_gl_error()  # MuJoCo could not even load the library: no probe needed
+        _HERE.append(err if err is not None else _finish_probe(_start_probe(os.environ.get("MUJOCO_GL", ""))))
+    return _HERE[0]
 
 
 def select_backend(meanwhile=None) -> str:
