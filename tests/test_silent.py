@@ -116,3 +116,86 @@ def test_a_gl_present_but_unusable_never_aborts_python(tmp_path):
     r = subprocess.run([sys.executable, "-c", script], env=env, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and r.stdout.strip().endswith("done"), (r.returncode, r.stderr[-2000:])
     assert "recursive initialization" not in r.stderr
+
+
+PLUGINS = '''
+import numpy as np
+from cddr_mj.control.controllers import Controller
+from cddr_mj.sim.plants import KinematicPlant
+
+
+class Boom(Controller):
+    name = "boom"
+
+    def __init__(self, params=None):
+        raise RuntimeError("boom in __init__")
+
+
+class NoStep:
+    name = "nostep"
+
+
+class ScalarRef:
+    name = "scalarref"
+
+    def __init__(self, duration):
+        pass
+
+    def __call__(self, t):
+        return 0.0, 0.0
+
+
+class BoomPlant(KinematicPlant):
+    name = "boomplant"
+
+    def __init__(self, *a):
+        raise RuntimeError("boom in __init__")
+'''
+
+
+@pytest.mark.parametrize("args, rc, words", [
+    (["step", "--controllers", "{f}:Boom"], 1,
+     "plug-in failed: your controller Boom ({f}:Boom), in __init__, raised RuntimeError: boom in __init__ (traceback in"),
+    (["step", "--controllers", "{f}:NoStep"], 2,
+     "error: your controller NoStep has no step, reset: a controller class needs step(obs) and reset(obs)"),
+    (["custom", "--reference", "{f}:ScalarRef"], 2,
+     "error: your reference ScalarRef returned a tuple of 2: shape (), shape () for 2 times: it must return (pd, pd_dot)"),
+    (["step", "--plant", "kinematic,{f}:BoomPlant"], 1,
+     "plug-in failed: your plant BoomPlant ({f}:BoomPlant), in __init__, raised RuntimeError: boom in __init__"),
+])
+def test_a_user_s_plug_in_is_named_not_blamed_on_us(args, rc, words, tmp_path, capsys):
+    from cddr_mj.cli.run import main
+
+    f = tmp_path / "mine.py"
+    f.write_text(PLUGINS)
+    argv = [a.format(f=f) for a in args] + ["--duration", "0.2", "--no-video", "--out", str(tmp_path / "runs")]
+    assert main(argv) == rc
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and words.format(f=f.resolve()) in err and "internal error" not in err, err
+    if rc == 1:  # the user's traceback is kept
+        failed = next((tmp_path / "runs").glob("*.failed"))
+        assert "boom in __init__" in (failed / "error.txt").read_text()
+        assert 'mine.py", line' in (failed / "error.txt").read_text()
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_full_disk_is_named_with_the_file_being_written(workers, tmp_path, capsys, monkeypatch):
+    """ENOSPC while the figures are written, here or in a worker process: one line naming the
+    disk and the file, exit 2, the run directory marked failed."""
+    import errno
+
+    import matplotlib.figure
+
+    from cddr_mj.cli.run import main
+
+    def full(self, fname, *a, **kw):
+        raise OSError(errno.ENOSPC, "No space left on device", str(fname))
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", full)
+    out = tmp_path / "runs"
+    rc = main(["step", "--duration", "0.2", "--no-video", "--workers", workers, "--out", str(out)])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1, err
+    assert f"no space left on the disk that holds {out} (" in err and "MB free) while writing " in err, err
+    assert ".png: free some space there or choose another --out" in err and "internal error" not in err
+    assert [p.name.endswith(".failed") for p in out.iterdir()] == [True]

@@ -22,11 +22,11 @@ from cddr_mj.model.config import (
     DEFAULT_CONTROLLERS,
     DEFAULT_PLANTS,
 )
-from cddr_mj.core.errors import ConfigError
+from cddr_mj.core.errors import ConfigError, PluginError
 from cddr_mj.core.registry import controllers, plants, references
 from cddr_mj.pipeline.api import config as build_config
 from cddr_mj.outputs.rendering import GLUnavailable, check_mujoco_gl, select_backend
-from cddr_mj.core.rundir import check_writable, failure_dir, utc_stamp
+from cddr_mj.core.rundir import check_writable, failure_dir, os_error_line, utc_stamp
 from cddr_mj.core.signals import EXIT, Interrupted, exit_now, install, interrupt_in
 from cddr_mj.sim.simulation import SimulationError
 from cddr_mj.pipeline.experiment import execute, has_video_plant, validate, video_without_gl, warm_controllers
@@ -301,8 +301,13 @@ def _main(argv: list[str] | None = None) -> int:
         # bad input, an unwritable --out, no GL backend, or a run that stopped; any run
         # directory already made is marked .failed
         kind = "run failed" if isinstance(exc, SimulationError) else "error"
-        flags.print_error(PROG, kind, str(exc))
+        flags.print_error(PROG, kind, os_error_line(exc, Path(a.out)) if isinstance(exc, OSError) else str(exc))
         return 1 if isinstance(exc, SimulationError) else 2
+    except PluginError as exc:  # a user's part failed in its own code: named, its traceback in error.txt
+        where = failure_dir(exc, Path(a.out), f"{a.command}-{utc_stamp()}")
+        flags.print_error(PROG, "plug-in failed", f"{exc} " + (f"(traceback in {where / 'error.txt'})" if where
+                                                               else "(no traceback kept: --out is not writable)"))
+        return 1
     except Exception as exc:  # a bug, not bad input: one line here, the traceback in error.txt
         signalled = interrupt_in(exc)
         if signalled is not None:  # a signal raised inside something that wrapped it

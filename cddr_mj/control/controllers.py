@@ -306,4 +306,4 @@ def make_controller(spec: str, params=None):
     cls = controllers.get(name)
     if params is None:
         params = controllers.default_params(name)
-    return cls(params) if getattr(cls, "Params", None) is not None else cls()
+    return controllers.make(name, params) if getattr(cls, "Params", None) is not None else controllers.make(name)

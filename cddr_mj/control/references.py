@@ -19,7 +19,7 @@ import numpy as np
 
 from cddr_mj.model.config import check_choices, coords, option, pair, points
 from cddr_mj.core.documents import read_document
-from cddr_mj.core.errors import ConfigError, check_number
+from cddr_mj.core.errors import ConfigError, PluginError, check_number
 from cddr_mj.model.formats import read_caspr_trajectory
 from cddr_mj.model.kinematics import check_workspace
 from cddr_mj.model.rotations import euler_xyz_matrix, euler_xyz_omega, matrix_to_rotvec, rotvec_rate
@@ -662,6 +662,30 @@ def reference_acceleration(ref, t) -> np.ndarray:
 _BUILT: list[tuple] = []  # (scenario, class, reference) of late: one build per scenario object
 
 
+def check_output(ref, cls) -> None:
+    """Refuse, in one line, a user's reference whose output at an array of times is not two
+    arrays (len(t), k) with 2 <= k (pd and pd_dot); a reference that raises is a PluginError."""
+    t = np.array([0.0, 0.05])
+    try:
+        out = ref(t)
+    except ConfigError:
+        raise
+    except Exception as exc:
+        raise PluginError(f"your reference {cls.__name__} raised {type(exc).__name__} when called with an array of "
+                          f"times: {exc}") from exc
+    try:
+        pd, pd_dot = out
+        pd, pd_dot = np.asarray(pd, dtype=float), np.asarray(pd_dot, dtype=float)
+        ok = pd.ndim == 2 and pd.shape == pd_dot.shape and pd.shape[0] == len(t) and pd.shape[1] >= 2
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        got = type(out).__name__ if not isinstance(out, tuple) else f"a tuple of {len(out)}: " + ", ".join(
+            f"shape {np.shape(x)}" for x in out)
+        raise ConfigError(f"your reference {cls.__name__} returned {got} for {len(t)} times: it must return "
+                          f"(pd, pd_dot), each an array ({len(t)}, k) with k >= 2 coordinates")
+
+
 def make_reference(sc):
     """The reference object of a ScenarioConfig, built once per scenario object (a
     reference is a function of t; the runs, figures and video of one config share it, and a
@@ -671,7 +695,10 @@ def make_reference(sc):
     for s, c, obj in _BUILT:
         if s is sc and c is cls:
             return obj
-    obj = cls(sc.params, sc.duration) if getattr(cls, "Params", None) is not None else cls(sc.duration)
+    obj = (references.make(name, sc.params, sc.duration) if getattr(cls, "Params", None) is not None
+           else references.make(name, sc.duration))
+    if not cls.__module__.startswith("cddr_mj."):
+        check_output(obj, cls)
     obj = profiled(obj, sc)
     _BUILT.append((sc, cls, obj))
     del _BUILT[:-16]

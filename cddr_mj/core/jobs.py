@@ -7,13 +7,18 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import pickle
 import traceback
 import tempfile
 from pathlib import Path
 from typing import Callable, Sequence
+from cddr_mj.core.errors import ConfigError, PluginError
 from cddr_mj.core.signals import child_init
 
 Job = Callable[[], None]
+# a worker's exceptions that the parent raises as they are, not as "failed in a worker": the
+# disk's (OSError: full, unwritable) and the user's (bad input, a plug-in's own failure)
+PASSED = (OSError, ConfigError, PluginError)
 
 
 
@@ -41,8 +46,14 @@ def _worker(jobs: Sequence[Job], counter, finish: Sequence[Callable[[], None]], 
                 f()
     except BaseException as exc:
         line = "".join(traceback.format_exception_only(type(exc), exc)).strip().splitlines()[-1]
-        with open(os.path.join(errors, f"{os.getpid()}.txt"), "w") as f:
-            f.write(line + "\n" + traceback.format_exc())
+        try:
+            with open(os.path.join(errors, f"{os.getpid()}.txt"), "w") as f:
+                f.write(line + "\n" + traceback.format_exc())
+            if isinstance(exc, PASSED):  # the parent raises it as it is (a full disk, a user's error)
+                with open(os.path.join(errors, f"{os.getpid()}.pickle"), "wb") as f:
+                    pickle.dump(exc, f)
+        except Exception:  # nothing can be written (a full disk): the exit code alone tells
+            pass
         os._exit(1)
 
 
@@ -79,10 +90,22 @@ def run_jobs(jobs: Sequence[Job], workers: int, finish: Sequence[Callable[[], No
             report = Path(errors, f"{bad[0].pid}.txt")
             text = report.read_text() if report.exists() else f"exit code {bad[0].exitcode}\n"
             line, _, tb = text.partition("\n")
-            exc = RuntimeError(f"{what} failed in a worker process: {line}")
+            exc = _passed(Path(errors, f"{bad[0].pid}.pickle"))
+            if exc is None:
+                exc = RuntimeError(f"{what} failed in a worker process: {line}")
             if tb:
                 exc.add_note("in the worker:\n" + tb.rstrip())
             raise exc
+
+
+def _passed(path: Path) -> BaseException | None:
+    """The exception a worker pickled (one of PASSED), or None."""
+    try:
+        with open(path, "rb") as f:
+            exc = pickle.load(f)
+    except Exception:
+        return None
+    return exc if isinstance(exc, PASSED) else None
 
 
 def _run_here(jobs: Sequence[Job], finish: Sequence[Callable[[], None]]) -> None:

@@ -17,12 +17,29 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from cddr_mj.core.errors import ConfigError
+from cddr_mj.core.errors import ConfigError, PluginError
 
 _BUILTIN_MODULES = {"controller": ("cddr_mj.control.controllers", "cddr_mj.control.model_based"),
                     "reference": ("cddr_mj.control.references",), "plant": ("cddr_mj.sim.plants",)}
 _DEFAULT_RGBA = ((0.58, 0.40, 0.74, 1.0), (0.55, 0.34, 0.29, 1.0), (0.89, 0.47, 0.76, 1.0),
                  (0.50, 0.50, 0.50, 1.0), (0.74, 0.74, 0.13, 1.0), (0.09, 0.75, 0.81, 1.0))
+
+
+# what the loop calls on a user's part (its class must have these)
+_CONTRACT = {"controller": ("step", "reset"), "plant": ("reset", "hold", "dense"), "reference": ("__call__",)}
+_CONTRACT_TEXT = {"controller": "step(obs) and reset(obs) (subclass cddr_mj.Controller for a reset that does nothing)",
+                  "plant": "reset(p0), hold(ldot) and dense() (see cddr_mj.plants)",
+                  "reference": "__call__(t) -> (pd, pd_dot), arrays (len(t), k) for an array t"}
+
+
+def _builtin(cls: type, kind: str) -> bool:
+    return cls.__module__ in _BUILTIN_MODULES[kind]
+
+
+def _where(cls: type) -> str:
+    """Where a user's class comes from: its file, else its module."""
+    f = getattr(sys.modules.get(cls.__module__), "__file__", None)
+    return f"{f}:{cls.__name__}" if f else f"{cls.__module__}:{cls.__name__}"
 
 
 class Registry:
@@ -55,8 +72,28 @@ class Registry:
         params = getattr(cls, "Params", None)
         if params is not None and not dataclasses.is_dataclass(params):
             raise ConfigError(f"{cls.__name__}.Params must be a dataclass")
+        if not _builtin(cls, self.kind):
+            missing = [m for m in _CONTRACT[self.kind] if not callable(getattr(cls, m, None))]
+            if missing:
+                raise ConfigError(f"your {self.kind} {cls.__name__} has no {', '.join(missing)}: a {self.kind} class "
+                                  f"needs {_CONTRACT_TEXT[self.kind]}")
         self._entries[name] = cls
         return cls
+
+    def make(self, name: str, *args):
+        """An object of the class registered as `name`, made with `args`. A user's class that
+        raises in __init__ is named in a PluginError (a ConfigError it raises passes as it is:
+        bad input); a built-in's exception passes as it is (a bug of ours)."""
+        cls = self.get(name)
+        try:
+            return cls(*args)
+        except ConfigError:
+            raise
+        except (Exception, SystemExit) as exc:
+            if _builtin(cls, self.kind):
+                raise
+            what = f"exited ({exc.code!r})" if isinstance(exc, SystemExit) else f"raised {type(exc).__name__}: {exc}"
+            raise PluginError(f"your {self.kind} {cls.__name__} ({_where(cls)}), in __init__, {what}") from exc
 
     def names(self) -> tuple[str, ...]:
         self._builtins()

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import errno
 import json
 import os
 import shutil
@@ -35,6 +36,20 @@ def check_writable(out: Path) -> None:
         probe.unlink()
     except OSError as exc:
         raise OSError(f"cannot write runs into {out}: {exc.strerror or exc}; choose another --out") from None
+
+
+def os_error_line(exc: OSError, out: Path) -> str:
+    """One line for an OSError while a run writes under `out`: a full disk names the disk
+    (its free space) and the file being written; others as they are."""
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        try:
+            free = f"{shutil.disk_usage(out).free / 1e6:.0f} MB free"
+        except OSError:
+            free = "its free space unknown"
+        what = f" while writing {exc.filename}" if exc.filename else ""
+        return (f"no space left on the disk that holds {out} ({free}){what}: free some space there or choose "
+                "another --out")
+    return str(exc)
 
 
 class RunDir:
@@ -86,6 +101,9 @@ class RunDir:
             err = f"interrupted: {exc or 'KeyboardInterrupt'}"
         try:
             (self.path / "error.txt").write_text(err + "\n\n" + traceback.format_exc())
+        except OSError:  # a full disk: the directory is still marked failed, by its name
+            pass
+        try:
             self.path.rename(self.failed)
         except OSError:
             shutil.rmtree(self.path, ignore_errors=True)

@@ -768,5 +768,5 @@ def make_plant(spec: str, robot: RobotConfig, ts: float, n_samples: int, params=
     name = plants.resolve(spec)
     cls = plants.get(name)
     if getattr(cls, "Params", None) is None:
-        return cls(robot, ts, n_samples)
-    return cls(robot, ts, n_samples, params if params is not None else plants.default_params(name))
+        return plants.make(name, robot, ts, n_samples)
+    return plants.make(name, robot, ts, n_samples, params if params is not None else plants.default_params(name))
