@@ -199,3 +199,75 @@ def test_a_full_disk_is_named_with_the_file_being_written(workers, tmp_path, cap
     assert f"no space left on the disk that holds {out} (" in err and "MB free) while writing " in err, err
     assert ".png: free some space there or choose another --out" in err and "internal error" not in err
     assert [p.name.endswith(".failed") for p in out.iterdir()] == [True]
+
+
+@pytest.mark.parametrize("after", [1.5, 3.0])
+def test_a_study_interrupted_while_its_workers_start_prints_one_line(after, tmp_path):
+    """SIGINT to the whole process group (a terminal's Ctrl-C) while the Dask workers are
+    still importing: the study's one line, no traceback of a worker above it."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    p = subprocess.Popen([sys.executable, "-m", "cddr_mj.study", "robustness", "--samples", "8", "--workers", "2",
+                          "--out", str(tmp_path)], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
+                         start_new_session=True)
+    time.sleep(after)
+    os.killpg(p.pid, signal.SIGINT)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err[-3000:]
+    assert "interrupted: finished batches are kept; resume with --resume" in err
+
+
+def test_studies_started_in_the_same_second_each_get_their_own_directory(tmp_path, monkeypatch, capsys):
+    """The name is claimed by mkdir, not looked up first: with the look-up lying (as a study
+    started a moment later sees it), the second study takes the next name."""
+    import pathlib
+
+    from cddr_mj.cli import study
+
+    monkeypatch.setattr(study, "utc_stamp", lambda: "20261224T000000Z")
+    (tmp_path / "study-robustness-20261224T000000Z").mkdir()  # the other study's
+    monkeypatch.setattr(pathlib.Path, "exists", lambda self: False)
+    monkeypatch.setattr(study, "execute", lambda *a, **k: None)
+    monkeypatch.setattr(study, "report", lambda d: "")
+    monkeypatch.setattr(study, "write_index", lambda d: None)
+    assert study.main(["robustness", "--samples", "1", "--quiet", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["study-robustness-20261224T000000Z",
+                                                          "study-robustness-20261224T000000Z-2"]
+
+
+@pytest.mark.parametrize("dashboard", [False, True])
+def test_no_port_of_a_study_listens_beyond_loopback(dashboard):
+    """The local cluster's scheduler, workers, nannies and HTTP server listen on 127.0.0.1
+    only; the dashboard is served only when asked."""
+    import urllib.request
+
+    import psutil
+
+    from cddr_mj.studies.execution import dask_client
+
+    client, cluster = dask_client(2, None, 10.0, dashboard=dashboard)
+    try:
+        me = psutil.Process()
+        procs = [me] + me.children(recursive=True)
+        pids = {p.pid for p in procs}
+        listening = [c for c in psutil.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN and c.pid in pids]
+        assert len(listening) >= 3  # the scheduler, its HTTP server, the workers
+        assert all(c.laddr.ip in ("127.0.0.1", "::1") for c in listening), listening
+        link = client.dashboard_link
+        if dashboard:
+            assert "127.0.0.1" in link
+            with urllib.request.urlopen(link, timeout=20) as r:
+                assert r.status == 200
+        else:
+            http = cluster.scheduler.http_server
+            port = next(iter(http._sockets.values())).getsockname()[1]
+            with pytest.raises(Exception):
+                urllib.request.urlopen(f"http://127.0.0.1:{port}/status", timeout=20)
+    finally:
+        client.close()
+        cluster.close()

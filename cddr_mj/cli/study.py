@@ -158,6 +158,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--batch", type=flags.integer, default=4, help="samples per task")
     p.add_argument("--timeout", type=flags.finite_float("--timeout"), default=10.0, help="seconds to reach --scheduler")
     p.add_argument("--quiet", action="store_true")
+    p.add_argument("--dashboard", action="store_true",
+                   help="open the local cluster's Dask dashboard (on 127.0.0.1 only: reach it from elsewhere through "
+                        "an SSH tunnel) and print its link; without it no dashboard port is opened")
     if argv and argv[0] == "rerun":
         return rerun_main(argv[1:], command_line)
     try:
@@ -192,12 +195,14 @@ def main(argv: list[str] | None = None) -> int:
                 client, _ = dask_client(None, a.scheduler, a.timeout)
                 client.close()
             check_writable(a.out)
-            study_dir = a.out / f"study-{spec.name}-{utc_stamp()}"
-            n = 2
-            while study_dir.exists():
-                study_dir = a.out / f"study-{spec.name}-{utc_stamp()}-{n}"
-                n += 1
-            study_dir.mkdir()
+            base, n = f"study-{spec.name}-{utc_stamp()}", 1
+            while True:  # mkdir claims the name: a study started in the same second takes the next
+                study_dir = a.out / (base if n == 1 else f"{base}-{n}")
+                try:
+                    study_dir.mkdir()
+                    break
+                except FileExistsError:
+                    n += 1
             robot_file = copy_robot_file(spec.robot, study_dir)  # rerun and --resume read the copy
             (study_dir / "spec.json").write_text(json.dumps({"spec": spec.to_dict(), "hash": spec_hash(spec), "batch": a.batch,
                                                              "robot_file": robot_file}, indent=2, sort_keys=True) + "\n")
@@ -212,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
         install()
         flags.tolerant_stdout()
     try:
-        execute(spec, study_dir, a.workers, a.scheduler, a.batch, a.quiet, a.timeout)
+        execute(spec, study_dir, a.workers, a.scheduler, a.batch, a.quiet, a.timeout, a.dashboard)
         text = report(study_dir)
         (study_dir / "report.md").write_text(text)
 

@@ -3,6 +3,7 @@ atomically and resumed by what is missing; the client (local workers or a schedu
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import sys
@@ -133,9 +134,30 @@ def check_scheduler_address(address: str) -> None:
                           f"(schemes {', '.join(SCHEDULER_SCHEMES)}), e.g. tcp://127.0.0.1:8786")
 
 
-def dask_client(workers: int | None, scheduler: str | None, timeout: float):
+@contextlib.contextmanager
+def _quiet_children():
+    """File descriptor 2 is /dev/null inside (the processes started meanwhile keep it), this
+    process's own stderr again after."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):
+        yield
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
+def dask_client(workers: int | None, scheduler: str | None, timeout: float, dashboard: bool = False):
     """A Dask client: on `scheduler` (reached within `timeout` s, else one ConfigError line),
-    or on a new LocalCluster of `workers` processes; (client, cluster or None)."""
+    or on a new LocalCluster of `workers` processes on 127.0.0.1, with its dashboard on
+    127.0.0.1 only if `dashboard`; (client, cluster or None)."""
 
     from dask.distributed import Client, LocalCluster
 
@@ -166,15 +188,23 @@ def dask_client(workers: int | None, scheduler: str | None, timeout: float):
         why = type(exc).__name__ if exc is not None else "no answer"
         raise ConfigError(f"cannot reach the Dask scheduler at {scheduler} within {timeout:g} s ({why}); "
                           "check --scheduler")
-    # one thread per worker: the runs are single-threaded numpy/MuJoCo; the dashboard on a free port
-    cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                           dashboard_address=":0", scheduler_port=0, silence_logs=50)
+    # one thread per worker: the runs are single-threaded numpy/MuJoCo. Everything on loopback:
+    # the scheduler, the workers, and the scheduler's HTTP server (its health and metrics
+    # routes, and the dashboard only when asked), on free ports. The worker processes get
+    # /dev/null as their stderr: a Ctrl-C reaches the whole process group, and this process,
+    # not each worker, ends the study in one line (a worker still importing printed its
+    # KeyboardInterrupt traceback above it); their failures reach the client as results.
+    with _quiet_children():
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", scheduler_port=0, silence_logs=50,
+                               scheduler_kwargs={"dashboard": bool(dashboard), "dashboard_address": "127.0.0.1:0"})
     return Client(cluster), cluster
 
 
 def execute(spec: Spec, study_dir: Path, workers: int | None = None, scheduler: str | None = None,
-            batch: int = 4, quiet: bool = False, timeout: float = 10.0) -> Path:
-    """Run the missing batches of `spec` into study_dir/rows/ (one Parquet file per batch)."""
+            batch: int = 4, quiet: bool = False, timeout: float = 10.0, dashboard: bool = False) -> Path:
+    """Run the missing batches of `spec` into study_dir/rows/ (one Parquet file per batch);
+    `dashboard`: open the local cluster's Dask dashboard on 127.0.0.1 and print its link."""
     from dask.distributed import as_completed
 
     rows_dir = study_dir / "rows"
@@ -203,7 +233,9 @@ def execute(spec: Spec, study_dir: Path, workers: int | None = None, scheduler: 
                    file=sys.stderr, dynamic_ncols=True)
     if not todo:
         return study_dir
-    client, cluster = dask_client(workers, scheduler, timeout)
+    client, cluster = dask_client(workers, scheduler, timeout, dashboard)
+    if dashboard and cluster is not None:
+        print(f"study: the Dask dashboard is at {client.dashboard_link} (this machine only)", file=sys.stderr)
     try:
         spec_d = spec.to_dict()
         futures = {client.submit(run_batch, spec_d, b, key=f"cddr-{spec_hash(spec)}-{j}", pure=False, retries=2): j
