@@ -787,5 +787,9 @@ def test_rms_error_and_the_winches_work_by_hand():
     m = analysis.metrics(_record(rates_dense=rates))
     assert m["rms_error"]["x"] == pytest.approx(np.sqrt(1.25 / 3), rel=1e-15) and m["rms_error"]["y"] == 0.0
     assert m["energy"] == pytest.approx(1.25, rel=1e-15)
-    row = tracking_table({"pi": m}).splitlines()[2]
-    assert row.startswith(f"| PI | {1000 * np.sqrt(1.25 / 3):.4g} | 0 | 1000 | 0 | 0.375000 |") and row.endswith("| 1.25 |")
+    # the lead-in: e = 1 at the start, within 10 % of it (0.1 m) first at t = 1 s; after it, no error
+    assert m["lead_in_s"] == 1.0 and m["max_abs_error_after_lead_in"] == {"x": 0.0, "y": 0.0}
+    table = tracking_table({"pi": m}).splitlines()
+    assert "| lead-in s | max x mm after lead-in | max y mm after lead-in |" in table[0]
+    row = table[2]
+    assert row.startswith(f"| PI | {1000 * np.sqrt(1.25 / 3):.4g} | 0 | 1 | 0 | 0 | 0.375000 |") and row.endswith("| 1.25 |")

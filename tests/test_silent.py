@@ -271,3 +271,34 @@ def test_no_port_of_a_study_listens_beyond_loopback(dashboard):
     finally:
         client.close()
         cluster.close()
+
+
+def test_the_default_run_s_max_error_is_the_controllers_not_the_start_s(tmp_path, capsys):
+    """The square starts 200 mm from its first corner: the table gives the lead-in and the
+    max error after it, not the 200 mm that every controller starts with."""
+    from cddr_mj.cli.run import main
+
+    assert main(["square", "--duration", "20", "--no-video", "--no-figures", "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    rows = [ln for ln in out.splitlines() if ln.startswith("| PI |") and ln.count("|") > 12]
+    assert rows, out
+    cells = [c.strip() for c in rows[-1].split("|")[1:-1]]
+    header = [c.strip() for c in next(ln for ln in out.splitlines() if "lead-in s" in ln).split("|")[1:-1]]
+    lead, mx = float(cells[header.index("lead-in s")]), float(cells[header.index("max x mm after lead-in")])
+    assert 0 < lead < 20 and mx < 100, (lead, mx)
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--plant", "physics", "--winch", "intvelocity", "--cable-stiffness", "1e12", "--duration", "1"],
+     "error: the physics step that resolves this plant is 2.22e-08 s (45016 steps per --timestep, 4.5e+07 physics "
+     "steps per run), below the 1e-06 s this tool accepts: lower --cable-stiffness"),
+    (["--anchor-offsets", "[[1e300,0],[0,0],[0,0],[0,0]]"],
+     "error: --anchor-offsets: an offset of 1e+300 m in one coordinate exceeds the frame's own size (0.99 m"),
+])
+def test_numbers_beyond_reason_are_refused_in_one_line_before_the_run(argv, words, tmp_path, capsys):
+    from cddr_mj.cli.run import main
+
+    assert main(["step", *argv, "--no-video", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and words in err, err
+    assert list(tmp_path.iterdir()) == []

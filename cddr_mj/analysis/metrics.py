@@ -15,6 +15,7 @@ AXES = ("x", "y")  # the paper's robot; a record names its own (RunRecord.coords
 SLACK_TENSION = 1e-3  # N: a cable pulling less than this counts as slack
 RECOVERY_BAND = 0.002  # m: back within 2 mm of the reference counts as recovered from a push
 SETTLING_BAND = 0.02  # fraction of the step size
+LEAD_IN_FRACTION = 0.1  # the lead-in ends where the error first falls to this fraction of its start
 UNSERVED_SHARE = 0.05  # a run whose demanded wrench went unserved in more of its samples than this says so
 
 
@@ -70,6 +71,22 @@ def step_response(t, p, start, target, names=AXES) -> dict[str, dict[str, float 
     return {"overshoot_pct": over, "settling_time_s": settle}
 
 
+def lead_in(t, e, names=AXES) -> dict:
+    """The lead-in: from the start until the position error first comes within
+    max(LEAD_IN_FRACTION × its value at the start, RECOVERY_BAND) (a run that starts off its
+    path, as the paper's square does 200 mm from its first corner, first has to reach it;
+    one that starts on it has none). `lead_in_s` is its length and
+    `max_abs_error_after_lead_in` the largest error per coordinate after it (None: the run
+    never came within the band)."""
+    dev = position_deviation(e, names)
+    band = max(LEAD_IN_FRACTION * float(dev[0]), RECOVERY_BAND)
+    inside = np.flatnonzero(dev <= band)
+    if len(inside) == 0:
+        return {"lead_in_s": None, "max_abs_error_after_lead_in": None}
+    k = int(inside[0])
+    return {"lead_in_s": float(t[k]), "max_abs_error_after_lead_in": _axes(np.max(np.abs(e[k:]), axis=0), names)}
+
+
 def running_ise(t: np.ndarray, e: np.ndarray) -> np.ndarray:
     """Cumulative ∫e² dt per column on the grid t (trapezoid), starting at 0; its last row
     is `ise(t, e)`."""
@@ -107,6 +124,7 @@ def metrics(tr: RunRecord) -> dict:
         "rate_cmd_total_variation": float(np.sum(np.abs(np.diff(rates, axis=0)))),
         "rate_cmd_max": float(np.max(np.abs(rates))),
     }
+    out.update(lead_in(t, e, names))
     if is_step(tr):
         out.update(step_response(t, tr.position_dense, tr.position_dense[0], tr.reference_dense[0], names))
     if tr.tension_dense is not None:

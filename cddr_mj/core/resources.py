@@ -13,6 +13,7 @@ import imageio_ffmpeg
 
 BYTES_PER_STEP = 440  # measured order: dense records of one run (~24 floats per step) and their copies
 MAX_STEPS = 2e8  # per run: 55 h at 1 ms; beyond this a run is surely a typo
+MIN_PHYSICS_STEP = 1e-6  # s: a stiffer plant (EA of 1e12 N: 2e-8 s, 7 minutes a second) is surely a typo
 
 
 def available_memory() -> int:
@@ -38,6 +39,10 @@ def check(cfg, out: Path | None = None) -> None:
                           f"the servos' time constant m/kv = {r.servo_time_constant:.3g} s with {r.integrator}: use "
                           f"--substeps {r.resolving_substeps} or more, or leave it out")
     physics = steps * r.physics_substeps
+    if r.physics_step < MIN_PHYSICS_STEP:
+        raise ConfigError(f"the physics step that resolves this plant is {r.physics_step:.3g} s ({r.physics_substeps} "
+                          f"steps per --timestep, {physics:.3g} physics steps per run), below the {MIN_PHYSICS_STEP:g} s "
+                          "this tool accepts: lower --cable-stiffness / --winch-kp or --kv, or raise --mass")
     if not physics <= MAX_STEPS:
         how = (f" (the physics step is --timestep / {r.physics_substeps} = {r.physics_step:.3g} s, to resolve the "
                f"servos' time constant m/kv = {r.servo_time_constant:.3g} s with {r.integrator})"

@@ -185,6 +185,13 @@ class RobotConfig:
         for o in self.anchor_offsets:
             for v in o:
                 check_number("anchor offset", v)
+        if self.anchor_offsets:  # the plant's anchor errors: within the frame's own size
+            A = np.asarray(self.anchors, dtype=float)
+            span = float(np.linalg.norm(A.max(axis=0) - A.min(axis=0)))
+            big = max(max(abs(float(v)) for v in o) for o in self.anchor_offsets)
+            if not big <= span:
+                raise ConfigError(f"--anchor-offsets: an offset of {big:.3g} m in one coordinate exceeds the frame's own size "
+                                  f"({span:.3g} m, its anchors' diagonal): the offsets are the plant's anchor errors, m")
         check_choices(self)  # --plane
         if self.anchors != tuple(tuple(a[:dim]) for a in rob.anchors):
             check_geometry(self.geometry, f"robot {rob.name}: anchors {list(map(list, self.anchors))}")

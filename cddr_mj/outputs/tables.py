@@ -71,8 +71,9 @@ ANGLES = ("theta", "rx", "ry", "rz")  # coordinates in rad: the tables give mrad
 
 
 def tracking_table(plant_metrics: dict[str, dict]) -> str:
-    """As the field reports a run: per controller, RMS and max error per coordinate (mm,
-    mrad), ISE (summed over the coordinates), the tension range after 1 s, slack %, the
+    """As the field reports a run: per controller, RMS error per coordinate (mm, mrad), the
+    lead-in (metrics.lead_in: until the error first comes near the path) and the max error
+    after it, ISE (summed over the coordinates), the tension range after 1 s, slack %, the
     samples with no tension distribution, the samples with a clipped pull, and the winches' work ∫ Σ|t·l̇| dt."""
     ctrls = list(plant_metrics)
     coords = list(plant_metrics[ctrls[0]]["rms_error"])
@@ -81,7 +82,9 @@ def tracking_table(plant_metrics: dict[str, dict]) -> str:
     for c in ctrls:
         m = plant_metrics[c]
         row = [label(c)] + [fmt(1000 * m["rms_error"][a], ".4g") for a in coords]
-        row += [fmt(1000 * m["max_abs_error"][a], ".4g") for a in coords] + [fmt(sum(m["ise"].values()))]
+        after = m.get("max_abs_error_after_lead_in")
+        row += [fmt(m.get("lead_in_s"), ".3g")]
+        row += [fmt(None if after is None else 1000 * after[a], ".4g") for a in coords] + [fmt(sum(m["ise"].values()))]
         if "tension_min" in m:
             lo, hi = m.get("tension_min_after_1s", m["tension_min"]), m.get("tension_max_after_1s", m["tension_max"])
             row += [fmt(lo, ".2f") + " … " + fmt(hi, ".2f"), fmt(100 * m["slack_fraction"], ".2f"),
@@ -89,7 +92,8 @@ def tracking_table(plant_metrics: dict[str, dict]) -> str:
         else:
             row += ["—", "—", "—", "—", "—"]
         rows.append(row)
-    header = (["controller"] + [f"RMS {a} {unit[a]}" for a in coords] + [f"max {a} {unit[a]}" for a in coords]
+    header = (["controller"] + [f"RMS {a} {unit[a]}" for a in coords] + ["lead-in s"]
+              + [f"max {a} {unit[a]} after lead-in" for a in coords]
               + ["ISE (sum)", "tension N after 1 s", "slack %", "infeasible samples", "clipped samples", "energy J"])
     return markdown_table(header, rows)
 
