@@ -302,3 +302,36 @@ def test_numbers_beyond_reason_are_refused_in_one_line_before_the_run(argv, word
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and words in err, err
     assert list(tmp_path.iterdir()) == []
+
+
+def test_reading_a_run_runs_no_code_from_it_unless_asked(tmp_path, capsys):
+    """A run directory from someone else: its config.json names a plug-in file that would
+    run code on import. load_run imports nothing (stand-ins of the recorded names, one line
+    saying so), and its records, metrics and table are all there; plugins=True imports it."""
+    import cddr_mj
+    from cddr_mj.cli.run import main
+
+    good = tmp_path / "good.py"
+    good.write_text("from cddr_mj import Controller\n\nclass Gain(Controller):\n    name = 'gain_x'\n\n"
+                    "    def step(self, obs):\n        return 2.0 * obs.error + obs.reference_rate\n")
+    assert main(["step", "--controllers", f"pi,{good}:Gain", "--duration", "0.5", "--no-video", "--no-figures",
+                 "--out", str(tmp_path / "runs")]) == 0
+    run = next((tmp_path / "runs").iterdir())
+    evil = tmp_path / "evil.py"
+    marker = tmp_path / "ran"
+    evil.write_text(f"import pathlib\npathlib.Path({str(marker)!r}).write_text('x')\nfrom cddr_mj import Controller\n\n"
+                    "class Gain(Controller):\n    name = 'gain_x'\n\n    def step(self, obs):\n        return obs.error\n")
+    doc = json.loads((run / "config.json").read_text())
+    doc["config"]["controllers"] = ["pi", f"{evil}:Gain"]
+    (run / "config.json").write_text(json.dumps(doc))
+    capsys.readouterr()
+    res = cddr_mj.load_run(run)
+    err = capsys.readouterr().err
+    assert not marker.exists()
+    assert f"names the plug-in controller {evil}:Gain; its code was not run" in err and len(err.splitlines()) == 1
+    assert res.config.controller_names == ("pi", "gain_x") and set(res.records["physics"]) == {"pi", "gain_x"}
+    assert "| Gain_x |" in res.report() or "gain_x" in res.report()
+    assert res.metrics["physics"]["gain_x"]["ise"] == json.loads((run / "metrics.json").read_text())["runs"][
+        "physics"]["gain_x"]["ise"]
+    cddr_mj.load_run(run, plugins=True)
+    assert marker.exists()

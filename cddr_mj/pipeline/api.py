@@ -198,9 +198,112 @@ def run(cfg: RunConfig | None = None, *, workers: int = 1, **kw):
     return run_all(cfg, workers=workers)
 
 
-def load_run(path: str | Path):
+def _is_spec(x) -> bool:
+    """A class spec (path/to/file.py:Class or module:Class), not a registered name."""
+    return isinstance(x, str) and ":" in x
+
+
+def _is_name(x) -> bool:
+    return isinstance(x, str) and x.isidentifier()
+
+
+def _stand_in(kind: str, name: str, spec: str, forces: bool = False, recorded=None) -> type:
+    """A registered stand-in for a plug-in that load_run did not load: its name, no Params,
+    nothing of its code (a controller or plant that refuses to run; a reference that
+    replays the recorded one)."""
+    def refuse(self, *a, **k):
+        raise ConfigError(f"the {kind} {spec} was not loaded (its code was not run): load_run(DIR, plugins=True) "
+                          "runs it")
+
+    attrs = {"name": name, "label": name, "kind": kind, "Params": None, "__module__": __name__, "loaded": False}
+    if kind == "controller":
+        attrs.update(step=refuse, reset=refuse, __init__=lambda self, *a: None)
+    elif kind == "plant":
+        attrs.update(forces=forces, ideal=False, reset=refuse, hold=refuse, dense=refuse,
+                     __init__=lambda self, *a: None)
+    else:
+        t, pd, pd_dot = recorded
+
+        def call(self, tt):
+            tt = np.asarray(tt, dtype=float)
+            cols = lambda a: np.stack([np.interp(tt, t, a[:, i]) for i in range(a.shape[1])], axis=-1)  # noqa: E731
+            return cols(pd), cols(pd_dot)
+
+        attrs.update(__init__=lambda self, *a: None, __call__=call)
+    return type(f"Unloaded{kind.title()}", (), attrs)
+
+
+def _without_plugins(d: Path, doc: dict, met: dict, npz: dict) -> dict:
+    """config.json's config with each plug-in it names that this process has not loaded
+    replaced by a stand-in of the name the run recorded (no code from the directory runs),
+    and one line on stderr saying so."""
+    import sys
+
+    cfg = dict(doc["config"])
+    runs = met.get("runs", {})
+    names = doc.get("names") if isinstance(doc.get("names"), dict) else {}
+    given_c, given_p = list(cfg.get("controllers", ())), list(cfg.get("plants", ()))
+
+    def recorded(given, found):
+        """Each given part's recorded name: config.json's names (since 0.5), else the names in
+        the records that no plain name takes, in the order found."""
+        rest = iter([n for n in found if n not in given])
+        return [g if not _is_spec(g) else next(rest, g) for g in given]
+
+    found_c = list(dict.fromkeys(c for r in runs.values() for c in r))
+    ctrl_names = names.get("controllers") if len(names.get("controllers") or ()) == len(given_c) \
+        else recorded(given_c, found_c)
+    plant_names = names.get("plants") if len(names.get("plants") or ()) == len(given_p) else recorded(given_p, list(runs))
+    said = []
+    regs = {"controller": controllers, "plant": plants, "reference": references}
+
+    def known(kind, spec):
+        return spec in regs[kind]._specs
+
+    ctrls = list(cfg.get("controllers", ()))
+    params = dict(cfg.get("controller_params") or {})
+    for i, spec in enumerate(ctrls):
+        if _is_spec(spec) and not known("controller", spec) and _is_name(ctrl_names[i]):
+            name = ctrl_names[i]
+            controllers.register(_stand_in("controller", name, spec), replace=True)
+            ctrls[i] = name
+            params.pop(name, None)
+            said.append(f"controller {spec}")
+    pls = list(cfg.get("plants", ()))
+    pparams = dict(cfg.get("plant_params") or {})
+    for i, spec in enumerate(pls):
+        if _is_spec(spec) and not known("plant", spec) and _is_name(plant_names[i]):
+            name = plant_names[i]
+            forces = any(f"{name}__{c}__tension_dense" in npz for c in ctrl_names)
+            plants.register(_stand_in("plant", name, spec, forces), replace=True)
+            pls[i] = name
+            pparams.pop(name, None)
+            said.append(f"plant {spec}")
+    sc = dict(cfg.get("scenario") or {})
+    kind = sc.get("kind")
+    if _is_spec(kind) and not known("reference", kind) and runs:
+        p0 = next(iter(runs))
+        pre = f"{p0}__{next(iter(runs[p0]))}__"
+        rec = (npz[pre + "t"], npz[pre + "reference"], npz[pre + "reference_rate"]) if pre + "reference_rate" in npz \
+            else (npz[pre + "t"], npz[pre + "reference"], np.zeros_like(npz[pre + "reference"]))
+        name = "recorded_" + "".join(ch if ch.isalnum() else "_" for ch in kind.rpartition(":")[2]).lower()
+        references.register(_stand_in("reference", name, kind, recorded=rec), replace=True)
+        sc["kind"], sc["params"] = name, {}
+        said.append(f"reference {kind}")
+    if said:
+        print(f"load_run: {d} names the plug-in {', '.join(said)}; its code was not run (the stand-in replays the "
+              "records; load_run(DIR, plugins=True) runs it)", file=sys.stderr)
+    return {**doc, "config": {**cfg, "controllers": ctrls, "controller_params": params, "plants": pls,
+                              "plant_params": pparams, "scenario": sc}}
+
+
+def load_run(path: str | Path, plugins: bool = False):
     """Read a run directory back into Results: its config, metrics and records (the dense
-    arrays as stored, every `dense_every`-th physics step)."""
+    arrays as stored, every `dense_every`-th physics step). A run directory may come from
+    someone else: the plug-in files its config names (a controller, plant or reference given
+    as path/to/file.py:Class) are not imported unless `plugins=True`; stand-ins of their
+    recorded names take their place (one line on stderr says so), enough for the records,
+    metrics, tables, figures and replay."""
 
 
     d = Path(path)
@@ -215,6 +318,8 @@ def load_run(path: str | Path):
             npz = {k: z[k] for k in z.files}
     except (OSError, ValueError, zipfile.BadZipFile, EOFError, zlib.error) as exc:
         raise ConfigError(f"{d} is not a complete run directory: {exc}") from None
+    if not plugins:
+        cfg_doc = _without_plugins(d, cfg_doc, met, npz)
     cfg = RunConfig.from_record(cfg_doc, d)
     every = cfg.output.dense_every
     records: dict[str, dict[str, RunRecord]] = {}

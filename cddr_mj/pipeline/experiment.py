@@ -328,7 +328,11 @@ def config_record(cfg: RunConfig) -> dict:
     # the physics step the run used (substeps 0 in the config: the resolving count, chosen here)
     resolved["substeps"] = cfg.physics.physics_substeps
     resolved["physics_step"] = cfg.physics.physics_step
-    return {"config": cfg.to_dict(), "physics_resolved": resolved, "versions": versions()}
+    # the registered name of each part as given (a plug-in's spec -> its `name`): a reader that
+    # does not import the plug-ins still knows which records are whose
+    names = {"controllers": list(cfg.controller_names), "plants": list(cfg.plant_names),
+             "reference": references.resolve(cfg.scenario.kind)}
+    return {"config": cfg.to_dict(), "physics_resolved": resolved, "versions": versions(), "names": names}
 
 
 def write_config(cfg: RunConfig, path: Path) -> None:
