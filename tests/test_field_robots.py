@@ -14,7 +14,8 @@ from cddr_mj.sim.simulation import SimulationError
 
 # what the public repositories hold and what converts (tests/test_formats.py reads their formats)
 CASPR = {"caspr_acrobot", "caspr_caroca", "caspr_cogiro", "caspr_ipanema_1", "caspr_ipanema_2", "caspr_kntu_planar",
-         "caspr_macarm", "caspr_segesta", "caspr_the_cable_robot_simulator"}
+         "caspr_macarm", "caspr_segesta", "caspr_the_cable_robot_simulator",
+         "caspr_fast", "caspr_nist_robocrane"}  # the cranes: n = m
 WIREX = {"wirex_cablemasterrobot", "wirex_cogiro", "wirex_copacabana_handling", "wirex_copacabana_inspection",
          "wirex_endlessz_paperiak2013", "wirex_expo2015_lucia", "wirex_expo2015_roberto", "wirex_expoleft",
          "wirex_exporight", "wirex_hrpcables", "wirex_ipanema", "wirex_ipanema2", "wirex_macarm", "wirex_segesta",
@@ -96,3 +97,44 @@ def test_the_published_ipanema_1_at_rest_carries_its_closed_form_statics():
     np.testing.assert_allclose(r.tension_dense[-1], want, rtol=1e-6)
     np.testing.assert_allclose(W @ r.tension_dense[-1], g, atol=1e-6 * np.abs(g).max())
     assert np.abs(r.position_dense[-1] - np.asarray(home)).max() < 1e-6
+
+
+def test_a_crane_s_tensions_are_unique_and_hold_its_home():
+    """NIST RoboCrane (n = m = 6, 1 kg): every distribution gives t = W⁻¹ w, 3.7759 N a cable
+    at home (NOTES.md), and the physics plant holds the platform there with them."""
+    from cddr_mj.model import tension
+    from cddr_mj.sim.simulation import simulate
+
+    rob = load_robot("caspr_nist_robocrane")
+    q = np.array(rob.home)
+    W, w = rob.structure_matrix(q), rob.gravity_wrench(q)
+    unique = np.linalg.solve(W, w)
+    np.testing.assert_allclose(unique, 3.7759, atol=1e-3)
+    for method in ("closed_form", "improved", "qp"):
+        d = tension.distribute(W, w, rob.t_min, rob.t_max, method)
+        assert bool(d.feasible) and np.allclose(d.t, unique, atol=1e-6), method
+    cfg = cddr_mj.config("step", robot="caspr_nist_robocrane", target=tuple(q[:3]), duration=1.0, controllers=("pi",),
+                         plants=("physics",), video=False, figures=False)
+    r = simulate(cfg, "pi", "physics")
+    assert np.abs(r.position_dense - q).max() < 1e-6
+    np.testing.assert_allclose(r.tension_dense[1:], np.broadcast_to(unique, r.tension_dense[1:].shape), rtol=1e-4)
+
+
+def test_fast_is_refused_at_its_published_home_and_runs_where_its_band_holds():
+    """FAST's cabin (30.09 t) at its published home (z = 100 m) needs 98.4 kN a cable against
+    its own 120 kN minimum: refused in one line. At z = 160 m (140.6 kN) ctc moves it 2 m on
+    its torque winches with every cable inside the band."""
+    rob = load_robot("caspr_fast")
+    q = np.array(rob.home)
+    np.testing.assert_allclose(np.linalg.solve(rob.structure_matrix(q), rob.gravity_wrench(q)), 98385, rtol=1e-4)
+    with pytest.raises(ConfigError, match=r"start \(0, 0, 100, 0, 0, 0\) of robot caspr_fast is outside the "
+                                          r"wrench-feasible workspace: cable_1 would need 9.84e\+04 N"):
+        cddr_mj.config("step", robot="caspr_fast", duration=1.0, controllers=("pi",), video=False, figures=False) \
+            and cddr_mj.run(cddr_mj.config("step", robot="caspr_fast", duration=1.0, controllers=("pi",), video=False,
+                                           figures=False))
+    cfg = cddr_mj.config("step", robot="caspr_fast", start=(0, 0, 160, 0, 0, 0), target=(2.0, -2.0), profile="quintic",
+                         move_time=10.0, duration=11.0, controllers=("ctc",), plants=("physics",), winch="torque",
+                         video=False, figures=False)
+    m = cddr_mj.run(cfg).metrics["physics"]["ctc"]
+    assert m["infeasible_samples"] == 0 and m["tension_min"] >= 120000 and m["tension_max"] <= 1.2e6
+    assert max(m["rms_error"][a] for a in ("x", "y", "z")) < 1e-4

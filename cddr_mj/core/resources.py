@@ -39,10 +39,6 @@ def check(cfg, out: Path | None = None) -> None:
                           f"the servos' time constant m/kv = {r.servo_time_constant:.3g} s with {r.integrator}: use "
                           f"--substeps {r.resolving_substeps} or more, or leave it out")
     physics = steps * r.physics_substeps
-    if r.physics_step < MIN_PHYSICS_STEP:
-        raise ConfigError(f"the physics step that resolves this plant is {r.physics_step:.3g} s ({r.physics_substeps} "
-                          f"steps per --timestep, {physics:.3g} physics steps per run), below the {MIN_PHYSICS_STEP:g} s "
-                          "this tool accepts: lower --cable-stiffness / --winch-kp or --kv, or raise --mass")
     if not physics <= MAX_STEPS:
         how = (f" (the physics step is --timestep / {r.physics_substeps} = {r.physics_step:.3g} s, to resolve the "
                f"servos' time constant m/kv = {r.servo_time_constant:.3g} s with {r.integrator})"
@@ -50,6 +46,10 @@ def check(cfg, out: Path | None = None) -> None:
         raise ConfigError(f"--duration {cfg.scenario.duration:g} s is {physics:.3g} physics steps per run{how}, more "
                           f"than the {MAX_STEPS:.0e} this tool accepts; shorten the run"
                           + (" or lower --kv / raise --mass" if r.physics_substeps > 1 else ""))
+    if r.physics_step < MIN_PHYSICS_STEP:
+        raise ConfigError(f"the physics step that resolves this plant is {r.physics_step:.3g} s ({r.physics_substeps} "
+                          f"steps per --timestep, {physics:.3g} physics steps per run), below the {MIN_PHYSICS_STEP:g} s "
+                          "this tool accepts: lower --cable-stiffness / --winch-kp or --kv, or raise --mass")
     runs = len(cfg.controller_names) * len(cfg.plant_names)
     need = steps * runs * BYTES_PER_STEP
     have = available_memory()

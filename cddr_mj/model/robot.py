@@ -139,8 +139,9 @@ class Robot:
         if self.motion not in MOTIONS:
             raise ConfigError(f"robot {self.name}: motion must be one of {', '.join(MOTIONS)}, got {self.motion!r}")
         n, m = len(self.anchors), self.m
-        if n < m + 1:
-            raise ConfigError(f"robot {self.name}: {self.motion} needs at least {m + 1} cables (n >= m + 1), got {n}")
+        if n < m + 1 and not (n == m and any(self.gravity)):
+            raise ConfigError(f"robot {self.name}: {self.motion} needs at least {m + 1} cables (n >= m + 1), or {m} "
+                              f"under gravity (a crane, n = m), got {n}")
 
     # --- the robot's shape ---------------------------------------------------------------
     @property
@@ -427,9 +428,9 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
         anchors.append(a)
         attach.append(b)
     m = len(MOTIONS[motion])
-    if len(anchors) < m + 1:
-        raise ConfigError(f"{where}: cables: {motion} needs at least {m + 1} cables (n >= m + 1), "
-                          f"got {len(anchors)}")
+    if len(anchors) < m + 1 and not (len(anchors) == m and any(gravity)):
+        raise ConfigError(f"{where}: cables: {motion} needs at least {m + 1} cables (n >= m + 1), or {m} under "
+                          f"gravity (a crane, n = m: its weight keeps them taut), got {len(anchors)}")
     A = np.asarray(anchors)
     npos = 2 if planar else 3
     home = d.get("home")
