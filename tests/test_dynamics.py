@@ -133,9 +133,13 @@ def test_the_inverse_dynamics_of_a_reference_agrees_with_mj_inverse():
     res = cddr_mj.inverse_dynamics(cfg)
     geo = cfg.robot.geometry
     assert res.feasible.all() and res.torque_unit.startswith("N m")
+    # MuJoCo's side: the drive as tendon armature and damping, which the torque winches' drums
+    # equal while their cables are taut (tests/test_drums.py)
+    taut = cddr_mj.config("circle", robot="kntu", winch_armature=cfg.physics.winch_armature,
+                          winch_damping=cfg.physics.winch_damping, duration=6.0)
     for i in range(0, len(res.t), 750):
         q, v, a = res.pose[i], res.twist[i], res.accel[i]
-        mj = _mujoco(cfg, geo, q, v, a)
+        mj = _mujoco(taut, geo, q, v, a)
         W = geo.structure_matrix(q)
         np.testing.assert_allclose(W @ res.pulls[i], mj["T"].T @ mj["inverse"], rtol=0, atol=1e-9)
         np.testing.assert_allclose(W @ res.tensions[i], res.wrench[i], rtol=0, atol=1e-9)

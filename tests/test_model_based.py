@@ -256,8 +256,8 @@ def test_the_tension_sensors_read_the_cable_not_the_winchs_pull():
 
 def test_the_bench_s_baselines_step_what_they_say():
     """bench model_based's raw loop of "the same steps" ends where the run ended, bitwise, and
-    its constant-pull baseline is cheaper physics than ctc's path: at rest kntu's drive
-    friction needs no solver iteration, on ctc's path about one a step."""
+    its constant-pull baseline is cheaper physics than ctc's path: at rest kntu's drums and
+    their friction need fewer solver iterations (0.39 a step) than on ctc's path (about one)."""
     import mujoco
 
     from cddr_mj.studies.bench import _same_steps
@@ -267,7 +267,7 @@ def test_the_bench_s_baselines_step_what_they_say():
     loop, check = _same_steps(cfg, rec)
     assert check()
     d = loop()
-    np.testing.assert_array_equal(d.qpos, rec.position_dense[-1])
+    np.testing.assert_array_equal(d.qpos[:3], rec.position_dense[-1])  # then the drums' coordinates
     from cddr_mj.sim.plants import make_plant
 
     pl = make_plant("physics", cfg.robot, 0.001, len(rec.t), cfg.plant_params["physics"])
@@ -286,5 +286,5 @@ def test_the_bench_s_baselines_step_what_they_say():
         return total
 
     steps = len(rec.t) * pl.nstep
-    assert iterations(np.full((len(rec.t), 4), -10.0)) == 0
-    assert 0.9 * steps < iterations(-rec.tension_setpoint) <= 2 * steps
+    assert iterations(np.full((len(rec.t), 4), 10.0)) < 0.5 * steps  # the drums' motors reel in with +
+    assert 0.9 * steps < iterations(rec.tension_setpoint) <= 2 * steps

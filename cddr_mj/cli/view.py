@@ -55,7 +55,7 @@ def play(cfg, record, viewer, m, d, speed: float = 1.0, fps: float = 60.0, clock
     for j in frames(record, fps, speed):
         if not viewer.is_running():
             break
-        d.qpos[:] = qpos[j]
+        d.qpos[: qpos.shape[1]] = qpos[j]
         mujoco.mj_fwdPosition(m, d)
         if ten is not None:
             f = np.clip(ten[j] / hi, 0.0, 1.0)

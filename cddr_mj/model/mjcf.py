@@ -192,10 +192,28 @@ def robot_spec(robot: RobotConfig | Physics, start=None):
     p0 = np.asarray(geo.home if start is None else start, dtype=float)
     lengths = geo.lengths(p0)
     kp = cable_stiffness(robot, lengths)
+    drums = has_drums(robot)
+    if drums:  # each drum a body of its own, sliding on a line out of the frame (see add_drum)
+        reach = 2.0 * float(np.linalg.norm(hi - lo)) + 1.0  # longer than any cable the frame holds
+        mid = (A.min(axis=0) + A.max(axis=0)) / 2
     for i in range(1, geo.n + 1):
         t = spec.add_tendon(name=f"cable_{i}", width=r / 4, rgba=[0.9, 0.55, 0.1, 1])
+        if drums:
+            add_drum(spec, i, A[i - 1], mid, reach, robot, r)
+            t.wrap_site(f"spool_{i}")
         t.wrap_site(f"anchor_{i}")
         t.wrap_site(f"attach_{i}")
+        if drums:
+            # the cable: at most its length, spool to platform (a tendon limit: it pulls, never pushes)
+            t.limited = True
+            t.range = [0.0, reach + float(lengths[i - 1])]
+            t.solref_limit = [2.0 * robot.physics_step, 1.0]
+            t.solimp_limit = [0.9999, 0.9999, 0.001, 0.5, 2.0]
+            act = spec.add_actuator(name=f"winch_{i}", target=f"drum_{i}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.set_to_velocity(kv=robot.kv)
+            act.forcelimited = True
+            act.forcerange = [0.0, robot.force_limit]  # the motor reels in: a pull
+            continue
         if robot.winch_armature or robot.winch_friction or robot.winch_damping:
             t.armature = robot.winch_armature
             t.frictionloss = robot.winch_friction
@@ -210,8 +228,12 @@ def robot_spec(robot: RobotConfig | Physics, start=None):
         act.forcelimited = True
         act.forcerange = [-robot.force_limit, 0.0]
     for i in range(1, geo.n + 1):
-        spec.add_sensor(name=f"force_{i}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
-                        objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"winch_{i}")
+        if drums:  # the cable's own tension: the force of its limit
+            spec.add_sensor(name=f"force_{i}", type=mujoco.mjtSensor.mjSENS_TENDONLIMITFRC,
+                            objtype=mujoco.mjtObj.mjOBJ_TENDON, objname=f"cable_{i}")
+        else:
+            spec.add_sensor(name=f"force_{i}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"winch_{i}")
     fovy = 30.0
     if geo.planar:  # models/scene.xml's framing of the paper's frame (0.35 m: 1.9 m up, 0.06 m north), scaled
         s = max((hi[1] - lo[1]) / 2, 0.75 * (hi[0] - lo[0]) / 2) / 0.35
@@ -224,6 +246,33 @@ def robot_spec(robot: RobotConfig | Physics, start=None):
         h = 1.15 * max(hi[0] - lo[0], hi[1] - lo[1]) / 2 / np.tan(np.radians(fovy / 2))
         w.add_camera(name="top", pos=[centre[0], centre[1], hi[2] + h], xyaxes=[1, 0, 0, 0, 1, 0], fovy=fovy)
     return spec
+
+
+def has_drums(robot: RobotConfig | Physics) -> bool:
+    """Torque winches with a drive inertia: each drum a body of its own, whose inertia reaches
+    the platform only through a taut cable (without one, a torque winch is a force on the
+    cable, as before)."""
+    robot = as_physics(robot)
+    return robot.winch == "torque" and robot.winch_armature > 0
+
+
+def add_drum(spec, i: int, anchor, mid, reach: float, robot, r: float) -> None:
+    """Drum i: a body on a slide joint along the line from the frame's middle out through
+    anchor i, `reach` beyond it, whose coordinate u is the cable reeled in (u̇ = −l̇ while
+    the cable is taut). Its mass is the drive's inertia at the cable (gravity compensated:
+    the drum is not hanging), its joint carries the drive's viscous damping and dry friction,
+    and the cable runs from its spool site over the anchor to the platform. The motor turns
+    the drum: a force along u, 0 to the force limit."""
+    e = np.asarray(anchor, dtype=float) - mid
+    e = e / np.linalg.norm(e) if np.linalg.norm(e) > 1e-9 else np.array([0.0, 0.0, 1.0])
+    body = spec.worldbody.add_body(name=f"drum_{i}", pos=(np.asarray(anchor, dtype=float) + reach * e).tolist())
+    body.gravcomp = 1.0
+    body.explicitinertial = True
+    body.mass = robot.winch_armature
+    body.inertia = [robot.winch_armature * r * r] * 3
+    body.add_joint(name=f"drum_{i}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=e.tolist(),
+                   damping=robot.winch_damping, frictionloss=robot.winch_friction)
+    body.add_site(name=f"spool_{i}", pos=[0.0, 0.0, 0.0], size=[r / 3] * 3, group=4)
 
 
 def pose_to_qpos(geo, pose):

@@ -38,7 +38,7 @@ from cddr_mj.model.config import Physics, PhysicsParams, RobotConfig, as_physics
 from cddr_mj.core.errors import check_number
 from cddr_mj.model.kinematics import jacobian, pseudo_inverse, unit_gram
 from cddr_mj.core.registry import plants
-from cddr_mj.model.mjcf import build_model, pose_to_qpos
+from cddr_mj.model.mjcf import build_model, has_drums, pose_to_qpos
 from cddr_mj.model.robot import quat_to_rotvec, rotvec_to_matrix
 from cddr_mj.model.tension import closed_form_one, closed_form_planar_point, distribute
 from cddr_mj.core.lazy import integrate
@@ -265,6 +265,13 @@ class PhysicsPlant(Plant, _Grid):
         self._t_prev = np.zeros(n)
         self._setpoints = np.zeros((n_samples, n))
         self._free = self.geo.motion == "spatial_rigid"  # a free joint: qpos (p, quaternion), local ω
+        # torque winches with drums (mjcf.add_drum): their coordinates follow the platform's in
+        # qpos and qvel; the motor turns the drum (a force along the reeled-in length u, u̇ = −l̇
+        # while taut), the tension is the cable's own (its limit force), never a push
+        self.drums = has_drums(robot)
+        self._nq = 7 if self._free else self.m  # the platform's part of qpos and qvel
+        self._nv = self.m
+        self._csign = -1.0 if self.drums else 1.0  # the controls in the drum's direction: reel in = +
         self._pushes: tuple = ()
         # the state a step needs (mjSTATE_INTEGRATION: the solver's warm start included, so that
         # a run held sample by sample steps as one unbroken mj_step loop does)
@@ -375,9 +382,9 @@ class PhysicsPlant(Plant, _Grid):
         mj.mj_resetData(self.model, self.data)
         if self._free:
 
-            self.data.qpos[:] = pose_to_qpos(self.geo, p0)
+            self.data.qpos[: self._nq] = pose_to_qpos(self.geo, p0)
         else:
-            self.data.qpos[:] = p0
+            self.data.qpos[: self._nq] = p0
         mj.mj_forward(self.model, self.data)
         if self._kp is not None:  # the winches have paid out the cables' lengths, less any pretension stretch
             t0 = self.tension_setpoint(np.asarray(p0, dtype=float)) if self.taut else np.zeros(self.n)
@@ -386,7 +393,7 @@ class PhysicsPlant(Plant, _Grid):
             mj.mj_forward(self.model, self.data)
         mj.mj_getState(self.model, self.data, self._state0[0], self._spec)
         self._out[0] = 0.0
-        self._out[0, : self.m] = self._pose(np.array(self.data.qpos))
+        self._out[0, : self.m] = self._pose(np.array(self.data.qpos[: self._nq]))
         if self.taut:  # at rest at t = 0 each cable already holds its setpoint (force kv·0 − t_des)
             self._out[0, 2 * self.m :] = -self.tension_setpoint(np.asarray(p0, dtype=float))
         self.k = 0
@@ -404,19 +411,19 @@ class PhysicsPlant(Plant, _Grid):
             pull = np.minimum(np.maximum(want, 0.0), self.robot.force_limit)  # a clip
             self.clipped += bool((pull != want).any())
             self._setpoints[k] = pull
-            self._ctrl[0, :, :n] = -pull
+            self._ctrl[0, :, :n] = -self._csign * pull
         elif self.taut:
             if t_des is None:
                 t_des = self.tension_setpoint(self._out[k * s, : self.m])
             self._setpoints[k] = t_des
             if self._kp is None:  # velocity servo: force kv (c - Ldot) = kv (Ldot_cmd - Ldot) - t_des
-                self._ctrl[0, :, :n] = ldot - t_des / self.robot.kv
+                self._ctrl[0, :, :n] = self._csign * (ldot - t_des / self.robot.kv)
             else:  # intvelocity: move the length setpoints by the change of t_des
                 self._ctrl[0, :, :n] = ldot
                 self._state0[0, self._act : self._act + n] -= (t_des - self._t_prev) / self._kp
                 self._t_prev = t_des
         else:
-            self._ctrl[0, :, :n] = ldot
+            self._ctrl[0, :, :n] = self._csign * np.asarray(ldot, dtype=float)
         if self._pushes:
             t = (k * self.nstep + np.arange(self.nstep)) * (self.dt / self.sub)
             f = np.zeros((self.nstep, 2))
@@ -457,11 +464,12 @@ class PhysicsPlant(Plant, _Grid):
         sub, m, n = self.sub, self.m, self.n
         if sub > 1:
             states, sens = states[..., sub - 1 :: sub, :], sens[..., sub - 1 :: sub, :]
-        qpos = states[..., self._qpos : self._qpos + self.model.nq]
-        qvel = states[..., self._qvel : self._qvel + self.model.nv]
+        qpos = states[..., self._qpos : self._qpos + self._nq]
+        qvel = states[..., self._qvel : self._qvel + self._nv]
         out[..., 0:m] = self._pose(qpos)
         out[..., m : 2 * m] = self._twist(qpos, qvel)
-        out[..., 2 * m :] = sens[..., self._force : self._force + n]
+        # the record keeps −t (a pulling winch's actuator force); drums' sensors read +t
+        out[..., 2 * m :] = (-1.0 if self.drums else 1.0) * sens[..., self._force : self._force + n]
 
     @classmethod
     def hold_many(cls, plants: list, ldots: list) -> list:
@@ -500,7 +508,7 @@ class PhysicsPlant(Plant, _Grid):
                 for pl, c in zip(ps, (pull != want).any(axis=1)):
                     pl.clipped += bool(c)
                 sims.setpoints[rows, k0] = pull
-                sims.ctrl[rows, :, : ps[0].n] = -pull[:, None, :]
+                sims.ctrl[rows, :, : ps[0].n] = (-ps[0]._csign) * pull[:, None, :]
             else:
                 for i, pl in zip(grp.idx, ps):
                     pl.prepare(ldots[i], t_des[i])
@@ -593,11 +601,12 @@ class PhysicsPlant(Plant, _Grid):
         winch's pull (its actuator force sensor) plus what the drive's reflected inertia and
         viscous damping pass between winch and platform, t = τ + A l̈ + D l̇ (MuJoCo's tendon
         armature and damping; l̈ over each grid step, backward, 0 at the start). The drive's
-        dry friction (a constraint force) is not in it."""
+        dry friction (a constraint force) is not in it. Torque winches with drums: the cable's
+        own tension, its limit force (a slack cable reads 0, never a push)."""
         m = self.m
         t = 0.0 - self._out[lo:hi, 2 * m :]
         A, D = self.robot.winch_armature, self.robot.winch_damping
-        if not (A or D):
+        if self.drums or not (A or D):  # drums: the cable's own tension, read as it is
             return t
         first = max(lo - 1, 0)
         rows = self._out[first:hi]

@@ -23,7 +23,7 @@ from cddr_mj.analysis.metrics import ise
 from cddr_mj.sim.simulation import simulate_many
 from cddr_mj.model.config import DEFAULT_CONTROLLERS, RobotConfig, RunConfig, ScenarioConfig
 from cddr_mj.pipeline.experiment import run_all
-from cddr_mj.model.mjcf import build_model, pose_to_qpos
+from cddr_mj.model.mjcf import build_model, has_drums, pose_to_qpos
 from cddr_mj.outputs.rendering import select_backend
 from cddr_mj.model.robot import library, load_robot
 from cddr_mj.sim.simulation import simulate
@@ -57,7 +57,7 @@ def _physics_case(robot: str, duration: float, substeps: int = 0) -> None:
 
     def raw():
         d = mujoco.MjData(m)
-        d.qpos[:] = q0
+        d.qpos[: len(q0)] = q0
         d.ctrl[:] = -0.001
         mujoco.mj_step(m, d, nstep=steps)
 
@@ -443,7 +443,7 @@ def _same_steps(cfg, rec):
     pl = make_plant("physics", cfg.robot, period, len(rec.t), cfg.plant_params["physics"])
     pl.set_input("tensions")
     pl.reset(np.asarray(cfg.scenario.start, dtype=float))
-    m, state0, nstep, pulls = pl.model, pl._state0[0].copy(), pl.nstep, -rec.tension_setpoint
+    m, state0, nstep, pulls = pl.model, pl._state0[0].copy(), pl.nstep, -pl._csign * rec.tension_setpoint
     spec, end = pl._spec, rec.position_dense[-1]
 
     def loop():
@@ -471,12 +471,13 @@ def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
     # each model's own physics steps (the converged step depends on the mass)
     steps = [int(round(duration / m.opt.timestep)) for m in models]
     q0 = pose_to_qpos(r.plant_geometry, cfgs[0].scenario.start)
+    pull = 10.0 if has_drums(r) else -10.0  # a drum's motor reels in with +, a cable's with −
 
     def raw(ms):
         for m, s in zip(ms, steps):
             d = mujoco.MjData(m)
-            d.qpos[:] = q0
-            d.ctrl[:] = -10.0
+            d.qpos[: len(q0)] = q0
+            d.ctrl[:] = pull
             mujoco.mj_step(m, d, nstep=s)
 
     recs = simulate_many(cfgs, "ctc", "physics")
