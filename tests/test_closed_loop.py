@@ -770,7 +770,10 @@ def test_the_physics_plant_steps_as_one_mj_step_loop(robot, controller, kw):
     got = [d.qpos[:3].copy()]
     for k in range(len(rec.t)):
         # the controls the plant holds: the pulls, or kv (L̇_cmd − L̇) − t_des as ctrl = L̇_cmd − t_des / kv
-        d.ctrl[:] = -rec.tension_setpoint[k] if controller == "ctc" else rec.rates_cmd[k] - rec.tension_setpoint[k] / kv
+        # (kntu's torque winches have drums: their motors reel in with +)
+        sign = -1.0 if cfg.physics.winch == "torque" and cfg.physics.winch_armature > 0 else 1.0
+        d.ctrl[:] = (sign * -rec.tension_setpoint[k] if controller == "ctc"
+                     else sign * (rec.rates_cmd[k] - rec.tension_setpoint[k] / kv))
         for _ in range(pl.steps):
             mujoco.mj_step(m, d, nstep=pl.sub)
             got.append(d.qpos[:3].copy())

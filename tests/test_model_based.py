@@ -256,8 +256,9 @@ def test_the_tension_sensors_read_the_cable_not_the_winchs_pull():
 
 def test_the_bench_s_baselines_step_what_they_say():
     """bench model_based's raw loop of "the same steps" ends where the run ended, bitwise, and
-    its constant-pull baseline is cheaper physics than ctc's path: at rest kntu's drums and
-    their friction need fewer solver iterations (0.39 a step) than on ctc's path (about one)."""
+    its constant-pull baseline is no dearer physics than ctc's path: kntu's drums (their cables'
+    limits and friction) take one solver iteration a step at rest, about one on ctc's path
+    (round 4's tendon model: none at rest)."""
     import mujoco
 
     from cddr_mj.studies.bench import _same_steps
@@ -286,5 +287,6 @@ def test_the_bench_s_baselines_step_what_they_say():
         return total
 
     steps = len(rec.t) * pl.nstep
-    assert iterations(np.full((len(rec.t), 4), 10.0)) < 0.5 * steps  # the drums' motors reel in with +
-    assert 0.9 * steps < iterations(rec.tension_setpoint) <= 2 * steps
+    rest = iterations(np.full((len(rec.t), 4), 10.0))  # the drums' motors reel in with +
+    path = iterations(rec.tension_setpoint)
+    assert rest <= path and 0.9 * steps < rest and path <= 2 * steps

@@ -126,9 +126,11 @@ REFUSED = [
     ("attach-point", cab(TRI, 1, attachment=[0.1, 0.0]),
      'cable 2 attachment: a point mass has no attachment offsets'),
     ("too-few", w(TRI, cables=TRI["cables"][:2]),
-     'cables: planar_point needs at least 3 cables (n >= m + 1), got 2'),
+     'cables: planar_point needs at least 3 cables (n >= m + 1), or 2 under gravity (a crane, n = m: its weight '
+     'keeps them taut), got 2'),
     ("too-few-rigid", w(BOX, cables=BOX["cables"][:3]),
-     'cables: planar_rigid needs at least 4 cables (n >= m + 1), got 3'),
+     'cables: planar_rigid needs at least 4 cables (n >= m + 1), or 3 under gravity (a crane, n = m: its weight '
+     'keeps them taut), got 3'),
     ("home-len", w(TRI, home=[0.0]),
      'home must be a list of 2 numbers, got [0.0]'),
     ("home-out", w(TRI, home=[0.0, 0.6]),
@@ -271,7 +273,8 @@ def test_a_robot_built_in_code_needs_m_plus_one_cables():
     tri = load_robot("tri3")
     with pytest.raises(ConfigError) as exc:
         dataclasses.replace(tri, anchors=tri.anchors[:2], attachments=tri.attachments[:2])
-    assert str(exc.value) == "robot tri3: planar_point needs at least 3 cables (n >= m + 1), got 2"
+    assert str(exc.value) == ("robot tri3: planar_point needs at least 3 cables (n >= m + 1), or 2 under gravity "
+                              "(a crane, n = m), got 2")
     with pytest.raises(ConfigError) as exc:
         Robot(name="r", motion="planar", mass=1.0, anchors=(), attachments=())
     assert str(exc.value) == ("robot r: motion must be one of planar_point, planar_rigid, spatial_point, "
@@ -393,7 +396,7 @@ def test_every_robot_function_on_a_batch_of_poses_is_the_function_on_each_row(na
 
 def test_the_field_library_lists_the_converted_robots():
     names = field_library()
-    assert len(names) == 24 and "caspr_ipanema_1" in names and names == tuple(sorted(names))
+    assert len(names) == 26 and "caspr_ipanema_1" in names and names == tuple(sorted(names))
     assert not set(names) & set(library())
 
 

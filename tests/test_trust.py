@@ -384,7 +384,8 @@ def test_a_user_s_params_refusing_a_value_is_bad_input(capsys, tmp_path):
 
 def test_an_internal_error_always_has_its_file(capsys, tmp_path):
     """A user's reference that raises: before this, 'traceback in the run's .failed/error.txt'
-    named a file that did not exist."""
+    named a file that did not exist. (Since issue 42 the line names the user's part: "plug-in
+    failed", not "internal error".)"""
     from cddr_mj.cli.run import main
 
     ref = tmp_path / "boom.py"
@@ -393,7 +394,8 @@ def test_an_internal_error_always_has_its_file(capsys, tmp_path):
     out = tmp_path / "runs"
     assert main(["custom", "--reference", f"{ref}:Boom", "--no-video", "--duration", "1", "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip()
-    assert "internal error" in err and "my reference broke" in err and len(err.splitlines()) == 1
+    assert "plug-in failed: your reference Boom raised RuntimeError" in err and "my reference broke" in err
+    assert "internal error" not in err and len(err.splitlines()) == 1
     named = Path(re.search(r"traceback in (\S+error\.txt)", err).group(1))
     assert named.is_file() and "my reference broke" in named.read_text() and named.parent.name.endswith(".failed")
 

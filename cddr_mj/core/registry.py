@@ -72,11 +72,6 @@ class Registry:
         params = getattr(cls, "Params", None)
         if params is not None and not dataclasses.is_dataclass(params):
             raise ConfigError(f"{cls.__name__}.Params must be a dataclass")
-        if not _builtin(cls, self.kind):
-            missing = [m for m in _CONTRACT[self.kind] if not callable(getattr(cls, m, None))]
-            if missing:
-                raise ConfigError(f"your {self.kind} {cls.__name__} has no {', '.join(missing)}: a {self.kind} class "
-                                  f"needs {_CONTRACT_TEXT[self.kind]}")
         self._entries[name] = cls
         return cls
 
@@ -85,6 +80,11 @@ class Registry:
         raises in __init__ is named in a PluginError (a ConfigError it raises passes as it is:
         bad input); a built-in's exception passes as it is (a bug of ours)."""
         cls = self.get(name)
+        if not _builtin(cls, self.kind):  # what the loop will call: refused before it runs
+            missing = [m for m in _CONTRACT[self.kind] if not callable(getattr(cls, m, None))]
+            if missing:
+                raise ConfigError(f"your {self.kind} {cls.__name__} has no {', '.join(missing)}: a {self.kind} class "
+                                  f"needs {_CONTRACT_TEXT[self.kind]}")
         try:
             return cls(*args)
         except ConfigError:

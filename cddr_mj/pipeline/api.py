@@ -12,6 +12,7 @@ the way) or "path/to/file.py:ClassName" strings."""
 
 from __future__ import annotations
 
+import sys
 import zipfile
 import zlib
 import dataclasses
@@ -237,8 +238,6 @@ def _without_plugins(d: Path, doc: dict, met: dict, npz: dict) -> dict:
     """config.json's config with each plug-in it names that this process has not loaded
     replaced by a stand-in of the name the run recorded (no code from the directory runs),
     and one line on stderr saying so."""
-    import sys
-
     cfg = dict(doc["config"])
     runs = met.get("runs", {})
     names = doc.get("names") if isinstance(doc.get("names"), dict) else {}
