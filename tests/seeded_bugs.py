@@ -1,4 +1,4 @@
-"""The bugs the reviews of rounds 2 and 3 seeded by hand that the suite once missed, applied
+"""The bugs the reviews of rounds 2, 3 and 5 seeded by hand that the suite once missed, applied
 one at a time to the working tree (and restored): each must make the fast tests fail.
 
     .venv/bin/python tests/seeded_bugs.py
@@ -24,8 +24,11 @@ bugs = [
  ("band per cable", "cddr_mj/studies/envs.py", "band = float(np.mean(out[1:].any(axis=1)))", "band = float(np.mean(out[1:]))"),
  ("sampled Δ from dense", "cddr_mj/outputs/tables.py", '[fmt(d, ".2f") for d in deltas(vals)]', '[fmt(d, ".2f") for d in deltas({c: plant_metrics[c]["ise"][a] for c in ctrls})]'),
  ("batch infeasible", "cddr_mj/sim/plants.py", "t_des[i] = pl._setpoint(bool(d.feasible[j]), d.t[j])", "t_des[i] = pl._setpoint(True, d.t[j])"),
+ # round 5 (issue 42: no test noticed which policy ran where no distribution exists)
+ ("unserved clipped, not held", "cddr_mj/control/model_based.py", "t = np.where(ok[..., None], t, last)", "t = np.where(ok[..., None], t, np.clip(t, lo, hi))"),
+ ("unserved clipped, not nearest", "cddr_mj/control/model_based.py", "t = nearest(W_ahead, w, lo, hi, M)", "t = np.clip(t, lo, hi)"),
 ]
-tests = ["tests/test_regressions.py", "tests/test_oracles.py", "tests/test_paper_values.py", "tests/test_fuzzy.py", "tests/test_cli.py", "tests/test_closed_loop.py::test_controller_laws_by_hand"]
+tests = ["tests/test_unserved.py", "tests/test_regressions.py", "tests/test_oracles.py", "tests/test_paper_values.py", "tests/test_fuzzy.py", "tests/test_cli.py", "tests/test_closed_loop.py::test_controller_laws_by_hand"]
 survived = 0
 for name, f, a, b in bugs:
     p = R / f; s = p.read_text()
