@@ -216,7 +216,7 @@ def _stand_in(kind: str, name: str, spec: str, forces: bool = False, recorded=No
         raise ConfigError(f"the {kind} {spec} was not loaded (its code was not run): load_run(DIR, plugins=True) "
                           "runs it")
 
-    attrs = {"name": name, "label": name, "kind": kind, "Params": None, "__module__": __name__, "loaded": False}
+    attrs = {"name": name, "label": name, "kind": kind, "Params": None, "__module__": __name__}
     if kind == "controller":
         attrs.update(step=refuse, reset=refuse, __init__=lambda self, *a: None)
     elif kind == "plant":
@@ -244,8 +244,8 @@ def _without_plugins(d: Path, doc: dict, met: dict, npz: dict) -> dict:
     given_c, given_p = list(cfg.get("controllers", ())), list(cfg.get("plants", ()))
 
     def recorded(given, found):
-        """Each given part's recorded name: config.json's names (since 0.5), else the names in
-        the records that no plain name takes, in the order found."""
+        """Each given part's recorded name where config.json has no `names` (before 0.5): the
+        names in the records that no plain name takes, in the order found."""
         rest = iter([n for n in found if n not in given])
         return [g if not _is_spec(g) else next(rest, g) for g in given]
 
@@ -285,7 +285,8 @@ def _without_plugins(d: Path, doc: dict, met: dict, npz: dict) -> dict:
         pre = f"{p0}__{next(iter(runs[p0]))}__"
         rec = (npz[pre + "t"], npz[pre + "reference"], npz[pre + "reference_rate"]) if pre + "reference_rate" in npz \
             else (npz[pre + "t"], npz[pre + "reference"], np.zeros_like(npz[pre + "reference"]))
-        name = "recorded_" + "".join(ch if ch.isalnum() else "_" for ch in kind.rpartition(":")[2]).lower()
+        name = names.get("reference") if _is_name(names.get("reference")) else \
+            "recorded_" + "".join(ch if ch.isalnum() else "_" for ch in kind.rpartition(":")[2]).lower()
         references.register(_stand_in("reference", name, kind, recorded=rec), replace=True)
         sc["kind"], sc["params"] = name, {}
         said.append(f"reference {kind}")
