@@ -192,3 +192,23 @@ def plane(anchor, point, gravity) -> tuple[float, float, np.ndarray, np.ndarray]
     if x < 1e-12:
         raise CatenaryError("the cable is vertical: its ends are not apart horizontally")
     return x, z, h / x, up
+
+
+def hang(anchor, point, gravity, t: float, mu: float, EA: float, segments: int) -> tuple[float, np.ndarray]:
+    """A cable of mass per length `mu` (kg/m) hung from `anchor` to `point` (3-D) with
+    tension `t` (N) at the point: its unstretched length L0 and the N − 1 points at the
+    unstretched arc lengths s = j L0/N, j = 1 … N − 1, (N − 1, 3). Without gravity, or
+    for a vertical cable, it is straight and evenly stretched: L0 = c/(1 + t/EA)."""
+    a, b = np.asarray(anchor, dtype=float), np.asarray(point, dtype=float)
+    g = float(np.linalg.norm(np.asarray(gravity, dtype=float)))
+    frac = np.arange(1, segments) / segments
+    try:
+        if not (g > 0 and mu > 0):
+            raise CatenaryError("no weight")
+        x, z, ex, ez = plane(a, b, gravity)
+        c = for_tension(x, z, t, mu * g, EA)
+        pts = [end(c.H, c.V0, c.L0 * f, c.w, c.EA) for f in frac]
+        return c.L0, np.array([a + px * ex + pz * ez for px, pz in pts]).reshape(-1, 3)
+    except CatenaryError:
+        chord = float(np.linalg.norm(b - a))
+        return chord / (1.0 + max(t, 0.0) / EA), a + np.outer(frac, b - a)

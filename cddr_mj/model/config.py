@@ -19,7 +19,8 @@ import numpy as np
 from cddr_mj.core.errors import ConfigError, check_number
 from cddr_mj.core.paperdata import PAPER_ANCHORS  # Table 2 (its home: the paper's data)
 from cddr_mj.core import registry
-from cddr_mj.model.robot import DEFAULT_ROBOT, Drive, check_geometry, default_bounds, load_robot, robot_of_copy
+from cddr_mj.model.robot import (CABLE_DAMPING, CABLE_SEGMENTS, DEFAULT_ROBOT, Drive, check_geometry, default_bounds,
+                                 load_robot, robot_of_copy)
 from cddr_mj.model.tension import METHODS
 
 __all__ = ["ConfigError", "RobotConfig", "PhysicsParams", "Physics", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
@@ -45,21 +46,34 @@ PROFILES = ("linear", "quintic", "scurve")  # how a reference moves along its se
 SERVO_RESOLUTION = {"RK4": 2.0, "implicit": 0.25, "implicitfast": 1.0 / 16.0}  # RK4: times 1/n
 
 
+# Cables with mass (mjcf.add_cables): a chain of N equal nodes m = μ l_s on springs k = EA/l_s
+# has its highest mode at ω_max = 2√(k/m) = 2ω_s, ω_s = √(EA/μ)/l_s, and its axial damping c
+# adds a real rate 4c/m at most. The step keeps h (ω_max + 4c/m) <= 1: a third of RK4's
+# stability bound (2.8) and half of semi-implicit Euler's (2). It does not resolve the chain's
+# highest modes (they are damped, and carry no load); the low modes that move the platform and
+# the statics converge in h (tests/test_cables.py). With ζ = 0.02 and N = 20 (4c/m =
+# 8ζNω_s/π ≈ ω_s), h = 1/(3ω_s); Physics.segment_frequency is that sum.
+CABLE_STEP = 1.0
+
+
 def resolving_substeps(timestep: float, time_constant: float, integrator: str, n_cables: int,
                        winch: str = "velocity", mass: float = 0.0, winch_kp: float = 0.0,
-                       cable_stiffness: float = 0.0) -> int:
+                       cable_stiffness: float = 0.0, segment_frequency: float = 0.0) -> int:
     """The physics step rule: the fewest physics steps per record step (`timestep`, s) whose
     step h resolves the servos' time constant m/kv (`time_constant`, s) for the integrator,
     h <= SERVO_RESOLUTION[integrator]·m/kv (RK4: also over the n cables, each a stiff
     servo), and with intvelocity winches 20 steps a period 2π·sqrt(m/k) of their stiffness
-    k = max(winch_kp, EA/0.05 m). A ratio within 1e-12 of a whole number rounds down (1 ms
-    over 0.5 ms is 2 steps, not 3)."""
+    k = max(winch_kp, EA/0.05 m); with cables of mass, h <= CABLE_STEP / `segment_frequency`
+    (rad/s: Physics.segment_frequency). A ratio within 1e-12 of a whole
+    number rounds down (1 ms over 0.5 ms is 2 steps, not 3)."""
     h = SERVO_RESOLUTION[integrator] * time_constant
     if integrator == "RK4":
         h /= n_cables
     if winch == "intvelocity":
         k = max(winch_kp, cable_stiffness / 0.05)  # EA/L0 with L0 >= 5 cm
         h = min(h, 2 * math.pi * math.sqrt(mass / k) / 20)
+    if segment_frequency > 0:  # cables with mass: h (ω_max + rate) <= 1 (CABLE_STEP)
+        h = min(h, CABLE_STEP / segment_frequency)
     return max(1, math.ceil(timestep / h * (1 - 1e-12)))
 
 
@@ -272,6 +286,13 @@ class PhysicsParams:
                                           "frictionloss (default: as --winch-armature)", parse=float, metavar="N")
     winch_damping: float | None = option(None, "--winch-damping", "winch viscous damping at the cable, b·(G/r)², N s/m, "
                                          "as tendon damping (default: as --winch-armature)", parse=float, metavar="NS_M")
+    cable_density: float | None = option(None, "--cable-density", "cable mass per length, kg/m: each cable a chain of "
+                                         "segments that sags (with --winch intvelocity; default: the robot file's "
+                                         "[cable] table, else 0: straight and massless)", parse=float, metavar="KG_M")
+    cable_ea: float | None = option(None, "--cable-ea", "a sagging cable's axial stiffness EA, N (default: the robot "
+                                    "file's [cable] table)", parse=float, metavar="N")
+    cable_segments: int | None = option(None, "--cable-segments", "segments of a sagging cable (default: the robot "
+                                        "file's [cable] table, else 20)", parse=int, metavar="N")
 
     def __post_init__(self) -> None:
         for n in ("kv", "force_limit", "t_max"):
@@ -285,6 +306,12 @@ class PhysicsParams:
         for n in ("winch_kp", "cable_stiffness", "winch_armature", "winch_friction", "winch_damping"):
             if getattr(self, n) is not None:
                 check_number("--" + n.replace("_", "-"), getattr(self, n), nonnegative=True)
+        for n in ("cable_density", "cable_ea"):
+            if getattr(self, n) is not None:
+                check_number("--" + n.replace("_", "-"), getattr(self, n), nonnegative=True)
+        if self.cable_segments is not None and (isinstance(self.cable_segments, bool) or not isinstance(
+                self.cable_segments, int) or self.cable_segments < 2):
+            raise ConfigError(f"--cable-segments must be a whole number >= 2, got {self.cable_segments!r}")
         if self.cable_stiffness > 0 and self.winch != "intvelocity":
             raise ConfigError("--cable-stiffness needs --winch intvelocity: the elastic cable is the spring between "
                               "the winch's paid-out length and the cable's length")
@@ -305,8 +332,10 @@ class PhysicsParams:
         # its cables still hold the weight, with a distribution in [0, t_max] (an explicit
         # --pretension 0 is version 0.1's untensioned plant)
         holds = self.pretension is None and rob.t_min == 0 and any(rob.gravity)
+        density, ea, damping, segments = rob.cable or (0.0, 0.0, CABLE_DAMPING, CABLE_SEGMENTS)
+        own.update(cable_density=density, cable_ea=ea, cable_segments=segments)
         vals.update({k: v for k, v in own.items() if vals[k] is None})
-        return Physics(robot=robot, **vals, holds_weight=holds)
+        return Physics(robot=robot, **vals, holds_weight=holds, cable_damping=damping)
 
 
 def as_physics(robot: "RobotConfig | Physics") -> "Physics":
@@ -334,12 +363,27 @@ class Physics:
     winch_armature: float
     winch_friction: float
     winch_damping: float
+    cable_density: float = 0.0  # kg/m: > 0, cables of cable_segments segments that sag (mjcf.add_cable)
+    cable_ea: float = 0.0  # N
+    cable_segments: int = CABLE_SEGMENTS
     holds_weight: bool = False  # a band from 0 that still distributes the weight (PhysicsParams.resolve)
+    cable_damping: float = CABLE_DAMPING  # the damping ratio of a sagging cable's first modes
 
     def __post_init__(self) -> None:
         if self.pretension > 0 and not self.pretension < self.t_high:
             raise ConfigError(f"--pretension ({self.pretension:g} N) must be below --t-max and --force-limit "
                               f"({self.t_high:g} N)")
+        if self.sag:
+            if self.winch == "torque":
+                raise ConfigError(f"cables with mass (--cable-density {self.cable_density:g} kg/m) run on rate "
+                                  "winches (--winch velocity or intvelocity: the winch pays out the unstretched length "
+                                  "at its rate); a torque winch on a cable with mass is not modelled yet")
+            if not self.cable_ea > 0:
+                raise ConfigError("cables with mass need their axial stiffness: --cable-ea N, or ea in the robot "
+                                  "file's [cable] table")
+            if self.cable_stiffness > 0:
+                raise ConfigError("--cable-stiffness is the massless cable's EA; a cable with mass takes its EA from "
+                                  "--cable-ea (or the robot file's [cable] table): give one of them")
         if self.robot.plane == "vertical" and self.pretension <= 0:
             raise ConfigError("--plane vertical needs --pretension > 0: pure velocity servos cannot hold the effector "
                               "against gravity")
@@ -368,6 +412,11 @@ class Physics:
         return self.robot.geometry_with(self.robot.plant_anchors, (self.pretension, self.t_high))
 
     @property
+    def sag(self) -> bool:
+        """Whether the cables have mass (and sag): cable_density > 0."""
+        return self.cable_density > 0
+
+    @property
     def servo_time_constant(self) -> float:
         """m/kv, s: the winch servos' time constant on the effector (a rigid platform: its
         effective mass, robot.Robot.effective_mass)."""
@@ -384,7 +433,23 @@ class Physics:
         """The fewest physics steps per record step that resolve the servos (the rule:
         `resolving_substeps`)."""
         return resolving_substeps(self.timestep, self.servo_time_constant, self.integrator, len(self.anchors),
-                                  self.winch, self.mass, self.winch_kp, self.cable_stiffness)
+                                  self.winch, self.mass, self.winch_kp, self.cable_stiffness, self.segment_frequency)
+
+    @property
+    def segment_length(self) -> float:
+        """A sagging cable's shortest segment at home, m: the shortest cable over its segments."""
+        geo = self.plant_geometry
+        return float(geo.lengths(np.asarray(geo.home, dtype=float)).min()) / self.cable_segments
+
+    @property
+    def segment_frequency(self) -> float:
+        """The chain's fastest rate, rad/s (0: no mass): its highest mode 2ω_s, ω_s =
+        √(EA/μ)/l_s on the shortest segment l_s, plus its axial damping's 4c/m =
+        8ζ N ω_s/π (mjcf.add_cables: c = 2ζ k/ω_a, ω_a = (π/L0)√(EA/μ))."""
+        if not self.sag:
+            return 0.0
+        w_s = math.sqrt(self.cable_ea / self.cable_density) / self.segment_length
+        return w_s * (2.0 + 8.0 * self.cable_damping * self.cable_segments / math.pi)
 
     @property
     def physics_step(self) -> float:

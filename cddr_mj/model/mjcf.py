@@ -6,6 +6,7 @@ import numpy as np
 from pathlib import Path
 
 from cddr_mj.model.config import Physics, RobotConfig, as_physics
+from cddr_mj.model import catenary, sag
 from cddr_mj.model.robot import models_dir, rotvec_to_quat
 from cddr_mj.core.lazy import mujoco
 
@@ -193,10 +194,12 @@ def robot_spec(robot: RobotConfig | Physics, start=None):
     lengths = geo.lengths(p0)
     kp = cable_stiffness(robot, lengths)
     drums = has_drums(robot)
+    if robot.sag:  # cables with mass: chains of segments (add_cables)
+        add_cables(spec, robot, geo, lengths, p0, r, body)
     if drums:  # each drum a body of its own, sliding on a line out of the frame (see add_drum)
         reach = 2.0 * float(np.linalg.norm(hi - lo)) + 1.0  # longer than any cable the frame holds
         mid = (A.min(axis=0) + A.max(axis=0)) / 2
-    for i in range(1, geo.n + 1):
+    for i in range(1, geo.n + 1) if not robot.sag else ():
         t = spec.add_tendon(name=f"cable_{i}", width=r / 4, rgba=[0.9, 0.55, 0.1, 1])
         if drums:
             add_drum(spec, i, A[i - 1], mid, reach, robot, r)
@@ -228,12 +231,23 @@ def robot_spec(robot: RobotConfig | Physics, start=None):
         act.forcelimited = True
         act.forcerange = [-robot.force_limit, 0.0]
     for i in range(1, geo.n + 1):
+        if robot.sag:  # the winch end's segment, and the platform end's
+            spec.add_sensor(name=f"force_{i}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"winch_{i}")
+            continue
         if drums:  # the cable's own tension: the force of its limit
             spec.add_sensor(name=f"force_{i}", type=mujoco.mjtSensor.mjSENS_TENDONLIMITFRC,
                             objtype=mujoco.mjtObj.mjOBJ_TENDON, objname=f"cable_{i}")
         else:
             spec.add_sensor(name=f"force_{i}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
                             objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"winch_{i}")
+    if robot.sag:
+        for i in range(1, geo.n + 1):
+            spec.add_sensor(name=f"pforce_{i}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"winch_{i}_{robot.cable_segments}")
+        for i in range(1, geo.n + 1):  # the winch's damping on the chord
+            spec.add_sensor(name=f"dforce_{i}", type=mujoco.mjtSensor.mjSENS_ACTUATORFRC,
+                            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=f"damper_{i}")
     fovy = 30.0
     if geo.planar:  # models/scene.xml's framing of the paper's frame (0.35 m: 1.9 m up, 0.06 m north), scaled
         s = max((hi[1] - lo[1]) / 2, 0.75 * (hi[0] - lo[0]) / 2) / 0.35
@@ -273,6 +287,104 @@ def add_drum(spec, i: int, anchor, mid, reach: float, robot, r: float) -> None:
     body.add_joint(name=f"drum_{i}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=e.tolist(),
                    damping=robot.winch_damping, frictionloss=robot.winch_friction)
     body.add_site(name=f"spool_{i}", pos=[0.0, 0.0, 0.0], size=[r / 3] * 3, group=4)
+
+
+def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:
+    """Cables with mass (robot.sag): cable i is N = cable_segments segments, spatial tendons
+    cable_i, cable_i_2 … cable_i_N between the anchor, N − 1 point masses node_i_j (slide
+    joints along the robot's position coordinates, gravity acting) and the attachment, hung
+    on the elastic catenary (catenary.hang) whose platform end pulls the tension T that
+    holds p0 (`hung_cables`, as the plant's reset hangs them). Each segment is an intvelocity
+    actuator winch_i[_j]: its activation is its unstretched length, its force
+    k (act − length) − c l̇ with k = EA/l_s, a pull only (winch_i, the winch end's, within the
+    force limit). The winch pays out every segment alike (ctrl L̇/N each), so the nodes stay
+    evenly spread along the cable while its length changes; a node weighs μ l_s with
+    l_s = L0/N of the cable as hung: the node masses and k stay while the cable is reeled (a
+    stated approximation: a length change of ΔL changes the cable's true mass and EA/L0 by
+    ΔL/L0). The platform carries half a segment of each cable.
+    Damping, as damping ratios ζ = cable_damping of the cable's first modes: axial,
+    stiffness-proportional, c = 2ζ k/ω_a with ω_a = (π/L0)√(EA/μ) (the fixed-fixed cable's
+    first axial mode; a higher mode's ratio grows as its frequency); transverse, on each
+    node's joints, 2ζ m ω_t with ω_t = (π/L0)√(T/μ) (the first string mode; a higher mode's
+    ratio falls as its frequency); and the first axial mode of the cable carrying the
+    platform, its share M/n bouncing on k = EA/L0, c_p = 2ζ√(k M/n). The winch's servo acts
+    as on a massless cable, on the chord from anchor to attachment (tendon chord_i, not
+    drawn): damper_i, a velocity servo (kv + c_p)(L̇ − ċ) between the payout L̇ and the
+    chord's rate ċ, a pull only, so the platform keeps its servo time constant m/kv while
+    the chain carries the load (at rest the servo pulls nothing: the statics are the
+    chain's). On the first segment alone kv would need steps below m_node/kv. Actuators run
+    segment by segment, winch_1 … winch_n first, then damper_1 … damper_n."""
+    N, mu, EA, zeta = robot.cable_segments, robot.cable_density, robot.cable_ea, robot.cable_damping
+    A, B = geo.A, geo.attachment_points(np.asarray(p0, dtype=float))
+    axes = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}
+    coords = ("x", "y") if geo.planar else ("x", "y", "z")
+    try:  # as the plant's reset hangs them (else at the weight's share, and the reset says why not)
+        tp = hung_cables(robot, p0).platform_tension
+    except (ValueError, catenary.CatenaryError):
+        tp = np.full(geo.n, cable_reference_tension(robot))
+    segs = []
+    for i in range(1, geo.n + 1):
+        t_ref = float(tp[i - 1])
+        L, nodes = catenary.hang(A[i - 1], B[i - 1], geo.gravity, t_ref, mu, EA, N)
+        seg = L / N
+        m = mu * seg
+        w_t = np.pi / L * np.sqrt(t_ref / mu)
+        w_a = np.pi / L * np.sqrt(EA / mu)
+        for j, pos in enumerate(nodes, start=1):
+            node = spec.worldbody.add_body(name=f"node_{i}_{j}", pos=pos.tolist())
+            node.explicitinertial = True
+            node.mass = m
+            node.inertia = [m * r * r * 1e-2] * 3
+            for c in coords:
+                node.add_joint(name=f"node_{i}_{j}_{c}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axes[c],
+                               damping=2 * zeta * m * w_t)
+            node.add_site(name=f"node_{i}_{j}", pos=[0, 0, 0], size=[r / 4] * 3, group=4)
+        segs.append((seg, 2 * zeta * (EA / seg) / w_a))
+        platform.mass = platform.mass + 0.5 * m
+        sites = [f"anchor_{i}"] + [f"node_{i}_{j}" for j in range(1, N)] + [f"attach_{i}"]
+        for j in range(1, N + 1):
+            t = spec.add_tendon(name=f"cable_{i}" if j == 1 else f"cable_{i}_{j}", width=r / 4,
+                                rgba=[0.9, 0.55, 0.1, 1])
+            t.wrap_site(sites[j - 1])
+            t.wrap_site(sites[j])
+        chord = spec.add_tendon(name=f"chord_{i}", width=r / 8, rgba=[0.0, 0.0, 0.0, 0.0])
+        chord.wrap_site(f"anchor_{i}")
+        chord.wrap_site(f"attach_{i}")
+    for j in range(1, N + 1):
+        for i in range(1, geo.n + 1):
+            seg, c = segs[i - 1]
+            act = spec.add_actuator(name=f"winch_{i}" if j == 1 else f"winch_{i}_{j}",
+                                    target=f"cable_{i}" if j == 1 else f"cable_{i}_{j}",
+                                    trntype=mujoco.mjtTrn.mjTRN_TENDON)
+            act.set_to_intvelocity(kp=EA / seg, kv=c)
+            act.actlimited = True
+            act.actrange = [0.0, 4.0 * seg + 1.0]
+            act.forcelimited = True
+            act.forcerange = [-(robot.force_limit if j == 1 else 1e3 * robot.force_limit), 0.0]
+    for i in range(1, geo.n + 1):  # the cable's stretch damping: its chord's rate against the payout, a pull only
+        seg = segs[i - 1][0]
+        k = EA / (seg * N)
+        act = spec.add_actuator(name=f"damper_{i}", target=f"chord_{i}", trntype=mujoco.mjtTrn.mjTRN_TENDON)
+        act.set_to_velocity(kv=robot.kv + 2 * zeta * np.sqrt(k * geo.mass / geo.n))
+        act.forcelimited = True
+        act.forcerange = [-robot.force_limit, 0.0]
+
+
+def hung_cables(robot, p0):
+    """Cables with mass hung at the pose p0, as the winches set them at the start: the
+    unstretched lengths and tensions that hold p0 at rest with sagging cables (sag.hold, the
+    robot's band and tension method; the band's floor at least 1e-3 of
+    cable_reference_tension). ValueError (or catenary.CatenaryError) where none holds p0."""
+    lo = max(robot.pretension if robot.taut else 0.0, 1e-3 * cable_reference_tension(robot))
+    return sag.hold(robot.geometry, np.asarray(p0, dtype=float), robot.cable_density, robot.cable_ea, lo,
+                    robot.t_high, robot.tension_method)
+
+
+def cable_reference_tension(robot) -> float:
+    """The tension a cable with mass is hung with where the plant sets none (no pretension):
+    its share of the weight, N (at least 1 mN)."""
+    geo = robot.geometry
+    return max(robot.pretension, geo.mass * float(np.linalg.norm(geo.gravity)) / geo.n, 1e-3)
 
 
 def pose_to_qpos(geo, pose):

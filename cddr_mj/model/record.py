@@ -10,7 +10,10 @@ from cddr_mj.model.robot import pose_error
 
 SAMPLE_FIELDS = ("t", "position", "reference", "reference_rate", "error", "integral", "command", "rates_cmd")
 OPTIONAL_SAMPLE_FIELDS = ("tension_setpoint", "measured")
-DENSE_FIELDS = ("t_dense", "position_dense", "reference_dense", "lengths_dense", "rates_dense", "tension_dense")
+# cables with mass: their shapes (S, n, N + 1, 3) at the times t_shape (S,), saved whole
+SHAPE_FIELDS = ("cable_shape", "t_shape")
+DENSE_FIELDS = ("t_dense", "position_dense", "reference_dense", "lengths_dense", "rates_dense", "tension_dense",
+                "platform_tension_dense", "rest_length_dense")
 
 
 @dataclass(frozen=True)
@@ -47,6 +50,12 @@ class RunRecord:
     # for the pose and n for the cables) and its motion (robot.MOTIONS)
     coords: tuple = ("x", "y")
     motion: str = "planar_point"
+    # cables with mass: the tension at the platform end (tension_dense is the winch end's) and
+    # the unstretched length between the winch exit and the platform, (M, n); None otherwise
+    platform_tension_dense: np.ndarray | None = None
+    rest_length_dense: np.ndarray | None = None
+    cable_shape: np.ndarray | None = None
+    t_shape: np.ndarray | None = None
 
     @cached_property
     def error_dense(self) -> np.ndarray:

@@ -41,8 +41,12 @@ MOTIONS: dict[str, tuple[str, ...]] = {
 WRENCH_ROWS = {"planar_point": (0, 1), "planar_rigid": (0, 1, 5), "spatial_point": (0, 1, 2),
          "spatial_rigid": (0, 1, 2, 3, 4, 5)}
 DEFAULT_ROBOT = "cddr4"
-ROBOT_KEYS = {"name", "source", "motion", "mass", "inertia", "gravity", "t_min", "t_max", "kv", "home", "bounds",
+ROBOT_KEYS = {"name", "source", "motion", "mass", "inertia", "gravity", "t_min", "t_max", "kv", "home", "bounds", "cable",
               "cables", "scenarios", "winch", "com", "unmapped"}
+# a robot file's [cable] table: cables with mass, the same for every cable
+CABLE_KEYS = ("density", "ea", "damping", "segments")  # kg/m, N, damping ratio of the first modes, count
+CABLE_DAMPING = 0.02  # the damping ratio of a cable's first axial and transverse modes, by default
+CABLE_SEGMENTS = 20  # the segments of a cable with mass, by default
 # a robot file's [winch] table: one drive, applied to every cable (motor-side values)
 WINCH_KEYS = ("inertia", "gear", "radius", "viscous", "coulomb")  # kg m², motor turns per drum turn, m, N m s/rad, N m
 
@@ -133,6 +137,7 @@ class Robot:
     source: str = ""
     path: str = ""
     winch: tuple = ()  # the [winch] table: (inertia, gear, radius, viscous, coulomb), or () for none
+    cable: tuple = ()  # the [cable] table: (density, ea, damping, segments), or () for massless cables
     com: tuple = (0.0, 0.0, 0.0)  # the centre of mass in the platform frame, m (rigid platforms)
 
     def __post_init__(self):
@@ -462,6 +467,24 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
         for k in ("viscous", "coulomb"):
             check_number(f"{where}: winch {k}", wt.get(k, 0.0), nonnegative=True)
         winch = tuple(float(wt.get(k, 0.0)) for k in WINCH_KEYS)
+    cable = ()
+    if "cable" in d:
+        ct = d["cable"]
+        if not isinstance(ct, dict):
+            raise ConfigError(f"{where}: cable is a table ({', '.join(CABLE_KEYS)})")
+        bad = sorted(set(ct) - set(CABLE_KEYS))
+        if bad:
+            raise ConfigError(f"{where}: cable has no key {bad[0]!r}; it has {', '.join(CABLE_KEYS)}")
+        for k in ("density", "ea"):
+            if k not in ct:
+                raise ConfigError(f"{where}: cable needs {k} (density kg/m, ea N; damping and segments are optional)")
+        check_number(f"{where}: cable density", ct["density"], nonnegative=True)
+        check_number(f"{where}: cable ea", ct["ea"], positive=True)
+        check_number(f"{where}: cable damping", ct.get("damping", CABLE_DAMPING), nonnegative=True)
+        seg = ct.get("segments", CABLE_SEGMENTS)
+        if isinstance(seg, bool) or not isinstance(seg, int) or seg < 2:
+            raise ConfigError(f"{where}: cable segments must be a whole number >= 2, got {seg!r}")
+        cable = (float(ct["density"]), float(ct["ea"]), float(ct.get("damping", CABLE_DAMPING)), int(seg))
     unmapped = d.get("unmapped", [])
     if not isinstance(unmapped, list) or not all(isinstance(u, str) for u in unmapped):
         raise ConfigError(f"{where}: unmapped is a list of strings (what a converted file could not map)")
@@ -471,7 +494,7 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
     rob = Robot(name=str(d.get("name", name)), motion=motion, mass=float(mass), anchors=tuple(anchors),
                 attachments=tuple(attach), inertia=inertia, gravity=gravity, t_min=float(t_min), t_max=float(t_max),
                 kv=None if kv is None else float(kv), home=home, bounds=bounds, scenarios=scen, bounds_given="bounds" in d,
-                source=str(d.get("source", "")), path=path, winch=winch, com=com)
+                source=str(d.get("source", "")), path=path, winch=winch, com=com, cable=cable)
     if d.get("home") is None:
         rob = dc_replace(rob, home=default_home(rob))
     msg = rob.bounds_error(rob.home)

@@ -175,13 +175,26 @@ class RobotView:
         else:
             polygon(frame, self.camera.pixels(self.corners(pose)), rgb, self._px["ghost_alpha"])
 
-    def draw_cables(self, frame, pose, tensions, rgb01, t_high: float) -> None:
-        """Each cable from its anchor to its attachment, in its style (rgb01: 0-1)."""
+    def cable_points(self, pose, shape=None) -> list:
+        """Each cable's points in the world, anchor to attachment: the straight chord, or a
+        sagging cable's recorded shape (n, k, 3) (record.cable_shape; moved so that its first
+        point is the drawn anchor)."""
+        B = self.attachments(pose)
+        if shape is None:
+            return [np.array([a, b]) for a, b in zip(self.anchors, B)]
+        shape = np.asarray(shape, dtype=float)
+        return [pts - pts[0] + a for a, pts in zip(self.anchors, shape)]
+
+    def draw_cables(self, frame, pose, tensions, rgb01, t_high: float, shape=None) -> None:
+        """Each cable from its anchor to its attachment (or along its sagging shape), in its
+        style (rgb01: 0-1)."""
         floor = self.floor
-        for a, b, t in zip(self._px["anchors"], self.camera.pixels(self.attachments(pose)), tensions):
+        for pts, t in zip(self.cable_points(pose, shape), tensions):
             width, rgb, alpha = self.cable_style(float(t), rgb01, t_high)
+            px = self.camera.pixels(pts)
             # MuJoCo draws a GL line of width w about w / 2 pixels wide here
-            line(frame, a, b, alpha * rgb * 255 + (1 - alpha) * floor, width / 2)
+            for a, b in zip(px[:-1], px[1:]):
+                line(frame, a, b, alpha * rgb * 255 + (1 - alpha) * floor, width / 2)
 
     def draw_platform(self, frame, pose, rgb) -> None:
         """The platform in its colour: a disc (point mass) or the box's outline, with the
@@ -209,10 +222,10 @@ class RobotView:
             draw.box(self.world(pose), self.half, self.geo.rotation(np.asarray(pose, dtype=float)),
                      np.r_[rgba[:3], GHOST_ALPHA])
 
-    def add_cables(self, draw: SceneDrawer, pose, tensions, rgba, t_high: float) -> None:
-        for a, b, t in zip(self.anchors, self.attachments(pose), tensions):
+    def add_cables(self, draw: SceneDrawer, pose, tensions, rgba, t_high: float, shape=None) -> None:
+        for pts, t in zip(self.cable_points(pose, shape), tensions):
             width, rgb, alpha = self.cable_style(float(t), rgba[:3], t_high)
-            draw.segment(a, b, width, np.r_[rgb, alpha], line=True)
+            draw.polyline(pts, width, np.r_[rgb, alpha], line=True)
 
     def add_platform(self, draw: SceneDrawer, pose, rgba) -> None:
         if self.shape == "sphere":

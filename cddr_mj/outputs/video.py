@@ -296,6 +296,14 @@ class Composer(RobotView):
     def _t_high(self, tr) -> float:
         return max(tr.t_max, 1e-9) if tr.t_max > 0 else self.force_limit
 
+    @staticmethod
+    def _shape(tr, j: int):
+        """A run with cables of mass: their shape kept nearest the dense sample j (None: straight)."""
+        if tr.cable_shape is None or not len(tr.cable_shape):
+            return None
+        k = int(np.argmin(np.abs(np.asarray(tr.t_shape) - tr.t_dense[j])))
+        return tr.cable_shape[k]
+
     def _cable_style(self, tr, t: float) -> tuple[float, np.ndarray, float]:
         """Width (pixels), rgb (0-1) and opacity of a run's cable at tension t."""
         return self.cable_style(t, self.rgba[tr.controller][:3], self._t_high(tr))
@@ -317,7 +325,7 @@ class Composer(RobotView):
             polyline(frame, cam.pixels(self.world(self._trail(tr, j), 0.0005)), 0.8 * rgb + 0.2 * floor, 2.0)
         for tr in self.runs:
             self.draw_cables(frame, tr.position_dense[j], tr.tension_dense[j], self.rgba[tr.controller][:3],
-                             self._t_high(tr))
+                             self._t_high(tr), self._shape(tr, j))
         self.draw_point(frame, self.ref_dense[j])
         for tr in self.runs:
             self.draw_platform(frame, tr.position_dense[j], self.rgba[tr.controller][:3] * 255)
@@ -341,7 +349,7 @@ class Composer(RobotView):
             trail = self.world(self._trail(tr, j), 0.0005)
             if len(trail) > 1:
                 draw.polyline(trail, 2.0, np.r_[rgba[:3], 0.8])
-            self.add_cables(draw, tr.position_dense[j], tr.tension_dense[j], rgba, self._t_high(tr))
+            self.add_cables(draw, tr.position_dense[j], tr.tension_dense[j], rgba, self._t_high(tr), self._shape(tr, j))
             self.add_platform(draw, tr.position_dense[j], rgba)
 
     def _static_overlay(self, frame: np.ndarray) -> None:

@@ -37,7 +37,7 @@ from cddr_mj.model.config import (
 )
 from cddr_mj.model.robot import DEFAULT_ROBOT
 from cddr_mj.core.errors import ConfigError
-from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
+from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, SHAPE_FIELDS, RunRecord
 from cddr_mj.core.registry import controllers, ideal_plant, plants, references
 from cddr_mj.analysis.metrics import metrics
 from cddr_mj.pipeline.experiment import Results, analyse, record_frame, run_all, validate
@@ -327,7 +327,7 @@ def load_run(path: str | Path, plugins: bool = False):
         for c in runs:
             pre = f"{plant}__{c}__"
             arrays = {k: npz[pre + k] for k in SAMPLE_FIELDS if pre + k in npz}
-            arrays.update({k: (npz[pre + k] if pre + k in npz else None) for k in (*DENSE_FIELDS, *OPTIONAL_SAMPLE_FIELDS)})
+            arrays.update({k: (npz[pre + k] if pre + k in npz else None) for k in (*DENSE_FIELDS, *OPTIONAL_SAMPLE_FIELDS, *SHAPE_FIELDS)})
             if "reference_rate" not in arrays:  # round 1 did not store it
                 arrays["reference_rate"] = np.full_like(arrays["reference"], np.nan)
             geo = cfg.robot.geometry

@@ -18,7 +18,7 @@ from cddr_mj.core.version import __version__
 from cddr_mj.analysis.metrics import compare_plants, metrics, unserved_warning
 from cddr_mj.model.config import RunConfig
 from cddr_mj.model.robot import copy_robot_file, pinned
-from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, RunRecord
+from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, SHAPE_FIELDS, RunRecord
 from cddr_mj.control.references import dense_path
 from cddr_mj.outputs.tables import comparison_key, comparison_pairs, run_report
 from cddr_mj.core.rundir import run_directory, utc_stamp, write_json
@@ -251,7 +251,7 @@ def trajectory_arrays(results: Results, every: int) -> dict[str, np.ndarray]:
             pre = f"{plant}__{ctrl}__"
             for name in SAMPLE_FIELDS:
                 out[pre + name] = getattr(tr, name)
-            for name in OPTIONAL_SAMPLE_FIELDS:  # the tension setpoints, the measured positions
+            for name in (*OPTIONAL_SAMPLE_FIELDS, *SHAPE_FIELDS):  # setpoints, measured positions, cable shapes
                 if getattr(tr, name) is not None:
                     out[pre + name] = getattr(tr, name)
             for name in DENSE_FIELDS:

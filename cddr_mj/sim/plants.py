@@ -38,12 +38,15 @@ from cddr_mj.model.config import Physics, PhysicsParams, RobotConfig, as_physics
 from cddr_mj.core.errors import check_number
 from cddr_mj.model.kinematics import jacobian, pseudo_inverse, unit_gram
 from cddr_mj.core.registry import plants
-from cddr_mj.model.mjcf import build_model, has_drums, pose_to_qpos
+from cddr_mj.model import catenary
+from cddr_mj.model.mjcf import build_model, has_drums, hung_cables, pose_to_qpos
 from cddr_mj.model.robot import quat_to_rotvec, rotvec_to_matrix
 from cddr_mj.model.tension import closed_form_one, closed_form_planar_point, distribute
 from cddr_mj.core.lazy import integrate
 from cddr_mj.core.lazy import mujoco
 from cddr_mj.core.lazy import mujoco_batch as mjbatch
+
+SHAPE_PERIOD = 0.01  # s: cables with mass keep their shape every 10 ms (the video's frames take the nearest)
 
 
 MAX_RK_STEPS = 20000  # per hold: far beyond any well-posed hold (tens of steps), well before a hang
@@ -288,10 +291,29 @@ class PhysicsPlant(Plant, _Grid):
         self._qpos = mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_TIME)
         self._qvel = self._qpos + self.model.nq
         self._act = self._qvel + self.model.nv  # intvelocity winches: the paid-out lengths
-        self._kp = np.array(self.model.actuator_gainprm[:, 0]) if robot.winch == "intvelocity" else None
+        # intvelocity winches, and every cable with mass (mjcf.add_cables: its segments' lengths paid out)
+        self._kp = (np.array(self.model.actuator_gainprm[:, 0]) if robot.winch == "intvelocity" or robot.sag
+                    else None)
         self._control_spec = int(mujoco.mjtState.mjSTATE_CTRL)
         self._force = self.model.sensor("force_1").adr[0]
-        self._out = np.zeros((self.size, 2 * self.m + n))  # pose (m), twist (m), force (n)
+        self._pforce = self.model.sensor("pforce_1").adr[0] if robot.sag else None
+        # cables with mass (mjcf.add_cables): N segments a cable, each an intvelocity actuator
+        self.sag = bool(robot.sag)
+        self.segments = robot.cable_segments if self.sag else 1
+        if self.sag:  # each node's qpos addresses (n, N − 1, coords) and body position (n, N − 1, 3)
+            mdl, N = self.model, self.segments
+            nc = 2 if self.geo.planar else 3
+            self._node_q = np.array([[[mdl.joint(f"node_{i}_{j}_{c}").qposadr[0] for c in "xyz"[:nc]]
+                                      for j in range(1, N)] for i in range(1, n + 1)], dtype=int)
+            self._node_p0 = np.array([[mdl.body(f"node_{i}_{j}").pos for j in range(1, N)]
+                                      for i in range(1, n + 1)], dtype=float)
+            self._dforce = mdl.sensor("dforce_1").adr[0]
+            self._kp = self._kp[: n * N]  # the segments' stiffnesses (the dampers after them have none)
+            self._shape_every = max(1, round(SHAPE_PERIOD / self.dt))
+        self._shapes: list = []
+        # pose (m), twist (m), force (n); with cables of mass also the platform end's tension
+        # (n) and the unstretched length (n)
+        self._out = np.zeros((self.size, 2 * self.m + (3 if self.sag else 1) * n))
         self.tension_input = False  # torque winches commanded in tension (set_input), else in rate
         self._layout_key = None  # see _layout
         self._sims: tuple | None = None  # (_Sims, row): the batch that steps this plant, made at its first hold
@@ -388,18 +410,63 @@ class PhysicsPlant(Plant, _Grid):
         mj.mj_forward(self.model, self.data)
         if self._kp is not None:  # the winches have paid out the cables' lengths, less any pretension stretch
             t0 = self.tension_setpoint(np.asarray(p0, dtype=float)) if self.taut else np.zeros(self.n)
-            self.data.act[:] = self.data.ten_length - t0 / self._kp
+            if self.sag:
+                self._hang(np.asarray(p0, dtype=float))
+            else:
+                self.data.act[:] = self.data.ten_length - t0 / self._kp
             self._t_prev = t0
             mj.mj_forward(self.model, self.data)
         mj.mj_getState(self.model, self.data, self._state0[0], self._spec)
         self._out[0] = 0.0
         self._out[0, : self.m] = self._pose(np.array(self.data.qpos[: self._nq]))
         if self.taut:  # at rest at t = 0 each cable already holds its setpoint (force kv·0 − t_des)
-            self._out[0, 2 * self.m :] = -self.tension_setpoint(np.asarray(p0, dtype=float))
+            self._out[0, 2 * self.m : 2 * self.m + self.n] = -self.tension_setpoint(np.asarray(p0, dtype=float))
+        if self.sag:  # both ends' tensions and the unstretched lengths as hung
+            self._out[0, 2 * self.m : 2 * self.m + self.n] = -self._hung_anchor
+            self._out[0, 2 * self.m + self.n :] = self._hung
+            self._shapes = []
+            self._keep_shape(0, self._state0[0])
         self.k = 0
         self.infeasible = 0
         self.clipped = 0
         return self._out[0, : self.m].copy()
+
+    def _hang(self, p0: np.ndarray) -> None:
+        """Cables with mass at the start: the winches have paid out the unstretched lengths
+        that hold p0 at rest with sagging cables (sag.hold: the band's distribution over the
+        end tangents, each cable an elastic catenary), each cable's N − 1 nodes at its points
+        s = j L0/N, every segment's unstretched length L0/N. PlantError where none holds p0."""
+        r, geo, N = self.robot, self.geo, self.segments
+        try:
+            st = hung_cables(r, p0)
+        except (ValueError, catenary.CatenaryError) as exc:
+            raise PlantError(f"cables of {r.cable_density:g} kg/m cannot hold the start pose {np.round(p0, 6).tolist()}"
+                             f": {exc}") from None
+        B = geo.attachment_points(p0)
+        d = self.data
+        for i in range(self.n):
+            _, nodes = catenary.hang(geo.A[i], B[i], geo.gravity, float(st.platform_tension[i]), r.cable_density,
+                                     r.cable_ea, N)
+            d.qpos[self._node_q[i]] = (nodes - self._node_p0[i])[:, : self._node_q.shape[2]]
+        d.act[:] = np.tile(st.L0 / N, N)
+        # the platform end's tension and the unstretched length; the winch end's tension
+        self._hung = np.concatenate([st.platform_tension, st.L0])
+        self._hung_anchor = np.asarray(st.anchor_tension, dtype=float)
+
+    def _keep_shapes(self, base: int, states: np.ndarray) -> None:
+        """_keep_shape for one sample period's post-step states (nstep, ·) from grid row base."""
+        for i in range(self.steps):
+            self._keep_shape(base + 1 + i, states[(i + 1) * self.sub - 1])
+
+    def _keep_shape(self, row: int, state: np.ndarray) -> None:
+        """Cables with mass: the nodes' positions (n, N − 1, 3) of a post-step state, kept
+        with its grid row every SHAPE_PERIOD s (the video's cable shapes)."""
+        if row % self._shape_every:
+            return
+        q = state[self._qpos + self._node_q]
+        pts = self._node_p0.copy()
+        pts[..., : q.shape[-1]] += q
+        self._shapes.append((row, pts))
 
     def prepare(self, ldot, t_des=None) -> np.ndarray:
         """The controls (steps, ncontrol) that hold `ldot` for one sample period, with the
@@ -418,12 +485,18 @@ class PhysicsPlant(Plant, _Grid):
             self._setpoints[k] = t_des
             if self._kp is None:  # velocity servo: force kv (c - Ldot) = kv (Ldot_cmd - Ldot) - t_des
                 self._ctrl[0, :, :n] = self._csign * (ldot - t_des / self.robot.kv)
-            else:  # intvelocity: move the length setpoints by the change of t_des
-                self._ctrl[0, :, :n] = ldot
-                self._state0[0, self._act : self._act + n] -= (t_des - self._t_prev) / self._kp
+            else:  # intvelocity: move the length setpoints by the change of t_des (every segment's)
+                N = self.segments
+                self._ctrl[0, :, : n * N] = np.tile(np.asarray(ldot, dtype=float) / N, N)
+                if self.sag:  # the stretch dampers: the chord's rate against the payout
+                    self._ctrl[0, :, n * N : n * N + n] = ldot
+                self._state0[0, self._act : self._act + n * N] -= np.tile(t_des - self._t_prev, N) / self._kp
                 self._t_prev = t_des
         else:
-            self._ctrl[0, :, :n] = self._csign * np.asarray(ldot, dtype=float)
+            N = self.segments
+            self._ctrl[0, :, : n * N] = self._csign * np.tile(np.asarray(ldot, dtype=float) / N, N)
+            if self.sag:
+                self._ctrl[0, :, n * N : n * N + n] = ldot
         if self._pushes:
             t = (k * self.nstep + np.arange(self.nstep)) * (self.dt / self.sub)
             f = np.zeros((self.nstep, 2))
@@ -441,6 +514,8 @@ class PhysicsPlant(Plant, _Grid):
         m = self.m
         rows = self._out[base + 1 : base + 1 + s]
         self._grid_rows(states, sens, rows)
+        if self.sag:
+            self._keep_shapes(base, states)
         self.k += 1
         t = (base + s) * self.dt
         warn = self._warnings()
@@ -469,7 +544,14 @@ class PhysicsPlant(Plant, _Grid):
         out[..., 0:m] = self._pose(qpos)
         out[..., m : 2 * m] = self._twist(qpos, qvel)
         # the record keeps −t (a pulling winch's actuator force); drums' sensors read +t
-        out[..., 2 * m :] = (-1.0 if self.drums else 1.0) * sens[..., self._force : self._force + n]
+        out[..., 2 * m : 2 * m + n] = (-1.0 if self.drums else 1.0) * sens[..., self._force : self._force + n]
+        if self.sag:  # the platform end's tension, the unstretched length (the segments' activations summed);
+            # both ends also carry the cable's stretch damping (mjcf.add_cables: damper_i, a pull)
+            damp = sens[..., self._dforce : self._dforce + n]  # <= 0: a pull
+            out[..., 2 * m : 2 * m + n] += damp
+            out[..., 2 * m + n : 2 * m + 2 * n] = -damp - sens[..., self._pforce : self._pforce + n]  # +t
+            act = states[..., self._act : self._act + n * self.segments]
+            out[..., 2 * m + 2 * n :] = act.reshape(act.shape[:-1] + (self.segments, n)).sum(axis=-2)
 
     @classmethod
     def hold_many(cls, plants: list, ldots: list) -> list:
@@ -543,7 +625,7 @@ class PhysicsPlant(Plant, _Grid):
                 else all(pl.k == k0 and pl._layout()[1] == lay for pl in ps))
         if fast:
             s, m = p0.steps, p0.m
-            block = np.empty((len(ps), s, 2 * m + p0.n))
+            block = np.empty((len(ps), s, p0._out.shape[1]))
             p0._grid_rows(states, sens, block)
             pos = block[..., : p0.npos]
             lo, hi = bounds if bounds is not None else _bounds(ps)
@@ -552,7 +634,9 @@ class PhysicsPlant(Plant, _Grid):
             if ok.all():
                 base = k0 * s
                 sims.out[rows, base + 1 : base + 1 + s] = block
-                for pl in ps:
+                for j, pl in enumerate(ps):
+                    if pl.sag:
+                        pl._keep_shapes(base, states[j])
                     pl.k += 1
                 return list(block[:, -1, :m].copy())
         out: list = []
@@ -565,6 +649,8 @@ class PhysicsPlant(Plant, _Grid):
                 continue
             base = pl.k * s
             pl._out[base + 1 : base + 1 + s] = block[j]
+            if pl.sag:
+                pl._keep_shapes(base, states[j])
             pl.k += 1
             out.append(pl._out[base + s, :m].copy())
         return out
@@ -604,7 +690,7 @@ class PhysicsPlant(Plant, _Grid):
         dry friction (a constraint force) is not in it. Torque winches with drums: the cable's
         own tension, its limit force (a slack cable reads 0, never a push)."""
         m = self.m
-        t = 0.0 - self._out[lo:hi, 2 * m :]
+        t = 0.0 - self._out[lo:hi, 2 * m : 2 * m + self.n]
         A, D = self.robot.winch_armature, self.robot.winch_damping
         if self.drums or not (A or D):  # drums: the cable's own tension, read as it is
             return t
@@ -649,7 +735,23 @@ class PhysicsPlant(Plant, _Grid):
             "infeasible_samples": self.infeasible,
             "clipped_samples": self.clipped,
             "tension_setpoint": self._setpoints[: self.k].copy(),
+            **(self._sag_dense(out) if self.sag else {}),
         }
+
+
+    def _sag_dense(self, out: np.ndarray) -> dict:
+        """Cables with mass: the platform end's tension and the unstretched length on the
+        dense grid (M, n), and the cables' shapes (S, n, N + 1, 3) anchor to attachment at the
+        kept rows' times t_shape (S,)."""
+        m, n = self.m, self.n
+        kept = [(r, p) for r, p in self._shapes if r < len(out)]
+        rows = np.array([r for r, _ in kept], dtype=int)
+        B = np.array([self.geo.attachment_points(out[r, :m]) for r in rows]).reshape(len(rows), n, 1, 3)
+        A = np.broadcast_to(self.geo.A[None, :, None, :], (len(rows), n, 1, 3))
+        nodes = np.array([p for _, p in kept]).reshape(len(rows), n, self.segments - 1, 3)
+        return {"platform_tension": out[:, 2 * m + n : 2 * m + 2 * n].copy(),
+                "rest_length": out[:, 2 * m + 2 * n :].copy(),
+                "cable_shape": np.concatenate([A, nodes, B], axis=2), "t_shape": rows * self.dt}
 
 
 def _bounds(ps: list) -> tuple:

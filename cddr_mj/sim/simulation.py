@@ -169,6 +169,8 @@ class _Run:
             tension_setpoint=dense.get("tension_setpoint"),
             disturbances=tuple(cfg.scenario.disturbances) if dense.get("tension") is not None else (),
             measured=self.measured if self.sensing else None, coords=geo.coords, motion=geo.motion,
+            platform_tension_dense=dense.get("platform_tension"), rest_length_dense=dense.get("rest_length"),
+            cable_shape=dense.get("cable_shape"), t_shape=dense.get("t_shape"),
             **self.rec,
         )
 

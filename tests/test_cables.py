@@ -1,0 +1,173 @@
+"""Cables with mass in the physics plant (mjcf.add_cables): chains of segments that sag,
+checked against Irvine's elastic catenary (model.catenary, model.sag) and the string's
+first transverse frequency; a density of 0 is the massless plant, bit for bit."""
+
+import dataclasses
+import math
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+import cddr_mj
+from cddr_mj.core.errors import ConfigError
+from cddr_mj.model import sag
+from cddr_mj.model.config import PhysicsParams, RobotConfig
+from cddr_mj.model.robot import load_robot
+from cddr_mj.sim.plants import PhysicsPlant
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _plant(robot: str, T: float, zeta=None, **cable) -> PhysicsPlant:
+    pl = PhysicsPlant(RobotConfig(name=robot), 0.01, 1, PhysicsParams(**cable))
+    phys = pl.robot if zeta is None else dataclasses.replace(pl.robot, cable_damping=zeta)
+    return PhysicsPlant(phys, 0.01, int(round(T / 0.01)))
+
+
+def _hold(pl: PhysicsPlant, T: float) -> np.ndarray:
+    p = pl.reset(np.asarray(pl.geo.home, dtype=float))
+    for _ in range(int(round(T / 0.01))):
+        p = pl.hold(np.zeros(pl.n))
+    return p
+
+
+def _settled(N: int):
+    """suspended4 with 0.1 kg/m cables (each 17 % of the platform's weight), EA 2e4 N, the
+    winch's kv lowered to 10 N s/m so that it settles in a second, held at home."""
+    mu, ea = 0.1, 2e4
+    pl = _plant("suspended4", 1.6, zeta=0.1, cable_density=mu, cable_ea=ea, cable_segments=N, kv=10.0)
+    p = _hold(pl, 1.6)
+    d = pl.dense()
+    L0 = d["rest_length"][-1]
+    rest = sag.settle(pl.geo, L0, mu, ea, p)
+    _, cables = sag._pulls(pl.geo, rest, L0, np.full(pl.n, mu * 9.81), np.full(pl.n, ea))
+    anchor = np.array([c.anchor_tension for c in cables])
+    moving = float(np.ptp(d["position"][-30:], axis=0).max())
+    return float(np.linalg.norm(p - rest)), np.abs(d["tension"][-1] / anchor - 1), moving
+
+
+@pytest.mark.slow
+def test_the_settled_platform_sits_where_the_catenary_puts_it():
+    """The lumped chain converges to Irvine's elastic catenary as O(1/N²): the platform's
+    distance from where the catenaries of the recorded unstretched lengths hold it, and the
+    winch-end tensions against the catenary's anchor tension (measured: 0.074 mm and 0.66 %
+    at 10 segments, 0.019 mm and 0.19 % at 20)."""
+    e10, t10, m10 = _settled(10)
+    e20, t20, m20 = _settled(20)
+    assert max(m10, m20) < 1e-3 * 1e-3  # at rest: under 1 µm over the last 0.3 s
+    assert e10 < 0.35e-3 and e20 < 0.09e-3
+    assert t10.max() < 0.010 and t20.max() < 0.005
+    assert 3.0 < e10 / e20 < 5.5  # second order
+
+
+def test_a_taut_cables_first_transverse_frequency():
+    """cddr4 (no gravity: straight cables), pretension 5 N, 0.05 kg/m, 20 segments: the first
+    string mode of cable 1, plucked, rings at f₁ = (1/2L)·√(T/μ) (μ per stretched length)
+    within 2 %."""
+    pl = _plant("cddr4", 0.01, cable_density=0.05, cable_ea=1e4, cable_segments=20, pretension=5.0)
+    pl.reset(np.asarray(pl.geo.home, dtype=float))
+    m, d = pl.model, pl.data
+    N = pl.segments
+    A, B = pl.geo.A[0, :2], pl.geo.attachment_points(np.asarray(pl.geo.home, dtype=float))[0, :2]
+    L = float(np.linalg.norm(B - A))
+    T = float(-d.actuator_force[m.actuator(f"winch_1_{N // 2}").id])  # the cable's tension in its middle
+    L0 = float(sum(d.act[m.actuator("winch_1" if j == 1 else f"winch_1_{j}").actadr[0]] for j in range(1, N + 1)))
+    mu = 0.05 * L0 / L
+    normal = np.array([-(B - A)[1], (B - A)[0]]) / L
+    for j in range(1, N):  # the first mode's shape, 0.2 mm at the middle
+        q = pl._node_q[0, j - 1]
+        d.qpos[q] += 2e-4 * math.sin(math.pi * j / N) * normal
+    mujoco.mj_forward(m, d)
+    q_mid = pl._node_q[0, N // 2 - 1]
+    h, steps = m.opt.timestep, int(0.25 / m.opt.timestep)
+    y = np.empty(steps)
+    for k in range(steps):
+        mujoco.mj_step(m, d)
+        y[k] = d.qpos[q_mid] @ normal
+    y -= y.mean()
+    up = np.flatnonzero((y[:-1] < 0) & (y[1:] >= 0))
+    f = (len(up) - 1) / ((up[-1] - up[0]) * h)
+    f1 = 1 / (2 * L) * math.sqrt(T / mu)
+    assert len(up) >= 5
+    assert abs(f / f1 - 1) < 0.02, (f, f1)
+
+
+def test_a_density_of_zero_is_the_massless_plant():
+    """A [cable] table with density 0 builds and runs the massless plant, bit for bit."""
+    base = cddr_mj.config("step", robot="suspended4", duration=0.3, controllers=("pi",), plants=("physics",),
+                          video=False, figures=False, winch="intvelocity")
+    zero = cddr_mj.config("step", robot="suspended4", duration=0.3, controllers=("pi",), plants=("physics",),
+                          video=False, figures=False, winch="intvelocity", cable_density=0.0, cable_ea=2e5)
+    assert not zero.physics.sag
+    a, b = cddr_mj.simulate(base, "pi", "physics").record, cddr_mj.simulate(zero, "pi", "physics").record
+    for name in ("position_dense", "tension_dense", "position", "command"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+    assert b.rest_length_dense is None and b.cable_shape is None
+
+
+def test_a_hold_comes_to_rest_and_the_record_has_both_ends():
+    """suspended4 with the default damping (ζ 0.02) and segments (20), 0.05 kg/m, EA 2e4 N:
+    hung where the catenaries hold home, a 2 s hold stays within 0.05 mm of home and at
+    rest; the record carries the winch end's tension (the anchor's: the larger, by about the
+    cable's weight over its vertical reach), the platform end's, the unstretched length and
+    the shapes (anchor to attachment, sagging below the chord)."""
+    cfg = cddr_mj.config("step", robot="suspended4", duration=2.0, controllers=("pi",), plants=("physics",),
+                         video=False, figures=False, cable_density=0.05, cable_ea=2e4)
+    assert cfg.physics.cable_segments == 20 and cfg.physics.cable_damping == 0.02
+    pl = PhysicsPlant(cfg.physics, 0.01, 200)
+    p = _hold(pl, 2.0)
+    d = pl.dense()
+    assert np.abs(p - pl.geo.home).max() < 0.05e-3
+    assert np.ptp(d["position"][-50:], axis=0).max() < 0.02e-3
+    t_w, t_p = d["tension"][-1], d["platform_tension"][-1]
+    weight = 0.05 * 9.81 * d["rest_length"][-1]
+    assert np.all(t_w > t_p) and np.allclose(t_w - t_p, weight * (1.0 / math.sqrt(3)), rtol=0.1)
+    shape = d["cable_shape"]
+    assert shape.shape[1:] == (4, 21, 3) and np.allclose(np.diff(d["t_shape"]), 0.01)
+    assert np.allclose(shape[:, :, 0], pl.geo.A) and np.allclose(shape[-1, :, -1], pl.geo.attachment_points(p))
+    mid = shape[-1, 0, 10]
+    chord_mid = (shape[-1, 0, 0] + shape[-1, 0, -1]) / 2
+    assert mid[2] < chord_mid[2] - 1e-4  # it sags
+
+
+def test_the_cable_table_and_flags(tmp_path):
+    """A robot file's [cable] table is read (density, ea, damping, segments); the flags
+    override it; a bad table and a torque winch on a cable with mass are refused in one line."""
+    text = (ROOT / "models/robots/suspended4.toml").read_text()
+    f = tmp_path / "heavy.toml"
+    f.write_text(text + "\n[cable]\ndensity = 0.05\nea = 2.0e4\ndamping = 0.05\nsegments = 8\n")
+    rob = load_robot(str(f))
+    assert rob.cable == (0.05, 2.0e4, 0.05, 8)
+    phys = PhysicsParams().resolve(RobotConfig(name=str(f)))
+    assert (phys.cable_density, phys.cable_ea, phys.cable_damping, phys.cable_segments) == (0.05, 2e4, 0.05, 8)
+    phys = PhysicsParams(cable_segments=12, cable_density=0.1).resolve(RobotConfig(name=str(f)))
+    assert (phys.cable_density, phys.cable_segments) == (0.1, 12)
+    assert phys.physics_substeps > PhysicsParams().resolve(RobotConfig(name="suspended4")).physics_substeps
+    for bad, says in (("[cable]\ndensity = 0.05\n", "cable needs ea"), ("[cable]\ndensity = 0.05\nea = 1e4\nlength = 2\n",
+                                                                        "cable has no key 'length'"),
+                      ("[cable]\ndensity = 0.05\nea = 1e4\nsegments = 1\n", "segments must be a whole number >= 2")):
+        f.write_text(text + "\n" + bad)
+        with pytest.raises(ConfigError, match=says):
+            load_robot(str(f))
+    with pytest.raises(ConfigError, match="torque winch on a cable with mass"):
+        PhysicsParams(winch="torque", cable_density=0.05, cable_ea=1e4).resolve(RobotConfig(name="kntu"))
+
+
+def test_a_run_with_cables_of_mass_writes_them(tmp_path, capsys):
+    """`run step --cable-density --cable-ea --cable-segments` writes both ends' tensions, the
+    unstretched lengths and the shapes into trajectories.npz, and its config the cables."""
+    from cddr_mj.cli.run import main
+
+    rc = main(["step", "--robot", "suspended4", "--plant", "physics", "--controllers", "pi", "--duration", "0.3",
+               "--cable-density", "0.05", "--cable-ea", "2e4", "--cable-segments", "6", "--no-video", "--no-figures",
+               "--out", str(tmp_path)])
+    assert rc == 0, capsys.readouterr().err
+    run = next(tmp_path.glob("step-*"))
+    z = np.load(run / "trajectories.npz")
+    assert z["physics__pi__cable_shape"].shape[1:] == (4, 7, 3)
+    assert z["physics__pi__platform_tension_dense"].shape == z["physics__pi__tension_dense"].shape
+    assert np.all(np.abs(z["physics__pi__rest_length_dense"][0] - 1.733) < 1e-3)  # hung at home
+    loaded = cddr_mj.load_run(run)
+    assert loaded.records["physics"]["pi"].cable_shape.shape[1:] == (4, 7, 3)
