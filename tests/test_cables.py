@@ -171,3 +171,19 @@ def test_a_run_with_cables_of_mass_writes_them(tmp_path, capsys):
     assert np.all(np.abs(z["physics__pi__rest_length_dense"][0] - 1.733) < 1e-3)  # hung at home
     loaded = cddr_mj.load_run(run)
     assert loaded.records["physics"]["pi"].cable_shape.shape[1:] == (4, 7, 3)
+
+
+@pytest.mark.parametrize("flags, says", [
+    (["--cable-density", "0.5", "--cable-ea", "1e5"], "cables of 0.5 kg/m cannot hold the pose [0.0, 0.0, 1.0]"),
+    (["--cable-density", "0.01", "--cable-ea", "1e9"], "lower --cable-ea or --cable-segments"),
+])
+def test_cables_that_cannot_run_are_refused_before_the_run(tmp_path, capsys, flags, says):
+    """Cables too heavy to hold home, or too stiff for the step this tool accepts: one line,
+    exit 2, nothing written."""
+    from cddr_mj.cli.run import main
+
+    rc = main(["step", "--robot", "suspended4", "--plant", "physics", "--duration", "1", "--no-video",
+               "--out", str(tmp_path), *flags])
+    err = capsys.readouterr().err
+    assert rc == 2 and says in err and len(err.strip().splitlines()) == 1
+    assert not list(tmp_path.iterdir())

@@ -41,7 +41,8 @@ def check(cfg, out: Path | None = None) -> None:
     physics = steps * r.physics_substeps
     if not physics <= MAX_STEPS:
         how = (f" (the physics step is --timestep / {r.physics_substeps} = {r.physics_step:.3g} s, to resolve the "
-               f"servos' time constant m/kv = {r.servo_time_constant:.3g} s with {r.integrator})"
+               + (f"cables' segments, 1/{r.segment_frequency:.3g} rad/s" if getattr(r, "sag", False) else
+                  f"servos' time constant m/kv = {r.servo_time_constant:.3g} s") + f" with {r.integrator})"
                if r.physics_substeps > 1 else "")
         raise ConfigError(f"--duration {cfg.scenario.duration:g} s is {physics:.3g} physics steps per run{how}, more "
                           f"than the {MAX_STEPS:.0e} this tool accepts; shorten the run"
@@ -49,7 +50,10 @@ def check(cfg, out: Path | None = None) -> None:
     if r.physics_step < MIN_PHYSICS_STEP:
         raise ConfigError(f"the physics step that resolves this plant is {r.physics_step:.3g} s ({r.physics_substeps} "
                           f"steps per --timestep, {physics:.3g} physics steps per run), below the {MIN_PHYSICS_STEP:g} s "
-                          "this tool accepts: lower --cable-stiffness / --winch-kp or --kv, or raise --mass")
+                          "this tool accepts: " + (
+                              f"cables of mass step at 1/(ω_max + 4c/m) = 1/{r.segment_frequency:.3g} rad/s; lower "
+                              "--cable-ea or --cable-segments, or raise --cable-density" if getattr(r, "sag", False)
+                              else "lower --cable-stiffness / --winch-kp or --kv, or raise --mass"))
     runs = len(cfg.controller_names) * len(cfg.plant_names)
     need = steps * runs * BYTES_PER_STEP
     have = available_memory()

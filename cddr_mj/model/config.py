@@ -21,6 +21,7 @@ from cddr_mj.core.paperdata import PAPER_ANCHORS  # Table 2 (its home: the paper
 from cddr_mj.core import registry
 from cddr_mj.model.robot import (CABLE_DAMPING, CABLE_SEGMENTS, DEFAULT_ROBOT, Drive, check_geometry, default_bounds,
                                  load_robot, robot_of_copy)
+from cddr_mj.model import catenary, sag
 from cddr_mj.model.tension import METHODS
 
 __all__ = ["ConfigError", "RobotConfig", "PhysicsParams", "Physics", "TimingConfig", "ScenarioConfig", "VideoConfig", "OutputConfig",
@@ -387,6 +388,8 @@ class Physics:
         if self.robot.plane == "vertical" and self.pretension <= 0:
             raise ConfigError("--plane vertical needs --pretension > 0: pure velocity servos cannot hold the effector "
                               "against gravity")
+        if self.sag:  # the winches can set cables with mass that hold home (else one line, before the run)
+            self.hung(self.plant_geometry.home)
 
     @classmethod
     def make(cls, **kw) -> "Physics":
@@ -410,6 +413,22 @@ class Physics:
     def plant_geometry(self):
         """The robot the plant is (the anchor offsets applied), with this tension band."""
         return self.robot.geometry_with(self.robot.plant_anchors, (self.pretension, self.t_high))
+
+    def hung(self, p0):
+        """Cables with mass hung at the pose p0, as the winches set them at the start: the
+        unstretched lengths and tensions that hold p0 at rest with sagging cables (sag.hold,
+        this band and tension method; the band's floor at least 1e-3 of the weight's share).
+        ConfigError where none holds p0."""
+        geo = self.plant_geometry
+        share = max(geo.mass * float(np.linalg.norm(geo.gravity)) / geo.n, 1e-3)
+        lo = max(self.pretension if self.taut else 0.0, 1e-3 * share)
+        try:
+            return sag.hold(geo, np.asarray(p0, dtype=float), self.cable_density, self.cable_ea, lo, self.t_high,
+                            self.tension_method)
+        except (ValueError, catenary.CatenaryError) as exc:
+            raise ConfigError(f"cables of {self.cable_density:g} kg/m cannot hold the pose "
+                              f"{np.round(np.asarray(p0, dtype=float), 6).tolist()}: {exc} (lighter cables, a wider "
+                              "tension band, or another pose)") from None
 
     @property
     def sag(self) -> bool:

@@ -6,7 +6,8 @@ import numpy as np
 from pathlib import Path
 
 from cddr_mj.model.config import Physics, RobotConfig, as_physics
-from cddr_mj.model import catenary, sag
+from cddr_mj.model import catenary
+from cddr_mj.core.errors import ConfigError
 from cddr_mj.model.robot import models_dir, rotvec_to_quat
 from cddr_mj.core.lazy import mujoco
 
@@ -294,7 +295,7 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:
     cable_i, cable_i_2 … cable_i_N between the anchor, N − 1 point masses node_i_j (slide
     joints along the robot's position coordinates, gravity acting) and the attachment, hung
     on the elastic catenary (catenary.hang) whose platform end pulls the tension T that
-    holds p0 (`hung_cables`, as the plant's reset hangs them). Each segment is an intvelocity
+    holds p0 (Physics.hung, as the plant's reset hangs them). Each segment is an intvelocity
     actuator winch_i[_j]: its activation is its unstretched length, its force
     k (act − length) − c l̇ with k = EA/l_s, a pull only (winch_i, the winch end's, within the
     force limit). The winch pays out every segment alike (ctrl L̇/N each), so the nodes stay
@@ -319,8 +320,8 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:
     axes = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}
     coords = ("x", "y") if geo.planar else ("x", "y", "z")
     try:  # as the plant's reset hangs them (else at the weight's share, and the reset says why not)
-        tp = hung_cables(robot, p0).platform_tension
-    except (ValueError, catenary.CatenaryError):
+        tp = robot.hung(p0).platform_tension
+    except ConfigError:
         tp = np.full(geo.n, cable_reference_tension(robot))
     segs = []
     for i in range(1, geo.n + 1):
@@ -368,16 +369,6 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:
         act.set_to_velocity(kv=robot.kv + 2 * zeta * np.sqrt(k * geo.mass / geo.n))
         act.forcelimited = True
         act.forcerange = [-robot.force_limit, 0.0]
-
-
-def hung_cables(robot, p0):
-    """Cables with mass hung at the pose p0, as the winches set them at the start: the
-    unstretched lengths and tensions that hold p0 at rest with sagging cables (sag.hold, the
-    robot's band and tension method; the band's floor at least 1e-3 of
-    cable_reference_tension). ValueError (or catenary.CatenaryError) where none holds p0."""
-    lo = max(robot.pretension if robot.taut else 0.0, 1e-3 * cable_reference_tension(robot))
-    return sag.hold(robot.geometry, np.asarray(p0, dtype=float), robot.cable_density, robot.cable_ea, lo,
-                    robot.t_high, robot.tension_method)
 
 
 def cable_reference_tension(robot) -> float:

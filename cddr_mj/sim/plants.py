@@ -39,7 +39,7 @@ from cddr_mj.core.errors import check_number
 from cddr_mj.model.kinematics import jacobian, pseudo_inverse, unit_gram
 from cddr_mj.core.registry import plants
 from cddr_mj.model import catenary
-from cddr_mj.model.mjcf import build_model, has_drums, hung_cables, pose_to_qpos
+from cddr_mj.model.mjcf import build_model, has_drums, pose_to_qpos
 from cddr_mj.model.robot import quat_to_rotvec, rotvec_to_matrix
 from cddr_mj.model.tension import closed_form_one, closed_form_planar_point, distribute
 from cddr_mj.core.lazy import integrate
@@ -435,13 +435,9 @@ class PhysicsPlant(Plant, _Grid):
         """Cables with mass at the start: the winches have paid out the unstretched lengths
         that hold p0 at rest with sagging cables (sag.hold: the band's distribution over the
         end tangents, each cable an elastic catenary), each cable's N − 1 nodes at its points
-        s = j L0/N, every segment's unstretched length L0/N. PlantError where none holds p0."""
+        s = j L0/N, every segment's unstretched length L0/N. ConfigError where none holds p0."""
         r, geo, N = self.robot, self.geo, self.segments
-        try:
-            st = hung_cables(r, p0)
-        except (ValueError, catenary.CatenaryError) as exc:
-            raise PlantError(f"cables of {r.cable_density:g} kg/m cannot hold the start pose {np.round(p0, 6).tolist()}"
-                             f": {exc}") from None
+        st = r.hung(p0)  # ConfigError where none holds p0
         B = geo.attachment_points(p0)
         d = self.data
         for i in range(self.n):
