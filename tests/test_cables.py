@@ -187,3 +187,22 @@ def test_cables_that_cannot_run_are_refused_before_the_run(tmp_path, capsys, fla
     err = capsys.readouterr().err
     assert rc == 2 and says in err and len(err.strip().splitlines()) == 1
     assert not list(tmp_path.iterdir())
+
+
+def test_the_largest_sag_and_its_figure(tmp_path):
+    """plots.largest_sag: the kept shape farthest from its chord (a known answer), and a run
+    with cables of mass draws cable_sag.png (its chain against the catenary)."""
+    from types import SimpleNamespace
+
+    from cddr_mj.outputs.plots import cable_sag, largest_sag
+    from cddr_mj.core.figstyle import pyplot
+
+    straight = np.array([[[0.0, 0, 0], [0.5, 0, 0], [1.0, 0, 0]]])
+    bent = np.array([[[0.0, 0, 0], [0.5, 0, -0.1], [1.0, 0, 0]]])
+    k, off = largest_sag(SimpleNamespace(cable_shape=np.stack([straight, bent, straight * 0.5])))
+    assert k == 1 and np.allclose(off, [0.1])
+    cfg = cddr_mj.config("step", robot="suspended4", duration=0.2, controllers=("pi",), plants=("physics",),
+                         video=False, cable_density=0.05, cable_ea=2e4, cable_segments=6)
+    res = cddr_mj.run(cfg)
+    path = cable_sag(res, tmp_path, pyplot())
+    assert path.name == "cable_sag.png" and path.stat().st_size > 10_000

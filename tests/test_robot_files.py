@@ -52,7 +52,7 @@ REFUSED = [
     ("notdict", [],
      'expected a table of keys'),
     ("unknown", w(TRI, colour=1),
-     "unknown key 'colour'; keys are bounds, cables, com, gravity, home, inertia, kv, mass, motion, name, scenarios, source, t_max, t_min, unmapped, winch"),
+     "unknown key 'colour'; keys are bounds, cable, cables, com, gravity, home, inertia, kv, mass, motion, name, scenarios, source, t_max, t_min, unmapped, winch"),
     ("motion", w(TRI, motion="planar"),
      "motion must be one of planar_point, planar_rigid, spatial_point, spatial_rigid, got 'planar'"),
     ("mass-", w(TRI, mass=-1),

@@ -239,6 +239,69 @@ def kin_vs_phys(results, out: Path, plt) -> Path | None:
     return _finish(fig, out, "kinematic_vs_physics.png")
 
 
+def largest_sag(tr) -> tuple[int, np.ndarray]:
+    """A run with cables of mass: the kept shape whose cable hangs farthest from its chord,
+    and each cable's largest distance from its chord there (m)."""
+    sh = np.asarray(tr.cable_shape, dtype=float)  # (S, n, k, 3)
+    a, b = sh[:, :, :1], sh[:, :, -1:]
+    d = b - a
+    u = d / np.maximum(np.linalg.norm(d, axis=-1, keepdims=True), 1e-12)
+    rel = sh - a
+    off = np.linalg.norm(rel - (rel * u).sum(-1, keepdims=True) * u, axis=-1).max(axis=-1)  # (S, n)
+    k = int(np.argmax(off.max(axis=1)))
+    return k, off[k]
+
+
+def cable_sag(results, out: Path, plt) -> Path | None:
+    """Cables with mass: each cable's shape at the kept instant of largest sag, the physics
+    chain's nodes against Irvine's elastic catenary of the same unstretched length and ends,
+    in the cable's vertical plane (no gravity: along and across the chord)."""
+    from cddr_mj.model import catenary
+
+    runs = [(p, c, tr) for p, d in results.records.items() for c, tr in d.items() if tr.cable_shape is not None]
+    if not runs:
+        return None
+    phys = results.config.physics
+    g = np.asarray(results.config.robot.geometry.gravity, dtype=float)
+    w = phys.cable_density * float(np.linalg.norm(g))
+    plant, c, tr = runs[0]
+    k, off = largest_sag(tr)
+    t = float(tr.t_shape[k])
+    j = int(np.argmin(np.abs(tr.t_dense - t)))
+    sh = np.asarray(tr.cable_shape[k], dtype=float)
+    n = sh.shape[0]
+    cols = min(n, 4)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(PAGE, PAGE / cols * 1.0 * rows + 0.4), squeeze=False)
+    for i, ax in enumerate(axes.flat):
+        if i >= n:
+            ax.axis("off")
+            continue
+        A, B = sh[i, 0], sh[i, -1]
+        L0 = float(tr.rest_length_dense[j, i])
+        try:
+            x, z, ex, ez = catenary.plane(A, B, g) if w > 0 else (0, 0, None, None)
+            cab = catenary.cable(x, z, L0, w, phys.cable_ea).shape(101) if w > 0 else None
+        except catenary.CatenaryError:
+            cab, ex, ez = None, None, None
+        if ex is None:  # straight or vertical: along and across the chord
+            ex = (B - A) / np.linalg.norm(B - A)
+            ez = np.cross(ex, [0.0, 0.0, 1.0]) if abs(ex[2]) < 0.9 else np.cross(ex, [1.0, 0.0, 0.0])
+            ez /= np.linalg.norm(ez)
+        px, pz = (sh[i] - A) @ ex, (sh[i] - A) @ ez
+        if cab is not None:
+            ax.plot(cab[:, 0], cab[:, 1], color="0.45", lw=1.2, label="elastic catenary")
+        ax.plot([px[0], px[-1]], [pz[0], pz[-1]], color="0.75", lw=0.6, ls="--", label="chord")
+        ax.plot(px, pz, "o-", color=_col(c), ms=2.2, lw=0.7, label=f"{plant} chain")
+        ax.set_title(f"cable {i + 1}: sag {off[i] * 1000:.2f} mm", fontsize=7)
+        ax.set_xlabel("along [m]")
+        ax.set_ylabel("up [m]")
+    axes.flat[0].legend(loc="best", fontsize=6)
+    fig.suptitle(f"{label(c)} on the {plant} plant at t = {t:.2f} s, the largest sag "
+                 f"({phys.cable_density:g} kg/m, EA {phys.cable_ea:g} N, {phys.cable_segments} segments)", fontsize=8)
+    return _finish(fig, out, "cable_sag.png")
+
+
 def figure_builders(results) -> list:
     """Every figure of a run as a builder `f(out, plt) -> path(s) or None`, the slowest
     first (a controller's own figures, the cable plots, the zooms), so that workers that
@@ -263,6 +326,7 @@ def figure_builders(results) -> list:
                                     lambda tr: tr.error_dense, ("error x [m]", "error y [m]"), t_max=10.0),
         lambda out, plt: kin_vs_phys(results, out, plt),
         lambda out, plt: xy_paths(results, out, plt),
+        lambda out, plt: cable_sag(results, out, plt),
     ]
     if cfg.physics.taut and any(r.tension_dense is not None for d in results.records.values() for r in d.values()):
         def workspace(out, plt):
