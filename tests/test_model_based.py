@@ -290,3 +290,22 @@ def test_the_bench_s_baselines_step_what_they_say():
     rest = iterations(np.full((len(rec.t), 4), 10.0))  # the drums' motors reel in with +
     path = iterations(rec.tension_setpoint)
     assert rest <= path and 0.9 * steps < rest and path <= 2 * steps
+
+
+def test_the_bench_s_goal_lines_read_as_a_script_expects():
+    """bench's goal lines: `GOAL ROBOT: R.RRx (goal <= L.Lx)`, GOAL one of issue 40's four;
+    the physics alone of a run is its runs' raw steps spread over its workers (positive for a
+    physics run, 0 without one)."""
+    import re
+
+    import cddr_mj
+    from cddr_mj.studies.bench import GOALS, _physics_alone, goal_line
+
+    assert set(GOALS) == {"whole-run", "one-model-based-run", "kinematic-plant", "memory"}
+    line = goal_line("memory", "cddr4", 1.2345)
+    assert line == "memory cddr4: 1.23x (goal <= 1.05x)"
+    assert re.fullmatch(r"(whole-run|one-model-based-run|kinematic-plant|memory) \S+: \d+\.\d\dx \(goal <= \d+\.\d\dx\)",
+                        line)
+    cfg = cddr_mj.config("square", duration=0.5, video=False, figures=False)
+    assert _physics_alone(cfg) > 0
+    assert _physics_alone(cddr_mj.config("square", duration=0.5, plants=("kinematic",), video=False)) == 0.0

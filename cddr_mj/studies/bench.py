@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 import subprocess
 import threading
@@ -397,6 +398,36 @@ def _run_peak(argv: list[str]) -> tuple[float, float]:
     return time.perf_counter() - t, int(r.stdout.split()[-1]) / 1024
 
 
+# issue 40's goals, one line each: `GOAL ROBOT: R.RRx (goal <= L.Lx)` (a script reads them)
+GOALS = {"whole-run": 1.1, "one-model-based-run": 2.0, "kinematic-plant": 0.3, "memory": 1.05}
+
+
+def goal_line(goal: str, robot: str, ratio: float) -> str:
+    """One goal's line: `GOAL ROBOT: R.RRx (goal <= L.Lx)`."""
+    return f"{goal} {robot}: {ratio:.2f}x (goal <= {GOALS[goal]:.2f}x)"
+
+
+def _physics_alone(cfg) -> float:
+    """The physics of a run's runs alone (s): raw mj_step of each physics run's steps (its
+    model, start and a constant small pull), summed and spread over the run's workers (all
+    cores, as `run` takes them, at most one per run)."""
+    if "physics" not in cfg.plants:
+        return 0.0
+    r = cfg.physics
+    m = build_model(r)
+    q0 = pose_to_qpos(r.plant_geometry, cfg.scenario.start)
+    steps = int(round(cfg.scenario.duration / r.physics_step))
+
+    def raw():
+        d = mujoco.MjData(m)
+        d.qpos[: len(q0)] = q0
+        d.ctrl[:] = -0.001
+        mujoco.mj_step(m, d, nstep=steps)
+
+    runs = len(cfg.controller_names)
+    return _best(raw, repeat=2) * runs / max(1, min(runs, os.cpu_count() or 1))
+
+
 def bench_robots() -> None:
     """Every library robot, in one run: a whole default `run square --robot NAME` against a raw
     render + encode of its bare scene with the same frame count (goal <= 0.6x); its peak
@@ -414,9 +445,18 @@ def bench_robots() -> None:
             bare = _bare_render_encode(n, vc, Path(tmp) / "bare.mp4", name)
             _, half = _run_peak([sys.executable, "-m", "cddr_mj.run", "square", "--robot", name, "--quiet",
                                  "--duration", f"{cfg.scenario.duration / 2:g}", "--out", tmp])
-        print(f"robot {name}: whole default square ({cfg.scenario.duration:g} s, {n} frames) {whole:.1f} s; raw "
-              f"render+encode of its bare scene {bare:.1f} s: {whole / bare:.2f}x (goal <= 0.6x); peak memory "
-              f"{half:.0f} MiB at half length, {peak:.0f} MiB at full: {peak / half:.2f}x (goal <= 1.1x)", flush=True)
+        alone = _physics_alone(cfg)
+        print(f"robot {name}: whole default square ({cfg.scenario.duration:g} s, {n} frames) {whole:.1f} s; its "
+              f"physics alone over its workers {alone:.1f} s + raw render+encode of its bare scene {bare:.1f} s = "
+              f"{alone + bare:.1f} s; peak memory {half:.0f} MiB at half length, {peak:.0f} MiB at full", flush=True)
+        print(goal_line("whole-run", name, whole / (alone + bare)), flush=True)
+        print(goal_line("memory", name, peak / half), flush=True)
+        geo = cfg.robot.geometry
+        if geo.motion == "spatial_rigid":  # the kinematic plant against raw physics of the same run
+            t_raw = _physics_alone(dataclasses.replace(cfg, controllers=cfg.controllers[:1]))
+            c = cfg.controller_names[0]
+            t_kin = _best(lambda: simulate(cfg, c, "kinematic"), repeat=2)
+            print(goal_line("kinematic-plant", name, t_kin / t_raw), flush=True)
     bench_physics()
 
 
@@ -503,6 +543,7 @@ def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
           f"a run; the same-steps loops end where the runs did, bitwise: {exact} of {batch}):")
     print(f"  one run: closed loop {t_one:.3f} s; raw mj_step of the same steps {t1s:.3f} s  ratio {t_one / t1s:.2f}x; "
           f"of a constant pull {t1c:.3f} s  ratio {t_one / t1c:.2f}x")
+    print(goal_line("one-model-based-run", "kntu", t_one / t1s), flush=True)
     t_batch, tbs, tbc = side_by_side([lambda: simulate_many(cfgs, "ctc", "physics"), lambda: raw_same(batch),
                                       lambda: raw(models)], 5)
     print(f"  a batch of {batch} (mass {masses[0]:g}-{masses[-1]:g} kg): closed loop {t_batch:.3f} s; raw mj_step of "
