@@ -15,7 +15,8 @@ from cddr_mj.sim.simulation import SimulationError
 # what the public repositories hold and what converts (tests/test_formats.py reads their formats)
 CASPR = {"caspr_acrobot", "caspr_caroca", "caspr_cogiro", "caspr_ipanema_1", "caspr_ipanema_2", "caspr_kntu_planar",
          "caspr_macarm", "caspr_segesta", "caspr_the_cable_robot_simulator",
-         "caspr_fast", "caspr_nist_robocrane"}  # the cranes: n = m
+         "caspr_fast", "caspr_nist_robocrane",  # the cranes: n = m
+         "caspr_caroca_with_rotating_pulleys"}  # CAROCA's other cable set: caster pulleys
 WIREX = {"wirex_cablemasterrobot", "wirex_cogiro", "wirex_copacabana_handling", "wirex_copacabana_inspection",
          "wirex_endlessz_paperiak2013", "wirex_expo2015_lucia", "wirex_expo2015_roberto", "wirex_expoleft",
          "wirex_exporight", "wirex_hrpcables", "wirex_ipanema", "wirex_ipanema2", "wirex_macarm", "wirex_segesta",

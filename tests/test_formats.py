@@ -99,7 +99,7 @@ def test_caspr_euler_xyz_angles_become_our_rotation_vector(tmp_path):
     (dict(joint="S_EULER_XYZ"), "joint type 'S_EULER_XYZ' is not modelled"),
     (dict(sets={"pulley": _cable("p", "com", "-1 -1 0", "0 0 0").replace(
         "</attachments>", "<attachment><link>1</link><location>0 0 0</location></attachment></attachments>")}),
-     "has 3 attachments: pulleys are not modelled"),
+     "has 3 attachments: pulleys between two attachments are not modelled"),
 ])
 def test_what_caspr_holds_and_we_do_not_model_is_refused_by_name(tmp_path, capsys, kw, words):
     from cddr_mj.cli.run import main

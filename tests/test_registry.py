@@ -313,7 +313,7 @@ def test_a_wheel_without_the_checkout_runs_the_physics_plant(tmp_path):
     lib_dir, names, field = r.stdout.split()
     assert lib_dir.startswith(str(target)) and {"cddr4", "kntu", "tri3", "suspended4", "ipanema1"} <= set(names.split(","))
     from cddr_mj.model.robot import field_library
-    assert int(field) == len(field_library()) == 26  # the field's robots ship in the wheel too
+    assert int(field) == len(field_library()) == 27  # the field's robots ship in the wheel too
     r = subprocess.run([sys.executable, "-m", "cddr_mj.run", "step", "--plant", "physics", "--duration", "1",
                         "--no-video", "--no-figures", "--quiet", "--out", "runs"], cwd=work, env=env,
                        capture_output=True, text=True, timeout=300)

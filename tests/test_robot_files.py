@@ -110,7 +110,7 @@ REFUSED = [
     ("cables-notdict", w(TRI, cables=[1, 2, 3]),
      'cables: needs [[cables]] tables, each with an anchor'),
     ("cable-extra", cab(TRI, 1, colour="red"),
-     "cable 2 has unknown key 'colour' (anchor, attachment)"),
+     "cable 2 has unknown key 'colour' (anchor, attachment, pulley)"),
     ("anchor-missing", cab(TRI, 2, anchor=...),
      'cable 3 anchor must be a list of 2 or 3 numbers, got None'),
     ("anchor-2-spatial", cab(TET, 1, anchor=[1.0, 2.0]),
@@ -396,7 +396,7 @@ def test_every_robot_function_on_a_batch_of_poses_is_the_function_on_each_row(na
 
 def test_the_field_library_lists_the_converted_robots():
     names = field_library()
-    assert len(names) == 26 and "caspr_ipanema_1" in names and names == tuple(sorted(names))
+    assert len(names) == 27 and "caspr_ipanema_1" in names and names == tuple(sorted(names))
     assert not set(names) & set(library())
 
 

@@ -62,6 +62,7 @@ class ModelParams:
     predict: bool = True  # distribute with W half a sample ahead (the hold's mean), else W at the sample
     friction_band: float = 1e-3  # m/s: dry friction compensated as F tanh(l̇_d / band) (0: not compensated)
     unserved: str = "nearest"  # where no distribution exists: one of UNSERVED (see the module)
+    pulleys: bool = True  # the model knows the robot's caster pulleys (False: straight cables from their fixed points)
 
     def __post_init__(self):
         for n in ("mass_scale", "inertia_scale", "sample_period"):
@@ -99,7 +100,8 @@ class ModelBased(Controller):
         if self._model_of is not robot:
             p = self.params
             self._model = dataclasses.replace(robot, mass=robot.mass * p.mass_scale,
-                                              inertia=tuple(i * p.inertia_scale for i in robot.inertia))
+                                              inertia=tuple(i * p.inertia_scale for i in robot.inertia),
+                                              pulleys=robot.pulleys if p.pulleys else ())
             self._model_of = robot
         return self._model
 

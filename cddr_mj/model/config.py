@@ -388,6 +388,11 @@ class Physics:
         if self.robot.plane == "vertical" and self.pretension <= 0:
             raise ConfigError("--plane vertical needs --pretension > 0: pure velocity servos cannot hold the effector "
                               "against gravity")
+        if self.robot.geometry.pulleys and (self.sag or (self.winch == "torque" and self.winch_armature > 0)):
+            raise ConfigError("caster pulleys run with massless cables on velocity, intvelocity and torque winches "
+                              "without a drive inertia; " + ("cables with mass" if self.sag else
+                                                             "a torque winch's drum (--winch-armature > 0)")
+                              + " over a pulley is not modelled yet")
         if self.sag:  # the winches can set cables with mass that hold home (else one line, before the run)
             self.hung(self.plant_geometry.home)
 

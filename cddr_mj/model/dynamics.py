@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cddr_mj.model import tension
+from cddr_mj.model import pulleys, tension
 from cddr_mj.model.robot import WRENCH_ROWS, Drive, Robot, skew  # noqa: F401  (Drive: the drive these take)
 
 
@@ -79,13 +79,38 @@ def cable_accelerations(geo: Robot, pose, twist, accel) -> np.ndarray:
     v, w = _split6(geo, twist)
     a, al = _split6(geo, accel)
     rb = geo.rotated_attachments(pose)  # R b_i
-    d = geo.A - (_position3(geo, pose)[..., None, :] + rb)  # the cable vectors, as geo.cable_vectors
+    B = _position3(geo, pose)[..., None, :] + rb
     wrb = _cross(w[..., None, :], rb)
     dd = -(v[..., None, :] + wrb)
     ddd = -(a[..., None, :] + _cross(al[..., None, :], rb) + _cross(w[..., None, :], wrb))
+    if geo.pulleys:
+        return _pulley_accelerations(geo, B, -dd, -ddd)
+    d = geo.A - B  # the cable vectors, as geo.cable_vectors
     L = np.linalg.norm(d, axis=-1)
     ld = np.sum(d * dd, axis=-1) / L
     return (np.sum(dd * dd, axis=-1) + np.sum(d * ddd, axis=-1) - ld * ld) / L
+
+
+def _pulley_accelerations(geo: Robot, B, Bd, Bdd) -> np.ndarray:
+    """l̈ over caster pulleys (model.pulleys), from the attachments' positions, velocities
+    and accelerations (..., n, 3): with g = (B − T)/l_f the free segment's unit vector,
+    l̇ = g·Ḃ and l̈ = ġ·Ḃ + g·B̈, ġ = (I − g gᵀ)(Ḃ − Ṫ)/l_f. T slides along g on its wheel
+    (projected out) and turns with the fork, whose rate about u is (n̂·Ḃ)/b_e (n̂ = u × e the
+    wheel's normal, b_e B's distance from the axis): Ṫ = n̂ (n̂·Ḃ)(T − A)·e/b_e, so
+    l̈ = (|Ḃ|² − (g·Ḃ)² − (n̂·Ḃ)² (T − A)·e/b_e)/l_f + g·B̈."""
+    r, u = geo._pulley_arrays
+    T, _, _ = pulleys.wrap(geo.A, u, r, B)
+    f = B - T
+    lf = np.linalg.norm(f, axis=-1)
+    g = f / lf[..., None]
+    d = B - geo.A
+    perp = d - np.sum(d * u, axis=-1)[..., None] * u
+    be = np.linalg.norm(perp, axis=-1)
+    e = perp / np.maximum(be, 1e-12)[..., None]
+    nrm = _cross(u, e)
+    gb, nb = np.sum(g * Bd, axis=-1), np.sum(nrm * Bd, axis=-1)
+    te = np.sum((T - geo.A) * e, axis=-1)
+    return (np.sum(Bd * Bd, axis=-1) - gb * gb - nb * nb * te / np.maximum(be, 1e-12)) / lf + np.sum(g * Bdd, axis=-1)
 
 
 def bias(geo: Robot, pose, twist, drive: Drive | None = None) -> np.ndarray:

@@ -12,9 +12,16 @@ the plane of a planar robot). WireX: the platform frame is the pose's; `base` is
 `platform` the attachment, `centerofgravity` the centre of mass; WireLib reads its inertia
 tensor only when all nine entries are given, else it keeps its default diag(2, 3, 4) kg m²,
 and so does this reader; the drive is the chain's winch (motor inertia, gear, drum radius,
-friction). Refused, each in one line that says why: several links, pulleys (more than two
-attachments, or entry vectors), cables on link 0 alone, springs or muscles as cables, and
-joints we do not model (spherical, a plane other than x-y)."""
+friction).
+
+Caster pulleys (model.pulleys). CASPR's `base_rotating_pulley` (its cable set
+`with_rotating_pulleys` on CAROCA): `fixed_location` is the anchor, `cable_entry_vector` the
+swivel axis, `pulley_radius` the radius. WireX: a `base` with a `radius` is a pulley of that
+radius at the base point, turning about the base frame's z axis (a13, a23, a33), as WireLib's
+pulley model (CKinematics::doInverseKinematicsPulleyEx) reads it; on planar robots the radii
+are listed in `unmapped`. Refused, each in one line that says why: several links, several
+pulleys on a cable (more than two attachments), cables on link 0 alone, springs or muscles as
+cables, and joints we do not model (spherical, a plane other than x-y)."""
 
 from __future__ import annotations
 
@@ -149,10 +156,17 @@ def read_caspr(spec: str) -> dict:
             raise ConfigError(f"{where}: cable set {chosen!r} has a {c.tag} ({c.get('name')}): springs, muscles and "
                               "pulleys are not cables this project models")
         atts = c.findall("attachments/attachment")
+        pulley = c.find("attachments/base_rotating_pulley")
+        if pulley is not None and len(atts) == 1:  # CASPR's caster pulley: its fixed point is the anchor
+            if len(c.findall("attachments/base_rotating_pulley")) != 1:
+                raise ConfigError(f"{where}: cable {c.get('name')!r} runs over several pulleys: one is modelled")
+            atts = [pulley] + atts
         if len(atts) != 2:
-            raise ConfigError(f"{where}: cable {c.get('name')!r} has {len(atts)} attachments: pulleys are not modelled")
-        by_link = {int(a.findtext("link")): _floats(a.findtext("location"), "attachment location", where, 3)
-                   for a in atts}
+            raise ConfigError(f"{where}: cable {c.get('name')!r} has {len(atts)} attachments: pulleys between two "
+                              "attachments are not modelled (a base_rotating_pulley and one attachment are)")
+        by_link = {(0 if a.tag == "base_rotating_pulley" else int(a.findtext("link"))):
+                   _floats(a.findtext("fixed_location" if a.tag == "base_rotating_pulley" else "location"),
+                           "attachment location", where, 3) for a in atts}
         if set(by_link) != {0, 1}:
             raise ConfigError(f"{where}: cable {c.get('name')!r} runs between links {sorted(by_link)}; a cable goes "
                               "from link 0 (the frame) to link 1 (the platform)")
@@ -164,6 +178,9 @@ def read_caspr(spec: str) -> dict:
             cab["attachment"] = b
         elif any(b):
             raise ConfigError(f"{where}: cable {c.get('name')!r} attaches off the point mass")
+        if pulley is not None:  # fixed_location, cable_entry_vector (the swivel axis), pulley_radius
+            cab["pulley"] = {"radius": _floats(pulley.findtext("pulley_radius"), "pulley_radius", where, 1)[0],
+                             "axis": _floats(pulley.findtext("cable_entry_vector"), "cable_entry_vector", where, 3)}
         cables.append(cab)
         fmin.append(float(c.findtext("properties/force_min") or 0.0))
         fmax.append(float(c.findtext("properties/force_max") or 0.0))
@@ -218,7 +235,7 @@ def read_wirex(path: str) -> dict:
     if not planar:
         d["gravity"] = [0.0, 0.0, -GRAVITY]
     winches = {w.get("name"): w for w in root.findall("winch")}
-    cables, kinds = [], set()
+    cables, kinds, radii = [], set(), set()
     for ch in robot.findall("geometry/chain"):
         base, pl = ch.find("base"), ch.find("platform")
         if base is None or pl is None:
@@ -228,9 +245,17 @@ def read_wirex(path: str) -> dict:
         cab = {"anchor": a[:2] + [0.0] if planar else a}
         if motion.endswith("rigid"):
             cab["attachment"] = b
+        rp = float(base.get("radius", 0.0))
+        if rp > 0 and not planar:  # WireLib's pulley model: the base point, the base frame's z axis the swivel's
+            cab["pulley"] = {"radius": rp, "axis": [float(base.get(k, d)) for k, d in
+                                                    (("a13", 0.0), ("a23", 0.0), ("a33", 1.0))]}
+        elif rp > 0:
+            radii.add(rp)
         cables.append(cab)
         kinds.add(ch.get("winchtype"))
     d["cables"] = cables
+    if radii:
+        unmapped.append(f"base pulley radii {sorted(radii)} (caster pulleys are modelled on spatial robots)")
     if len(kinds) == 1 and next(iter(kinds)) in winches:
         w = winches[next(iter(kinds))]
         cable, motor, drum = w.find("cable"), w.find("motor"), w.find("drum")
@@ -265,6 +290,8 @@ def _value(v) -> str:
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, dict):  # an inline table (a cable's pulley)
+        return "{" + ", ".join(f"{k} = {_value(x)}" for k, x in v.items()) + "}"
     raise TypeError(f"cannot write {v!r} as TOML")
 
 

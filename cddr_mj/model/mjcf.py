@@ -6,7 +6,7 @@ import numpy as np
 from pathlib import Path
 
 from cddr_mj.model.config import Physics, RobotConfig, as_physics
-from cddr_mj.model import catenary
+from cddr_mj.model import catenary, pulleys
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.model.robot import models_dir, rotvec_to_quat
 from cddr_mj.core.lazy import mujoco
@@ -205,7 +205,10 @@ def robot_spec(robot: RobotConfig | Physics, start=None):
         if drums:
             add_drum(spec, i, A[i - 1], mid, reach, robot, r)
             t.wrap_site(f"spool_{i}")
-        t.wrap_site(f"anchor_{i}")
+        if geo.pulleys and geo.pulleys[i - 1][0] > 0:  # over a caster pulley (add_pulley)
+            add_pulley(spec, t, i, geo, p0, robot, r)
+        else:
+            t.wrap_site(f"anchor_{i}")
         t.wrap_site(f"attach_{i}")
         if drums:
             # the cable: at most its length, spool to platform (a tendon limit: it pulls, never pushes)
@@ -288,6 +291,69 @@ def add_drum(spec, i: int, anchor, mid, reach: float, robot, r: float) -> None:
     body.add_joint(name=f"drum_{i}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=e.tolist(),
                    damping=robot.winch_damping, frictionloss=robot.winch_friction)
     body.add_site(name=f"spool_{i}", pos=[0.0, 0.0, 0.0], size=[r / 3] * 3, group=4)
+
+
+ENTRY = 0.1  # m: the incoming cable's straight run into the wheel, along its axis (a constant in MuJoCo's length)
+
+
+def add_pulley(spec, tendon, i: int, geo, p0, robot, r: float) -> None:
+    """Cable i over a caster pulley (model.pulleys): a fork fork_i at the fixed point A, a
+    mocap body that the plant turns about the axis u so that the wheel's plane holds the
+    attachment point (at every physics step, from the platform's pose and twist at each
+    sample's start: PhysicsPlant._fork_quats), carrying the wheel wheel_i (a cylinder of the
+    pulley's radius, its centre r e from A, e across u toward the attachment at p0) and a
+    side site above the wheel's arc, so that the tendon runs from entry_i (ENTRY m up the
+    incoming cable, at A − ENTRY·u) over the wheel and leaves it tangentially to the
+    attachment. The fork is kinematic, an ideal swivel (no inertia, no friction, as CASPR's
+    and WireLib's models have it): MuJoCo's wrap is an infinite cylinder, on which a fork
+    free to turn would let the cable shorten by slipping along the wheel's axis (the aligned
+    wheel is a maximum of its length, 0.38 mm down at 0.1 rad on CAROCA), where a real
+    wheel's groove holds it. MuJoCo's tendon length is ENTRY plus the cable's length from A
+    (r β + l_f); a fork's lag δ costs O(δ²)."""
+    rad, u = geo.pulleys[i - 1][0], np.asarray(geo.pulleys[i - 1][1:], dtype=float)
+    A = geo.A[i - 1]
+    B = geo.attachment_points(np.asarray(p0, dtype=float))[i - 1]
+    _, wrapped, C = pulleys.wrap(A[None], u[None], np.array([rad]), B[None])
+    e = (C[0] - A) / rad
+    normal = np.cross(u, e)
+    beta = float(wrapped[0]) / rad
+    mid = np.pi - beta / 2  # the arc's middle, in (e, u) about the centre
+    spec.worldbody.add_site(name=f"entry_{i}", pos=(A - ENTRY * u).tolist(), size=[r / 3] * 3, group=4)
+    fork = spec.worldbody.add_body(name=f"fork_{i}", pos=A.tolist(), mocap=True)
+    z = np.array([0.0, 0.0, 1.0])  # the cylinder's axis: the wheel's normal
+    axis = np.cross(z, normal)
+    ang = float(np.arctan2(np.linalg.norm(axis), z @ normal))
+    rv = axis / np.linalg.norm(axis) * ang if np.linalg.norm(axis) > 1e-12 else (np.zeros(3) if ang < 1 else
+                                                                                   np.array([np.pi, 0.0, 0.0]))
+    fork.add_geom(name=f"wheel_{i}", type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[rad, rad / 4, 0.0],
+                  pos=(rad * e).tolist(), quat=rotvec_to_quat(rv).tolist(), contype=0, conaffinity=0, group=1,
+                  rgba=[0.55, 0.55, 0.6, 1.0])
+    side = rad * e + 2 * rad * (np.cos(mid) * e + np.sin(mid) * u)
+    fork.add_site(name=f"side_{i}", pos=side.tolist(), size=[r / 4] * 3, group=4)
+    tendon.wrap_site(f"entry_{i}")
+    tendon.wrap_geom(f"wheel_{i}", f"side_{i}")
+
+
+def fork_quats(geo, e0, pose, twist, times) -> np.ndarray:
+    """The caster pulleys' fork orientations (len(times), n_pulleys, 4), quaternions w x y z
+    about each axis u from its wheel's direction e0 (n_pulleys, 3) at the build pose, so that
+    each wheel's plane holds its attachment point B + Ḃ t at the times t (s) from `pose`
+    moving at `twist` (the world-frame twist; a rigid platform: Ḃ = v + ω × R b)."""
+    idx = [i for i, p in enumerate(geo.pulleys) if p[0] > 0]
+    u = np.asarray([geo.pulleys[i][1:] for i in idx], dtype=float)
+    A = geo.A[idx]
+    pose, twist = np.asarray(pose, dtype=float), np.asarray(twist, dtype=float)
+    B = geo.attachment_points(pose)[idx]
+    Bd = np.broadcast_to(twist[:3], B.shape).copy()
+    if geo.rigid:
+        w = np.zeros(3)
+        w[2 if geo.planar else slice(0, 3)] = twist[2] if geo.planar else twist[3:6]
+        Bd += np.cross(w, geo.rotated_attachments(pose)[idx])
+    Bt = B[None] + np.asarray(times, dtype=float)[:, None, None] * Bd[None]
+    d = Bt - A
+    perp = d - (d * u).sum(-1, keepdims=True) * u
+    gam = np.arctan2((np.cross(e0, perp) * u).sum(-1), (e0 * perp).sum(-1))
+    return np.concatenate([np.cos(gam / 2)[..., None], np.sin(gam / 2)[..., None] * u], axis=-1)
 
 
 def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:

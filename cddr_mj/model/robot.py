@@ -25,7 +25,7 @@ import numpy as np
 
 from cddr_mj.model import kinematics as kin
 
-from cddr_mj.model import formats, tension
+from cddr_mj.model import formats, pulleys, tension
 from cddr_mj.model.rotations import (matrix_to_rotvec, quat_to_rotvec, rot_z, rotvec_omega, rotvec_rate,  # noqa: F401
                                      rotvec_to_matrix, rotvec_to_quat, skew)  # (the robot maths' rotations, read from here too)
 from cddr_mj.core.documents import read_document
@@ -139,6 +139,8 @@ class Robot:
     winch: tuple = ()  # the [winch] table: (inertia, gear, radius, viscous, coulomb), or () for none
     cable: tuple = ()  # the [cable] table: (density, ea, damping, segments), or () for massless cables
     com: tuple = (0.0, 0.0, 0.0)  # the centre of mass in the platform frame, m (rigid platforms)
+    # caster pulleys (model.pulleys): per cable (radius, ux, uy, uz), radius 0 for none; () for none at all
+    pulleys: tuple = ()
 
     def __post_init__(self):
         if self.motion not in MOTIONS:
@@ -189,7 +191,26 @@ class Robot:
 
     @property
     def _point2(self) -> bool:  # planar point masses use kinematics.py, the paper's own equations
-        return self.motion == "planar_point"
+        return self.motion == "planar_point" and not self.pulleys
+
+    @cached_property
+    def _pulley_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The pulleys' radii (n,) and unit axes (n, 3) (radius 0: a fixed point)."""
+        P = np.asarray(self.pulleys, dtype=float).reshape(self.n, 4)
+        return P[:, 0], P[:, 1:] / np.linalg.norm(P[:, 1:], axis=-1, keepdims=True)
+
+    def pulley_wrap(self, pose) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """With caster pulleys: the points (..., n, 3) where the cables leave their wheels,
+        the lengths wrapped on them (..., n) and the wheels' centres (model.pulleys.wrap)."""
+        r, u = self._pulley_arrays
+        return pulleys.wrap(self.A, u, r, self.attachment_points(pose))
+
+    def exits(self, pose) -> np.ndarray:
+        """Where each cable leaves the frame toward the platform, (..., n, 3): its anchor, or
+        over a caster pulley the point it leaves the wheel."""
+        if not self.pulleys:
+            return np.broadcast_to(self.A, np.shape(self.attachment_points(pose)))
+        return self.pulley_wrap(pose)[0]
 
     @property
     def inertia_matrix(self) -> np.ndarray:
@@ -259,25 +280,33 @@ class Robot:
         return pos[..., None, :] + self.rotated_attachments(pose)
 
     def cable_vectors(self, pose) -> np.ndarray:
-        """From each attachment to its anchor, world frame, (..., n, 3)."""
+        """From each attachment to its anchor (over a pulley: to where it leaves the wheel),
+        world frame, (..., n, 3)."""
+        if self.pulleys:
+            return self.pulley_wrap(pose)[0] - self.attachment_points(pose)
         return self.A - self.attachment_points(pose)
 
     def lengths(self, pose) -> np.ndarray:
-        """Inverse kinematics: L (..., n)."""
+        """Inverse kinematics: L (..., n) (over a pulley: from its fixed point, the wrap r β
+        plus the free length)."""
         if self._point2:
             return kin.cable_lengths(pose, self.A2)
+        if self.pulleys:
+            T, wrapped, _ = self.pulley_wrap(pose)
+            return wrapped + np.linalg.norm(T - self.attachment_points(pose), axis=-1)
         return np.linalg.norm(self.cable_vectors(pose), axis=-1)
 
     def structure_matrix(self, pose) -> np.ndarray:
         """W (..., m, n): the wrench the cables exert is W t."""
         if self._point2:
             return tension.structure_matrix(self.A2, pose)
+        exits = self.exits(pose) if self.pulleys else self.A  # over a pulley: the free segment's direction
         pose, pos = self._split(pose)
         if self.motion == "spatial_point":  # no attachment offsets: W's columns are the unit vectors
-            d = self.A - pos[..., None, :]
+            d = exits - pos[..., None, :]
             return np.swapaxes(d / np.linalg.norm(d, axis=-1, keepdims=True), -1, -2)
         rb = self.rotated_attachments(pose)  # R b_i, once for both uses
-        d = self.A - (pos[..., None, :] + rb)
+        d = exits - (pos[..., None, :] + rb)
         u = d / np.linalg.norm(d, axis=-1, keepdims=True)
         r0, r1, r2, u0, u1, u2 = rb[..., 0], rb[..., 1], rb[..., 2], u[..., 0], u[..., 1], u[..., 2]
         moment = np.stack([r1 * u2 - r2 * u1, r2 * u0 - r0 * u2, r0 * u1 - r1 * u0], axis=-1)  # (R b_i) × u_i
@@ -373,6 +402,25 @@ def pose_error(motion: str, pd, p) -> np.ndarray:
 
 
 # --- files ----------------------------------------------------------------------------------
+def _pulley(where: str, p, planar: bool) -> tuple:
+    """A cable's `pulley = {radius = R, axis = [ux, uy, uz]}`: (R, unit axis), or
+    (0, 0, 0, 1) for none."""
+    if p is None:
+        return (0.0, 0.0, 0.0, 1.0)
+    if not isinstance(p, dict) or set(p) - {"radius", "axis"} or "radius" not in p:
+        raise ConfigError(f"{where}: a table {{radius = R (m), axis = [ux, uy, uz]}} (the swivel axis, along which "
+                          "the incoming cable runs into the wheel at the anchor)")
+    if planar:
+        raise ConfigError(f"{where}: caster pulleys are modelled on spatial robots (a planar robot's cables stay in "
+                          "its plane)")
+    check_number(f"{where} radius", p["radius"], positive=True)
+    u = _vec(f"{where} axis", p.get("axis", [0.0, 0.0, 1.0]), 3)
+    norm = float(np.linalg.norm(u))
+    if not norm > 0:
+        raise ConfigError(f"{where} axis: a nonzero vector, got {list(u)}")
+    return (float(p["radius"]),) + tuple(float(x) / norm for x in u)
+
+
 def _from_dict(d: dict, name: str, path: str = "") -> Robot:
     where = f"robot file {path or name}"  # every refusal names the file, the key and the cause
     if not isinstance(d, dict):
@@ -417,12 +465,13 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
     cables = d.get("cables")
     if not isinstance(cables, list) or not cables or not all(isinstance(c, dict) for c in cables):
         raise ConfigError(f"{where}: cables: needs [[cables]] tables, each with an anchor")
-    anchors, attach = [], []
+    anchors, attach, pulley_rows = [], [], []
     dims = (2, 3) if planar else 3  # a planar robot's z may be left out (it is 0); a spatial one's may not
     for i, c in enumerate(cables, start=1):
-        extra = sorted(set(c) - {"anchor", "attachment", "name"})
+        extra = sorted(set(c) - {"anchor", "attachment", "name", "pulley"})
         if extra:
-            raise ConfigError(f"{where}: cable {i} has unknown key {extra[0]!r} (anchor, attachment)")
+            raise ConfigError(f"{where}: cable {i} has unknown key {extra[0]!r} (anchor, attachment, pulley)")
+        pulley_rows.append(_pulley(f"{where}: cable {i} pulley", c.get("pulley"), planar))
         a = _vec(f"{where}: cable {i} anchor", c.get("anchor"), dims)
         b = _vec(f"{where}: cable {i} attachment", c.get("attachment", [0.0, 0.0, 0.0]), dims)
         a, b = a + (0.0,) * (3 - len(a)), b + (0.0,) * (3 - len(b))
@@ -494,7 +543,8 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
     rob = Robot(name=str(d.get("name", name)), motion=motion, mass=float(mass), anchors=tuple(anchors),
                 attachments=tuple(attach), inertia=inertia, gravity=gravity, t_min=float(t_min), t_max=float(t_max),
                 kv=None if kv is None else float(kv), home=home, bounds=bounds, scenarios=scen, bounds_given="bounds" in d,
-                source=str(d.get("source", "")), path=path, winch=winch, com=com, cable=cable)
+                source=str(d.get("source", "")), path=path, winch=winch, com=com, cable=cable,
+                pulleys=tuple(pulley_rows) if any(r[0] > 0 for r in pulley_rows) else ())
     if d.get("home") is None:
         rob = dc_replace(rob, home=default_home(rob))
     msg = rob.bounds_error(rob.home)

@@ -299,10 +299,11 @@ class Composer(RobotView):
     @staticmethod
     def _shape(tr, j: int):
         """A run with cables of mass: their shape kept nearest the dense sample j (None: straight)."""
-        if tr.cable_shape is None or not len(tr.cable_shape):
+        shape = getattr(tr, "cable_shape", None)  # (a stand-in record may carry none)
+        if shape is None or not len(shape):
             return None
         k = int(np.argmin(np.abs(np.asarray(tr.t_shape) - tr.t_dense[j])))
-        return tr.cable_shape[k]
+        return shape[k]
 
     def _cable_style(self, tr, t: float) -> tuple[float, np.ndarray, float]:
         """Width (pixels), rgb (0-1) and opacity of a run's cable at tension t."""

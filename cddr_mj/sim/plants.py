@@ -39,7 +39,7 @@ from cddr_mj.core.errors import check_number
 from cddr_mj.model.kinematics import jacobian, pseudo_inverse, unit_gram
 from cddr_mj.core.registry import plants
 from cddr_mj.model import catenary
-from cddr_mj.model.mjcf import build_model, has_drums, pose_to_qpos
+from cddr_mj.model.mjcf import build_model, fork_quats, has_drums, pose_to_qpos
 from cddr_mj.model.robot import quat_to_rotvec, rotvec_to_matrix
 from cddr_mj.model.tension import closed_form_one, closed_form_planar_point, distribute
 from cddr_mj.core.lazy import integrate
@@ -284,7 +284,6 @@ class PhysicsPlant(Plant, _Grid):
         # the grid's points
         self.sub = robot.physics_substeps
         self.nstep = self.steps * self.sub
-        self._ctrl = np.zeros((1, self.nstep, self.model.nu))
         # the recorded states are those after each step, the sensordata is computed inside each
         # step, before integration: positions come from the states, forces from the sensors
         # (the force that acted over the step ending at the grid point).
@@ -294,7 +293,14 @@ class PhysicsPlant(Plant, _Grid):
         # intvelocity winches, and every cable with mass (mjcf.add_cables: its segments' lengths paid out)
         self._kp = (np.array(self.model.actuator_gainprm[:, 0]) if robot.winch == "intvelocity" or robot.sag
                     else None)
-        self._control_spec = int(mujoco.mjtState.mjSTATE_CTRL)
+        # caster pulleys (mjcf.add_pulley): mocap forks, turned at every step through the controls
+        pg = self.geo
+        self._forks = [i for i, p in enumerate(pg.pulleys) if p[0] > 0] if pg.pulleys else []
+        if self._forks:
+            _, _, C = pg.pulley_wrap(np.asarray(pg.home, dtype=float))
+            r_u = np.asarray(pg.pulleys, dtype=float)[self._forks]
+            self._fork_e0 = (C[self._forks] - pg.A[self._forks]) / r_u[:, :1]
+        self._set_control_spec(int(mujoco.mjtState.mjSTATE_CTRL))
         self._force = self.model.sensor("force_1").adr[0]
         self._pforce = self.model.sensor("pforce_1").adr[0] if robot.sag else None
         # cables with mass (mjcf.add_cables): N segments a cable, each an intvelocity actuator
@@ -345,15 +351,34 @@ class PhysicsPlant(Plant, _Grid):
             if name != "mjNWARNING" and number[int(w)] > 0
         ]
 
+    def _set_control_spec(self, bits: int) -> None:
+        """The rollout's controls: `bits` (mjSTATE_CTRL, with pushes XFRC_APPLIED), and with
+        caster pulleys MOCAP_QUAT (the forks); the control array and its offsets (_fx: the
+        platform's xfrc_applied, _fq: the forks' quaternions)."""
+        mj = self._mj
+        if self._forks:
+            bits |= int(mj.mjtState.mjSTATE_MOCAP_QUAT)
+        self._control_spec = bits
+        self._ctrl = np.zeros((1, self.nstep, mj.mj_stateSize(self.model, bits)))
+        below = bits & ~int(mj.mjtState.mjSTATE_MOCAP_QUAT)
+        self._fq = mj.mj_stateSize(self.model, below)
+        if bits & int(mj.mjtState.mjSTATE_XFRC_APPLIED):
+            self._fx = self.model.nu + 6 * self.model.body("platform").id
+
+    def _turn_forks(self, pose, twist) -> None:
+        """Caster pulleys: each fork's orientation at every physics step of the next sample
+        (mjcf.fork_quats, from the pose and twist at its start), into the controls."""
+        t = np.arange(self.nstep) * (self.dt / self.sub)
+        q = fork_quats(self.geo, self._fork_e0, pose, twist, t)
+        self._ctrl[0, :, self._fq : self._fq + q.shape[1] * 4] = q.reshape(self.nstep, -1)
+
     def set_disturbances(self, pushes) -> None:
         """Pushes (t0, duration, fx, fy) on the effector, applied through xfrc_applied."""
         mj = self._mj
         self._pushes = tuple(pushes)
         self._layout_key = None
-        if self._pushes and self._control_spec == int(mj.mjtState.mjSTATE_CTRL):
-            self._control_spec = int(mj.mjtState.mjSTATE_CTRL) | int(mj.mjtState.mjSTATE_XFRC_APPLIED)
-            self._ctrl = np.zeros((1, self.nstep, self.model.nu + 6 * self.model.nbody))
-            self._fx = self.model.nu + 6 * self.model.body("platform").id
+        if self._pushes and not self._control_spec & int(mj.mjtState.mjSTATE_XFRC_APPLIED):
+            self._set_control_spec(int(mj.mjtState.mjSTATE_CTRL) | int(mj.mjtState.mjSTATE_XFRC_APPLIED))
 
     def wrench_ff(self, p) -> np.ndarray:
         """The wrench the feed-forward holds at pose p: the platform's weight (and its moment
@@ -407,6 +432,8 @@ class PhysicsPlant(Plant, _Grid):
             self.data.qpos[: self._nq] = pose_to_qpos(self.geo, p0)
         else:
             self.data.qpos[: self._nq] = p0
+        if self._forks:  # each wheel turned into its cable's plane
+            self.data.mocap_quat[:] = fork_quats(self.geo, self._fork_e0, p0, np.zeros(self.m), [0.0])[0]
         mj.mj_forward(self.model, self.data)
         if self._kp is not None:  # the winches have paid out the cables' lengths, less any pretension stretch
             t0 = self.tension_setpoint(np.asarray(p0, dtype=float)) if self.taut else np.zeros(self.n)
@@ -493,6 +520,9 @@ class PhysicsPlant(Plant, _Grid):
             self._ctrl[0, :, : n * N] = self._csign * np.tile(np.asarray(ldot, dtype=float) / N, N)
             if self.sag:
                 self._ctrl[0, :, n * N : n * N + n] = ldot
+        if self._forks:
+            row = self._out[k * s]
+            self._turn_forks(row[: self.m], row[self.m : 2 * self.m])
         if self._pushes:
             t = (k * self.nstep + np.arange(self.nstep)) * (self.dt / self.sub)
             f = np.zeros((self.nstep, 2))
