@@ -443,14 +443,14 @@ def test_a_lazy_module_reads_the_real_one():
 
 
 def test_every_subpackage_is_in_the_layers_contract_and_readme():
-    """Each subpackage of cddr_mj has its line in pyproject's layers and in README's Layout."""
+    """Each subpackage of cddr_mj has its line in pyproject's layers and in the docs' Layout."""
     import tomllib
 
     root = Path(cddr_mj.__file__).parent
     subs = sorted(p.parent.name for p in root.glob("*/__init__.py"))
     layers = tomllib.loads((root.parent / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"][0]["layers"]
     listed = {name.strip() for line in layers for name in line.split("|")}
-    readme = (root.parent / "README.md").read_text()
+    readme = (root.parent / "docs" / "contributing.md").read_text()
     for s in subs:
         assert f"cddr_mj.{s}" in listed, s
         assert f"| `{s}` |" in readme, s

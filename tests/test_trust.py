@@ -16,7 +16,9 @@ import cddr_mj
 from cddr_mj.core.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
-README = (ROOT / "README.md").read_text(encoding="utf-8")
+# the documentation: README and the pages of docs/ (what each shows is tested alike)
+README = "\n".join([(ROOT / "README.md").read_text(encoding="utf-8")]
+                    + [p.read_text(encoding="utf-8") for p in sorted((ROOT / "docs").glob("*.md"))])
 
 
 def _only_runs(out: Path) -> list[Path]:

@@ -15,6 +15,7 @@ from cddr_mj.outputs.rendering import REFERENCE_RGBA
 from cddr_mj.outputs.tables import comparison_pairs, label
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.control.references import dense_path, path_points, run_reference
+from cddr_mj.model import catenary
 from cddr_mj.model.feasibility import robot_map, write
 
 def _col(c):
@@ -256,8 +257,6 @@ def cable_sag(results, out: Path, plt) -> Path | None:
     """Cables with mass: each cable's shape at the kept instant of largest sag, the physics
     chain's nodes against Irvine's elastic catenary of the same unstretched length and ends,
     in the cable's vertical plane (no gravity: along and across the chord)."""
-    from cddr_mj.model import catenary
-
     runs = [(p, c, tr) for p, d in results.records.items() for c, tr in d.items() if tr.cable_shape is not None]
     if not runs:
         return None
