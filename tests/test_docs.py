@@ -111,3 +111,19 @@ def test_every_robot_file_block_of_the_docs_reads(page, block):
         assert set(c) <= {"anchor", "attachment", "name", "pulley"}, c
     if "motion" in d and len(d.get("cables", [])) > 1:  # a whole robot file loads
         assert _from_dict(d, "doc").n == len(d["cables"])
+
+
+def test_the_robot_table_is_what_robots_list_prints():
+    """docs/robots.md's table of every robot is `python -m cddr_mj.robots list --runs
+    --duration 20`'s output: its statics and workspace columns are recomputed here and must
+    agree cell by cell (the run columns take minutes: `robots list --runs` regenerates them)."""
+    from cddr_mj.cli.robots import summary_rows
+    from cddr_mj.model.robot import field_library, library
+
+    text = (DOCS / "robots.md").read_text()
+    rows = [line.strip("|").split(" | ") for line in text.splitlines() if line.startswith("| ")
+            and not line.startswith("| robot |")]
+    table = {r[0].strip(): [c.strip() for c in r] for r in rows if r[0].strip() in set(library() + field_library())}
+    assert set(table) == set(library() + field_library())
+    for row in summary_rows(library() + field_library()):
+        assert table[row[0]][:9] == row, row[0]
