@@ -3,7 +3,9 @@
 - cli.md: every command's `--help`, and each subcommand's, as argparse prints it;
 - gallery.md and robots/NAME.md: every library robot's picture (`python -m cddr_mj.robots
   show`), its source, its row of `python -m cddr_mj.robots list` and its robot file;
-- img/run.png: the paper robot's default square, both plants (a run's xy figure).
+- img/run.png: the paper robot's default square, both plants (a run's xy figure);
+- img/gen_*.png: a frame of each kind of video, a run's figures, a workspace map and the
+  inverse-dynamics figure.
 
 `python docs/generate.py [DOCS_DIR]` (default: this folder). Nothing here is edited by hand:
 the generated files are ignored by git and rebuilt on every build."""
@@ -87,12 +89,52 @@ def run_picture(out: Path) -> None:
         shutil.copy(xy_paths(res, Path(tmp), pyplot()), out / "img" / "run.png")
 
 
+def _command_dir(tmp: Path, *argv: str) -> Path:
+    """Run `python -m ARGV --out TMP --quiet`-style commands; the one directory they wrote."""
+    r = subprocess.run([sys.executable, "-m", *argv, "--out", str(tmp)], capture_output=True, text=True, timeout=600)
+    if r.returncode != 0:
+        raise SystemExit(f"python -m {' '.join(argv)} failed: {r.stderr.strip()[-800:]}")
+    (d,) = [p for p in tmp.iterdir() if p.is_dir()]
+    return d
+
+
+def _frame(video: Path, t: float, png: Path) -> None:
+    """The frame at t s of a run's video, as PNG (imageio-ffmpeg's ffmpeg, as the runs use)."""
+    import imageio_ffmpeg
+
+    subprocess.run([imageio_ffmpeg.get_ffmpeg_exe(), "-loglevel", "error", "-y", "-ss", f"{t:g}", "-i", str(video),
+                    "-frames:v", "1", str(png)], check=True, timeout=120)
+
+
+def pictures(out: Path) -> None:
+    """The pictures the pages show (img/gen_*.png): a frame of each kind of video (a planar
+    robot's, a spatial rigid one's), a run's figures, a workspace map and the inverse-dynamics
+    figure, each made by the command a user runs."""
+    img = out / "img"
+    img.mkdir(exist_ok=True)
+    for robot, t in (("cddr4", 2.0), ("ipanema1", 2.0)):
+        with tempfile.TemporaryDirectory() as tmp:
+            run = _command_dir(Path(tmp), "cddr_mj.run", "square", "--robot", robot, "--duration", "4", "--quiet")
+            _frame(run / "video.mp4", t, img / f"gen_video_{robot}.png")
+            if robot == "cddr4":
+                for fig in ("error_time", "tensions", "kinematic_vs_physics"):
+                    shutil.copy(run / f"{fig}.png", img / f"gen_{fig}.png")
+    with tempfile.TemporaryDirectory() as tmp:
+        ws = _command_dir(Path(tmp), "cddr_mj.workspace", "--robot", "kntu")
+        shutil.copy(ws / "workspace.png", img / "gen_workspace_kntu.png")
+    with tempfile.TemporaryDirectory() as tmp:
+        dyn = _command_dir(Path(tmp), "cddr_mj.dynamics", "square", "--robot", "kntu", "--winch", "torque",
+                           "--duration", "20")
+        shutil.copy(dyn / "inverse_dynamics.png", img / "gen_inverse_dynamics_kntu.png")
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     out = Path(argv[0]) if argv else Path(__file__).resolve().parent
     cli_page(out)
     gallery(out)
     run_picture(out)
+    pictures(out)
     print(f"generated {out}/cli.md, gallery.md, robots/, img/")
     return 0
 

@@ -43,7 +43,8 @@ def test_every_page_is_in_the_site_s_navigation():
 def site(tmp_path_factory):
     """The site built as `./dev docs` builds it, from a copy (the checkout is left as it is)."""
     work = tmp_path_factory.mktemp("docs")
-    shutil.copytree(DOCS, work / "docs", ignore=shutil.ignore_patterns("cli.md", "gallery.md", "robots", "robot_*.png"))
+    shutil.copytree(DOCS, work / "docs", ignore=shutil.ignore_patterns("cli.md", "gallery.md", "robots", "robot_*.png",
+                                                                        "gen_*.png"))
     shutil.copy(ROOT / "mkdocs.yml", work / "mkdocs.yml")
     r = subprocess.run([sys.executable, str(work / "docs" / "generate.py"), str(work / "docs")], capture_output=True,
                        text=True, timeout=600, cwd=work)
@@ -60,6 +61,9 @@ def test_the_site_builds_offline_with_a_page_and_a_picture_for_every_robot(site)
     from cddr_mj.model.robot import library
 
     assert (site / "index.html").is_file() and (site / "img" / "run.png").stat().st_size > 10_000
+    for pic in ("video_cddr4", "video_ipanema1", "error_time", "tensions", "kinematic_vs_physics", "workspace_kntu",
+                "inverse_dynamics_kntu"):  # a frame of each kind of video, a run's figures, a map, inverse dynamics
+        assert (site / "img" / f"gen_{pic}.png").stat().st_size > 10_000, pic
     for name in library():
         page = (site / "robots" / f"{name}.html").read_text()
         assert f"robot_{name}.png" in page and (site / "img" / f"robot_{name}.png").stat().st_size > 10_000
