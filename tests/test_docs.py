@@ -131,3 +131,39 @@ def test_the_robot_table_is_what_robots_list_prints():
     assert set(table) == set(library() + field_library())
     for row in summary_rows(library() + field_library()):
         assert table[row[0]][:9] == row, row[0]
+
+
+def _matches(printed: str, value: float) -> bool:
+    """A number as a table prints it equals `value` to its printed digits."""
+    decimals = len(printed.split(".")[1]) if "." in printed else 0
+    return abs(float(printed) - value) <= 0.5 * 10.0 ** -decimals * (1 + 1e-9) + 1e-12
+
+
+@pytest.mark.slow
+def test_the_model_based_comparison_table_is_what_its_command_computes():
+    """docs/control.md's kntu table (`python examples/model_based.py --duration 20`: the
+    quintic square on torque winches, the model exact) against a run of the same config:
+    every printed number (RMS and max in mm and mrad, the tensions after 1 s, slack %,
+    energy) to its printed digits."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("model_based_example", ROOT / "examples" / "model_based.py")
+    ex = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ex)
+    res = ex.results("kntu", "square", 20.0, 0.0, workers=2)
+    labels = {"PI": "pi", "SMC": "smc", "Fuzzy-SMC": "fuzzy_smc", "CTC": "ctc", "PD+G": "pdg", "LQR": "lqr"}
+    text = (DOCS / "control.md").read_text()
+    table = text[text.index("| controller | RMS x, y mm | RMS θ mrad"):].split("\n\n")[0].splitlines()[2:]
+    assert len(table) == 6
+    for line in table:
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        m = res.metrics["physics"][labels[cells[0]]]
+        rx, ry = cells[1].split(", ")
+        mx, my = cells[3].split(", ")
+        lo, hi = cells[4].split(" … ")
+        checks = [(rx, 1e3 * m["rms_error"]["x"]), (ry, 1e3 * m["rms_error"]["y"]), (cells[2], 1e3 * m["rms_error"]["theta"]),
+                  (mx, 1e3 * m["max_abs_error_after_lead_in"]["x"]), (my, 1e3 * m["max_abs_error_after_lead_in"]["y"]),
+                  (lo, m["tension_min_after_1s"]), (hi, m["tension_max_after_1s"]), (cells[5], 100 * m["slack_fraction"]),
+                  (cells[6], m["energy"])]
+        for printed, value in checks:
+            assert _matches(printed, value), (cells[0], printed, value)
