@@ -300,7 +300,7 @@ def add_pulley(spec, tendon, i: int, geo, p0, robot, r: float) -> None:
     """Cable i over a caster pulley (model.pulleys): a fork fork_i at the fixed point A, a
     mocap body that the plant turns about the axis u so that the wheel's plane holds the
     attachment point (at every physics step, from the platform's pose and twist at each
-    sample's start: PhysicsPlant._fork_quats), carrying the wheel wheel_i (a cylinder of the
+    sample's start: PhysicsPlant._turn_forks), carrying the wheel wheel_i (a cylinder of the
     pulley's radius, its centre r e from A, e across u toward the attachment at p0) and a
     side site above the wheel's arc, so that the tendon runs from entry_i (ENTRY m up the
     incoming cable, at A − ENTRY·u) over the wheel and leaves it tangentially to the
@@ -345,10 +345,8 @@ def fork_quats(geo, e0, pose, twist, times) -> np.ndarray:
     pose, twist = np.asarray(pose, dtype=float), np.asarray(twist, dtype=float)
     B = geo.attachment_points(pose)[idx]
     Bd = np.broadcast_to(twist[:3], B.shape).copy()
-    if geo.rigid:
-        w = np.zeros(3)
-        w[2 if geo.planar else slice(0, 3)] = twist[2] if geo.planar else twist[3:6]
-        Bd += np.cross(w, geo.rotated_attachments(pose)[idx])
+    if geo.rigid:  # pulleys are on spatial robots (robot._pulley): ω is the twist's last three
+        Bd += np.cross(twist[3:6], geo.rotated_attachments(pose)[idx])
     Bt = B[None] + np.asarray(times, dtype=float)[:, None, None] * Bd[None]
     d = Bt - A
     perp = d - (d * u).sum(-1, keepdims=True) * u
@@ -360,7 +358,7 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:
     """Cables with mass (robot.sag): cable i is N = cable_segments segments, spatial tendons
     cable_i, cable_i_2 … cable_i_N between the anchor, N − 1 point masses node_i_j (slide
     joints along the robot's position coordinates, gravity acting) and the attachment, hung
-    on the elastic catenary (catenary.hang) whose platform end pulls the tension T that
+    on the elastic catenaries whose platform ends pull the tensions T that
     holds p0 (Physics.hung, as the plant's reset hangs them). Each segment is an intvelocity
     actuator winch_i[_j]: its activation is its unstretched length, its force
     k (act − length) − c l̇ with k = EA/l_s, a pull only (winch_i, the winch end's, within the
@@ -386,13 +384,15 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:
     axes = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}
     coords = ("x", "y") if geo.planar else ("x", "y", "z")
     try:  # as the plant's reset hangs them (else at the weight's share, and the reset says why not)
-        tp = robot.hung(p0).platform_tension
+        st = robot.hung(p0)
+        hung = [(float(st.platform_tension[i]), float(st.L0[i]), pts[1:-1])
+                for i, pts in enumerate(st.shapes(geo, np.asarray(p0, dtype=float), N + 1))]
     except ConfigError:
-        tp = np.full(geo.n, cable_reference_tension(robot))
+        t_ref = cable_reference_tension(robot)
+        hung = [(t_ref, *catenary.hang(A[i], B[i], geo.gravity, t_ref, mu, EA, N)) for i in range(geo.n)]
     segs = []
     for i in range(1, geo.n + 1):
-        t_ref = float(tp[i - 1])
-        L, nodes = catenary.hang(A[i - 1], B[i - 1], geo.gravity, t_ref, mu, EA, N)
+        t_ref, L, nodes = hung[i - 1]
         seg = L / N
         m = mu * seg
         w_t = np.pi / L * np.sqrt(t_ref / mu)

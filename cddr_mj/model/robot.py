@@ -402,6 +402,20 @@ def pose_error(motion: str, pd, p) -> np.ndarray:
 
 
 # --- files ----------------------------------------------------------------------------------
+def _table(where: str, name: str, t, keys: tuple, required: tuple, hint: str) -> dict:
+    """A robot file's [name] table: a table of `keys` only, holding every `required` one
+    (`hint` says what each is); one line naming what to change otherwise."""
+    if not isinstance(t, dict):
+        raise ConfigError(f"{where}: {name} is a table ({', '.join(keys)})")
+    bad = sorted(set(t) - set(keys))
+    if bad:
+        raise ConfigError(f"{where}: {name} has no key {bad[0]!r}; it has {', '.join(keys)}")
+    for k in required:
+        if k not in t:
+            raise ConfigError(f"{where}: {name} needs {k} ({hint})")
+    return t
+
+
 def _pulley(where: str, p, planar: bool) -> tuple:
     """A cable's `pulley = {radius = R, axis = [ux, uy, uz]}`: (R, unit axis), or
     (0, 0, 0, 1) for none."""
@@ -502,31 +516,17 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
         raise ConfigError(f"{where}: bounds must have lo < hi in every coordinate")
     winch = ()
     if "winch" in d:
-        wt = d["winch"]
-        if not isinstance(wt, dict):
-            raise ConfigError(f"{where}: winch is a table ({', '.join(WINCH_KEYS)})")
-        bad = sorted(set(wt) - set(WINCH_KEYS))
-        if bad:
-            raise ConfigError(f"{where}: winch has no key {bad[0]!r}; it has {', '.join(WINCH_KEYS)}")
+        wt = _table(where, "winch", d["winch"], WINCH_KEYS, ("inertia", "gear", "radius"),
+                    "inertia kg m², gear, radius m; viscous and coulomb are optional")
         for k in ("inertia", "gear", "radius"):
-            if k not in wt:
-                raise ConfigError(f"{where}: winch needs {k} (inertia kg m², gear, radius m; viscous and coulomb "
-                                  "are optional)")
             check_number(f"{where}: winch {k}", wt[k], positive=True)
         for k in ("viscous", "coulomb"):
             check_number(f"{where}: winch {k}", wt.get(k, 0.0), nonnegative=True)
         winch = tuple(float(wt.get(k, 0.0)) for k in WINCH_KEYS)
     cable = ()
     if "cable" in d:
-        ct = d["cable"]
-        if not isinstance(ct, dict):
-            raise ConfigError(f"{where}: cable is a table ({', '.join(CABLE_KEYS)})")
-        bad = sorted(set(ct) - set(CABLE_KEYS))
-        if bad:
-            raise ConfigError(f"{where}: cable has no key {bad[0]!r}; it has {', '.join(CABLE_KEYS)}")
-        for k in ("density", "ea"):
-            if k not in ct:
-                raise ConfigError(f"{where}: cable needs {k} (density kg/m, ea N; damping and segments are optional)")
+        ct = _table(where, "cable", d["cable"], CABLE_KEYS, ("density", "ea"),
+                    "density kg/m, ea N; damping and segments are optional")
         check_number(f"{where}: cable density", ct["density"], nonnegative=True)
         check_number(f"{where}: cable ea", ct["ea"], positive=True)
         check_number(f"{where}: cable damping", ct.get("damping", CABLE_DAMPING), nonnegative=True)

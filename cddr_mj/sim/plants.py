@@ -38,7 +38,6 @@ from cddr_mj.model.config import Physics, PhysicsParams, RobotConfig, as_physics
 from cddr_mj.core.errors import check_number
 from cddr_mj.model.kinematics import jacobian, pseudo_inverse, unit_gram
 from cddr_mj.core.registry import plants
-from cddr_mj.model import catenary
 from cddr_mj.model.mjcf import build_model, fork_quats, has_drums, pose_to_qpos
 from cddr_mj.model.robot import quat_to_rotvec, rotvec_to_matrix
 from cddr_mj.model.tension import closed_form_one, closed_form_planar_point, distribute
@@ -463,33 +462,41 @@ class PhysicsPlant(Plant, _Grid):
         that hold p0 at rest with sagging cables (sag.hold: the band's distribution over the
         end tangents, each cable an elastic catenary), each cable's N − 1 nodes at its points
         s = j L0/N, every segment's unstretched length L0/N. ConfigError where none holds p0."""
-        r, geo, N = self.robot, self.geo, self.segments
-        st = r.hung(p0)  # ConfigError where none holds p0
-        B = geo.attachment_points(p0)
+        geo, N = self.geo, self.segments
+        st = self.robot.hung(p0)  # ConfigError where none holds p0
+        nodes = st.shapes(geo, p0, N + 1)[:, 1:-1]  # (n, N − 1, 3): the points s = j L0/N
         d = self.data
         for i in range(self.n):
-            _, nodes = catenary.hang(geo.A[i], B[i], geo.gravity, float(st.platform_tension[i]), r.cable_density,
-                                     r.cable_ea, N)
-            d.qpos[self._node_q[i]] = (nodes - self._node_p0[i])[:, : self._node_q.shape[2]]
+            d.qpos[self._node_q[i]] = (nodes[i] - self._node_p0[i])[:, : self._node_q.shape[2]]
         d.act[:] = np.tile(st.L0 / N, N)
         # the platform end's tension and the unstretched length; the winch end's tension
         self._hung = np.concatenate([st.platform_tension, st.L0])
         self._hung_anchor = np.asarray(st.anchor_tension, dtype=float)
 
     def _keep_shapes(self, base: int, states: np.ndarray) -> None:
-        """_keep_shape for one sample period's post-step states (nstep, ·) from grid row base."""
-        for i in range(self.steps):
-            self._keep_shape(base + 1 + i, states[(i + 1) * self.sub - 1])
+        """_keep_shape for the grid rows every SHAPE_PERIOD s among one sample period's
+        post-step states (nstep, ·) from grid row base."""
+        every = self._shape_every
+        for row in range(-(-(base + 1) // every) * every, base + self.steps + 1, every):
+            self._keep_shape(row, states[(row - base) * self.sub - 1])
 
     def _keep_shape(self, row: int, state: np.ndarray) -> None:
         """Cables with mass: the nodes' positions (n, N − 1, 3) of a post-step state, kept
-        with its grid row every SHAPE_PERIOD s (the video's cable shapes)."""
-        if row % self._shape_every:
-            return
+        with its grid row (the video's cable shapes)."""
         q = state[self._qpos + self._node_q]
         pts = self._node_p0.copy()
         pts[..., : q.shape[-1]] += q
         self._shapes.append((row, pts))
+
+    def _rate_controls(self, ldot, sign: float) -> None:
+        """The winches' rates into the controls (sign: the drums' direction): each of a cable's
+        N segments pays out L̇/N (N = 1 without mass), and with cables of mass the stretch
+        dampers take the payout L̇ (mjcf.add_cables)."""
+        n, N = self.n, self.segments
+        ldot = np.asarray(ldot, dtype=float)
+        self._ctrl[0, :, : n * N] = sign * (np.tile(ldot / N, N) if N > 1 else ldot)
+        if self.sag:
+            self._ctrl[0, :, n * N : n * N + n] = ldot
 
     def prepare(self, ldot, t_des=None) -> np.ndarray:
         """The controls (steps, ncontrol) that hold `ldot` for one sample period, with the
@@ -509,17 +516,12 @@ class PhysicsPlant(Plant, _Grid):
             if self._kp is None:  # velocity servo: force kv (c - Ldot) = kv (Ldot_cmd - Ldot) - t_des
                 self._ctrl[0, :, :n] = self._csign * (ldot - t_des / self.robot.kv)
             else:  # intvelocity: move the length setpoints by the change of t_des (every segment's)
+                self._rate_controls(ldot, 1.0)
                 N = self.segments
-                self._ctrl[0, :, : n * N] = np.tile(np.asarray(ldot, dtype=float) / N, N)
-                if self.sag:  # the stretch dampers: the chord's rate against the payout
-                    self._ctrl[0, :, n * N : n * N + n] = ldot
                 self._state0[0, self._act : self._act + n * N] -= np.tile(t_des - self._t_prev, N) / self._kp
                 self._t_prev = t_des
         else:
-            N = self.segments
-            self._ctrl[0, :, : n * N] = self._csign * np.tile(np.asarray(ldot, dtype=float) / N, N)
-            if self.sag:
-                self._ctrl[0, :, n * N : n * N + n] = ldot
+            self._rate_controls(ldot, self._csign)
         if self._forks:
             row = self._out[k * s]
             self._turn_forks(row[: self.m], row[self.m : 2 * self.m])
@@ -764,7 +766,6 @@ class PhysicsPlant(Plant, _Grid):
             **(self._sag_dense(out) if self.sag else {}),
         }
 
-
     def _sag_dense(self, out: np.ndarray) -> dict:
         """Cables with mass: the platform end's tension and the unstretched length on the
         dense grid (M, n), and the cables' shapes (S, n, N + 1, 3) anchor to attachment at the
@@ -772,7 +773,7 @@ class PhysicsPlant(Plant, _Grid):
         m, n = self.m, self.n
         kept = [(r, p) for r, p in self._shapes if r < len(out)]
         rows = np.array([r for r, _ in kept], dtype=int)
-        B = np.array([self.geo.attachment_points(out[r, :m]) for r in rows]).reshape(len(rows), n, 1, 3)
+        B = self.geo.attachment_points(out[rows, :m]).reshape(len(rows), n, 1, 3)
         A = np.broadcast_to(self.geo.A[None, :, None, :], (len(rows), n, 1, 3))
         nodes = np.array([p for _, p in kept]).reshape(len(rows), n, self.segments - 1, 3)
         return {"platform_tension": out[:, 2 * m + n : 2 * m + 2 * n].copy(),
