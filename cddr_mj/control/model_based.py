@@ -35,10 +35,11 @@ from cddr_mj.control.controllers import Controller
 from cddr_mj.core.errors import ConfigError, check_number
 from cddr_mj.core.lazy import linalg
 from cddr_mj.core.registry import controllers
-from cddr_mj.model import dynamics
+from cddr_mj.model import dynamics, sag
 from cddr_mj.model.tension import METHODS, closed_form, distribute, held_within, nearest
 
 UNSERVED = ("nearest", "hold")  # what a model-based controller commands where no distribution exists
+CABLE_MODELS = ("straight", "catenary")  # the cables a model-based controller believes
 
 
 def _gain(name: str, v):
@@ -63,6 +64,7 @@ class ModelParams:
     friction_band: float = 1e-3  # m/s: dry friction compensated as F tanh(l̇_d / band) (0: not compensated)
     unserved: str = "nearest"  # where no distribution exists: one of UNSERVED (see the module)
     pulleys: bool = True  # the model knows the robot's caster pulleys (False: straight cables from their fixed points)
+    cable_model: str = "straight"  # one of CABLE_MODELS: "catenary" knows the plant's cables with mass (model.sag)
 
     def __post_init__(self):
         for n in ("mass_scale", "inertia_scale", "sample_period"):
@@ -74,6 +76,8 @@ class ModelParams:
                 check_number(n, getattr(self, n), nonnegative=True)
         if self.tension_method not in METHODS:
             raise ConfigError(f"tension_method must be one of {', '.join(METHODS)}, got {self.tension_method!r}")
+        if self.cable_model not in CABLE_MODELS:
+            raise ConfigError(f"cable_model must be one of {', '.join(CABLE_MODELS)}, got {self.cable_model!r}")
         if self.unserved not in UNSERVED:
             raise ConfigError(f"unserved must be one of {', '.join(UNSERVED)}, got {self.unserved!r}")
 
@@ -94,6 +98,10 @@ class ModelBased(Controller):
     def reset(self, obs):
         self.infeasible = 0
         self._last = None
+        self._sag: dict = {}  # cable_model "catenary": each run's cables at its last sample (model.sag.SagState)
+        if self.params.cable_model == "catenary" and not getattr(obs, "cables", ()):
+            raise ConfigError(f"{self.name}.cable_model=catenary needs cables with mass on the physics plant "
+                              "(--cable-density and --cable-ea, or the robot file's [cable] table)")
 
     def model(self, robot):
         """The robot the controller believes (cached per robot object)."""
@@ -143,6 +151,7 @@ class ModelBased(Controller):
             W_ahead, W_here = geo.structure_matrix(np.stack([ahead, q]))
         else:
             W_ahead = W_here = geo.structure_matrix(ahead)
+        sagging = p.cable_model == "catenary"
         if p.tension_method == "closed_form":  # distribute's tensions and verdict, without its report
             t = np.asarray(closed_form(W_ahead, w, lo, hi), dtype=float)
             ok = held_within(t, lo, hi)
@@ -166,6 +175,8 @@ class ModelBased(Controller):
                 last = self._last if self._last is not None else np.clip(np.nan_to_num(t, nan=lo), lo, hi)
                 t = np.where(ok[..., None], t, last)
         self._last = t
+        if sagging:  # sagging cables that carry w: the winches pull their anchor ends
+            t = self._sag_pulls(obs, geo, ahead, t, w, lo, hi)
         if A or D or F:
             J = -np.swapaxes(W_here, -1, -2)  # L̇ = J ẋ, once for both rates
             if A or D:
@@ -174,6 +185,60 @@ class ModelBased(Controller):
             if F and p.friction_band > 0 and vd is not None:
                 t = t - F * np.tanh(np.einsum("...ij,...j->...i", J, vd) / p.friction_band)
         return t
+
+    def _sag_pulls(self, obs, geo, ahead, t, w, lo, hi):
+        """cable_model "catenary": the winch-end tensions (per run of a batch) of sagging cables
+        that exert the wrench w at the pose `ahead`. The straight cables' tensions t are
+        corrected by the least change that makes the end tangents' matrix W_c carry w,
+        t_c = t + W_c⁺ (w − W_c t), within [lo, hi]: W_c is that of the cables solved at the
+        run's last sample (a lag of one sample; at its first, iterated to convergence), so the
+        null space keeps the straight distribution's choice (where t_c re-chosen the tensions
+        from W_c alone, the sag fed back and the tensions split apart: 9.3/1.3 N within 0.4 s
+        on suspended4). The cables of t_c (model.sag.for_tensions, each from its last solution)
+        give the anchor tensions and the next sample's W_c. A run with a cable of no solution
+        (its own weight needs more than the band gives) keeps t, and its sample is counted
+        with infeasible_samples."""
+        density, ea = obs.cables
+        rows = [None] if np.ndim(t) == 1 else range(len(t))
+        out = np.array(t, dtype=float)
+        wb = np.broadcast_to(w, np.shape(t)[:-1] + np.shape(w)[-1:])
+        failed = []
+        for r in rows:
+            at = (lambda a: a) if r is None else (lambda a: a[r])
+            q, tr, wr = at(ahead), np.asarray(at(t), dtype=float), at(wb)
+            prev = self._sag.get(r)
+            try:
+                if prev is None:
+                    prev = sag.for_tensions(geo, q, np.maximum(tr, 1e-9), density, ea)
+                    passes = 30
+                else:
+                    passes = 1
+                tc = tr
+                for _ in range(passes):
+                    Wc = prev.W
+                    t_new = np.clip(tr + np.linalg.pinv(Wc) @ (wr - Wc @ tr), max(lo, 1e-9), hi)
+                    prev = sag.for_tensions(geo, q, t_new, density, ea, prev)
+                    done = np.max(np.abs(t_new - tc)) <= 1e-9 * max(1.0, float(np.max(t_new)))
+                    tc = t_new
+                    if done:
+                        break
+            except ValueError:
+                self._sag.pop(r, None)
+                failed.append(r)
+                continue
+            self._sag[r] = prev
+            if r is None:
+                out = np.array(prev.anchor_tension, dtype=float)
+            else:
+                out[r] = prev.anchor_tension
+        if failed:  # counted with the samples that had no distribution (infeasible_samples)
+            if failed[0] is None:
+                self.infeasible = self.infeasible + 1
+            else:
+                inc = np.zeros(len(out), dtype=int)
+                inc[failed] = 1
+                self.infeasible = self.infeasible + inc
+        return out
 
     def infeasible_counts(self, rows: int) -> np.ndarray:
         """Per run of the batch (rows of the observation): the samples with no distribution

@@ -149,12 +149,60 @@ def cable(x: float, z: float, L0: float, w: float, EA: float) -> Cable:
     return Cable(L0, H, V0, w, EA)
 
 
-def for_tension(x: float, z: float, t: float, w: float, EA: float) -> Cable:
+def _for_tension_newton(x: float, z: float, t: float, w: float, EA: float, guess=None, tol: float = 1e-12):
+    """for_tension by Newton's method on (θ, L0), the platform end's tension t (cos θ, sin θ)
+    = (H, V0 + w L0), from the straight elastic cable (or `guess`, a Cable): the Cable, or
+    None where it does not converge within 30 steps to H > 0, L0 > 0."""
+    c = float(np.hypot(x, z))
+    if guess is not None:
+        th, L0 = float(np.arctan2(guess.V0 + guess.w * guess.L0, guess.H)), float(guess.L0)
+    else:
+        th, L0 = float(np.arctan2(z, x)), c / (1.0 + t / EA) if EA > 0 else c
+
+    def res(th, L0):
+        ex, ez = end(t * np.cos(th), t * np.sin(th) - w * L0, L0, w, EA)
+        return np.array([ex - x, ez - z])
+
+    r = res(th, L0)
+    for _ in range(30):
+        if np.max(np.abs(r)) < tol * c:
+            H = t * np.cos(th)
+            if H > 0 and L0 > 0:
+                return Cable(float(L0), float(H), float(t * np.sin(th) - w * L0), w, EA)
+            return None
+        J = np.empty((2, 2))
+        hth, hL = 1e-7, 1e-7 * L0
+        J[:, 0] = (res(th + hth, L0) - res(th - hth, L0)) / (2 * hth)
+        J[:, 1] = (res(th, L0 + hL) - res(th, L0 - hL)) / (2 * hL)
+        try:
+            dth, dL = np.linalg.solve(J, r)
+        except np.linalg.LinAlgError:
+            return None
+        th, L0 = th - float(dth), L0 - float(dL)
+        if not (abs(th) < np.pi / 2 and L0 > 0):
+            return None
+        r = res(th, L0)
+    return None
+
+
+def for_tension(x: float, z: float, t: float, w: float, EA: float, guess=None) -> Cable:
     """The taut cable (the shortest L0) between ends (x, z) apart whose tension at the
-    platform end is t; CatenaryError where none is (its own weight needs more)."""
+    platform end is t; CatenaryError where none is (its own weight needs more). Newton's
+    method on (θ, L0) from the straight cable (or `guess`, a nearby Cable); where it fails,
+    or its L0 is not the shortest, a bracket on L0 (brentq, each L0 solved by `cable`)."""
     c = float(np.hypot(x, z))
     if not t > 0:
         raise CatenaryError(f"a cable's tension must be > 0, got {t!r}")
+    if EA > 0 and x > 0:
+        fast = _for_tension_newton(x, z, t, w, EA, guess)
+        if fast is not None and guess is not None:  # a step from a taut cable stays on its branch
+            return fast
+        # the taut branch: a shorter cable of this tension would pull harder (dT/dL0 < 0 there)
+        if fast is not None:
+            shorter = fast.L0 * (1 - 1e-7)
+            H, V0 = solve(x, z, shorter, w, EA, guess=(fast.H, fast.V0))
+            if np.hypot(H, V0 + w * shorter) > t:
+                return fast
     lo = c / (1.0 + t / EA) * (1.0 - 1e-6) if EA > 0 else c * (1.0 - 1e-9)
 
     def f(L0):

@@ -288,7 +288,7 @@ class PhysicsParams:
     winch_damping: float | None = option(None, "--winch-damping", "winch viscous damping at the cable, b·(G/r)², N s/m, "
                                          "as tendon damping (default: as --winch-armature)", parse=float, metavar="NS_M")
     cable_density: float | None = option(None, "--cable-density", "cable mass per length, kg/m: each cable a chain of "
-                                         "segments that sags (with --winch intvelocity; default: the robot file's "
+                                         "segments that sags (any winch; default: the robot file's "
                                          "[cable] table, else 0: straight and massless)", parse=float, metavar="KG_M")
     cable_ea: float | None = option(None, "--cable-ea", "a sagging cable's axial stiffness EA, N (default: the robot "
                                     "file's [cable] table)", parse=float, metavar="N")
@@ -375,10 +375,10 @@ class Physics:
             raise ConfigError(f"--pretension ({self.pretension:g} N) must be below --t-max and --force-limit "
                               f"({self.t_high:g} N)")
         if self.sag:
-            if self.winch == "torque":
-                raise ConfigError(f"cables with mass (--cable-density {self.cable_density:g} kg/m) run on rate "
-                                  "winches (--winch velocity or intvelocity: the winch pays out the unstretched length "
-                                  "at its rate); a torque winch on a cable with mass is not modelled yet")
+            if self.winch == "torque" and not self.winch_armature > 0:
+                raise ConfigError(f"a torque winch on cables with mass (--cable-density {self.cable_density:g} kg/m) "
+                                  "turns a drum: give its drive's inertia at the cable, --winch-armature KG > 0 (or "
+                                  "the robot file's [winch] table)")
             if not self.cable_ea > 0:
                 raise ConfigError("cables with mass need their axial stiffness: --cable-ea N, or ea in the robot "
                                   "file's [cable] table")
@@ -469,11 +469,15 @@ class Physics:
     def segment_frequency(self) -> float:
         """The chain's fastest rate, rad/s (0: no mass): its highest mode 2ω_s, ω_s =
         √(EA/μ)/l_s on the shortest segment l_s, plus its axial damping's 4c/m =
-        8ζ N ω_s/π (mjcf.add_cables: c = 2ζ k/ω_a, ω_a = (π/L0)√(EA/μ))."""
+        8ζ N ω_s/π (mjcf.add_cables: c = 2ζ k/ω_a, ω_a = (π/L0)√(EA/μ)); torque winches also
+        their drum's servo rate kv/(A + μ l_s/2)."""
         if not self.sag:
             return 0.0
         w_s = math.sqrt(self.cable_ea / self.cable_density) / self.segment_length
-        return w_s * (2.0 + 8.0 * self.cable_damping * self.cable_segments / math.pi)
+        rate = w_s * (2.0 + 8.0 * self.cable_damping * self.cable_segments / math.pi)
+        if self.winch == "torque":  # the drive's velocity servo on its drum: kv / (A + μ l_s/2) (mjcf.add_cables)
+            rate += self.kv / (self.winch_armature + 0.5 * self.cable_density * self.segment_length)
+        return rate
 
     @property
     def physics_step(self) -> float:

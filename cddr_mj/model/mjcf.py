@@ -195,11 +195,11 @@ def robot_spec(robot: RobotConfig | Physics, start=None):
     lengths = geo.lengths(p0)
     kp = cable_stiffness(robot, lengths)
     drums = has_drums(robot)
-    if robot.sag:  # cables with mass: chains of segments (add_cables)
-        add_cables(spec, robot, geo, lengths, p0, r, body)
     if drums:  # each drum a body of its own, sliding on a line out of the frame (see add_drum)
         reach = 2.0 * float(np.linalg.norm(hi - lo)) + 1.0  # longer than any cable the frame holds
         mid = (A.min(axis=0) + A.max(axis=0)) / 2
+    if robot.sag:  # cables with mass: chains of segments (add_cables), on drums where the winches are torque's
+        add_cables(spec, robot, geo, lengths, p0, r, body, (mid, reach) if drums else None)
     for i in range(1, geo.n + 1) if not robot.sag else ():
         t = spec.add_tendon(name=f"cable_{i}", width=r / 4, rgba=[0.9, 0.55, 0.1, 1])
         if drums:
@@ -267,14 +267,14 @@ def robot_spec(robot: RobotConfig | Physics, start=None):
 
 
 def has_drums(robot: RobotConfig | Physics) -> bool:
-    """Torque winches with a drive inertia: each drum a body of its own, whose inertia reaches
-    the platform only through a taut cable (without one, a torque winch is a force on the
-    cable, as before)."""
+    """Torque winches with a drive inertia, or on cables with mass: each drum a body of its
+    own, whose inertia reaches the platform only through a taut cable (massless cables
+    without a drive inertia: a torque winch is a force on the cable, as before)."""
     robot = as_physics(robot)
-    return robot.winch == "torque" and robot.winch_armature > 0
+    return robot.winch == "torque" and (robot.winch_armature > 0 or robot.sag)
 
 
-def add_drum(spec, i: int, anchor, mid, reach: float, robot, r: float) -> None:
+def add_drum(spec, i: int, anchor, mid, reach: float, robot, r: float, mass: float | None = None) -> None:
     """Drum i: a body on a slide joint along the line from the frame's middle out through
     anchor i, `reach` beyond it, whose coordinate u is the cable reeled in (u̇ = −l̇ while
     the cable is taut). Its mass is the drive's inertia at the cable (gravity compensated:
@@ -286,8 +286,8 @@ def add_drum(spec, i: int, anchor, mid, reach: float, robot, r: float) -> None:
     body = spec.worldbody.add_body(name=f"drum_{i}", pos=(np.asarray(anchor, dtype=float) + reach * e).tolist())
     body.gravcomp = 1.0
     body.explicitinertial = True
-    body.mass = robot.winch_armature
-    body.inertia = [robot.winch_armature * r * r] * 3
+    body.mass = robot.winch_armature if mass is None else mass
+    body.inertia = [body.mass * r * r] * 3
     body.add_joint(name=f"drum_{i}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=e.tolist(),
                    damping=robot.winch_damping, frictionloss=robot.winch_friction)
     body.add_site(name=f"spool_{i}", pos=[0.0, 0.0, 0.0], size=[r / 3] * 3, group=4)
@@ -354,7 +354,7 @@ def fork_quats(geo, e0, pose, twist, times) -> np.ndarray:
     return np.concatenate([np.cos(gam / 2)[..., None], np.sin(gam / 2)[..., None] * u], axis=-1)
 
 
-def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:
+def add_cables(spec, robot, geo, lengths, p0, r: float, platform, drums=None) -> None:
     """Cables with mass (robot.sag): cable i is N = cable_segments segments, spatial tendons
     cable_i, cable_i_2 … cable_i_N between the anchor, N − 1 point masses node_i_j (slide
     joints along the robot's position coordinates, gravity acting) and the attachment, hung
@@ -378,7 +378,16 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:
     chord's rate ċ, a pull only, so the platform keeps its servo time constant m/kv while
     the chain carries the load (at rest the servo pulls nothing: the statics are the
     chain's). On the first segment alone kv would need steps below m_node/kv. Actuators run
-    segment by segment, winch_1 … winch_n first, then damper_1 … damper_n."""
+    segment by segment, winch_1 … winch_n first, then damper_1 … damper_n.
+    Torque winches (`drums` = (the frame's middle, reach): add_drum): the winch is drum_i, a
+    body carrying the drive's inertia and the cable's half segment at the winch end, turned by
+    its motor motor_i (a velocity servo kv, or in tension the commanded pull: the first
+    actuators, motor_1 … motor_n); the first segment runs from the drum's spool over the
+    anchor, so the drum reels the cable and a slack cable lets it go. Its activation holds
+    the spool's run too (reach at the start); the plant moves unstretched length between the
+    first segment and the others at every sample so that they stay L0/N each while the drum
+    reels (PhysicsPlant._remesh). The stretch damper acts between the drum and the platform
+    (chord_i from the spool: its rate is ċ − L̇), c_p alone (the drive's kv is the motor's)."""
     N, mu, EA, zeta = robot.cable_segments, robot.cable_density, robot.cable_ea, robot.cable_damping
     A, B = geo.A, geo.attachment_points(np.asarray(p0, dtype=float))
     axes = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}
@@ -391,6 +400,16 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:
         t_ref = cable_reference_tension(robot)
         hung = [(t_ref, *catenary.hang(A[i], B[i], geo.gravity, t_ref, mu, EA, N)) for i in range(geo.n)]
     segs = []
+    if drums is not None:
+        mid, reach = drums
+        for i in range(1, geo.n + 1):
+            seg = hung[i - 1][1] / N
+            add_drum(spec, i, A[i - 1], mid, reach, robot, r, mass=robot.winch_armature + 0.5 * mu * seg)
+            act = spec.add_actuator(name=f"motor_{i}", target=f"drum_{i}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.set_to_velocity(kv=robot.kv)
+            act.forcelimited = True
+            act.forcerange = [0.0, robot.force_limit]  # the motor reels in: a pull
+    spool = [f"spool_{i}" for i in range(1, geo.n + 1)] if drums is not None else []
     for i in range(1, geo.n + 1):
         t_ref, L, nodes = hung[i - 1]
         seg = L / N
@@ -412,9 +431,13 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:
         for j in range(1, N + 1):
             t = spec.add_tendon(name=f"cable_{i}" if j == 1 else f"cable_{i}_{j}", width=r / 4,
                                 rgba=[0.9, 0.55, 0.1, 1])
+            if j == 1 and spool:
+                t.wrap_site(spool[i - 1])
             t.wrap_site(sites[j - 1])
             t.wrap_site(sites[j])
         chord = spec.add_tendon(name=f"chord_{i}", width=r / 8, rgba=[0.0, 0.0, 0.0, 0.0])
+        if spool:
+            chord.wrap_site(spool[i - 1])
         chord.wrap_site(f"anchor_{i}")
         chord.wrap_site(f"attach_{i}")
     for j in range(1, N + 1):
@@ -425,14 +448,15 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform) -> None:
                                     trntype=mujoco.mjtTrn.mjTRN_TENDON)
             act.set_to_intvelocity(kp=EA / seg, kv=c)
             act.actlimited = True
-            act.actrange = [0.0, 4.0 * seg + 1.0]
+            act.actrange = [0.0, 4.0 * seg + 1.0 + (2.0 * drums[1] if j == 1 and drums is not None else 0.0)]
             act.forcelimited = True
-            act.forcerange = [-(robot.force_limit if j == 1 else 1e3 * robot.force_limit), 0.0]
+            # the winch's force limit on its end's segment (a drum's is its motor's)
+            act.forcerange = [-(robot.force_limit if j == 1 and drums is None else 1e3 * robot.force_limit), 0.0]
     for i in range(1, geo.n + 1):  # the cable's stretch damping: its chord's rate against the payout, a pull only
         seg = segs[i - 1][0]
         k = EA / (seg * N)
         act = spec.add_actuator(name=f"damper_{i}", target=f"chord_{i}", trntype=mujoco.mjtTrn.mjTRN_TENDON)
-        act.set_to_velocity(kv=robot.kv + 2 * zeta * np.sqrt(k * geo.mass / geo.n))
+        act.set_to_velocity(kv=(0.0 if drums is not None else robot.kv) + 2 * zeta * np.sqrt(k * geo.mass / geo.n))
         act.forcelimited = True
         act.forcerange = [-robot.force_limit, 0.0]
 

@@ -5,6 +5,8 @@ to its attachment in the vertical plane through both, for a whole pose.
   and the structure matrix whose columns are each cable's pull at its platform end (its end
   tangent, not the chord): the tensions are distributed with that matrix and the cables
   solved for them, until the two agree.
+- `for_tensions(robot, pose, t, density, ea)`: the cables that pull with given tensions at
+  the platform end (their lengths, anchor tensions and end tangents).
 - `settle(robot, L0, density, ea, pose)`: where the platform rests for given unstretched
   lengths (the forces of the catenaries balance its weight), by Newton's method.
 - `sag_error(robot, density, ea)`: the sag-induced pose error at home: the winches set the
@@ -93,9 +95,37 @@ def _weight_per_length(robot: Robot, density) -> np.ndarray:
     return _per_cable("density", density, robot.n) * float(np.linalg.norm(robot.gravity))
 
 
+def for_tensions(robot: Robot, pose, t, density, ea, guess=None) -> SagState:
+    """The cables that pull the platform at `pose` with the tensions t (n,) at its end: their
+    unstretched lengths, anchor tensions and end tangents (W), each cable from its `guess`
+    (a SagState near this one: Newton's method from its cables) where given. ValueError
+    where a cable has no solution."""
+    pose, t = np.asarray(pose, dtype=float), np.asarray(t, dtype=float)
+    w, EA = _weight_per_length(robot, density), _per_cable("ea", ea, robot.n)
+    B = robot.attachment_points(pose)
+    cables, f = [], np.empty((robot.n, 3))
+    for i in range(robot.n):
+        dv = robot.A[i] - B[i]
+        if w[i] == 0.0:
+            cables.append(None)
+            f[i] = t[i] * dv / float(np.linalg.norm(dv))
+            continue
+        x, z, ex, ez = catenary.plane(robot.A[i], B[i], robot.gravity)
+        c = catenary.for_tension(x, z, float(t[i]), float(w[i]), float(EA[i]),
+                                 guess=guess.cables[i] if guess is not None else None)
+        cables.append(c)
+        px, pz = c.platform_pull
+        f[i] = px * ex + pz * ez
+    L0 = np.array([np.linalg.norm(robot.A[i] - B[i]) / (1.0 + t[i] / EA[i]) if c is None else c.L0
+                   for i, c in enumerate(cables)])
+    ta = np.array([t[i] if c is None else c.anchor_tension for i, c in enumerate(cables)])
+    return SagState(L0, t, ta, _wrench_matrix(robot, pose, f), tuple(cables))
+
+
 def hold(robot: Robot, pose, density, ea, t_min: float | None = None, t_max: float | None = None,
-         method: str = "closed_form", iterations: int = 50, tol: float = 1e-9) -> SagState:
-    """The unstretched lengths and tensions that hold `pose` with sagging cables (module doc);
+         method: str = "closed_form", iterations: int = 50, tol: float = 1e-9, wrench=None) -> SagState:
+    """The unstretched lengths and tensions that hold `pose` with sagging cables (module doc),
+    against gravity or, where given, with the cables' wrench `wrench` (m,) on the platform;
     ValueError where the distribution or a cable has no solution."""
     pose = np.asarray(pose, dtype=float)
     w, EA = _weight_per_length(robot, density), _per_cable("ea", ea, robot.n)
@@ -103,7 +133,7 @@ def hold(robot: Robot, pose, density, ea, t_min: float | None = None, t_max: flo
         raise ValueError("ea must be > 0 for every cable")
     lo = robot.t_min if t_min is None else t_min
     hi = robot.t_max if t_max is None else t_max
-    wrench = robot.gravity_wrench(pose)
+    wrench = robot.gravity_wrench(pose) if wrench is None else np.asarray(wrench, dtype=float)
     W = robot.structure_matrix(pose)
     B = robot.attachment_points(pose)
     t_prev = None

@@ -45,6 +45,7 @@ from cddr_mj.core.lazy import integrate
 from cddr_mj.core.lazy import mujoco
 from cddr_mj.core.lazy import mujoco_batch as mjbatch
 
+REMESH_TIME = 0.05  # s: a drum's cable with mass re-meshes its segments to L0/N with this time constant (_remesh)
 SHAPE_PERIOD = 0.01  # s: cables with mass keep their shape every 10 ms (the video's frames take the nearest)
 
 
@@ -274,6 +275,12 @@ class PhysicsPlant(Plant, _Grid):
         self._nq = 7 if self._free else self.m  # the platform's part of qpos and qvel
         self._nv = self.m
         self._csign = -1.0 if self.drums else 1.0  # the controls in the drum's direction: reel in = +
+        # the force sensors: a drum's cable limit reads +t, an actuator's pull −t (cables with mass: the first segment's)
+        self._fsign = -1.0 if self.drums and not robot.sag else 1.0
+        # torque winches on cables with mass (mjcf.add_cables): the motors first, then the segments,
+        # whose unstretched lengths the plant re-meshes at every sample (_remesh)
+        self._remesh_on = self.drums and bool(robot.sag)
+        self._seg0 = self.n if self._remesh_on else 0
         self._pushes: tuple = ()
         # the state a step needs (mjSTATE_INTEGRATION: the solver's warm start included, so that
         # a run held sample by sample steps as one unbroken mj_step loop does)
@@ -290,7 +297,7 @@ class PhysicsPlant(Plant, _Grid):
         self._qvel = self._qpos + self.model.nq
         self._act = self._qvel + self.model.nv  # intvelocity winches: the paid-out lengths
         # intvelocity winches, and every cable with mass (mjcf.add_cables: its segments' lengths paid out)
-        self._kp = (np.array(self.model.actuator_gainprm[:, 0]) if robot.winch == "intvelocity" or robot.sag
+        self._kp = (np.array(self.model.actuator_gainprm[self._seg0 :, 0]) if robot.winch == "intvelocity" or robot.sag
                     else None)
         # caster pulleys (mjcf.add_pulley): mocap forks, turned at every step through the controls
         pg = self.geo
@@ -315,6 +322,11 @@ class PhysicsPlant(Plant, _Grid):
             self._dforce = mdl.sensor("dforce_1").adr[0]
             self._kp = self._kp[: n * N]  # the segments' stiffnesses (the dampers after them have none)
             self._shape_every = max(1, round(SHAPE_PERIOD / self.dt))
+            if self._remesh_on:  # the drums' coordinates (reeled in: u) and the spool's run at u = 0
+                self._drum_q = np.array([mdl.joint(f"drum_{i}").qposadr[0] for i in range(1, n + 1)], dtype=int)
+                self._drum_v = np.array([mdl.joint(f"drum_{i}").dofadr[0] for i in range(1, n + 1)], dtype=int)
+                self._spool_run = np.array([np.linalg.norm(mdl.body(f"drum_{i}").pos - self.geo.A[i - 1])
+                                            for i in range(1, n + 1)], dtype=float)
         self._shapes: list = []
         # pose (m), twist (m), force (n); with cables of mass also the platform end's tension
         # (n) and the unstretched length (n)
@@ -334,8 +346,9 @@ class PhysicsPlant(Plant, _Grid):
             raise PlantError(f"a controller that commands {kind} needs --winch torque on the physics plant "
                              f"(this one has --winch {self.robot.winch})")
         self.tension_input = True
-        self.model.actuator_gainprm[:, 0] = 1.0  # force = ctrl, clamped to [-F, 0]: a pull
-        self.model.actuator_biasprm[:, :3] = 0.0
+        n = self.n  # the winches' actuators (cables with mass: the motors before the segments)
+        self.model.actuator_gainprm[:n, 0] = 1.0  # force = ctrl, clamped to [-F, 0]: a pull
+        self.model.actuator_biasprm[:n, :3] = 0.0
 
     def _warnings(self) -> list[str]:
         """MuJoCo's warnings of this plant's simulation since its reset, each with its count."""
@@ -469,6 +482,8 @@ class PhysicsPlant(Plant, _Grid):
         for i in range(self.n):
             d.qpos[self._node_q[i]] = (nodes[i] - self._node_p0[i])[:, : self._node_q.shape[2]]
         d.act[:] = np.tile(st.L0 / N, N)
+        if self._remesh_on:  # the first segment's activation holds the spool's run too
+            d.act[: self.n] += self._spool_run
         # the platform end's tension and the unstretched length; the winch end's tension
         self._hung = np.concatenate([st.platform_tension, st.L0])
         self._hung_anchor = np.asarray(st.anchor_tension, dtype=float)
@@ -487,6 +502,24 @@ class PhysicsPlant(Plant, _Grid):
         pts = self._node_p0.copy()
         pts[..., : q.shape[-1]] += q
         self._shapes.append((row, pts))
+
+    def _remesh(self) -> None:
+        """Torque winches on cables with mass: the segments' rates over the next sample that
+        keep each of a cable's N segments near L0/N while its drum reels (L0 the unstretched
+        length past the anchor: the activations' sum less the spool's run, reach + u). Each
+        segment past the first closes its gap to L0/N with the time constant REMESH_TIME; the
+        first segment gives what they take (the sum stays, so only the drum changes L0). The
+        drum's own rate is not fed forward: read one sample late, it would feed the axial
+        mode (k·Ts·u̇ on the drum, a negative damping that grew to slack in 0.1 s on
+        suspended4); the lag leaves segment 1 longer by about u̇·REMESH_TIME while reeling."""
+        n, N, s = self.n, self.segments, self._state0[0]
+        u = s[self._qpos + self._drum_q]
+        a = s[self._act : self._act + n * N].reshape(N, n)
+        L0 = a.sum(axis=0) - self._spool_run - u
+        rate = (L0 / N - a[1:]) / max(REMESH_TIME, self.dt * self.steps)  # (N − 1, n)
+        c = self._ctrl[0, :, self._seg0 : self._seg0 + n * N]
+        c[:, n:] = rate.reshape(-1)
+        c[:, :n] = -rate.sum(axis=0)
 
     def _rate_controls(self, ldot, sign: float) -> None:
         """The winches' rates into the controls (sign: the drums' direction): each of a cable's
@@ -513,15 +546,19 @@ class PhysicsPlant(Plant, _Grid):
             if t_des is None:
                 t_des = self.tension_setpoint(self._out[k * s, : self.m])
             self._setpoints[k] = t_des
-            if self._kp is None:  # velocity servo: force kv (c - Ldot) = kv (Ldot_cmd - Ldot) - t_des
+            if self._kp is None or self._remesh_on:  # velocity servo: force kv (c - Ldot) = kv (Ldot_cmd - Ldot) - t_des
                 self._ctrl[0, :, :n] = self._csign * (ldot - t_des / self.robot.kv)
             else:  # intvelocity: move the length setpoints by the change of t_des (every segment's)
                 self._rate_controls(ldot, 1.0)
                 N = self.segments
                 self._state0[0, self._act : self._act + n * N] -= np.tile(t_des - self._t_prev, N) / self._kp
                 self._t_prev = t_des
+        elif self._remesh_on:  # the drums' velocity servos
+            self._ctrl[0, :, :n] = self._csign * np.asarray(ldot, dtype=float)
         else:
             self._rate_controls(ldot, self._csign)
+        if self._remesh_on:
+            self._remesh()
         if self._forks:
             row = self._out[k * s]
             self._turn_forks(row[: self.m], row[self.m : 2 * self.m])
@@ -572,7 +609,7 @@ class PhysicsPlant(Plant, _Grid):
         out[..., 0:m] = self._pose(qpos)
         out[..., m : 2 * m] = self._twist(qpos, qvel)
         # the record keeps −t (a pulling winch's actuator force); drums' sensors read +t
-        out[..., 2 * m : 2 * m + n] = (-1.0 if self.drums else 1.0) * sens[..., self._force : self._force + n]
+        out[..., 2 * m : 2 * m + n] = self._fsign * sens[..., self._force : self._force + n]
         if self.sag:  # the platform end's tension, the unstretched length (the segments' activations summed);
             # both ends also carry the cable's stretch damping (mjcf.add_cables: damper_i, a pull)
             damp = sens[..., self._dforce : self._dforce + n]  # <= 0: a pull
@@ -580,6 +617,8 @@ class PhysicsPlant(Plant, _Grid):
             out[..., 2 * m + n : 2 * m + 2 * n] = -damp - sens[..., self._pforce : self._pforce + n]  # +t
             act = states[..., self._act : self._act + n * self.segments]
             out[..., 2 * m + 2 * n :] = act.reshape(act.shape[:-1] + (self.segments, n)).sum(axis=-2)
+            if self._remesh_on:  # less the spool's run (reach + u)
+                out[..., 2 * m + 2 * n :] -= self._spool_run + states[..., self._qpos + self._drum_q]
 
     @classmethod
     def hold_many(cls, plants: list, ldots: list) -> list:
@@ -797,7 +836,9 @@ class _Plan:
             self.idx, self.ps = idx, [plants[i] for i in idx]
             self.sims, self.rows = _Sims.of(self.ps)
             # commanded pulls, no pushes: prepare's clip for all in one operation
-            self.pulls = all(pl.tension_input and not pl._pushes for pl in self.ps)
+            # (prepare's other work: caster pulleys' forks, a drum's re-meshing)
+            self.pulls = all(pl.tension_input and not pl._pushes and not pl._forks and not pl._remesh_on
+                             for pl in self.ps)
             self.flim = self.sims.flim[self.rows]
             by: dict = {}
             for j, pl in enumerate(self.ps):

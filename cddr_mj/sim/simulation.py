@@ -90,6 +90,8 @@ class _Run:
         self.pd, self.pd_dot = np.asarray(pd, dtype=float), np.asarray(pd_dot, dtype=float)
         self.pd_ddot = reference_acceleration(ref, self.t)
         self.drive = cfg.physics.drive
+        ph = cfg.physics  # what a model-based law may know of the plant's cables with mass (ctc.cable_model)
+        self.cables = (float(ph.cable_density), float(ph.cable_ea)) if pname == "physics" and ph.sag else ()
         self.rec = {k: np.zeros((n, m)) for k in ("position", "error", "command")}
         self.rec["integral"] = np.full((n, m), np.nan)
         self.rates_cmd = np.zeros((n, nc))
@@ -114,7 +116,7 @@ class _Run:
                            reference_rate=self.pd_dot[k], error=e, anchors=self.anchors,
                            lengths=extra.get("lengths"), tensions=extra.get("tensions"), coords=geo.coords,
                            n_cables=geo.n, velocity=extra.get("velocity"), reference_acceleration=self.pd_ddot[k],
-                           robot=geo, drive=self.drive)
+                           robot=geo, drive=self.drive, cables=self.cables)
 
     def command(self, k: int, seen, out, cable_out: bool, integral, tensions_out: bool = False,
                 error=None) -> np.ndarray:
@@ -374,7 +376,7 @@ def _loop(cfgs, cname, pname, progress, refs):
                                       anchors=r0.anchors,
                                       coords=r0.geo.coords, n_cables=r0.geo.n, velocity=vel,
                                       reference_acceleration=grp.pd_ddot[:, k],
-                                      robot=grp.robot, drive=r0.drive)
+                                      robot=grp.robot, drive=r0.drive, cables=r0.cables)
                     if k == 0:
                         call(obj.reset, obs)
                     out = np.asarray(call(obj.step, obs), dtype=float)
