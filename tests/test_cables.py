@@ -134,7 +134,8 @@ def test_a_hold_comes_to_rest_and_the_record_has_both_ends():
 
 def test_the_cable_table_and_flags(tmp_path):
     """A robot file's [cable] table is read (density, ea, damping, segments); the flags
-    override it; a bad table and a torque winch on a cable with mass are refused in one line."""
+    override it; a bad table and a torque winch on a cable with mass without a drum inertia
+    are refused in one line."""
     text = (ROOT / "models/robots/suspended4.toml").read_text()
     f = tmp_path / "heavy.toml"
     f.write_text(text + "\n[cable]\ndensity = 0.05\nea = 2.0e4\ndamping = 0.05\nsegments = 8\n")
@@ -151,8 +152,8 @@ def test_the_cable_table_and_flags(tmp_path):
         f.write_text(text + "\n" + bad)
         with pytest.raises(ConfigError, match=says):
             load_robot(str(f))
-    with pytest.raises(ConfigError, match="torque winch on a cable with mass"):
-        PhysicsParams(winch="torque", cable_density=0.05, cable_ea=1e4).resolve(RobotConfig(name="kntu"))
+    with pytest.raises(ConfigError, match="turns a drum: give its drive's inertia"):
+        PhysicsParams(winch="torque", cable_density=0.05, cable_ea=1e4).resolve(RobotConfig(name="suspended4"))
 
 
 def test_a_run_with_cables_of_mass_writes_them(tmp_path, capsys):
@@ -206,3 +207,85 @@ def test_the_largest_sag_and_its_figure(tmp_path):
     res = cddr_mj.run(cfg)
     path = cable_sag(res, tmp_path, pyplot())
     assert path.name == "cable_sag.png" and path.stat().st_size > 10_000
+
+
+def _drum_plant(T: float, **kw) -> PhysicsPlant:
+    """suspended4 on torque winches (drum 0.05 kg at the cable), 0.05 kg/m cables, EA 2e5 N,
+    10 segments, commanded in tension."""
+    cable = dict(winch="torque", winch_armature=0.05, cable_density=0.05, cable_ea=2e5, cable_segments=10,
+                 pretension=1.0, **kw)
+    pl = _plant("suspended4", T, **cable)
+    pl.set_input("tensions")
+    return pl
+
+
+def test_a_torque_winch_reels_a_cable_with_mass_and_keeps_its_segments_even():
+    """Torque winches on cables with mass (mjcf.add_cables with drums): pulling each winch
+    end's hung tension holds the platform (it drifts as a force-driven platform does, the
+    chain settling O(1/N²) off the catenary: under 1 % of g); pulling cable 1 harder
+    reels it in (48 mm), and the re-meshing keeps its segments past the first within 0.5 % of
+    L0/N (the first within 5 %: it gives what the others lag); the recorded
+    unstretched length is the activations' sum less the spool's run, and no tension pushes."""
+    T = 0.5
+    pl = _drum_plant(T)
+    p0 = np.asarray(pl.geo.home, dtype=float)
+    pl.reset(p0)
+    pulls = pl._hung_anchor.copy()
+    for _ in range(int(round(T / 0.01))):
+        p = pl.hold(pulls)
+    assert 2 * np.abs(p - p0).max() / T ** 2 < 0.01 * 9.81  # (measured: 0.45 % of g, 5.5 mm in 0.5 s)
+    d = pl.dense()
+    assert np.abs(d["tension"][-1] / pulls - 1).max() < 0.01
+    L_start = d["rest_length"][0].copy()
+    pl = _drum_plant(T)
+    pl.reset(p0)
+    more = pulls.copy()
+    more[0] += 0.5
+    for _ in range(int(round(T / 0.01))):
+        pl.hold(more)
+    d = pl.dense()
+    assert d["rest_length"][-1][0] < L_start[0] - 1e-3  # reeled in
+    assert (d["tension"] >= 0).all() and (d["platform_tension"] >= 0).all()
+    m, st = pl.model, pl.data
+    mujoco.mj_setState(m, st, pl._state0[0], pl._spec)
+    N, n = pl.segments, pl.n
+    a = np.array(st.act[: n * N]).reshape(N, n)
+    u = np.array([st.qpos[m.joint(f"drum_{i}").qposadr[0]] for i in range(1, n + 1)])
+    L0 = a.sum(axis=0) - pl._spool_run - u
+    assert np.allclose(L0, d["rest_length"][-1], rtol=0, atol=1e-12)
+    assert np.abs(a[1:] / (L0 / N) - 1).max() < 0.005
+    # the first segment gives what the others lag (REMESH_TIME): measured 4.2 % after reeling 48 mm
+    assert np.abs((a[0] - pl._spool_run - u) / (L0 / N) - 1).max() < 0.05
+
+
+@pytest.mark.slow
+def test_ctc_with_the_catenary_model_carries_the_cables_weight(tmp_path):
+    """ctc on suspended4's torque winches (drum 0.05 kg), 0.05 kg/m cables, a 2 s quintic
+    step: its straight model lets the cables' weight pull the platform down (measured:
+    5.0 mm RMS in z); `ctc.cable_model=catenary` pulls each winch end's tension for the
+    sagging cables (measured: 0.093 mm)."""
+    import dataclasses as dc
+
+    def rms(model):
+        cfg = cddr_mj.config("step", robot="suspended4", profile="quintic", duration=2.0, controllers=("ctc",),
+                             plants=("physics",), winch="torque", winch_armature=0.05, cable_density=0.05,
+                             cable_ea=2e5, cable_segments=10, video=False, figures=False)
+        cfg = dc.replace(cfg, controller_params={"ctc": dc.replace(cfg.controller_params["ctc"], cable_model=model)})
+        r = cddr_mj.simulate(cfg, "ctc", "physics").record
+        return np.sqrt(np.mean(r.error ** 2, axis=0)), r
+
+    straight, _ = rms("straight")
+    cat, r = rms("catenary")
+    assert straight[2] > 3e-3
+    assert cat[2] < 0.2e-3 and cat[2] < straight[2] / 20
+    assert r.infeasible_samples == 0
+
+
+def test_the_catenary_model_needs_cables_with_mass():
+    """ctc.cable_model=catenary on massless cables is refused in one line."""
+    import dataclasses as dc
+
+    cfg = cddr_mj.config("step", robot="suspended4", profile="quintic", duration=0.2, controllers=("ctc",),
+                         plants=("physics",), winch="torque", winch_armature=0.05, video=False, figures=False)
+    with pytest.raises(ConfigError, match="cable_model=catenary needs cables with mass"):
+        dc.replace(cfg, controller_params={"ctc": dc.replace(cfg.controller_params["ctc"], cable_model="catenary")})

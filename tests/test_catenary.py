@@ -116,3 +116,38 @@ def test_massless_cables_hold_the_platform_at_home():
     # heavy cables reach less far for the same unstretched length: the platform rises toward
     # its anchors (2.43 mm at 0.05 kg/m), and does not move sideways
     assert e[2] == pytest.approx(2.426e-3, rel=1e-3) and np.all(np.abs(e[:2]) < 1e-9)
+
+
+def test_for_tension_by_newton_agrees_with_the_bracket():
+    """for_tension's Newton step on (θ, L0) and its bracket on L0 (brentq over `cable`) give
+    the same taut cable to 1e-9 at 100 random ends, weights, stiffnesses and tensions; from a
+    nearby cable (guess) too; and sag.for_tensions at a hold's tensions gives its lengths."""
+    rng = np.random.default_rng(7)
+    for _ in range(100):
+        x, z = rng.uniform(0.2, 30.0), rng.uniform(-30.0, 30.0)
+        w, EA = rng.uniform(0.05, 20.0), 10 ** rng.uniform(4, 8)
+        t = rng.uniform(1.0, 5.0) * w * np.hypot(x, z)
+        fast = catenary._for_tension_newton(x, z, t, w, EA)
+        try:
+            slow = _bracket(x, z, t, w, EA)
+        except catenary.CatenaryError:  # the bracket found none: what Newton found joins the ends
+            if fast is not None:
+                assert np.allclose(catenary.end(fast.H, fast.V0, fast.L0, w, EA), (x, z), rtol=0, atol=1e-9 * (x + abs(z)))
+            continue
+        assert fast is not None
+        assert abs(fast.L0 / slow.L0 - 1) < 1e-9 and abs(fast.H / slow.H - 1) < 1e-9
+        near = catenary.for_tension(x, z, t * 1.01, w, EA, guess=fast)
+        again = _bracket(x, z, t * 1.01, w, EA)
+        assert abs(near.L0 / again.L0 - 1) < 1e-9
+    rob = load_robot("suspended4")
+    st = sag.hold(rob, rob.home, 0.1, 2e4)
+    again = sag.for_tensions(rob, rob.home, st.platform_tension, 0.1, 2e4)
+    assert np.allclose(again.L0, st.L0, rtol=1e-9) and np.allclose(again.W, st.W, atol=1e-9)
+
+
+def _bracket(x, z, t, w, EA):
+    """for_tension with its Newton step turned off: the bracket alone."""
+    import unittest.mock
+
+    with unittest.mock.patch.object(catenary, "_for_tension_newton", lambda *a, **k: None):
+        return catenary.for_tension(x, z, t, w, EA)

@@ -716,6 +716,10 @@ class RunConfig:
                 if pp.winch != "torque":
                     raise ConfigError(f"controller {c} commands cable tensions; --winch {pp.winch} winches take cable "
                                       "rates: add --winch torque")
+            cp = self.controller_params.get(c)
+            if getattr(cp, "cable_model", "straight") == "catenary" and not self._physics.sag:
+                raise ConfigError(f"{c}.cable_model=catenary needs cables with mass on the physics plant "
+                                  "(--cable-density and --cable-ea, or the robot file's [cable] table)")
         steps = self.timing.ts / self.robot.timestep
         if abs(steps - round(steps)) > 1e-9 * steps or round(steps) < 1:
             raise ConfigError(

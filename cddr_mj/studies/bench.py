@@ -1,6 +1,7 @@
 """Benchmarks: each prints a ratio against a baseline run side by side in this process.
 
-    python -m cddr_mj.bench [physics] [robots] [model_based] [convergence] [fuzzy] [video] [pipeline] [study] [memory]
+    python -m cddr_mj.bench [physics] [cables] [robots] [model_based] [convergence] [fuzzy] [video] [pipeline] [study]
+                            [memory]
                                                                      (default: all)
 """
 
@@ -551,7 +552,74 @@ def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
           f"ratio {t_batch / tbc:.2f}x")
 
 
-BENCHES = {"physics": bench_physics, "robots": bench_robots, "model_based": bench_model_based, "convergence": bench_convergence, "tension": bench_tension, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
+# WireX's IPAnema.wcrfx cable ("defaultCable": weight 0.023 kg/m, elasticity 110 GPa, radius 6 mm; WireLib's
+# CCableParameter, a 6 mm Dyneema cable): EA = E π r²
+IPANEMA_CABLE = (0.023, 110e9 * np.pi * 0.006 ** 2)
+
+
+def _sag_cfg(robot: str, duration: float, segments: int, density: float, ea: float, **kw):
+    return api.config("step", robot=robot, duration=duration, controllers=("pi",), plants=("physics",),
+                      cable_density=density, cable_ea=ea, cable_segments=segments, video=False, figures=False, **kw)
+
+
+def _raw_same_model(cfg) -> tuple:
+    """raw mj_step of a physics run's model from its plant's start state (the cables hung),
+    as many steps as the run takes: (the function, the steps)."""
+    pl = make_plant("physics", cfg.robot, cfg.timing.ts, cfg.n_samples, cfg.plant_params["physics"])
+    pl.reset(np.asarray(cfg.scenario.start, dtype=float))
+    m, state0, spec = pl.model, pl._state0[0].copy(), pl._spec
+    steps = pl.nstep * cfg.n_samples
+
+    def raw():
+        d = mujoco.MjData(m)
+        mujoco.mj_setState(m, d, state0, spec)
+        mujoco.mj_step(m, d, nstep=steps)
+
+    return raw, steps
+
+
+def bench_cables(duration: float = 0.1) -> None:
+    """Cables with mass (mjcf.add_cables): a sagging-cable run of ipanema1 (8 cables x 20
+    segments, WireX's IPAnema cable: IPANEMA_CABLE) against raw mj_step of the same model and
+    steps (goal <= 1.3x); its cost per simulated second against the straight-cable run, and
+    how it grows with the number of segments (the step falls as 1/N and each step's work
+    grows as N: N² a simulated second); a batch of sag runs in one loop (simulate_many, as a
+    study runs them) against the same runs one by one, beside straight runs'."""
+    mu, ea = IPANEMA_CABLE
+    print(f"cables: ipanema1, PI on velocity winches, a {duration:g} s step; WireX's IPAnema cable {mu:g} kg/m, "
+          f"EA {ea:.4g} N", flush=True)
+    rows = []
+    for N in (5, 10, 20):
+        cfg = _sag_cfg("ipanema1", duration, N, mu, ea)
+        raw, steps = _raw_same_model(cfg)
+        t_run, t_raw = (_best(fn, repeat=1) for fn in (lambda: simulate(cfg, "pi", "physics"), raw))
+        rows.append((N, cfg.physics, steps, t_run, t_raw))
+        print(f"  {N:2d} segments: {cfg.physics.physics_substeps} physics steps a ms (h {cfg.physics.physics_step * 1e6:.3g}"
+              f" µs), nv {build_model(cfg.physics).nv}: run {t_run:.2f} s, raw mj_step x{steps} {t_raw:.2f} s  ratio "
+              f"{t_run / t_raw:.2f}x; {t_run / duration:.1f} s a simulated second", flush=True)
+    N, phys, steps, t_run, t_raw = rows[-1]
+    print(f"sag-run ipanema1: {t_run / t_raw:.2f}x (goal <= 1.30x)", flush=True)
+    straight = api.config("step", robot="ipanema1", duration=2.0, controllers=("pi",), plants=("physics",),
+                          video=False, figures=False)
+    t_straight = _best(lambda: simulate(straight, "pi", "physics"), repeat=3) / 2.0
+    print(f"  a simulated second: straight massless cables {t_straight:.3f} s; sagging, 20 segments {t_run / duration:.1f} s"
+          f"  ratio {t_run / duration / t_straight:.0f}x", flush=True)
+    for (n1, _, _, a, _), (n2, _, _, b, _) in zip(rows, rows[1:]):
+        print(f"  {n1} -> {n2} segments: cost x{b / a:.2f} (N² would be x{(n2 / n1) ** 2:.0f})")
+    cfgs = [_sag_cfg("ipanema1", duration, 5, mu, ea, mass=float(m)) for m in np.linspace(24.0, 26.0, 4)]
+    lines = []
+    for label, cs in (("sagging, 5 segments", cfgs),
+                      ("straight", [dataclasses.replace(c, plant_params={"physics": dataclasses.replace(
+                          c.plant_params["physics"], cable_density=0.0, cable_ea=None, cable_segments=None)})
+                                    for c in cfgs])):
+        t_batch = _best(lambda: simulate_many(cs, "pi", "physics"), repeat=1)
+        t_one = _best(lambda: [simulate(c, "pi", "physics") for c in cs], repeat=1)
+        lines.append(f"  a batch of {len(cs)} runs ({label}, mass 24-26 kg) in one loop {t_batch:.2f} s; one by one "
+                     f"{t_one:.2f} s  ratio {t_batch / t_one:.2f}x")
+    print("\n".join(lines), flush=True)
+
+
+BENCHES = {"physics": bench_physics, "cables": bench_cables, "robots": bench_robots, "model_based": bench_model_based, "convergence": bench_convergence, "tension": bench_tension, "fuzzy": bench_fuzzy, "video": bench_video, "pipeline": bench_pipeline,
            "study": bench_study, "memory": bench_memory}
 
 
