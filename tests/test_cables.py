@@ -140,13 +140,19 @@ def test_the_cable_table_and_flags(tmp_path):
     f = tmp_path / "heavy.toml"
     f.write_text(text + "\n[cable]\ndensity = 0.05\nea = 2.0e4\ndamping = 0.05\nsegments = 8\n")
     rob = load_robot(str(f))
-    assert rob.cable == (0.05, 2.0e4, 0.05, 8)
+    assert rob.cable == (0.05, 2.0e4, 0.05, 8, True)
     phys = PhysicsParams().resolve(RobotConfig(name=str(f)))
     assert (phys.cable_density, phys.cable_ea, phys.cable_damping, phys.cable_segments) == (0.05, 2e4, 0.05, 8)
     phys = PhysicsParams(cable_segments=12, cable_density=0.1).resolve(RobotConfig(name=str(f)))
     assert (phys.cable_density, phys.cable_segments) == (0.1, 12)
     assert phys.physics_substeps > PhysicsParams().resolve(RobotConfig(name="suspended4")).physics_substeps
-    for bad, says in (("[cable]\ndensity = 0.05\n", "cable needs ea"), ("[cable]\ndensity = 0.05\nea = 1e4\nlength = 2\n",
+    f.write_text(text + "\n[cable]\ndensity = 0.05\nea = 2.0e4\nsag = false\n")  # cited data, massless runs
+    phys = PhysicsParams().resolve(RobotConfig(name=str(f)))
+    assert (phys.cable_density, phys.cable_ea, phys.sag) == (0.0, 0.0, False)  # the massless config, as before
+    phys = PhysicsParams(cable_density=0.05).resolve(RobotConfig(name=str(f)))
+    assert (phys.cable_density, phys.cable_ea, phys.sag) == (0.05, 2e4, True)
+    for bad, says in (("[cable]\ndensity = 0.05\n", "cable needs ea"), ("[cable]\ndensity = 0.05\nea = 1e4\nsag = 1\n",
+                                                                        "cable sag is true or false"), ("[cable]\ndensity = 0.05\nea = 1e4\nlength = 2\n",
                                                                         "cable has no key 'length'"),
                       ("[cable]\ndensity = 0.05\nea = 1e4\nsegments = 1\n", "segments must be a whole number >= 2")):
         f.write_text(text + "\n" + bad)

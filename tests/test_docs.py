@@ -130,7 +130,7 @@ def test_the_robot_table_is_what_robots_list_prints():
     table = {r[0].strip(): [c.strip() for c in r] for r in rows if r[0].strip() in set(library() + field_library())}
     assert set(table) == set(library() + field_library())
     for row in summary_rows(library() + field_library()):
-        assert table[row[0]][:9] == row, row[0]
+        assert table[row[0]][:11] == row, row[0]
 
 
 def _matches(printed: str, value: float) -> bool:

@@ -21,7 +21,7 @@ from cddr_mj.core import flags
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.core.figstyle import COLUMN, pyplot, save_figure
 from cddr_mj.core.rundir import check_writable, run_directory, utc_stamp
-from cddr_mj.model import formats
+from cddr_mj.model import catenary, formats, sag
 from cddr_mj.model.config import RobotConfig
 from cddr_mj.model.feasibility import robot_map
 from cddr_mj.model.robot import field_library, library, load_robot
@@ -41,6 +41,28 @@ def statics(rob) -> dict:
     return {"tensions": t, "taut": bool(margin >= -1e-9), "margin": margin}
 
 
+def cable_cells(rob) -> list[str]:
+    """The robot file's cable data ([cable]: density, EA; "—" for none) and the sag-induced
+    pose error at home (model.sag.sag_error: the lengths set for straight massless cables,
+    the platform at rest on the heavy ones): its position part in mm (and, for a rigid
+    platform, its rotation in mrad); "—" without data or gravity or over caster pulleys (the
+    catenary runs from the anchor), or the one reason there is none."""
+    if not rob.cable or not rob.cable[0] > 0:
+        return ["—", "—"]
+    density, ea = rob.cable[:2]
+    data = f"{density:g} kg/m, EA {ea:.3g} N" + ("" if rob.cable[4] else " (massless in runs)")
+    if not any(rob.gravity):
+        return [data, "—"]
+    if rob.pulleys and any(p[0] > 0 for p in rob.pulleys):
+        return [data, "— (sag over pulleys is not modelled)"]
+    try:
+        err, _ = sag.sag_error(rob, density, ea)
+    except (ValueError, catenary.CatenaryError) as exc:  # the home's straight distribution, or the rest
+        return [data, "none: " + str(exc).split(":")[0].replace("|", "/")[:60]]
+    mm = 1e3 * float(np.linalg.norm(err[: rob.npos]))
+    return [data, f"{mm:.3g}" + (f" ({1e3 * float(np.linalg.norm(err[rob.npos:])):.3g} mrad)" if rob.rigid else "")]
+
+
 def summary_rows(names) -> list[list[str]]:
     rows = []
     for name in names:
@@ -49,7 +71,7 @@ def summary_rows(names) -> list[list[str]]:
         ws = robot_map(RobotConfig(name=name), 21)
         rows.append([name, rob.motion, str(rob.n), f"{rob.mass:g}", f"[{rob.t_min:g}, {rob.t_max:g}]",
                      "yes" if s["taut"] else "no", f"{s['margin']:.3g}", f"{100 * ws.feasible_fraction:.1f}",
-                     f"{100 * float(np.mean(ws.closure)):.1f}"])
+                     f"{100 * float(np.mean(ws.closure)):.1f}", *cable_cells(rob)])
     return rows
 
 
@@ -79,8 +101,8 @@ def show(spec: str, out: Path) -> Path:
     P = rob.attachment_points(np.asarray(rob.home, dtype=float))
     ws = robot_map(RobotConfig(name=spec), 41)
     ax.contourf(ws.x, ws.y, ws.feasible.astype(float), levels=[0.5, 1.5], colors=["#cfe8cf"])
-    for a, p, t in zip(A, P, s["tensions"]):
-        ax.plot([a[0], p[0]], [a[1], p[1]], color="0.2" if rob.t_min <= t <= rob.t_max else "r", lw=0.8)
+    for path, t in zip(rob.cable_paths(np.asarray(rob.home, dtype=float)), s["tensions"]):  # over any pulley's arc
+        ax.plot(path[:, 0], path[:, 1], color="0.2" if rob.t_min <= t <= rob.t_max else "r", lw=0.8)
     ax.plot(A[:, 0], A[:, 1], "s", color="0.4", ms=3)
     ax.fill(*P[np.argsort(np.arctan2(*(P[:, :2] - P[:, :2].mean(0)).T[::-1]))][:, :2].T, color="tab:blue", alpha=0.6)
     ax.set_aspect("equal")
@@ -123,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
         a = p.parse_args(argv)
         if a.command == "list":
             header = ["robot", "motion", "n", "mass kg", "band N", "home taut (closed form)", "margin N",
-                      "wrench-feasible % (home slice)", "wrench closure %"]
+                      "wrench-feasible % (home slice)", "wrench closure %", "cable data", "sag at home mm"]
             names = library() + field_library()
             rows = summary_rows(names)
             if a.runs:

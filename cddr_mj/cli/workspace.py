@@ -1,7 +1,7 @@
 """The wrench-feasible workspace map of a robot, as a run directory (workspace.png):
 where the tension distribution can hold the effector (its weight in the vertical plane,
 nothing in the horizontal one) with every cable in [t_min, t_max], and by how much (the
-tension margin). The maps themselves are `cddr_mj.feasibility`'s.
+tension margin). The maps themselves are `cddr_mj.model.feasibility`'s.
 
     python -m cddr_mj.workspace [--plane vertical] [--mass 0.1] [--pretension 0.5] [--t-max 50]
                                 [--tension-method closed_form] [--grid 121] [--out runs]

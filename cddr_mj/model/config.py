@@ -333,8 +333,11 @@ class PhysicsParams:
         # its cables still hold the weight, with a distribution in [0, t_max] (an explicit
         # --pretension 0 is version 0.1's untensioned plant)
         holds = self.pretension is None and rob.t_min == 0 and any(rob.gravity)
-        density, ea, damping, segments = rob.cable or (0.0, 0.0, CABLE_DAMPING, CABLE_SEGMENTS)
-        own.update(cable_density=density, cable_ea=ea, cable_segments=segments)
+        density, ea, damping, segments, sags = rob.cable or (0.0, 0.0, CABLE_DAMPING, CABLE_SEGMENTS, False)
+        # a table with sag = false: the cables stay massless unless --cable-density is given
+        on = sags or bool(self.cable_density)
+        own.update(cable_density=density if sags else 0.0, cable_ea=ea if on else 0.0,
+                   cable_segments=segments if on else CABLE_SEGMENTS)
         vals.update({k: v for k, v in own.items() if vals[k] is None})
         return Physics(robot=robot, **vals, holds_weight=holds, cable_damping=damping)
 

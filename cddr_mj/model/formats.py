@@ -12,7 +12,9 @@ the plane of a planar robot). WireX: the platform frame is the pose's; `base` is
 `platform` the attachment, `centerofgravity` the centre of mass; WireLib reads its inertia
 tensor only when all nine entries are given, else it keeps its default diag(2, 3, 4) kg m²,
 and so does this reader; the drive is the chain's winch (motor inertia, gear, drum radius,
-friction).
+friction); the file's cable (WireLib's weight kg/m, elasticity E and radius r) is the [cable]
+table, density and EA = E π r², with sag = false (runs keep massless cables unless
+--cable-density is given).
 
 Caster pulleys (model.pulleys). CASPR's `base_rotating_pulley` (its cable set
 `with_rotating_pulleys` on CAROCA): `fixed_location` is the anchor, `cable_entry_vector` the
@@ -270,6 +272,11 @@ def read_wirex(path: str) -> dict:
                           "coulomb": float(drum.get("sfriction", 0.0))}
     else:
         unmapped.append(f"winch types {sorted(map(str, kinds))} (none, or not one for every chain)")
+    wc = root.find("cable")  # WireLib's CCableParameter: weight kg/m, E_wire Pa, r_cable m
+    if wc is not None and all(float(wc.get(k, 0.0)) > 0 for k in ("weight", "elasticity", "radius")):
+        # the cables' data, kept massless in runs unless --cable-density is given (sag = false)
+        d["cable"] = {"density": float(wc.get("weight")),
+                      "ea": float(wc.get("elasticity")) * math.pi * float(wc.get("radius")) ** 2, "sag": False}
     if "t_max" not in d:
         unmapped.append("f_max (none given: our default band)")
     if robot.get("description"):
@@ -296,13 +303,15 @@ def _value(v) -> str:
 
 
 def to_toml(d: dict) -> str:
-    """A robot file's table as TOML: its keys, then [winch], [scenarios.*] and [[cables]]."""
+    """A robot file's table as TOML: its keys, then [winch], [cable], [scenarios.*] and [[cables]]."""
     lines = []
     for k, v in d.items():
-        if k not in ("cables", "winch", "scenarios"):
+        if k not in ("cables", "winch", "cable", "scenarios"):
             lines.append(f"{k} = {_value(v)}")
     if "winch" in d:
         lines += ["", "[winch]"] + [f"{k} = {_value(v)}" for k, v in d["winch"].items()]
+    if "cable" in d:
+        lines += ["", "[cable]"] + [f"{k} = {_value(v)}" for k, v in d["cable"].items()]
     for name, table in d.get("scenarios", {}).items():
         lines += ["", f"[scenarios.{name}]"] + [f"{k} = {_value(v)}" for k, v in table.items()]
     for c in d.get("cables", []):

@@ -44,7 +44,9 @@ DEFAULT_ROBOT = "cddr4"
 ROBOT_KEYS = {"name", "source", "motion", "mass", "inertia", "gravity", "t_min", "t_max", "kv", "home", "bounds", "cable",
               "cables", "scenarios", "winch", "com", "unmapped"}
 # a robot file's [cable] table: cables with mass, the same for every cable
-CABLE_KEYS = ("density", "ea", "damping", "segments")  # kg/m, N, damping ratio of the first modes, count
+# kg/m, N, damping ratio of the first modes, count; sag = false: cited data that runs keep massless unless
+# --cable-density is given (robots list shows them and their sag at home)
+CABLE_KEYS = ("density", "ea", "damping", "segments", "sag")
 CABLE_DAMPING = 0.02  # the damping ratio of a cable's first axial and transverse modes, by default
 CABLE_SEGMENTS = 20  # the segments of a cable with mass, by default
 # a robot file's [winch] table: one drive, applied to every cable (motor-side values)
@@ -137,7 +139,7 @@ class Robot:
     source: str = ""
     path: str = ""
     winch: tuple = ()  # the [winch] table: (inertia, gear, radius, viscous, coulomb), or () for none
-    cable: tuple = ()  # the [cable] table: (density, ea, damping, segments), or () for massless cables
+    cable: tuple = ()  # the [cable] table: (density, ea, damping, segments, sag), or () for massless cables
     com: tuple = (0.0, 0.0, 0.0)  # the centre of mass in the platform frame, m (rigid platforms)
     # caster pulleys (model.pulleys): per cable (radius, ux, uy, uz), radius 0 for none; () for none at all
     pulleys: tuple = ()
@@ -211,6 +213,25 @@ class Robot:
         if not self.pulleys:
             return np.broadcast_to(self.A, np.shape(self.attachment_points(pose)))
         return self.pulley_wrap(pose)[0]
+
+    def cable_paths(self, pose, k: int = 9) -> list:
+        """Each cable's path in the world at one pose, fixed point to attachment: the straight
+        chord, or over a caster pulley k points along its arc on the wheel and then the free
+        run (what the painter and `robots show` draw)."""
+        B = self.attachment_points(np.asarray(pose, dtype=float))
+        if not self.pulleys:
+            return [np.array([a, b]) for a, b in zip(self.A, B)]
+        _, wrapped, C = self.pulley_wrap(np.asarray(pose, dtype=float))
+        out = []
+        for i, (a, b) in enumerate(zip(self.A, B)):
+            r, u = self.pulleys[i][0], np.asarray(self.pulleys[i][1:], dtype=float)
+            if r <= 0:
+                out.append(np.array([a, b]))
+                continue
+            e = (C[i] - a) / r
+            th = np.pi - np.linspace(0.0, wrapped[i] / r, k)
+            out.append(np.vstack([C[i] + r * (np.cos(th)[:, None] * e + np.sin(th)[:, None] * u), b]))
+        return out
 
     @property
     def inertia_matrix(self) -> np.ndarray:
@@ -526,14 +547,18 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
     cable = ()
     if "cable" in d:
         ct = _table(where, "cable", d["cable"], CABLE_KEYS, ("density", "ea"),
-                    "density kg/m, ea N; damping and segments are optional")
+                    "density kg/m, ea N; damping, segments and sag are optional")
         check_number(f"{where}: cable density", ct["density"], nonnegative=True)
         check_number(f"{where}: cable ea", ct["ea"], positive=True)
         check_number(f"{where}: cable damping", ct.get("damping", CABLE_DAMPING), nonnegative=True)
         seg = ct.get("segments", CABLE_SEGMENTS)
         if isinstance(seg, bool) or not isinstance(seg, int) or seg < 2:
             raise ConfigError(f"{where}: cable segments must be a whole number >= 2, got {seg!r}")
-        cable = (float(ct["density"]), float(ct["ea"]), float(ct.get("damping", CABLE_DAMPING)), int(seg))
+        sag = ct.get("sag", True)
+        if not isinstance(sag, bool):
+            raise ConfigError(f"{where}: cable sag is true or false (false: the cables' data, kept massless in runs "
+                              f"unless --cable-density is given), got {sag!r}")
+        cable = (float(ct["density"]), float(ct["ea"]), float(ct.get("damping", CABLE_DAMPING)), int(seg), sag)
     unmapped = d.get("unmapped", [])
     if not isinstance(unmapped, list) or not all(isinstance(u, str) for u in unmapped):
         raise ConfigError(f"{where}: unmapped is a list of strings (what a converted file could not map)")

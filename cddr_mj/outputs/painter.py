@@ -179,22 +179,8 @@ class RobotView:
         """Each cable's points in the world, anchor to attachment: the straight chord, or a
         sagging cable's recorded shape (n, k, 3) (record.cable_shape; moved so that its first
         point is the drawn anchor)."""
-        B = self.attachments(pose)
-        if shape is None and self.geo.pulleys:  # over a caster pulley: the arc on its wheel, then the free run
-            T, wrapped, C = self.geo.pulley_wrap(np.asarray(pose, dtype=float))
-            out = []
-            for i, (a, b) in enumerate(zip(self.anchors, B)):
-                r, u = self.geo.pulleys[i][0], np.asarray(self.geo.pulleys[i][1:], dtype=float)
-                if r <= 0:
-                    out.append(np.array([a, b]))
-                    continue
-                e = (C[i] - self.geo.A[i]) / r
-                th = np.pi - np.linspace(0.0, wrapped[i] / r, 9)
-                arc = C[i] + r * (np.cos(th)[:, None] * e + np.sin(th)[:, None] * u) - self.geo.A[i] + a
-                out.append(np.vstack([arc, b]))
-            return out
-        if shape is None:
-            return [np.array([a, b]) for a, b in zip(self.anchors, B)]
+        if shape is None:  # the robot's own paths (Robot.cable_paths), moved to the drawn anchors
+            return [pts - A + a for pts, A, a in zip(self.geo.cable_paths(pose), self.geo.A, self.anchors)]
         shape = np.asarray(shape, dtype=float)
         return [pts - pts[0] + a for a, pts in zip(self.anchors, shape)]
 

@@ -552,11 +552,6 @@ def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
           f"ratio {t_batch / tbc:.2f}x")
 
 
-# WireX's IPAnema.wcrfx cable ("defaultCable": weight 0.023 kg/m, elasticity 110 GPa, radius 6 mm; WireLib's
-# CCableParameter, a 6 mm Dyneema cable): EA = E π r²
-IPANEMA_CABLE = (0.023, 110e9 * np.pi * 0.006 ** 2)
-
-
 def _sag_cfg(robot: str, duration: float, segments: int, density: float, ea: float, **kw):
     return api.config("step", robot=robot, duration=duration, controllers=("pi",), plants=("physics",),
                       cable_density=density, cable_ea=ea, cable_segments=segments, video=False, figures=False, **kw)
@@ -580,12 +575,12 @@ def _raw_same_model(cfg) -> tuple:
 
 def bench_cables(duration: float = 0.1) -> None:
     """Cables with mass (mjcf.add_cables): a sagging-cable run of ipanema1 (8 cables x 20
-    segments, WireX's IPAnema cable: IPANEMA_CABLE) against raw mj_step of the same model and
+    segments, its file's cited cable: WireX's IPAnema cable) against raw mj_step of the same model and
     steps (goal <= 1.3x); its cost per simulated second against the straight-cable run, and
     how it grows with the number of segments (the step falls as 1/N and each step's work
     grows as N: N² a simulated second); a batch of sag runs in one loop (simulate_many, as a
     study runs them) against the same runs one by one, beside straight runs'."""
-    mu, ea = IPANEMA_CABLE
+    mu, ea = load_robot("ipanema1").cable[:2]
     print(f"cables: ipanema1, PI on velocity winches, a {duration:g} s step; WireX's IPAnema cable {mu:g} kg/m, "
           f"EA {ea:.4g} N", flush=True)
     rows = []
