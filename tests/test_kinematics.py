@@ -200,3 +200,23 @@ def test_the_papers_equations_are_the_planar_point_case_of_the_general_robot_cod
     for a, b in zip(paper, general):
         assert a.shape == b.shape
         np.testing.assert_allclose(a, b, rtol=0, atol=4.5e-16 * max(1.0, np.abs(a).max()))
+
+
+def test_the_lean_pose_rate_of_rates_is_the_general_one():
+    """Robot.pose_rate_of_rates (the kinematic plant's right-hand side; lean code for a rigid
+    spatial platform) equals pose_rate(twist_of_rates) to 1e-13 at 200 random poses, rotations
+    near zero (the series' branch) included; other motions take the general path itself."""
+    from cddr_mj.model.robot import load_robot
+
+    rng = np.random.default_rng(3)
+    for name in ("ipanema1", "kntu", "suspended4"):
+        rob = load_robot(name)
+        for k in range(200 if rob.motion == "spatial_rigid" else 20):
+            p = np.array(rob.home, dtype=float)
+            p[: rob.npos] += rng.uniform(-0.2, 0.2, rob.npos)
+            if rob.motion == "spatial_rigid":
+                p[3:] = rng.uniform(-0.6, 0.6, 3) * (1e-9 if k % 4 == 0 else 1.0)
+            ldot = rng.normal(size=rob.n)
+            lean = rob.pose_rate_of_rates(p, ldot)
+            general = rob.pose_rate(p, rob.twist_of_rates(p, ldot))
+            assert np.abs(lean - general).max() <= 1e-13 * max(1.0, np.abs(general).max())

@@ -427,12 +427,17 @@ class Physics:
         unstretched lengths and tensions that hold p0 at rest with sagging cables (sag.hold,
         this band and tension method; the band's floor at least 1e-3 of the weight's share).
         ConfigError where none holds p0."""
+        key = tuple(float(v) for v in np.asarray(p0, dtype=float))
+        cache = self.__dict__.setdefault("_hung", {})  # one solve per pose: the check, the model and the reset ask
+        if key in cache:
+            return cache[key]
         geo = self.plant_geometry
         share = max(geo.mass * float(np.linalg.norm(geo.gravity)) / geo.n, 1e-3)
         lo = max(self.pretension if self.taut else 0.0, 1e-3 * share)
         try:
-            return sag.hold(geo, np.asarray(p0, dtype=float), self.cable_density, self.cable_ea, lo, self.t_high,
-                            self.tension_method)
+            cache[key] = sag.hold(geo, np.asarray(p0, dtype=float), self.cable_density, self.cable_ea, lo,
+                                  self.t_high, self.tension_method)
+            return cache[key]
         except (ValueError, catenary.CatenaryError) as exc:
             raise ConfigError(f"cables of {self.cable_density:g} kg/m cannot hold the pose "
                               f"{np.round(np.asarray(p0, dtype=float), 6).tolist()}: {exc} (lighter cables, a wider "

@@ -355,6 +355,41 @@ class Robot:
         jt = np.swapaxes(j, -1, -2)
         return np.einsum("...ij,...j->...i", np.linalg.solve(jt @ j, jt), np.asarray(ldot, dtype=float))
 
+    def pose_rate_of_rates(self, pose, ldot) -> np.ndarray:
+        """d(pose)/dt of the least-squares twist J⁺ L̇ at one pose, (m,): pose_rate(pose,
+        twist_of_rates(pose, ldot)); a rigid spatial platform without pulleys in lean code
+        (Rodrigues and J_l⁻¹ in scalars, one 6 × 6 solve: the kinematic plant's right-hand
+        side, about ten times fewer numpy calls), equal to the general path to rounding."""
+        if self.motion != "spatial_rigid" or self.pulleys:
+            return self.pose_rate(pose, self.twist_of_rates(pose, ldot))
+        p = [float(v) for v in pose]
+        rx, ry, rz = p[3], p[4], p[5]
+        t2 = rx * rx + ry * ry + rz * rz
+        th = math.sqrt(t2)
+        if th < 1e-8:
+            a, b = 1.0 - t2 / 6, 0.5 - t2 / 24
+        else:
+            a, b = math.sin(th) / th, (1 - math.cos(th)) / t2
+        # R = I + a K + b K², K = [r]×: K² = r rᵀ − θ² I
+        xx, yy, zz, xy, xz, yz = rx * rx, ry * ry, rz * rz, rx * ry, rx * rz, ry * rz
+        R = np.array([[1.0 + b * (xx - t2), -a * rz + b * xy, a * ry + b * xz],
+                      [a * rz + b * xy, 1.0 + b * (yy - t2), -a * rx + b * yz],
+                      [-a * ry + b * xz, a * rx + b * yz, 1.0 + b * (zz - t2)]])
+        rb = self.B @ R.T
+        d = self.A - (np.array(p[:3]) + rb)
+        u = d / np.sqrt((d * d).sum(axis=1))[:, None]
+        j = np.empty((self.n, 6))  # J = −Wᵀ: −(u, (R b) × u)
+        j[:, :3] = -u
+        j[:, 3] = u[:, 1] * rb[:, 2] - u[:, 2] * rb[:, 1]
+        j[:, 4] = u[:, 2] * rb[:, 0] - u[:, 0] * rb[:, 2]
+        j[:, 5] = u[:, 0] * rb[:, 1] - u[:, 1] * rb[:, 0]
+        v = np.linalg.solve(j.T @ j, j.T @ np.asarray(ldot, dtype=float))
+        wx, wy, wz = float(v[3]), float(v[4]), float(v[5])
+        c = 1.0 / 12 if th < 1e-6 else 1 / t2 - (1 + math.cos(th)) / (2 * th * math.sin(th))
+        cx, cy, cz = ry * wz - rz * wy, rz * wx - rx * wz, rx * wy - ry * wx  # r × ω
+        ccx, ccy, ccz = ry * cz - rz * cy, rz * cx - rx * cz, rx * cy - ry * cx  # r × (r × ω)
+        return np.array([v[0], v[1], v[2], wx - 0.5 * cx + c * ccx, wy - 0.5 * cy + c * ccy, wz - 0.5 * cz + c * ccz])
+
     def pose_rate(self, pose, twist) -> np.ndarray:
         """d(pose)/dt for a twist: the twist itself, except a rotation vector's rate
         ṙ = J_l(r)⁻¹ ω."""

@@ -157,7 +157,7 @@ class KinematicPlant(Plant, _Grid):
         which is several times faster than numpy for arrays this small. Other motions: the
         pose rate of the twist J⁺ L̇ (robot.Robot)."""
         if not self._point2:
-            return self.geo.pose_rate(p, self.geo.twist_of_rates(p, np.asarray(ldot)))
+            return self.geo.pose_rate_of_rates(p, ldot)
         us, a, b, c = unit_gram(self._anchor_list, float(p[0]), float(p[1]))
         gx = gy = 0.0
         for (ux, uy), l in zip(us, ldot):
@@ -486,7 +486,7 @@ class PhysicsPlant(Plant, _Grid):
             d.act[: self.n] += self._spool_run
         # the platform end's tension and the unstretched length; the winch end's tension
         self._hung = np.concatenate([st.platform_tension, st.L0])
-        self._hung_anchor = np.asarray(st.anchor_tension, dtype=float)
+        self._hung_anchor = np.array(st.anchor_tension, dtype=float)
 
     def _keep_shapes(self, base: int, states: np.ndarray) -> None:
         """_keep_shape for the grid rows every SHAPE_PERIOD s among one sample period's

@@ -454,8 +454,9 @@ def bench_robots() -> None:
         print(goal_line("memory", name, peak / half), flush=True)
         geo = cfg.robot.geometry
         if geo.motion == "spatial_rigid":  # the kinematic plant against raw physics of the same run
-            t_raw = _physics_alone(dataclasses.replace(cfg, controllers=cfg.controllers[:1]))
             c = cfg.controller_names[0]
+            t_raw = _physics_alone(dataclasses.replace(cfg, controllers=cfg.controllers[:1],
+                                                       controller_params={c: cfg.controller_params[c]}))
             t_kin = _best(lambda: simulate(cfg, c, "kinematic"), repeat=2)
             print(goal_line("kinematic-plant", name, t_kin / t_raw), flush=True)
     bench_physics()
