@@ -295,3 +295,36 @@ def test_the_catenary_model_needs_cables_with_mass():
                          plants=("physics",), winch="torque", winch_armature=0.05, video=False, figures=False)
     with pytest.raises(ConfigError, match="cable_model=catenary needs cables with mass"):
         dc.replace(cfg, controller_params={"ctc": dc.replace(cfg.controller_params["ctc"], cable_model="catenary")})
+
+
+def test_a_cable_may_carry_its_own_density_and_ea(tmp_path):
+    """A [[cables]] entry's density and ea override the [cable] table's for that cable: its
+    nodes weigh μ_i l_s, its segments pull EA_i/l_s, and the unequal cables hang the platform
+    at home (sag.hold keeps the straight distribution's null-space choice: re-distributing
+    over the end tangents alone split these tensions apart, cable 2 at 0.19 N); the flags set
+    every cable alike; an override without the table is refused in one line."""
+    text = (ROOT / "models/robots/suspended4.toml").read_text()
+    i = text.index("[[cables]]")
+    j = text.index("\n", text.index("anchor", i))
+    f = tmp_path / "own.toml"
+    f.write_text(text[: j + 1] + "density = 0.052\nea = 4.0e4\n" + text[j + 1 :]
+                 + "\n[cable]\ndensity = 0.05\nea = 2.0e4\nsegments = 10\n")
+    phys = PhysicsParams(pretension=1.0).resolve(RobotConfig(name=str(f)))
+    assert np.array_equal(phys.densities, [0.052, 0.05, 0.05, 0.05]) and np.array_equal(phys.eas, [4e4, 2e4, 2e4, 2e4])
+    pl = PhysicsPlant(phys, 0.01, 30)
+    m, N = pl.model, pl.segments
+    st = phys.hung(pl.geo.home)
+    for i in (1, 2):
+        seg = st.L0[i - 1] / N
+        assert math.isclose(float(m.body(f"node_{i}_1").mass[0]), phys.densities[i - 1] * seg, rel_tol=1e-12)
+        assert math.isclose(m.actuator_gainprm[m.actuator(f"winch_{i}_2").id, 0], phys.eas[i - 1] / seg, rel_tol=1e-12)
+    assert np.abs(sag.residual(pl.geo, np.asarray(pl.geo.home, dtype=float), st.L0, phys.densities * 9.81,
+                               phys.eas)).max() < 1e-6
+    p0 = np.asarray(pl.geo.home, dtype=float)
+    p = _hold(pl, 0.3)
+    assert np.abs(p - p0).max() < 0.05e-3
+    flat = PhysicsParams(pretension=1.0, cable_density=0.05).resolve(RobotConfig(name=str(f)))
+    assert flat.cable_per == () and np.array_equal(flat.densities, [0.05] * 4)
+    f.write_text(text[: j + 1] + "density = 0.052\n" + text[j + 1 :])
+    with pytest.raises(ConfigError, match="overrides the \\[cable\\] table's: give the table"):
+        load_robot(str(f))

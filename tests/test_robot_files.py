@@ -110,7 +110,7 @@ REFUSED = [
     ("cables-notdict", w(TRI, cables=[1, 2, 3]),
      'cables: needs [[cables]] tables, each with an anchor'),
     ("cable-extra", cab(TRI, 1, colour="red"),
-     "cable 2 has unknown key 'colour' (anchor, attachment, pulley)"),
+     "cable 2 has unknown key 'colour' (anchor, attachment, pulley, density, ea)"),
     ("anchor-missing", cab(TRI, 2, anchor=...),
      'cable 3 anchor must be a list of 2 or 3 numbers, got None'),
     ("anchor-2-spatial", cab(TET, 1, anchor=[1.0, 2.0]),

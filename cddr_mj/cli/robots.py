@@ -50,7 +50,10 @@ def cable_cells(rob) -> list[str]:
     if not rob.cable or not rob.cable[0] > 0:
         return ["—", "—"]
     density, ea = rob.cable[:2]
-    data = f"{density:g} kg/m, EA {ea:.3g} N" + ("" if rob.cable[4] else " (massless in runs)")
+    data = f"{density:g} kg/m, EA {ea:.3g} N" + (" (some cables their own)" if rob.cable_per else "") + (
+        "" if rob.cable[4] else " (massless in runs)")
+    if rob.cable_per:  # each cable's own
+        density, ea = np.array([d for d, _ in rob.cable_per]), np.array([e for _, e in rob.cable_per])
     if not any(rob.gravity):
         return [data, "—"]
     if rob.pulleys and any(p[0] > 0 for p in rob.pulleys):

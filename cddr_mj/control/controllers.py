@@ -66,7 +66,7 @@ class Observation:
     reference_acceleration: np.ndarray | None = None  # m/s², rad/s²
     robot: object = None
     drive: Drive = Drive()
-    cables: tuple = ()  # the physics plant's cables with mass: (density kg/m, EA N); () for massless cables
+    cables: tuple = ()  # the physics plant's cables with mass: (densities kg/m, EAs N), per cable; () for massless
 
 
 class Controller:

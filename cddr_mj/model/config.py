@@ -338,8 +338,10 @@ class PhysicsParams:
         on = sags or bool(self.cable_density)
         own.update(cable_density=density if sags else 0.0, cable_ea=ea if on else 0.0,
                    cable_segments=segments if on else CABLE_SEGMENTS)
+        # the [[cables]] entries' own density and EA, where the flags set neither for every cable
+        per = rob.cable_per if on and self.cable_density is None and self.cable_ea is None else ()
         vals.update({k: v for k, v in own.items() if vals[k] is None})
-        return Physics(robot=robot, **vals, holds_weight=holds, cable_damping=damping)
+        return Physics(robot=robot, **vals, holds_weight=holds, cable_damping=damping, cable_per=per)
 
 
 def as_physics(robot: "RobotConfig | Physics") -> "Physics":
@@ -372,19 +374,23 @@ class Physics:
     cable_segments: int = CABLE_SEGMENTS
     holds_weight: bool = False  # a band from 0 that still distributes the weight (PhysicsParams.resolve)
     cable_damping: float = CABLE_DAMPING  # the damping ratio of a sagging cable's first modes
+    cable_per: tuple = ()  # per cable (density, ea) where the robot file's [[cables]] set their own; () uniform
 
     def __post_init__(self) -> None:
         if self.pretension > 0 and not self.pretension < self.t_high:
             raise ConfigError(f"--pretension ({self.pretension:g} N) must be below --t-max and --force-limit "
                               f"({self.t_high:g} N)")
         if self.sag:
+            if not self.cable_ea > 0:
+                raise ConfigError("cables with mass need their axial stiffness: --cable-ea N, or ea in the robot "
+                                  "file's [cable] table")
+            if not np.all(self.densities > 0) or not np.all(self.eas > 0):
+                raise ConfigError("cables with mass need every cable's density and EA > 0 (a [[cables]] entry's own "
+                                  "density or ea, or the [cable] table's)")
             if self.winch == "torque" and not self.winch_armature > 0:
                 raise ConfigError(f"a torque winch on cables with mass (--cable-density {self.cable_density:g} kg/m) "
                                   "turns a drum: give its drive's inertia at the cable, --winch-armature KG > 0 (or "
                                   "the robot file's [winch] table)")
-            if not self.cable_ea > 0:
-                raise ConfigError("cables with mass need their axial stiffness: --cable-ea N, or ea in the robot "
-                                  "file's [cable] table")
             if self.cable_stiffness > 0:
                 raise ConfigError("--cable-stiffness is the massless cable's EA; a cable with mass takes its EA from "
                                   "--cable-ea (or the robot file's [cable] table): give one of them")
@@ -435,18 +441,39 @@ class Physics:
         share = max(geo.mass * float(np.linalg.norm(geo.gravity)) / geo.n, 1e-3)
         lo = max(self.pretension if self.taut else 0.0, 1e-3 * share)
         try:
-            cache[key] = sag.hold(geo, np.asarray(p0, dtype=float), self.cable_density, self.cable_ea, lo,
+            cache[key] = sag.hold(geo, np.asarray(p0, dtype=float), self.densities, self.eas, lo,
                                   self.t_high, self.tension_method)
             return cache[key]
         except (ValueError, catenary.CatenaryError) as exc:
-            raise ConfigError(f"cables of {self.cable_density:g} kg/m cannot hold the pose "
+            mass = "/".join(f"{d:g}" for d in self.densities) if self.cable_per else f"{self.cable_density:g}"
+            raise ConfigError(f"cables of {mass} kg/m cannot hold the pose "
                               f"{np.round(np.asarray(p0, dtype=float), 6).tolist()}: {exc} (lighter cables, a wider "
                               "tension band, or another pose)") from None
 
     @property
     def sag(self) -> bool:
-        """Whether the cables have mass (and sag): cable_density > 0."""
-        return self.cable_density > 0
+        """Whether the cables have mass (and sag): a density > 0."""
+        return self.cable_density > 0 or any(d > 0 for d, _ in self.cable_per)
+
+    @property
+    def densities(self) -> np.ndarray:
+        """Each cable's mass per length (n,), kg/m: its [[cables]] entry's own, or cable_density."""
+        if self.cable_per:
+            return np.array([d for d, _ in self.cable_per], dtype=float)
+        return np.full(len(self.robot.anchors), float(self.cable_density))
+
+    @property
+    def eas(self) -> np.ndarray:
+        """Each cable's axial stiffness EA (n,), N: its [[cables]] entry's own, or cable_ea."""
+        if self.cable_per:
+            return np.array([e for _, e in self.cable_per], dtype=float)
+        return np.full(len(self.robot.anchors), float(self.cable_ea))
+
+    @property
+    def segment_lengths(self) -> np.ndarray:
+        """Each sagging cable's segment at home (n,), m: its length there over its segments."""
+        geo = self.plant_geometry
+        return geo.lengths(np.asarray(geo.home, dtype=float)) / self.cable_segments
 
     @property
     def servo_time_constant(self) -> float:
@@ -478,14 +505,16 @@ class Physics:
         """The chain's fastest rate, rad/s (0: no mass): its highest mode 2ω_s, ω_s =
         √(EA/μ)/l_s on the shortest segment l_s, plus its axial damping's 4c/m =
         8ζ N ω_s/π (mjcf.add_cables: c = 2ζ k/ω_a, ω_a = (π/L0)√(EA/μ)); torque winches also
-        their drum's servo rate kv/(A + μ l_s/2)."""
+        their drum's servo rate kv/(A + μ l_s/2); the fastest cable's (each with its own μ, EA
+        and segment at home)."""
         if not self.sag:
             return 0.0
-        w_s = math.sqrt(self.cable_ea / self.cable_density) / self.segment_length
+        mu, ls = self.densities, self.segment_lengths
+        w_s = np.sqrt(self.eas / mu) / ls
         rate = w_s * (2.0 + 8.0 * self.cable_damping * self.cable_segments / math.pi)
         if self.winch == "torque":  # the drive's velocity servo on its drum: kv / (A + μ l_s/2) (mjcf.add_cables)
-            rate += self.kv / (self.winch_armature + 0.5 * self.cable_density * self.segment_length)
-        return rate
+            rate = rate + self.kv / (self.winch_armature + 0.5 * mu * ls)
+        return float(np.max(rate))  # the fastest cable's
 
     @property
     def physics_step(self) -> float:

@@ -388,7 +388,8 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform, drums=None) ->
     first segment and the others at every sample so that they stay L0/N each while the drum
     reels (PhysicsPlant._remesh). The stretch damper acts between the drum and the platform
     (chord_i from the spool: its rate is ċ − L̇), c_p alone (the drive's kv is the motor's)."""
-    N, mu, EA, zeta = robot.cable_segments, robot.cable_density, robot.cable_ea, robot.cable_damping
+    N, zeta = robot.cable_segments, robot.cable_damping
+    mus, EAs = robot.densities, robot.eas  # each cable's own
     A, B = geo.A, geo.attachment_points(np.asarray(p0, dtype=float))
     axes = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}
     coords = ("x", "y") if geo.planar else ("x", "y", "z")
@@ -398,13 +399,14 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform, drums=None) ->
                 for i, pts in enumerate(st.shapes(geo, np.asarray(p0, dtype=float), N + 1))]
     except ConfigError:
         t_ref = cable_reference_tension(robot)
-        hung = [(t_ref, *catenary.hang(A[i], B[i], geo.gravity, t_ref, mu, EA, N)) for i in range(geo.n)]
+        hung = [(t_ref, *catenary.hang(A[i], B[i], geo.gravity, t_ref, float(mus[i]), float(EAs[i]), N))
+                for i in range(geo.n)]
     segs = []
     if drums is not None:
         mid, reach = drums
         for i in range(1, geo.n + 1):
             seg = hung[i - 1][1] / N
-            add_drum(spec, i, A[i - 1], mid, reach, robot, r, mass=robot.winch_armature + 0.5 * mu * seg)
+            add_drum(spec, i, A[i - 1], mid, reach, robot, r, mass=robot.winch_armature + 0.5 * float(mus[i - 1]) * seg)
             act = spec.add_actuator(name=f"motor_{i}", target=f"drum_{i}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
             act.set_to_velocity(kv=robot.kv)
             act.forcelimited = True
@@ -412,6 +414,7 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform, drums=None) ->
     spool = [f"spool_{i}" for i in range(1, geo.n + 1)] if drums is not None else []
     for i in range(1, geo.n + 1):
         t_ref, L, nodes = hung[i - 1]
+        mu, EA = float(mus[i - 1]), float(EAs[i - 1])
         seg = L / N
         m = mu * seg
         w_t = np.pi / L * np.sqrt(t_ref / mu)
@@ -425,7 +428,7 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform, drums=None) ->
                 node.add_joint(name=f"node_{i}_{j}_{c}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axes[c],
                                damping=2 * zeta * m * w_t)
             node.add_site(name=f"node_{i}_{j}", pos=[0, 0, 0], size=[r / 4] * 3, group=4)
-        segs.append((seg, 2 * zeta * (EA / seg) / w_a))
+        segs.append((seg, 2 * zeta * (EA / seg) / w_a, EA))
         platform.mass = platform.mass + 0.5 * m
         sites = [f"anchor_{i}"] + [f"node_{i}_{j}" for j in range(1, N)] + [f"attach_{i}"]
         for j in range(1, N + 1):
@@ -442,7 +445,7 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform, drums=None) ->
         chord.wrap_site(f"attach_{i}")
     for j in range(1, N + 1):
         for i in range(1, geo.n + 1):
-            seg, c = segs[i - 1]
+            seg, c, EA = segs[i - 1]
             act = spec.add_actuator(name=f"winch_{i}" if j == 1 else f"winch_{i}_{j}",
                                     target=f"cable_{i}" if j == 1 else f"cable_{i}_{j}",
                                     trntype=mujoco.mjtTrn.mjTRN_TENDON)
@@ -453,7 +456,7 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform, drums=None) ->
             # the winch's force limit on its end's segment (a drum's is its motor's)
             act.forcerange = [-(robot.force_limit if j == 1 and drums is None else 1e3 * robot.force_limit), 0.0]
     for i in range(1, geo.n + 1):  # the cable's stretch damping: its chord's rate against the payout, a pull only
-        seg = segs[i - 1][0]
+        seg, _, EA = segs[i - 1]
         k = EA / (seg * N)
         act = spec.add_actuator(name=f"damper_{i}", target=f"chord_{i}", trntype=mujoco.mjtTrn.mjTRN_TENDON)
         act.set_to_velocity(kv=(0.0 if drums is not None else robot.kv) + 2 * zeta * np.sqrt(k * geo.mass / geo.n))

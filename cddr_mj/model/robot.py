@@ -140,6 +140,7 @@ class Robot:
     path: str = ""
     winch: tuple = ()  # the [winch] table: (inertia, gear, radius, viscous, coulomb), or () for none
     cable: tuple = ()  # the [cable] table: (density, ea, damping, segments, sag), or () for massless cables
+    cable_per: tuple = ()  # per cable (density, ea) where a [[cables]] entry overrides the table; () where none does
     com: tuple = (0.0, 0.0, 0.0)  # the centre of mass in the platform frame, m (rigid platforms)
     # caster pulleys (model.pulleys): per cable (radius, ux, uy, uz), radius 0 for none; () for none at all
     pulleys: tuple = ()
@@ -537,10 +538,16 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
         raise ConfigError(f"{where}: cables: needs [[cables]] tables, each with an anchor")
     anchors, attach, pulley_rows = [], [], []
     dims = (2, 3) if planar else 3  # a planar robot's z may be left out (it is 0); a spatial one's may not
+    own_cable = []  # per cable (density, ea) overriding the [cable] table's (None: the table's)
     for i, c in enumerate(cables, start=1):
-        extra = sorted(set(c) - {"anchor", "attachment", "name", "pulley"})
+        extra = sorted(set(c) - {"anchor", "attachment", "name", "pulley", "density", "ea"})
         if extra:
-            raise ConfigError(f"{where}: cable {i} has unknown key {extra[0]!r} (anchor, attachment, pulley)")
+            raise ConfigError(f"{where}: cable {i} has unknown key {extra[0]!r} (anchor, attachment, pulley, density, "
+                              "ea)")
+        for k in ("density", "ea"):
+            if k in c:
+                check_number(f"{where}: cable {i} {k}", c[k], positive=True)
+        own_cable.append((c.get("density"), c.get("ea")))
         pulley_rows.append(_pulley(f"{where}: cable {i} pulley", c.get("pulley"), planar))
         a = _vec(f"{where}: cable {i} anchor", c.get("anchor"), dims)
         b = _vec(f"{where}: cable {i} attachment", c.get("attachment", [0.0, 0.0, 0.0]), dims)
@@ -594,6 +601,13 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
             raise ConfigError(f"{where}: cable sag is true or false (false: the cables' data, kept massless in runs "
                               f"unless --cable-density is given), got {sag!r}")
         cable = (float(ct["density"]), float(ct["ea"]), float(ct.get("damping", CABLE_DAMPING)), int(seg), sag)
+    cable_per = ()
+    if any(v is not None for pair in own_cable for v in pair):  # a cable's own density or EA
+        if not cable:
+            raise ConfigError(f"{where}: a cable's density or ea overrides the [cable] table's: give the table "
+                              "(density, ea) too")
+        cable_per = tuple((float(cable[0] if d_ is None else d_), float(cable[1] if e_ is None else e_))
+                          for d_, e_ in own_cable)
     unmapped = d.get("unmapped", [])
     if not isinstance(unmapped, list) or not all(isinstance(u, str) for u in unmapped):
         raise ConfigError(f"{where}: unmapped is a list of strings (what a converted file could not map)")
@@ -603,7 +617,7 @@ def _from_dict(d: dict, name: str, path: str = "") -> Robot:
     rob = Robot(name=str(d.get("name", name)), motion=motion, mass=float(mass), anchors=tuple(anchors),
                 attachments=tuple(attach), inertia=inertia, gravity=gravity, t_min=float(t_min), t_max=float(t_max),
                 kv=None if kv is None else float(kv), home=home, bounds=bounds, scenarios=scen, bounds_given="bounds" in d,
-                source=str(d.get("source", "")), path=path, winch=winch, com=com, cable=cable,
+                source=str(d.get("source", "")), path=path, winch=winch, com=com, cable=cable, cable_per=cable_per,
                 pulleys=tuple(pulley_rows) if any(r[0] > 0 for r in pulley_rows) else ())
     if d.get("home") is None:
         rob = dc_replace(rob, home=default_home(rob))

@@ -3,8 +3,9 @@ to its attachment in the vertical plane through both, for a whole pose.
 
 - `hold(robot, pose, density, ea)`: the unstretched lengths and tensions that hold a pose,
   and the structure matrix whose columns are each cable's pull at its platform end (its end
-  tangent, not the chord): the tensions are distributed with that matrix and the cables
-  solved for them, until the two agree.
+  tangent, not the chord): the band's distribution with straight cables, corrected by the
+  least change that makes the end tangents carry the wrench, the cables solved for the
+  corrected tensions until the two agree (the null space keeps the straight choice).
 - `for_tensions(robot, pose, t, density, ea)`: the cables that pull with given tensions at
   the platform end (their lengths, anchor tensions and end tangents).
 - `settle(robot, L0, density, ea, pose)`: where the platform rests for given unstretched
@@ -134,35 +135,28 @@ def hold(robot: Robot, pose, density, ea, t_min: float | None = None, t_max: flo
     lo = robot.t_min if t_min is None else t_min
     hi = robot.t_max if t_max is None else t_max
     wrench = robot.gravity_wrench(pose) if wrench is None else np.asarray(wrench, dtype=float)
-    W = robot.structure_matrix(pose)
-    B = robot.attachment_points(pose)
-    t_prev = None
+    d = tension.distribute(robot.structure_matrix(pose), wrench, lo, hi, method)
+    if not bool(d.feasible):
+        raise ValueError(f"no tension distribution holds the pose with sagging cables: {d.describe()}")
+    t_s = np.asarray(d.t, dtype=float)
+    # the straight distribution's tensions, corrected by the least change that makes the end
+    # tangents carry the wrench: t = t_s + W_c⁺ (w − W_c t_s), W_c of the cables solved for t
+    # (re-distributing with W_c alone feeds the sag back into the null space: with unequal
+    # cables it split the tensions apart, suspended4 with one cable 4 % heavier)
+    t, st = t_s, None
     for _ in range(iterations):
-        d = tension.distribute(W, wrench, lo, hi, method)
-        if not bool(d.feasible):
-            raise ValueError(f"no tension distribution holds the pose with sagging cables: {d.describe()}")
-        t = np.asarray(d.t, dtype=float)
-        cables, f = [], np.empty((robot.n, 3))
-        for i in range(robot.n):
-            dv = robot.A[i] - B[i]
-            L = float(np.linalg.norm(dv))
-            if w[i] == 0.0:
-                cables.append(None)
-                f[i] = t[i] * dv / L
-                continue
-            x, z, ex, ez = catenary.plane(robot.A[i], B[i], robot.gravity)
-            c = catenary.for_tension(x, z, float(t[i]), float(w[i]), float(EA[i]))
-            cables.append(c)
-            px, pz = c.platform_pull
-            f[i] = px * ex + pz * ez
-        W = _wrench_matrix(robot, pose, f)
-        if t_prev is not None and np.max(np.abs(t - t_prev)) <= tol * max(1.0, float(np.max(t))):
+        st = for_tensions(robot, pose, t, density, EA, st)
+        t_new = t_s + np.linalg.pinv(st.W) @ (wrench - st.W @ t_s)
+        done = np.max(np.abs(t_new - t)) <= tol * max(1.0, float(np.max(np.abs(t_new))))
+        t = t_new
+        if done:
             break
-        t_prev = t
-    L0 = np.array([np.linalg.norm(robot.A[i] - B[i]) / (1.0 + t[i] / EA[i]) if c is None else c.L0
-                   for i, c in enumerate(cables)])
-    ta = np.array([t[i] if c is None else c.anchor_tension for i, c in enumerate(cables)])
-    return SagState(L0, t, ta, W, tuple(cables))
+    bad = np.flatnonzero((t < lo - tol * max(1.0, hi)) | (t > hi + tol * max(1.0, hi)))
+    if bad.size:
+        k = int(bad[0])
+        raise ValueError(f"no tension distribution holds the pose with sagging cables: cable_{k + 1} would need "
+                         f"{t[k]:.3g} N (t in [{lo:g}, {hi:g}] N)")
+    return for_tensions(robot, pose, t, density, EA, st)
 
 
 def residual(robot: Robot, pose, L0, w, EA) -> np.ndarray:

@@ -253,6 +253,12 @@ def largest_sag(tr) -> tuple[int, np.ndarray]:
     return k, off[k]
 
 
+def _per_cable_text(v, unit: str) -> str:
+    """One value for every cable ("0.05 kg/m"), or each cable's ("0.05/0.1/… kg/m")."""
+    v = np.asarray(v, dtype=float)
+    return f"{v[0]:g} {unit}" if np.all(v == v[0]) else "/".join(f"{x:g}" for x in v) + f" {unit}"
+
+
 def cable_sag(results, out: Path, plt) -> Path | None:
     """Cables with mass: each cable's shape at the kept instant of largest sag, the physics
     chain's nodes against Irvine's elastic catenary of the same unstretched length and ends,
@@ -262,7 +268,7 @@ def cable_sag(results, out: Path, plt) -> Path | None:
         return None
     phys = results.config.physics
     g = np.asarray(results.config.robot.geometry.gravity, dtype=float)
-    w = phys.cable_density * float(np.linalg.norm(g))
+    ws, eas = phys.densities * float(np.linalg.norm(g)), phys.eas  # each cable's own
     plant, c, tr = runs[0]
     k, off = largest_sag(tr)
     t = float(tr.t_shape[k])
@@ -278,9 +284,10 @@ def cable_sag(results, out: Path, plt) -> Path | None:
             continue
         A, B = sh[i, 0], sh[i, -1]
         L0 = float(tr.rest_length_dense[j, i])
+        w = float(ws[i])
         try:
             x, z, ex, ez = catenary.plane(A, B, g) if w > 0 else (0, 0, None, None)
-            cab = catenary.cable(x, z, L0, w, phys.cable_ea).shape(101) if w > 0 else None
+            cab = catenary.cable(x, z, L0, w, float(eas[i])).shape(101) if w > 0 else None
         except catenary.CatenaryError:
             cab, ex, ez = None, None, None
         if ex is None:  # straight or vertical: along and across the chord
@@ -297,7 +304,8 @@ def cable_sag(results, out: Path, plt) -> Path | None:
         ax.set_ylabel("up [m]")
     axes.flat[0].legend(loc="best", fontsize=6)
     fig.suptitle(f"{label(c)} on the {plant} plant at t = {t:.2f} s, the largest sag "
-                 f"({phys.cable_density:g} kg/m, EA {phys.cable_ea:g} N, {phys.cable_segments} segments)", fontsize=8)
+                 f"({_per_cable_text(phys.densities, 'kg/m')}, EA {_per_cable_text(phys.eas, 'N')}, "
+                 f"{phys.cable_segments} segments)", fontsize=8)
     return _finish(fig, out, "cable_sag.png")
 
 

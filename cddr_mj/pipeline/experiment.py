@@ -324,7 +324,8 @@ def write_outputs(results: Results, path: Path, workers: int = 1) -> None:
 def config_record(cfg: RunConfig) -> dict:
     """config.json: the config (None in the physics plant's Params: the robot's value), those
     values as this robot resolved them, and the versions the numbers depend on."""
-    resolved = {f.name: getattr(cfg.physics, f.name) for f in dataclasses.fields(cfg.physics) if f.name != "robot"}
+    resolved = {f.name: getattr(cfg.physics, f.name) for f in dataclasses.fields(cfg.physics) if f.name != "robot"
+                and not (f.name == "cable_per" and not cfg.physics.cable_per)}  # per-cable data only where given
     # the physics step the run used (substeps 0 in the config: the resolving count, chosen here)
     resolved["substeps"] = cfg.physics.physics_substeps
     resolved["physics_step"] = cfg.physics.physics_step

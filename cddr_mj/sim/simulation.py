@@ -91,7 +91,7 @@ class _Run:
         self.pd_ddot = reference_acceleration(ref, self.t)
         self.drive = cfg.physics.drive
         ph = cfg.physics  # what a model-based law may know of the plant's cables with mass (ctc.cable_model)
-        self.cables = (float(ph.cable_density), float(ph.cable_ea)) if pname == "physics" and ph.sag else ()
+        self.cables = (ph.densities, ph.eas) if pname == "physics" and ph.sag else ()  # per cable
         self.rec = {k: np.zeros((n, m)) for k in ("position", "error", "command")}
         self.rec["integral"] = np.full((n, m), np.nan)
         self.rates_cmd = np.zeros((n, nc))
