@@ -56,7 +56,7 @@ def cable_cells(rob) -> list[str]:
         density, ea = np.array([d for d, _ in rob.cable_per]), np.array([e for _, e in rob.cable_per])
     if not any(rob.gravity):
         return [data, "—"]
-    if rob.pulleys and any(p[0] > 0 for p in rob.pulleys):
+    if rob.pulleys:  # () where no cable has one
         return [data, "— (sag over pulleys is not modelled)"]
     try:
         err, _ = sag.sag_error(rob, density, ea)

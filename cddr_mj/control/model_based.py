@@ -188,8 +188,8 @@ class ModelBased(Controller):
 
     def _sag_pulls(self, obs, geo, ahead, t, w, lo, hi):
         """cable_model "catenary": the winch-end tensions (per run of a batch) of sagging cables
-        that exert the wrench w at the pose `ahead`. The straight cables' tensions t are
-        corrected by the least change that makes the end tangents' matrix W_c carry w,
+        that exert the wrench w at the pose `ahead` (model.sag.carry). The straight cables'
+        tensions t are corrected by the least change that makes the end tangents' matrix W_c carry w,
         t_c = t + W_c⁺ (w − W_c t), within [lo, hi]: W_c is that of the cables solved at the
         run's last sample (a lag of one sample; at its first, iterated to convergence), so the
         null space keeps the straight distribution's choice (where t_c re-chosen the tensions
@@ -208,20 +208,11 @@ class ModelBased(Controller):
             q, tr, wr = at(ahead), np.asarray(at(t), dtype=float), at(wb)
             prev = self._sag.get(r)
             try:
-                if prev is None:
+                first = prev is None
+                if first:
                     prev = sag.for_tensions(geo, q, np.maximum(tr, 1e-9), density, ea)
-                    passes = 30
-                else:
-                    passes = 1
-                tc = tr
-                for _ in range(passes):
-                    Wc = prev.W
-                    t_new = np.clip(tr + np.linalg.pinv(Wc) @ (wr - Wc @ tr), max(lo, 1e-9), hi)
-                    prev = sag.for_tensions(geo, q, t_new, density, ea, prev)
-                    done = np.max(np.abs(t_new - tc)) <= 1e-9 * max(1.0, float(np.max(t_new)))
-                    tc = t_new
-                    if done:
-                        break
+                _, prev = sag.carry(geo, q, tr, wr, density, ea, prev, passes=30 if first else 1,
+                                    clip=(max(lo, 1e-9), hi))
             except ValueError:
                 self._sag.pop(r, None)
                 failed.append(r)

@@ -445,8 +445,7 @@ class Physics:
                                   self.t_high, self.tension_method)
             return cache[key]
         except (ValueError, catenary.CatenaryError) as exc:
-            mass = "/".join(f"{d:g}" for d in self.densities) if self.cable_per else f"{self.cable_density:g}"
-            raise ConfigError(f"cables of {mass} kg/m cannot hold the pose "
+            raise ConfigError(f"cables of {sag.per_cable_text(self.densities, 'kg/m')} cannot hold the pose "
                               f"{np.round(np.asarray(p0, dtype=float), 6).tolist()}: {exc} (lighter cables, a wider "
                               "tension band, or another pose)") from None
 
@@ -493,12 +492,6 @@ class Physics:
         `resolving_substeps`)."""
         return resolving_substeps(self.timestep, self.servo_time_constant, self.integrator, len(self.anchors),
                                   self.winch, self.mass, self.winch_kp, self.cable_stiffness, self.segment_frequency)
-
-    @property
-    def segment_length(self) -> float:
-        """A sagging cable's shortest segment at home, m: the shortest cable over its segments."""
-        geo = self.plant_geometry
-        return float(geo.lengths(np.asarray(geo.home, dtype=float)).min()) / self.cable_segments
 
     @property
     def segment_frequency(self) -> float:

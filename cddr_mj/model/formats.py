@@ -258,12 +258,12 @@ def read_wirex(path: str) -> dict:
     d["cables"] = cables
     if radii:
         unmapped.append(f"base pulley radii {sorted(radii)} (caster pulleys are modelled on spatial robots)")
+    wc = root.find("cable")  # WireLib's CCableParameter: minimum_load N, weight kg/m, E_wire Pa, r_cable m
     if len(kinds) == 1 and next(iter(kinds)) in winches:
         w = winches[next(iter(kinds))]
         cable, motor, drum = w.find("cable"), w.find("motor"), w.find("drum")
         if cable is not None and float(cable.get("f_max", 0.0)) > 0:
             d["t_max"] = float(cable.get("f_max"))
-        wc = root.find("cable")
         d["t_min"] = float(wc.get("minimum_load", 0.0)) if wc is not None else 0.0
         if motor is not None and drum is not None and float(drum.get("r_drum", 0.0)) > 0 and float(
                 motor.get("inertia", 0.0)) > 0:
@@ -272,7 +272,6 @@ def read_wirex(path: str) -> dict:
                           "coulomb": float(drum.get("sfriction", 0.0))}
     else:
         unmapped.append(f"winch types {sorted(map(str, kinds))} (none, or not one for every chain)")
-    wc = root.find("cable")  # WireLib's CCableParameter: weight kg/m, E_wire Pa, r_cable m
     if wc is not None and all(float(wc.get(k, 0.0)) > 0 for k in ("weight", "elasticity", "radius")):
         # the cables' data, kept massless in runs unless --cable-density is given (sag = false)
         d["cable"] = {"density": float(wc.get("weight")),

@@ -402,21 +402,17 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform, drums=None) ->
         hung = [(t_ref, *catenary.hang(A[i], B[i], geo.gravity, t_ref, float(mus[i]), float(EAs[i]), N))
                 for i in range(geo.n)]
     segs = []
-    if drums is not None:
-        mid, reach = drums
-        for i in range(1, geo.n + 1):
-            seg = hung[i - 1][1] / N
-            add_drum(spec, i, A[i - 1], mid, reach, robot, r, mass=robot.winch_armature + 0.5 * float(mus[i - 1]) * seg)
-            act = spec.add_actuator(name=f"motor_{i}", target=f"drum_{i}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            act.set_to_velocity(kv=robot.kv)
-            act.forcelimited = True
-            act.forcerange = [0.0, robot.force_limit]  # the motor reels in: a pull
-    spool = [f"spool_{i}" for i in range(1, geo.n + 1)] if drums is not None else []
     for i in range(1, geo.n + 1):
         t_ref, L, nodes = hung[i - 1]
         mu, EA = float(mus[i - 1]), float(EAs[i - 1])
         seg = L / N
         m = mu * seg
+        if drums is not None:  # its drum and motor (the motors are the first actuators: the segments' come after)
+            add_drum(spec, i, A[i - 1], *drums, robot, r, mass=robot.winch_armature + 0.5 * m)
+            act = spec.add_actuator(name=f"motor_{i}", target=f"drum_{i}", trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.set_to_velocity(kv=robot.kv)
+            act.forcelimited = True
+            act.forcerange = [0.0, robot.force_limit]  # the motor reels in: a pull
         w_t = np.pi / L * np.sqrt(t_ref / mu)
         w_a = np.pi / L * np.sqrt(EA / mu)
         for j, pos in enumerate(nodes, start=1):
@@ -434,13 +430,13 @@ def add_cables(spec, robot, geo, lengths, p0, r: float, platform, drums=None) ->
         for j in range(1, N + 1):
             t = spec.add_tendon(name=f"cable_{i}" if j == 1 else f"cable_{i}_{j}", width=r / 4,
                                 rgba=[0.9, 0.55, 0.1, 1])
-            if j == 1 and spool:
-                t.wrap_site(spool[i - 1])
+            if j == 1 and drums is not None:
+                t.wrap_site(f"spool_{i}")
             t.wrap_site(sites[j - 1])
             t.wrap_site(sites[j])
         chord = spec.add_tendon(name=f"chord_{i}", width=r / 8, rgba=[0.0, 0.0, 0.0, 0.0])
-        if spool:
-            chord.wrap_site(spool[i - 1])
+        if drums is not None:
+            chord.wrap_site(f"spool_{i}")
         chord.wrap_site(f"anchor_{i}")
         chord.wrap_site(f"attach_{i}")
     for j in range(1, N + 1):

@@ -123,6 +123,36 @@ def for_tensions(robot: Robot, pose, t, density, ea, guess=None) -> SagState:
     return SagState(L0, t, ta, _wrench_matrix(robot, pose, f), tuple(cables))
 
 
+def per_cable_text(v, unit: str) -> str:
+    """One value for every cable ("0.05 kg/m"), or each cable's ("0.05/0.1/… kg/m")."""
+    v = np.asarray(v, dtype=float)
+    return f"{v[0]:g} {unit}" if np.all(v == v[0]) else "/".join(f"{x:g}" for x in v) + f" {unit}"
+
+
+def carry(robot: Robot, pose, t, wrench, density, ea, state: SagState | None = None, passes: int = 50,
+          tol: float = 1e-9, clip=None) -> tuple[np.ndarray, SagState]:
+    """The straight cables' tensions t (n,) corrected by the least change that makes the
+    sagging cables' end tangents carry `wrench`: t_c = t + W_c⁺ (w − W_c t), W_c of the cables
+    solved for t_c (from `state`, the cables of a nearby solution, where given; else solved
+    for t first), for at most `passes` rounds until t_c moves less than tol (relative), each
+    t_c within `clip` = (lo, hi) where given. The null space keeps t's choice: re-distributing
+    over the end tangents alone feeds the sag back into it (with unequal cables it split the
+    tensions apart). Returns (t_c, the cables of t_c); ValueError where a cable has none."""
+    t = np.asarray(t, dtype=float)
+    st = for_tensions(robot, pose, t, density, ea) if state is None else state
+    tc = t
+    for _ in range(passes):
+        t_new = t + np.linalg.pinv(st.W) @ (wrench - st.W @ t)
+        if clip is not None:
+            t_new = np.clip(t_new, *clip)
+        st = for_tensions(robot, pose, t_new, density, ea, st)
+        done = np.max(np.abs(t_new - tc)) <= tol * max(1.0, float(np.max(np.abs(t_new))))
+        tc = t_new
+        if done:
+            break
+    return tc, st
+
+
 def hold(robot: Robot, pose, density, ea, t_min: float | None = None, t_max: float | None = None,
          method: str = "closed_form", iterations: int = 50, tol: float = 1e-9, wrench=None) -> SagState:
     """The unstretched lengths and tensions that hold `pose` with sagging cables (module doc),
@@ -138,25 +168,13 @@ def hold(robot: Robot, pose, density, ea, t_min: float | None = None, t_max: flo
     d = tension.distribute(robot.structure_matrix(pose), wrench, lo, hi, method)
     if not bool(d.feasible):
         raise ValueError(f"no tension distribution holds the pose with sagging cables: {d.describe()}")
-    t_s = np.asarray(d.t, dtype=float)
-    # the straight distribution's tensions, corrected by the least change that makes the end
-    # tangents carry the wrench: t = t_s + W_c⁺ (w − W_c t_s), W_c of the cables solved for t
-    # (re-distributing with W_c alone feeds the sag back into the null space: with unequal
-    # cables it split the tensions apart, suspended4 with one cable 4 % heavier)
-    t, st = t_s, None
-    for _ in range(iterations):
-        st = for_tensions(robot, pose, t, density, EA, st)
-        t_new = t_s + np.linalg.pinv(st.W) @ (wrench - st.W @ t_s)
-        done = np.max(np.abs(t_new - t)) <= tol * max(1.0, float(np.max(np.abs(t_new))))
-        t = t_new
-        if done:
-            break
+    t, st = carry(robot, pose, np.asarray(d.t, dtype=float), wrench, density, EA, passes=iterations, tol=tol)
     bad = np.flatnonzero((t < lo - tol * max(1.0, hi)) | (t > hi + tol * max(1.0, hi)))
     if bad.size:
         k = int(bad[0])
         raise ValueError(f"no tension distribution holds the pose with sagging cables: cable_{k + 1} would need "
                          f"{t[k]:.3g} N (t in [{lo:g}, {hi:g}] N)")
-    return for_tensions(robot, pose, t, density, EA, st)
+    return st
 
 
 def residual(robot: Robot, pose, L0, w, EA) -> np.ndarray:

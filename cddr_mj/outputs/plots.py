@@ -15,7 +15,7 @@ from cddr_mj.outputs.rendering import REFERENCE_RGBA
 from cddr_mj.outputs.tables import comparison_pairs, label
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.control.references import dense_path, path_points, run_reference
-from cddr_mj.model import catenary
+from cddr_mj.model import catenary, sag
 from cddr_mj.model.feasibility import robot_map, write
 
 def _col(c):
@@ -253,12 +253,6 @@ def largest_sag(tr) -> tuple[int, np.ndarray]:
     return k, off[k]
 
 
-def _per_cable_text(v, unit: str) -> str:
-    """One value for every cable ("0.05 kg/m"), or each cable's ("0.05/0.1/… kg/m")."""
-    v = np.asarray(v, dtype=float)
-    return f"{v[0]:g} {unit}" if np.all(v == v[0]) else "/".join(f"{x:g}" for x in v) + f" {unit}"
-
-
 def cable_sag(results, out: Path, plt) -> Path | None:
     """Cables with mass: each cable's shape at the kept instant of largest sag, the physics
     chain's nodes against Irvine's elastic catenary of the same unstretched length and ends,
@@ -304,7 +298,7 @@ def cable_sag(results, out: Path, plt) -> Path | None:
         ax.set_ylabel("up [m]")
     axes.flat[0].legend(loc="best", fontsize=6)
     fig.suptitle(f"{label(c)} on the {plant} plant at t = {t:.2f} s, the largest sag "
-                 f"({_per_cable_text(phys.densities, 'kg/m')}, EA {_per_cable_text(phys.eas, 'N')}, "
+                 f"({sag.per_cable_text(phys.densities, 'kg/m')}, EA {sag.per_cable_text(phys.eas, 'N')}, "
                  f"{phys.cable_segments} segments)", fontsize=8)
     return _finish(fig, out, "cable_sag.png")
 
