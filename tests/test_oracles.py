@@ -167,13 +167,20 @@ def test_report_delta_columns_by_hand():
     assert tables.ise_table(runs).splitlines()[2].endswith("| 0.00 | 68.91 |")
 
 
-def _close(got, want, path=""):
+def _close(got, want, path="", abs_=1e-15):
     if isinstance(want, dict):
         assert set(got) >= set(want), path
         for k in want:
-            _close(got[k], want[k], f"{path}/{k}")
+            _close(got[k], want[k], f"{path}/{k}", abs_)
     else:
-        assert got == pytest.approx(want, rel=1e-9, abs=1e-15), path
+        assert got == pytest.approx(want, rel=1e-9, abs=abs_), path
+
+
+# The kinematic-vs-physics deviations are differences of positions, so they carry the
+# kinematic plant's own error absolutely: its integrator (sim/ode.py, round 1's tolerances,
+# other steps than scipy's RK45) moves them by up to 1.2e-10 m, inside the plant's stated
+# accuracy of 1e-9 m (test_kinematic_plant_is_converged); the other numbers stay within 1e-9
+DEVIATION_ABS = 1e-9  # m
 
 
 @pytest.mark.parametrize("kind", ["step", "square"])
@@ -184,7 +191,7 @@ def test_short_default_runs_give_the_golden_numbers(kind):
     want = GOLDEN[f"{kind}_5s"]
     for plant in ("kinematic", "physics"):
         _close(r.metrics[plant], want[plant], plant)
-    _close(r.metrics_json()["kinematic_vs_physics"], want["kinematic_vs_physics"], "kinematic_vs_physics")
+    _close(r.metrics_json()["kinematic_vs_physics"], want["kinematic_vs_physics"], "kinematic_vs_physics", DEVIATION_ABS)
 
 
 @pytest.mark.slow
@@ -194,7 +201,7 @@ def test_paper_length_runs_give_the_golden_numbers(kind):
     want = GOLDEN[f"{kind}_110s"]
     for plant in ("kinematic", "physics"):
         _close(r.metrics[plant], want[plant], plant)
-    _close(r.metrics_json()["kinematic_vs_physics"], want["kinematic_vs_physics"], "kinematic_vs_physics")
+    _close(r.metrics_json()["kinematic_vs_physics"], want["kinematic_vs_physics"], "kinematic_vs_physics", DEVIATION_ABS)
 
 
 @pytest.mark.parametrize("kind", ["step", "square"])
@@ -247,8 +254,11 @@ LDOTS = [(0.1, -0.05, -0.1, 0.05), (-0.2, 0.1, 0.15, -0.05), (0.05, 0.05, -0.05,
 
 
 def test_kinematic_hold_counts_its_rk45_steps_and_caps_them_per_hold(monkeypatch):
-    """rk_steps counts the RK45 steps (solve_ivp's own count over each hold, same tolerances);
-    MAX_RK_STEPS caps one hold, not the run: a hold that needs exactly the cap passes."""
+    """rk_steps counts the Dormand-Prince steps: the first hold about as many as solve_ivp's
+    RK45 takes (the same starting rule and error control), a later one no more than it plus
+    one (each hold starts from the step the last ended with, where solve_ivp starts afresh),
+    to the same end point; MAX_RK_STEPS caps one hold, not the run: a hold that needs
+    exactly the cap passes."""
     import importlib
 
     plants = importlib.import_module("cddr_mj.sim.plants")  # the module (cddr_mj.plants is the registry)
@@ -263,7 +273,9 @@ def test_kinematic_hold_counts_its_rk45_steps_and_caps_them_per_hold(monkeypatch
     for j, ld in enumerate(LDOTS):
         sol = solve_ivp(lambda t, q: np.linalg.pinv(_j(q)) @ np.array(ld), (0.0, 0.1), dense[100 * j], method="RK45",
                         rtol=1e-10, atol=1e-12)
-        assert abs(counts[j] - (len(sol.t) - 1)) <= 1 and counts[j] >= 3, (counts, len(sol.t) - 1)
+        theirs = len(sol.t) - 1
+        assert (abs(counts[j] - theirs) <= 1 if j == 0 else 1 <= counts[j] <= theirs + 1), (counts, theirs)
+        np.testing.assert_allclose(dense[100 * (j + 1)], sol.y[:, -1], rtol=0, atol=1e-10)
     assert plant.rk_steps == sum(counts)
     monkeypatch.setattr(plants, "MAX_RK_STEPS", max(counts))
     again = KinematicPlant(robot, 0.1, len(LDOTS), KinematicParams())

@@ -26,10 +26,12 @@ import numpy as np
 from cddr_mj.model import kinematics as kin
 
 from cddr_mj.model import formats, pulleys, tension
+from cddr_mj.model.rotations import _rotvec_to_matrix_one  # the one-pose Rodrigues of the hot paths
 from cddr_mj.model.rotations import (matrix_to_rotvec, quat_to_rotvec, rot_z, rotvec_omega, rotvec_rate,  # noqa: F401
                                      rotvec_to_matrix, rotvec_to_quat, skew)  # (the robot maths' rotations, read from here too)
 from cddr_mj.core.documents import read_document
 from cddr_mj.core.errors import ConfigError, check_number
+from cddr_mj.core.lazy import lapack
 
 MOTIONS: dict[str, tuple[str, ...]] = {
     "planar_point": ("x", "y"),
@@ -38,6 +40,13 @@ MOTIONS: dict[str, tuple[str, ...]] = {
     "spatial_rigid": ("x", "y", "z", "rx", "ry", "rz"),
 }
 # rows of the full 6-D wrench (fx, fy, fz, mx, my, mz) each motion keeps
+@lru_cache(maxsize=1)
+def _dposv():
+    """LAPACK's Cholesky solve (a tenth of numpy.linalg.solve's overhead on a 6 × 6),
+    looked up once."""
+    return lapack.dposv
+
+
 WRENCH_ROWS = {"planar_point": (0, 1), "planar_rigid": (0, 1, 5), "spatial_point": (0, 1, 2),
          "spatial_rigid": (0, 1, 2, 3, 4, 5)}
 DEFAULT_ROBOT = "cddr4"
@@ -322,6 +331,8 @@ class Robot:
         """W (..., m, n): the wrench the cables exert is W t."""
         if self._point2:
             return tension.structure_matrix(self.A2, pose)
+        if self.motion == "spatial_rigid" and not self.pulleys and np.shape(pose) == (6,):
+            return self._wrench_one(pose)
         exits = self.exits(pose) if self.pulleys else self.A  # over a pulley: the free segment's direction
         pose, pos = self._split(pose)
         if self.motion == "spatial_point":  # no attachment offsets: W's columns are the unit vectors
@@ -334,6 +345,34 @@ class Robot:
         moment = np.stack([r1 * u2 - r2 * u1, r2 * u0 - r0 * u2, r0 * u1 - r1 * u0], axis=-1)  # (R b_i) × u_i
         full = np.concatenate([u, moment], axis=-1)  # (..., n, 6)
         return np.swapaxes(full[..., list(WRENCH_ROWS[self.motion])], -1, -2)
+
+    @cached_property
+    def _AT(self) -> np.ndarray:
+        return np.ascontiguousarray(self.A.T)
+
+    @cached_property
+    def _BT(self) -> np.ndarray:
+        return np.ascontiguousarray(self.B.T)
+
+    def _wrench_one(self, pose) -> np.ndarray:
+        """W (6, n) of a rigid spatial platform without pulleys at one pose, in the fewest
+        numpy calls (the per-sample and right-hand-side path): rows u_i and (R b_i) × u_i."""
+        p = np.asarray(pose, dtype=float).tolist()
+        rb = _rotvec_to_matrix_one(p[3], p[4], p[5]) @ self._BT  # (3, n): R b_i
+        d = self._AT - rb
+        d[0] -= p[0]
+        d[1] -= p[1]
+        d[2] -= p[2]
+        w = np.empty((6, self.n))
+        np.divide(d, np.sqrt((d * d).sum(axis=0)), out=w[:3])
+        (r0, r1, r2), (u0, u1, u2) = rb, w[:3]
+        np.multiply(r1, u2, out=w[3])
+        w[3] -= r2 * u1
+        np.multiply(r2, u0, out=w[4])
+        w[4] -= r0 * u2
+        np.multiply(r0, u1, out=w[5])
+        w[5] -= r1 * u0
+        return w
 
     def jacobian(self, pose) -> np.ndarray:
         """J (..., n, m) with L̇ = J ẋ (ẋ the twist): J = −Wᵀ."""
@@ -363,33 +402,18 @@ class Robot:
         side, about ten times fewer numpy calls), equal to the general path to rounding."""
         if self.motion != "spatial_rigid" or self.pulleys:
             return self.pose_rate(pose, self.twist_of_rates(pose, ldot))
-        p = [float(v) for v in pose]
-        rx, ry, rz = p[3], p[4], p[5]
+        w = self._wrench_one(pose)  # J = −Wᵀ: the twist solves W Wᵀ v = −W L̇ (Cholesky)
+        x, info = _dposv()(w @ w.T, w @ np.asarray(ldot, dtype=float))[1:]
+        if info:  # not positive definite: the cables do not span the twists here
+            x = np.linalg.solve(w @ w.T, w @ np.asarray(ldot, dtype=float))
+        vx, vy, vz, wx, wy, wz = (-x).tolist()
+        rx, ry, rz = np.asarray(pose, dtype=float)[3:6].tolist()
         t2 = rx * rx + ry * ry + rz * rz
         th = math.sqrt(t2)
-        if th < 1e-8:
-            a, b = 1.0 - t2 / 6, 0.5 - t2 / 24
-        else:
-            a, b = math.sin(th) / th, (1 - math.cos(th)) / t2
-        # R = I + a K + b K², K = [r]×: K² = r rᵀ − θ² I
-        xx, yy, zz, xy, xz, yz = rx * rx, ry * ry, rz * rz, rx * ry, rx * rz, ry * rz
-        R = np.array([[1.0 + b * (xx - t2), -a * rz + b * xy, a * ry + b * xz],
-                      [a * rz + b * xy, 1.0 + b * (yy - t2), -a * rx + b * yz],
-                      [-a * ry + b * xz, a * rx + b * yz, 1.0 + b * (zz - t2)]])
-        rb = self.B @ R.T
-        d = self.A - (np.array(p[:3]) + rb)
-        u = d / np.sqrt((d * d).sum(axis=1))[:, None]
-        j = np.empty((self.n, 6))  # J = −Wᵀ: −(u, (R b) × u)
-        j[:, :3] = -u
-        j[:, 3] = u[:, 1] * rb[:, 2] - u[:, 2] * rb[:, 1]
-        j[:, 4] = u[:, 2] * rb[:, 0] - u[:, 0] * rb[:, 2]
-        j[:, 5] = u[:, 0] * rb[:, 1] - u[:, 1] * rb[:, 0]
-        v = np.linalg.solve(j.T @ j, j.T @ np.asarray(ldot, dtype=float))
-        wx, wy, wz = float(v[3]), float(v[4]), float(v[5])
         c = 1.0 / 12 if th < 1e-6 else 1 / t2 - (1 + math.cos(th)) / (2 * th * math.sin(th))
         cx, cy, cz = ry * wz - rz * wy, rz * wx - rx * wz, rx * wy - ry * wx  # r × ω
         ccx, ccy, ccz = ry * cz - rz * cy, rz * cx - rx * cz, rx * cy - ry * cx  # r × (r × ω)
-        return np.array([v[0], v[1], v[2], wx - 0.5 * cx + c * ccx, wy - 0.5 * cy + c * ccy, wz - 0.5 * cz + c * ccz])
+        return np.array([vx, vy, vz, wx - 0.5 * cx + c * ccx, wy - 0.5 * cy + c * ccy, wz - 0.5 * cz + c * ccz])
 
     def pose_rate(self, pose, twist) -> np.ndarray:
         """d(pose)/dt for a twist: the twist itself, except a rotation vector's rate

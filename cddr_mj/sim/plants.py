@@ -41,7 +41,7 @@ from cddr_mj.core.registry import plants
 from cddr_mj.model.mjcf import build_model, fork_quats, has_drums, pose_to_qpos
 from cddr_mj.model.robot import quat_to_rotvec, rotvec_to_matrix
 from cddr_mj.model.tension import closed_form_one, closed_form_planar_point, distribute
-from cddr_mj.core.lazy import integrate
+from cddr_mj.sim import ode
 from cddr_mj.core.lazy import mujoco
 from cddr_mj.core.lazy import mujoco_batch as mjbatch
 
@@ -147,10 +147,9 @@ class KinematicPlant(Plant, _Grid):
         self._p = np.zeros((self.size, self.m))
         self._ldot = np.zeros((n_samples, self.n))
         self.rk_steps = 0
+        self._h = 0.0  # the step the next hold tries first (0: the whole hold)
         self._point2 = self.geo.motion == "planar_point"
         self._anchor_list = [tuple(map(float, a[:2])) for a in self.anchors]
-
-        self._rk45 = integrate.RK45
 
     def _rhs(self, _t, p, ldot):
         """Pdot = J*(P) Ldot with (J^T J)^-1 written out; scalar code (a planar point mass),
@@ -169,36 +168,32 @@ class KinematicPlant(Plant, _Grid):
     def reset(self, p0):
         self.k = 0
         self.rk_steps = 0
+        self._h = 0.0
         self._p[0] = p0
         return self._p[0].copy()
 
     def hold(self, ldot):
-        RK45 = self._rk45
         ldot = np.array(ldot, dtype=float)
         k, s = self.k, self.steps
         base = k * s
+        t0 = base * self.dt
         grid = self.dt * np.arange(1, s + 1)  # local times of the grid points in this period
         ldot_list = [float(v) for v in ldot]
-        solver = RK45(
-            lambda t, y: self._rhs(t, y, ldot_list), 0.0, self._p[base], grid[-1], rtol=self.rtol, atol=self.atol
-        )
-        done = 0
-        steps0 = self.rk_steps
-        while done < s:
-            msg = solver.step()
-            if solver.status == "failed":
-                raise PlantError(f"RK45 failed at t={(k * s) * self.dt + solver.t:.3f} s: {msg}")
-            self.rk_steps += 1
-            if not (self.lo[0] < solver.y[0] < self.hi[0] and self.lo[1] < solver.y[1] < self.hi[1]
-                    and (self.npos == 2 or self.inside(solver.y))):
-                # the effector leaves the frame inside the hold: stop here, before J turns singular
-                self.check(solver.y, (k * s) * self.dt + solver.t)
-            if self.rk_steps - steps0 > MAX_RK_STEPS:
-                raise PlantError(f"RK45 needed more than {MAX_RK_STEPS} steps in one hold at t={(k * s) * self.dt:.3f} s")
-            upto = s if solver.status == "finished" else int(np.searchsorted(grid, solver.t, side="right"))
-            if upto > done:
-                self._p[base + 1 + done : base + 1 + upto] = solver.dense_output()(grid[done:upto]).T
-                done = upto
+        lo, hi, npos = self.lo, self.hi, self.npos
+
+        def check(t, y):  # the effector leaves the frame inside the hold: stop here, before J turns singular
+            if not (lo[0] < y[0] < hi[0] and lo[1] < y[1] < hi[1] and (npos == 2 or self.inside(y))):
+                self.check(y, t0 + t)
+
+        try:
+            path, self._h, steps = ode.hold(lambda y: self._rhs(0.0, y, ldot_list), self._p[base], grid, self._h,
+                                            self.rtol, self.atol, MAX_RK_STEPS, check)
+        except ode.StepLimit:
+            raise PlantError(f"RK45 needed more than {MAX_RK_STEPS} steps in one hold at t={t0:.3f} s") from None
+        except ode.StepFailure as exc:
+            raise PlantError(f"RK45 failed at t={t0 + exc.args[1]:.3f} s: {exc.args[0]}") from None
+        self.rk_steps += steps
+        self._p[base + 1 : base + 1 + s] = path
         self._ldot[k] = ldot
         self.k += 1
         p = self._p[base + s]
