@@ -16,8 +16,9 @@ runs at once where that is faster than one `hold` each, and a classmethod
 `velocities(plants) -> (B, m) or None` that reads their twists at once (the physics plant).
 The built-ins:
 
-- KinematicPlant: the paper's model, Pdot = J*(P) Ldot (Eq. 6), integrated with scipy's
-  adaptive RK45 (ODE45's Dormand-Prince pair) and read on the grid from its dense output.
+- KinematicPlant: the paper's model, Pdot = J*(P) Ldot (Eq. 6), integrated by the adaptive
+  Dormand-Prince 5(4) pair (ODE45's, scipy's RK45; sim/ode.py) and read on the grid from its
+  continuous extension.
 - PhysicsPlant: MuJoCo, a velocity servo on each cable (ctrl = Ldot), one-sided forces,
   an effector (any robot: a platform) with mass; stepped by mujoco.batch (one simulation per
   run, its state the solver's warm start included: a held run steps as one mj_step loop) and
@@ -125,7 +126,7 @@ class _Grid:
 
 @dataclass(frozen=True)
 class KinematicParams:
-    rtol: float = 1e-10  # RK45 tolerances
+    rtol: float = 1e-10  # the Dormand-Prince (RK45) tolerances
     atol: float = 1e-12
 
     def __post_init__(self):

@@ -71,7 +71,7 @@ def _physics_case(robot: str, duration: float, substeps: int = 0) -> None:
         print(f"  closed loop {c:<9} on physics: {t:.3f} s  ratio {t / t_raw:.2f}x  (goal <= {PHYSICS_GOAL.get(c, 1.5)}x)")
     for c in cfg.controller_names:
         t = _best(lambda: simulate(cfg, c, "kinematic"), repeat=2)
-        print(f"  closed loop {c:<9} on kinematic (RK45): {t:.3f} s  ratio to raw physics {t / t_raw:.2f}x  "
+        print(f"  closed loop {c:<9} on kinematic (Dormand-Prince): {t:.3f} s  ratio to raw physics {t / t_raw:.2f}x  "
               f"(goal <= 1.0x)")
 
 
