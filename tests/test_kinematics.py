@@ -206,7 +206,7 @@ def test_the_lean_pose_rate_of_rates_is_the_general_one():
     """Robot.pose_rate_of_rates (the kinematic plant's right-hand side; lean code for a rigid
     spatial platform) equals pose_rate(twist_of_rates) to 1e-13 at 200 random poses, rotations
     near zero (the series' branch) included; other motions take the general path itself. So
-    do one pose's W, exp and log (scalar code) against the array code, to rounding."""
+    does its one-pose W (scalar code) against the array code, to rounding."""
     from cddr_mj.model.robot import load_robot
 
     rng = np.random.default_rng(3)
@@ -221,10 +221,5 @@ def test_the_lean_pose_rate_of_rates_is_the_general_one():
             lean = rob.pose_rate_of_rates(p, ldot)
             general = rob.pose_rate(p, rob.twist_of_rates(p, ldot))
             assert np.abs(lean - general).max() <= 1e-13 * max(1.0, np.abs(general).max())
-            # one pose's W (scalar Rodrigues) against the batch path's row of it
-            np.testing.assert_allclose(rob.structure_matrix(p), rob.structure_matrix(p[None])[0], rtol=0, atol=1e-15)
-            if rob.motion == "spatial_rigid":  # one rotation's exp and log against the array code
-                from cddr_mj.model.rotations import matrix_to_rotvec, rotvec_to_matrix
-                R = rotvec_to_matrix(p[3:])
-                np.testing.assert_allclose(R, rotvec_to_matrix(p[None, 3:])[0], rtol=0, atol=1e-15)
-                np.testing.assert_allclose(matrix_to_rotvec(R), matrix_to_rotvec(R[None])[0], rtol=0, atol=1e-15)
+            if rob.motion == "spatial_rigid":  # its one-pose W (scalar Rodrigues) against the array code
+                np.testing.assert_allclose(rob._wrench_one(p), rob.structure_matrix(p), rtol=0, atol=1e-15)

@@ -178,11 +178,16 @@ def inverse_dynamics(geo: Robot, pose, twist, accel, t_min: float, t_max: float,
 
 # --- helpers ---------------------------------------------------------------------------------
 def _cross(a, b) -> np.ndarray:
-    """a × b over the last axis, broadcast (numpy's cross costs more than the arithmetic here)."""
+    """a × b over the last axis, broadcast (numpy's cross costs more than the arithmetic here),
+    each component written into its column of the result."""
     a, b = np.asarray(a), np.asarray(b)
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
 
 def _position3(geo: Robot, pose) -> np.ndarray:
     pose = np.asarray(pose, dtype=float)
@@ -191,9 +196,12 @@ def _position3(geo: Robot, pose) -> np.ndarray:
     return out
 
 
+_ROWS = {k: np.array(v) for k, v in WRENCH_ROWS.items()}  # the index arrays, made once
+
+
 def _split6(geo: Robot, x) -> tuple[np.ndarray, np.ndarray]:
     """A twist (or its rate) in the motion's coordinates as (linear (..., 3), angular (..., 3))."""
     x = np.asarray(x, dtype=float)
     full = np.zeros(x.shape[:-1] + (6,))
-    full[..., list(WRENCH_ROWS[geo.motion])] = x
+    full[..., _ROWS[geo.motion]] = x
     return full[..., :3], full[..., 3:]

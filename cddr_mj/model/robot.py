@@ -331,8 +331,6 @@ class Robot:
         """W (..., m, n): the wrench the cables exert is W t."""
         if self._point2:
             return tension.structure_matrix(self.A2, pose)
-        if self.motion == "spatial_rigid" and not self.pulleys and np.shape(pose) == (6,):
-            return self._wrench_one(pose)
         exits = self.exits(pose) if self.pulleys else self.A  # over a pulley: the free segment's direction
         pose, pos = self._split(pose)
         if self.motion == "spatial_point":  # no attachment offsets: W's columns are the unit vectors
@@ -356,7 +354,9 @@ class Robot:
 
     def _wrench_one(self, pose) -> np.ndarray:
         """W (6, n) of a rigid spatial platform without pulleys at one pose, in the fewest
-        numpy calls (the per-sample and right-hand-side path): rows u_i and (R b_i) × u_i."""
+        numpy calls: rows u_i and (R b_i) × u_i. Equal to structure_matrix to rounding, not
+        bitwise: the kinematic plant's right-hand side alone uses it (it has no batched twin,
+        where a controller's law must give a batch of runs each run's own numbers)."""
         p = np.asarray(pose, dtype=float).tolist()
         rb = _rotvec_to_matrix_one(p[3], p[4], p[5]) @ self._BT  # (3, n): R b_i
         d = self._AT - rb

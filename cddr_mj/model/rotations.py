@@ -27,8 +27,9 @@ def skew(v) -> np.ndarray:
 
 
 def _rotvec_to_matrix_one(rx: float, ry: float, rz: float) -> np.ndarray:
-    """Rodrigues for one rotation vector in scalars: R = I + a K + b K², K² = r rᵀ − θ² I
-    (a controller and the kinematic plant ask for one pose at a time)."""
+    """Rodrigues for one rotation vector in scalars: R = I + a K + b K², K² = r rᵀ − θ² I (the
+    kinematic plant's right-hand side; equal to rotvec_to_matrix to rounding, not bitwise, so
+    only code without an array twin uses it: a batch of runs must give a run's own numbers)."""
     t2 = rx * rx + ry * ry + rz * rz
     if t2 < 1e-16:
         a, b = 1.0 - t2 / 6, 0.5 - t2 / 24
@@ -44,8 +45,6 @@ def _rotvec_to_matrix_one(rx: float, ry: float, rz: float) -> np.ndarray:
 def rotvec_to_matrix(r) -> np.ndarray:
     """Rodrigues: exp([r]×), (..., 3, 3)."""
     r = np.asarray(r, dtype=float)
-    if r.shape == (3,):
-        return _rotvec_to_matrix_one(*r.tolist())
     th = np.linalg.norm(r, axis=-1)[..., None, None]
     k = skew(r)
     small = th < 1e-8
@@ -57,12 +56,6 @@ def rotvec_to_matrix(r) -> np.ndarray:
 def matrix_to_rotvec(R) -> np.ndarray:
     """log(R) as a rotation vector, (..., 3), for rotations below π."""
     R = np.asarray(R, dtype=float)
-    if R.shape == (3, 3):  # one rotation, in scalars
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
-        th = math.acos(min(1.0, max(-1.0, (r00 + r11 + r22 - 1) / 2)))
-        s = math.sin(th)
-        f = 0.5 + th * th / 12 if s < 1e-8 else th / (2 * s)
-        return np.array([f * (r21 - r12), f * (r02 - r20), f * (r10 - r01)])
     c = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1) / 2, -1.0, 1.0)
     th = np.arccos(c)
     v = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1)
