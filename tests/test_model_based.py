@@ -309,3 +309,17 @@ def test_the_bench_s_goal_lines_read_as_a_script_expects():
     cfg = cddr_mj.config("square", duration=0.5, video=False, figures=False)
     assert _physics_alone(cfg) > 0
     assert _physics_alone(cddr_mj.config("square", duration=0.5, plants=("kinematic",), video=False)) == 0.0
+
+
+def test_bench_robots_names_a_field_robot_the_default_square_refuses(capsys):
+    """bench robots goes on past a field robot whose default square is refused (FAST's home
+    needs less than its own minimum tension), with one line saying why, and lists the field's
+    robots after the library's."""
+    from cddr_mj.model.robot import field_library, library
+    from cddr_mj.studies import bench
+
+    bench.bench_robots(["caspr_fast"])
+    out = capsys.readouterr().out.strip().splitlines()
+    assert out == [out[0]] and out[0].startswith("robot caspr_fast: does not run the default square (start ")
+    assert "wrench-feasible workspace" in out[0]
+    assert "caspr_fast" in field_library() and "caspr_fast" not in library()

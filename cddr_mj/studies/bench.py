@@ -24,10 +24,11 @@ import numpy as np
 from cddr_mj.analysis.metrics import ise
 from cddr_mj.sim.simulation import simulate_many
 from cddr_mj.model.config import DEFAULT_CONTROLLERS, RobotConfig, RunConfig, ScenarioConfig
-from cddr_mj.pipeline.experiment import run_all
+from cddr_mj.pipeline.experiment import run_all, validate
 from cddr_mj.model.mjcf import build_model, has_drums, pose_to_qpos
 from cddr_mj.outputs.rendering import select_backend
-from cddr_mj.model.robot import library, load_robot
+from cddr_mj.core.errors import ConfigError
+from cddr_mj.model.robot import field_library, library, load_robot
 from cddr_mj.sim.simulation import simulate
 from cddr_mj.sim.plants import make_plant
 from cddr_mj.model.tension import METHODS, distribute
@@ -429,20 +430,34 @@ def _physics_alone(cfg) -> float:
     return _best(raw, repeat=2) * runs / max(1, min(runs, os.cpu_count() or 1))
 
 
-def bench_robots() -> None:
-    """Every library robot, in one run: a whole default `run square --robot NAME` against a raw
-    render + encode of its bare scene with the same frame count (goal <= 0.6x); its peak
-    memory at half and at the full default length (flat: goal <= 1.1x); and the kinematic
-    plant against raw mj_step of the same run (`bench physics`, per robot)."""
+def bench_robots(names=None) -> None:
+    """Every library robot, then every field robot (models/robots/field/) that runs the
+    default square, in one run: a whole default `run square --robot NAME` against the sum of
+    its runs' physics alone (spread over its workers) and a raw render + encode of its bare
+    scene with the same frame count (whole-run: goal <= 1.1x); its peak memory at half and at
+    the full default length (memory: goal <= 1.05x); a rigid spatial robot's kinematic plant
+    against raw mj_step of the same run (kinematic-plant: goal <= 0.3x). A field robot the
+    default square refuses gets one line saying why. Then `bench physics`."""
 
     select_backend()
-    for name in library():
-        cfg = api.config("square", robot=name)
+    for name in names if names is not None else (*library(), *field_library()):
+        try:
+            cfg = api.config("square", robot=name)
+            validate(cfg)
+        except ConfigError as exc:
+            print(f"robot {name}: does not run the default square ({exc})", flush=True)
+            continue
         vc = cfg.output.video
         n = len(frame_indices(cfg.scenario.duration, cfg.robot.timestep, vc.fps, vc.speed))
         with tempfile.TemporaryDirectory() as tmp:
-            whole, peak = _run_peak([sys.executable, "-m", "cddr_mj.run", "square", "--robot", name, "--quiet",
-                                     "--out", tmp])
+            try:
+                whole, peak = _run_peak([sys.executable, "-m", "cddr_mj.run", "square", "--robot", name, "--quiet",
+                                         "--out", tmp])
+            except subprocess.CalledProcessError as exc:
+                said = (exc.stderr or "").strip().splitlines()
+                print(f"robot {name}: the default square failed ({said[0] if said else f'exit code {exc.returncode}'})",
+                      flush=True)
+                continue
             bare = _bare_render_encode(n, vc, Path(tmp) / "bare.mp4", name)
             _, half = _run_peak([sys.executable, "-m", "cddr_mj.run", "square", "--robot", name, "--quiet",
                                  "--duration", f"{cfg.scenario.duration / 2:g}", "--out", tmp])
@@ -459,7 +474,8 @@ def bench_robots() -> None:
                                                        controller_params={c: cfg.controller_params[c]}))
             t_kin = _best(lambda: simulate(cfg, c, "kinematic"), repeat=2)
             print(goal_line("kinematic-plant", name, t_kin / t_raw), flush=True)
-    bench_physics()
+    if names is None:
+        bench_physics()
 
 
 def bench_memory() -> None:
