@@ -64,16 +64,26 @@ def _physics_case(robot: str, duration: float, substeps: int = 0) -> None:
         d.ctrl[:] = -0.001
         mujoco.mj_step(m, d, nstep=steps)
 
-    t_raw = _best(raw)
+    loops = [lambda c=c: simulate(cfg, c, "physics") for c in cfg.controller_names]
+    t_raw, *t_loop = _side_by_side([raw, *loops], 3)
     print(f"physics {robot}, {r.integrator} at {r.physics_step * 1e3:g} ms, {duration:g} s: raw mj_step x{steps}: "
-          f"{t_raw:.3f} s")
-    for c in cfg.controller_names:
-        t = _best(lambda: simulate(cfg, c, "physics"))
+          f"{t_raw:.3f} s (each the best of 3 rounds taken in turn)")
+    for c, t in zip(cfg.controller_names, t_loop):
         print(f"  closed loop {c:<9} on physics: {t:.3f} s  ratio {t / t_raw:.2f}x  (goal <= {PHYSICS_GOAL.get(c, 1.5)}x)")
     for c in cfg.controller_names:
         t = _best(lambda: simulate(cfg, c, "kinematic"), repeat=2)
         print(f"  closed loop {c:<9} on kinematic (Dormand-Prince): {t:.3f} s  ratio to raw physics {t / t_raw:.2f}x  "
               f"(goal <= 1.0x)")
+
+
+def _side_by_side(fns, repeat: int) -> list[float]:
+    """The best of `repeat` rounds of each function, the rounds taken in turn (the machine's
+    drift then weighs on all alike)."""
+    best = [float("inf")] * len(fns)
+    for _ in range(repeat):
+        for i, fn in enumerate(fns):
+            best[i] = min(best[i], _best(fn, repeat=1))
+    return best
 
 
 def bench_physics() -> None:
@@ -546,23 +556,14 @@ def bench_model_based(duration: float = 2.0, batch: int = 64) -> None:
         for loop, _ in same[:k]:
             loop()
 
-    def side_by_side(fns, repeat):
-        """The best of `repeat` rounds of each function, the rounds taken in turn (the
-        machine's drift then weighs on all alike)."""
-        best = [float("inf")] * len(fns)
-        for _ in range(repeat):
-            for i, fn in enumerate(fns):
-                best[i] = min(best[i], _best(fn, repeat=1))
-        return best
-
-    t_one, t1s, t1c = side_by_side([lambda: simulate(cfgs[0], "ctc", "physics"), lambda: raw_same(1),
+    t_one, t1s, t1c = _side_by_side([lambda: simulate(cfgs[0], "ctc", "physics"), lambda: raw_same(1),
                                     lambda: raw(models[:1])], 5)
     print(f"model_based ctc on kntu, torque winches, {duration:g} s at 1 ms ({min(steps)}-{max(steps)} physics steps "
           f"a run; the same-steps loops end where the runs did, bitwise: {exact} of {batch}):")
     print(f"  one run: closed loop {t_one:.3f} s; raw mj_step of the same steps {t1s:.3f} s  ratio {t_one / t1s:.2f}x; "
           f"of a constant pull {t1c:.3f} s  ratio {t_one / t1c:.2f}x")
     print(goal_line("one-model-based-run", "kntu", t_one / t1s), flush=True)
-    t_batch, tbs, tbc = side_by_side([lambda: simulate_many(cfgs, "ctc", "physics"), lambda: raw_same(batch),
+    t_batch, tbs, tbc = _side_by_side([lambda: simulate_many(cfgs, "ctc", "physics"), lambda: raw_same(batch),
                                       lambda: raw(models)], 5)
     print(f"  a batch of {batch} (mass {masses[0]:g}-{masses[-1]:g} kg): closed loop {t_batch:.3f} s; raw mj_step of "
           f"the same steps {tbs:.3f} s  ratio {t_batch / tbs:.2f}x  (goal <= 1.3x); of a constant pull {tbc:.3f} s  "
