@@ -39,7 +39,8 @@ MOTIONS: dict[str, tuple[str, ...]] = {
     "spatial_point": ("x", "y", "z"),
     "spatial_rigid": ("x", "y", "z", "rx", "ry", "rz"),
 }
-# rows of the full 6-D wrench (fx, fy, fz, mx, my, mz) each motion keeps
+
+
 @lru_cache(maxsize=1)
 def _dposv():
     """LAPACK's Cholesky solve (a tenth of numpy.linalg.solve's overhead on a 6 × 6),
@@ -47,6 +48,7 @@ def _dposv():
     return lapack.dposv
 
 
+# rows of the full 6-D wrench (fx, fy, fz, mx, my, mz) each motion keeps
 WRENCH_ROWS = {"planar_point": (0, 1), "planar_rigid": (0, 1, 5), "spatial_point": (0, 1, 2),
          "spatial_rigid": (0, 1, 2, 3, 4, 5)}
 DEFAULT_ROBOT = "cddr4"

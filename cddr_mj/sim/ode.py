@@ -77,8 +77,8 @@ def hold(f: Callable[[np.ndarray], np.ndarray], y0: np.ndarray, grid: np.ndarray
          atol: float, max_steps: int, check: Callable[[float, np.ndarray], None] | None = None):
     """Integrate y' = f(y) from y0 at t = 0 to grid[-1], reading y at every grid point
     (increasing, > 0). h is the first step to try (the last hold's; 0: a run's first hold,
-    which starts from `first_step`); check(t, y) sees every
-    accepted step's end (it may raise). Returns (Y (len(grid), m), the next step to try,
+    which starts from `first_step`); check(t, y) sees every accepted step's end (it may
+    raise). Returns (Y (len(grid), m), the next step to try,
     the accepted steps). StepLimit past max_steps accepted steps."""
     y = np.array(y0, dtype=float)
     t_end = float(grid[-1])
@@ -91,7 +91,8 @@ def hold(f: Callable[[np.ndarray], np.ndarray], y0: np.ndarray, grid: np.ndarray
         rejected = False
         want = h  # the controller's step, before a cut to the hold's end
         while True:
-            if t + h > t_end or t_end - (t + h) < 1e-12 * t_end:
+            last = t + h > t_end or t_end - (t + h) < 1e-12 * t_end
+            if last:
                 h = t_end - t
             k2 = f(y + h * (a2[0] * k1))
             k3 = f(y + h * (a3[0] * k1 + a3[1] * k2))
@@ -112,7 +113,7 @@ def hold(f: Callable[[np.ndarray], np.ndarray], y0: np.ndarray, grid: np.ndarray
                 raise StepFailure("required step size is less than spacing between numbers", t)
             h *= max(MIN_FACTOR, SAFETY * norm ** -0.2)
             rejected = True
-        t1 = t + h
+        t1 = t_end if last else t + h  # the hold's end exactly, whatever t + h rounds to
         steps += 1
         if steps > max_steps:
             raise StepLimit(max_steps)

@@ -148,7 +148,7 @@ class KinematicPlant(Plant, _Grid):
         self._p = np.zeros((self.size, self.m))
         self._ldot = np.zeros((n_samples, self.n))
         self.rk_steps = 0
-        self._h = 0.0  # the step the next hold tries first (0: the whole hold)
+        self._h = 0.0  # the step the next hold tries first (0: the first hold's, by ode.first_step)
         self._point2 = self.geo.motion == "planar_point"
         self._anchor_list = [tuple(map(float, a[:2])) for a in self.anchors]
 
