@@ -27,6 +27,8 @@ import numpy as np
 from cddr_mj.model import pulleys, tension
 from cddr_mj.model.robot import WRENCH_ROWS, Drive, Robot, skew  # noqa: F401  (Drive: the drive these take)
 
+_ROWS = {k: np.array(v) for k, v in WRENCH_ROWS.items()}  # each motion's rows of the 6-D wrench, as index arrays
+
 
 def _full_inertia(geo: Robot, pose) -> np.ndarray:
     """The world-frame inertia (..., 3, 3) of a rigid platform about its centre of mass."""
@@ -57,7 +59,7 @@ def mass_matrix(geo: Robot, pose, drive: Drive | None = None) -> np.ndarray:
             M6[..., :3, 3:] = -m[..., None, None] * S
             M6[..., 3:, :3] = m[..., None, None] * S
             M6[..., 3:, 3:] -= m[..., None, None] * S @ S
-    rows = list(WRENCH_ROWS[geo.motion])
+    rows = _ROWS[geo.motion]
     M = M6[..., rows, :][..., :, rows]
     if drive is not None and drive.armature:
         J = geo.jacobian(pose)
@@ -131,7 +133,7 @@ def bias(geo: Robot, pose, twist, drive: Drive | None = None) -> np.ndarray:
             cen = m * _cross(w, _cross(w, rc))
             h6[..., :3] += cen
             h6[..., 3:] += _cross(rc, cen) - _cross(rc, mg)
-    h = h6[..., list(WRENCH_ROWS[geo.motion])]
+    h = h6[..., _ROWS[geo.motion]]
     if drive is not None and drive.armature:
         J = geo.jacobian(pose)
         h = h + drive.armature * np.einsum("...ji,...j->...i", J, cable_velocity_terms(geo, pose, twist))
@@ -194,9 +196,6 @@ def _position3(geo: Robot, pose) -> np.ndarray:
     out = np.zeros(pose.shape[:-1] + (3,))
     out[..., : geo.npos] = pose[..., : geo.npos]
     return out
-
-
-_ROWS = {k: np.array(v) for k, v in WRENCH_ROWS.items()}  # the index arrays, made once
 
 
 def _split6(geo: Robot, x) -> tuple[np.ndarray, np.ndarray]:

@@ -152,7 +152,7 @@ class KinematicPlant(Plant, _Grid):
         self._point2 = self.geo.motion == "planar_point"
         self._anchor_list = [tuple(map(float, a[:2])) for a in self.anchors]
 
-    def _rhs(self, _t, p, ldot):
+    def _rhs(self, p, ldot):
         """Pdot = J*(P) Ldot with (J^T J)^-1 written out; scalar code (a planar point mass),
         which is several times faster than numpy for arrays this small. Other motions: the
         pose rate of the twist J⁺ L̇ (robot.Robot)."""
@@ -187,7 +187,7 @@ class KinematicPlant(Plant, _Grid):
                 self.check(y, t0 + t)
 
         try:
-            path, self._h, steps = ode.hold(lambda y: self._rhs(0.0, y, ldot_list), self._p[base], grid, self._h,
+            path, self._h, steps = ode.hold(lambda y: self._rhs(y, ldot_list), self._p[base], grid, self._h,
                                             self.rtol, self.atol, MAX_RK_STEPS, check)
         except ode.StepLimit:
             raise PlantError(f"RK45 needed more than {MAX_RK_STEPS} steps in one hold at t={t0:.3f} s") from None
