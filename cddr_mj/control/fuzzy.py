@@ -35,6 +35,7 @@ INPUT_RANGE = 2.0  # universes of e and ∫e: [-2, 2]
 OUTPUT_RANGE = 0.6  # universe of s_F: [-0.6, 0.6]
 INPUT_POINTS = 601  # the term vertices (multiples of 2/3) fall on this grid
 DEFAULT_OUTPUT_POINTS = 101  # MATLAB's default defuzzification sample count
+CHUNK = 2048  # points a call evaluates at once (a surface of 121 x 121 points took 238 MB whole)
 
 # scikit-fuzzy 0.5.0 calls np.maximum(a, b, out) positionally, which numpy 2.4 deprecates.
 _SKFUZZY_NP_WARNING = r"Passing more than 2 positional arguments to np\.maximum"
@@ -195,12 +196,20 @@ class FastSurface:
         if e.shape != ie.shape:
             e, ie = np.broadcast_arrays(e, ie)
         shape = e.shape
-        cut = self.activations(e.ravel(), ie.ravel())  # (N, 7)
+        e, ie = e.ravel(), ie.ravel()
+        if len(e) > CHUNK:  # row by row the same numbers; a block's arrays are (CHUNK, 7, M_out)
+            return np.concatenate([self._values(e[i : i + CHUNK], ie[i : i + CHUNK])
+                                   for i in range(0, len(e), CHUNK)]).reshape(shape)
+        return self._values(e, ie).reshape(shape)
+
+    def _values(self, e, ie):
+        """s_F at the points (N,) e, ie."""
+        cut = self.activations(e, ie)  # (N, 7)
         u = self.out_universe
         x = np.concatenate([np.broadcast_to(u, (len(cut), len(u))), self._cut_points(cut)], axis=1)
         x.sort(axis=1)
         mu = np.minimum(cut.T[:, :, None], self._interp(x, u, self.out_mf, self._out_slope)).max(axis=0)
-        return _centroid(x, mu).reshape(shape)
+        return _centroid(x, mu)
 
 
 def _centroid(x, mu):

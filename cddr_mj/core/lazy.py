@@ -9,12 +9,30 @@ takes 0.23 s in all.
 
 A module here is a stand-in: reading an attribute imports the module (once; afterwards one
 dictionary lookup) and returns the module's attribute, so `mujoco.MjModel`, `pd.DataFrame`
-read as usual and a test's monkeypatch of the real module is seen."""
+read as usual and a test's monkeypatch of the real module is seen.
+
+An import here lets go of the caller's frames: a library that keeps an exception it caught
+while loading (PyOpenGL keeps its ImportError for the missing OpenGL_accelerate) keeps, by
+that exception's traceback, every frame above the import alive with their locals. MuJoCo
+loads first inside a run's call stack, where that pinned the pool's finished futures: the
+main process held every run's record for its whole life (78 MB of a default square)."""
 
 from __future__ import annotations
 
 import importlib
 import sys
+
+
+def load(name: str):
+    """importlib.import_module(name), then the tracebacks of the exceptions that the modules
+    it loaded keep in their globals dropped (the exceptions stay, their frames go)."""
+    before = set(sys.modules)
+    module = importlib.import_module(name)
+    for new in set(sys.modules) - before:
+        for value in list(getattr(sys.modules.get(new), "__dict__", {}).values()):
+            if isinstance(value, BaseException):
+                value.__traceback__ = None
+    return module
 
 
 class LazyModule:
@@ -26,7 +44,7 @@ class LazyModule:
         object.__setattr__(self, "_name", name)
 
     def __getattr__(self, attr: str):
-        module = sys.modules.get(self._name) or importlib.import_module(self._name)
+        module = sys.modules.get(self._name) or load(self._name)
         return getattr(module, attr)
 
     def __setattr__(self, attr: str, value) -> None:

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
+from cddr_mj.core.spill import to_file
 from cddr_mj.model.robot import pose_error
 
 SAMPLE_FIELDS = ("t", "position", "reference", "reference_rate", "error", "integral", "command", "rates_cmd")
@@ -64,3 +67,24 @@ class RunRecord:
             return self.reference_dense - self.position_dense
 
         return pose_error(self.motion, self.reference_dense, self.position_dense)
+
+
+def on_disk(records: dict, folder: Path | str | None = None) -> dict:
+    """The records {plant: {controller: RunRecord}} with their arrays (and error_dense where
+    it was computed) moved into one unlinked file in `folder` (core.spill): equal bit for
+    bit, read-only, shared by forked workers without counting in each one's memory."""
+    runs = [(p, c, r) for p, d in records.items() for c, r in d.items()]
+    names = [[f.name for f in dataclasses.fields(r) if isinstance(getattr(r, f.name), np.ndarray)] for _, _, r in runs]
+    cached = ["error_dense" in vars(r) for _, _, r in runs]
+    flat = [getattr(r, n) for (_, _, r), ns in zip(runs, names) for n in ns]
+    flat += [r.error_dense for (_, _, r), c in zip(runs, cached) if c]
+    moved = iter(to_file(flat, folder))
+    out: dict = {p: {} for p in records}
+    new = []
+    for (p, c, r), ns in zip(runs, names):
+        out[p][c] = dataclasses.replace(r, **{n: next(moved) for n in ns})
+        new.append(out[p][c])
+    for r, c in zip(new, cached):
+        if c:
+            vars(r)["error_dense"] = next(moved)  # cached_property's own slot
+    return out

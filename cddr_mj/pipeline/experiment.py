@@ -18,11 +18,12 @@ from cddr_mj.core.version import __version__
 from cddr_mj.analysis.metrics import compare_plants, metrics, unserved_warning
 from cddr_mj.model.config import RunConfig
 from cddr_mj.model.robot import copy_robot_file, pinned
-from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, SHAPE_FIELDS, RunRecord
+from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, SHAPE_FIELDS, RunRecord, on_disk
 from cddr_mj.control.references import dense_path
 from cddr_mj.outputs.tables import comparison_key, comparison_pairs, run_report
 from cddr_mj.core.rundir import run_directory, utc_stamp, write_json
 from cddr_mj.core.jobs import fork_context, run_jobs
+from cddr_mj.core.spill import map_large_blocks, release
 from cddr_mj.sim.simulation import simulate
 from cddr_mj.control.controllers import make_controller
 from cddr_mj.outputs.html import write_index
@@ -215,6 +216,7 @@ def _run_all(cfg: RunConfig, quiet: bool, workers: int) -> Results:
     if workers > 1 and len(pairs) > 1 and ctx is not None:
 
         warm(cfg)
+        map_large_blocks()  # the records received below are freed for good once dropped
         bar = _progress(len(pairs), "runs", quiet)
         ex = cf.ProcessPoolExecutor(max_workers=min(workers, len(pairs)), mp_context=ctx, initializer=child_init)
         try:
@@ -314,6 +316,8 @@ def write_outputs(results: Results, path: Path, workers: int = 1) -> None:
         video = [j for p in plans for j in video_jobs(results, p, workers)]
         finish.append(close_composers)
 
+    if workers > 1:
+        release()  # what the forked workers would copy the page tables of: freed memory handed back first
     run_jobs(**gl_jobs(video, figures), workers=workers, finish=finish, what="writing the video or the figures")
     for p in plans:
         p.finish()
@@ -361,5 +365,8 @@ def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = No
     with pinned(cfg.robot.name), run_directory(out, name or f"{cfg.scenario.name}-{utc_stamp()}") as rd:
         write_config(cfg, rd.path)
         results = run_all(cfg, quiet, workers=workers)
+        # the records into an unlinked file of the run directory, before the figures and the
+        # video are forked off (core.spill): the workers' memory stays flat in the run's length
+        results = dataclasses.replace(results, records=on_disk(results.records, rd.path))
         write_outputs(results, rd.path, workers)
     return rd.final, results
