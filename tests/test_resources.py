@@ -57,7 +57,9 @@ def test_the_memory_estimate_is_steps_times_runs_times_440_bytes(monkeypatch):
 
 def test_the_disk_estimate_counts_the_records_and_the_frames(monkeypatch, tmp_path):
     cfg = cddr_mj.config("step", duration=1.0)  # 30 frames of 640 x 480
-    rec, frames = 1000 / cfg.output.dense_every * 6 * 200, 1.0 * cfg.output.video.fps / cfg.output.video.speed
+    # trajectories.npz, and every step's records in the file they are shared through while the outputs are drawn
+    rec = 1000 / cfg.output.dense_every * 6 * 200 + 1000 * 6 * 200
+    frames = 1.0 * cfg.output.video.fps / cfg.output.video.speed
     disk = rec + frames * 640 * 480 * 0.02
     assert frames == 30.0 and (cfg.output.video.width, cfg.output.video.height) == (640, 480)
     for free, ok in ((disk * 1.01, True), (disk * 0.99, False)):
@@ -69,7 +71,8 @@ def test_the_disk_estimate_counts_the_records_and_the_frames(monkeypatch, tmp_pa
                 resources.check(cfg, tmp_path)
             assert str(exc.value) == (f"the run's files need about {resources.gib(disk)} and {tmp_path} has "
                                       f"{resources.gib(free)} free; free space, raise --dense-every or pass --no-video")
-            assert resources.gib(disk) == "0.000283 GiB"  # 10-step dense records (120 kB) and the frames (184 kB)
+            # 10-step dense records (120 kB), the shared records (1.2 MB) and the frames (184 kB)
+            assert resources.gib(disk) == "0.0014 GiB"
     no_video = cddr_mj.config("step", duration=1.0, video=False)
     monkeypatch.setattr(resources.shutil, "disk_usage", lambda p: types.SimpleNamespace(free=rec * 1.01))
     resources.check(no_video, tmp_path)  # without a video only the records count
@@ -81,6 +84,7 @@ def test_the_disk_estimate_counts_the_records_and_the_frames(monkeypatch, tmp_pa
     resources.check(fast, tmp_path)
     with pytest.raises(ConfigError):
         resources.check(cfg, tmp_path)
-    twice = cddr_mj.config("step", duration=1.0, video=False, dense_every=20)  # half the records of 10
-    monkeypatch.setattr(resources.shutil, "disk_usage", lambda p: types.SimpleNamespace(free=rec / 2 * 1.01))
+    twice = cddr_mj.config("step", duration=1.0, video=False, dense_every=20)  # half the file's records of 10
+    monkeypatch.setattr(resources.shutil, "disk_usage",
+                        lambda p: types.SimpleNamespace(free=(60_000 + 1_200_000) * 1.01))
     resources.check(twice, tmp_path)

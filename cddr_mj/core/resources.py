@@ -63,7 +63,9 @@ def check(cfg, out: Path | None = None) -> None:
     if out is not None:
         v = cfg.output.video
         frames = cfg.scenario.duration * v.fps / v.speed if v.enabled else 0
-        disk = steps / cfg.output.dense_every * runs * 200 + frames * v.width * v.height * 0.02
+        # trajectories.npz, the records mapped from a file while the figures and video are
+        # drawn (core.spill: every step, whatever --dense-every), and the video
+        disk = (steps / cfg.output.dense_every + steps) * runs * 200 + frames * v.width * v.height * 0.02
         try:
             free = shutil.disk_usage(next(p for p in (Path(out), *Path(out).resolve().parents) if p.exists())).free
         except (OSError, StopIteration):
