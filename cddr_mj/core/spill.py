@@ -11,10 +11,10 @@ file has no name (it disappears with its last mapping, or with the process)."""
 from __future__ import annotations
 
 import ctypes
-import ctypes.util
 import gc
 import mmap
 import tempfile
+from functools import lru_cache
 from pathlib import Path
 from typing import Sequence
 
@@ -55,12 +55,13 @@ M_MMAP_THRESHOLD = -3  # glibc's mallopt parameter
 MAPPED_FROM = 4 << 20  # bytes
 
 
+@lru_cache(maxsize=None)
 def _libc_function(name: str):
-    """glibc's function `name`, or None (another C library, or none found)."""
-    lib = ctypes.util.find_library("c")
+    """The C library's function `name` among the process's own symbols, or None (a C
+    library without it, or a platform without them)."""
     try:
-        return getattr(ctypes.CDLL(lib), name, None) if lib else None
-    except OSError:
+        return getattr(ctypes.CDLL(None), name, None)
+    except (OSError, TypeError):
         return None
 
 

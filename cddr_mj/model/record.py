@@ -74,17 +74,14 @@ def on_disk(records: dict, folder: Path | str | None = None) -> dict:
     it was computed) moved into one unlinked file in `folder` (core.spill): equal bit for
     bit, read-only, shared by forked workers without counting in each one's memory."""
     runs = [(p, c, r) for p, d in records.items() for c, r in d.items()]
-    names = [[f.name for f in dataclasses.fields(r) if isinstance(getattr(r, f.name), np.ndarray)] for _, _, r in runs]
-    cached = ["error_dense" in vars(r) for _, _, r in runs]
-    flat = [getattr(r, n) for (_, _, r), ns in zip(runs, names) for n in ns]
-    flat += [r.error_dense for (_, _, r), c in zip(runs, cached) if c]
-    moved = iter(to_file(flat, folder))
+    names = [[f.name for f in dataclasses.fields(r) if isinstance(getattr(r, f.name), np.ndarray)]
+             + (["error_dense"] if "error_dense" in vars(r) else []) for _, _, r in runs]
+    moved = iter(to_file([getattr(r, n) for (_, _, r), ns in zip(runs, names) for n in ns], folder))
     out: dict = {p: {} for p in records}
-    new = []
     for (p, c, r), ns in zip(runs, names):
-        out[p][c] = dataclasses.replace(r, **{n: next(moved) for n in ns})
-        new.append(out[p][c])
-    for r, c in zip(new, cached):
-        if c:
-            vars(r)["error_dense"] = next(moved)  # cached_property's own slot
+        arrays = {n: next(moved) for n in ns}
+        error = arrays.pop("error_dense", None)
+        out[p][c] = dataclasses.replace(r, **arrays)
+        if error is not None:
+            vars(out[p][c])["error_dense"] = error  # cached_property's own slot
     return out

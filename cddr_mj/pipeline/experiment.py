@@ -366,7 +366,7 @@ def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = No
         write_config(cfg, rd.path)
         results = run_all(cfg, quiet, workers=workers)
         # the records into an unlinked file of the run directory, before the figures and the
-        # video are forked off (core.spill): the workers' memory stays flat in the run's length
+        # video are forked off (core.spill): the workers no longer copy them as their own memory
         results = dataclasses.replace(results, records=on_disk(results.records, rd.path))
         write_outputs(results, rd.path, workers)
     return rd.final, results
