@@ -340,6 +340,32 @@ def test_exit_now_ends_a_process_whose_shutdown_would_hang(tmp_path):
     assert time.monotonic() - t0 < 30
 
 
+def test_a_signal_whose_raise_a_finalizer_drops_still_fails_the_run(tmp_path):
+    """CPython runs a signal's handler wherever the main thread next runs Python code; in a
+    `__del__` the Interrupted it raises is dropped ("Exception ignored"), and later signals
+    are ignored. The run directory must still end failed, not complete, with no noise."""
+    code = ("import os, signal, sys\n"
+            "from pathlib import Path\n"
+            "from cddr_mj.core import signals\n"
+            "from cddr_mj.core.rundir import run_directory\n"
+            "signals.install()\n"
+            "class Lost:\n"
+            "    def __del__(self):\n"
+            "        os.kill(os.getpid(), signal.SIGHUP)\n"
+            "        sum(range(1000))\n"
+            "try:\n"
+            "    with run_directory(Path(sys.argv[1]), 'r') as rd:\n"
+            "        Lost()\n"
+            "        rd.write_text('x.txt', 'x')\n"
+            "except signals.Interrupted as exc:\n"
+            "    print('interrupted', exc.code)\n")
+    r = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=60)
+    assert r.stdout.strip() == "interrupted 129", (r.stdout, r.stderr)
+    assert r.stderr == ""  # the dropped raise is not printed: the command's one line says it
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["r.failed"]
+    assert "SIGHUP" in (tmp_path / "r.failed" / "error.txt").read_text()
+
+
 @pytest.fixture
 def silent_scheduler():
     """A TCP server that accepts connections and never answers (a scheduler that hangs)."""
@@ -431,13 +457,25 @@ def test_twenty_runs_signalled_at_random_moments_exit_cleanly_and_leave_nothing(
     `.partial`, and no process of its own (found by its environment, so neither a replacement
     worker nor an orphan reparented to init escapes) is alive 2 s later."""
     import random
-    import uuid
 
     psutil = pytest.importorskip("psutil")
     rng = random.Random(20)
     sigs = [("int", signal.SIGINT), ("term", signal.SIGTERM), ("hup", signal.SIGHUP), ("burst", signal.SIGINT)]
     codes = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
     cases = [(i, *sigs[i % 4], rng.uniform(0.0, 2.5), i % 3 == 2) for i in range(20)]
+    started = []
+    try:
+        _signal_twenty(tmp_path, cases, codes, started, psutil)
+    finally:  # a failed case leaves no process or pipe behind for the next tests to trip on
+        for p in started:
+            if p.poll() is None:
+                p.kill()
+            p.communicate()
+
+
+def _signal_twenty(tmp_path, cases, codes, started, psutil):
+    import uuid
+
     for pair in range(0, 20, 2):  # two at a time: the machine has two cores
         procs = []
         for i, kind, sig, delay, video in cases[pair:pair + 2]:
@@ -448,6 +486,7 @@ def test_twenty_runs_signalled_at_random_moments_exit_cleanly_and_leave_nothing(
             marker = uuid.uuid4().hex
             env = dict(os.environ, CDDR_SIGNAL_TEST=marker)
             p = subprocess.Popen(_cli(*argv, "--out", str(out)), stderr=subprocess.PIPE, text=True, env=env)
+            started.append(p)
             procs.append((i, kind, sig, delay, out, marker, p))
         for i, kind, sig, delay, out, marker, p in procs:
             assert _wait_for(lambda: any(out.glob(".*.partial")) or p.poll() is not None), f"run {i} never started"

@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Sequence
 from cddr_mj.core.errors import ConfigError, PluginError
-from cddr_mj.core.signals import child_init
+from cddr_mj.core.signals import check as check_interrupt, child_init
 
 Job = Callable[[], None]
 # a worker's exceptions that the parent raises as they are, not as "failed in a worker": the
@@ -78,7 +78,9 @@ def run_jobs(jobs: Sequence[Job], workers: int, finish: Sequence[Callable[[], No
         try:
             _run_here(here, finish if here else ())
             for p in procs:
-                p.join()
+                while p.exitcode is None:  # short waits: a signal is seen within 0.25 s (core.signals.check)
+                    p.join(0.25)
+                    check_interrupt()
         except BaseException:
             for p in procs:
                 p.terminate()

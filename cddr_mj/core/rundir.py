@@ -14,6 +14,8 @@ import shutil
 import traceback
 from pathlib import Path
 
+from cddr_mj.core.signals import check as check_interrupt
+
 
 def utc_stamp(now: _dt.datetime | None = None) -> str:
     now = now or _dt.datetime.now(_dt.timezone.utc)
@@ -81,6 +83,7 @@ class RunDir:
         self.file(rel).write_text(text)
 
     def complete(self) -> Path:
+        check_interrupt()  # a signal whose first raise was lost: the run was not finished
         try:
             self.path.rename(self.final)
         except OSError:  # e.g. the final name was taken meanwhile: keep the result, under the next free name
@@ -117,6 +120,7 @@ def run_directory(out: Path, name: str):
     rd = RunDir(out, name)
     try:
         yield rd
+        check_interrupt()
     except BaseException as exc:
         rd.fail(exc)
         raise

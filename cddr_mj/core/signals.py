@@ -46,10 +46,29 @@ def _raise(signum, frame):
     raise Interrupted(signum)
 
 
+def check() -> None:
+    """Raise Interrupted again if a signal has arrived: its first raise can be lost. CPython
+    runs a handler wherever the main thread next evaluates Python code, a finalizer
+    included, and an exception raised in a `__del__` or a weakref callback is printed as
+    "Exception ignored" and dropped; the later signals are ignored (`_raise`), so the run
+    would go on and end complete (seen: a SIGHUP'd run finished 18 s later with exit 0).
+    Called where a command waits and before a run directory is marked complete."""
+    if _first is not None:
+        raise Interrupted(_first)
+
+
+def _unraisable(info) -> None:
+    """An Interrupted dropped in a finalizer is not printed ("Exception ignored ..."): check()
+    raises it again where the command can report it in one line."""
+    if not isinstance(info.exc_value, Interrupted):
+        sys.__unraisablehook__(info)
+
+
 def install() -> None:
     """In the CLI's main process: turn the three signals into Interrupted."""
     global _first
     _first = None
+    sys.unraisablehook = _unraisable
     for s in EXIT:
         signal.signal(s, _raise)
 

@@ -35,7 +35,7 @@ from cddr_mj.core.errors import ConfigError
 from cddr_mj.outputs.rendering import DEBIAN_HINT, GLUnavailable, mujoco_gl_error, no_gl, set_no_gl
 from cddr_mj.core.resources import check
 from cddr_mj.outputs.video import gl_jobs, video_plant, close_composers, video_jobs, video_plans
-from cddr_mj.core.signals import child_init, terminate_pool
+from cddr_mj.core.signals import check as check_interrupt, child_init, terminate_pool
 from cddr_mj.model.feasibility import check_robot_points
 from cddr_mj.core.lazy import pandas as pd
 from tqdm import tqdm
@@ -221,10 +221,14 @@ def _run_all(cfg: RunConfig, quiet: bool, workers: int) -> Results:
         ex = cf.ProcessPoolExecutor(max_workers=min(workers, len(pairs)), mp_context=ctx, initializer=child_init)
         try:
             futs = {ex.submit(_simulate_pair, (cfg, c, p)): (p, c) for p, c in pairs}
-            for f in cf.as_completed(futs):
-                done[futs[f]] = f.result()
-                if bar:
-                    bar.update(1)
+            waiting = set(futs)
+            while waiting:  # short waits: the main thread sees a signal within 0.25 s (core.signals.check)
+                finished, waiting = cf.wait(waiting, timeout=0.25, return_when=cf.FIRST_COMPLETED)
+                check_interrupt()
+                for f in finished:
+                    done[futs[f]] = f.result()
+                    if bar:
+                        bar.update(1)
         except BaseException:
             terminate_pool(ex)
             raise
