@@ -88,9 +88,10 @@ def cable_accelerations(geo: Robot, pose, twist, accel) -> np.ndarray:
     if geo.pulleys:
         return _pulley_accelerations(geo, B, -dd, -ddd)
     d = geo.A - B  # the cable vectors, as geo.cable_vectors
-    L = np.linalg.norm(d, axis=-1)
-    ld = np.sum(d * dd, axis=-1) / L
-    return (np.sum(dd * dd, axis=-1) + np.sum(d * ddd, axis=-1) - ld * ld) / L
+    dot = np.add.reduce  # over the last axis: np.sum's and np.linalg.norm's sums, without their wrappers
+    L = np.sqrt(dot(d * d, axis=-1))
+    ld = dot(d * dd, axis=-1) / L
+    return (dot(dd * dd, axis=-1) + dot(d * ddd, axis=-1) - ld * ld) / L
 
 
 def _pulley_accelerations(geo: Robot, B, Bd, Bdd) -> np.ndarray:
@@ -180,16 +181,14 @@ def inverse_dynamics(geo: Robot, pose, twist, accel, t_min: float, t_max: float,
 
 # --- helpers ---------------------------------------------------------------------------------
 def _cross(a, b) -> np.ndarray:
-    """a × b over the last axis, broadcast (numpy's cross costs more than the arithmetic here),
-    each component written into its column of the result."""
+    """a × b over the last axis, broadcast (numpy's cross costs more than the arithmetic here):
+    component c is a[c+1] b[c+2] − a[c+2] b[c+1] (mod 3), all three in four gathers."""
     a, b = np.asarray(a), np.asarray(b)
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
-    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
-    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
-    return out
+    return a[..., _NEXT] * b[..., _AFTER] - a[..., _AFTER] * b[..., _NEXT]
+
+
+_NEXT, _AFTER = np.array([1, 2, 0]), np.array([2, 0, 1])
+
 
 def _position3(geo: Robot, pose) -> np.ndarray:
     pose = np.asarray(pose, dtype=float)

@@ -51,6 +51,10 @@ def _dposv():
 # rows of the full 6-D wrench (fx, fy, fz, mx, my, mz) each motion keeps
 WRENCH_ROWS = {"planar_point": (0, 1), "planar_rigid": (0, 1, 5), "spatial_point": (0, 1, 2),
          "spatial_rigid": (0, 1, 2, 3, 4, 5)}
+# W's rows of a rigid platform (WRENCH_ROWS): u_i's components `lin` and the moment components
+# (R b_i) × u_i = r[a] u[b] − r[b] u[a] (component c: a = c+1, b = c+2, mod 3), as index arrays
+_MOMENT_TERMS = {k: (np.array([r for r in v if r < 3]), np.array([(r - 2) % 3 for r in v if r >= 3], dtype=int),
+                     np.array([(r - 1) % 3 for r in v if r >= 3], dtype=int)) for k, v in WRENCH_ROWS.items()}
 DEFAULT_ROBOT = "cddr4"
 ROBOT_KEYS = {"name", "source", "motion", "mass", "inertia", "gravity", "t_min", "t_max", "kv", "home", "bounds", "cable",
               "cables", "scenarios", "winch", "com", "unmapped"}
@@ -340,11 +344,10 @@ class Robot:
             return np.swapaxes(d / np.linalg.norm(d, axis=-1, keepdims=True), -1, -2)
         rb = self.rotated_attachments(pose)  # R b_i, once for both uses
         d = exits - (pos[..., None, :] + rb)
-        u = d / np.linalg.norm(d, axis=-1, keepdims=True)
-        r0, r1, r2, u0, u1, u2 = rb[..., 0], rb[..., 1], rb[..., 2], u[..., 0], u[..., 1], u[..., 2]
-        moment = np.stack([r1 * u2 - r2 * u1, r2 * u0 - r0 * u2, r0 * u1 - r1 * u0], axis=-1)  # (R b_i) × u_i
-        full = np.concatenate([u, moment], axis=-1)  # (..., n, 6)
-        return np.swapaxes(full[..., list(WRENCH_ROWS[self.motion])], -1, -2)
+        u = d / np.sqrt(np.add.reduce(d * d, axis=-1, keepdims=True))  # as np.linalg.norm, without its checks
+        lin, a, b = _MOMENT_TERMS[self.motion]  # the moment's rows the motion keeps: (R b_i) × u_i's a-b products
+        moment = rb[..., a] * u[..., b] - rb[..., b] * u[..., a]
+        return np.swapaxes(np.concatenate([u[..., lin], moment], axis=-1), -1, -2)  # (..., m, n)
 
     @cached_property
     def _AT(self) -> np.ndarray:

@@ -28,6 +28,7 @@ robots", 2009; CASPR (id_cf_cfm.m, id_cf_icfm.m); Gouttefarde et al., IEEE T-RO 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from cddr_mj.core.errors import ConfigError
@@ -86,11 +87,22 @@ def _assess(t, t_min, t_max) -> Distribution:
     return Distribution(t, feasible, np.where(feasible, -1, cable), bound, violation, margin)
 
 
+@lru_cache(maxsize=64)
+def _midpoints(t_min: float, t_max: float, shape: tuple) -> np.ndarray:
+    """The band's midpoint broadcast to `shape` (a read-only view: cached, as a sample's law
+    asks for the same one each time)."""
+    return np.broadcast_to((np.asarray(t_min) + np.asarray(t_max)) / 2.0, shape)
+
+
 def closed_form(W, w, t_min, t_max) -> np.ndarray:
     """Pott's closed form, shape (..., n)."""
     W = np.asarray(W, dtype=float)
     w = np.asarray(w, dtype=float)
-    tm = np.broadcast_to((np.asarray(t_min, dtype=float) + np.asarray(t_max, dtype=float)) / 2.0, W.shape[:-2] + (W.shape[-1],))
+    shape = W.shape[:-2] + (W.shape[-1],)
+    if isinstance(t_min, (int, float)) and isinstance(t_max, (int, float)):
+        tm = _midpoints(float(t_min), float(t_max), shape)
+    else:
+        tm = np.broadcast_to((np.asarray(t_min, dtype=float) + np.asarray(t_max, dtype=float)) / 2.0, shape)
     r = w - np.einsum("...ij,...j->...i", W, tm)
     return tm + np.einsum("...ij,...j->...i", _pinv(W), r)
 
@@ -116,7 +128,7 @@ def closed_form_planar_point(anchors, x: float, y: float, wx: float, wy: float, 
 def held_within(t, t_min, t_max) -> np.ndarray:
     """Whether tensions t (..., n) hold [t_min, t_max] within TOL (the verdict `distribute`
     gives a method's tensions), per pose."""
-    return np.maximum(np.max(t_min - t, axis=-1), np.max(t - t_max, axis=-1)) <= TOL
+    return np.maximum(np.maximum.reduce(t_min - t, axis=-1), np.maximum.reduce(t - t_max, axis=-1)) <= TOL
 
 
 def closed_form_one(W: np.ndarray, w: np.ndarray, t_min: float, t_max: float) -> tuple[np.ndarray, bool]:
