@@ -148,7 +148,7 @@ class ModelBased(Controller):
         A, D, F = (x * p.winch_inertia_scale for x in obs.drive)
         ahead = q + 0.5 * ts * geo.pose_rate(q, v) if p.predict else q
         if (A or D or F) and p.predict:  # W ahead and W at the pose (the drive's J = −Wᵀ) in one call
-            W_ahead, W_here = geo.structure_matrix(np.stack([ahead, q]))
+            W_ahead, W_here = geo.structure_matrix(np.array([ahead, q]))
         else:
             W_ahead = W_here = geo.structure_matrix(ahead)
         sagging = p.cable_model == "catenary"

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cddr_mj.model import pulleys, tension
+from cddr_mj.model import kinematics as kin, pulleys, tension
 from cddr_mj.model.robot import WRENCH_ROWS, Drive, Robot, skew  # noqa: F401  (Drive: the drive these take)
 
 _ROWS = {k: np.array(v) for k, v in WRENCH_ROWS.items()}  # each motion's rows of the 6-D wrench, as index arrays
@@ -78,18 +78,18 @@ def cable_accelerations(geo: Robot, pose, twist, accel) -> np.ndarray:
     l = |d|, l̇ = d·ḋ / l and l̈ = (ḋ·ḋ + d·d̈ − l̇²) / l, where ḋ = −(v + ω × Rb) and
     d̈ = −(a + α × Rb + ω × (ω × Rb))."""
     pose, twist, accel = (np.asarray(a, dtype=float) for a in (pose, twist, accel))
-    v, w = _split6(geo, twist)
-    a, al = _split6(geo, accel)
+    both = np.array([twist, accel] if twist.shape == accel.shape else np.broadcast_arrays(twist, accel))
+    lin, ang = _split6(geo, both)  # (2, ..., 3) each: the twist's, then its rate's
     rb = geo.rotated_attachments(pose)  # R b_i
     B = _position3(geo, pose)[..., None, :] + rb
-    wrb = _cross(w[..., None, :], rb)
-    dd = -(v[..., None, :] + wrb)
-    ddd = -(a[..., None, :] + _cross(al[..., None, :], rb) + _cross(w[..., None, :], wrb))
+    wrb, alrb = _cross(ang[..., None, :], rb)  # ω × R b_i and α × R b_i in one call
+    dd = -(lin[0][..., None, :] + wrb)
+    ddd = -(lin[1][..., None, :] + alrb + _cross(ang[0][..., None, :], wrb))
     if geo.pulleys:
         return _pulley_accelerations(geo, B, -dd, -ddd)
     d = geo.A - B  # the cable vectors, as geo.cable_vectors
-    dot = np.add.reduce  # over the last axis: np.sum's and np.linalg.norm's sums, without their wrappers
-    L = np.sqrt(dot(d * d, axis=-1))
+    dot = np.add.reduce  # over the last axis: np.sum's sum, without its wrapper
+    L = kin.norms(d)
     ld = dot(d * dd, axis=-1) / L
     return (dot(dd * dd, axis=-1) + dot(d * ddd, axis=-1) - ld * ld) / L
 

@@ -15,6 +15,12 @@ from cddr_mj.core.errors import ConfigError
 from cddr_mj.core.paperdata import PAPER_ANCHORS
 
 
+def norms(x, keepdims: bool = False) -> np.ndarray:
+    """|x| over the last axis: np.linalg.norm(x, axis=-1)'s sum and root (bitwise), without
+    its checks (a per-sample law calls it several times)."""
+    return np.sqrt(np.add.reduce(x * x, axis=-1, keepdims=keepdims))
+
+
 def as_anchors(anchors=PAPER_ANCHORS) -> np.ndarray:
     """(n, 2) anchors, n >= 3 (the paper's robot: 4)."""
     a = np.asarray(anchors, dtype=float)

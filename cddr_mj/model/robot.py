@@ -330,8 +330,8 @@ class Robot:
             return kin.cable_lengths(pose, self.A2)
         if self.pulleys:
             T, wrapped, _ = self.pulley_wrap(pose)
-            return wrapped + np.linalg.norm(T - self.attachment_points(pose), axis=-1)
-        return np.linalg.norm(self.cable_vectors(pose), axis=-1)
+            return wrapped + kin.norms(T - self.attachment_points(pose))
+        return kin.norms(self.cable_vectors(pose))
 
     def structure_matrix(self, pose) -> np.ndarray:
         """W (..., m, n): the wrench the cables exert is W t."""
@@ -341,10 +341,10 @@ class Robot:
         pose, pos = self._split(pose)
         if self.motion == "spatial_point":  # no attachment offsets: W's columns are the unit vectors
             d = exits - pos[..., None, :]
-            return np.swapaxes(d / np.linalg.norm(d, axis=-1, keepdims=True), -1, -2)
+            return np.swapaxes(d / kin.norms(d, keepdims=True), -1, -2)
         rb = self.rotated_attachments(pose)  # R b_i, once for both uses
         d = exits - (pos[..., None, :] + rb)
-        u = d / np.sqrt(np.add.reduce(d * d, axis=-1, keepdims=True))  # as np.linalg.norm, without its checks
+        u = d / kin.norms(d, keepdims=True)
         lin, a, b = _MOMENT_TERMS[self.motion]  # the moment's rows the motion keeps: (R b_i) × u_i's a-b products
         moment = rb[..., a] * u[..., b] - rb[..., b] * u[..., a]
         return np.swapaxes(np.concatenate([u[..., lin], moment], axis=-1), -1, -2)  # (..., m, n)
