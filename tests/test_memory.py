@@ -112,3 +112,57 @@ def test_a_run_lets_go_of_its_records(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.split() == ["6", "0"]
+
+
+def _file_rss_kib() -> int:
+    with open("/proc/self/status") as f:
+        return next(int(line.split()[1]) for line in f if line.startswith("RssFile:"))
+
+
+def test_drop_pages_lets_go_of_what_was_read_and_keeps_the_numbers(tmp_path):
+    """40 MB read from a spilled array count in this process's resident memory until
+    drop_pages; after it they no longer do, and the array reads the same again."""
+    from cddr_mj.core.spill import drop_pages
+
+    a = np.random.default_rng(3).normal(size=5_000_000)
+    [b] = to_file([a], tmp_path)
+    drop_pages()
+    before = _file_rss_kib()
+    total = float(b.sum())  # every page read
+    assert _file_rss_kib() - before > 30_000
+    drop_pages()
+    assert _file_rss_kib() - before < 2_000
+    assert float(b.sum()) == total and b.tobytes() == a.tobytes()
+
+
+def test_arrays_already_on_file_are_not_copied_again(tmp_path):
+    """to_file returns an array that views one of its mappings as it is (on_disk after the
+    runs moves only what the analysis added: the errors it cached)."""
+    from cddr_mj.core.spill import _mapping
+
+    [b] = to_file([np.ones(100_000)], tmp_path)
+    assert _mapping(b) is not None and _mapping(b[::2].reshape(-1, 10)) is _mapping(b)  # views of views too
+    assert _mapping(np.ones(100_000)) is None
+    mm = mmap.mmap(-1, 1 << 20)  # a mapping that is not one of to_file's
+    assert _mapping(np.frombuffer(mm, dtype=np.uint8)) is None
+    got = to_file([b, np.zeros(100_000)], tmp_path)
+    assert got[0] is b and _mapping(got[1]) not in (None, _mapping(b))
+
+
+def test_run_all_spills_each_record_as_its_run_ends(tmp_path):
+    """spill_to: every record's large arrays come back in to_file's mappings, on both paths
+    (one worker, and the pool), with the same numbers as without."""
+    from cddr_mj.core.spill import _mapping
+    from cddr_mj.pipeline import api
+    from cddr_mj.pipeline.experiment import run_all
+
+    cfg = api.config("square", duration=8.0, video=False, figures=False)
+    plain = run_all(cfg, workers=1)
+    for workers in (1, 2):
+        res = run_all(cfg, workers=workers, spill_to=tmp_path)
+        assert res.metrics_json() == plain.metrics_json()
+        for p, d in res.records.items():
+            for c, r in d.items():
+                assert _mapping(r.position_dense) is not None and _mapping(r.lengths_dense) is not None, (p, c)
+                assert np.array_equal(r.position_dense, plain.records[p][c].position_dense)
+    assert list(tmp_path.iterdir()) == []  # unlinked files only

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 from cddr_mj.core.errors import ConfigError, PluginError
 from cddr_mj.core.signals import check as check_interrupt, child_init
+from cddr_mj.core.spill import drop_pages
 
 Job = Callable[[], None]
 # a worker's exceptions that the parent raises as they are, not as "failed in a worker": the
@@ -41,6 +42,7 @@ def _worker(jobs: Sequence[Job], counter, finish: Sequence[Callable[[], None]], 
                 if i >= len(jobs):
                     break
                 jobs[i]()
+                drop_pages()  # what the job read of the records on disk: the next job starts without it
         finally:
             for f in finish:
                 f()
@@ -114,6 +116,7 @@ def _run_here(jobs: Sequence[Job], finish: Sequence[Callable[[], None]]) -> None
     try:
         for job in jobs:
             job()
+            drop_pages()
     finally:
         for f in finish:
             f()

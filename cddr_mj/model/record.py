@@ -69,19 +69,20 @@ class RunRecord:
         return pose_error(self.motion, self.reference_dense, self.position_dense)
 
 
-def on_disk(records: dict, folder: Path | str | None = None) -> dict:
-    """The records {plant: {controller: RunRecord}} with their arrays (and error_dense where
-    it was computed) moved into one unlinked file in `folder` (core.spill): equal bit for
-    bit, read-only, shared by forked workers without counting in each one's memory."""
-    runs = [(p, c, r) for p, d in records.items() for c, r in d.items()]
-    names = [[f.name for f in dataclasses.fields(r) if isinstance(getattr(r, f.name), np.ndarray)]
-             + (["error_dense"] if "error_dense" in vars(r) else []) for _, _, r in runs]
-    moved = iter(to_file([getattr(r, n) for (_, _, r), ns in zip(runs, names) for n in ns], folder))
-    out: dict = {p: {} for p in records}
-    for (p, c, r), ns in zip(runs, names):
-        arrays = {n: next(moved) for n in ns}
-        error = arrays.pop("error_dense", None)
-        out[p][c] = dataclasses.replace(r, **arrays)
-        if error is not None:
-            vars(out[p][c])["error_dense"] = error  # cached_property's own slot
+def record_on_disk(r: RunRecord, folder: Path | str | None = None) -> RunRecord:
+    """The record with its arrays (and error_dense where it was computed) moved into an
+    unlinked file in `folder` (core.spill; arrays already there stay where they are): equal
+    bit for bit, read-only, shared by forked workers without counting in each one's memory."""
+    names = ([f.name for f in dataclasses.fields(r) if isinstance(getattr(r, f.name), np.ndarray)]
+             + (["error_dense"] if "error_dense" in vars(r) else []))
+    arrays = dict(zip(names, to_file([getattr(r, n) for n in names], folder)))
+    error = arrays.pop("error_dense", None)
+    out = dataclasses.replace(r, **arrays)
+    if error is not None:
+        vars(out)["error_dense"] = error  # cached_property's own slot
     return out
+
+
+def on_disk(records: dict, folder: Path | str | None = None) -> dict:
+    """The records {plant: {controller: RunRecord}}, each moved as `record_on_disk` moves it."""
+    return {p: {c: record_on_disk(r, folder) for c, r in d.items()} for p, d in records.items()}

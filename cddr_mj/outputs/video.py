@@ -30,6 +30,7 @@ from cddr_mj.outputs.rendering import (
 )
 from cddr_mj.outputs.tables import label
 from cddr_mj.core.jobs import run_jobs
+from cddr_mj.core.spill import drop_pages, to_file
 from cddr_mj.control.references import path_points, run_reference
 from PIL import Image, ImageDraw, ImageFont
 
@@ -175,7 +176,6 @@ class Composer(RobotView):
         self.plant, self.ghost = video_plant(results), (f"{ghost}-ideal" if ghost else None)
         self.runs = [phys[c] for c in self.controllers]
         self.ghosts = [kin.get(c) for c in self.controllers]
-        self.ise = [running_ise(tr) for tr in self.runs]
         if geo.m <= 3:  # the running ISE per coordinate, else of the position and of the orientation
             self.ise_columns = [(c, [i]) for i, c in enumerate(geo.coords)]
         else:
@@ -200,23 +200,30 @@ class Composer(RobotView):
         self.rotation = geo.rigid
         self._layout()
         k = geo.npos
-        mm, rot = [], []
-        for tr in self.runs:
+        mm, rot, self.ise = [], [], []
+        for tr in self.runs:  # one run at a time, the pages of records on disk it read let go after it
             late = tr.t_dense > min(1.0, 0.5 * tr.t_dense[-1])
             d = np.linalg.norm((tr.position_dense - tr.reference_dense)[:, :k], axis=1)
             mm.append(np.percentile(d[late] if late.any() else d, 95))
             if self.rotation:
                 a = np.linalg.norm(tr.error_dense[:, k:], axis=1)
                 rot.append(np.percentile(a[late] if late.any() else a, 95))
+            # its running ISE into an unlinked file (core.spill): a chunk holds only the pages its frames read
+            self.ise.append(to_file([running_ise(tr)])[0])
+            del d, late
+            drop_pages()
         self.px_per_m = self.scale_at_home()
         want = 0.4 * (self.inset / 2) / max(max(mm), 1e-6) / self.px_per_m
         self.magnify = max(1.0, nice(want))
         self.bar_m = nice(0.25 * self.inset / (self.px_per_m * self.magnify))
         # the deviation inset: P - P_ghost (physics against its kinematic-ideal run), its 95th percentile
         # over the run at 40 % of the inset's half-width
-        dev = [np.linalg.norm((tr.position_dense - g.position_dense)[:, :k], axis=1)
-               for tr, g in zip(self.runs, self.ghosts) if g is not None]
-        d95 = max((np.percentile(d, 95) for d in dev), default=0.0)
+        dev = []
+        for tr, g in zip(self.runs, self.ghosts):
+            if g is not None:
+                dev.append(np.percentile(np.linalg.norm((tr.position_dense - g.position_dense)[:, :k], axis=1), 95))
+                drop_pages()
+        d95 = max(dev, default=0.0)
         self.dev_magnify = max(1.0, nice(0.4 * (self.dev_size / 2) / max(d95, 1e-6) / self.px_per_m)) if dev else 1.0
         self.dev_bar_m = nice(0.25 * self.dev_size / (self.px_per_m * self.dev_magnify))
         # the orientation bars' full width: the runs' 95th percentile at 40 % of it, a round number of mrad
@@ -614,6 +621,7 @@ def _composer(results, controllers: tuple[str, ...]):
         vc = results.config.output.video
         kind = GridComposer if (vc.layout == "grid" and len(controllers) > 1) else Composer
         comp = _COMPOSERS[key] = kind(results, list(controllers), vc.width, vc.height, vc.trail_seconds, vc.renderer)
+        drop_pages()  # the whole runs it read to scale its insets
     return comp
 
 
@@ -667,11 +675,24 @@ def video_jobs(results, plan: VideoPlan, workers: int = 1) -> list:
         def run():
             comp = _composer(results, plan.controllers)
             buf = np.empty((comp.height, comp.width, 3), dtype=np.uint8)  # encode reads each frame before the next
-            encode(part, (comp.render(int(j), buf) for j in idx), (comp.height, comp.width), vc.fps, vc.crf,
-                   vc.preset, threads=threads)
+            encode(part, _frames(comp, idx, buf), (comp.height, comp.width), vc.fps, vc.crf, vc.preset,
+                   threads=threads)
         return run
 
     return [job(c, p) for c, p in zip(plan.chunks, plan.parts)]
+
+
+DROP_EVERY = 64  # frames: a chunk lets go of the record pages it read every so many (core.spill.drop_pages)
+
+
+def _frames(comp, idx, buf):
+    """The chunk's frames, rendered into `buf` one after another; every DROP_EVERY frames the
+    pages of records on disk read so far are let go, so that a chunk's memory does not grow
+    with the run's length."""
+    for n, j in enumerate(idx, 1):
+        yield comp.render(int(j), buf)
+        if n % DROP_EVERY == 0:
+            drop_pages()
 
 
 def concat(parts: list[Path], path: Path) -> None:

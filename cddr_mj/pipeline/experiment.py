@@ -18,12 +18,12 @@ from cddr_mj.core.version import __version__
 from cddr_mj.analysis.metrics import compare_plants, metrics, unserved_warning
 from cddr_mj.model.config import RunConfig
 from cddr_mj.model.robot import copy_robot_file, pinned
-from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, SHAPE_FIELDS, RunRecord, on_disk
+from cddr_mj.model.record import DENSE_FIELDS, OPTIONAL_SAMPLE_FIELDS, SAMPLE_FIELDS, SHAPE_FIELDS, RunRecord, on_disk, record_on_disk
 from cddr_mj.control.references import dense_path
 from cddr_mj.outputs.tables import comparison_key, comparison_pairs, run_report
 from cddr_mj.core.rundir import run_directory, utc_stamp, write_json
 from cddr_mj.core.jobs import fork_context, run_jobs
-from cddr_mj.core.spill import map_large_blocks, release
+from cddr_mj.core.spill import drop_pages, map_large_blocks, receiving, release
 from cddr_mj.sim.simulation import simulate
 from cddr_mj.control.controllers import make_controller
 from cddr_mj.outputs.html import write_index
@@ -176,10 +176,20 @@ def _simulate_pair(args) -> RunRecord:
 
 
 def analyse(cfg: RunConfig, records: dict[str, dict[str, RunRecord]]) -> Results:
-    mets = {p: {c: metrics(tr) for c, tr in d.items()} for p, d in records.items()}
+    """The metrics of every run and the comparisons of the plants' runs, one record (or pair)
+    at a time: the pages of records on disk that each one read are let go before the next
+    (core.spill.drop_pages), so that this process's memory does not grow with the runs."""
+    mets: dict = {p: {} for p in records}
+    for p, d in records.items():
+        for c, tr in d.items():
+            mets[p][c] = metrics(tr)
+            drop_pages()
     comparisons = {}
     for ideal, other in comparison_pairs(list(records)):
-        comparisons[(ideal, other)] = {c: compare_plants(records[ideal][c], records[other][c]) for c in records[other]}
+        comparisons[(ideal, other)] = {}
+        for c in records[other]:
+            comparisons[(ideal, other)][c] = compare_plants(records[ideal][c], records[other][c])
+            drop_pages()
     return Results(cfg, records, mets, comparisons)
 
 
@@ -200,14 +210,19 @@ def warm(cfg: RunConfig) -> None:
         make_plant(p, cfg.robot, cfg.timing.ts, 1, cfg.plant_params[p])
 
 
-def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1) -> Results:
+def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1, spill_to: Path | None = None) -> Results:
     """Every controller on every plant; with workers > 1 the runs go to forked processes
-    (each run is independent and deterministic, so the numbers are the same)."""
+    (each run is independent and deterministic, so the numbers are the same). With
+    `spill_to` (a folder), each record moves into an unlinked file there as soon as its run
+    is done (model.record.record_on_disk): the process holds one run's arrays at a time."""
     with pinned(cfg.robot.name):
-        return _run_all(cfg, quiet, workers)
+        return _run_all(cfg, quiet, workers, spill_to)
 
 
-def _run_all(cfg: RunConfig, quiet: bool, workers: int) -> Results:
+def _run_all(cfg: RunConfig, quiet: bool, workers: int, spill_to: Path | None = None) -> Results:
+    def keep(rec: RunRecord) -> RunRecord:
+        return rec if spill_to is None else record_on_disk(rec, spill_to)
+
     validate(cfg)
     ctrls, plants = cfg.controller_names, cfg.plant_names
     pairs = [(plant, ctrl) for ctrl in ctrls for plant in plants]  # a controller's runs side by side: balanced loads
@@ -216,19 +231,20 @@ def _run_all(cfg: RunConfig, quiet: bool, workers: int) -> Results:
     if workers > 1 and len(pairs) > 1 and ctx is not None:
 
         warm(cfg)
-        map_large_blocks()  # the records received below are freed for good once dropped
+        map_large_blocks()  # fixed, not glibc's rising threshold, in this process and the workers forked below
         bar = _progress(len(pairs), "runs", quiet)
         ex = cf.ProcessPoolExecutor(max_workers=min(workers, len(pairs)), mp_context=ctx, initializer=child_init)
         try:
-            futs = {ex.submit(_simulate_pair, (cfg, c, p)): (p, c) for p, c in pairs}
+            futs = {ex.submit(_simulate_pair, (cfg, c, p)): (p, c) for p, c in pairs}  # the workers fork here
             waiting = set(futs)
-            while waiting:  # short waits: the main thread sees a signal within 0.25 s (core.signals.check)
-                finished, waiting = cf.wait(waiting, timeout=0.25, return_when=cf.FIRST_COMPLETED)
-                check_interrupt()
-                for f in finished:
-                    done[futs[f]] = f.result()
-                    if bar:
-                        bar.update(1)
+            with receiving():  # each record freed for good once on disk
+                while waiting:  # short waits: the main thread sees a signal within 0.25 s (core.signals.check)
+                    finished, waiting = cf.wait(waiting, timeout=0.25, return_when=cf.FIRST_COMPLETED)
+                    check_interrupt()
+                    for f in finished:  # the future lets go of its record (a copy stays on disk, with spill_to)
+                        done[futs.pop(f)] = keep(f.result())
+                        if bar:
+                            bar.update(1)
         except BaseException:
             terminate_pool(ex)
             raise
@@ -241,7 +257,7 @@ def _run_all(cfg: RunConfig, quiet: bool, workers: int) -> Results:
         for plant, ctrl in pairs:
             bar = _progress(cfg.n_samples, f"{ctrl} on {plant}", quiet)
             try:
-                done[(plant, ctrl)] = simulate(cfg, ctrl, plant, bar.update if bar else None)
+                done[(plant, ctrl)] = keep(simulate(cfg, ctrl, plant, bar.update if bar else None))
             finally:
                 if bar:
                     bar.close()
@@ -271,7 +287,20 @@ def write_results(results: Results, out: Path) -> None:
     """metrics.json, report.md and trajectories.npz into the directory `out`."""
     write_json(out / "metrics.json", results.metrics_json())
     (out / "report.md").write_text(results.report())
-    np.savez(out / "trajectories.npz", **trajectory_arrays(results, results.config.output.dense_every))
+    _savez(out / "trajectories.npz", trajectory_arrays(results, results.config.output.dense_every))
+
+
+def _savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """np.savez(path, **arrays), the same bytes (an uncompressed zip64 entry `<key>.npy`
+    each), with the pages of records on disk each array read let go before the next
+    (core.spill.drop_pages): writing a run's arrays does not hold them all at once."""
+    import zipfile
+
+    with zipfile.ZipFile(path, mode="w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
+        for key, val in arrays.items():
+            with zf.open(key + ".npy", "w", force_zip64=True) as fid:
+                np.lib.format.write_array(fid, np.asanyarray(val), allow_pickle=True)
+            drop_pages()
 
 
 def has_video_plant(cfg: RunConfig) -> bool:
@@ -368,9 +397,10 @@ def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = No
     workers = workers if workers is not None else (os.cpu_count() or 1)
     with pinned(cfg.robot.name), run_directory(out, name or f"{cfg.scenario.name}-{utc_stamp()}") as rd:
         write_config(cfg, rd.path)
-        results = run_all(cfg, quiet, workers=workers)
-        # the records into an unlinked file of the run directory, before the figures and the
-        # video are forked off (core.spill): the workers no longer copy them as their own memory
+        # each record into an unlinked file of the run directory as its run ends (core.spill),
+        # and after the analysis the errors it cached: the figures' and the video's forked
+        # workers do not copy them as their own memory
+        results = run_all(cfg, quiet, workers=workers, spill_to=rd.path)
         results = dataclasses.replace(results, records=on_disk(results.records, rd.path))
         write_outputs(results, rd.path, workers)
     return rd.final, results
