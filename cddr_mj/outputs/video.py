@@ -42,6 +42,16 @@ def frame_indices(t_end: float, dt: float, fps: int, speed: float) -> np.ndarray
     return np.minimum(np.rint(t / dt).astype(int), int(round(t_end / dt)))
 
 
+def _on_file(a: np.ndarray) -> np.ndarray:
+    """`a` in an unlinked file of the system's temporary folder (core.spill), so that a video
+    chunk holds only the pages its frames read; where that folder cannot take it, `a` as it
+    is (only this process's memory differs)."""
+    try:
+        return to_file([a])[0]
+    except OSError:
+        return a
+
+
 def running_ise(tr) -> np.ndarray:
     """Cumulative ∫e² dt per axis on the dense grid, shape (M, 2)."""
     return _running_ise(tr.t_dense, tr.error_dense)
@@ -208,8 +218,7 @@ class Composer(RobotView):
             if self.rotation:
                 a = np.linalg.norm(tr.error_dense[:, k:], axis=1)
                 rot.append(np.percentile(a[late] if late.any() else a, 95))
-            # its running ISE into an unlinked file (core.spill): a chunk holds only the pages its frames read
-            self.ise.append(to_file([running_ise(tr)])[0])
+            self.ise.append(_on_file(running_ise(tr)))
             del d, late
             drop_pages()
         self.px_per_m = self.scale_at_home()
