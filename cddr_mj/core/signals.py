@@ -51,7 +51,8 @@ def check() -> None:
     runs a handler wherever the main thread next evaluates Python code, a finalizer
     included, and an exception raised in a `__del__` or a weakref callback is printed as
     "Exception ignored" and dropped; the later signals are ignored (`_raise`), so the run
-    would go on and end complete (seen: a SIGHUP'd run finished 18 s later with exit 0).
+    would go on and end complete (the likely cause of a CI failure: a SIGHUP'd run that
+    wrote its directory and took 18 s to end).
     Called where a command waits and before a run directory is marked complete."""
     if _first is not None:
         raise Interrupted(_first)
