@@ -11,6 +11,7 @@ import numpy as np
 from cddr_mj.analysis.metrics import position_deviation, slack, video_plant
 from cddr_mj.core.figstyle import COLUMN, DPI, MAX_POINTS, PAGE, draw_frame, pyplot, save_figure  # noqa: F401  (the figures' style)
 from cddr_mj.core.registry import controllers as controller_registry
+from cddr_mj.core.spill import drop_pages
 from cddr_mj.outputs.rendering import REFERENCE_RGBA
 from cddr_mj.outputs.tables import comparison_pairs, label
 from cddr_mj.core.errors import ConfigError
@@ -24,6 +25,13 @@ def _col(c):
 
 def _thin(n: int) -> slice:
     return slice(None, None, max(1, n // MAX_POINTS))
+
+
+def _own(a) -> np.ndarray:
+    """A copy of a (thinned) piece of a record: what a figure draws from, so that the pages of
+    the record on disk it read can be let go (core.spill.drop_pages) before the next record
+    (matplotlib keeps the arrays it is given and reads them again when it draws)."""
+    return np.array(a)
 
 
 def _envelope(y: np.ndarray, step: int) -> np.ndarray:
@@ -49,10 +57,11 @@ def xy_paths(results, out: Path, plt) -> Path:
         runs = results.records[plant]
         first = next(iter(runs.values()))
         draw_frame(ax, anchors)
-        ax.plot(*first.reference_dense[_thin(len(first.t_dense)), :2].T, "--", color=REFERENCE_RGBA[:3], lw=1.0,
-                label="reference")
+        ax.plot(*_own(first.reference_dense[_thin(len(first.t_dense)), :2]).T, "--", color=REFERENCE_RGBA[:3],
+                lw=1.0, label="reference")
         for c, tr in runs.items():
-            ax.plot(*tr.position_dense[_thin(len(tr.t_dense)), :2].T, color=_col(c), label=label(c))
+            ax.plot(*_own(tr.position_dense[_thin(len(tr.t_dense)), :2]).T, color=_col(c), label=label(c))
+            drop_pages()
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
@@ -97,6 +106,7 @@ def xy_zoom(results, out: Path, plt) -> Path:
         for ax, (name, c0, half) in zip(axes[r], centres):
             for c, tr in results.records[plant].items():
                 ax.plot(*_near(tr.position_dense, c0, 2 * half).T, color=_col(c), label=label(c))
+                drop_pages()
             ax.plot(*_near(first.reference_dense, c0, 2 * half).T, "--", color=REFERENCE_RGBA[:3], label="reference")
             ax.set_xlim(c0[0] - half, c0[0] + half)
             ax.set_ylim(c0[1] - half, c0[1] + half)
@@ -126,13 +136,16 @@ def _time_plot(results, out: Path, plt, name: str, title: str, fn, ylabels, t_ma
         for c, tr in results.records[plant].items():
             m = len(tr.t_dense) if t_max is None else int(np.searchsorted(tr.t_dense, t_max, side="right"))
             s = slice(0, m, _thin(m).step)
-            y = fn(tr)
+            y, t = _own(fn(tr)[s]), _own(tr.t_dense[s])
             for row in range(rows):
-                axes[row, col].plot(tr.t_dense[s], y[s, row], color=_col(c), label=label(c))
+                axes[row, col].plot(t, y[:, row], color=_col(c), label=label(c))
+            drop_pages()
         if name.startswith("position_time"):
             tr = next(iter(results.records[plant].values()))
+            ref, t = _own(tr.reference_dense[s]), _own(tr.t_dense[s])
             for row in range(rows):
-                axes[row, col].plot(tr.t_dense[s], tr.reference_dense[s, row], "--", color=REFERENCE_RGBA[:3], label="reference")
+                axes[row, col].plot(t, ref[:, row], "--", color=REFERENCE_RGBA[:3], label="reference")
+            drop_pages()
         axes[0, col].set_title(f"{plant} plant")
         axes[rows - 1, col].set_xlabel("t [s]")
         for row in range(rows):
@@ -171,8 +184,10 @@ def cables(results, out: Path, plt, plants=None) -> list[Path]:
         fig, axes = plt.subplots(2, len(runs), figsize=(PAGE, COLUMN * 1.1), sharex=True, squeeze=False)
         for col, (c, tr) in enumerate(runs.items()):
             s = _thin(len(tr.t_dense))
-            for i in range(tr.lengths_dense.shape[1]):
-                axes[0, col].plot(tr.t_dense[s], tr.lengths_dense[s, i], label=f"cable {i + 1}")
+            t, lengths = _own(tr.t_dense[s]), _own(tr.lengths_dense[s])
+            drop_pages()
+            for i in range(lengths.shape[1]):
+                axes[0, col].plot(t, lengths[:, i], label=f"cable {i + 1}")
                 axes[1, col].step(tr.t, tr.rates_cmd[:, i], where="post", lw=0.8, label=f"cable {i + 1}")
             _rate_scale(axes[1, col], tr.t, tr.rates_cmd)
             axes[0, col].set_title(f"{label(c)} ({plant})")
@@ -201,9 +216,10 @@ def tensions(results, out: Path, plt) -> Path | None:
             t, ten, sl = tr.t_dense[sel], tr.tension_dense[sel], slack_any[sel]
             s = _thin(len(t))
             for i in range(ten.shape[1]):  # the envelope of each thinning bin keeps the 1 ms spikes
-                ax.plot(t[s], _envelope(ten[:, i], s.step or 1), lw=0.8, label=f"cable {i + 1}")
+                ax.plot(_own(t[s]), _envelope(ten[:, i], s.step or 1), lw=0.8, label=f"cable {i + 1}")
             ax.fill_between(t[s], 0, 1, where=sl[s], transform=ax.get_xaxis_transform(), color="0.88",
                             step="mid", label="a cable slack")
+            drop_pages()
             if tr.t_min > 0:  # the band the tension distribution keeps
                 ax.axhspan(tr.t_min, tr.t_max, color=(0.2, 0.6, 0.2), alpha=0.06, lw=0)
                 for v in (tr.t_min, tr.t_max):
@@ -230,8 +246,9 @@ def kin_vs_phys(results, out: Path, plt) -> Path | None:
         k, p = results.records[ideal][c], results.records[other][c]
         s = _thin(len(k.t_dense))
         dev = position_deviation(p.position_dense - k.position_dense, k.coords)
-        ax.plot(*k.position_dense[s, :2].T, color=_col(c), lw=1.6, alpha=0.45, label=ideal)
-        ax.plot(*p.position_dense[s, :2].T, color="k", lw=0.7, label=other)
+        ax.plot(*_own(k.position_dense[s, :2]).T, color=_col(c), lw=1.6, alpha=0.45, label=ideal)
+        ax.plot(*_own(p.position_dense[s, :2]).T, color="k", lw=0.7, label=other)
+        drop_pages()
         ax.set_aspect("equal")
         ax.set_title(f"{label(c)}\nmax deviation {dev.max() * 1000:.2f} mm")
         ax.set_xlabel("x [m]")
