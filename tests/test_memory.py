@@ -166,3 +166,26 @@ def test_run_all_spills_each_record_as_its_run_ends(tmp_path):
                 assert _mapping(r.position_dense) is not None and _mapping(r.lengths_dense) is not None, (p, c)
                 assert np.array_equal(r.position_dense, plain.records[p][c].position_dense)
     assert list(tmp_path.iterdir()) == []  # unlinked files only
+
+
+def test_figures_keep_copies_not_views_of_records_on_disk(tmp_path):
+    """A figure's lines hold their own arrays (matplotlib copies what it is given), not views
+    of the records on disk: what lets a builder drop each record's pages once it has plotted
+    it, while the figure is drawn later."""
+    from cddr_mj.core.spill import _mapping
+    from cddr_mj.outputs import plots
+    from cddr_mj.pipeline import api
+    from cddr_mj.pipeline.experiment import run_all
+
+    cfg = api.config("square", duration=8.0, video=False)
+    res = run_all(cfg, workers=1, spill_to=tmp_path)
+    plt = plots.pyplot()
+    figs = [plots.xy_paths(res, None, plt), plots.figure(res, "time"), plots.figure(res, "error"),
+            plots.kin_vs_phys(res, None, plt)] + [plots.cables(res, None, plt)[0]]
+    lines = [ln for f in figs for ax in f.axes for ln in ax.get_lines()]
+    assert len(lines) > 20
+    for ln in lines:
+        for a in (ln.get_xdata(orig=True), ln.get_ydata(orig=True)):
+            assert _mapping(np.asarray(a)) is None
+    for f in figs:
+        plt.close(f)

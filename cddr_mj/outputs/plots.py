@@ -23,15 +23,14 @@ def _col(c):
     return controller_registry.color(c)[:3]
 
 
+# Each builder lets go of the pages of a record on disk once it has plotted it (core.spill.
+# drop_pages): matplotlib keeps its own copies of what it draws, so a figure job's memory
+# does not grow with the records it reads (ipanema1's largest job worker, half -> full length:
+# 341 -> 362 MiB before, 327 -> 335 and 321 -> 337 in two runs after).
+
+
 def _thin(n: int) -> slice:
     return slice(None, None, max(1, n // MAX_POINTS))
-
-
-def _own(a) -> np.ndarray:
-    """A copy of a (thinned) piece of a record: what a figure draws from, so that the pages of
-    the record on disk it read can be let go (core.spill.drop_pages) before the next record
-    (matplotlib keeps the arrays it is given and reads them again when it draws)."""
-    return np.array(a)
 
 
 def _envelope(y: np.ndarray, step: int) -> np.ndarray:
@@ -57,10 +56,10 @@ def xy_paths(results, out: Path, plt) -> Path:
         runs = results.records[plant]
         first = next(iter(runs.values()))
         draw_frame(ax, anchors)
-        ax.plot(*_own(first.reference_dense[_thin(len(first.t_dense)), :2]).T, "--", color=REFERENCE_RGBA[:3],
-                lw=1.0, label="reference")
+        ax.plot(*first.reference_dense[_thin(len(first.t_dense)), :2].T, "--", color=REFERENCE_RGBA[:3], lw=1.0,
+                label="reference")
         for c, tr in runs.items():
-            ax.plot(*_own(tr.position_dense[_thin(len(tr.t_dense)), :2]).T, color=_col(c), label=label(c))
+            ax.plot(*tr.position_dense[_thin(len(tr.t_dense)), :2].T, color=_col(c), label=label(c))
             drop_pages()
         ax.set_aspect("equal")
         ax.set_xlabel("x [m]")
@@ -136,16 +135,14 @@ def _time_plot(results, out: Path, plt, name: str, title: str, fn, ylabels, t_ma
         for c, tr in results.records[plant].items():
             m = len(tr.t_dense) if t_max is None else int(np.searchsorted(tr.t_dense, t_max, side="right"))
             s = slice(0, m, _thin(m).step)
-            y, t = _own(fn(tr)[s]), _own(tr.t_dense[s])
+            y = fn(tr)
             for row in range(rows):
-                axes[row, col].plot(t, y[:, row], color=_col(c), label=label(c))
+                axes[row, col].plot(tr.t_dense[s], y[s, row], color=_col(c), label=label(c))
             drop_pages()
         if name.startswith("position_time"):
             tr = next(iter(results.records[plant].values()))
-            ref, t = _own(tr.reference_dense[s]), _own(tr.t_dense[s])
             for row in range(rows):
-                axes[row, col].plot(t, ref[:, row], "--", color=REFERENCE_RGBA[:3], label="reference")
-            drop_pages()
+                axes[row, col].plot(tr.t_dense[s], tr.reference_dense[s, row], "--", color=REFERENCE_RGBA[:3], label="reference")
         axes[0, col].set_title(f"{plant} plant")
         axes[rows - 1, col].set_xlabel("t [s]")
         for row in range(rows):
@@ -184,11 +181,10 @@ def cables(results, out: Path, plt, plants=None) -> list[Path]:
         fig, axes = plt.subplots(2, len(runs), figsize=(PAGE, COLUMN * 1.1), sharex=True, squeeze=False)
         for col, (c, tr) in enumerate(runs.items()):
             s = _thin(len(tr.t_dense))
-            t, lengths = _own(tr.t_dense[s]), _own(tr.lengths_dense[s])
-            drop_pages()
-            for i in range(lengths.shape[1]):
-                axes[0, col].plot(t, lengths[:, i], label=f"cable {i + 1}")
+            for i in range(tr.lengths_dense.shape[1]):
+                axes[0, col].plot(tr.t_dense[s], tr.lengths_dense[s, i], label=f"cable {i + 1}")
                 axes[1, col].step(tr.t, tr.rates_cmd[:, i], where="post", lw=0.8, label=f"cable {i + 1}")
+            drop_pages()
             _rate_scale(axes[1, col], tr.t, tr.rates_cmd)
             axes[0, col].set_title(f"{label(c)} ({plant})")
             axes[0, col].set_ylabel("length [m]")
@@ -216,7 +212,7 @@ def tensions(results, out: Path, plt) -> Path | None:
             t, ten, sl = tr.t_dense[sel], tr.tension_dense[sel], slack_any[sel]
             s = _thin(len(t))
             for i in range(ten.shape[1]):  # the envelope of each thinning bin keeps the 1 ms spikes
-                ax.plot(_own(t[s]), _envelope(ten[:, i], s.step or 1), lw=0.8, label=f"cable {i + 1}")
+                ax.plot(t[s], _envelope(ten[:, i], s.step or 1), lw=0.8, label=f"cable {i + 1}")
             ax.fill_between(t[s], 0, 1, where=sl[s], transform=ax.get_xaxis_transform(), color="0.88",
                             step="mid", label="a cable slack")
             drop_pages()
@@ -246,8 +242,8 @@ def kin_vs_phys(results, out: Path, plt) -> Path | None:
         k, p = results.records[ideal][c], results.records[other][c]
         s = _thin(len(k.t_dense))
         dev = position_deviation(p.position_dense - k.position_dense, k.coords)
-        ax.plot(*_own(k.position_dense[s, :2]).T, color=_col(c), lw=1.6, alpha=0.45, label=ideal)
-        ax.plot(*_own(p.position_dense[s, :2]).T, color="k", lw=0.7, label=other)
+        ax.plot(*k.position_dense[s, :2].T, color=_col(c), lw=1.6, alpha=0.45, label=ideal)
+        ax.plot(*p.position_dense[s, :2].T, color="k", lw=0.7, label=other)
         drop_pages()
         ax.set_aspect("equal")
         ax.set_title(f"{label(c)}\nmax deviation {dev.max() * 1000:.2f} mm")
