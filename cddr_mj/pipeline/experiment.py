@@ -9,6 +9,7 @@ import platform
 from importlib import metadata
 import sys
 import dataclasses
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -291,11 +292,9 @@ def write_results(results: Results, out: Path) -> None:
 
 
 def _savez(path: Path, arrays: dict[str, np.ndarray]) -> None:
-    """np.savez(path, **arrays), the same bytes (an uncompressed zip64 entry `<key>.npy`
+    """np.savez(path, **arrays) as numpy writes it (an uncompressed zip64 entry `<key>.npy`
     each), with the pages of records on disk each array read let go before the next
     (core.spill.drop_pages): writing a run's arrays does not hold them all at once."""
-    import zipfile
-
     with zipfile.ZipFile(path, mode="w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
         for key, val in arrays.items():
             with zf.open(key + ".npy", "w", force_zip64=True) as fid:
