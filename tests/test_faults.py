@@ -612,3 +612,29 @@ def test_a_signal_wrapped_by_python_ends_as_the_signal_not_as_a_bug(tmp_path, mo
     assert run_cli.main(["step", "--duration", "1", "--no-video", "--out", str(tmp_path)]) == 143
     err = capsys.readouterr().err
     assert "interrupted by SIGTERM" in err and "internal error" not in err
+
+
+def test_a_signal_that_ctypes_turned_into_an_argument_error_ends_as_the_signal(tmp_path):
+    """ctypes turns an exception raised while it converts an argument into
+    `ArgumentError("argument 1: Interrupted: ...")` with no chain (seen in CI: a SIGHUP'd run
+    that ended as "internal error", exit 1). Once a signal has arrived, the command ends as
+    interrupted, with the signal's code, whatever the exception says."""
+    code = ("import ctypes, os, signal, sys\n"
+            "from cddr_mj.cli import run\n"
+            "class Arg:\n"
+            "    @classmethod\n"
+            "    def from_param(cls, v):\n"
+            "        os.kill(os.getpid(), signal.SIGHUP)\n"
+            "        sum(range(1000))\n"
+            "        return 0\n"
+            "def execute(*a, **k):\n"
+            "    f = ctypes.CDLL(None).getpid\n"
+            "    f.argtypes = [Arg]\n"
+            "    f(1)\n"
+            "run.execute = execute\n"
+            "sys.argv = ['run', 'step', '--duration', '1', '--no-video', '--out', sys.argv[1]]\n"
+            "run.main()\n")
+    r = subprocess.run([sys.executable, "-c", code, str(tmp_path)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 129, (r.returncode, r.stderr)
+    assert "interrupted by SIGHUP" in r.stderr and "internal error" not in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr

@@ -18,7 +18,7 @@ from cddr_mj.core import flags
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.core.figstyle import save_figure
 from cddr_mj.core.rundir import check_writable, run_directory, utc_stamp
-from cddr_mj.core.signals import Interrupted, install
+from cddr_mj.core.signals import Interrupted, install, surfaced
 from cddr_mj.outputs.html import write_index
 from cddr_mj.outputs.plots import inverse_dynamics_figure
 from cddr_mj.pipeline.experiment import write_config
@@ -51,16 +51,17 @@ def main(argv: list[str] | None = None) -> int:
                          "python -m cddr_mj.run SCENARIO --help")
         return 0
     try:
-        a = parse(argv)
-        cfg = config_from_args(a)
-        check_writable(a.out)
-        res = inverse_dynamics(cfg)
-        with run_directory(a.out, f"dynamics-{cfg.scenario.name}-{utc_stamp()}") as rd:
-            write_config(cfg, rd.path)
-            res.to_dataframe().to_csv(rd.path / "tensions.csv", index=False, float_format="%.10g")
-            (rd.path / "report.md").write_text(report_text(res))
-            save_figure(inverse_dynamics_figure(res), rd.path / "inverse_dynamics.png")
-            write_index(rd.path)
+        with surfaced():  # a signal, however wrapped, ends as interrupted
+            a = parse(argv)
+            cfg = config_from_args(a)
+            check_writable(a.out)
+            res = inverse_dynamics(cfg)
+            with run_directory(a.out, f"dynamics-{cfg.scenario.name}-{utc_stamp()}") as rd:
+                write_config(cfg, rd.path)
+                res.to_dataframe().to_csv(rd.path / "tensions.csv", index=False, float_format="%.10g")
+                (rd.path / "report.md").write_text(report_text(res))
+                save_figure(inverse_dynamics_figure(res), rd.path / "inverse_dynamics.png")
+                write_index(rd.path)
     except SystemExit as exc:
         return int(exc.code or 0)
     except (ConfigError, OSError) as exc:

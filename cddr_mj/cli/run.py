@@ -27,7 +27,7 @@ from cddr_mj.core.registry import controllers, plants, references
 from cddr_mj.pipeline.api import config as build_config
 from cddr_mj.outputs.rendering import GLUnavailable, check_mujoco_gl, select_backend
 from cddr_mj.core.rundir import check_writable, failure_dir, os_error_line, utc_stamp
-from cddr_mj.core.signals import EXIT, Interrupted, exit_now, install, interrupt_in
+from cddr_mj.core.signals import EXIT, Interrupted, exit_now, install, surfaced
 from cddr_mj.sim.simulation import SimulationError
 from cddr_mj.pipeline.experiment import execute, has_video_plant, validate, video_without_gl, warm_controllers
 from cddr_mj.studies.paper import run_paper
@@ -272,31 +272,32 @@ def _main(argv: list[str] | None = None) -> int:
         flags.print_error(PROG, "error", str(exc))
         return 2
     try:
-        if a.command == "paper":
+        with surfaced():  # a signal, however wrapped, ends as interrupted
+            if a.command == "paper":
 
-            return run_paper(a)
-        cfg = config_from_args(a)
+                return run_paper(a)
+            cfg = config_from_args(a)
 
-        video = cfg.output.video.enabled and has_video_plant(cfg)
-        if not video:
-            drop_unused_gl()
-        check_writable(a.out)
-        validate(cfg, a.out)  # resources (the disk of --out too), then the workspace
-        if a.workers is not None and a.workers < 1:
-            raise ConfigError(f"--workers must be >= 1, got {a.workers}")
-        if video:
-            check_mujoco_gl()  # a MUJOCO_GL MuJoCo would refuse: one line (without video it is dropped)
-            check_ffmpeg()
+            video = cfg.output.video.enabled and has_video_plant(cfg)
+            if not video:
+                drop_unused_gl()
+            check_writable(a.out)
+            validate(cfg, a.out)  # resources (the disk of --out too), then the workspace
+            if a.workers is not None and a.workers < 1:
+                raise ConfigError(f"--workers must be >= 1, got {a.workers}")
+            if video:
+                check_mujoco_gl()  # a MUJOCO_GL MuJoCo would refuse: one line (without video it is dropped)
+                check_ffmpeg()
 
-            try:
-                backend = select_backend(meanwhile=lambda: warm_controllers(cfg))  # before MuJoCo is first imported
-                how = f"MuJoCo renders the backdrop ({backend or 'GL'})"
-            except GLUnavailable as exc:  # the paper's robot: the 2-D path; robot files: refused
-                video_without_gl(cfg, str(exc))
-                how = "no GL backend: the 2-D path (OpenCV) draws the backdrop too"
-            if not a.quiet:
-                flags.safe_print_err(f"[video] {how}")
-        path, results = execute(cfg, a.out, quiet=a.quiet, workers=a.workers)
+                try:
+                    backend = select_backend(meanwhile=lambda: warm_controllers(cfg))  # before MuJoCo is first imported
+                    how = f"MuJoCo renders the backdrop ({backend or 'GL'})"
+                except GLUnavailable as exc:  # the paper's robot: the 2-D path; robot files: refused
+                    video_without_gl(cfg, str(exc))
+                    how = "no GL backend: the 2-D path (OpenCV) draws the backdrop too"
+                if not a.quiet:
+                    flags.safe_print_err(f"[video] {how}")
+            path, results = execute(cfg, a.out, quiet=a.quiet, workers=a.workers)
     except (ConfigError, OSError, GLUnavailable, SimulationError) as exc:
         # bad input, an unwritable --out, no GL backend, or a run that stopped; any run
         # directory already made is marked .failed
@@ -309,9 +310,6 @@ def _main(argv: list[str] | None = None) -> int:
                                                                else "(no traceback kept: --out is not writable)"))
         return 1
     except Exception as exc:  # a bug, not bad input: one line here, the traceback in error.txt
-        signalled = interrupt_in(exc)
-        if signalled is not None:  # a signal raised inside something that wrapped it
-            raise signalled from None
         where = failure_dir(exc, Path(a.out), f"{a.command}-{utc_stamp()}")
         flags.print_error(PROG, "internal error", f"{type(exc).__name__}: {exc} " +
                           (f"(traceback in {where / 'error.txt'})" if where else "(no traceback kept: --out is not writable)"))

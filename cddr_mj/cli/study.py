@@ -34,7 +34,7 @@ from cddr_mj.core.errors import ConfigError
 from cddr_mj.pipeline.experiment import execute as run_execute
 from cddr_mj.model.robot import copy_robot_file, robot_of_copy
 from cddr_mj.core.rundir import check_writable, failure_dir, utc_stamp
-from cddr_mj.core.signals import Interrupted, install
+from cddr_mj.core.signals import Interrupted, install, surfaced
 from cddr_mj.sim.simulation import SimulationError
 from cddr_mj.core import flags
 from cddr_mj.outputs.html import write_index
@@ -106,15 +106,16 @@ def rerun_main(argv: list[str], command_line: bool = False) -> int:
         install()  # SIGINT, SIGTERM, SIGHUP -> Interrupted, as `study` and `run` handle them
         flags.tolerant_stdout()
     try:
-        a = p.parse_args(argv)
-        cfg = rerun_config(a.study_dir, a.row)
-        # a study's rows write no outputs; the rerun is an ordinary run directory: figures, and
-        # the video unless --no-video
-        cfg = dc.replace(cfg, output=dc.replace(cfg.output, figures=True,
-                                                video=dc.replace(cfg.output.video, enabled=not a.no_video)))
+        with surfaced():  # a signal, however wrapped, ends as interrupted
+            a = p.parse_args(argv)
+            cfg = rerun_config(a.study_dir, a.row)
+            # a study's rows write no outputs; the rerun is an ordinary run directory: figures, and
+            # the video unless --no-video
+            cfg = dc.replace(cfg, output=dc.replace(cfg.output, figures=True,
+                                                    video=dc.replace(cfg.output.video, enabled=not a.no_video)))
 
-        check_writable(a.out)
-        path, results = run_execute(cfg, a.out, quiet=True, name=f"{Path(a.study_dir).name}-row{a.row}")
+            check_writable(a.out)
+            path, results = run_execute(cfg, a.out, quiet=True, name=f"{Path(a.study_dir).name}-row{a.row}")
     except SystemExit as exc:
         return int(exc.code or 0)
     except (ConfigError, OSError) as exc:
@@ -217,11 +218,12 @@ def main(argv: list[str] | None = None) -> int:
         install()
         flags.tolerant_stdout()
     try:
-        execute(spec, study_dir, a.workers, a.scheduler, a.batch, a.quiet, a.timeout, a.dashboard)
-        text = report(study_dir)
-        (study_dir / "report.md").write_text(text)
+        with surfaced():  # a signal, however wrapped, ends as interrupted
+            execute(spec, study_dir, a.workers, a.scheduler, a.batch, a.quiet, a.timeout, a.dashboard)
+            text = report(study_dir)
+            (study_dir / "report.md").write_text(text)
 
-        write_index(study_dir)
+            write_index(study_dir)
     except ConfigError as exc:
         flags.print_error(PROG, "error", str(exc))
         return 2

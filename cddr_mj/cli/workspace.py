@@ -21,7 +21,7 @@ from cddr_mj.model.config import PhysicsParams, RobotConfig
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.model.feasibility import robot_map, write
 from cddr_mj.core.rundir import check_writable, run_directory, utc_stamp
-from cddr_mj.core.signals import Interrupted, install
+from cddr_mj.core.signals import Interrupted, install, surfaced
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -54,17 +54,18 @@ def main(argv: list[str] | None = None) -> int:
         flags.print_error(prog, "error", str(exc))
         return 2
     try:
-        try:
-            at = dict(kv.split("=", 1) for kv in a.at.split(",")) if a.at else {}
-            at = {k.strip(): float(v) for k, v in at.items()}
-            if not all(np.isfinite(v) for v in at.values()):
-                raise ValueError
-        except ValueError:
-            flags.print_error(prog, "error", f"--at must be COORD=V,... with finite numbers, got {a.at!r}")
-            return 2
-        ws = robot_map(robot, a.grid, at)
-        with run_directory(a.out, f"workspace-{utc_stamp()}") as rd:
-            write(ws, rd.path)
+        with surfaced():  # a signal, however wrapped, ends as interrupted
+            try:
+                at = dict(kv.split("=", 1) for kv in a.at.split(",")) if a.at else {}
+                at = {k.strip(): float(v) for k, v in at.items()}
+                if not all(np.isfinite(v) for v in at.values()):
+                    raise ValueError
+            except ValueError:
+                flags.print_error(prog, "error", f"--at must be COORD=V,... with finite numbers, got {a.at!r}")
+                return 2
+            ws = robot_map(robot, a.grid, at)
+            with run_directory(a.out, f"workspace-{utc_stamp()}") as rd:
+                write(ws, rd.path)
     except ConfigError as exc:
         flags.print_error(prog, "error", str(exc))
         return 2

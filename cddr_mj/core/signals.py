@@ -5,6 +5,7 @@ them), die with their parent (PR_SET_PDEATHSIG), and are terminated by it."""
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 import signal
@@ -20,16 +21,34 @@ class Interrupted(BaseException):
 
 
 def interrupt_in(exc: BaseException) -> BaseException | None:
-    """The Interrupted (or KeyboardInterrupt) behind `exc`, if a signal caused it: Python
-    3.11 wraps one raised while a class is created (`__set_name__`, seen when a signal
-    landed during matplotlib's import) in a RuntimeError."""
+    """The Interrupted (or KeyboardInterrupt) behind `exc`, if a signal caused it. Python
+    wraps one in ways that hide it: 3.11 chains one raised while a class is created
+    (`__set_name__`, seen when a signal landed during matplotlib's import) into a
+    RuntimeError, and ctypes turns one raised while it converts an argument into an
+    `ArgumentError("argument 1: Interrupted: ...")` that keeps no chain (seen in CI: a
+    SIGHUP'd run that ended "internal error", exit 1). So once a signal has arrived, any
+    exception is its consequence."""
     seen = set()
     while exc is not None and id(exc) not in seen:
         if isinstance(exc, (Interrupted, KeyboardInterrupt)):
             return exc
         seen.add(id(exc))
         exc = exc.__cause__ or exc.__context__
-    return None
+    return Interrupted(_first) if _first is not None else None
+
+
+@contextlib.contextmanager
+def surfaced():
+    """`with surfaced():` around a command's body: an exception that a signal caused, however
+    wrapped (`interrupt_in`), leaves as that Interrupted, so that the command's handlers
+    report it as interrupted, with its exit code, and not as bad input or a bug."""
+    try:
+        yield
+    except Exception as exc:
+        signalled = interrupt_in(exc)
+        if signalled is not None:
+            raise signalled from None
+        raise
 
 
 _first: int | None = None  # the signal being handled, once one has arrived

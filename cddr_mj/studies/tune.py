@@ -29,7 +29,7 @@ from cddr_mj.core.registry import controllers, ideal_plant, plants, references
 from cddr_mj.analysis.metrics import ise, metrics
 from cddr_mj.core.figstyle import COLUMN, pyplot, save_figure
 from cddr_mj.core.rundir import RunDir, utc_stamp
-from cddr_mj.core.signals import Interrupted, child_init, install
+from cddr_mj.core.signals import Interrupted, child_init, install, surfaced
 from cddr_mj.sim.simulation import SimulationError, simulate
 from cddr_mj.studies.study import parse_spec_light, sample_config
 from cddr_mj.core import flags
@@ -316,24 +316,25 @@ def main(argv: list[str] | None = None, prog: str = "python -m cddr_mj.tune") ->
         if not a.quiet:
             print(f"tune: evaluation {k} of at most {total}, best {best:.6g}", file=sys.stderr, flush=True)
     try:
-        if robust is None:
-            with default_executor(a.workers) as ex:
-                res = tune(cfg, a.controller, a.plant, names, a.grid, a.max_evals, ex, progress=progress)
-        else:
-            names = tuple(names or bounds)
-            obj = RobustObjective(robust.to_dict(), name, a.scenario, a.plant, names, a.statistic)
-            try:  # Dask's concurrent.futures executor: the same optimiser, the runs on the cluster
-                res = minimise(obj, names, [bounds[n] for n in names], [getattr(cfg.params_of(name), n) for n in names],
-                               a.grid, a.max_evals, client.get_executor(), progress)
-            finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
-        rd.write_json("config.json", {"config": cfg.to_dict(), "gains": list(res.names), "grid": a.grid, "max_evals": a.max_evals,
-                                      "robust": None if robust is None else {"spec": robust.to_dict(), "statistic": a.statistic}})
-        rd.write_json("tuning.json", res.to_dict())
-        landscape_figure(res, rd.file("landscape.png"), f"{name} on {a.plant}, {a.scenario}: ISE x + y")
-        path = rd.complete()
+        with surfaced():  # a signal, however wrapped, ends as interrupted
+            if robust is None:
+                with default_executor(a.workers) as ex:
+                    res = tune(cfg, a.controller, a.plant, names, a.grid, a.max_evals, ex, progress=progress)
+            else:
+                names = tuple(names or bounds)
+                obj = RobustObjective(robust.to_dict(), name, a.scenario, a.plant, names, a.statistic)
+                try:  # Dask's concurrent.futures executor: the same optimiser, the runs on the cluster
+                    res = minimise(obj, names, [bounds[n] for n in names], [getattr(cfg.params_of(name), n) for n in names],
+                                   a.grid, a.max_evals, client.get_executor(), progress)
+                finally:
+                    client.close()
+                    if cluster is not None:
+                        cluster.close()
+            rd.write_json("config.json", {"config": cfg.to_dict(), "gains": list(res.names), "grid": a.grid, "max_evals": a.max_evals,
+                                          "robust": None if robust is None else {"spec": robust.to_dict(), "statistic": a.statistic}})
+            rd.write_json("tuning.json", res.to_dict())
+            landscape_figure(res, rd.file("landscape.png"), f"{name} on {a.plant}, {a.scenario}: ISE x + y")
+            path = rd.complete()
     except (KeyboardInterrupt, Interrupted) as exc:
         rd.fail(exc)
         flags.print_error(prog, "interrupted", "the run directory is marked .failed")
