@@ -62,3 +62,42 @@ def test_bench_cli_loads_and_refuses_an_unknown_bench(capsys):
     assert bench.main(["nonsense"]) == 2
     assert "unknown bench 'nonsense'" in capsys.readouterr().err
     assert {"physics", "fuzzy", "video", "pipeline", "study", "memory"} <= set(bench.BENCHES)
+
+
+def test_the_physical_plants_runs_go_first_and_the_order_changes_no_number():
+    """run_order: the costly physical runs are taken first (so that two cores finish
+    together), each plant's runs in the controllers' order; the metrics are those of the
+    runs in any order."""
+    from cddr_mj.pipeline import api
+    from cddr_mj.pipeline.experiment import run_all, run_order
+
+    cfg = api.config("square", duration=3.0, video=False, figures=False)
+    assert run_order(cfg) == [("physics", c) for c in cfg.controller_names] + \
+        [("kinematic", c) for c in cfg.controller_names]
+    assert run_all(cfg, workers=2).metrics_json() == run_all(cfg, workers=1).metrics_json()
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_the_controllers_own_figures_are_drawn_while_the_runs_go_on(tmp_path, workers):
+    """figures_to: the fuzzy controller's figures (they need no record) are written during
+    run_all, the same bytes as the figure jobs draw them afterwards."""
+    from cddr_mj.pipeline import api
+    from cddr_mj.outputs.plots import figure_jobs
+    from cddr_mj.pipeline.experiment import run_all
+
+    cfg = api.config("square", duration=2.0, video=False, controllers=("pi", "fuzzy_smc"))
+    early, late = tmp_path / "early", tmp_path / "late"
+    early.mkdir()
+    late.mkdir()
+    res = run_all(cfg, workers=workers, figures_to=early)
+    names = ["fuzzy_membership.png", "fuzzy_surface.npz", "fuzzy_surface_3d.png", "fuzzy_surface_heatmap.png"]
+    assert sorted(p.name for p in early.iterdir()) == names
+    for job in figure_jobs(res, late):
+        job()
+    for n in names:
+        assert (early / n).read_bytes() == (late / n).read_bytes(), n
+    again = tmp_path / "again"
+    again.mkdir()
+    for job in figure_jobs(res, again, controllers=False):  # what write_outputs then draws: not these again
+        job()
+    assert not set(names) & {p.name for p in again.iterdir()}

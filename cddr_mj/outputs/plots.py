@@ -316,16 +316,27 @@ def cable_sag(results, out: Path, plt) -> Path | None:
     return _finish(fig, out, "cable_sag.png")
 
 
-def figure_builders(results) -> list:
+def controllers_with_figures(cfg) -> list[str]:
+    """The run's controllers that draw figures of their own (a `write_figures(params, out,
+    plt)` hook: the fuzzy surface, its rules and membership functions). They need the
+    config only, not the records, so a run can draw them while its runs go on."""
+    return [c for c in cfg.controller_params if getattr(controller_registry.get(c), "write_figures", None) is not None]
+
+
+def controller_figures(cfg, c: str, out: Path) -> list[Path]:
+    """Controller `c`'s own figures of `cfg` into `out`."""
+    return controller_registry.get(c).write_figures(cfg.controller_params[c], Path(out), pyplot())
+
+
+def figure_builders(results, controllers: bool = True) -> list:
     """Every figure of a run as a builder `f(out, plt) -> path(s) or None`, the slowest
     first (a controller's own figures, the cable plots, the zooms), so that workers that
-    take them in order finish together."""
+    take them in order finish together; `controllers=False` leaves out the controllers' own
+    figures (drawn already, while the runs went on)."""
     cfg = results.config
     builders = []
-    for c, params in cfg.controller_params.items():  # a controller's own figures
-        hook = getattr(controller_registry.get(c), "write_figures", None)
-        if hook is not None:
-            builders.append(lambda out, plt, hook=hook, params=params: hook(params, out, plt))
+    for c in controllers_with_figures(cfg) if controllers else ():  # a controller's own figures
+        builders.append(lambda out, plt, c=c: controller_figures(cfg, c, out))
     builders += [
         *[lambda out, plt, p=p: cables(results, out, plt, [p]) for p in results.records],
         lambda out, plt: xy_zoom(results, out, plt),
@@ -353,9 +364,9 @@ def figure_builders(results) -> list:
     return builders
 
 
-def figure_jobs(results, out: Path) -> list:
+def figure_jobs(results, out: Path, controllers: bool = True) -> list:
     """One job per builder: draw and save into `out` (for jobs.run_jobs)."""
-    return [lambda b=b: b(Path(out), pyplot()) for b in figure_builders(results)]
+    return [lambda b=b: b(Path(out), pyplot()) for b in figure_builders(results, controllers)]
 
 
 def write_figures(results, out: Path) -> list[Path]:

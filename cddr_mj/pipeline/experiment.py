@@ -29,8 +29,8 @@ from cddr_mj.sim.simulation import simulate
 from cddr_mj.control.controllers import make_controller
 from cddr_mj.outputs.html import write_index
 from cddr_mj.sim.plants import make_plant
-from cddr_mj.outputs.plots import figure, figure_jobs
-from cddr_mj.core.registry import commands_tensions, has_forces, references
+from cddr_mj.outputs.plots import controller_figures, controllers_with_figures, figure, figure_jobs
+from cddr_mj.core.registry import commands_tensions, has_forces, is_ideal, references
 from cddr_mj.analysis.inverse import inverse_dynamics
 from cddr_mj.core.errors import ConfigError
 from cddr_mj.outputs.rendering import DEBIAN_HINT, GLUnavailable, mujoco_gl_error, no_gl, set_no_gl
@@ -176,6 +176,20 @@ def _simulate_pair(args) -> RunRecord:
     return simulate(cfg, ctrl, plant)
 
 
+def _draw_controller_figures(args) -> None:
+    cfg, ctrl, out = args
+    controller_figures(cfg, ctrl, out)
+
+
+def run_order(cfg: RunConfig) -> list[tuple[str, str]]:
+    """The (plant, controller) pairs in the order workers take them: the physical plants'
+    runs first, the ideal ones' (cheaper: a kinematic run of the paper's robot costs a
+    sixth of its physics run) after, so that the cores finish together. On two cores the
+    paper's six runs took 14.5 s, a controller's two runs side by side; the order changes no
+    number (each run is independent and deterministic)."""
+    return sorted(((p, c) for p in cfg.plant_names for c in cfg.controller_names), key=lambda pc: is_ideal(pc[0]))
+
+
 def analyse(cfg: RunConfig, records: dict[str, dict[str, RunRecord]]) -> Results:
     """The metrics of every run and the comparisons of the plants' runs, one record (or pair)
     at a time: the pages of records on disk that each one read are let go before the next
@@ -211,22 +225,27 @@ def warm(cfg: RunConfig) -> None:
         make_plant(p, cfg.robot, cfg.timing.ts, 1, cfg.plant_params[p])
 
 
-def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1, spill_to: Path | None = None) -> Results:
+def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1, spill_to: Path | None = None,
+            figures_to: Path | None = None) -> Results:
     """Every controller on every plant; with workers > 1 the runs go to forked processes
     (each run is independent and deterministic, so the numbers are the same). With
     `spill_to` (a folder), each record moves into an unlinked file there as soon as its run
-    is done (model.record.record_on_disk): the process holds one run's arrays at a time."""
+    is done (model.record.record_on_disk): the process holds one run's arrays at a time.
+    With `figures_to` (a folder), the controllers' own figures (they need no record) are
+    drawn there by the first worker the runs leave free."""
     with pinned(cfg.robot.name):
-        return _run_all(cfg, quiet, workers, spill_to)
+        return _run_all(cfg, quiet, workers, spill_to, figures_to)
 
 
-def _run_all(cfg: RunConfig, quiet: bool, workers: int, spill_to: Path | None = None) -> Results:
+def _run_all(cfg: RunConfig, quiet: bool, workers: int, spill_to: Path | None = None,
+             figures_to: Path | None = None) -> Results:
     def keep(rec: RunRecord) -> RunRecord:
         return rec if spill_to is None else record_on_disk(rec, spill_to)
 
     validate(cfg)
     ctrls, plants = cfg.controller_names, cfg.plant_names
-    pairs = [(plant, ctrl) for ctrl in ctrls for plant in plants]  # a controller's runs side by side: balanced loads
+    pairs = run_order(cfg)
+    drawn = controllers_with_figures(cfg) if figures_to is not None else []
     ctx = fork_context()
     done: dict[tuple[str, str], RunRecord] = {}
     if workers > 1 and len(pairs) > 1 and ctx is not None:
@@ -237,12 +256,16 @@ def _run_all(cfg: RunConfig, quiet: bool, workers: int, spill_to: Path | None = 
         ex = cf.ProcessPoolExecutor(max_workers=min(workers, len(pairs)), mp_context=ctx, initializer=child_init)
         try:
             futs = {ex.submit(_simulate_pair, (cfg, c, p)): (p, c) for p, c in pairs}  # the workers fork here
-            waiting = set(futs)
+            figs = {ex.submit(_draw_controller_figures, (cfg, c, figures_to)) for c in drawn}
+            waiting = set(futs) | figs
             with receiving():  # each record freed for good once on disk
                 while waiting:  # short waits: the main thread sees a signal within 0.25 s (core.signals.check)
                     finished, waiting = cf.wait(waiting, timeout=0.25, return_when=cf.FIRST_COMPLETED)
                     check_interrupt()
                     for f in finished:  # the future lets go of its record (a copy stays on disk, with spill_to)
+                        if f in figs:
+                            f.result()
+                            continue
                         done[futs.pop(f)] = keep(f.result())
                         if bar:
                             bar.update(1)
@@ -262,6 +285,8 @@ def _run_all(cfg: RunConfig, quiet: bool, workers: int, spill_to: Path | None = 
             finally:
                 if bar:
                     bar.close()
+        for c in drawn:
+            controller_figures(cfg, c, figures_to)
     return analyse(cfg, {p: {c: done[(p, c)] for c in ctrls} for p in plants})
 
 
@@ -334,14 +359,16 @@ def video_without_gl(cfg: RunConfig, reason: str) -> None:
     set_no_gl(reason)
 
 
-def write_outputs(results: Results, path: Path, workers: int = 1) -> None:
+def write_outputs(results: Results, path: Path, workers: int = 1, own_figures: bool = True) -> None:
     """Files, figures and video of `results` into the existing directory `path`. The
     video's chunks (each rendered and encoded by a worker with its own GL context, then
-    joined without re-encoding) and the figures are jobs that `workers` processes share."""
+    joined without re-encoding) and the figures are jobs that `workers` processes share;
+    `own_figures=False`: the controllers' own figures are there already (run_all's
+    `figures_to`)."""
 
     write_results(results, path)
     video, plans, finish = [], [], []
-    figures = figure_jobs(results, path) if results.config.output.figures else []
+    figures = figure_jobs(results, path, own_figures) if results.config.output.figures else []
     if has_video(results):
         check_video_gl(results.config)
         plans = video_plans(results, path, workers)
@@ -399,7 +426,9 @@ def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = No
         # each record into an unlinked file of the run directory as its run ends (core.spill),
         # and after the analysis the errors it cached: the figures' and the video's forked
         # workers do not copy them as their own memory
-        results = run_all(cfg, quiet, workers=workers, spill_to=rd.path)
+        # the controllers' own figures need no record: drawn by a worker the runs leave free
+        early = rd.path if cfg.output.figures else None
+        results = run_all(cfg, quiet, workers=workers, spill_to=rd.path, figures_to=early)
         results = dataclasses.replace(results, records=on_disk(results.records, rd.path))
-        write_outputs(results, rd.path, workers)
+        write_outputs(results, rd.path, workers, own_figures=early is None)
     return rd.final, results
