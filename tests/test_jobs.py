@@ -78,11 +78,12 @@ def test_the_physical_plants_runs_go_first_and_the_order_changes_no_number():
 
 
 @pytest.mark.parametrize("workers", [1, 2])
-def test_the_controllers_own_figures_are_drawn_while_the_runs_go_on(tmp_path, workers):
-    """figures_to: the fuzzy controller's figures (they need no record) are written during
-    run_all, the same bytes as the figure jobs draw them afterwards."""
+def test_the_figures_that_need_no_record_are_drawn_while_the_runs_go_on(tmp_path, workers):
+    """figures_to: the workspace map and the fuzzy controller's figures (they need no
+    record) are written during run_all, the same bytes as the figure jobs draw them
+    afterwards, and the figure jobs with record_free=False leave them out."""
     from cddr_mj.pipeline import api
-    from cddr_mj.outputs.plots import figure_jobs
+    from cddr_mj.outputs.plots import figure_jobs, record_free_figures
     from cddr_mj.pipeline.experiment import run_all
 
     cfg = api.config("square", duration=2.0, video=False, controllers=("pi", "fuzzy_smc"))
@@ -90,7 +91,8 @@ def test_the_controllers_own_figures_are_drawn_while_the_runs_go_on(tmp_path, wo
     early.mkdir()
     late.mkdir()
     res = run_all(cfg, workers=workers, figures_to=early)
-    names = ["fuzzy_membership.png", "fuzzy_surface.npz", "fuzzy_surface_3d.png", "fuzzy_surface_heatmap.png"]
+    names = ["fuzzy_membership.png", "fuzzy_surface.npz", "fuzzy_surface_3d.png", "fuzzy_surface_heatmap.png",
+             "workspace.npz", "workspace.png"]
     assert sorted(p.name for p in early.iterdir()) == names
     for job in figure_jobs(res, late):
         job()
@@ -98,6 +100,8 @@ def test_the_controllers_own_figures_are_drawn_while_the_runs_go_on(tmp_path, wo
         assert (early / n).read_bytes() == (late / n).read_bytes(), n
     again = tmp_path / "again"
     again.mkdir()
-    for job in figure_jobs(res, again, controllers=False):  # what write_outputs then draws: not these again
+    for job in figure_jobs(res, again, record_free=False):  # what write_outputs then draws: not these again
         job()
-    assert not set(names) & {p.name for p in again.iterdir()}
+    assert not set(names) & {p.name for p in again.iterdir()} and "xy_path.png" in {p.name for p in again.iterdir()}
+    kinematic = api.config("square", duration=2.0, video=False, plants=("kinematic",))
+    assert "workspace" not in record_free_figures(kinematic)  # no plant of it records tensions: no map, as before

@@ -10,7 +10,7 @@ import numpy as np
 
 from cddr_mj.analysis.metrics import position_deviation, slack, video_plant
 from cddr_mj.core.figstyle import COLUMN, DPI, MAX_POINTS, PAGE, draw_frame, pyplot, save_figure  # noqa: F401  (the figures' style)
-from cddr_mj.core.registry import controllers as controller_registry
+from cddr_mj.core.registry import controllers as controller_registry, has_forces
 from cddr_mj.core.spill import drop_pages
 from cddr_mj.outputs.rendering import REFERENCE_RGBA
 from cddr_mj.outputs.tables import comparison_pairs, label
@@ -316,27 +316,37 @@ def cable_sag(results, out: Path, plt) -> Path | None:
     return _finish(fig, out, "cable_sag.png")
 
 
-def controllers_with_figures(cfg) -> list[str]:
-    """The run's controllers that draw figures of their own (a `write_figures(params, out,
-    plt)` hook: the fuzzy surface, its rules and membership functions). They need the
-    config only, not the records, so a run can draw them while its runs go on."""
-    return [c for c in cfg.controller_params if getattr(controller_registry.get(c), "write_figures", None) is not None]
+WORKSPACE = "workspace"  # the key of the wrench-feasible map among the record-free figures
 
 
-def controller_figures(cfg, c: str, out: Path) -> list[Path]:
-    """Controller `c`'s own figures of `cfg` into `out`."""
-    return controller_registry.get(c).write_figures(cfg.controller_params[c], Path(out), pyplot())
+def record_free_figures(cfg) -> list[str]:
+    """The figures of a run that need its config only, not its records, by key, the slowest
+    first: "workspace" (the wrench-feasible map: where the cables are kept taut and a plant
+    records tensions; 9.6 CPU-s for ipanema1's 61 x 61 slice), then each controller with a
+    `write_figures(params, out, plt)` hook of its own (the fuzzy surface, its rules and
+    membership functions). A run draws them while its runs go on."""
+    keys = [WORKSPACE] if cfg.physics.taut and any(has_forces(p) for p in cfg.plant_names) else []
+    return keys + [c for c in cfg.controller_params
+                   if getattr(controller_registry.get(c), "write_figures", None) is not None]
 
 
-def figure_builders(results, controllers: bool = True) -> list:
+def draw_record_free(cfg, key: str, out: Path):
+    """One of `record_free_figures(cfg)` into `out`: its path(s)."""
+    if key == WORKSPACE:
+        geo = cfg.robot.geometry
+        ws = robot_map(cfg.robot, 121 if geo.m == 2 else 61, dict(zip(geo.coords[2:], cfg.scenario.start[2:])))
+        return write(ws, Path(out), dense_path(cfg))
+    return controller_registry.get(key).write_figures(cfg.controller_params[key], Path(out), pyplot())
+
+
+def figure_builders(results, record_free: bool = True) -> list:
     """Every figure of a run as a builder `f(out, plt) -> path(s) or None`, the slowest
-    first (a controller's own figures, the cable plots, the zooms), so that workers that
-    take them in order finish together; `controllers=False` leaves out the controllers' own
-    figures (drawn already, while the runs went on)."""
+    first (the workspace map and a controller's own figures, the cable plots, the zooms), so
+    that workers that take them in order finish together; `record_free=False` leaves out
+    those that need no record (`record_free_figures`: drawn already, while the runs went on)."""
     cfg = results.config
-    builders = []
-    for c in controllers_with_figures(cfg) if controllers else ():  # a controller's own figures
-        builders.append(lambda out, plt, c=c: controller_figures(cfg, c, out))
+    builders = [lambda out, plt, k=k: draw_record_free(cfg, k, out)
+                for k in (record_free_figures(cfg) if record_free else ())]
     builders += [
         *[lambda out, plt, p=p: cables(results, out, plt, [p]) for p in results.records],
         lambda out, plt: xy_zoom(results, out, plt),
@@ -353,20 +363,12 @@ def figure_builders(results, controllers: bool = True) -> list:
         lambda out, plt: xy_paths(results, out, plt),
         lambda out, plt: cable_sag(results, out, plt),
     ]
-    if cfg.physics.taut and any(r.tension_dense is not None for d in results.records.values() for r in d.values()):
-        def workspace(out, plt):
-
-            geo = cfg.robot.geometry
-            ws = robot_map(cfg.robot, 121 if geo.m == 2 else 61, dict(zip(geo.coords[2:], cfg.scenario.start[2:])))
-            return write(ws, out, dense_path(cfg))
-
-        builders.append(workspace)
     return builders
 
 
-def figure_jobs(results, out: Path, controllers: bool = True) -> list:
+def figure_jobs(results, out: Path, record_free: bool = True) -> list:
     """One job per builder: draw and save into `out` (for jobs.run_jobs)."""
-    return [lambda b=b: b(Path(out), pyplot()) for b in figure_builders(results, controllers)]
+    return [lambda b=b: b(Path(out), pyplot()) for b in figure_builders(results, record_free)]
 
 
 def write_figures(results, out: Path) -> list[Path]:

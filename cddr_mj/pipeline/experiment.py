@@ -29,7 +29,7 @@ from cddr_mj.sim.simulation import simulate
 from cddr_mj.control.controllers import make_controller
 from cddr_mj.outputs.html import write_index
 from cddr_mj.sim.plants import make_plant
-from cddr_mj.outputs.plots import controller_figures, controllers_with_figures, figure, figure_jobs
+from cddr_mj.outputs.plots import draw_record_free, figure, figure_jobs, record_free_figures
 from cddr_mj.core.registry import commands_tensions, has_forces, is_ideal, references
 from cddr_mj.analysis.inverse import inverse_dynamics
 from cddr_mj.core.errors import ConfigError
@@ -176,9 +176,9 @@ def _simulate_pair(args) -> RunRecord:
     return simulate(cfg, ctrl, plant)
 
 
-def _draw_controller_figures(args) -> None:
-    cfg, ctrl, out = args
-    controller_figures(cfg, ctrl, out)
+def _draw_record_free(args) -> None:
+    cfg, key, out = args
+    draw_record_free(cfg, key, out)
 
 
 def run_order(cfg: RunConfig) -> list[tuple[str, str]]:
@@ -231,8 +231,9 @@ def run_all(cfg: RunConfig, quiet: bool = True, workers: int = 1, spill_to: Path
     (each run is independent and deterministic, so the numbers are the same). With
     `spill_to` (a folder), each record moves into an unlinked file there as soon as its run
     is done (model.record.record_on_disk): the process holds one run's arrays at a time.
-    With `figures_to` (a folder), the controllers' own figures (they need no record) are
-    drawn there by the first worker the runs leave free."""
+    With `figures_to` (a folder), the figures that need no record (the workspace map, the
+    controllers' own: `plots.record_free_figures`) are drawn there by the workers the runs
+    leave free."""
     with pinned(cfg.robot.name):
         return _run_all(cfg, quiet, workers, spill_to, figures_to)
 
@@ -245,7 +246,7 @@ def _run_all(cfg: RunConfig, quiet: bool, workers: int, spill_to: Path | None = 
     validate(cfg)
     ctrls, plants = cfg.controller_names, cfg.plant_names
     pairs = run_order(cfg)
-    drawn = controllers_with_figures(cfg) if figures_to is not None else []
+    drawn = record_free_figures(cfg) if figures_to is not None else []
     ctx = fork_context()
     done: dict[tuple[str, str], RunRecord] = {}
     if workers > 1 and len(pairs) > 1 and ctx is not None:
@@ -256,7 +257,7 @@ def _run_all(cfg: RunConfig, quiet: bool, workers: int, spill_to: Path | None = 
         ex = cf.ProcessPoolExecutor(max_workers=min(workers, len(pairs)), mp_context=ctx, initializer=child_init)
         try:
             futs = {ex.submit(_simulate_pair, (cfg, c, p)): (p, c) for p, c in pairs}  # the workers fork here
-            figs = {ex.submit(_draw_controller_figures, (cfg, c, figures_to)) for c in drawn}
+            figs = {ex.submit(_draw_record_free, (cfg, k, figures_to)) for k in drawn}
             waiting = set(futs) | figs
             with receiving():  # each record freed for good once on disk
                 while waiting:  # short waits: the main thread sees a signal within 0.25 s (core.signals.check)
@@ -285,8 +286,8 @@ def _run_all(cfg: RunConfig, quiet: bool, workers: int, spill_to: Path | None = 
             finally:
                 if bar:
                     bar.close()
-        for c in drawn:
-            controller_figures(cfg, c, figures_to)
+        for k in drawn:
+            draw_record_free(cfg, k, figures_to)
     return analyse(cfg, {p: {c: done[(p, c)] for c in ctrls} for p in plants})
 
 
@@ -359,16 +360,16 @@ def video_without_gl(cfg: RunConfig, reason: str) -> None:
     set_no_gl(reason)
 
 
-def write_outputs(results: Results, path: Path, workers: int = 1, own_figures: bool = True) -> None:
+def write_outputs(results: Results, path: Path, workers: int = 1, record_free: bool = True) -> None:
     """Files, figures and video of `results` into the existing directory `path`. The
     video's chunks (each rendered and encoded by a worker with its own GL context, then
     joined without re-encoding) and the figures are jobs that `workers` processes share;
-    `own_figures=False`: the controllers' own figures are there already (run_all's
+    `record_free=False`: the figures that need no record are there already (run_all's
     `figures_to`)."""
 
     write_results(results, path)
     video, plans, finish = [], [], []
-    figures = figure_jobs(results, path, own_figures) if results.config.output.figures else []
+    figures = figure_jobs(results, path, record_free) if results.config.output.figures else []
     if has_video(results):
         check_video_gl(results.config)
         plans = video_plans(results, path, workers)
@@ -426,9 +427,9 @@ def execute(cfg: RunConfig, out: Path, quiet: bool = True, name: str | None = No
         # each record into an unlinked file of the run directory as its run ends (core.spill),
         # and after the analysis the errors it cached: the figures' and the video's forked
         # workers do not copy them as their own memory
-        # the controllers' own figures need no record: drawn by a worker the runs leave free
+        # the figures that need no record (workspace map, the controllers' own): drawn by the workers the runs leave free
         early = rd.path if cfg.output.figures else None
         results = run_all(cfg, quiet, workers=workers, spill_to=rd.path, figures_to=early)
         results = dataclasses.replace(results, records=on_disk(results.records, rd.path))
-        write_outputs(results, rd.path, workers, own_figures=early is None)
+        write_outputs(results, rd.path, workers, record_free=early is None)
     return rd.final, results
