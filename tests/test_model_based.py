@@ -323,3 +323,118 @@ def test_bench_robots_names_a_field_robot_the_default_square_refuses(capsys):
     assert out == [out[0]] and out[0].startswith("robot caspr_fast: does not run the default square (start ")
     assert "wrench-feasible workspace" in out[0]
     assert "caspr_fast" in field_library() and "caspr_fast" not in library()
+
+
+def _lean_and_numpy(robot: str, rows: int, seed: int, unserved: str = "nearest", **params):
+    """A model-based law's tensions at random states of `robot`: model.lean's (a batch of
+    `rows`, and each row alone) and model.dynamics + tensions' (the numpy path)."""
+    from cddr_mj.control.controllers import Observation
+    from cddr_mj.control.model_based import CTC, CTCParams
+
+    cfg = cddr_mj.config("step", robot=robot, winch="torque", controllers=("ctc",), plants=("physics",))
+    geo = cfg.robot.geometry
+    rng = np.random.default_rng(seed)
+    home = np.asarray(geo.home, dtype=float)
+    q = home + rng.normal(0, 0.02, (rows, geo.m))
+    v, acc, vd = (rng.normal(0, 0.3, (rows, geo.m)) for _ in range(3))
+    drive = cfg.physics.drive
+
+    def obs(i):
+        sl = slice(None) if i is None else i
+        return Observation(k=0, t=0.0, ts=0.001, position=q[sl], reference=q[sl], reference_rate=vd[sl],
+                           error=np.zeros_like(q[sl]), anchors=geo.A, robot=geo, drive=drive, velocity=v[sl])
+
+    def fresh(i=None):  # a controller of its own for each path (the "hold" policy keeps the last tensions)
+        c = CTC(CTCParams(unserved=unserved, **params))
+        c.reset(obs(i))
+        return c
+
+    c = fresh()
+    batch = c.through_model(obs(None), geo, q, v, acc, vd)
+    counts = c.infeasible_counts(rows)
+    alone = [fresh(i).through_model(obs(i), geo, q[i], v[i], acc[i], vd[i]) for i in range(rows)]
+    from cddr_mj.model import dynamics
+
+    w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + dynamics.bias(geo, q, v)
+    c = fresh()
+    ref = c.tensions(obs(None), geo, q, v, w, acc, vd)
+    np.testing.assert_array_equal(counts, c.infeasible_counts(rows))
+    return batch, np.array(alone), ref, counts
+
+
+@pytest.mark.parametrize("robot", library())
+def test_the_component_law_equals_the_numpy_law_and_a_batch_its_rows_alone(robot):
+    """model.lean (the law's per-sample dynamics in component form, on floats for one run and
+    on arrays for a batch): every library robot's tensions at random states equal those of
+    model.dynamics and the numpy distribution to rounding, and a batch's rows equal each row
+    alone, bitwise."""
+    from cddr_mj.model import lean
+
+    assert lean.applies(cddr_mj.config("step", robot=robot).robot.geometry)
+    for predict in (True, False):
+        batch, alone, ref, counts = _lean_and_numpy(robot, 16, 3, predict=predict)
+        assert not counts.any()
+        np.testing.assert_array_equal(batch, alone)
+        np.testing.assert_allclose(batch, ref, rtol=1e-11, atol=1e-9 * np.abs(ref).max())
+
+
+def test_the_component_law_hands_an_unserved_wrench_to_the_policy_as_the_numpy_law_does():
+    """A band too narrow for some rows' wrenches: both paths count those rows and command
+    the nearest feasible wrench's tensions (or the held ones), equal to rounding."""
+    for unserved in ("nearest", "hold"):
+        batch, alone, ref, counts = _lean_and_numpy("kntu", 4, 5, unserved=unserved, t_min=20.0, t_max=21.0)
+        assert 0 < counts.sum() < len(counts)  # some rows served, some not: the policy acts on its rows
+        np.testing.assert_allclose(batch, ref, rtol=1e-8, atol=1e-8)
+        np.testing.assert_allclose(alone, ref, rtol=1e-8, atol=1e-8)
+
+
+@pytest.mark.parametrize("case", ["constant", "pushed", "warned"])
+def test_a_lone_simulation_stepped_by_mj_step_equals_the_batch_rollout(case):
+    """A lone physics plant of few steps a sample (kntu's torque winches at 1 ms: 5) steps by
+    mj_step on its own MjData (plants._Sims._step_one): its records, setpoints and state
+    equal those of the same plant stepped in a batch rollout beside another, bitwise, under
+    constant pulls, under a push (controls that change within a sample: one step at a time),
+    and where MuJoCo warns (a NaN velocity planted: the same one line, the same count)."""
+    from cddr_mj.sim.plants import DIRECT_STEPS, PhysicsPlant, PlantError, make_plant
+
+    cfg = cddr_mj.config("step", robot="kntu", winch="torque", controllers=("ctc",), plants=("physics",))
+
+    def fresh():
+        pl = make_plant("physics", cfg.robot, 0.001, 60, cfg.plant_params["physics"])
+        pl.set_input("tensions")
+        if case == "pushed":
+            pl.set_disturbances([(0.0102, 0.0101, 3.0, -2.0)])
+        pl.reset(np.asarray(cfg.scenario.start, dtype=float))
+        if case == "warned":
+            pl._state0[0, pl._qvel] = np.nan
+        return pl
+
+    assert fresh().nstep <= DIRECT_STEPS
+    pulls = [np.array([5.0, 6.0, 7.0, 8.0]) + 0.1 * k for k in range(40)]
+    alone, pair = fresh(), [fresh(), fresh()]
+
+    def holds(step):
+        out = []
+        for u in pulls:
+            try:
+                out.append(step(u))
+            except PlantError as exc:
+                return out, str(exc)
+        return out, None
+
+    def in_pair(u):
+        got = PhysicsPlant.hold_many(pair, [u, u])[0]
+        if isinstance(got, PlantError):
+            raise got
+        return got
+
+    a, a_err = holds(alone.hold)
+    b, b_err = holds(in_pair)
+    assert alone._sims[0].size == 1 and pair[0]._sims[0].size == 2
+    assert a_err == b_err and (case == "warned") == (a_err is not None)
+    if case == "warned":
+        assert a_err == "MuJoCo warning by t=0.001 s: mjWARN_BADQVEL (1x)"
+        return
+    np.testing.assert_array_equal(np.array(a), np.array(b))
+    np.testing.assert_array_equal(alone._out, pair[0]._out)
+    np.testing.assert_array_equal(alone._state0, pair[0]._state0)

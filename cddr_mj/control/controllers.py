@@ -80,6 +80,9 @@ class Controller:
     tunable: ClassVar[dict] = {}
     output: ClassVar[str] = "velocity"
     batched: ClassVar[bool] = False
+    # which of the plant's own observations (lengths, tensions, velocity) the controller
+    # reads; None: all that the plant gives. Naming fewer spares the plant their work.
+    observes: ClassVar[tuple | None] = None
 
     def __init__(self, params=None):
         self.params = params
@@ -144,6 +147,7 @@ class LawController(Controller):
     (B, m) (simulation.simulate_many)."""
 
     batched: ClassVar[bool] = True
+    observes: ClassVar[tuple | None] = ()  # the pose and its error alone
 
     def reset(self, obs):
         self.integral = Integral(self.params.integral_rule, obs.ts)

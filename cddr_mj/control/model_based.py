@@ -35,7 +35,7 @@ from cddr_mj.control.controllers import Controller
 from cddr_mj.core.errors import ConfigError, check_number
 from cddr_mj.core.lazy import linalg
 from cddr_mj.core.registry import controllers
-from cddr_mj.model import dynamics, sag
+from cddr_mj.model import dynamics, lean, sag
 from cddr_mj.model.tension import METHODS, closed_form, distribute, held_within, nearest
 
 UNSERVED = ("nearest", "hold")  # what a model-based controller commands where no distribution exists
@@ -88,12 +88,14 @@ class ModelBased(Controller):
 
     output = "tensions"
     batched = True
+    observes = ("velocity",)  # the measured twist (the cables' lengths and tensions go unread)
 
     def __init__(self, params):
         self.params = params
         self.infeasible = 0
         self._last = None
         self._model_of = None
+        self._law_of = None  # the robot of self._law (model.lean.Law)
 
     def reset(self, obs):
         self.infeasible = 0
@@ -129,10 +131,53 @@ class ModelBased(Controller):
 
     def through_model(self, obs, geo, q, v, acc, vd, v_bias=None):
         """The tensions of the commanded acceleration: w = M̂ acc + ĥ(q, v_bias; default the
-        measured twist), then `tensions`."""
+        measured twist), then `tensions`. Straight cables distributed in closed form on a
+        robot model.lean covers take its component form (the same numbers to rounding, a
+        tenth of the time), else model.dynamics and `tensions`."""
+        p = self.params
+        if p.tension_method == "closed_form" and p.cable_model == "straight" and lean.applies(geo):
+            if self._law_of is not geo:
+                self._law, self._law_of = lean.Law(geo), geo
+            A, D, F = (x * p.winch_inertia_scale for x in obs.drive)
+            return self._law.tensions(q, v, acc, vd, v if v_bias is None else v_bias, float(getattr(obs, "ts", 0.0)),
+                                      *self._band(geo), (A, D, F), p.friction_band, p.predict,
+                                      lambda t, ok, arrays: self._settle(geo, q, t, ok, arrays))
         h = dynamics.bias(geo, q, v if v_bias is None else v_bias)
         w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + h
         return self.tensions(obs, geo, q, v, w, acc, vd)
+
+    def _band(self, geo) -> tuple[float, float]:
+        p = self.params
+        return (geo.t_min if p.t_min is None else p.t_min), (geo.t_max if p.t_max is None else p.t_max)
+
+    def _settle(self, geo, q, t, ok, arrays):
+        """The tensions to command of a distribution t (…, n) and its verdict `ok` (per run):
+        where it failed, the sample is counted and the `unserved` policy acts (the nearest
+        feasible wrench's tensions, with W ahead and w from `arrays()`, or the last feasible
+        tensions); they become the last ones."""
+        if ok is True:  # one run, served (model.lean's verdict: a bool)
+            self._last = t
+            return t
+        ok = np.asarray(ok, dtype=bool)
+        if not np.all(ok):
+            p = self.params
+            lo, hi = self._band(geo)
+            self.infeasible = self.infeasible + (~ok).astype(int)  # per run of a batch
+            if p.unserved == "nearest":
+                bad = ~ok
+                W_ahead, w = arrays()
+                M = dynamics.mass_matrix(geo, q)
+                t = np.array(t, dtype=float)
+                if t.ndim == 1:
+                    t = nearest(W_ahead, w, lo, hi, M)
+                else:
+                    t[bad] = nearest(W_ahead[bad], np.broadcast_to(w, t.shape[:-1] + w.shape[-1:])[bad], lo, hi,
+                                     np.broadcast_to(M, t.shape[:-1] + M.shape[-2:])[bad])
+            else:
+                last = self._last if self._last is not None else np.clip(np.nan_to_num(t, nan=lo), lo, hi)
+                t = np.where(ok[..., None], t, last)
+        self._last = t
+        return t
 
     def tensions(self, obs, geo, q, v, w, acc, vd=None):
         """Distribute w within the band (where none exists: the nearest feasible wrench's
@@ -140,8 +185,7 @@ class ModelBased(Controller):
         damping, and its dry friction as F tanh(l̇_d / friction_band) with l̇_d the reference's
         cable rates (smooth through l̇_d = 0, where the measured rate would chatter)."""
         p = self.params
-        lo = geo.t_min if p.t_min is None else p.t_min
-        hi = geo.t_max if p.t_max is None else p.t_max
+        lo, hi = self._band(geo)
         # the tensions are held for one sample while the cables turn: they are distributed with
         # the structure matrix of the pose half a sample ahead (q + ½ Ts ẋ, to first order)
         ts = float(getattr(obs, "ts", 0.0))
@@ -160,21 +204,7 @@ class ModelBased(Controller):
             t = np.asarray(d.t, dtype=float)
             ok = np.asarray(d.feasible, dtype=bool)
         ok = ok & np.all(np.isfinite(t), axis=-1)
-        if not np.all(ok):
-            self.infeasible = self.infeasible + (~ok).astype(int)  # per run of a batch
-            if p.unserved == "nearest":
-                bad = ~ok
-                M = dynamics.mass_matrix(geo, q)
-                t = np.array(t, dtype=float)
-                if t.ndim == 1:
-                    t = nearest(W_ahead, w, lo, hi, M)
-                else:
-                    t[bad] = nearest(W_ahead[bad], np.broadcast_to(w, t.shape[:-1] + w.shape[-1:])[bad], lo, hi,
-                                     np.broadcast_to(M, t.shape[:-1] + M.shape[-2:])[bad])
-            else:
-                last = self._last if self._last is not None else np.clip(np.nan_to_num(t, nan=lo), lo, hi)
-                t = np.where(ok[..., None], t, last)
-        self._last = t
+        t = self._settle(geo, q, t, ok, lambda: (W_ahead, w))
         if sagging:  # sagging cables that carry w: the winches pull their anchor ends
             t = self._sag_pulls(obs, geo, ahead, t, w, lo, hi)
         if A or D or F:

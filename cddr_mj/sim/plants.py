@@ -50,6 +50,9 @@ REMESH_TIME = 0.05  # s: a drum's cable with mass re-meshes its segments to L0/N
 SHAPE_PERIOD = 0.01  # s: cables with mass keep their shape every 10 ms (the video's frames take the nearest)
 
 
+# a lone simulation with at most this many physics steps a sample steps through mj_step on its
+# own MjData (the batch rollout's fixed cost per call is that of ~20 such steps; same numbers)
+DIRECT_STEPS = 16
 MAX_RK_STEPS = 20000  # per hold: far beyond any well-posed hold (tens of steps), well before a hang
 
 
@@ -589,9 +592,8 @@ class PhysicsPlant(Plant, _Grid):
         if out.any():  # left the frame inside the hold (and may have come back by its end)
             j = int(np.argmax(out))
             self.check(pos[j], (base + 1 + j) * self.dt)
-        p = self._out[base + s, :m]
-        self.check(p, t)
-        return p.copy()
+        # the last row is among them: finite and inside, as `check` would find it
+        return self._out[base + s, :m].copy()
 
     def _grid_rows(self, states: np.ndarray, sens: np.ndarray, out: np.ndarray) -> None:
         """The record's rows (..., steps, 2m + n) of one sample period's post-step states and
@@ -894,6 +896,7 @@ class _Sims:
         self.size = len(ps)
         self._record = int(mj.mjtState.mjSTATE_FULLPHYSICS)  # recorded after each step: the grid's poses
         self._buffers: dict = {}
+        self._mj, self._model, self._data, self._sub = mj, ps[0].model, None, ps[0].sub  # _step_one's
         for j, pl in enumerate(ps):
             pl._state0, pl._ctrl = self.state[j : j + 1], self.ctrl[j : j + 1, : pl.nstep]
             pl._out, pl._setpoints = self.out[j], self.setpoints[j]
@@ -928,6 +931,8 @@ class _Sims:
         """Step the simulations `rows` (a slice of all, or sorted indices) `nstep` times under
         their controls; (states (B, nstep, nstate), sensordata (B, nstep, nsensordata)) after
         each step (a simulation that warns stops stepping: its later rows repeat its last)."""
+        if self.size == 1 and nstep <= DIRECT_STEPS:
+            return self._step_one(nstep, spec)
         ids = None if isinstance(rows, slice) else rows
         n = self.size if ids is None else len(ids)
         buf = self._buffers.get((n, nstep))
@@ -936,6 +941,57 @@ class _Sims:
                                  record=(self._record, "sensordata"), ids=ids, out=buf)
         self._buffers[(n, nstep)] = got
         return got[self._record], got["sensordata"]
+
+    def _step_one(self, nstep: int, spec: int) -> tuple:
+        """`run` for a lone simulation of few steps a sample: what the rollout does, in
+        mj_step calls on one MjData: the state set from the batch's row, each step's controls
+        set before it, the state and sensors recorded after it (where the controls stay the
+        same over the sample, mj_step(nstep=sub) between the grid's points, which are all that
+        the plant reads: the rows between them stay zero), the state and the warning counters
+        written back. Where a warning counter rose, the sample is stepped again one step at a
+        time from its start, as the rollout steps it: the simulation stops at that step and its
+        later records repeat its last. The same numbers, bitwise (tested), without the
+        rollout's fixed cost per call."""
+        mj, m = self._mj, self._model
+        if self._data is None:
+            self._data = mj.MjData(m)
+            self._integration = int(mj.mjtState.mjSTATE_INTEGRATION)
+        d = self._data
+        buf = self._buffers.get((1, nstep))
+        if buf is None:
+            buf = self._buffers[(1, nstep)] = (np.zeros((1, nstep, mj.mj_stateSize(m, self._record))),
+                                               np.zeros((1, nstep, m.nsensordata)))
+        states, sens = buf[0][0], buf[1][0]
+        mj.mj_setState(m, d, self.state[0], self._integration)
+        warn = d.warning
+        before = warn.number.copy()
+        ctrl, record, sub = self.ctrl[0], self._record, self._sub
+        if nstep % sub == 0 and (nstep == 1 or (ctrl[1:] == ctrl[0]).all()):
+            mj.mj_setState(m, d, ctrl[0], spec)
+            for j in range(sub - 1, nstep, sub):
+                mj.mj_step(m, d, nstep=sub)
+                mj.mj_getState(m, d, states[j], record)
+                sens[j] = d.sensordata
+            if (warn.number != before).any():  # step it again as the rollout does
+                d.warning.number[:] = before
+                mj.mj_setState(m, d, self.state[0], self._integration)
+                self._each_step(d, nstep, ctrl, spec, states, sens, before)
+        else:
+            self._each_step(d, nstep, ctrl, spec, states, sens, before)
+        mj.mj_getState(m, d, self.state[0], self._integration)
+        self.warning[0, :, 0], self.warning[0, :, 1] = warn.lastinfo, warn.number
+        return buf
+
+    def _each_step(self, d, nstep: int, ctrl, spec: int, states, sens, before) -> None:
+        mj, m, warn = self._mj, self._model, d.warning
+        for j in range(nstep):
+            mj.mj_setState(m, d, ctrl[j], spec)
+            mj.mj_step(m, d)
+            mj.mj_getState(m, d, states[j], self._record)
+            sens[j] = d.sensordata
+            if (warn.number != before).any():
+                states[j + 1 :], sens[j + 1 :] = states[j], sens[j]
+                break
 
 
 def make_plant(spec: str, robot: RobotConfig, ts: float, n_samples: int, params=None):

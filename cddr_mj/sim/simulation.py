@@ -109,8 +109,13 @@ class _Run:
             seen = self.p
         return seen, self.geo.pose_error(self.pd[k], seen)
 
-    def observation(self, k: int, seen, e) -> Observation:
-        extra = self.observe() if self.observe is not None else {}
+    def observation(self, k: int, seen, e, observes: tuple | None = None) -> Observation:
+        """Sample k's observation; of the plant's own, those the controller `observes` (None:
+        all that it gives)."""
+        if observes is not None and set(observes) <= {"velocity"}:
+            extra = {"velocity": self.velocity()} if observes else {}
+        else:
+            extra = self.observe() if self.observe is not None else {}
         geo = self.geo
         return Observation(k=k, t=float(self.t[k]), ts=self.cfg.timing.ts, position=seen, reference=self.pd[k],
                            reference_rate=self.pd_dot[k], error=e, anchors=self.anchors,
@@ -295,6 +300,7 @@ def _loop(cfgs, cname, pname, progress, refs):
         runs.append(_Run(c, cname, pname, r))
     cls = controller_registry.get(cname)
     cable_out = getattr(cls, "output", "velocity") == "cable_rates"
+    observes = getattr(cls, "observes", None)  # the plant's observations the controller reads
     tensions_out = commands_tensions(cname)
     if tensions_out:  # the plant's winches take the controller's tensions
         for r in runs:
@@ -338,12 +344,12 @@ def _loop(cfgs, cname, pname, progress, refs):
                         continue
                     try:
                         seen, e = run.sense(k)
-                        obs = run.observation(k, seen, e)
+                        obs = run.observation(k, seen, e, observes)
                         if k == 0:
                             call(obj.reset, obs)
                         out = call(obj.step, obs)
                         ldots[b] = run.command(k, seen, out, cable_out, getattr(obj, "last_integral", None),
-                                               tensions_out)
+                                               tensions_out, None if run.sensing else e)  # e: pd − p as it is
                     except _STOPS as exc:
                         stop(b, exc)
                     continue
