@@ -107,34 +107,51 @@ class Law:
         return out
 
     def _cables(self, ops, q, R) -> tuple[list, list, list, list]:
-        """At pose q (R its rotation, None for a point): R b_i, d_i, l_i and W's columns."""
+        """At pose q (R its rotation, None for a point): R b_i, d_i, l_i and W's columns (a
+        planar point mass: the anchors' x and y alone, as model.kinematics has them)."""
         sqrt, motion = ops.sqrt, self.motion
         x, y = q[0], q[1]
-        z = 0.0 if self.planar else q[2]
         rbs, ds, ls, cols = [], [], [], []
-        for (ax, ay, az), (bx, by, bz) in self._ab:
-            if R is None:
-                rx = ry = rz = 0.0
-            elif motion == "planar_rigid":
-                c, s = R
-                rx, ry, rz = c * bx - s * by, s * bx + c * by, bz
-            else:
-                r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
-                rx, ry, rz = r00 * bx + r01 * by + r02 * bz, r10 * bx + r11 * by + r12 * bz, r20 * bx + r21 * by + r22 * bz
-            dx, dy, dz = ax - x - rx, ay - y - ry, az - z - rz
-            ln = sqrt(dx * dx + dy * dy + dz * dz)
-            ux, uy, uz = dx / ln, dy / ln, dz / ln
-            if motion == "planar_point":
-                cols.append((ux, uy))
-            elif motion == "planar_rigid":
+        if motion == "planar_point":
+            for (ax, ay, _), _ in self._ab:
+                dx, dy = ax - x, ay - y
+                ln = sqrt(dx * dx + dy * dy)
+                cols.append((dx / ln, dy / ln))
+                rbs.append((0.0, 0.0, 0.0))
+                ds.append((dx, dy, 0.0))
+                ls.append(ln)
+        elif motion == "planar_rigid":
+            c, s = R
+            for (ax, ay, az), (bx, by, bz) in self._ab:
+                rx, ry = c * bx - s * by, s * bx + c * by
+                dx, dy, dz = ax - x - rx, ay - y - ry, az - bz
+                ln = sqrt(dx * dx + dy * dy + dz * dz)
+                ux, uy = dx / ln, dy / ln
                 cols.append((ux, uy, rx * uy - ry * ux))
-            elif motion == "spatial_point":
-                cols.append((ux, uy, uz))
-            else:
+                rbs.append((rx, ry, bz))
+                ds.append((dx, dy, dz))
+                ls.append(ln)
+        elif motion == "spatial_point":
+            z = q[2]
+            for (ax, ay, az), _ in self._ab:
+                dx, dy, dz = ax - x, ay - y, az - z
+                ln = sqrt(dx * dx + dy * dy + dz * dz)
+                cols.append((dx / ln, dy / ln, dz / ln))
+                rbs.append((0.0, 0.0, 0.0))
+                ds.append((dx, dy, dz))
+                ls.append(ln)
+        else:
+            z = q[2]
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
+            for (ax, ay, az), (bx, by, bz) in self._ab:
+                rx, ry, rz = r00 * bx + r01 * by + r02 * bz, r10 * bx + r11 * by + r12 * bz, r20 * bx + r21 * by + r22 * bz
+                dx, dy, dz = ax - x - rx, ay - y - ry, az - z - rz
+                ln = sqrt(dx * dx + dy * dy + dz * dz)
+                ux, uy, uz = dx / ln, dy / ln, dz / ln
                 cols.append((ux, uy, uz, ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux))
-            rbs.append((rx, ry, rz))
-            ds.append((dx, dy, dz))
-            ls.append(ln)
+                rbs.append((rx, ry, rz))
+                ds.append((dx, dy, dz))
+                ls.append(ln)
         return rbs, ds, ls, cols
 
     def _split(self, x) -> tuple[tuple, tuple]:

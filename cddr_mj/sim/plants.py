@@ -979,7 +979,8 @@ class _Sims:
         else:
             self._each_step(d, nstep, ctrl, spec, states, sens, before)
         mj.mj_getState(m, d, self.state[0], self._integration)
-        self.warning[0, :, 0], self.warning[0, :, 1] = warn.lastinfo, warn.number
+        if (warn.number != before).any():  # the batch's counters follow the MjData's (equal until a warning)
+            self.warning[0, :, 0], self.warning[0, :, 1] = warn.lastinfo, warn.number
         return buf
 
     def _each_step(self, d, nstep: int, ctrl, spec: int, states, sens, before) -> None:
