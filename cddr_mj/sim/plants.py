@@ -964,7 +964,7 @@ class _Sims:
         states, sens = buf[0][0], buf[1][0]
         mj.mj_setState(m, d, self.state[0], self._integration)
         warn = d.warning
-        before = warn.number.copy()
+        before = self.warning[0, :, 1]  # the MjData's counters: written back whenever they rise
         ctrl, record, sub = self.ctrl[0], self._record, self._sub
         if nstep % sub == 0 and (nstep == 1 or (ctrl[1:] == ctrl[0]).all()):
             mj.mj_setState(m, d, ctrl[0], spec)
@@ -979,7 +979,7 @@ class _Sims:
         else:
             self._each_step(d, nstep, ctrl, spec, states, sens, before)
         mj.mj_getState(m, d, self.state[0], self._integration)
-        if (warn.number != before).any():  # the batch's counters follow the MjData's (equal until a warning)
+        if (warn.number != before).any():
             self.warning[0, :, 0], self.warning[0, :, 1] = warn.lastinfo, warn.number
         return buf
 
