@@ -246,7 +246,9 @@ class Law:
         batch; t (n,) or (B, n), ok a bool or (B,)."""
         one = np.ndim(q) == 1
         ops = _Floats if one else _Arrays
-        qc, vc, ac, vdc, vbc = ((x.tolist() if one else list(x.T)) for x in
+        # a batch's columns contiguous, as every array the formulas make (numpy may pick another
+        # loop for a strided input, and with it other last bits of a sine or tanh)
+        qc, vc, ac, vdc, vbc = ((x.tolist() if one else list(np.ascontiguousarray(x.T))) for x in
                                 (np.asarray(a, dtype=float) for a in (q, v, acc, vd, vb)))
         A, D, F = drive
         ahead = qc
