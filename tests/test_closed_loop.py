@@ -851,3 +851,27 @@ def test_hold_many_on_part_of_a_group_equals_each_held_alone(tensions):
         da, db = a.dense(), b.dense()
         for key in ("position", "tension", "tension_setpoint"):
             np.testing.assert_array_equal(da[key], db[key])
+
+
+def test_a_controller_sees_the_plant_observations_it_names(monkeypatch):
+    """Controller.observes: the built-in laws name none (the physics plant then works out no
+    lengths or tensions for them), the model-based ones the twist alone; a subclass that sets
+    observes = None sees all that the plant has again."""
+    from cddr_mj.control.controllers import PI
+    from cddr_mj.control.model_based import CTC
+
+    seen = []
+    for cls in (PI, CTC):
+        step = cls.step
+        monkeypatch.setattr(cls, "step", lambda self, obs, step=step: seen.append(obs) or step(self, obs))
+    run = dict(plants=("physics",), video=False, figures=False)
+    simulate(cddr_mj.config("step", duration=0.3, controllers=("pi",), **run), "pi", "physics")
+    assert seen and all(o.lengths is None and o.tensions is None and o.velocity is None for o in seen)
+    seen.clear()
+    cfg = cddr_mj.config("step", robot="kntu", winch="torque", duration=0.1, controllers=("ctc",), **run)
+    simulate(cfg, "ctc", "physics")
+    assert seen and all(o.lengths is None and o.tensions is None and o.velocity is not None for o in seen)
+    seen.clear()
+    monkeypatch.setattr(PI, "observes", None)
+    simulate(cddr_mj.config("step", duration=0.3, controllers=("pi",), **run), "pi", "physics")
+    assert seen and all(o.lengths is not None and o.tensions is not None for o in seen)
