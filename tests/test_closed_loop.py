@@ -875,3 +875,28 @@ def test_a_controller_sees_the_plant_observations_it_names(monkeypatch):
     monkeypatch.setattr(PI, "observes", None)
     simulate(cddr_mj.config("step", duration=0.3, controllers=("pi",), **run), "pi", "physics")
     assert seen and all(o.lengths is not None and o.tensions is not None for o in seen)
+
+
+def test_the_loops_observation_is_the_one_the_constructor_makes(monkeypatch):
+    """The loop builds each sample's Observation with Observation.of (no per-field
+    __setattr__): every field set, each the value the constructor would hold, still frozen."""
+    import dataclasses
+
+    from cddr_mj.control.controllers import Observation
+    from cddr_mj.control.model_based import CTC
+
+    seen = []
+    step = CTC.step
+    monkeypatch.setattr(CTC, "step", lambda self, obs: seen.append(obs) or step(self, obs))
+    cfg = cddr_mj.config("step", robot="kntu", winch="torque", duration=0.1, controllers=("ctc",),
+                         plants=("physics",), video=False, figures=False)
+    simulate(cfg, "ctc", "physics")
+    names = [f.name for f in dataclasses.fields(Observation)]
+    assert len(seen) == 100 and [o.k for o in seen] == list(range(100))
+    for o in seen:
+        assert set(o.__dict__) == set(names)
+        made = Observation(**{n: getattr(o, n) for n in names})
+        assert all(getattr(made, n) is getattr(o, n) for n in names)
+        assert o.t == float(np.arange(100)[o.k] * 0.001) and o.ts == 0.001 and o.velocity is not None and o.lengths is None
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            o.k = 99

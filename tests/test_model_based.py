@@ -388,13 +388,16 @@ def test_the_component_law_hands_an_unserved_wrench_to_the_policy_as_the_numpy_l
         np.testing.assert_allclose(alone, ref, rtol=1e-8, atol=1e-8)
 
 
-@pytest.mark.parametrize("case", ["constant", "pushed", "warned"])
+@pytest.mark.parametrize("case", ["constant", "pushed", "warned", "left", "clipped"])
 def test_a_lone_simulation_stepped_by_mj_step_equals_the_batch_rollout(case):
     """A lone physics plant of few steps a sample (kntu's torque winches at 1 ms: 5) steps by
     mj_step on its own MjData (plants._Sims._step_one): its records, setpoints and state
     equal those of the same plant stepped in a batch rollout beside another, bitwise, under
     constant pulls, under a push (controls that change within a sample: one step at a time),
-    and where MuJoCo warns (a NaN velocity planted: the same one line, the same count)."""
+    and where MuJoCo warns (a NaN velocity planted: the same one line, the same count). A
+    sample of one grid row tests it on its floats: a platform pushed out of its bounds stops
+    at the same row with the same line, pulls outside (0, limit] are clipped and counted as
+    a batch clips and counts them."""
     from cddr_mj.sim.plants import DIRECT_STEPS, PhysicsPlant, PlantError, make_plant
 
     cfg = cddr_mj.config("step", robot="kntu", winch="torque", controllers=("ctc",), plants=("physics",))
@@ -404,6 +407,8 @@ def test_a_lone_simulation_stepped_by_mj_step_equals_the_batch_rollout(case):
         pl.set_input("tensions")
         if case == "pushed":
             pl.set_disturbances([(0.0102, 0.0101, 3.0, -2.0)])
+        if case == "left":
+            pl.set_disturbances([(0.005, 0.03, 40000.0, 0.0)])
         pl.reset(np.asarray(cfg.scenario.start, dtype=float))
         if case == "warned":
             pl._state0[0, pl._qvel] = np.nan
@@ -411,6 +416,9 @@ def test_a_lone_simulation_stepped_by_mj_step_equals_the_batch_rollout(case):
 
     assert fresh().nstep <= DIRECT_STEPS
     pulls = [np.array([5.0, 6.0, 7.0, 8.0]) + 0.1 * k for k in range(40)]
+    if case == "clipped":  # below, at 0 (−0 too), and above the limit, every fourth sample
+        f = fresh().robot.force_limit
+        pulls = [np.array([-1.0, 0.0, -0.0, 2 * f]) if k % 4 == 0 else u for k, u in enumerate(pulls)]
     alone, pair = fresh(), [fresh(), fresh()]
 
     def holds(step):
@@ -431,10 +439,18 @@ def test_a_lone_simulation_stepped_by_mj_step_equals_the_batch_rollout(case):
     a, a_err = holds(alone.hold)
     b, b_err = holds(in_pair)
     assert alone._sims[0].size == 1 and pair[0]._sims[0].size == 2
-    assert a_err == b_err and (case == "warned") == (a_err is not None)
+    assert alone.steps == 1 and a_err == b_err and (case in ("warned", "left")) == (a_err is not None)
     if case == "warned":
         assert a_err == "MuJoCo warning by t=0.001 s: mjWARN_BADQVEL (1x)"
         return
+    if case == "left":  # the first grid row outside the bounds, and none before it
+        rows = alone._out[: alone.k * alone.steps + 1, : alone.npos]
+        out = ~((rows > alone.lo) & (rows < alone.hi)).all(axis=1)
+        assert out[-1] and not out[:-1].any() and len(a) == len(rows) - 2
+        assert a_err.startswith(f"runaway at t={(len(rows) - 1) * 0.001:.3f} s: platform at (")
+        np.testing.assert_array_equal(alone._out, pair[0]._out)
+        return
+    assert alone.clipped == pair[0].clipped == (10 if case == "clipped" else 0)
     np.testing.assert_array_equal(np.array(a), np.array(b))
     np.testing.assert_array_equal(alone._out, pair[0]._out)
     np.testing.assert_array_equal(alone._state0, pair[0]._state0)

@@ -68,6 +68,15 @@ class Observation:
     drive: Drive = Drive()
     cables: tuple = ()  # the physics plant's cables with mass: (densities kg/m, EAs N), per cable; () for massless
 
+    @classmethod
+    def of(cls, fields: dict) -> "Observation":
+        """The Observation of `fields`, a value for every field (the loop's per-sample
+        construction: the same object as the constructor's, without its per-field
+        object.__setattr__, which costs 9 µs for these seventeen)."""
+        obs = object.__new__(cls)
+        obs.__dict__.update(fields)
+        return obs
+
 
 class Controller:
     """Base class for convenience; nothing requires it."""

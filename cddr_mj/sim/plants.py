@@ -99,6 +99,7 @@ class _Grid:
         self.geo = robot.plant_geometry
         self.m, self.n, self.npos = self.geo.m, self.geo.n, self.geo.npos
         self.lo, self.hi = (np.asarray(b, dtype=float) for b in self.geo.bounds)
+        self._lo, self._hi = self.lo.tolist(), self.hi.tolist()  # absorb's tests on one row
         self.dt = robot.timestep
         self.steps = int(round(ts / robot.timestep))
         self.n_samples = n_samples
@@ -354,7 +355,7 @@ class PhysicsPlant(Plant, _Grid):
         if self._sims is None:
             return []
         number = self._sims[0].warning[self._sims[1], :, 1]
-        if not number.any():
+        if number.tobytes() == bytes(number.nbytes):  # all zero (bytes: a tenth of numpy's cost)
             return []
         return [
             f"{name} ({number[int(w)]}x)"
@@ -537,8 +538,12 @@ class PhysicsPlant(Plant, _Grid):
         k, s, n = self.k, self.steps, self.n
         if self.tension_input:  # `ldot` is the commanded pulls
             want = np.asarray(ldot, dtype=float)
-            pull = np.minimum(np.maximum(want, 0.0), self.robot.force_limit)  # a clip
-            self.clipped += bool((pull != want).any())
+            lim = self.robot.force_limit
+            if all(0.0 < x <= lim for x in want.tolist()):  # inside the band (0 excluded: its sign): as they are
+                pull = want
+            else:
+                pull = np.minimum(np.maximum(want, 0.0), lim)  # a clip
+                self.clipped += bool((pull != want).any())
             self._setpoints[k] = pull
             self._ctrl[0, :, :n] = -self._csign * pull
         elif self.taut:
@@ -585,6 +590,11 @@ class PhysicsPlant(Plant, _Grid):
         warn = self._warnings()
         if warn:
             raise PlantError(f"MuJoCo warning by t={t:.3f} s: {', '.join(warn)}")
+        if s == 1:  # one row: the same tests on its floats (numpy's cost is per call, on these few numbers)
+            row = rows[0].tolist()
+            finite = all(map(math.isfinite, row))
+            if finite and all(map(operator.lt, self._lo, row)) and all(map(operator.lt, row[: self.npos], self._hi)):
+                return self._out[base + s, :m].copy()
         if not np.isfinite(rows).all():
             raise PlantError(f"state became non-finite by t={t:.3f} s")
         pos = rows[:, 0 : self.npos]
@@ -956,41 +966,47 @@ class _Sims:
         if self._data is None:
             self._data = mj.MjData(m)
             self._integration = int(mj.mjtState.mjSTATE_INTEGRATION)
-        d = self._data
+            self._wnum = self._data.warning.number  # a view of the MjData's counters
+        d, wnum = self._data, self._wnum
         buf = self._buffers.get((1, nstep))
         if buf is None:
             buf = self._buffers[(1, nstep)] = (np.zeros((1, nstep, mj.mj_stateSize(m, self._record))),
                                                np.zeros((1, nstep, m.nsensordata)))
         states, sens = buf[0][0], buf[1][0]
         mj.mj_setState(m, d, self.state[0], self._integration)
-        warn = d.warning
-        before = self.warning[0, :, 1]  # the MjData's counters: written back whenever they rise
+        # the checks below compare bytes: bitwise equal is what they ask, at a tenth of numpy's cost
+        before = self.warning[0, :, 1].tobytes()  # the MjData's counters: written back whenever they rise
         ctrl, record, sub = self.ctrl[0], self._record, self._sub
-        if nstep % sub == 0 and (nstep == 1 or (ctrl[1:] == ctrl[0]).all()):
+        steady = nstep == 1
+        if not steady and nstep % sub == 0:
+            c = ctrl.tobytes()
+            w = len(c) // nstep
+            steady = c == c[:w] * nstep  # every step's controls the first's, bit for bit
+        if steady:
             mj.mj_setState(m, d, ctrl[0], spec)
             for j in range(sub - 1, nstep, sub):
                 mj.mj_step(m, d, nstep=sub)
                 mj.mj_getState(m, d, states[j], record)
                 sens[j] = d.sensordata
-            if (warn.number != before).any():  # step it again as the rollout does
-                d.warning.number[:] = before
+            if wnum.tobytes() != before:  # step it again as the rollout does
+                wnum[:] = self.warning[0, :, 1]
                 mj.mj_setState(m, d, self.state[0], self._integration)
                 self._each_step(d, nstep, ctrl, spec, states, sens, before)
         else:
             self._each_step(d, nstep, ctrl, spec, states, sens, before)
         mj.mj_getState(m, d, self.state[0], self._integration)
-        if (warn.number != before).any():
-            self.warning[0, :, 0], self.warning[0, :, 1] = warn.lastinfo, warn.number
+        if wnum.tobytes() != before:
+            self.warning[0, :, 0], self.warning[0, :, 1] = d.warning.lastinfo, wnum
         return buf
 
-    def _each_step(self, d, nstep: int, ctrl, spec: int, states, sens, before) -> None:
-        mj, m, warn = self._mj, self._model, d.warning
+    def _each_step(self, d, nstep: int, ctrl, spec: int, states, sens, before: bytes) -> None:
+        mj, m, wnum = self._mj, self._model, self._wnum
         for j in range(nstep):
             mj.mj_setState(m, d, ctrl[j], spec)
             mj.mj_step(m, d)
             mj.mj_getState(m, d, states[j], self._record)
             sens[j] = d.sensordata
-            if (warn.number != before).any():
+            if wnum.tobytes() != before:
                 states[j + 1 :], sens[j + 1 :] = states[j], sens[j]
                 break
 

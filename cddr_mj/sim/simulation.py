@@ -5,6 +5,7 @@ pose. The controller owns its state (∫e among it); the loop owns time and the 
 from __future__ import annotations
 
 import dataclasses
+import math
 import zlib
 from typing import Callable
 
@@ -98,6 +99,11 @@ class _Run:
         self.tensions_cmd = None  # a tension controller's commands (n, nc): its record's wrench W t comes of them
         self.p = self.plant.reset(np.asarray(sc.start, dtype=float))
         self.error: SimulationError | None = None
+        # the observation's fields that stay the same from sample to sample
+        self._fixed = dict(ts=ts, anchors=self.anchors, coords=geo.coords, n_cables=nc, robot=geo, drive=self.drive,
+                           cables=self.cables)
+        self._t = self.t.tolist()
+        self._seen_for, self._twist_only = (), True  # observation's: a controller's `observes` and what it asks
 
     def sense(self, k: int):
         """The pose the controller sees at sample k (`delay` samples ago, plus noise) and its error."""
@@ -112,16 +118,16 @@ class _Run:
     def observation(self, k: int, seen, e, observes: tuple | None = None) -> Observation:
         """Sample k's observation; of the plant's own, those the controller `observes` (None:
         all that it gives)."""
-        if observes is not None and set(observes) <= {"velocity"}:
+        if observes is not self._seen_for:  # what the plant is asked: decided once for the controller's `observes`
+            self._seen_for, self._twist_only = observes, observes is not None and set(observes) <= {"velocity"}
+        if self._twist_only:
             extra = {"velocity": self.velocity()} if observes else {}
         else:
             extra = self.observe() if self.observe is not None else {}
-        geo = self.geo
-        return Observation(k=k, t=float(self.t[k]), ts=self.cfg.timing.ts, position=seen, reference=self.pd[k],
-                           reference_rate=self.pd_dot[k], error=e, anchors=self.anchors,
-                           lengths=extra.get("lengths"), tensions=extra.get("tensions"), coords=geo.coords,
-                           n_cables=geo.n, velocity=extra.get("velocity"), reference_acceleration=self.pd_ddot[k],
-                           robot=geo, drive=self.drive, cables=self.cables)
+        return Observation.of({**self._fixed, "k": k, "t": self._t[k], "position": seen, "reference": self.pd[k],
+                               "reference_rate": self.pd_dot[k], "error": e, "lengths": extra.get("lengths"),
+                               "tensions": extra.get("tensions"), "velocity": extra.get("velocity"),
+                               "reference_acceleration": self.pd_ddot[k]})
 
     def command(self, k: int, seen, out, cable_out: bool, integral, tensions_out: bool = False,
                 error=None) -> np.ndarray:
@@ -135,7 +141,7 @@ class _Run:
         if out.shape != want:
             raise PlantError(f"controller returned shape {out.shape}, expected {want}" + (" tensions" if tensions_out
                                                                                            else ""))
-        if not np.isfinite(out).all():
+        if not all(map(math.isfinite, out.tolist())):  # a few numbers: Python's test, a third of numpy's cost
             raise PlantError(f"controller output is not finite at t={self.t[k]:.3f} s")
         if tensions_out:  # held as they are; no cable rates commanded
             if self.tensions_cmd is None:
