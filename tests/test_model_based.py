@@ -3,6 +3,8 @@ library robot to a fraction of a millimetre; a 20 % mass error leaves the steady
 closed loop predicts; the refusals; PI through the drive's velocity loop; the profiles and
 the circle by their derivatives; the LQR gains' continuous limit; batches equal to runs alone."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -325,9 +327,10 @@ def test_bench_robots_names_a_field_robot_the_default_square_refuses(capsys):
     assert "caspr_fast" in field_library() and "caspr_fast" not in library()
 
 
-def _lean_and_numpy(robot: str, rows: int, seed: int, unserved: str = "nearest", **params):
+def _lean_and_numpy(robot: str, rows: int, seed: int, unserved: str = "nearest", drive=None, **params):
     """A model-based law's tensions at random states of `robot`: model.lean's (a batch of
-    `rows`, and each row alone) and model.dynamics + tensions' (the numpy path)."""
+    `rows`, and each row alone) and model.dynamics + tensions' (the numpy path); `drive`:
+    the one the law compensates (default: the robot's torque winches')."""
     from cddr_mj.control.controllers import Observation
     from cddr_mj.control.model_based import CTC, CTCParams
 
@@ -337,7 +340,7 @@ def _lean_and_numpy(robot: str, rows: int, seed: int, unserved: str = "nearest",
     home = np.asarray(geo.home, dtype=float)
     q = home + rng.normal(0, 0.02, (rows, geo.m))
     v, acc, vd = (rng.normal(0, 0.3, (rows, geo.m)) for _ in range(3))
-    drive = cfg.physics.drive
+    drive = cfg.physics.drive if drive is None else drive
 
     def obs(i):
         sl = slice(None) if i is None else i
@@ -370,9 +373,13 @@ def test_the_component_law_equals_the_numpy_law_and_a_batch_its_rows_alone(robot
     alone, bitwise."""
     from cddr_mj.model import lean
 
+    from cddr_mj.model.robot import Drive
+
     assert lean.applies(cddr_mj.config("step", robot=robot).robot.geometry)
-    for predict in (True, False):
-        batch, alone, ref, counts = _lean_and_numpy(robot, 16, 3, predict=predict)
+    # the robot's drive, none, friction alone, inertia alone, all three (each a variant of law_code)
+    drives = (None, Drive(), Drive(friction=0.4), Drive(armature=0.8), Drive(armature=0.8, damping=0.3, friction=0.4))
+    for predict, drive in itertools.product((True, False), drives):
+        batch, alone, ref, counts = _lean_and_numpy(robot, 16, 3, predict=predict, drive=drive)
         assert not counts.any()
         np.testing.assert_array_equal(batch, alone)
         np.testing.assert_allclose(batch, ref, rtol=1e-11, atol=1e-9 * np.abs(ref).max())

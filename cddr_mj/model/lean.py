@@ -5,7 +5,9 @@ Python floats (one run) or numpy arrays with one entry per run (a batch).
 
 numpy's cost on these few numbers is its per-call overhead (a 3 × 4 matmul costs as much as
 a hundred float operations), so one run evaluates the formulas on floats; a batch evaluates
-the same formulas, in the same order, on arrays. Each operation is IEEE arithmetic or
+the same formulas, in the same order, on arrays. The formulas are generated once per motion,
+m, n and drive terms as straight-line code (`law_code`), since Python's own cost is per
+operation, list and call. Each operation is IEEE arithmetic or
 sqrt, both correctly rounded, and the transcendental functions (sin, cos, tanh) go through
 numpy in both, so a run alone and the same run in a batch get the same numbers bitwise
 (tested). Against model.dynamics and model.tension the numbers agree to rounding (the sums
@@ -53,6 +55,18 @@ class _Floats:
     def where(c, a, b):
         return a if c else b
 
+    @staticmethod
+    def verdict(t: list, lo: float, hi: float) -> bool:
+        """Whether every tension is finite and inside [lo, hi] (to TOL)."""
+        return all(lo - x <= TOL and x - hi <= TOL for x in t) and all(map(math.isfinite, t))
+
+    stack = staticmethod(np.array)
+    unstack = staticmethod(np.ndarray.tolist)
+
+    @staticmethod
+    def arrays(cols, w) -> tuple:
+        return np.array(cols).T, np.array(w)
+
 
 class _Arrays:
     """A batch's coordinates: arrays (B,)."""
@@ -69,6 +83,26 @@ class _Arrays:
 
     where = staticmethod(np.where)
 
+    @staticmethod
+    def verdict(t: list, lo: float, hi: float) -> np.ndarray:
+        ok = np.ones(np.shape(t[0]), dtype=bool)
+        for x in t:
+            ok &= (lo - x <= TOL) & (x - hi <= TOL) & np.isfinite(x)
+        return ok
+
+    @staticmethod
+    def stack(xs: list) -> np.ndarray:
+        return np.stack(np.broadcast_arrays(*xs), axis=-1)
+
+    @staticmethod
+    def unstack(x: np.ndarray) -> list:
+        return list(x.T)
+
+    @staticmethod
+    def arrays(cols, w) -> tuple:
+        W = np.stack([np.stack(np.broadcast_arrays(*c), axis=-1) for c in cols], axis=-1)
+        return W, np.stack(np.broadcast_arrays(*w), axis=-1)
+
 
 class Law:
     """The constants of one believed robot (its anchors, attachments, inertia, gravity, mass:
@@ -76,164 +110,11 @@ class Law:
 
     def __init__(self, geo: Robot):
         self.motion, self.m, self.n = geo.motion, geo.m, geo.n
-        self.rows = WRENCH_ROWS[geo.motion]
-        self.rigid, self.planar = geo.rigid, geo.planar
-        self._ab = [(tuple(float(x) for x in a), tuple(float(x) for x in b)) for a, b in zip(geo.A, geo.B)]
         mass = np.asarray(geo.mass, dtype=float)
         self.mass = float(mass) if mass.ndim == 0 else mass
-        self.g = tuple(float(x) for x in geo.gravity)
-        self.I = geo.inertia_matrix.tolist()
-
-    # --- the pose's kinematics ---------------------------------------------------------------
-    def _rotations(self, ops, poses: list) -> list:
-        """Each pose's rotation (rigid platforms): planar (cos θ, sin θ), spatial R's nine
-        entries row by row (Rodrigues); the cosines and sines of all poses in one call."""
-        if self.motion == "planar_rigid":
-            return list(zip(*ops.cos_sin([q[2] for q in poses])))
-        ths = [ops.sqrt(q[3] * q[3] + q[4] * q[4] + q[5] * q[5]) for q in poses]
-        cs, sn = ops.cos_sin([ops.where(th < 1e-8, 1.0, th) for th in ths])
-        out = []
-        for q, th, c, s in zip(poses, ths, cs, sn):
-            rx, ry, rz = q[3], q[4], q[5]
-            t2 = th * th
-            small = th < 1e-8
-            safe = ops.where(small, 1.0, th)
-            a = ops.where(small, 1.0 - t2 / 6, s / safe)
-            b = ops.where(small, 0.5 - t2 / 24, (1 - c) / (safe * safe))
-            xy, xz, yz = rx * ry, rx * rz, ry * rz
-            out.append((1.0 + b * (rx * rx - t2), -a * rz + b * xy, a * ry + b * xz,
-                        a * rz + b * xy, 1.0 + b * (ry * ry - t2), -a * rx + b * yz,
-                        -a * ry + b * xz, a * rx + b * yz, 1.0 + b * (rz * rz - t2)))
-        return out
-
-    def _cables(self, ops, q, R) -> tuple[list, list, list, list]:
-        """At pose q (R its rotation, None for a point): R b_i, d_i, l_i and W's columns (a
-        planar point mass: the anchors' x and y alone, as model.kinematics has them)."""
-        sqrt, motion = ops.sqrt, self.motion
-        x, y = q[0], q[1]
-        rbs, ds, ls, cols = [], [], [], []
-        if motion == "planar_point":
-            for (ax, ay, _), _ in self._ab:
-                dx, dy = ax - x, ay - y
-                ln = sqrt(dx * dx + dy * dy)
-                cols.append((dx / ln, dy / ln))
-                rbs.append((0.0, 0.0, 0.0))
-                ds.append((dx, dy, 0.0))
-                ls.append(ln)
-        elif motion == "planar_rigid":
-            c, s = R
-            for (ax, ay, az), (bx, by, bz) in self._ab:
-                rx, ry = c * bx - s * by, s * bx + c * by
-                dx, dy, dz = ax - x - rx, ay - y - ry, az - bz
-                ln = sqrt(dx * dx + dy * dy + dz * dz)
-                ux, uy = dx / ln, dy / ln
-                cols.append((ux, uy, rx * uy - ry * ux))
-                rbs.append((rx, ry, bz))
-                ds.append((dx, dy, dz))
-                ls.append(ln)
-        elif motion == "spatial_point":
-            z = q[2]
-            for (ax, ay, az), _ in self._ab:
-                dx, dy, dz = ax - x, ay - y, az - z
-                ln = sqrt(dx * dx + dy * dy + dz * dz)
-                cols.append((dx / ln, dy / ln, dz / ln))
-                rbs.append((0.0, 0.0, 0.0))
-                ds.append((dx, dy, dz))
-                ls.append(ln)
-        else:
-            z = q[2]
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = R
-            for (ax, ay, az), (bx, by, bz) in self._ab:
-                rx, ry, rz = r00 * bx + r01 * by + r02 * bz, r10 * bx + r11 * by + r12 * bz, r20 * bx + r21 * by + r22 * bz
-                dx, dy, dz = ax - x - rx, ay - y - ry, az - z - rz
-                ln = sqrt(dx * dx + dy * dy + dz * dz)
-                ux, uy, uz = dx / ln, dy / ln, dz / ln
-                cols.append((ux, uy, uz, ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux))
-                rbs.append((rx, ry, rz))
-                ds.append((dx, dy, dz))
-                ls.append(ln)
-        return rbs, ds, ls, cols
-
-    def _split(self, x) -> tuple[tuple, tuple]:
-        """A twist (or its rate) as (linear 3, angular 3), zeros where the motion has none."""
-        motion = self.motion
-        if motion == "planar_point":
-            return (x[0], x[1], 0.0), (0.0, 0.0, 0.0)
-        if motion == "planar_rigid":
-            return (x[0], x[1], 0.0), (0.0, 0.0, x[2])
-        if motion == "spatial_point":
-            return (x[0], x[1], x[2]), (0.0, 0.0, 0.0)
-        return (x[0], x[1], x[2]), (x[3], x[4], x[5])
-
-    def _world_inertia(self, R) -> list:
-        """R I Rᵀ (3 × 3) of R's nine entries."""
-        I, Rm = self.I, (R[0:3], R[3:6], R[6:9])
-        RI = [[r[0] * I[0][j] + r[1] * I[1][j] + r[2] * I[2][j] for j in range(3)] for r in Rm]
-        return [[RI[i][0] * Rm[j][0] + RI[i][1] * Rm[j][1] + RI[i][2] * Rm[j][2] for j in range(3)] for i in range(3)]
-
-    def _pose_rate(self, ops, q, v) -> list:
-        """d(pose)/dt of the twist v: a rotation vector's rate ṙ = ω − ½ r × ω + c r × (r × ω)."""
-        if self.motion != "spatial_rigid":
-            return list(v)
-        rx, ry, rz = q[3], q[4], q[5]
-        wx, wy, wz = v[3], v[4], v[5]
-        th = ops.sqrt(rx * rx + ry * ry + rz * rz)
-        small = th < 1e-6
-        ts = ops.where(small, 1.0, th)
-        (c,), (s,) = ops.cos_sin([ts])
-        k = ops.where(small, 1.0 / 12, 1 / (ts * ts) - (1 + c) / (2 * ts * s))
-        cx, cy, cz = ry * wz - rz * wy, rz * wx - rx * wz, rx * wy - ry * wx
-        ccx, ccy, ccz = ry * cz - rz * cy, rz * cx - rx * cz, rx * cy - ry * cx
-        return [v[0], v[1], v[2], wx - 0.5 * cx + k * ccx, wy - 0.5 * cy + k * ccy, wz - 0.5 * cz + k * ccz]
-
-    # --- the law ---------------------------------------------------------------------------
-    def wrench(self, R, acc, vb) -> list:
-        """w = M acc + h(q, vb) (m components)."""
-        m, g = self.mass, self.g
-        (al, aa), (_, wb) = self._split(acc), self._split(vb)
-        lin = [m * al[i] - m * g[i] for i in range(3)]
-        ang = [0.0, 0.0, 0.0]
-        if self.motion == "planar_rigid":
-            ang[2] = self.I[2][2] * aa[2]
-        elif self.motion == "spatial_rigid":
-            Iw = self._world_inertia(R)
-            Ia = [Iw[i][0] * aa[0] + Iw[i][1] * aa[1] + Iw[i][2] * aa[2] for i in range(3)]
-            Iv = [Iw[i][0] * wb[0] + Iw[i][1] * wb[1] + Iw[i][2] * wb[2] for i in range(3)]
-            ang = [Ia[0] + (wb[1] * Iv[2] - wb[2] * Iv[1]), Ia[1] + (wb[2] * Iv[0] - wb[0] * Iv[2]),
-                   Ia[2] + (wb[0] * Iv[1] - wb[1] * Iv[0])]
-        full = lin + ang
-        return [full[r] for r in self.rows]
-
-    def closed_form(self, ops, cols, w, lo: float, hi: float) -> list:
-        """Pott's closed form: t = t_m + Wᵀ λ, (W Wᵀ) λ = w − W t_m (Cholesky), in the
-        straight-line code of `closed_form_code` for this robot's m and n."""
-        return _closed_form(self.m, self.n)(cols, w, 0.5 * (lo + hi), ops.sqrt)
-
-    def cable_accelerations(self, rbs, ds, ls, v, acc) -> list:
-        """l̈_i of the twist v and its rate acc at the pose of (R b_i, d_i, l_i)."""
-        out = []
-        if self.planar:  # ω and α along z, R b_i in the plane's coordinates: the z terms vanish
-            vx, vy, ax, ay = v[0], v[1], acc[0], acc[1]
-            wz, alz = (v[2], acc[2]) if self.rigid else (0.0, 0.0)
-            w2 = wz * wz
-            for (rx, ry, _), (dx, dy, _), ln in zip(rbs, ds, ls):
-                ddx, ddy = -(vx - wz * ry), -(vy + wz * rx)
-                dddx, dddy = -(ax - alz * ry - w2 * rx), -(ay + alz * rx - w2 * ry)
-                ld = (dx * ddx + dy * ddy) / ln
-                out.append((ddx * ddx + ddy * ddy + (dx * dddx + dy * dddy) - ld * ld) / ln)
-            return out
-        (vl, w), (al, alpha) = self._split(v), self._split(acc)
-        for rb, d, ln in zip(rbs, ds, ls):
-            wrb = (w[1] * rb[2] - w[2] * rb[1], w[2] * rb[0] - w[0] * rb[2], w[0] * rb[1] - w[1] * rb[0])
-            arb = (alpha[1] * rb[2] - alpha[2] * rb[1], alpha[2] * rb[0] - alpha[0] * rb[2],
-                   alpha[0] * rb[1] - alpha[1] * rb[0])
-            wwrb = (w[1] * wrb[2] - w[2] * wrb[1], w[2] * wrb[0] - w[0] * wrb[2], w[0] * wrb[1] - w[1] * wrb[0])
-            dd = (-(vl[0] + wrb[0]), -(vl[1] + wrb[1]), -(vl[2] + wrb[2]))
-            ddd = (-(al[0] + arb[0] + wwrb[0]), -(al[1] + arb[1] + wwrb[1]), -(al[2] + arb[2] + wwrb[2]))
-            ld = (d[0] * dd[0] + d[1] * dd[1] + d[2] * dd[2]) / ln
-            out.append((dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2] + (d[0] * ddd[0] + d[1] * ddd[1] + d[2] * ddd[2])
-                        - ld * ld) / ln)
-        return out
+        # law_code's constants: each cable's anchor and attachment, gravity, the inertia's entries
+        self.constants = (tuple(float(x) for a, b in zip(geo.A, geo.B) for x in (*a, *b))
+                          + tuple(float(x) for x in geo.gravity) + tuple(geo.inertia_matrix.ravel().tolist()))
 
     def tensions(self, q, v, acc, vd, vb, ts: float, lo: float, hi: float, drive: tuple, band: float,
                  predict: bool, settle) -> np.ndarray:
@@ -243,95 +124,237 @@ class Law:
         returns the tensions to command; `arrays()` gives W ahead (…, m, n) and w (…, m)),
         then the drive's compensation t − A l̈ − D l̇ − F tanh(l̇_d / band) (drive (A, D, F),
         l̇ = −Wᵀ v and l̇_d = −Wᵀ vd at q). q, v, acc, vd, vb: (m,) for one run, (B, m) for a
-        batch; t (n,) or (B, n), ok a bool or (B,)."""
-        one = np.ndim(q) == 1
+        batch; t (n,) or (B, n), ok a bool or (B,). The formulas are `law_code`'s, made once
+        for the robot's motion, m, n and which terms the call has."""
+        q = np.asarray(q, dtype=float)
+        one = q.ndim == 1
         ops = _Floats if one else _Arrays
-        # a batch's columns contiguous, as every array the formulas make (numpy may pick another
-        # loop for a strided input, and with it other last bits of a sine or tanh)
-        qc, vc, ac, vdc, vbc = ((x.tolist() if one else list(np.ascontiguousarray(x.T))) for x in
-                                (np.asarray(a, dtype=float) for a in (q, v, acc, vd, vb)))
         A, D, F = drive
-        ahead = qc
-        if predict:
-            rate = self._pose_rate(ops, qc, vc)
-            ahead = [x + 0.5 * ts * r for x, r in zip(qc, rate)]
         here = bool(A or D or F)
-        poses = [ahead, qc] if predict and (here or self.motion == "spatial_rigid") else [ahead]
-        Rs = self._rotations(ops, poses) if self.rigid else [None] * len(poses)
-        geo_a = self._cables(ops, ahead, Rs[0])
-        geo_q = (self._cables(ops, qc, Rs[1]) if here else None) if len(poses) > 1 else geo_a
-        w = self.wrench(Rs[-1], ac, vbc)  # M̂ and ĥ at q
-        cols = geo_a[3]
-        t = self.closed_form(ops, cols, w, lo, hi)
+        law = _law(self.motion, self.m, self.n, bool(predict), here, bool(A or D), bool(F and band > 0))
         if one:
-            ok = all(lo - x <= TOL and x - hi <= TOL for x in t) and all(math.isfinite(x) for x in t)
-            t_arr = np.array(t)
-        else:
-            ok = np.ones(np.shape(qc[0]), dtype=bool)
-            for x in t:
-                ok &= (lo - x <= TOL) & (x - hi <= TOL) & np.isfinite(x)
-            t_arr = np.stack(np.broadcast_arrays(*t), axis=-1)
-
-        def arrays():
-            if one:
-                return np.array(cols).T, np.array(w)
-            W = np.stack([np.stack(np.broadcast_arrays(*c), axis=-1) for c in cols], axis=-1)
-            return W, np.stack(np.broadcast_arrays(*w), axis=-1)
-
-        held = settle(t_arr, ok, arrays)
-        if not here:
-            return held
-        if held is not t_arr:
-            t = held.tolist() if one else list(held.T)
-        rbs, ds, ls, cq = geo_q
-        dot = dot_of(self.m)
-        if A or D:
-            lacc = self.cable_accelerations(rbs, ds, ls, vc, ac)
-            t = [x - A * la - D * -dot(col, vc) for x, la, col in zip(t, lacc, cq)]
-        if F and band > 0:
-            fr = ops.tanh([-dot(col, vdc) / band for col in cq])
-            t = [x - F * f for x, f in zip(t, fr)]
-        return np.array(t) if one else np.stack(np.broadcast_arrays(*t), axis=-1)
+            args = [x.tolist() for x in (q, *(np.asarray(a, dtype=float) for a in (v, acc, vd, vb)))]
+        else:  # a batch's columns contiguous, as every array the formulas make (numpy may pick another
+            # loop for a strided input, and with it other last bits of a sine or tanh)
+            args = [list(np.ascontiguousarray(np.asarray(x, dtype=float).T)) for x in (q, v, acc, vd, vb)]
+        return law(*args, ts, lo, hi, A, D, F, band, self.mass, self.constants, ops, settle)
 
 
 @lru_cache(maxsize=None)
-def _closed_form(m: int, n: int):
+def _law(motion: str, m: int, n: int, predict: bool, here: bool, ad: bool, friction: bool):
     space: dict = {}
-    exec(closed_form_code(m, n), space)  # noqa: S102  (our own text: the formulas below, unrolled)
-    return space["closed_form"]
+    exec(law_code(motion, m, n, predict, here, ad, friction), space)  # noqa: S102  (our own text: law_code's)
+    return space["law"]
 
 
-def closed_form_code(m: int, n: int) -> str:
-    """The source of `closed_form(cols, w, tm, sqrt)` for m coordinates and n cables: Pott's
-    closed form unrolled into one expression per entry (Python's cost here is per operation
-    and per call, not per flop: loops and helper calls cost three times the arithmetic).
+def law_code(motion: str, m: int, n: int, predict: bool, here: bool, ad: bool, friction: bool) -> str:
+    """The source of `law(q, v, acc, vd, vb, ts, lo, hi, A, D, F, band, mass, K, ops, settle)`,
+    the law's sample for one motion, m coordinates and n cables: straight-line code, one
+    line per quantity (Python's cost here is per operation and per call: loops, lists and
+    helper calls cost more than the arithmetic). `predict`: W at the pose half a sample
+    ahead; `here`: a drive to compensate (`ad`: its inertia or damping; `friction`: its dry
+    friction with a band). The same formulas, in the same order, on floats or on arrays (ops).
+    Each sum runs in index order."""
+    rigid, planar = motion in ("planar_rigid", "spatial_rigid"), motion.startswith("planar")
+    L = []
+
+    def put(line: str) -> None:
+        L.append("    " + line)
+
+    names = ", ".join
+    put(f"{names(f'q{j}' for j in range(m))}, = q")
+    for arg in ("v", "acc", "vd", "vb"):
+        put(f"{names(f'{arg}{j}' for j in range(m))}, = {arg}")
+    K = [f"{c}{i}" for i in range(n) for c in ("ax", "ay", "az", "bx", "by", "bz")]
+    put(f"{names(K + ['g0', 'g1', 'g2'] + [f'I{i}{j}' for i in range(3) for j in range(3)])}, = K")
+    put("sqrt, where, cos_sin = ops.sqrt, ops.where, ops.cos_sin")
+
+    def split(x: str) -> tuple[tuple, tuple]:  # a twist (or its rate): (linear 3, angular 3), zeros where none
+        if motion == "planar_point":
+            return (f"{x}0", f"{x}1", "0.0"), ("0.0", "0.0", "0.0")
+        if motion == "planar_rigid":
+            return (f"{x}0", f"{x}1", "0.0"), ("0.0", "0.0", f"{x}2")
+        if motion == "spatial_point":
+            return (f"{x}0", f"{x}1", f"{x}2"), ("0.0", "0.0", "0.0")
+        return (f"{x}0", f"{x}1", f"{x}2"), (f"{x}3", f"{x}4", f"{x}5")
+
+    # the pose ahead, h = q + ½ ts q̇ (a rotation vector's rate ṙ = ω − ½ r × ω + c r × (r × ω))
+    poses = ["q"]
+    if predict:
+        rate = [f"v{j}" for j in range(m)]
+        if motion == "spatial_rigid":
+            put("pth = sqrt(q3 * q3 + q4 * q4 + q5 * q5)")
+            put("psmall = pth < 1e-6")
+            put("pts = where(psmall, 1.0, pth)")
+            put("(pc,), (ps,) = cos_sin([pts])")
+            put("pk = where(psmall, 1.0 / 12, 1 / (pts * pts) - (1 + pc) / (2 * pts * ps))")
+            put("pcx, pcy, pcz = q4 * v5 - q5 * v4, q5 * v3 - q3 * v5, q3 * v4 - q4 * v3")
+            put("pccx, pccy, pccz = q4 * pcz - q5 * pcy, q5 * pcx - q3 * pcz, q3 * pcy - q4 * pcx")
+            rate[3:] = ["v3 - 0.5 * pcx + pk * pccx", "v4 - 0.5 * pcy + pk * pccy", "v5 - 0.5 * pcz + pk * pccz"]
+        for j in range(m):
+            put(f"h{j} = q{j} + 0.5 * ts * ({rate[j]})" if " " in rate[j] else f"h{j} = q{j} + 0.5 * ts * {rate[j]}")
+        poses = ["h", "q"] if (here or motion == "spatial_rigid") else ["h"]
+    ahead, at_q = poses[0], poses[-1]  # W's pose; M̂ and ĥ's (and the drive's) pose
+
+    # each pose's rotation: planar (cos θ, sin θ), spatial R's nine entries row by row (Rodrigues)
+    if motion == "planar_rigid":
+        put(f"({names(f'c{P}' for P in poses)},), ({names(f's{P}' for P in poses)},) = "
+            f"cos_sin([{names(f'{P}2' for P in poses)}])")
+    elif motion == "spatial_rigid":
+        for P in poses:
+            put(f"th{P} = sqrt({P}3 * {P}3 + {P}4 * {P}4 + {P}5 * {P}5)")
+        put(f"({names(f'c{P}' for P in poses)},), ({names(f's{P}' for P in poses)},) = "
+            f"cos_sin([{names(f'where(th{P} < 1e-8, 1.0, th{P})' for P in poses)}])")
+        for P in poses:
+            put(f"t2{P} = th{P} * th{P}")
+            put(f"small{P} = th{P} < 1e-8")
+            put(f"safe{P} = where(small{P}, 1.0, th{P})")
+            put(f"a{P} = where(small{P}, 1.0 - t2{P} / 6, s{P} / safe{P})")
+            put(f"b{P} = where(small{P}, 0.5 - t2{P} / 24, (1 - c{P}) / (safe{P} * safe{P}))")
+            x, y, z = f"{P}3", f"{P}4", f"{P}5"
+            put(f"xy{P}, xz{P}, yz{P} = {x} * {y}, {x} * {z}, {y} * {z}")
+            a, b = f"a{P}", f"b{P}"
+            put(f"R{P}0, R{P}1, R{P}2 = 1.0 + {b} * ({x} * {x} - t2{P}), -{a} * {z} + {b} * xy{P}, "
+                f"{a} * {y} + {b} * xz{P}")
+            put(f"R{P}3, R{P}4, R{P}5 = {a} * {z} + {b} * xy{P}, 1.0 + {b} * ({y} * {y} - t2{P}), "
+                f"-{a} * {x} + {b} * yz{P}")
+            put(f"R{P}6, R{P}7, R{P}8 = -{a} * {y} + {b} * xz{P}, {a} * {x} + {b} * yz{P}, "
+                f"1.0 + {b} * ({z} * {z} - t2{P})")
+
+    # the cables at a pose: R b_i, d_i = A_i − p − R b_i, l_i, W's column (u_i, (R b_i) × u_i);
+    # a planar point mass: the anchors' x and y alone, as model.kinematics has them
+    def cables(P: str) -> None:
+        for i in range(n):
+            ax, ay, az, bx, by, bz = (f"{c}{i}" for c in ("ax", "ay", "az", "bx", "by", "bz"))
+            rb, d, ln, u = f"rb{P}{i}_", f"d{P}{i}_", f"l{P}{i}", f"u{P}{i}_"
+            if motion == "planar_point":
+                put(f"{d}0, {d}1, {d}2 = {ax} - {P}0, {ay} - {P}1, 0.0")
+                put(f"{ln} = sqrt({d}0 * {d}0 + {d}1 * {d}1)")
+                put(f"{u}0, {u}1 = {d}0 / {ln}, {d}1 / {ln}")
+                put(f"{rb}0 = {rb}1 = {rb}2 = 0.0")
+            elif motion == "planar_rigid":
+                put(f"{rb}0, {rb}1, {rb}2 = c{P} * {bx} - s{P} * {by}, s{P} * {bx} + c{P} * {by}, {bz}")
+                put(f"{d}0, {d}1, {d}2 = {ax} - {P}0 - {rb}0, {ay} - {P}1 - {rb}1, {az} - {bz}")
+                put(f"{ln} = sqrt({d}0 * {d}0 + {d}1 * {d}1 + {d}2 * {d}2)")
+                put(f"{u}0, {u}1 = {d}0 / {ln}, {d}1 / {ln}")
+                put(f"{u}2 = {rb}0 * {u}1 - {rb}1 * {u}0")
+            elif motion == "spatial_point":
+                put(f"{d}0, {d}1, {d}2 = {ax} - {P}0, {ay} - {P}1, {az} - {P}2")
+                put(f"{ln} = sqrt({d}0 * {d}0 + {d}1 * {d}1 + {d}2 * {d}2)")
+                put(f"{u}0, {u}1, {u}2 = {d}0 / {ln}, {d}1 / {ln}, {d}2 / {ln}")
+                put(f"{rb}0 = {rb}1 = {rb}2 = 0.0")
+            else:
+                put(f"{rb}0 = R{P}0 * {bx} + R{P}1 * {by} + R{P}2 * {bz}")
+                put(f"{rb}1 = R{P}3 * {bx} + R{P}4 * {by} + R{P}5 * {bz}")
+                put(f"{rb}2 = R{P}6 * {bx} + R{P}7 * {by} + R{P}8 * {bz}")
+                put(f"{d}0, {d}1, {d}2 = {ax} - {P}0 - {rb}0, {ay} - {P}1 - {rb}1, {az} - {P}2 - {rb}2")
+                put(f"{ln} = sqrt({d}0 * {d}0 + {d}1 * {d}1 + {d}2 * {d}2)")
+                put(f"{u}0, {u}1, {u}2 = {d}0 / {ln}, {d}1 / {ln}, {d}2 / {ln}")
+                put(f"{u}3, {u}4, {u}5 = {rb}1 * {u}2 - {rb}2 * {u}1, {rb}2 * {u}0 - {rb}0 * {u}2, "
+                    f"{rb}0 * {u}1 - {rb}1 * {u}0")
+
+    cables(ahead)
+    if here and at_q != ahead:
+        cables(at_q)
+
+    # w = M̂ acc + ĥ(q, vb): (m acc − m g, R I Rᵀ α + ω × (R I Rᵀ) ω) in the motion's rows
+    (al, aa), (_, wb) = split("acc"), split("vb")
+    full = [f"mass * {al[i]} - mass * g{i}" for i in range(3)] + ["0.0", "0.0", "0.0"]
+    if motion == "planar_rigid":
+        full[5] = f"I22 * {aa[2]}"
+    elif motion == "spatial_rigid":
+        P = at_q
+        for i in range(3):
+            for j in range(3):
+                put(f"RI{i}{j} = R{P}{3 * i} * I0{j} + R{P}{3 * i + 1} * I1{j} + R{P}{3 * i + 2} * I2{j}")
+        for i in range(3):
+            for j in range(3):
+                put(f"Iw{i}{j} = RI{i}0 * R{P}{3 * j} + RI{i}1 * R{P}{3 * j + 1} + RI{i}2 * R{P}{3 * j + 2}")
+        for i in range(3):
+            put(f"Ia{i} = Iw{i}0 * {aa[0]} + Iw{i}1 * {aa[1]} + Iw{i}2 * {aa[2]}")
+            put(f"Iv{i} = Iw{i}0 * {wb[0]} + Iw{i}1 * {wb[1]} + Iw{i}2 * {wb[2]}")
+        full[3:] = [f"Ia0 + ({wb[1]} * Iv2 - {wb[2]} * Iv1)", f"Ia1 + ({wb[2]} * Iv0 - {wb[0]} * Iv2)",
+                    f"Ia2 + ({wb[0]} * Iv1 - {wb[1]} * Iv0)"]
+    for j, r in enumerate(WRENCH_ROWS[motion]):
+        put(f"w{j} = {full[r]}")
+
+    # Pott's closed form with W ahead, the verdict, the caller's policy
+    put("tm = 0.5 * (lo + hi)")
+    L.extend("    " + line for line in _closed_form_lines(m, n, lambda j, i: f"u{ahead}{i}_{j}", lambda j: f"w{j}"))
+    ts_ = [f"t{i}" for i in range(n)]
+    put(f"ok = ops.verdict([{names(ts_)}], lo, hi)")
+    put(f"t_arr = ops.stack([{names(ts_)}])")
+    cols = names(f"({names(f'u{ahead}{i}_{j}' for j in range(m))},)" for i in range(n))
+    put(f"held = settle(t_arr, ok, lambda: ops.arrays(({cols},), ({names(f'w{j}' for j in range(m))},)))")
+    if not here:
+        put("return held")
+        return "def law(q, v, acc, vd, vb, ts, lo, hi, A, D, F, band, mass, K, ops, settle):\n" + "\n".join(L) + "\n"
+    put("if held is not t_arr:")
+    put(f"    {names(ts_)}, = ops.unstack(held)")
+
+    # the drive's compensation at q: t − A l̈ − D l̇ − F tanh(l̇_d / band), l̇ = −Wᵀ v, l̇_d = −Wᵀ vd;
+    # l̈ = (ḋ·ḋ + d·d̈ − l̇²)/l with ḋ = −(v + ω × R b), d̈ = −(a + α × R b + ω × (ω × R b))
+    P = at_q
+
+    def dot(i: int, x: str) -> str:
+        return " + ".join(f"u{P}{i}_{j} * {x}{j}" for j in range(m))
+
+    if ad:
+        for i in range(n):
+            rb, d, ln = f"rb{P}{i}_", f"d{P}{i}_", f"l{P}{i}"
+            if planar:  # ω and α along z, R b_i in the plane's coordinates: the z terms vanish
+                wz, alz = ("v2", "acc2") if rigid else ("0.0", "0.0")
+                put(f"ddx, ddy = -(v0 - {wz} * {rb}1), -(v1 + {wz} * {rb}0)")
+                put(f"dddx = -(acc0 - {alz} * {rb}1 - {wz} * {wz} * {rb}0)" if rigid else
+                    f"dddx = -(acc0 - {alz} * {rb}1 - 0.0 * {rb}0)")
+                put(f"dddy = -(acc1 + {alz} * {rb}0 - {wz} * {wz} * {rb}1)" if rigid else
+                    f"dddy = -(acc1 + {alz} * {rb}0 - 0.0 * {rb}1)")
+                put(f"ld = ({d}0 * ddx + {d}1 * ddy) / {ln}")
+                put(f"la = (ddx * ddx + ddy * ddy + ({d}0 * dddx + {d}1 * dddy) - ld * ld) / {ln}")
+            else:
+                (vl, w), (a_, al_) = split("v"), split("acc")
+                put(f"wrb0, wrb1, wrb2 = {w[1]} * {rb}2 - {w[2]} * {rb}1, {w[2]} * {rb}0 - {w[0]} * {rb}2, "
+                    f"{w[0]} * {rb}1 - {w[1]} * {rb}0")
+                put(f"arb0, arb1, arb2 = {al_[1]} * {rb}2 - {al_[2]} * {rb}1, {al_[2]} * {rb}0 - {al_[0]} * {rb}2, "
+                    f"{al_[0]} * {rb}1 - {al_[1]} * {rb}0")
+                put(f"wwrb0, wwrb1, wwrb2 = {w[1]} * wrb2 - {w[2]} * wrb1, {w[2]} * wrb0 - {w[0]} * wrb2, "
+                    f"{w[0]} * wrb1 - {w[1]} * wrb0")
+                put(f"dd0, dd1, dd2 = -({vl[0]} + wrb0), -({vl[1]} + wrb1), -({vl[2]} + wrb2)")
+                put(f"ddd0, ddd1, ddd2 = -({a_[0]} + arb0 + wwrb0), -({a_[1]} + arb1 + wwrb1), "
+                    f"-({a_[2]} + arb2 + wwrb2)")
+                put(f"ld = ({d}0 * dd0 + {d}1 * dd1 + {d}2 * dd2) / {ln}")
+                put(f"la = (dd0 * dd0 + dd1 * dd1 + dd2 * dd2 + ({d}0 * ddd0 + {d}1 * ddd1 + {d}2 * ddd2) "
+                    f"- ld * ld) / {ln}")
+            put(f"t{i} = t{i} - A * la - D * -({dot(i, 'v')})")
+    if friction:
+        rates = names(f"-({dot(i, 'vd')}) / band" for i in range(n))
+        put(f"{names(f'f{i}' for i in range(n))}, = ops.tanh([{rates}])")
+        for i in range(n):
+            put(f"t{i} = t{i} - F * f{i}")
+    put(f"return ops.stack([{names(ts_)}])")
+    return "def law(q, v, acc, vd, vb, ts, lo, hi, A, D, F, band, mass, K, ops, settle):\n" + "\n".join(L) + "\n"
+
+
+def _closed_form_lines(m: int, n: int, W, w) -> list[str]:
+    """Pott's closed form as straight-line code: the tensions t0 … t(n−1) of W's entries
+    W(j, i) (row j, cable i) and the wrench's w(j), with tm and sqrt in scope.
     r = w − W t_m 1; W Wᵀ = L Lᵀ (Cholesky, row by row); L y = r; Lᵀ λ = y;
     t_i = t_m + Σ_j W_ji λ_j. Each sum runs in index order."""
-    def W(j, i):
-        return f"c{i}[{j}]"
-
-    lines = [f"def closed_form(cols, w, tm, sqrt):", f"    {', '.join(f'c{i}' for i in range(n))}, = cols"]
+    lines = []
     for j in range(m):
-        lines.append(f"    r{j} = w[{j}] - ({' + '.join(W(j, i) for i in range(n))}) * tm")
+        lines.append(f"r{j} = {w(j)} - ({' + '.join(W(j, i) for i in range(n))}) * tm")
     for i in range(m):
         for j in range(i + 1):
             g = " + ".join(f"{W(i, k)} * {W(j, k)}" for k in range(n))
             less = "".join(f" - L{i}_{k} * L{j}_{k}" for k in range(j))
             if i == j:
-                lines.append(f"    L{i}_{i} = sqrt({g}{less})")
+                lines.append(f"L{i}_{i} = sqrt({g}{less})")
             else:
-                lines.append(f"    L{i}_{j} = ({g}{less}) / L{j}_{j}")
+                lines.append(f"L{i}_{j} = ({g}{less}) / L{j}_{j}")
     for i in range(m):
-        lines.append(f"    y{i} = (r{i}{''.join(f' - L{i}_{k} * y{k}' for k in range(i))}) / L{i}_{i}")
+        lines.append(f"y{i} = (r{i}{''.join(f' - L{i}_{k} * y{k}' for k in range(i))}) / L{i}_{i}")
     for i in reversed(range(m)):
-        lines.append(f"    l{i} = (y{i}{''.join(f' - L{k}_{i} * l{k}' for k in range(i + 1, m))}) / L{i}_{i}")
-    lines.append("    return [" + ", ".join(f"tm + {' + '.join(f'{W(j, i)} * l{j}' for j in range(m))}"
-                                      for i in range(n)) + "]")
-    return "\n".join(lines) + "\n"
-
-
-@lru_cache(maxsize=None)
-def dot_of(m: int):
-    """Σ_j a_j b_j over m entries, unrolled, in index order (not sum(): Python 3.12's float
-    sum compensates, an array's would not)."""
-    return eval("lambda a, b: " + " + ".join(f"a[{j}] * b[{j}]" for j in range(m)))  # noqa: S307  (our own text)
+        lines.append(f"l{i} = (y{i}{''.join(f' - L{k}_{i} * l{k}' for k in range(i + 1, m))}) / L{i}_{i}")
+    for i in range(n):
+        lines.append(f"t{i} = tm + {' + '.join(f'{W(j, i)} * l{j}' for j in range(m))}")
+    return lines
