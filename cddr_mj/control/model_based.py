@@ -96,6 +96,7 @@ class ModelBased(Controller):
         self._last = None
         self._model_of = None
         self._law_of = None  # the robot of self._law (model.lean.Law)
+        self._drive_of = None  # the drive of self._drive
 
     def reset(self, obs):
         self.infeasible = 0
@@ -135,12 +136,14 @@ class ModelBased(Controller):
         robot model.lean covers take its component form (the same numbers to rounding, a
         tenth of the time), else model.dynamics and `tensions`."""
         p = self.params
-        if p.tension_method == "closed_form" and p.cable_model == "straight" and lean.applies(geo):
-            if self._law_of is not geo:
-                self._law, self._law_of = lean.Law(geo), geo
-            A, D, F = (x * p.winch_inertia_scale for x in obs.drive)
+        if self._law_of is not geo:  # the component form and the band of this robot (None: not covered)
+            covered = p.tension_method == "closed_form" and p.cable_model == "straight" and lean.applies(geo)
+            self._law, self._law_of, self._law_band = lean.Law(geo) if covered else None, geo, self._band(geo)
+        if self._law is not None:
+            if self._drive_of is not obs.drive:  # the drive believed, of the one seen
+                self._drive, self._drive_of = tuple(x * p.winch_inertia_scale for x in obs.drive), obs.drive
             return self._law.tensions(q, v, acc, vd, v if v_bias is None else v_bias, float(getattr(obs, "ts", 0.0)),
-                                      *self._band(geo), (A, D, F), p.friction_band, p.predict,
+                                      *self._law_band, self._drive, p.friction_band, p.predict,
                                       lambda t, ok, arrays: self._settle(geo, q, t, ok, arrays))
         h = dynamics.bias(geo, q, v if v_bias is None else v_bias)
         w = np.einsum("...ij,...j->...i", dynamics.mass_matrix(geo, q), acc) + h

@@ -110,6 +110,7 @@ class Law:
 
     def __init__(self, geo: Robot):
         self.motion, self.m, self.n = geo.motion, geo.m, geo.n
+        self._laws: dict = {}  # law_code's function by its terms (predict, here, ad, friction)
         mass = np.asarray(geo.mass, dtype=float)
         self.mass = float(mass) if mass.ndim == 0 else mass
         # law_code's constants: each cable's anchor and attachment, gravity, the inertia's entries
@@ -130,8 +131,10 @@ class Law:
         one = q.ndim == 1
         ops = _Floats if one else _Arrays
         A, D, F = drive
-        here = bool(A or D or F)
-        law = _law(self.motion, self.m, self.n, bool(predict), here, bool(A or D), bool(F and band > 0))
+        key = (bool(predict), bool(A or D or F), bool(A or D), bool(F and band > 0))
+        law = self._laws.get(key)
+        if law is None:
+            law = self._laws[key] = _law(self.motion, self.m, self.n, *key)
         if one:
             args = [x.tolist() for x in (q, *(np.asarray(a, dtype=float) for a in (v, acc, vd, vb)))]
         else:  # a batch's columns contiguous, as every array the formulas make (numpy may pick another

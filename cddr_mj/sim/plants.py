@@ -964,17 +964,22 @@ class _Sims:
         rollout's fixed cost per call."""
         mj, m = self._mj, self._model
         if self._data is None:
-            self._data = mj.MjData(m)
+            self._data = d = mj.MjData(m)
             self._integration = int(mj.mjtState.mjSTATE_INTEGRATION)
-            self._wnum = self._data.warning.number  # a view of the MjData's counters
-        d, wnum = self._data, self._wnum
+            self._ctrl_only = int(mj.mjtState.mjSTATE_CTRL)
+            # views of the MjData's arrays (valid while it lives): its warning counters, controls, sensors
+            self._wnum, self._dctrl, self._dsens = d.warning.number, d.ctrl, d.sensordata
+            self._written = None  # the state row as this MjData last wrote it (bytes)
+        d, wnum, dsens = self._data, self._wnum, self._dsens
         buf = self._buffers.get((1, nstep))
         if buf is None:
             buf = self._buffers[(1, nstep)] = (np.zeros((1, nstep, mj.mj_stateSize(m, self._record))),
                                                np.zeros((1, nstep, m.nsensordata)))
         states, sens = buf[0][0], buf[1][0]
-        mj.mj_setState(m, d, self.state[0], self._integration)
+        row = self.state[0]
         # the checks below compare bytes: bitwise equal is what they ask, at a tenth of numpy's cost
+        if row.tobytes() != self._written:  # the row moved since this MjData wrote it (a reset, a setpoint)
+            mj.mj_setState(m, d, row, self._integration)
         before = self.warning[0, :, 1].tobytes()  # the MjData's counters: written back whenever they rise
         ctrl, record, sub = self.ctrl[0], self._record, self._sub
         steady = nstep == 1
@@ -983,18 +988,22 @@ class _Sims:
             w = len(c) // nstep
             steady = c == c[:w] * nstep  # every step's controls the first's, bit for bit
         if steady:
-            mj.mj_setState(m, d, ctrl[0], spec)
+            if spec == self._ctrl_only:
+                self._dctrl[:] = ctrl[0]
+            else:
+                mj.mj_setState(m, d, ctrl[0], spec)
             for j in range(sub - 1, nstep, sub):
                 mj.mj_step(m, d, nstep=sub)
                 mj.mj_getState(m, d, states[j], record)
-                sens[j] = d.sensordata
+                sens[j] = dsens
             if wnum.tobytes() != before:  # step it again as the rollout does
                 wnum[:] = self.warning[0, :, 1]
-                mj.mj_setState(m, d, self.state[0], self._integration)
+                mj.mj_setState(m, d, row, self._integration)
                 self._each_step(d, nstep, ctrl, spec, states, sens, before)
         else:
             self._each_step(d, nstep, ctrl, spec, states, sens, before)
-        mj.mj_getState(m, d, self.state[0], self._integration)
+        mj.mj_getState(m, d, row, self._integration)
+        self._written = row.tobytes()
         if wnum.tobytes() != before:
             self.warning[0, :, 0], self.warning[0, :, 1] = d.warning.lastinfo, wnum
         return buf
@@ -1005,7 +1014,7 @@ class _Sims:
             mj.mj_setState(m, d, ctrl[j], spec)
             mj.mj_step(m, d)
             mj.mj_getState(m, d, states[j], self._record)
-            sens[j] = d.sensordata
+            sens[j] = self._dsens
             if wnum.tobytes() != before:
                 states[j + 1 :], sens[j + 1 :] = states[j], sens[j]
                 break

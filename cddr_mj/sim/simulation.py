@@ -340,99 +340,120 @@ def _loop(cfgs, cname, pname, progress, refs):
         stopped.add(b)
 
     try:
-        for k in range(n):
-            ldots: dict[int, np.ndarray] = {}
-            for idx, obj in ctrls:
-                if len(idx) == 1:  # one run, one controller
-                    b = idx[0]
-                    run = runs[b]
-                    if run.error is not None:
-                        continue
-                    try:
-                        seen, e = run.sense(k)
-                        obs = run.observation(k, seen, e, observes)
-                        if k == 0:
-                            call(obj.reset, obs)
-                        out = call(obj.step, obs)
-                        ldots[b] = run.command(k, seen, out, cable_out, getattr(obj, "last_integral", None),
-                                               tensions_out, None if run.sensing else e)  # e: pd − p as it is
-                    except _STOPS as exc:
-                        stop(b, exc)
-                    continue
-                grp = stacked[idx]
-                if grp.members <= stopped:
-                    continue
-                # a batched group: the runs' observations stacked (a stopped run keeps its last
-                # row, which the law handles row by row and the loop then ignores)
-                whole = not (grp.members & stopped) and not grp.sensing
+        if len(runs) == 1:  # one run: the steps of the loop below, without a batch's bookkeeping
+            run, obj = runs[0], ctrls[0][1]
+            hold = run.plant.hold
+            for k in range(n):
                 try:
-                    r0 = runs[idx[0]]
-                    if whole:
-                        # every row sees its pose as it is: the errors of all in one call
-                        seen = np.array([runs[b].p for b in idx])
-                        errors = r0.geo.pose_error(grp.pd[:, k], seen)
-                    else:
-                        errors = None
-                        for b in idx:
-                            r = runs[b]
-                            if r.error is None:
-                                r.seen = r.sense(k)
-                            elif getattr(r, "seen", None) is None:  # stopped while its group ran whole
-                                r.seen = (r.p, r.geo.pose_error(r.pd[k], r.p))  # a row the loop ignores
-                        seen = np.array([runs[b].seen[0] for b in idx])
-                    # the measured twist a model-based law needs (the law controllers' batches skip it)
-                    vel = _velocities(grp.runs, grp) if tensions_out else None
-                    obs = Observation(k=k, t=float(r0.t[k]), ts=r0.cfg.timing.ts, position=seen,
-                                      reference=grp.pd[:, k], reference_rate=grp.pd_dot[:, k],
-                                      error=errors if errors is not None else np.array([runs[b].seen[1] for b in idx]),
-                                      anchors=r0.anchors,
-                                      coords=r0.geo.coords, n_cables=r0.geo.n, velocity=vel,
-                                      reference_acceleration=grp.pd_ddot[:, k],
-                                      robot=grp.robot, drive=r0.drive, cables=r0.cables)
+                    seen, e = run.sense(k)
+                    obs = run.observation(k, seen, e, observes)
                     if k == 0:
                         call(obj.reset, obs)
-                    out = np.asarray(call(obj.step, obs), dtype=float)
-                    used = getattr(obj, "last_integral", None)
+                    out = call(obj.step, obs)
+                    ldot = run.command(k, seen, out, cable_out, getattr(obj, "last_integral", None), tensions_out,
+                                       None if run.sensing else e)  # e: pd − p as it is
+                    run.p = call(hold, ldot)
                 except _STOPS as exc:
-                    raise _GroupFault from exc
-                if out.shape[:1] != (len(idx),):
-                    raise _GroupFault
-                if (whole and tensions_out and used is None and out.shape == (len(idx), r0.geo.n)
-                        and np.isfinite(out).all()):
-                    # `command` for all rows at once: the record's rows in one write each
-                    grp.rec["position"][:, k], grp.rec["error"][:, k] = seen, errors
-                    grp.tensions_cmd[:, k] = out
-                    for j, b in enumerate(idx):
-                        ldots[b] = out[j]
-                    continue
-                for j, b in enumerate(idx):
-                    if runs[b].error is not None:
+                    stop(0, exc)
+                if progress is not None:
+                    progress(0 if run.error is not None else 1)
+                if run.error is not None:
+                    break
+        else:
+            for k in range(n):
+                ldots: dict[int, np.ndarray] = {}
+                for idx, obj in ctrls:
+                    if len(idx) == 1:  # one run, one controller
+                        b = idx[0]
+                        run = runs[b]
+                        if run.error is not None:
+                            continue
+                        try:
+                            seen, e = run.sense(k)
+                            obs = run.observation(k, seen, e, observes)
+                            if k == 0:
+                                call(obj.reset, obs)
+                            out = call(obj.step, obs)
+                            ldots[b] = run.command(k, seen, out, cable_out, getattr(obj, "last_integral", None),
+                                                   tensions_out, None if run.sensing else e)  # e: pd − p as it is
+                        except _STOPS as exc:
+                            stop(b, exc)
                         continue
+                    grp = stacked[idx]
+                    if grp.members <= stopped:
+                        continue
+                    # a batched group: the runs' observations stacked (a stopped run keeps its last
+                    # row, which the law handles row by row and the loop then ignores)
+                    whole = not (grp.members & stopped) and not grp.sensing
                     try:
-                        ldots[b] = runs[b].command(k, seen[j], out[j], cable_out, None if used is None else used[j],
-                                                   tensions_out, None if errors is None else errors[j])
+                        r0 = runs[idx[0]]
+                        if whole:
+                            # every row sees its pose as it is: the errors of all in one call
+                            seen = np.array([runs[b].p for b in idx])
+                            errors = r0.geo.pose_error(grp.pd[:, k], seen)
+                        else:
+                            errors = None
+                            for b in idx:
+                                r = runs[b]
+                                if r.error is None:
+                                    r.seen = r.sense(k)
+                                elif getattr(r, "seen", None) is None:  # stopped while its group ran whole
+                                    r.seen = (r.p, r.geo.pose_error(r.pd[k], r.p))  # a row the loop ignores
+                            seen = np.array([runs[b].seen[0] for b in idx])
+                        # the measured twist a model-based law needs (the law controllers' batches skip it)
+                        vel = _velocities(grp.runs, grp) if tensions_out else None
+                        obs = Observation(k=k, t=float(r0.t[k]), ts=r0.cfg.timing.ts, position=seen,
+                                          reference=grp.pd[:, k], reference_rate=grp.pd_dot[:, k],
+                                          error=errors if errors is not None else np.array([runs[b].seen[1]
+                                                                                            for b in idx]),
+                                          anchors=r0.anchors,
+                                          coords=r0.geo.coords, n_cables=r0.geo.n, velocity=vel,
+                                          reference_acceleration=grp.pd_ddot[:, k],
+                                          robot=grp.robot, drive=r0.drive, cables=r0.cables)
+                        if k == 0:
+                            call(obj.reset, obs)
+                        out = np.asarray(call(obj.step, obs), dtype=float)
+                        used = getattr(obj, "last_integral", None)
                     except _STOPS as exc:
-                        stop(b, exc)
-            held = [b for b in live if b in ldots]
-            if hold_many is not None and len(held) > 1:
-                outs = hold_many([runs[b].plant for b in held], [ldots[b] for b in held])
-            else:
-                outs = []
-                for b in held:
-                    try:
-                        outs.append(call(runs[b].plant.hold, ldots[b]))
-                    except _STOPS as exc:
-                        outs.append(exc)
-            for b, p in zip(held, outs):
-                if isinstance(p, BaseException):
-                    stop(b, p)
+                        raise _GroupFault from exc
+                    if out.shape[:1] != (len(idx),):
+                        raise _GroupFault
+                    if (whole and tensions_out and used is None and out.shape == (len(idx), r0.geo.n)
+                            and np.isfinite(out).all()):
+                        # `command` for all rows at once: the record's rows in one write each
+                        grp.rec["position"][:, k], grp.rec["error"][:, k] = seen, errors
+                        grp.tensions_cmd[:, k] = out
+                        for j, b in enumerate(idx):
+                            ldots[b] = out[j]
+                        continue
+                    for j, b in enumerate(idx):
+                        if runs[b].error is not None:
+                            continue
+                        try:
+                            ldots[b] = runs[b].command(k, seen[j], out[j], cable_out, None if used is None else used[j],
+                                                       tensions_out, None if errors is None else errors[j])
+                        except _STOPS as exc:
+                            stop(b, exc)
+                held = [b for b in live if b in ldots]
+                if hold_many is not None and len(held) > 1:
+                    outs = hold_many([runs[b].plant for b in held], [ldots[b] for b in held])
                 else:
-                    runs[b].p = p
-            live = [b for b in live if runs[b].error is None]
-            if progress is not None:
-                progress(len(live))
-            if not live:
-                break
+                    outs = []
+                    for b in held:
+                        try:
+                            outs.append(call(runs[b].plant.hold, ldots[b]))
+                        except _STOPS as exc:
+                            outs.append(exc)
+                for b, p in zip(held, outs):
+                    if isinstance(p, BaseException):
+                        stop(b, p)
+                    else:
+                        runs[b].p = p
+                live = [b for b in live if runs[b].error is None]
+                if progress is not None:
+                    progress(len(live))
+                if not live:
+                    break
     finally:
         np.seterr(**err)
     for idx, obj in ctrls:  # a tension controller's own count of samples with no distribution
