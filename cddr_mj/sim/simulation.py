@@ -299,6 +299,18 @@ def at_own_period(cfg: RunConfig, cname: str) -> RunConfig:
     return dataclasses.replace(cfg, timing=dataclasses.replace(cfg.timing, ts=float(period)))
 
 
+def _sample(run: _Run, obj, k: int, observes, cable_out: bool, tensions_out: bool):
+    """Sample k of a run with a controller of its own: what it sees, the controller's step
+    (its reset first at k = 0), the sample's record; returns what the plant holds."""
+    seen, e = run.sense(k)
+    obs = run.observation(k, seen, e, observes)
+    if k == 0:
+        call(obj.reset, obs)
+    out = call(obj.step, obs)
+    return run.command(k, seen, out, cable_out, getattr(obj, "last_integral", None), tensions_out,
+                       None if run.sensing else e)  # e: pd − p as it is
+
+
 def _loop(cfgs, cname, pname, progress, refs):
     n = cfgs[0].n_samples
     runs = []
@@ -345,14 +357,7 @@ def _loop(cfgs, cname, pname, progress, refs):
             hold = run.plant.hold
             for k in range(n):
                 try:
-                    seen, e = run.sense(k)
-                    obs = run.observation(k, seen, e, observes)
-                    if k == 0:
-                        call(obj.reset, obs)
-                    out = call(obj.step, obs)
-                    ldot = run.command(k, seen, out, cable_out, getattr(obj, "last_integral", None), tensions_out,
-                                       None if run.sensing else e)  # e: pd − p as it is
-                    run.p = call(hold, ldot)
+                    run.p = call(hold, _sample(run, obj, k, observes, cable_out, tensions_out))
                 except _STOPS as exc:
                     stop(0, exc)
                 if progress is not None:
@@ -369,13 +374,7 @@ def _loop(cfgs, cname, pname, progress, refs):
                         if run.error is not None:
                             continue
                         try:
-                            seen, e = run.sense(k)
-                            obs = run.observation(k, seen, e, observes)
-                            if k == 0:
-                                call(obj.reset, obs)
-                            out = call(obj.step, obs)
-                            ldots[b] = run.command(k, seen, out, cable_out, getattr(obj, "last_integral", None),
-                                                   tensions_out, None if run.sensing else e)  # e: pd − p as it is
+                            ldots[b] = _sample(run, obj, k, observes, cable_out, tensions_out)
                         except _STOPS as exc:
                             stop(b, exc)
                         continue
