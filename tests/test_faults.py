@@ -638,3 +638,21 @@ def test_a_signal_that_ctypes_turned_into_an_argument_error_ends_as_the_signal(t
     assert r.returncode == 129, (r.returncode, r.stderr)
     assert "interrupted by SIGHUP" in r.stderr and "internal error" not in r.stderr, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_a_warning_raised_while_a_signal_unwinds_the_run_is_not_printed(monkeypatch):
+    """Once a signal has arrived, a library's warning is its consequence (matplotlib warned
+    "Unable to import Axes3D" when a SIGHUP landed in its import, a second and third line
+    beside the run's "interrupted"): it is not shown."""
+    import warnings
+
+    from cddr_mj.core import signals
+
+    monkeypatch.setattr(signals, "_first", None)
+    with warnings.catch_warnings(record=True) as shown:
+        warnings.simplefilter("always")
+        warnings.warn("before the signal")
+        with pytest.raises(signals.Interrupted):
+            signals._raise(signal.SIGHUP, None)
+        warnings.warn("Unable to import Axes3D")
+    assert [str(w.message) for w in shown] == ["before the signal"]

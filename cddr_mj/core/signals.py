@@ -10,6 +10,7 @@ import ctypes
 import os
 import signal
 import sys
+import warnings
 EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
 
 
@@ -62,6 +63,10 @@ def _raise(signum, frame):
     if _first is not None:
         return
     _first = signum
+    # what a library warns while the signal unwinds it is its consequence, as any exception is
+    # (matplotlib printed "Unable to import Axes3D" when a SIGHUP landed in its import): the
+    # command's one line says interrupted
+    warnings.simplefilter("ignore")
     raise Interrupted(signum)
 
 
